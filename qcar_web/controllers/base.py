@@ -1,0 +1,26 @@
+"""What every controller of the package provides (a structural protocol, no base class needed)."""
+from __future__ import annotations
+
+from typing import ClassVar, Protocol, runtime_checkable
+
+from ..loopform import LoopForm
+from ..plant import QuarterCar
+
+#: Thesis Section IV, measured attenuation on the bed at 3.5 Hz, %.
+THESIS_ATTENUATION_PCT = {"leadlag": 76.0, "lq": 70.0, "fuzzy": 78.0, "smc": 55.0}
+
+
+@runtime_checkable
+class Controller(Protocol):
+    """A controller design: a frozen dataclass of parameters that yields a :class:`LoopForm`.
+
+    ``key`` is the short name used in the UI and the report (``leadlag``, ``lq``, ``fuzzy``,
+    ``smc``).  ``loop`` does all design work (it may raise ``ValueError`` with the reason a
+    setting cannot be designed) and returns the arrays the 1 kHz kernel runs.
+    """
+
+    key: ClassVar[str]
+    label: ClassVar[str]
+
+    def loop(self, plant: QuarterCar, dt_s: float = 1e-3) -> LoopForm:  # pragma: no cover
+        ...

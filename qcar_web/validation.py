@@ -1,0 +1,33 @@
+"""One place for parameter checks: every out-of-range value raises the same clear ValueError."""
+from __future__ import annotations
+
+import math
+
+
+def check_range(name: str, value, low: float = -math.inf, high: float = math.inf,
+                low_open: bool = False, high_open: bool = False) -> float:
+    """Return ``value`` as a float or raise ``ValueError`` naming it, its value and the range.
+
+    Non-numbers, NaN and infinities are refused too.  ``low_open``/``high_open`` make the
+    bound exclusive (``(0, inf)`` for a mass, say).
+    """
+    if isinstance(value, bool):
+        raise ValueError(f"{name} must be a number, got {value!r}")
+    try:
+        x = float(value)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be a number, got {value!r}") from None
+    lo_ok = x > low if low_open else x >= low
+    hi_ok = x < high if high_open else x <= high
+    if not (math.isfinite(x) and lo_ok and hi_ok):
+        lb = "(" if low_open else "["
+        hb = ")" if high_open else "]"
+        raise ValueError(f"{name} = {value!r} is outside the allowed range {lb}{low:g}, {high:g}{hb}")
+    return x
+
+
+def check_choice(name: str, value, choices) -> object:
+    """Return ``value`` if it is one of ``choices``, else raise ``ValueError`` listing them."""
+    if value not in tuple(choices):
+        raise ValueError(f"{name} = {value!r} is not one of {', '.join(map(repr, choices))}")
+    return value

@@ -1,1 +1,18 @@
-"""qcar_web: the quarter-car active-suspension test bed as a library (no Dash in here)."""
+"""qcar_web: the quarter-car active-suspension test bed of Lee (2009) as a library.
+
+No Dash in here: parameters are frozen dataclasses, results are numpy arrays, SI units.
+
+>>> import qcar_web as qw
+>>> res = qw.simulate(qw.LeadLag(), road=qw.CamRoad(freq_hz=3.5, amplitude_m=0.03))
+>>> round(res.attenuation_pct) > 0
+True
+"""
+from .actuator import Actuator, drive, forward_park, inverse_park
+from .loopform import LoopForm
+from .plant import QuarterCar
+from .road import BumpRoad, CamRoad, IsoRoad, StepRoad
+from .sensors import Sensors
+from .simulate import Results, run, simulate
+
+__all__ = ["Actuator", "BumpRoad", "CamRoad", "IsoRoad", "LoopForm", "QuarterCar", "Results",
+           "Sensors", "StepRoad", "drive", "forward_park", "inverse_park", "run", "simulate"]

@@ -1,0 +1,134 @@
+"""The LBPMM tubular linear motor, its PWM amplifiers and the D/A (eq. 1, Table 2).
+
+The inverse Blondel-Park transform (balanced form, SPEC section 2) maps a desired force to
+three phase currents; the forward transform gives the force the currents that really flow
+produce.  Three limits act in the order a real loop meets them: the controller's design
+limit (about 4 A per phase, applied by scaling the force), the +-10 V D/A into each PWM
+amplifier (gains of Table 2, so phase C saturates at 4.57 A), and the amplifiers' +-6 A.
+The last two clip each phase on its own.
+
+The scalar functions here are plain numpy and are what the compiled kernel re-implements;
+tests check the kernel against them.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .validation import check_range
+
+#: Phase-mixing matrix of the balanced eq. (1): columns multiply cos(g z0), sin(g z0).
+MIX = np.array([[2.0, 0.0], [-1.0, np.sqrt(3.0)], [-1.0, -np.sqrt(3.0)]])
+
+
+@dataclass(frozen=True)
+class Actuator:
+    """Motor, amplifiers and D/A parameters.
+
+    Parameters
+    ----------
+    c_inv_a_per_n : float
+        Inverse force constant C of eq. (1), A/N (measured 0.1383).
+    pitch_m : float
+        Magnet pitch l, m (63.3 mm); g = 2 pi / l.
+    offset_m : float
+        Mounting offset added to z0 = xs - xus, m.
+    design_limit_a : float
+        Controller's per-phase design limit, A (thesis: +-4 A, magnets demagnetize near 150 C).
+    amp_gains_a_per_v : tuple of 3 floats
+        PWM amplifier gains of phases A, B, C, A/V (Table 2).
+    dac_limit_v : float
+        D/A output swing, V (+-10 V).
+    dac_bits : int
+        D/A resolution, bits (16 on the DS1104).
+    amp_limit_a : float
+        Amplifier output limit, A (+-6 A).
+    """
+
+    c_inv_a_per_n: float = 0.1383
+    pitch_m: float = 0.0633
+    offset_m: float = 0.0
+    design_limit_a: float = 4.0
+    amp_gains_a_per_v: tuple = (0.512, 0.523, 0.457)
+    dac_limit_v: float = 10.0
+    dac_bits: int = 16
+    amp_limit_a: float = 6.0
+
+    def __post_init__(self):
+        check_range("c_inv_a_per_n (A/N)", self.c_inv_a_per_n, 1e-4, 10.0)
+        check_range("pitch_m (m)", self.pitch_m, 1e-3, 1.0)
+        check_range("offset_m (m)", self.offset_m, -1.0, 1.0)
+        check_range("design_limit_a (A)", self.design_limit_a, 0.0, 100.0, low_open=True)
+        if len(self.amp_gains_a_per_v) != 3:
+            raise ValueError(f"amp_gains_a_per_v needs 3 values, got {self.amp_gains_a_per_v!r}")
+        for i, g in enumerate(self.amp_gains_a_per_v):
+            check_range(f"amp_gains_a_per_v[{i}] (A/V)", g, 1e-3, 100.0)
+        check_range("dac_limit_v (V)", self.dac_limit_v, 0.1, 100.0)
+        check_range("dac_bits", self.dac_bits, 4, 32)
+        check_range("amp_limit_a (A)", self.amp_limit_a, 0.0, 100.0, low_open=True)
+
+    @property
+    def gamma_rad_per_m(self) -> float:
+        """Electrical wavenumber g = 2 pi / pitch, rad/m."""
+        return 2.0 * np.pi / self.pitch_m
+
+    @property
+    def dac_lsb_v(self) -> float:
+        """D/A step, V."""
+        return 2.0 * self.dac_limit_v / 2.0 ** self.dac_bits
+
+    def max_force_n(self, current_a: float | None = None) -> float:
+        """Force guaranteed at every position with per-phase limit ``current_a`` (default design limit).
+
+        The largest phase current for force f is at most 2 C |f| (phase A at cos = 1)."""
+        i = self.design_limit_a if current_a is None else current_a
+        return i / (2.0 * self.c_inv_a_per_n)
+
+
+def commutation(z_m, act: Actuator) -> np.ndarray:
+    """The vector ``MIX @ [cos(g z0), sin(g z0)]``, shape ``(..., 3)``, with z0 = z + offset."""
+    ang = act.gamma_rad_per_m * (np.asarray(z_m, dtype=float) + act.offset_m)
+    return np.stack([2.0 * np.cos(ang),
+                     -np.cos(ang) + np.sqrt(3.0) * np.sin(ang),
+                     -np.cos(ang) - np.sqrt(3.0) * np.sin(ang)], axis=-1)
+
+
+def inverse_park(force_n, z_m, act: Actuator = Actuator()) -> np.ndarray:
+    """Phase currents for a desired force, A, shape ``(..., 3)`` (balanced eq. 1)."""
+    return act.c_inv_a_per_n * commutation(z_m, act) * np.asarray(force_n, dtype=float)[..., None]
+
+
+def forward_park(currents_a, z_m, act: Actuator = Actuator()) -> np.ndarray:
+    """Force produced by phase currents ``(..., 3)`` at position z, N: ``(MIX [cos, sin]) . i / (6 C)``."""
+    w = commutation(z_m, act)
+    return np.sum(w * np.asarray(currents_a, dtype=float), axis=-1) / (6.0 * act.c_inv_a_per_n)
+
+
+def drive(force_n, z_m, act: Actuator = Actuator(), limits: bool = True):
+    """Apply the three limits to a force command; vectorized reference for the kernel.
+
+    Returns
+    -------
+    force_limited_n : ndarray
+        Command after the design-limit scaling, N.
+    dac_v : ndarray, shape (..., 3)
+        D/A command voltages, V (clipped, quantized).
+    currents_a : ndarray, shape (..., 3)
+        Phase currents that flow, A.
+    force_n : ndarray
+        Force produced by those currents, N.
+    """
+    f = np.asarray(force_n, dtype=float)
+    i_cmd = inverse_park(f, z_m, act)
+    gains = np.asarray(act.amp_gains_a_per_v)
+    if not limits:
+        return f, i_cmd / gains, i_cmd, f.copy()
+    peak = np.max(np.abs(i_cmd), axis=-1)
+    scale = np.where(peak > act.design_limit_a, act.design_limit_a / np.maximum(peak, 1e-300), 1.0)
+    f_lim = f * scale
+    i_cmd = i_cmd * scale[..., None]
+    v = np.clip(i_cmd / gains, -act.dac_limit_v, act.dac_limit_v)
+    v = np.round(v / act.dac_lsb_v) * act.dac_lsb_v
+    i = np.clip(v * gains, -act.amp_limit_a, act.amp_limit_a)
+    return f_lim, v, i, forward_park(i, z_m, act)

@@ -1,0 +1,263 @@
+"""Run the test bed: one call from parameters to results (design once, then the 1 kHz kernel)."""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from . import metrics
+from .actuator import Actuator
+from .engine import (AP_AMP_LIM, AP_C_INV, AP_DAC_LIM, AP_DAC_LSB, AP_DESIGN_LIM, AP_GAIN_A,
+                     AP_GAIN_B, AP_GAIN_C, AP_GAMMA, AP_OFFSET, N_ACT_PARAMS, N_PLANT,
+                     STATUS_DIVERGED, DiscretePlant, discretize, run_kernel)
+from .loopform import MEAS_SPRUNG_POS, N_MEAS, LoopForm, static_gain
+from .plant import QuarterCar
+from .road import CamRoad
+from .sensors import Sensors
+from .validation import check_range
+
+MAX_DURATION_S = 120.0
+
+
+def schedule_mask(t_s: np.ndarray, schedule) -> np.ndarray:
+    """Boolean controller-on mask from switch events ``((time_s, on), ...)``, sorted by time.
+
+    Before the first event the controller is off.
+    """
+    on = np.zeros(t_s.shape, dtype=bool)
+    for time_s, state in sorted(schedule, key=lambda e: float(e[0])):
+        on[t_s >= float(time_s) - 1e-12] = bool(state)
+    return on
+
+
+def default_schedule(duration_s: float, switch_off_s: float | None = None,
+                     switch_on_s: float = 0.0) -> tuple:
+    """The thesis's experiment: on from ``switch_on_s``, off at ``switch_off_s`` (default half-way)."""
+    off = duration_s / 2.0 if switch_off_s is None else switch_off_s
+    return ((switch_on_s, True), (off, False))
+
+
+def actuator_params(act: Actuator) -> np.ndarray:
+    """The actuator as the kernel's parameter vector (layout ``AP_*``)."""
+    ap = np.zeros(N_ACT_PARAMS)
+    ap[AP_C_INV] = act.c_inv_a_per_n
+    ap[AP_GAMMA] = act.gamma_rad_per_m
+    ap[AP_OFFSET] = act.offset_m
+    ap[AP_DESIGN_LIM] = act.design_limit_a
+    ap[AP_GAIN_A], ap[AP_GAIN_B], ap[AP_GAIN_C] = act.amp_gains_a_per_v
+    ap[AP_DAC_LIM] = act.dac_limit_v
+    ap[AP_DAC_LSB] = act.dac_lsb_v
+    ap[AP_AMP_LIM] = act.amp_limit_a
+    return ap
+
+
+def measurement_map() -> np.ndarray:
+    """Ideal measurements as a function of the plant state: ``m = Cm @ x`` (N_MEAS x 5)."""
+    cm = np.zeros((N_MEAS, N_PLANT))
+    cm[0, 0] = cm[1, 1] = cm[2, 2] = 1.0
+    cm[MEAS_SPRUNG_POS, 4] = 1.0
+    return cm
+
+
+def closed_loop_poles(loop: LoopForm, disc: DiscretePlant) -> np.ndarray:
+    """Eigenvalues of plant + linear controller with ideal measurements and no limits.
+
+    For a ``STAGE_LINEAR`` loop.  The sprung-position integrator (a plant state only the
+    sliding-mode controller looks at) is left out when the controller ignores it, since it
+    is then an unobservable pole at z = 1 that says nothing about the loop.
+    """
+    cm = measurement_map()
+    uses_pos = np.any(loop.bc[:, MEAS_SPRUNG_POS]) or np.any(loop.dc[0, MEAS_SPRUNG_POS])
+    keep = slice(None) if uses_pos else slice(0, 4)
+    phi = disc.phi[keep, keep]
+    gam = disc.gam_f[keep]
+    cmx = cm[:, keep]
+    nx, nc = phi.shape[0], loop.n_states
+    k_x = loop.dc[0] @ cmx           # u = k_x x + cc0 xc
+    k_c = loop.cc[0]
+    top = np.hstack([phi + np.outer(gam, k_x), np.outer(gam, k_c)])
+    bot = np.hstack([loop.bc @ cmx + np.outer(loop.bu, k_x), loop.ac + np.outer(loop.bu, k_c)])
+    acl = np.vstack([top, bot]) if nc else top
+    return np.linalg.eigvals(acl)
+
+
+@dataclass(frozen=True, eq=False)
+class Results:
+    """One run at the control rate; arrays of length n (row k = sample k, time ``t[k]``).
+
+    Plant truth: ``sprung_velocity`` xs', ``unsprung_velocity`` xus', ``deflection`` xs - xus,
+    ``tire_deflection`` xus - xr, ``sprung_position`` xs (m/s, m).  Actuator: ``force``
+    produced (N), ``force_command`` after the design limit (N), ``phase_currents`` (n, 3) A,
+    ``dac_voltages`` (n, 3) V.  ``measurements`` (n, 4) what the controller saw,
+    ``controller_states`` (n, nc), ``controller_on`` mask, road ``road_position``/``road_velocity``.
+    """
+
+    t: np.ndarray
+    state: np.ndarray
+    force: np.ndarray
+    force_command: np.ndarray
+    phase_currents: np.ndarray
+    dac_voltages: np.ndarray
+    measurements: np.ndarray
+    controller_states: np.ndarray
+    controller_on: np.ndarray
+    road_position: np.ndarray
+    road_velocity: np.ndarray
+    plant: QuarterCar
+    actuator: Actuator
+    ideal: bool
+    diverged: bool = False
+    closed_loop_poles: np.ndarray = field(default_factory=lambda: np.zeros(0, complex))
+    state_names: tuple = ()
+    controller_key: str = "open"
+    dt_s: float = 1e-3
+
+    # --- plant truth ---------------------------------------------------------------
+    @property
+    def sprung_velocity(self) -> np.ndarray:
+        return self.state[:, 0]
+
+    @property
+    def unsprung_velocity(self) -> np.ndarray:
+        return self.state[:, 1]
+
+    @property
+    def deflection(self) -> np.ndarray:
+        return self.state[:, 2]
+
+    @property
+    def tire_deflection(self) -> np.ndarray:
+        return self.state[:, 3]
+
+    @property
+    def sprung_position(self) -> np.ndarray:
+        return self.state[:, 4]
+
+    @property
+    def sprung_acceleration(self) -> np.ndarray:
+        """xs'' from eq. (2), m/s^2 (the force acting during each sample)."""
+        p = self.plant
+        return (-p.k * self.deflection + self.force) / p.ms
+
+    @property
+    def tire_deflection_rate(self) -> np.ndarray:
+        """d/dt (xus - xr) = xus' - xr', m/s."""
+        return self.unsprung_velocity - self.road_velocity
+
+    @property
+    def unstable(self) -> bool:
+        """True if the linear closed loop has a pole outside the unit circle, or the run diverged."""
+        return self.diverged or bool(np.any(np.abs(self.closed_loop_poles) > 1.0 + 1e-9))
+
+    @property
+    def unstable_poles(self) -> np.ndarray:
+        """Discrete closed-loop poles with |z| > 1."""
+        p = self.closed_loop_poles
+        return p[np.abs(p) > 1.0 + 1e-9]
+
+    # --- metrics -------------------------------------------------------------------
+    @property
+    def attenuation_pct(self) -> float:
+        """The thesis metric (SPEC section 5): ``(1 - p2p_on / p2p_off) * 100``."""
+        return metrics.attenuation_pct(self.t, self.sprung_velocity, self.controller_on)
+
+    def metrics(self) -> "metrics.Metrics":
+        """Every comfort, handling and effort figure of the run (see :mod:`qcar_web.metrics`)."""
+        return metrics.summarize(
+            self.t, self.sprung_velocity, self.sprung_acceleration, self.deflection,
+            self.tire_deflection, self.tire_deflection_rate, self.phase_currents,
+            self.controller_on, self.actuator.design_limit_a, kw=self.plant.kw, cw=self.plant.cw)
+
+
+def run(loop: LoopForm | None, road=None, plant: QuarterCar = QuarterCar(),
+        duration_s: float = 10.0, ideal: bool = False, *, schedule=None,
+        sensors: Sensors = Sensors(), actuator: Actuator = Actuator(),
+        asymmetry_n_s_per_m: float = 0.0, seed: int = 0, controller_key: str = "open") -> Results:
+    """Run an already-designed loop (``None`` = open loop).  See :func:`simulate`."""
+    road = CamRoad() if road is None else road
+    duration_s = check_range("duration_s (s)", duration_s, 0.05, MAX_DURATION_S)
+    asymmetry_n_s_per_m = check_range("asymmetry_n_s_per_m (N s/m)", asymmetry_n_s_per_m, 0.0, 1e4)
+    if loop is None:
+        loop = static_gain(np.zeros(N_MEAS))
+        schedule = ((0.0, False),) if schedule is None else schedule
+    dt = loop.dt_s
+    n = int(round(duration_s / dt))
+    t = np.arange(n) * dt
+    t_road = np.arange(n + 1) * dt
+    xr, xr_dot = road.profile(t_road)
+    schedule = default_schedule(duration_s) if schedule is None else schedule
+    on = schedule_mask(t, schedule)
+    disc = discretize(plant, dt)
+    nc = loop.n_states
+    out_x = np.zeros((n, N_PLANT))
+    out_f = np.zeros(n)
+    out_u = np.zeros(n)
+    out_i = np.zeros((n, 3))
+    out_v = np.zeros((n, 3))
+    out_m = np.zeros((n, N_MEAS))
+    out_xc = np.zeros((n, nc))
+    x0 = np.zeros(N_PLANT)
+    noise = sensors.noise(n, seed) if not ideal else np.zeros((n, 3))
+    n_done, status = run_kernel(
+        dt, disc.phi, disc.gam_f, disc.gam_s, disc.gam_r0, disc.gam_r1, disc.a, disc.b_f,
+        disc.b_s, disc.b_r, np.ascontiguousarray(xr_dot, dtype=float), x0,
+        loop.ac, loop.bc, loop.bu, loop.cc, loop.dc, loop.stage, loop.table_x0, loop.table_dx,
+        loop.table_y_n, loop.switch_gain_n, loop.eps, loop.guard,
+        on.astype(np.uint8), bool(ideal), sensors.kernel_params(dt), noise,
+        actuator_params(actuator), not ideal, asymmetry_n_s_per_m,
+        out_x, out_f, out_u, out_i, out_v, out_m, out_xc)
+    poles = closed_loop_poles(loop, disc) if loop.is_linear and on.any() else np.zeros(0, complex)
+    cut = slice(0, n_done)
+    return Results(t=t[cut], state=out_x[cut], force=out_f[cut], force_command=out_u[cut],
+                   phase_currents=out_i[cut], dac_voltages=out_v[cut], measurements=out_m[cut],
+                   controller_states=out_xc[cut], controller_on=on[cut],
+                   road_position=xr[:n][cut], road_velocity=xr_dot[:n][cut], plant=plant,
+                   actuator=actuator, ideal=bool(ideal), diverged=status == STATUS_DIVERGED,
+                   closed_loop_poles=poles, state_names=tuple(loop.state_names),
+                   controller_key=controller_key, dt_s=dt)
+
+
+def simulate(controller=None, road=None, plant: QuarterCar = QuarterCar(),
+             duration_s: float = 10.0, ideal: bool = False, *, switch_off_s: float | None = None,
+             schedule=None, dt_s: float = 1e-3, sensors: Sensors = Sensors(),
+             actuator: Actuator = Actuator(), asymmetry_n_s_per_m: float = 0.0,
+             seed: int = 0) -> Results:
+    """Simulate the quarter-car test bed under ``controller`` (``None`` = open loop).
+
+    Parameters
+    ----------
+    controller : a controller design (``qw.LeadLag()``, ...) or None
+        Designed once here (``controller.loop(plant, dt_s)``), then run at ``dt_s``.
+    road : road object, default ``CamRoad(3.5 Hz, 0.03 m)``
+    plant : QuarterCar
+    duration_s : float
+        Length of the run, s (0.05 to 120).
+    ideal : bool
+        True: perfect state measurement, no noise, no limits (still sampled with hold).
+    switch_off_s : float, optional
+        When the controller is switched off (default half-way), as in the thesis's runs.
+    schedule : sequence of (time_s, on), optional
+        General on/off schedule; overrides ``switch_off_s``.
+    dt_s : float
+        Control period, s (1 ms on the bed's DS1104).
+    sensors, actuator : Sensors, Actuator
+        Test-bed hardware (ignored in ideal mode).
+    asymmetry_n_s_per_m : float
+        Extra damping on the sprung mass's downward motion, N s/m: the bed's guides make it
+        move faster upward than downward (thesis III.C).  0 = symmetric.
+    seed : int
+        Seed of the sensor noise.
+    """
+    dt_s = check_range("dt_s (s)", dt_s, 1e-4, 1e-2)
+    duration_s = check_range("duration_s (s)", duration_s, 0.05, MAX_DURATION_S)
+    if schedule is None and controller is not None:
+        if switch_off_s is not None:
+            check_range("switch_off_s (s)", switch_off_s, 0.0, duration_s)
+        schedule = default_schedule(duration_s, switch_off_s)
+    loop = static_gain(np.zeros(N_MEAS), dt_s) if controller is None else controller.loop(plant, dt_s)
+    if controller is None:
+        schedule = ((0.0, False),)
+    key = "open" if controller is None else getattr(controller, "key", type(controller).__name__)
+    return run(loop, road, plant, duration_s, ideal, schedule=schedule, sensors=sensors,
+               actuator=actuator, asymmetry_n_s_per_m=asymmetry_n_s_per_m, seed=seed,
+               controller_key=key)

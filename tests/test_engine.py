@@ -1,0 +1,101 @@
+"""The sampled plant and the kernel against independent references (SciPy, python-control)."""
+import control
+import numpy as np
+import pytest
+from scipy.integrate import solve_ivp
+
+from qcar_web.actuator import drive, forward_park
+from qcar_web.engine import discretize
+from qcar_web.loopform import static_gain
+from qcar_web.plant import QuarterCar
+from qcar_web.road import CamRoad
+from qcar_web.simulate import closed_loop_poles, run, simulate
+
+
+def _solve_ivp_open_loop(freq_hz, duration_s=8.0, plant=QuarterCar(), a_m=0.03):
+    """Eqs. (2)-(3) in positions, integrated by SciPy; returns t and xs'."""
+    ms, mus, k, cw, kw = plant.ms, plant.mus, plant.k, plant.cw, plant.kw
+    w = 2 * np.pi * freq_hz
+
+    def rhs(t, y):
+        xs, xus, vs, vus = y
+        xr, vr = a_m * np.sin(w * t), a_m * w * np.cos(w * t)
+        return [vs, vus, -k * (xs - xus) / ms,
+                (k * (xs - xus) - kw * (xus - xr) - cw * (vus - vr)) / mus]
+
+    t = np.arange(int(duration_s * 1000)) * 1e-3
+    sol = solve_ivp(rhs, (0, t[-1]), [0, 0, 0, 0], t_eval=t, rtol=1e-10, atol=1e-12,
+                    method="DOP853")
+    return t, sol.y[2]
+
+
+@pytest.mark.parametrize("freq_hz", [3.5, 4.0, 5.0])
+def test_open_loop_matches_solve_ivp(freq_hz):
+    t, vs_ref = _solve_ivp_open_loop(freq_hz)
+    res = simulate(None, road=CamRoad(freq_hz=freq_hz), duration_s=8.0, ideal=True)
+    steady = t > 4.0
+    p2p_ref = np.ptp(vs_ref[steady])
+    p2p = np.ptp(res.sprung_velocity[steady])
+    assert p2p == pytest.approx(p2p_ref, rel=0.005)
+    # and sample by sample, not only the envelope
+    assert np.max(np.abs(res.sprung_velocity - vs_ref)) < 1e-3 * p2p_ref
+
+
+def test_open_loop_p2p_in_thesis_range():
+    """Section IV measured 0.88-1.0 m/s open loop at 3.5 Hz; eq. (3) road input gives ~1 m/s."""
+    res = simulate(None, duration_s=8.0, ideal=True)
+    assert 0.85 < np.ptp(res.sprung_velocity[4000:]) < 1.15
+
+
+def test_eq4_as_printed_responds_several_fold_less():
+    a = simulate(None, duration_s=6.0, ideal=True).sprung_velocity[3000:]
+    b = simulate(None, plant=QuarterCar(road_input="eq4"), duration_s=6.0,
+                 ideal=True).sprung_velocity[3000:]
+    assert np.ptp(a) / np.ptp(b) > 3.0
+
+
+def test_discretization_exact_against_python_control():
+    p = QuarterCar()
+    d = discretize(p, 1e-3)
+    sysd = control.c2d(control.ss(p.a, p.b_force.reshape(4, 1), np.eye(4), 0), 1e-3, "zoh")
+    np.testing.assert_allclose(d.phi[:4, :4], sysd.A, rtol=1e-10, atol=1e-14)
+    np.testing.assert_allclose(d.gam_f[:4], sysd.B[:, 0], rtol=1e-10, atol=1e-14)
+
+
+def test_linear_loop_matches_forced_response():
+    """A static velocity feedback u = -K xs' in the kernel equals python-control's simulation
+    of the same sampled closed loop (ideal mode, ZOH force, exact road hold)."""
+    kgain = 20.0
+    p = QuarterCar()
+    loop = static_gain([-kgain, 0, 0, 0])
+    res = run(loop, CamRoad(), p, duration_s=3.0, ideal=True, schedule=((0.0, True),))
+    d = discretize(p, 1e-3)
+    a = d.phi[:4, :4] + np.outer(d.gam_f[:4], [-kgain, 0, 0, 0])
+    # road through FOH: inputs r_k and r_{k+1}
+    b = np.column_stack([d.gam_r0[:4] - d.gam_r1[:4], d.gam_r1[:4]])
+    sys = control.ss(a, b, np.eye(4), np.zeros((4, 2)), 1e-3)
+    t = res.t
+    _, rdot = CamRoad().profile(np.arange(t.size + 1) * 1e-3)
+    out = control.forced_response(sys, T=t, U=np.vstack([rdot[:-1], rdot[1:]]))
+    np.testing.assert_allclose(res.state[:, :4], out.outputs.T, atol=1e-10)
+    assert np.all(np.abs(closed_loop_poles(loop, d)) < 1)
+
+
+def test_kernel_actuator_matches_reference_drive():
+    from qcar_web.controllers.smc import SlidingMode  # saturates hard: every limit active
+    res = simulate(SlidingMode(), duration_s=2.0, switch_off_s=1.5)
+    f_lim, v, i, f = drive(res.force_command, res.measurements[:, 2], limits=True)
+    np.testing.assert_allclose(res.phase_currents, i, atol=1e-12)
+    np.testing.assert_allclose(res.dac_voltages, v, atol=1e-12)
+    np.testing.assert_allclose(res.force, forward_park(res.phase_currents, res.deflection),
+                               atol=1e-9)
+    assert np.max(np.abs(res.phase_currents)) <= 4.0 + 1e-3
+
+
+def test_unstable_static_loop_is_flagged_and_stops_finite():
+    loop = static_gain([+400.0, 0, 0, 0])   # positive velocity feedback
+    res = run(loop, CamRoad(), QuarterCar(), duration_s=10.0, ideal=True,
+              schedule=((0.0, True),))
+    assert res.unstable and res.unstable_poles.size > 0
+    assert res.diverged and res.t.size < 10000
+    assert np.all(np.isfinite(res.state))

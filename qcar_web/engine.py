@@ -20,7 +20,8 @@ from scipy.linalg import expm
 from .loopform import (GUARD_BOUNDARY, GUARD_DEADBAND, N_MEAS, STAGE_SWITCH, STAGE_TABLE)
 from .plant import QuarterCar
 from .sensors import (SP_ACC_V_PER_MS2, SP_ADC_LIM, SP_ADC_LSB, SP_HP_ALPHA, SP_LEAK_P,
-                      SP_LEAK_V, SP_LVDT_LP_ALPHA, SP_LVDT_RANGE, SP_LVDT_V_PER_M)
+                      SP_LEAK_V, SP_LVDT_LP_ALPHA, SP_LVDT_RANGE, SP_LVDT_V_PER_M,
+                      SP_ACC_NOISE, SP_LVDT_NOISE)
 
 N_PLANT = 5
 STATUS_OK = 0
@@ -99,19 +100,26 @@ def _quantize(v, lsb, lim):
     return np.round(v / lsb) * lsb
 
 
+@numba.njit(cache=True)
+def _noise(sigma):
+    return sigma * np.random.standard_normal() if sigma > 0.0 else 0.0
+
+
 @numba.njit(cache=True, fastmath=False)
 def run_kernel(dt, phi, gam_f, gam_s, gam_r0, gam_r1, a_c, b_f, b_s, b_r, r_dot, x0,
                ac, bc, bu, cc, dc, stage, tab_x0, tab_dx, tab_y, sw_gain, sw_eps, guard,
-               enabled, ideal, sp, noise, ap, limits, asym_c,
+               enabled, ideal, sp, seed, ap, limits, design_limit, asym_c,
                out_x, out_f, out_u, out_i, out_v, out_m, out_xc):
     """Step the closed loop ``len(enabled)`` samples of ``dt`` s; returns ``(n_done, status)``.
 
     Outputs are written into the preallocated ``out_*`` arrays (row k = sample k):
     plant state, produced force, design-limited command, phase currents, D/A volts,
-    measurements, controller state.
+    measurements, controller state.  ``design_limit`` scales the force command so no phase
+    exceeds the design current; ``limits`` adds the D/A and amplifier clipping.
     """
     n = enabled.shape[0]
     nx = phi.shape[0]
+    np.random.seed(seed)   # numba's own generator: reproducible, no noise array to allocate
     nc = ac.shape[0]
     x = x0.copy()
     xn = np.zeros(nx)
@@ -160,8 +168,8 @@ def run_kernel(dt, phi, gam_f, gam_s, gam_r0, gam_r1, a_c, b_f, b_s, b_r, r_dot,
             acc_prev_s = acc_s
             acc_prev_us = acc_us
             g = sp[SP_ACC_V_PER_MS2]
-            am_s = _quantize((hp_s + noise[k, 0]) * g, sp[SP_ADC_LSB], sp[SP_ADC_LIM]) / g
-            am_us = _quantize((hp_us + noise[k, 1]) * g, sp[SP_ADC_LSB], sp[SP_ADC_LIM]) / g
+            am_s = _quantize((hp_s + _noise(sp[SP_ACC_NOISE])) * g, sp[SP_ADC_LSB], sp[SP_ADC_LIM]) / g
+            am_us = _quantize((hp_us + _noise(sp[SP_ACC_NOISE])) * g, sp[SP_ADC_LSB], sp[SP_ADC_LIM]) / g
             vel_s = sp[SP_LEAK_V] * vel_s + dt * am_s
             vel_us = sp[SP_LEAK_V] * vel_us + dt * am_us
             pos_s = sp[SP_LEAK_P] * pos_s + dt * vel_s
@@ -175,7 +183,7 @@ def run_kernel(dt, phi, gam_f, gam_s, gam_r0, gam_r1, a_c, b_f, b_s, b_r, r_dot,
             gl = sp[SP_LVDT_V_PER_M]
             m[0] = vel_s
             m[1] = vel_us
-            m[2] = _quantize((lvdt_lp + noise[k, 2]) * gl, sp[SP_ADC_LSB], sp[SP_ADC_LIM]) / gl
+            m[2] = _quantize((lvdt_lp + _noise(sp[SP_LVDT_NOISE])) * gl, sp[SP_ADC_LSB], sp[SP_ADC_LIM]) / gl
             m[3] = pos_s
         # --- controller ----------------------------------------------------------
         for r in range(2):
@@ -236,7 +244,7 @@ def run_kernel(dt, phi, gam_f, gam_s, gam_r0, gam_r1, a_c, b_f, b_s, b_r, r_dot,
             if abs(i_cmd[p]) > peak:
                 peak = abs(i_cmd[p])
         u_lim = u
-        if limits and peak > ap[AP_DESIGN_LIM]:
+        if design_limit and peak > ap[AP_DESIGN_LIM]:
             sc = ap[AP_DESIGN_LIM] / peak
             u_lim = u * sc
             for p in range(3):
@@ -262,7 +270,7 @@ def run_kernel(dt, phi, gam_f, gam_s, gam_r0, gam_r1, a_c, b_f, b_s, b_r, r_dot,
             for p in range(3):
                 out_i[k, p] = i_cmd[p]
                 out_v[k, p] = i_cmd[p] / gains[p]
-            f_out = u
+            f_out = u_lim
         # --- controller state update -------------------------------------------
         for r in range(nc):
             acc = bu[r] * u_lim

@@ -19,8 +19,8 @@ G_M_S2 = 9.80665
 
 # Layout of the parameter vector the kernel reads (one place, used by engine and tests).
 SP_HP_ALPHA, SP_ACC_V_PER_MS2, SP_ADC_LSB, SP_ADC_LIM, SP_LEAK_V, SP_LEAK_P, \
-    SP_LVDT_V_PER_M, SP_LVDT_RANGE, SP_LVDT_LP_ALPHA = range(9)
-N_SENSOR_PARAMS = 9
+    SP_LVDT_V_PER_M, SP_LVDT_RANGE, SP_LVDT_LP_ALPHA, SP_ACC_NOISE, SP_LVDT_NOISE = range(11)
+N_SENSOR_PARAMS = 11
 
 
 @dataclass(frozen=True)
@@ -90,12 +90,6 @@ class Sensors:
         sp[SP_LVDT_RANGE] = self.lvdt_range_m
         rc_aa = 1.0 / (2 * np.pi * self.lvdt_antialias_hz)
         sp[SP_LVDT_LP_ALPHA] = dt_s / (rc_aa + dt_s)
+        sp[SP_ACC_NOISE] = self.accel_noise_m_s2
+        sp[SP_LVDT_NOISE] = self.lvdt_noise_m
         return sp
-
-    def noise(self, n: int, seed: int) -> np.ndarray:
-        """Pre-drawn white noise, shape ``(n, 3)``: sprung accel, unsprung accel (m/s^2), LVDT (m)."""
-        rng = np.random.default_rng(seed)
-        w = rng.standard_normal((n, 3))
-        w[:, :2] *= self.accel_noise_m_s2
-        w[:, 2] *= self.lvdt_noise_m
-        return w

@@ -9,7 +9,7 @@ from qcar_web.engine import discretize
 from qcar_web.loopform import static_gain
 from qcar_web.plant import QuarterCar
 from qcar_web.road import CamRoad
-from qcar_web.simulate import closed_loop_poles, run, simulate
+from qcar_web.simulation import closed_loop_poles, run, simulate
 
 
 def _solve_ivp_open_loop(freq_hz, duration_s=8.0, plant=QuarterCar(), a_m=0.03):

@@ -1,0 +1,12 @@
+"""The thesis's four controllers (Section III), each a frozen dataclass that yields a LoopForm."""
+from .base import THESIS_ATTENUATION_PCT, Controller
+from .fuzzy import Fuzzy, FuzzyInference
+from .leadlag import LeadLag
+from .lq import LQServo
+from .smc import SlidingMode
+
+#: Registry by UI/report key, in the thesis's order.
+CONTROLLERS = {"leadlag": LeadLag, "lq": LQServo, "fuzzy": Fuzzy, "smc": SlidingMode}
+
+__all__ = ["CONTROLLERS", "Controller", "Fuzzy", "FuzzyInference", "LQServo", "LeadLag",
+           "SlidingMode", "THESIS_ATTENUATION_PCT"]

@@ -172,7 +172,8 @@ class Results:
 def run(loop: LoopForm | None, road=None, plant: QuarterCar = QuarterCar(),
         duration_s: float = 10.0, ideal: bool = False, *, schedule=None,
         sensors: Sensors = Sensors(), actuator: Actuator = Actuator(),
-        asymmetry_n_s_per_m: float = 0.0, seed: int = 0, controller_key: str = "open") -> Results:
+        asymmetry_n_s_per_m: float = 0.0, seed: int = 0, controller_key: str = "open",
+        limit_in_ideal: bool = False) -> Results:
     """Run an already-designed loop (``None`` = open loop).  See :func:`simulate`."""
     road = CamRoad() if road is None else road
     duration_s = check_range("duration_s (s)", duration_s, 0.05, MAX_DURATION_S)
@@ -197,14 +198,14 @@ def run(loop: LoopForm | None, road=None, plant: QuarterCar = QuarterCar(),
     out_m = np.zeros((n, N_MEAS))
     out_xc = np.zeros((n, nc))
     x0 = np.zeros(N_PLANT)
-    noise = sensors.noise(n, seed) if not ideal else np.zeros((n, 3))
     n_done, status = run_kernel(
         dt, disc.phi, disc.gam_f, disc.gam_s, disc.gam_r0, disc.gam_r1, disc.a, disc.b_f,
         disc.b_s, disc.b_r, np.ascontiguousarray(xr_dot, dtype=float), x0,
         loop.ac, loop.bc, loop.bu, loop.cc, loop.dc, loop.stage, loop.table_x0, loop.table_dx,
         loop.table_y_n, loop.switch_gain_n, loop.eps, loop.guard,
-        on.astype(np.uint8), bool(ideal), sensors.kernel_params(dt), noise,
-        actuator_params(actuator), not ideal, asymmetry_n_s_per_m,
+        on.astype(np.uint8), bool(ideal), sensors.kernel_params(dt), int(seed),
+        actuator_params(actuator), not ideal, (not ideal) or limit_in_ideal,
+        asymmetry_n_s_per_m,
         out_x, out_f, out_u, out_i, out_v, out_m, out_xc)
     poles = closed_loop_poles(loop, disc) if loop.is_linear and on.any() else np.zeros(0, complex)
     cut = slice(0, n_done)
@@ -221,7 +222,7 @@ def simulate(controller=None, road=None, plant: QuarterCar = QuarterCar(),
              duration_s: float = 10.0, ideal: bool = False, *, switch_off_s: float | None = None,
              schedule=None, dt_s: float = 1e-3, sensors: Sensors = Sensors(),
              actuator: Actuator = Actuator(), asymmetry_n_s_per_m: float = 0.0,
-             seed: int = 0) -> Results:
+             seed: int = 0, limit_in_ideal: bool = False) -> Results:
     """Simulate the quarter-car test bed under ``controller`` (``None`` = open loop).
 
     Parameters
@@ -247,6 +248,10 @@ def simulate(controller=None, road=None, plant: QuarterCar = QuarterCar(),
         move faster upward than downward (thesis III.C).  0 = symmetric.
     seed : int
         Seed of the sensor noise.
+    limit_in_ideal : bool
+        In ideal mode, still scale the force command to the design current limit
+        (``actuator.design_limit_a``).  The thesis's sliding-mode gains need it: their sampled
+        equivalent control alone is unstable at 1 kHz (see ``docs/REPRODUCTION.md``).
     """
     dt_s = check_range("dt_s (s)", dt_s, 1e-4, 1e-2)
     duration_s = check_range("duration_s (s)", duration_s, 0.05, MAX_DURATION_S)
@@ -260,4 +265,4 @@ def simulate(controller=None, road=None, plant: QuarterCar = QuarterCar(),
     key = "open" if controller is None else getattr(controller, "key", type(controller).__name__)
     return run(loop, road, plant, duration_s, ideal, schedule=schedule, sensors=sensors,
                actuator=actuator, asymmetry_n_s_per_m=asymmetry_n_s_per_m, seed=seed,
-               controller_key=key)
+               controller_key=key, limit_in_ideal=limit_in_ideal)

@@ -1,0 +1,319 @@
+"""Frequency-domain analysis of the single velocity loop, for the Bode view and the report.
+
+The loop is ``xs' = G u``, ``u = C e``, ``e = -xs'``: unity negative feedback around
+``L = C G``.  Systems are python-control ``TransferFunction`` or ``StateSpace`` objects,
+continuous (``dt = 0``) or discrete (``dt`` in s, evaluated at ``z = exp(j w dt)``); all
+frequencies are in rad/s.
+
+Why not ``control.margin``: G(s) has an exact zero at s = 0 (z = 1), so the loop gain
+vanishes at DC and polynomial-based routines, fed coefficients that are only nearly
+cancelling, report crossings that are not there.  :func:`margins` brackets ``|L| = 1`` and
+``Im L = 0, Re L < 0`` on a dense log grid, refines each with ``brentq`` and checks the
+result on the frequency response itself.  The 1 kHz loop of :func:`discrete_loop` is kept
+in state-space form (the plant's physical coordinates, zero-order hold) because its
+polynomial coefficients, with all roots crowded near z = 1, lose several digits.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import control
+import numpy as np
+from scipy.optimize import brentq
+
+from .plant import QuarterCar
+from .validation import check_range
+
+_PTS_PER_DECADE = 200
+
+
+# --- evaluation ------------------------------------------------------------------------------
+def _dt(sys) -> float:
+    """Sample period of ``sys``, s (0 for continuous); refuse an unspecified one."""
+    dt = sys.dt
+    if dt is True:
+        raise ValueError("discrete system with unspecified sample period (dt=True)")
+    return float(dt or 0.0)
+
+
+def _siso(sys):
+    if not isinstance(sys, (control.TransferFunction, control.StateSpace)):
+        raise TypeError(f"expected a control TransferFunction or StateSpace, got {type(sys)!r}")
+    if sys.ninputs != 1 or sys.noutputs != 1:
+        raise ValueError("only single-input single-output systems are supported")
+    return sys
+
+
+def freq_resp(sys, omega_rad_s) -> np.ndarray:
+    """Complex frequency response of a SISO system at ``omega_rad_s``.
+
+    Continuous: at ``s = j w``; discrete: at ``z = exp(j w dt)``.  A transfer function is
+    evaluated from its polynomials, a state space by solving ``(xI - A) v = B``.
+    """
+    sys = _siso(sys)
+    w = np.asarray(omega_rad_s, dtype=float)
+    dt = _dt(sys)
+    x = np.exp(1j * w * dt) if dt else 1j * w
+    if isinstance(sys, control.TransferFunction):
+        num = np.asarray(sys.num[0][0], float)
+        den = np.asarray(sys.den[0][0], float)
+        return np.polyval(num, x) / np.polyval(den, x)
+    a, b, c, d = (np.asarray(m, float) for m in (sys.A, sys.B, sys.C, sys.D))
+    n = a.shape[0]
+    if n == 0:
+        return np.full(x.shape, d[0, 0], dtype=complex)
+    xf = x.reshape(-1)
+    m = xf[:, None, None] * np.eye(n) - a
+    v = np.linalg.solve(m, np.broadcast_to(b, (xf.size, n, 1)))
+    return ((c @ v)[:, 0, 0] + d[0, 0]).reshape(x.shape)
+
+
+def default_omega(dt_s: float | None = None, n: int = 1000) -> np.ndarray:
+    """Log-spaced frequency grid, rad/s: 0.1 to 1e4 (continuous) or to Nyquist ``pi/dt_s``."""
+    hi = 1e4 if not dt_s else math.pi / check_range("dt_s (s)", dt_s, 0.0, 10.0, low_open=True)
+    return np.logspace(-1.0, math.log10(hi), int(n))
+
+
+def bode(sys, omega_rad_s=None) -> tuple[np.ndarray, np.ndarray]:
+    """Magnitude (dB) and phase (deg) of ``sys`` on ``omega_rad_s`` (default :func:`default_omega`).
+
+    The phase is unwrapped along the grid (so the grid must resolve the phase changes,
+    as the default grid does for this plant) and shifted by a multiple of 360 deg so that
+    its first value lies in (-180, 180].
+    """
+    w = default_omega(_dt(sys) or None) if omega_rad_s is None else np.asarray(omega_rad_s, float)
+    h = freq_resp(sys, w)
+    mag_db = 20.0 * np.log10(np.abs(h))
+    ph = np.unwrap(np.angle(h))
+    if ph.size:
+        first = np.angle(np.exp(1j * ph.flat[0]))
+        ph = ph + (first - ph.flat[0])
+    return mag_db, np.degrees(ph)
+
+
+def loop_gain_at(loop, omega_rad_s):
+    """``|L(j w)|`` in dB (float for a scalar frequency, else an array)."""
+    db = 20.0 * np.log10(np.abs(freq_resp(loop, omega_rad_s)))
+    return float(db) if np.ndim(db) == 0 else db
+
+
+def sensitivity(loop, omega_rad_s):
+    """Sensitivity ``|S| = |1/(1 + L)|`` in dB: the factor applied to disturbances at xs'."""
+    db = -20.0 * np.log10(np.abs(1.0 + freq_resp(loop, omega_rad_s)))
+    return float(db) if np.ndim(db) == 0 else db
+
+
+# --- closed loop -------------------------------------------------------------------------------
+def closed_loop_poles(loop) -> np.ndarray:
+    """Poles of the unity negative-feedback loop ``L/(1 + L)`` (s-plane or z-plane)."""
+    return np.asarray(control.feedback(_siso(loop), 1, sign=-1).poles())
+
+
+def closed_loop_stable(loop) -> bool:
+    """True when every closed-loop pole is in the open left half-plane (inside the unit circle)."""
+    p = closed_loop_poles(loop)
+    return bool(np.all(np.abs(p) < 1.0)) if _dt(loop) else bool(np.all(p.real < 0.0))
+
+
+# --- loops -------------------------------------------------------------------------------------
+def _controller_tf(controller, dt_s: float | None):
+    """Accept a control system or an object with ``.tf()`` / ``.discrete(dt_s)``."""
+    if isinstance(controller, (control.TransferFunction, control.StateSpace)):
+        return controller
+    if dt_s and hasattr(controller, "discrete"):
+        return controller.discrete(dt_s)
+    if hasattr(controller, "tf"):
+        return controller.tf()
+    raise TypeError(f"cannot make a transfer function of {type(controller)!r}")
+
+
+def continuous_loop(plant: QuarterCar | control.TransferFunction, controller):
+    """Continuous loop transfer function ``L(s) = C(s) G(s)``."""
+    g = plant.g() if isinstance(plant, QuarterCar) else _siso(plant)
+    c = _controller_tf(controller, None)
+    if _dt(c) or _dt(g):
+        raise ValueError("continuous_loop needs continuous plant and controller")
+    return c * g
+
+
+def discrete_loop(plant: QuarterCar | control.TransferFunction | control.StateSpace,
+                  controller, dt_s: float = 1e-3) -> control.StateSpace:
+    """The sampled loop ``L(z) = C(z) G_zoh(z)`` at period ``dt_s``, as a state space.
+
+    ``plant``: a :class:`QuarterCar` (its physical state space is held) or a continuous G.
+    ``controller``: a discrete system at ``dt_s``, a continuous one (Tustin-discretized
+    here) or an object with ``.discrete(dt_s)`` such as ``LeadLag``.
+    """
+    dt_s = check_range("dt_s (s)", dt_s, 1e-6, 1.0)
+    if isinstance(plant, QuarterCar):
+        gc = control.ss(plant.a, plant.b_force.reshape(4, 1), plant.c_velocity, 0.0)
+    else:
+        gc = control.ss(_siso(plant))
+        if _dt(gc):
+            raise ValueError("discrete_loop needs the continuous plant (it applies the ZOH)")
+    gd = control.sample_system(gc, dt_s, method="zoh")
+    cd = _controller_tf(controller, dt_s)
+    if not _dt(cd):
+        cd = control.sample_system(cd, dt_s, method="tustin")
+    elif not math.isclose(_dt(cd), dt_s, rel_tol=1e-9):
+        raise ValueError(f"controller sampled at {_dt(cd)} s, loop at dt_s = {dt_s} s")
+    return control.series(control.ss(cd), gd)
+
+
+# --- margins -----------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class Margins:
+    """Stability margins of a loop ``L`` under unity negative feedback.
+
+    Attributes
+    ----------
+    gain_crossovers_rad_s : tuple of float
+        Every frequency where ``|L| = 1``, ascending.
+    phase_at_gain_crossovers_deg : tuple of float
+        ``arg L`` there, in (-180, 180].
+    phase_margins_deg : tuple of float
+        Per gain crossover, the smallest rotation (lag or lead) that puts ``L`` on -1:
+        ``180 - |arg L|``.  Stability itself is judged from the closed-loop poles.
+    phase_margin_deg, phase_margin_rad_s : float or None
+        The smallest of them and its frequency (None without a gain crossover).
+    phase_crossovers_rad_s : tuple of float
+        Every frequency where ``arg L = -180 (mod 360)``, i.e. ``Im L = 0, Re L < 0``.
+    gain_margins_db : tuple of float
+        Per phase crossover, ``-20 log10 |L|`` (negative: a gain *decrease* reaches -1).
+    gain_margin_db, gain_margin_rad_s : float or None
+        The one of smallest magnitude and its frequency; None when no phase crossover
+        exists (the gain can grow without bound).
+    stable : bool
+        Closed-loop stability from the poles.
+    omega_max_rad_s : float
+        Upper end of the search (Nyquist for a discrete loop).
+    """
+
+    gain_crossovers_rad_s: tuple
+    phase_at_gain_crossovers_deg: tuple
+    phase_margins_deg: tuple
+    phase_margin_deg: float | None
+    phase_margin_rad_s: float | None
+    phase_crossovers_rad_s: tuple
+    gain_margins_db: tuple
+    gain_margin_db: float | None
+    gain_margin_rad_s: float | None
+    stable: bool
+    omega_max_rad_s: float
+
+
+def _root_freqs(loop, dt: float) -> tuple[np.ndarray, np.ndarray]:
+    """Natural frequencies (rad/s) and damping ratios of the loop's poles and zeros."""
+    roots = [np.asarray(loop.poles())]
+    try:
+        roots.append(np.asarray(loop.zeros()))
+    except Exception:  # zeros of a state space may need optional packages
+        pass
+    r = np.concatenate(roots) if roots else np.zeros(0)
+    if dt:
+        r = r[np.abs(r) > 0]
+        r = np.log(r.astype(complex)) / dt  # equivalent s-plane roots
+    wn = np.abs(r)
+    keep = wn > 1e-12
+    wn, r = wn[keep], r[keep]
+    zeta = np.where(wn > 0, -r.real / np.where(wn > 0, wn, 1.0), 1.0)
+    return wn, zeta
+
+
+def margin_grid(loop, n_per_decade: int = _PTS_PER_DECADE) -> np.ndarray:
+    """Dense log grid for the margin search: three decades beyond the loop's corners either
+    side (to Nyquist for a discrete loop), refined around lightly damped roots."""
+    dt = _dt(loop)
+    wn, zeta = _root_freqs(loop, dt)
+    lo = 1e-3 * (wn.min() if wn.size else 1.0)
+    hi = math.pi / dt if dt else 1e3 * (wn.max() if wn.size else 1.0)
+    lo = min(lo, 1e-3 * hi)
+    w = np.logspace(math.log10(lo), math.log10(hi), int(n_per_decade * math.log10(hi / lo)) + 2)
+    extra = [wi * (1.0 + max(abs(z), 1e-6) * np.linspace(-4, 4, 33))
+             for wi, z in zip(wn, zeta) if abs(z) < 0.1]
+    if extra:
+        w = np.concatenate([w, *extra])
+    w = np.unique(w[(w >= lo) & (w <= hi)])
+    if dt:
+        w = w[w < hi * (1 - 1e-9)]  # the Nyquist point itself is handled separately
+    return w
+
+
+def _brackets(f: np.ndarray) -> np.ndarray:
+    """Indices i with a sign change of f between grid points i and i+1."""
+    return np.nonzero(np.signbit(f[:-1]) != np.signbit(f[1:]))[0]
+
+
+def _at(sys, x: float) -> complex:
+    return complex(freq_resp(sys, x))
+
+
+def _refine(f, w: np.ndarray, fw: np.ndarray) -> list:
+    """Roots of ``f`` bracketed by sign changes of its grid values ``fw``, refined by brentq."""
+    out = []
+    for i in _brackets(fw):
+        try:
+            out.append(brentq(f, w[i], w[i + 1], xtol=1e-14, rtol=1e-13))
+        except ValueError:          # f hit a pole (NaN/inf) inside the bracket
+            pass
+    return out
+
+
+def _unique(ws, rtol=1e-9) -> list:
+    out = []
+    for w in sorted(ws):
+        if not out or w > out[-1] * (1 + rtol):
+            out.append(w)
+    return out
+
+
+def margins(loop, omega_max_rad_s: float | None = None) -> Margins:
+    """All gain and phase crossovers of ``loop`` and the margins they give (see :class:`Margins`).
+
+    Robust to the exact zero of G at s = 0: crossings are bracketed on the frequency
+    response of a dense grid (:func:`margin_grid`), refined with ``brentq`` and each one
+    checked on ``L`` itself (``|ln|L|| < 1e-3``; ``|arg L + 180| < 0.1 deg``), which rejects
+    sign changes across poles.  Pass a discrete loop as the state space of
+    :func:`discrete_loop`: its transfer-function form loses digits near z = 1.
+    """
+    loop = _siso(loop)
+    dt = _dt(loop)
+    w = margin_grid(loop)
+    if omega_max_rad_s is not None:
+        w = w[w <= omega_max_rad_s]
+    with np.errstate(all="ignore"):
+        h = freq_resp(loop, w)
+        ok = np.isfinite(h) & (h != 0)     # drop grid points that hit a pole or zero exactly
+        w, h = w[ok], h[ok]
+        gc = _refine(lambda x: math.log(abs(_at(loop, x))), w, np.log(np.abs(h)))
+        gc = [x for x in gc if abs(math.log(abs(_at(loop, x)))) < 1e-3]   # not across a pole
+        pc = _refine(lambda x: _at(loop, x).imag / abs(_at(loop, x)), w, h.imag / np.abs(h))
+        pc = [x for x in pc if _at(loop, x).real < 0
+              and abs(np.degrees(np.angle(-_at(loop, x)))) < 0.1]
+    w_max = float(w[-1]) if w.size else 0.0
+    if dt and omega_max_rad_s is None:
+        w_max = math.pi / dt
+        v = complex(freq_resp(loop, w_max))
+        if np.isfinite(v) and v.real < 0:
+            pc.append(w_max)
+    gc, pc = _unique(gc), _unique(pc)
+
+    phase = [float(np.degrees(np.angle(freq_resp(loop, x)))) for x in gc]
+    pms = [180.0 - abs(p) for p in phase]
+    gms = [float(-20.0 * np.log10(abs(freq_resp(loop, x)))) for x in pc]
+    i_pm = int(np.argmin(pms)) if pms else None
+    i_gm = int(np.argmin(np.abs(gms))) if gms else None
+    return Margins(
+        gain_crossovers_rad_s=tuple(float(x) for x in gc),
+        phase_at_gain_crossovers_deg=tuple(phase),
+        phase_margins_deg=tuple(pms),
+        phase_margin_deg=None if i_pm is None else pms[i_pm],
+        phase_margin_rad_s=None if i_pm is None else float(gc[i_pm]),
+        phase_crossovers_rad_s=tuple(float(x) for x in pc),
+        gain_margins_db=tuple(gms),
+        gain_margin_db=None if i_gm is None else gms[i_gm],
+        gain_margin_rad_s=None if i_gm is None else float(pc[i_gm]),
+        stable=closed_loop_stable(loop),
+        omega_max_rad_s=w_max,
+    )

@@ -1,0 +1,327 @@
+"""Performance metrics on simulated (or measured) records: pure functions on numpy arrays.
+
+Records are sampled at a fixed rate (``dt_s = 1e-3`` typical).  The thesis's figure of merit is
+the disturbance attenuation of SPEC section 5, ``(1 - p2p_on / p2p_off) * 100 %`` on the
+sprung-mass velocity in steady state with the controller on and off; beyond it come the comfort
+and handling figures users expect (ISO 2631-1 Wk-weighted acceleration, suspension travel,
+dynamic tire load) and the actuator effort (phase currents, time at the limit).
+
+Every function returns finite floats or raises ``ValueError`` saying what is missing; none
+returns NaN.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from scipy import signal
+
+from .validation import check_range
+
+# ISO 2631-1:1997 (and ISO 8041) Wk parameters, Hz / dimensionless.
+WK_F1_HZ, WK_F2_HZ = 0.4, 100.0          # band limiting: 2nd-order Butterworth high-/low-pass
+WK_F3_HZ, WK_F4_HZ, WK_Q4 = 12.5, 12.5, 0.63   # acceleration-velocity transition
+WK_F5_HZ, WK_Q5, WK_F6_HZ, WK_Q6 = 2.37, 0.91, 3.35, 0.91  # upward step
+#: Lowest sampling rate accepted for Wk (the 100 Hz band-limiting corner must sit well
+#: below Nyquist for the prewarped bilinear transform to be meaningful).
+WK_MIN_FS_HZ = 250.0
+
+
+# --- helpers -------------------------------------------------------------------------------
+def _vec(name: str, x, ndim: int = 1) -> np.ndarray:
+    a = np.asarray(x, dtype=float)
+    if a.ndim != ndim:
+        raise ValueError(f"{name} must be a {ndim}-D array, got shape {a.shape}")
+    if a.shape[0] == 0:
+        raise ValueError(f"{name} is empty")
+    if not np.all(np.isfinite(a)):
+        raise ValueError(f"{name} contains NaN or infinite values")
+    return a
+
+
+def _fs_hz(t_s: np.ndarray) -> float:
+    """Sampling rate of a fixed-rate time vector, Hz."""
+    dt = np.diff(t_s)
+    if dt.size == 0 or np.any(dt <= 0.0):
+        raise ValueError("t_s must be strictly increasing with at least two samples")
+    med = float(np.median(dt))
+    if np.max(np.abs(dt - med)) > 1e-3 * med:
+        raise ValueError("t_s must be sampled at a fixed rate")
+    return 1.0 / med
+
+
+# --- elementary ----------------------------------------------------------------------------
+def peak_to_peak(x) -> float:
+    """max(x) - min(x)."""
+    a = _vec("x", x)
+    return float(np.max(a) - np.min(a))
+
+
+def rms(x) -> float:
+    """Root mean square, sqrt(mean(x^2))."""
+    a = _vec("x", x)
+    return float(np.sqrt(np.mean(a * a)))
+
+
+def max_abs(x) -> float:
+    """max |x|."""
+    return float(np.max(np.abs(_vec("x", x))))
+
+
+# --- steady-state windows and the thesis metric --------------------------------------------
+def steady_window(t_s, mask, window_s: float = 2.0) -> slice:
+    """Index slice of the steady-state part of the *last* contiguous run where ``mask`` is true.
+
+    The window is the last ``window_s`` of that run, or the run's last half if the run lasts
+    less than ``2 * window_s`` (so the switching transient is always left out).  Raises
+    ``ValueError`` if ``mask`` is never true or the run has fewer than 4 samples.
+    """
+    t = _vec("t_s", t_s)
+    m = np.asarray(mask, dtype=bool)
+    if m.shape != t.shape:
+        raise ValueError(f"mask shape {m.shape} does not match t_s shape {t.shape}")
+    window_s = check_range("window_s (s)", window_s, 0.0, math.inf, low_open=True)
+    dt = 1.0 / _fs_hz(t)
+    idx = np.flatnonzero(m)
+    if idx.size == 0:
+        raise ValueError("mask is never true: no segment to take a window from")
+    end = int(idx[-1]) + 1
+    before = np.flatnonzero(~m[:end])
+    start = int(before[-1]) + 1 if before.size else 0
+    n_seg = end - start
+    if n_seg < 4:
+        raise ValueError(f"the last segment has only {n_seg} sample(s); too short for a window")
+    n_win = int(round(window_s / dt))
+    n = n_win if n_seg >= 2 * n_win else n_seg // 2
+    return slice(end - n, end)
+
+
+def attenuation_pct(t_s, v_m_s, controller_on, window_s: float = 2.0) -> float:
+    """Disturbance attenuation of SPEC section 5, %: ``(1 - p2p_on / p2p_off) * 100``.
+
+    p2p is the peak-to-peak sprung-mass velocity in the :func:`steady_window` of the last
+    controller-on segment and of the last controller-off segment.  Raises ``ValueError`` naming
+    the missing segment if the controller is never on or never off, or if ``p2p_off`` is 0.
+    Negative values mean the controller amplified the motion.
+    """
+    t = _vec("t_s", t_s)
+    v = _vec("v_m_s", v_m_s)
+    on = np.asarray(controller_on, dtype=bool)
+    if v.shape != t.shape or on.shape != t.shape:
+        raise ValueError("t_s, v_m_s and controller_on must have the same length")
+    if not on.any():
+        raise ValueError("no controller-on segment: attenuation needs the controller on and off")
+    if on.all():
+        raise ValueError("no controller-off segment: attenuation needs the controller on and off")
+    p_on = peak_to_peak(v[steady_window(t, on, window_s)])
+    p_off = peak_to_peak(v[steady_window(t, ~on, window_s)])
+    if p_off == 0.0:
+        raise ValueError("peak-to-peak velocity with the controller off is 0: nothing to attenuate")
+    return float((1.0 - p_on / p_off) * 100.0)
+
+
+# --- ISO 2631-1 Wk ---------------------------------------------------------------------------
+def wk_analog(f_hz) -> np.ndarray:
+    """|Wk(j 2 pi f)| of ISO 2631-1 (continuous time), for checks and plots."""
+    s = 2j * np.pi * np.asarray(f_hz, dtype=float)
+    w = lambda f: 2.0 * np.pi * f  # noqa: E731
+    hh = s ** 2 / (s ** 2 + math.sqrt(2.0) * w(WK_F1_HZ) * s + w(WK_F1_HZ) ** 2)
+    hl = w(WK_F2_HZ) ** 2 / (s ** 2 + math.sqrt(2.0) * w(WK_F2_HZ) * s + w(WK_F2_HZ) ** 2)
+    ht = (1.0 + s / w(WK_F3_HZ)) / (1.0 + s / (WK_Q4 * w(WK_F4_HZ)) + (s / w(WK_F4_HZ)) ** 2)
+    hs = ((s ** 2 + w(WK_F5_HZ) / WK_Q5 * s + w(WK_F5_HZ) ** 2)
+          / (s ** 2 + w(WK_F6_HZ) / WK_Q6 * s + w(WK_F6_HZ) ** 2))
+    return np.abs(hh * hl * ht * hs)
+
+
+def wk_filter(fs_hz: float) -> np.ndarray:
+    """ISO 2631-1 Wk weighting as second-order sections (scipy ``sos``) at ``fs_hz``.
+
+    Four analog sections (band-limiting high-pass f1 = 0.4 Hz and low-pass f2 = 100 Hz,
+    Q = 1/sqrt 2; a-v transition f3 = f4 = 12.5 Hz, Q4 = 0.63; upward step f5 = 2.37 Hz,
+    Q5 = 0.91, f6 = 3.35 Hz, Q6 = 0.91), each discretized by the bilinear transform with its
+    break frequencies prewarped (``w -> 2 fs tan(w / (2 fs))``), so every corner lands exactly.
+    ``fs_hz`` must be at least 250 Hz.
+    """
+    fs = check_range("fs_hz (Hz)", fs_hz, WK_MIN_FS_HZ, 1e7)
+    w = lambda f: 2.0 * fs * math.tan(math.pi * f / fs)  # noqa: E731  prewarped, rad/s
+    w1, w2, w3, w4, w5, w6 = (w(f) for f in (WK_F1_HZ, WK_F2_HZ, WK_F3_HZ, WK_F4_HZ,
+                                               WK_F5_HZ, WK_F6_HZ))
+    r2 = math.sqrt(2.0)
+    analog = [([1.0, 0.0, 0.0], [1.0, r2 * w1, w1 ** 2]),
+              ([0.0, 0.0, w2 ** 2], [1.0, r2 * w2, w2 ** 2]),
+              ([0.0, 1.0 / w3, 1.0], [1.0 / w4 ** 2, 1.0 / (WK_Q4 * w4), 1.0]),
+              ([1.0, w5 / WK_Q5, w5 ** 2], [1.0, w6 / WK_Q6, w6 ** 2])]
+    sos = []
+    for b, a in analog:
+        bz, az = signal.bilinear(b, a, fs)
+        bz = np.pad(bz, (3 - len(bz), 0))
+        az = np.pad(az, (3 - len(az), 0))
+        sos.append(np.concatenate([bz, az]) / az[0])
+    return np.array(sos)
+
+
+def wk_weighted(acc_m_s2, fs_hz: float) -> np.ndarray:
+    """Wk-weighted acceleration, m/s^2 (causal filtering from rest, as a meter does).
+
+    The 0.4 Hz high-pass settles in a few seconds; evaluate RMS on a later window.
+    """
+    a = _vec("acc_m_s2", acc_m_s2)
+    return signal.sosfilt(wk_filter(fs_hz), a)
+
+
+def wk_weighted_rms(acc_m_s2, fs_hz: float, discard_s: float = 0.0) -> float:
+    """ISO 2631-1 weighted RMS acceleration a_w, m/s^2, skipping the first ``discard_s``."""
+    aw = wk_weighted(acc_m_s2, fs_hz)
+    n0 = int(round(check_range("discard_s (s)", discard_s, 0.0) * float(fs_hz)))
+    if n0 >= aw.size:
+        raise ValueError(f"discard_s = {discard_s!r} leaves no samples")
+    return rms(aw[n0:])
+
+
+# --- handling and actuator -----------------------------------------------------------------
+def dynamic_tire_load_n(tire_deflection_m, tire_deflection_rate_m_s, kw: float,
+                        cw: float) -> np.ndarray:
+    """Dynamic tire load, N: ``-(kw (xus - xr) + cw (xus' - xr'))``.
+
+    Positive = more load than static (the tire compressed); its RMS is the usual road-holding
+    figure (compare it with the static load (Ms + Mus) g).
+    """
+    d = _vec("tire_deflection_m", tire_deflection_m)
+    r = _vec("tire_deflection_rate_m_s", tire_deflection_rate_m_s)
+    if d.shape != r.shape:
+        raise ValueError("tire deflection and its rate must have the same length")
+    kw = check_range("kw (N/m)", kw, 0.0)
+    cw = check_range("cw (N s/m)", cw, 0.0)
+    return -(kw * d + cw * r)
+
+
+def suspension_travel(deflection_m) -> dict:
+    """Suspension travel ``xs - xus`` figures, m: ``p2p_m``, ``max_abs_m``, ``rms_m``."""
+    return {"p2p_m": peak_to_peak(deflection_m), "max_abs_m": max_abs(deflection_m),
+            "rms_m": rms(deflection_m)}
+
+
+@dataclass(frozen=True)
+class CurrentStats:
+    """Phase-current figures, A (per phase A, B, C and over all phases)."""
+
+    peak_phase_a: tuple
+    rms_phase_a: tuple
+    peak_a: float
+    rms_a: float
+    fraction_at_limit: float
+
+
+def phase_current_stats(i_abc_a, limit_a, tol_a: float = 1e-3) -> CurrentStats:
+    """Peak and RMS currents and the fraction of samples where any phase is at its limit.
+
+    Parameters
+    ----------
+    i_abc_a : array (n, 3)
+        Phase currents, A.
+    limit_a : float or array (3,)
+        Current limit (per phase if an array), A, > 0.
+    tol_a : float
+        A sample counts as at the limit if ``|i| >= limit - tol_a`` in any phase.
+
+    The overall RMS is ``sqrt(mean(i^2))`` over all phases and samples.
+    """
+    i = _vec("i_abc_a", i_abc_a, ndim=2)
+    if i.shape[1] != 3:
+        raise ValueError(f"i_abc_a must have shape (n, 3), got {i.shape}")
+    lim = np.broadcast_to(np.asarray(limit_a, dtype=float), (3,))
+    for k, v in enumerate(lim):
+        check_range(f"limit_a[{k}] (A)", v, 0.0, math.inf, low_open=True)
+    tol = check_range("tol_a (A)", tol_a, 0.0)
+    mag = np.abs(i)
+    at = np.any(mag >= lim - tol, axis=1)
+    return CurrentStats(peak_phase_a=tuple(float(x) for x in mag.max(axis=0)),
+                        rms_phase_a=tuple(float(x) for x in np.sqrt(np.mean(i * i, axis=0))),
+                        peak_a=float(mag.max()), rms_a=float(np.sqrt(np.mean(i * i))),
+                        fraction_at_limit=float(np.mean(at)))
+
+
+# --- everything at once --------------------------------------------------------------------
+@dataclass(frozen=True)
+class Metrics:
+    """All figures of one run (SI units in the names).
+
+    ``window`` says which steady window the per-window figures use: the last controller-on
+    segment (``"on"``) or, if the controller is never on, the last off segment (``"off"``);
+    ``window_t0_s``/``window_t1_s`` bound it.  ``v_p2p_on_m_s``, ``v_p2p_off_m_s`` and
+    ``attenuation_pct`` are ``None`` when the run has no on (resp. off) segment (attenuation
+also when ``v_p2p_off_m_s`` is 0, nothing to attenuate); every other
+    field is a finite float.  ``acc_wk_rms_m_s2`` is the Wk filter run over the whole record
+    from rest, then RMS over the window.  ``fraction_at_limit`` is over the window too.
+    """
+
+    window: str
+    window_t0_s: float
+    window_t1_s: float
+    v_p2p_on_m_s: float | None
+    v_p2p_off_m_s: float | None
+    attenuation_pct: float | None
+    v_p2p_m_s: float
+    v_rms_m_s: float
+    acc_rms_m_s2: float
+    acc_wk_rms_m_s2: float
+    travel_p2p_m: float
+    travel_max_abs_m: float
+    travel_rms_m: float
+    tire_load_rms_n: float
+    tire_load_max_abs_n: float
+    current_peak_a: float
+    current_rms_a: float
+    current_peak_phase_a: tuple
+    current_rms_phase_a: tuple
+    fraction_at_limit: float
+
+
+def summarize(t_s, xs_dot_m_s, xs_ddot_m_s2, susp_deflection_m, tire_deflection_m,
+              tire_deflection_rate_m_s, i_abc_a, controller_on, limit_a, *, kw: float,
+              cw: float, window_s: float = 2.0, tol_a: float = 1e-3) -> Metrics:
+    """Compute every metric of this module for one run (see :class:`Metrics` for windows).
+
+    Arrays are length n (``i_abc_a`` is (n, 3)); ``controller_on`` is a boolean mask;
+    ``kw`` (N/m) and ``cw`` (N s/m) are the plant's tire stiffness and damping.
+    """
+    t = _vec("t_s", t_s)
+    n = t.size
+    arrays = {"xs_dot_m_s": xs_dot_m_s, "xs_ddot_m_s2": xs_ddot_m_s2,
+              "susp_deflection_m": susp_deflection_m, "tire_deflection_m": tire_deflection_m,
+              "tire_deflection_rate_m_s": tire_deflection_rate_m_s}
+    arr = {k: _vec(k, v) for k, v in arrays.items()}
+    for k, v in arr.items():
+        if v.size != n:
+            raise ValueError(f"{k} has {v.size} samples, t_s has {n}")
+    i_abc = _vec("i_abc_a", i_abc_a, ndim=2)
+    if i_abc.shape[0] != n:
+        raise ValueError(f"i_abc_a has {i_abc.shape[0]} samples, t_s has {n}")
+    on = np.asarray(controller_on, dtype=bool)
+    if on.shape != t.shape:
+        raise ValueError("controller_on must have the same length as t_s")
+    fs = _fs_hz(t)
+
+    v = arr["xs_dot_m_s"]
+    p_on = peak_to_peak(v[steady_window(t, on, window_s)]) if on.any() else None
+    p_off = peak_to_peak(v[steady_window(t, ~on, window_s)]) if not on.all() else None
+    att = attenuation_pct(t, v, on, window_s) if (p_on is not None and p_off) else None
+
+    which = "on" if on.any() else "off"
+    w = steady_window(t, on if which == "on" else ~on, window_s)
+    aw = wk_weighted(arr["xs_ddot_m_s2"], fs)
+    load = dynamic_tire_load_n(arr["tire_deflection_m"], arr["tire_deflection_rate_m_s"], kw, cw)
+    travel = suspension_travel(arr["susp_deflection_m"][w])
+    cur = phase_current_stats(i_abc[w], limit_a, tol_a)
+    return Metrics(
+        window=which, window_t0_s=float(t[w][0]), window_t1_s=float(t[w][-1]),
+        v_p2p_on_m_s=p_on, v_p2p_off_m_s=p_off, attenuation_pct=att,
+        v_p2p_m_s=peak_to_peak(v[w]), v_rms_m_s=rms(v[w]),
+        acc_rms_m_s2=rms(arr["xs_ddot_m_s2"][w]), acc_wk_rms_m_s2=rms(aw[w]),
+        travel_p2p_m=travel["p2p_m"], travel_max_abs_m=travel["max_abs_m"],
+        travel_rms_m=travel["rms_m"],
+        tire_load_rms_n=rms(load[w]), tire_load_max_abs_n=max_abs(load[w]),
+        current_peak_a=cur.peak_a, current_rms_a=cur.rms_a,
+        current_peak_phase_a=cur.peak_phase_a, current_rms_phase_a=cur.rms_phase_a,
+        fraction_at_limit=cur.fraction_at_limit)

@@ -1,0 +1,273 @@
+"""LQ servo with integrator + Kalman filter (thesis III.B, eqs. 7-19; SPEC section 4)."""
+import math
+
+import numpy as np
+import pytest
+import scipy.linalg as sla
+
+from qcar_web.controllers.lq import (STATE_NAMES, TIRE_DEFLECTION_STATE, LQServo, augmented,
+                                     pbh_uncontrollable)
+from qcar_web.loopform import N_MEAS
+from qcar_web.plant import QuarterCar
+
+DT = 1e-3
+EQ15 = np.array([0.0013, 147.58, -25.7212, 0.0, 272.5471])
+EQ19 = np.array([46.9286, 41.9643, -1.6644, -28.9742])
+EQ18 = np.array([[0.0005, 0.0004, 0, -0.0003], [0.0004, 0.0012, 0, -0.0008],
+                 [0, 0, 0, 0], [-0.0003, -0.0008, 0, 0.0007]])
+EQ14 = np.array([[1.1078, 0, 0, -1.1078, -1.1078], [0, 0, 0, -0.0003, 0],
+                 [0, 0, 0, -0.0003, 0], [-1.1078, -0.0003, -0.0003, 1.1190, 1.1104],
+                 [-1.1078, 0, 0, 1.1104, 1.1102]])
+
+
+def sig(x, n=4):
+    """Round to n significant digits."""
+    return float(f"{x:.{n - 1}e}")
+
+
+def zoh(a, b, dt):
+    n, m = a.shape[0], b.shape[1]
+    big = np.zeros((n + m, n + m))
+    big[:n, :n], big[:n, n:] = a, b
+    e = sla.expm(big * dt)
+    return e[:n, :n], e[:n, n:]
+
+
+def closed_loop(plant, lf):
+    """Plant ZOH at lf.dt_s + LoopForm, perfect measurements m = [xs', xus', xs-xus, (xs)]."""
+    ad, bd = zoh(plant.a, plant.b_force.reshape(4, 1), lf.dt_s)
+    assert np.all(lf.dc[:, 3] == 0)  # xs is not a plant state; the LQ servo must not use it
+    cm = np.zeros((N_MEAS, 4))
+    cm[:3, :3] = np.eye(3)
+    ku, kx = lf.dc[0] @ cm, lf.cc[0]
+    top = np.hstack([ad + bd @ ku[None], bd @ kx[None]])
+    bot = np.hstack([lf.bc @ cm + np.outer(lf.bu, ku), lf.ac + np.outer(lf.bu, kx)])
+    return np.vstack([top, bot])
+
+
+def simulate(plant, lf, t_end, xp0, xc0, road_amp=0.0, road_hz=3.5):
+    """Kernel-order simulation; returns true tire deflection and its estimate per sample."""
+    ad, bd = zoh(plant.a, np.column_stack([plant.b_force, plant.b_road]), DT)
+    xp, xc = np.array(xp0, float), np.array(xc0, float)
+    n = int(round(t_end / DT))
+    true, est = np.empty(n), np.empty(n)
+    for i in range(n):
+        t = i * DT
+        m = np.array([xp[0], xp[1], xp[2], 0.0])
+        u = lf.cc[0] @ xc + lf.dc[0] @ m
+        true[i], est[i] = xp[3], xc[TIRE_DEFLECTION_STATE]
+        xr_dot = road_amp * 2 * np.pi * road_hz * np.cos(2 * np.pi * road_hz * t)
+        xp = ad @ xp + bd @ np.array([u, xr_dot])
+        xc = lf.ac @ xc + lf.bc @ m + lf.bu * u
+    return true, est
+
+
+# --- eq. (15), (14): the CARE ---------------------------------------------------------------
+def test_eq15_gy_gr_to_four_significant_digits_gi_near_zero():
+    g = LQServo().gains()
+    for i in (1, 2, 4):
+        assert sig(g[i]) == sig(EQ15[i]), (i, g[i])
+    assert abs(g[0]) < 2e-3      # Gi: thesis 0.0013
+    assert abs(g[3]) < 1e-3      # thesis prints 0
+
+
+def test_pbh_detects_uncontrollable_integrator_for_default_design():
+    plant = QuarterCar()
+    d = LQServo().design(plant)
+    assert d.integrator_uncontrollable
+    assert d.uncontrollable_modes.size == 1 and abs(d.uncontrollable_modes[0]) < 1e-9
+    # z' = -xs' makes z + xs = z + (xs - xus) + (xus - xr) conserved
+    np.testing.assert_allclose(d.uncontrollable_directions[0], np.array([1, 0, 0, 1, 1]) / 3**0.5,
+                               atol=1e-8)
+    assert any("uncontrollable" in n for n in LQServo().design_notes(plant))
+    # the raw CARE on the pure-integrator model indeed has no stabilizing solution
+    a0, b0 = augmented(plant, 0.0)
+    with pytest.raises(np.linalg.LinAlgError):
+        sla.solve_continuous_are(a0, b0, np.diag(LQServo().q), np.array([[0.005]]))
+    # the leaky model the design uses passes PBH (controllable, if weakly)
+    a, b = augmented(plant, LQServo().leak_rad_s)
+    assert pbh_uncontrollable(a, b)[0].size == 0
+
+
+def test_care_solution_vs_eq14():
+    plant = QuarterCar()
+    s = LQServo()
+    k = s.care(plant)
+    a, b = augmented(plant, s.leak_rad_s)
+    q = np.diag(s.q)
+    res = -k @ a - a.T @ k - q + k @ b @ b.T @ k / s.r
+    assert np.abs(res).max() < 1e-8 * np.abs(k).max()
+    np.testing.assert_allclose((b.T @ k)[0] / s.r, s.gains(plant), rtol=1e-12)
+    # eq. (14) is not a CARE solution of eq. (10) and does not give eq. (15) ...
+    a0, b0 = augmented(plant, 0.0)
+    res14 = -EQ14 @ a0 - a0.T @ EQ14 - q + EQ14 @ b0 @ b0.T @ EQ14 / s.r
+    assert np.abs(res14).max() > 100
+    assert np.abs((b0.T @ EQ14)[0] / s.r - EQ15).max() > 100
+    # ... its dominant rank-one part is the uncontrollable direction (z sign flipped)
+    w = LQServo().design(plant).uncontrollable_directions[0]
+    np.testing.assert_allclose(np.abs(EQ14[0] / EQ14[0, 0]), np.abs(w / w[0]), atol=1e-12)
+
+
+def test_leak_only_regularizes():
+    g1 = LQServo(leak_rad_s=1e-4).gains()
+    g2 = LQServo(leak_rad_s=0.1).gains()
+    np.testing.assert_allclose(g1[1:], g2[1:], rtol=1e-6, atol=1e-6)
+    d = LQServo(leak_rad_s=0.1).design()
+    assert np.min(np.abs(d.state_feedback_poles + 0.1)) < 1e-6  # the mode sits at -leak
+
+
+def test_zero_leak_does_not_crash_and_reports_marginal_loop():
+    s = LQServo(leak_rad_s=0.0)
+    g = s.gains()
+    assert sig(g[1]) == sig(EQ15[1]) and sig(g[4]) == sig(EQ15[4])
+    assert any("marginally stable" in n for n in s.design_notes())
+    bad = s.unstable_poles()["sampled_loop"]
+    assert bad.size == 1 and abs(bad[0] - 1) < 1e-9
+
+
+def test_model_a_vs_b_gains():
+    ga = LQServo(integrator=False).gains()
+    gb = LQServo().gains()
+    assert ga[0] == 0.0 and gb[0] != 0.0
+    np.testing.assert_allclose(ga[[1, 2, 4]], gb[[1, 2, 4]], rtol=1e-5)
+    assert LQServo(integrator=False).care().shape == (4, 4)
+    assert LQServo().care().shape == (5, 5)
+    # a heavier integrator weight must change the model-b gains, not model a's
+    gb2 = LQServo(q=(100.0, 170, 0.01, 0.01, 0.01)).gains()
+    ga2 = LQServo(q=(100.0, 170, 0.01, 0.01, 0.01), integrator=False).gains()
+    np.testing.assert_allclose(ga2, ga, rtol=1e-12)
+    assert abs(gb2[0]) > 10 * abs(gb[0])
+
+
+# --- eqs. (18), (19): the Kalman filter ----------------------------------------------------
+def test_eq19_kalman_gain_and_eq18_p():
+    h, p = LQServo().kalman_gain()
+    np.testing.assert_array_equal(np.round(h, 4), EQ19)
+    np.testing.assert_array_equal(np.round(p, 4) + 0.0, EQ18)
+    assert np.all(LQServo().design().observer_poles.real < 0)
+
+
+def test_zero_process_noise_gives_zero_gain():
+    h, p = LQServo(xi=0.0).kalman_gain()
+    assert np.abs(h).max() < 1e-9 and np.abs(p).max() < 1e-12
+
+
+# --- Fig. 12: loop transfer functions ------------------------------------------------------
+def test_loop_tfs_crossover_and_return_difference():
+    s, plant = LQServo(), QuarterCar()
+    w = np.logspace(-3, 4, 4000)
+    mags = {}
+    for model in ("a", "b"):
+        lt = s.loop_tf(plant, model)
+        resp = np.asarray(lt(1j * w)).ravel()
+        mags[model] = np.abs(resp)
+        # LQ return-difference inequality |1 + L(jw)| >= 1 (infinite GM, >= 60 deg PM)
+        assert np.min(np.abs(1 + resp)) >= 1 - 1e-6
+        cross = w[np.nonzero(np.diff(np.sign(np.abs(resp) - 1)))[0]]
+        assert cross.size == 2, cross
+        assert 8 < cross[0] < 15 and 60 < cross[1] < 120, cross   # bandwidth ~[10, 80] rad/s
+        assert abs(complex(lt(22j))) > 1.5  # loop gain high at the 3.5 Hz operating point
+    # the models differ only at low frequency (|Gi| tiny)
+    hi = w > 1
+    np.testing.assert_allclose(mags["a"][hi], mags["b"][hi], rtol=1e-3)
+
+
+# --- the sampled controller ----------------------------------------------------------------
+@pytest.mark.parametrize("integrator", [True, False])
+def test_sampled_closed_loop_stable(integrator):
+    plant = QuarterCar()
+    lf = LQServo(integrator=integrator).loop(plant, dt_s=DT)
+    assert lf.n_states == 5 and lf.state_names == STATE_NAMES
+    assert STATE_NAMES[TIRE_DEFLECTION_STATE] == "tire_defl_hat"
+    poles = np.linalg.eigvals(closed_loop(plant, lf))
+    assert np.max(np.abs(poles)) < 1.0
+    np.testing.assert_allclose(np.sort_complex(poles),
+                               np.sort_complex(LQServo(integrator=integrator)
+                                               .sampled_closed_loop_poles(plant, DT)), atol=1e-9)
+    assert all(v.size == 0 for v in LQServo(integrator=integrator).unstable_poles(plant).values())
+
+
+@pytest.mark.parametrize("dt, rtol", [(1e-5, 0.01), (1e-3, 0.25)])
+def test_sampled_loop_poles_approach_separation_poles(dt, rtol):
+    """Sampled poles -> eig(A - BG) U eig(Ap - HC) (separation) as dt -> 0.
+
+    At 1 kHz the two close real state-feedback poles (-53.6, -34.9 rad/s) are sensitive and
+    move by up to ~20 % (to about -64 and -31 rad/s); the rest stay within a few %.
+    """
+    plant = QuarterCar()
+    s = LQServo()
+    d = s.design(plant)
+    z = np.linalg.eigvals(closed_loop(plant, s.loop(plant, dt)))
+    s_poles = np.log(z.astype(complex)) / dt
+    expected = np.concatenate([d.state_feedback_poles, d.observer_poles])
+    for p in expected:
+        assert np.min(np.abs(s_poles - p)) < rtol * abs(p) + 1e-6, p
+
+
+def test_kalman_estimate_converges_without_road():
+    plant, s = QuarterCar(), LQServo()
+    lf = s.loop(plant, DT)
+    true, est = simulate(plant, lf, 3.0, xp0=[0.1, -0.05, 0.01, 0.005], xc0=np.zeros(5))
+    err = np.abs(est - true)
+    assert err[0] == pytest.approx(0.005)
+    assert err[int(2.0 / DT):].max() < 1e-4 * 0.005
+    assert err[int(2.0 / DT):].max() < 1e-2 * err[int(1.0 / DT):int(1.1 / DT)].max()
+
+
+def test_kalman_estimate_under_3p5hz_road():
+    """The filter forgets a wrong initial estimate; the rest is the road it cannot see."""
+    plant, s = QuarterCar(), LQServo()
+    lf = s.loop(plant, DT)
+    xc_wrong = np.zeros(5)
+    xc_wrong[TIRE_DEFLECTION_STATE] = 0.02
+    true, est = simulate(plant, lf, 6.0, np.zeros(4), np.zeros(5), road_amp=0.03)
+    true2, est2 = simulate(plant, lf, 6.0, np.zeros(4), xc_wrong, road_amp=0.03)
+    late = slice(int(3.0 / DT), None)
+    # converges onto the same trajectory whatever the initial estimate
+    assert np.abs(est2 - est)[late].max() < 1e-4 * 0.02
+    assert np.abs(true2 - true)[late].max() < 1e-4 * 0.02
+    # steady estimation error = the road through the error dynamics (sI - (A - H C))^-1 Bd
+    h, _ = s.kalman_gain(plant)
+    ae = plant.a - np.outer(h, [1, 0, 0, 0])
+    w = 2 * np.pi * 3.5
+    e_amp = abs(np.linalg.solve(1j * w * np.eye(4) - ae, plant.b_road)[3]) * 0.03 * w
+    err = (est - true)[late]
+    assert 0.5 * (err.max() - err.min()) == pytest.approx(e_amp, rel=0.03)
+    assert np.all(np.isfinite(true)) and np.abs(true).max() < 0.2
+
+
+def test_plant_noise_input_estimates_eq3_road_better():
+    """With the eq. (3) road, a filter whose noise enters like the road tracks far better."""
+    plant = QuarterCar()
+    late = slice(int(3.0 / DT), None)
+    errs = {}
+    for ni in ("eq16", "plant"):
+        true, est = simulate(plant, LQServo(noise_input=ni).loop(plant, DT), 5.0, np.zeros(4),
+                             np.zeros(5), road_amp=0.03)
+        errs[ni] = np.ptp((est - true)[late]) / np.ptp(true[late])
+    assert errs["eq16"] > 3.0          # eq. (16) filter: error several times the truth
+    assert errs["plant"] < errs["eq16"] / 5
+    assert LQServo(noise_input="plant").unstable_poles(plant)["sampled_loop"].size == 0
+
+
+# --- validation ----------------------------------------------------------------------------
+@pytest.mark.parametrize("kwargs, word", [
+    ({"r": 0.0}, "r "), ({"r": -1.0}, "r "), ({"r": math.nan}, "r "),
+    ({"q": (0.01, -170, 0.01, 0.01, 0.01)}, "semi-definite"),
+    ({"q": (0.01, math.inf, 0.01, 0.01, 0.01)}, "q[1]"),
+    ({"q": (1.0, 2.0)}, "5"),
+    ({"theta": 0.0}, "theta"), ({"theta": -1e-5}, "theta"),
+    ({"xi": -0.01}, "xi"), ({"xi": math.inf}, "xi"),
+    ({"leak_rad_s": -0.1}, "leak"), ({"integrator": "yes"}, "integrator"),
+    ({"noise_input": "road"}, "noise_input"),
+])
+def test_invalid_parameters_raise(kwargs, word):
+    with pytest.raises(ValueError, match=word.replace("[", r"\[").replace("]", r"\]")):
+        LQServo(**kwargs)
+
+
+def test_bad_model_and_dt():
+    with pytest.raises(ValueError, match="model"):
+        LQServo().loop_tf(QuarterCar(), "c")
+    with pytest.raises(ValueError, match="dt_s"):
+        LQServo().loop(QuarterCar(), dt_s=0.0)

@@ -1,0 +1,217 @@
+"""Tests of the frequency-domain loop analysis (SPEC section 4 figures)."""
+import math
+import warnings
+
+import control
+import numpy as np
+import pytest
+from scipy.signal import cont2discrete
+
+from qcar_web import analysis as an
+from qcar_web.controllers.leadlag import LeadLag
+from qcar_web.plant import QuarterCar
+
+DT = 1e-3
+
+
+def _poly(tf, x):
+    return np.polyval(tf.num[0][0], x) / np.polyval(tf.den[0][0], x)
+
+
+def _l_cont(w):
+    """Independent L(jw) = C(jw) G(jw) from the two factors."""
+    return _poly(LeadLag().tf(), 1j * w) * _poly(QuarterCar().g(), 1j * w)
+
+
+def _l_disc(w, dt=DT):
+    """Independent sampled L: Tustin C(z) times the plant's ZOH state space (scipy)."""
+    p = QuarterCar()
+    ad, bd, cd, _, _ = cont2discrete((p.a, p.b_force.reshape(4, 1), p.c_velocity,
+                                      np.zeros((1, 1))), dt, "zoh")
+    out = []
+    for wi in np.atleast_1d(w):
+        z = np.exp(1j * wi * dt)
+        g = (cd @ np.linalg.solve(z * np.eye(4) - ad, bd))[0, 0]
+        out.append(_poly(LeadLag().discrete(dt), z) * g)
+    return np.array(out)
+
+
+@pytest.fixture(scope="module")
+def loops():
+    p, c = QuarterCar(), LeadLag()
+    return an.continuous_loop(p, c), an.discrete_loop(p, c, DT)
+
+
+@pytest.fixture(scope="module")
+def marg(loops):
+    return an.margins(loops[0]), an.margins(loops[1])
+
+
+# --- the SPEC figures ---------------------------------------------------------------------
+def test_continuous_margins(marg):
+    m = marg[0]
+    assert m.stable
+    assert len(m.gain_crossovers_rad_s) == 2
+    assert m.gain_crossovers_rad_s == pytest.approx([10.8, 80.8], abs=0.1)
+    assert m.phase_margin_rad_s == pytest.approx(80.8, abs=0.1)
+    assert m.phase_margin_deg == pytest.approx(71.0, abs=0.5)
+    assert m.phase_margins_deg[1] == m.phase_margin_deg
+    assert m.phase_crossovers_rad_s == () and m.gain_margin_db is None   # unbounded
+
+
+def test_discrete_margins(marg):
+    m = marg[1]
+    assert m.stable
+    assert m.omega_max_rad_s == pytest.approx(math.pi / DT)
+    assert m.gain_crossovers_rad_s == pytest.approx([10.8, 80.8], abs=0.1)
+    assert m.phase_margin_deg == pytest.approx(69.0, abs=0.7)
+    assert m.gain_margin_db == pytest.approx(52.0, abs=0.7)
+    assert 2000 < m.gain_margin_rad_s <= math.pi / DT
+
+
+def test_loop_gain_at_road_frequency(loops):
+    assert an.loop_gain_at(loops[0], 22.0) == pytest.approx(6.4, abs=0.1)
+    assert an.loop_gain_at(loops[1], 22.0) == pytest.approx(6.4, abs=0.1)
+    assert an.loop_gain_at(loops[0], 22.0) == pytest.approx(20 * np.log10(abs(_l_cont(22.0))))
+
+
+def test_crossovers_check_out_on_independent_evaluation(marg):
+    mc, md = marg
+    assert np.allclose(np.abs(_l_cont(np.array(mc.gain_crossovers_rad_s))), 1.0, atol=1e-7)
+    assert np.allclose(np.abs(_l_disc(md.gain_crossovers_rad_s)), 1.0, atol=1e-7)
+    ph = np.degrees(np.angle(_l_disc(md.phase_crossovers_rad_s)))
+    assert np.allclose(np.abs(ph), 180.0, atol=1e-4)
+    gm = -20 * np.log10(np.abs(_l_disc(md.gain_margin_rad_s)))
+    assert gm[0] == pytest.approx(md.gain_margin_db, abs=1e-6)
+    pm = 180 + np.degrees(np.angle(_l_disc(md.phase_margin_rad_s)))
+    assert pm[0] == pytest.approx(md.phase_margin_deg, abs=1e-6)
+
+
+def test_gain_margin_is_where_the_sampled_loop_goes_unstable(marg):
+    gm = marg[1].gain_margin_db
+    cd = LeadLag().discrete(DT)
+    for factor_db, stable in ((gm - 0.3, True), (gm + 0.3, False)):
+        ld = an.discrete_loop(QuarterCar(), cd * 10 ** (factor_db / 20), DT)
+        assert an.closed_loop_stable(ld) is stable
+    # continuous: unbounded, a 1e4 times larger gain is still stable
+    assert an.closed_loop_stable(an.continuous_loop(QuarterCar(), LeadLag(gain=12e4)))
+
+
+# --- against python-control's general routine ------------------------------------------------
+def test_control_continuous_spurious_phase_crossover_at_dc(loops, marg):
+    """control reports a phase crossover at w = 0, where L is exactly 0 (the zero of G at
+    s = 0), and a negative phase margin at the lower crossover of this stable loop."""
+    gm, pm, _, wpc, wgc, _ = control.stability_margins(loops[0], returnall=True)
+    assert 0.0 in list(wpc)                             # control's answer
+    assert _l_cont(np.array([0.0]))[0] == 0.0           # ... but L(j0) = 0: not on -180
+    assert marg[0].phase_crossovers_rad_s == ()
+    i = int(np.argmin(wgc))
+    assert pm[i] < 0                                     # control: about -137.5 deg
+    # ours: the angular distance of L(j wc) from -1, checked on the unit circle
+    w_lo, pm_lo = marg[0].gain_crossovers_rad_s[0], marg[0].phase_margins_deg[0]
+    v = _l_cont(np.array([w_lo]))[0]
+    assert abs(v / abs(v) + 1.0) == pytest.approx(2 * math.sin(math.radians(pm_lo) / 2))
+    assert pm_lo == pytest.approx(-pm[i], abs=0.05) and pm_lo > 90
+
+
+def test_control_discrete_poly_spurious_crossings(loops, marg):
+    """control.stability_margins(method='poly') on the 1 kHz loop (as a transfer function)
+    reports phase and gain crossovers that L does not have; ours are exactly where L is."""
+    ld_tf = control.ss2tf(loops[1])
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        _, _, _, wpc, wgc, _ = control.stability_margins(ld_tf, returnall=True, method="poly")
+    ours_pc = np.array(marg[1].phase_crossovers_rad_s)
+    ours_gc = np.array(marg[1].gain_crossovers_rad_s)
+    extra_pc = [w for w in wpc if np.min(np.abs(ours_pc - w)) > 1.0]
+    extra_gc = [w for w in wgc if np.min(np.abs(ours_gc - w)) > 1.0]
+    assert extra_pc and extra_gc                      # control's extra answers exist
+    ph = np.degrees(np.angle(_l_disc(extra_pc)))
+    assert np.all(np.abs(np.abs(ph) - 180.0) > 10.0)  # none is on the negative real axis
+    assert np.all(np.abs(np.abs(_l_disc(extra_gc)) - 1.0) > 0.05)  # none has |L| = 1
+
+
+# --- building blocks ---------------------------------------------------------------------------
+def test_discrete_loop_inputs_agree(loops):
+    w = np.logspace(-1, 3.4, 50)
+    ref = an.freq_resp(loops[1], w)
+    assert np.allclose(ref, _l_disc(w), rtol=1e-7)
+    c = LeadLag()
+    for plant, ctrl in ((QuarterCar().g(), c), (QuarterCar(), c.discrete(DT)),
+                        (QuarterCar(), c.tf())):
+        assert np.allclose(an.freq_resp(an.discrete_loop(plant, ctrl, DT), w), ref, rtol=1e-6)
+
+
+def test_discrete_loop_keeps_the_zero_at_dc(loops):
+    w = np.array([1e-4, 1e-3])
+    mag = np.abs(an.freq_resp(loops[1], w))
+    assert mag[1] / mag[0] == pytest.approx(10.0, rel=1e-3)   # |L| ~ w near DC
+
+
+def test_discrete_loop_rejects_mismatched_rates():
+    with pytest.raises(ValueError):
+        an.discrete_loop(QuarterCar(), LeadLag().discrete(2e-3), DT)
+    with pytest.raises(ValueError):
+        an.discrete_loop(QuarterCar(), LeadLag(), 0.0)
+
+
+def test_bode_and_grids():
+    w = an.default_omega()
+    assert w[0] == pytest.approx(0.1) and w[-1] == pytest.approx(1e4)
+    wd = an.default_omega(DT)
+    assert wd[-1] == pytest.approx(math.pi / DT)
+    integ = control.tf([1.0], [1.0, 0.0])
+    mag, ph = an.bode(integ, np.array([1.0, 10.0, 100.0]))
+    assert np.allclose(mag, [0.0, -20.0, -40.0]) and np.allclose(ph, -90.0)
+    # discrete evaluation is at z = exp(j w dt)
+    cd = LeadLag().discrete(DT)
+    mag, ph = an.bode(cd, wd)
+    h = _poly(cd, np.exp(1j * wd * DT))
+    assert np.allclose(mag, 20 * np.log10(np.abs(h)))
+    assert np.allclose(np.exp(1j * np.radians(ph)), h / np.abs(h))
+
+
+def test_bode_phase_unwrapped(loops):
+    w = an.default_omega(DT, n=3000)
+    _, ph = an.bode(loops[1], w)
+    assert -180 < ph[0] <= 180
+    assert np.max(np.abs(np.diff(ph))) < 20.0       # no 360-degree jumps
+    assert ph[-1] < -180.0                          # the ZOH lag carries it past -180
+
+
+def test_sensitivity(loops):
+    w = np.array([0.01, 22.0, 80.0])
+    s = an.sensitivity(loops[0], w)
+    assert np.allclose(s, -20 * np.log10(np.abs(1 + _l_cont(w))))
+    assert abs(s[0]) < 0.1 and s[1] < -6.0       # no effect at DC, attenuation at the road
+    assert isinstance(an.sensitivity(loops[0], 22.0), float)
+
+
+def test_closed_loop_poles(loops):
+    lc = loops[0]
+    ref = np.roots(np.polyadd(lc.den[0][0], lc.num[0][0]))
+    assert np.allclose(np.sort_complex(an.closed_loop_poles(lc)), np.sort_complex(ref))
+    assert an.closed_loop_stable(lc) and an.closed_loop_stable(loops[1])
+    assert np.all(np.abs(an.closed_loop_poles(loops[1])) < 1)
+    # positive feedback of the same loop is unstable
+    assert not an.closed_loop_stable(-lc)
+
+
+def test_margins_of_transfer_function_form_of_sampled_loop(loops, marg):
+    """The TF form of the 1 kHz loop evaluates less precisely; the crossovers survive."""
+    m = an.margins(control.ss2tf(loops[1]))
+    assert len(m.gain_crossovers_rad_s) == 2
+    assert m.phase_margin_deg == pytest.approx(marg[1].phase_margin_deg, abs=0.01)
+    assert m.gain_margin_db == pytest.approx(marg[1].gain_margin_db, abs=0.01)
+
+
+def test_no_crossing_reported_at_an_undamped_pole():
+    """L = 3(s+2)/(s(s^2+1)): Im L and Re L jump through infinity at 1 rad/s, which brackets
+    a sign change of the phase there; it is no crossing and must not be reported."""
+    loop = control.tf([3.0, 6.0], [1.0, 0.0, 1.0, 0.0])
+    m = an.margins(loop)
+    assert all(abs(w - 1.0) > 1e-3 for w in m.phase_crossovers_rad_s + m.gain_crossovers_rad_s)
+    v = an.freq_resp(loop, np.array(m.gain_crossovers_rad_s))
+    assert m.gain_crossovers_rad_s and np.allclose(np.abs(v), 1.0, atol=1e-9)
+    v = an.freq_resp(loop, np.array(m.phase_crossovers_rad_s))
+    assert np.all(v.real < 0) and np.allclose(v.imag, 0.0, atol=1e-9)

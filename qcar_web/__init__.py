@@ -7,6 +7,7 @@ No Dash in here: parameters are frozen dataclasses, results are numpy arrays, SI
 >>> round(res.attenuation_pct) > 0
 True
 """
+from . import analysis, metrics
 from .controllers import CONTROLLERS, Fuzzy, LeadLag, LQServo, SlidingMode
 from .actuator import Actuator, drive, forward_park, inverse_park
 from .loopform import LoopForm
@@ -15,5 +16,5 @@ from .road import BumpRoad, CamRoad, IsoRoad, StepRoad
 from .sensors import Sensors
 from .simulation import Results, run, simulate
 
-__all__ = ["CONTROLLERS", "Fuzzy", "LeadLag", "LQServo", "SlidingMode", "Actuator", "BumpRoad", "CamRoad", "IsoRoad", "LoopForm", "QuarterCar", "Results",
+__all__ = ["analysis", "metrics", "CONTROLLERS", "Fuzzy", "LeadLag", "LQServo", "SlidingMode", "Actuator", "BumpRoad", "CamRoad", "IsoRoad", "LoopForm", "QuarterCar", "Results",
            "Sensors", "StepRoad", "drive", "forward_park", "inverse_park", "run", "simulate"]

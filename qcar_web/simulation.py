@@ -158,7 +158,14 @@ class Results:
     # --- metrics -------------------------------------------------------------------
     @property
     def attenuation_pct(self) -> float:
-        """The thesis metric (SPEC section 5): ``(1 - p2p_on / p2p_off) * 100``."""
+        """The thesis metric (SPEC section 5): ``(1 - p2p_on / p2p_off) * 100``.
+
+        Raises ``ValueError`` (never returns NaN) when the run diverged or lacks an on or off
+        segment.
+        """
+        if self.diverged:
+            raise ValueError(f"the closed loop diverged at t = {self.t[-1]:.3f} s; "
+                             "no attenuation can be measured")
         return metrics.attenuation_pct(self.t, self.sprung_velocity, self.controller_on)
 
     def metrics(self) -> "metrics.Metrics":

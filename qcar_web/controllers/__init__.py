@@ -2,11 +2,11 @@
 from .base import THESIS_ATTENUATION_PCT, Controller
 from .fuzzy import Fuzzy, FuzzyInference
 from .leadlag import LeadLag
-from .lq import LQServo
+from .lq import TIRE_DEFLECTION_STATE, LQDesign, LQServo
 from .smc import SlidingMode
 
 #: Registry by UI/report key, in the thesis's order.
 CONTROLLERS = {"leadlag": LeadLag, "lq": LQServo, "fuzzy": Fuzzy, "smc": SlidingMode}
 
 __all__ = ["CONTROLLERS", "Controller", "Fuzzy", "FuzzyInference", "LQServo", "LeadLag",
-           "SlidingMode", "THESIS_ATTENUATION_PCT"]
+           "SlidingMode", "THESIS_ATTENUATION_PCT", "LQDesign", "TIRE_DEFLECTION_STATE"]

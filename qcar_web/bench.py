@@ -1,0 +1,128 @@
+"""Benchmarks of the simulation backend: ``python -m qcar_web bench [--json PATH]``.
+
+Prints the median wall time of a 10 s, 1 kHz run for every controller (test-bed mode with
+the full actuator and sensor model, and ideal mode), both for ``simulate`` (design + run) and
+for ``run`` on an already designed loop, and the ratio against python-control's
+``forced_response`` on the same linear closed loop (lead-lag, ideal mode), measured in the
+same process.  Figures go to stdout and to a JSON file; nothing here asserts a time.
+"""
+from __future__ import annotations
+
+import json
+import os
+import platform
+import time
+
+import control
+import numpy as np
+
+from .controllers import CONTROLLERS
+from .engine import discretize
+from .loopform import LoopForm
+from .plant import QuarterCar
+from .road import CamRoad
+from .simulation import measurement_map, run, simulate
+
+
+def _median_ms(fn, repeat: int) -> float:
+    fn()  # warm: compilation and caches are not what is measured
+    times = []
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - t0)
+    return float(np.median(times) * 1e3)
+
+
+def linear_closed_loop(loop: LoopForm, plant: QuarterCar, dt_s: float) -> control.StateSpace:
+    """The ideal-mode sampled loop of plant + linear controller as one python-control system.
+
+    Inputs ``[r_k, r_k+1]`` (road velocity at both ends of a sample, the kernel's first-order
+    hold), output xs'.  Same equations as the kernel with ``ideal=True``, for timing and checks.
+    """
+    d = discretize(plant, dt_s)
+    cm = measurement_map()[:, :4]
+    phi, gam = d.phi[:4, :4], d.gam_f[:4]
+    k_x, k_c = loop.dc[0] @ cm, loop.cc[0]
+    nc = loop.n_states
+    a = np.block([[phi + np.outer(gam, k_x), np.outer(gam, k_c)],
+                  [loop.bc @ cm + np.outer(loop.bu, k_x), loop.ac + np.outer(loop.bu, k_c)]])
+    b_r = np.column_stack([d.gam_r0[:4] - d.gam_r1[:4], d.gam_r1[:4]])
+    b = np.vstack([b_r, np.zeros((nc, 2))])
+    c = np.zeros((1, 4 + nc))
+    c[0, 0] = 1.0
+    return control.ss(a, b, c, np.zeros((1, 2)), dt_s)
+
+
+def bench(duration_s: float = 10.0, repeat: int = 30) -> dict:
+    """Measure and return the figures (see module docstring)."""
+    plant = QuarterCar()
+    road = CamRoad()
+    out = {"duration_s": duration_s, "repeat": repeat, "machine": platform.machine(),
+           "cpus": os.cpu_count(), "python": platform.python_version(), "controllers": {}}
+    t0 = time.perf_counter()
+    simulate(None, duration_s=0.1)
+    out["first_call_s_incl_compile_or_cache_load"] = time.perf_counter() - t0
+    for key, cls in CONTROLLERS.items():
+        ctrl = cls()
+        loop = ctrl.loop(plant, 1e-3)
+        row = {}
+        for mode, ideal in (("testbed", False), ("ideal", True)):
+            lim = key == "smc"
+            row[f"simulate_{mode}_ms"] = _median_ms(
+                lambda: simulate(ctrl, road=road, duration_s=duration_s, ideal=ideal,
+                                 limit_in_ideal=lim), repeat)
+            row[f"run_{mode}_ms"] = _median_ms(
+                lambda: run(loop, road, plant, duration_s, ideal, limit_in_ideal=lim), repeat)
+        out["controllers"][key] = row
+    # reference: python-control on the same linear loop (lead-lag, ideal)
+    loop = CONTROLLERS["leadlag"]().loop(plant, 1e-3)
+    sys = linear_closed_loop(loop, plant, 1e-3)
+    n = int(round(duration_s / 1e-3))
+    t = np.arange(n) * 1e-3
+    _, rdot = road.profile(np.arange(n + 1) * 1e-3)
+    u = np.vstack([rdot[:-1], rdot[1:]])
+    fr_ms = _median_ms(lambda: control.forced_response(sys, T=t, U=u), max(5, repeat // 3))
+    ours = _median_ms(lambda: run(loop, road, plant, duration_s, True,
+                                  schedule=((0.0, True),)), repeat)
+    ref = control.forced_response(sys, T=t, U=u).outputs
+    got = run(loop, road, plant, duration_s, True, schedule=((0.0, True),)).sprung_velocity
+    out["forced_response"] = {"python_control_ms": fr_ms, "kernel_run_ms": ours,
+                              "speedup": fr_ms / ours,
+                              "max_abs_difference_m_s": float(np.max(np.abs(ref - got)))}
+    return out
+
+
+def format_bench(res: dict) -> str:
+    """Human-readable table of :func:`bench` output."""
+    lines = [f"10 s run at 1 kHz, median of {res['repeat']} (ms); "
+             f"first call {res['first_call_s_incl_compile_or_cache_load']:.2f} s",
+             f"{'controller':10s} {'simulate tb':>12s} {'run tb':>8s} {'simulate id':>12s} "
+             f"{'run id':>8s}"]
+    for key, r in res["controllers"].items():
+        lines.append(f"{key:10s} {r['simulate_testbed_ms']:12.2f} {r['run_testbed_ms']:8.2f} "
+                     f"{r['simulate_ideal_ms']:12.2f} {r['run_ideal_ms']:8.2f}")
+    fr = res["forced_response"]
+    lines.append(f"python-control forced_response, same lead-lag loop: {fr['python_control_ms']:.2f} ms"
+                 f" vs kernel {fr['kernel_run_ms']:.2f} ms -> {fr['speedup']:.1f}x"
+                 f" (max |diff| {fr['max_abs_difference_m_s']:.1e} m/s)")
+    return "\n".join(lines)
+
+
+def main(argv=None) -> int:
+    import argparse
+    ap = argparse.ArgumentParser(prog="python -m qcar_web bench", description=__doc__)
+    ap.add_argument("--json", default="bench-results/backend.json", help="where to write figures")
+    ap.add_argument("--repeat", type=int, default=30)
+    args = ap.parse_args(argv)
+    res = bench(repeat=args.repeat)
+    print(format_bench(res))
+    os.makedirs(os.path.dirname(args.json) or ".", exist_ok=True)
+    with open(args.json, "w") as fh:
+        json.dump(res, fh, indent=2)
+    print(f"written {args.json}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

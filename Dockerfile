@@ -1,0 +1,34 @@
+# qcar-web: the dashboard served by gunicorn.  Build: docker build -t qcar-web .
+FROM python:3.11-slim
+
+ENV PYTHONDONTWRITEBYTECODE=1 \
+    PYTHONUNBUFFERED=1 \
+    PIP_NO_CACHE_DIR=1 \
+    PIP_DISABLE_PIP_VERSION_CHECK=1 \
+    NUMBA_CACHE_DIR=/app/.numba-cache \
+    QCAR_CACHE_DIR=/tmp/qcar-cache \
+    PORT=8050 \
+    WEB_CONCURRENCY=2 \
+    GUNICORN_THREADS=4 \
+    QCAR_DEBUG=0
+
+WORKDIR /app
+RUN useradd --create-home --uid 10001 --shell /usr/sbin/nologin qcar
+
+# the same lock as development
+COPY requirements.lock ./
+RUN pip install -r requirements.lock
+
+COPY pyproject.toml README.md app.py gunicorn.conf.py ./
+COPY qcar_web ./qcar_web
+COPY assets ./assets
+RUN pip install --no-deps . \
+ # compile the numba kernels now, so the first request does not pay for it
+ && python -c "import qcar_web as qw; [qw.simulate(c(), duration_s=0.2, limit_in_ideal=True, ideal=i) for c in qw.CONTROLLERS.values() for i in (False, True)]" \
+ && chown -R qcar:qcar /app
+
+USER qcar
+EXPOSE 8050
+HEALTHCHECK --interval=30s --timeout=5s --start-period=20s --retries=3 \
+  CMD python -c "import os, urllib.request; urllib.request.urlopen('http://127.0.0.1:%s/' % os.environ.get('PORT', '8050'), timeout=4)" || exit 1
+CMD ["gunicorn", "-c", "gunicorn.conf.py", "app:server"]

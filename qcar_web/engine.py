@@ -91,21 +91,44 @@ def discretize(plant: QuarterCar, dt_s: float = 1e-3) -> DiscretePlant:
                          a, bf, bs, br, float(dt_s))
 
 
-@numba.njit(cache=True, fastmath=False)
+@numba.njit(cache=True, error_model='numpy')
 def _quantize(v, lsb, lim):
     if v > lim:
         v = lim
     elif v < -lim:
         v = -lim
-    return np.round(v / lsb) * lsb
+    return np.floor(v / lsb + 0.5) * lsb
+
+
+_U64 = numba.uint64
+_XS_MULT = np.uint64(0x2545F4914F6CDD1D)
+_INV_2_53 = 1.0 / 9007199254740992.0
 
 
 @numba.njit(cache=True)
-def _noise(sigma):
-    return sigma * np.random.standard_normal() if sigma > 0.0 else 0.0
+def _xorshift(st):
+    """xorshift64* step on the one-element state ``st``; returns a uniform in [0, 1)."""
+    x = st[0]
+    x ^= x >> _U64(12)
+    x ^= x << _U64(25)
+    x ^= x >> _U64(27)
+    st[0] = x
+    return float((x * _XS_MULT) >> _U64(11)) * _INV_2_53
 
 
-@numba.njit(cache=True, fastmath=False)
+@numba.njit(cache=True)
+def _noise(st, sigma):
+    """Approximately normal noise of RMS ``sigma``: the sum of four uniforms (Irwin-Hall),
+    rescaled to unit variance; bounded at +-3.46 sigma.  ~10x cheaper than an exact normal,
+    and sensor noise on the bed is not known to be Gaussian anyway."""
+    if sigma == 0.0:
+        return 0.0
+    acc = _xorshift(st) + _xorshift(st) + _xorshift(st) + _xorshift(st)
+    return sigma * (acc - 2.0) * 1.7320508075688772
+
+
+@numba.njit(cache=True, fastmath={'contract', 'arcp', 'nsz', 'afn', 'reassoc'},
+            error_model='numpy')
 def run_kernel(dt, phi, gam_f, gam_s, gam_r0, gam_r1, a_c, b_f, b_s, b_r, r_dot, x0,
                ac, bc, bu, cc, dc, stage, tab_x0, tab_dx, tab_y, sw_gain, sw_eps, guard,
                enabled, ideal, sp, seed, ap, limits, design_limit, asym_c,
@@ -119,7 +142,10 @@ def run_kernel(dt, phi, gam_f, gam_s, gam_r0, gam_r1, a_c, b_f, b_s, b_r, r_dot,
     """
     n = enabled.shape[0]
     nx = phi.shape[0]
-    np.random.seed(seed)   # numba's own generator: reproducible, no noise array to allocate
+    rng = np.empty(1, dtype=np.uint64)
+    rng[0] = _U64(seed) * _U64(6364136223846793005) + _U64(1442695040888963407)
+    if rng[0] == _U64(0):
+        rng[0] = _U64(1)
     nc = ac.shape[0]
     x = x0.copy()
     xn = np.zeros(nx)
@@ -168,22 +194,25 @@ def run_kernel(dt, phi, gam_f, gam_s, gam_r0, gam_r1, a_c, b_f, b_s, b_r, r_dot,
             acc_prev_s = acc_s
             acc_prev_us = acc_us
             g = sp[SP_ACC_V_PER_MS2]
-            am_s = _quantize((hp_s + _noise(sp[SP_ACC_NOISE])) * g, sp[SP_ADC_LSB], sp[SP_ADC_LIM]) / g
-            am_us = _quantize((hp_us + _noise(sp[SP_ACC_NOISE])) * g, sp[SP_ADC_LSB], sp[SP_ADC_LIM]) / g
+            n_s = _noise(rng, sp[SP_ACC_NOISE])
+            n_us = _noise(rng, sp[SP_ACC_NOISE])
+            n_z = _noise(rng, sp[SP_LVDT_NOISE])
+            am_s = _quantize((hp_s + n_s) * g, sp[SP_ADC_LSB], sp[SP_ADC_LIM]) / g
+            am_us = _quantize((hp_us + n_us) * g, sp[SP_ADC_LSB], sp[SP_ADC_LIM]) / g
             vel_s = sp[SP_LEAK_V] * vel_s + dt * am_s
             vel_us = sp[SP_LEAK_V] * vel_us + dt * am_us
             pos_s = sp[SP_LEAK_P] * pos_s + dt * vel_s
             z = x[2]
-            rng = sp[SP_LVDT_RANGE]
-            if z > rng:
-                z = rng
-            elif z < -rng:
-                z = -rng
+            z_range = sp[SP_LVDT_RANGE]
+            if z > z_range:
+                z = z_range
+            elif z < -z_range:
+                z = -z_range
             lvdt_lp += sp[SP_LVDT_LP_ALPHA] * (z - lvdt_lp)
             gl = sp[SP_LVDT_V_PER_M]
             m[0] = vel_s
             m[1] = vel_us
-            m[2] = _quantize((lvdt_lp + _noise(sp[SP_LVDT_NOISE])) * gl, sp[SP_ADC_LSB], sp[SP_ADC_LIM]) / gl
+            m[2] = _quantize((lvdt_lp + n_z) * gl, sp[SP_ADC_LSB], sp[SP_ADC_LIM]) / gl
             m[3] = pos_s
         # --- controller ----------------------------------------------------------
         for r in range(2):

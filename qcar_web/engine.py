@@ -12,6 +12,7 @@ The plant state is eq. (4)'s four states plus the sprung position ``xs`` (an int
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numba
 import numpy as np
@@ -69,8 +70,13 @@ class DiscretePlant:
     dt_s: float
 
 
+@lru_cache(maxsize=256)
 def discretize(plant: QuarterCar, dt_s: float = 1e-3) -> DiscretePlant:
-    """Sample the plant exactly: ZOH on the forces, first-order hold on the road velocity."""
+    """Sample the plant exactly: ZOH on the forces, first-order hold on the road velocity.
+
+    Memoized on the (frozen, hashable) plant and the period: a pure function whose result
+    is read-only, so the per-process cache holds no user state.
+    """
     a, bf, bs, br = continuous_matrices(plant)
     n = N_PLANT
     # forces: ZOH via expm([[A, B], [0, 0]] dt)
@@ -87,8 +93,10 @@ def discretize(plant: QuarterCar, dt_s: float = 1e-3) -> DiscretePlant:
     m2[n, n + 1] = 1.0
     e2 = expm(m2)
     gam_r0, gam_r1 = e2[:n, n].copy(), e2[:n, n + 1].copy()
-    return DiscretePlant(np.ascontiguousarray(phi), gam_f, gam_s, gam_r0, gam_r1,
-                         a, bf, bs, br, float(dt_s))
+    arrays = [np.ascontiguousarray(v) for v in (phi, gam_f, gam_s, gam_r0, gam_r1, a, bf, bs, br)]
+    for v in arrays:
+        v.setflags(write=False)
+    return DiscretePlant(*arrays, float(dt_s))
 
 
 @numba.njit(cache=True, error_model='numpy')
@@ -141,7 +149,7 @@ def run_kernel(dt, phi, gam_f, gam_s, gam_r0, gam_r1, a_c, b_f, b_s, b_r, r_dot,
     exceeds the design current; ``limits`` adds the D/A and amplifier clipping.
     """
     n = enabled.shape[0]
-    nx = phi.shape[0]
+    nx = N_PLANT  # a compile-time constant: LLVM unrolls the 5x5 products
     rng = np.empty(1, dtype=np.uint64)
     rng[0] = _U64(seed) * _U64(6364136223846793005) + _U64(1442695040888963407)
     if rng[0] == _U64(0):
@@ -280,9 +288,18 @@ def run_kernel(dt, phi, gam_f, gam_s, gam_r0, gam_r1, a_c, b_f, b_s, b_r, r_dot,
                 i_cmd[p] *= sc
         if limits:
             # the motor's true commutation angle (the command used the LVDT's)
-            ang_t = ap[AP_GAMMA] * (x[2] + ap[AP_OFFSET])
-            ct = np.cos(ang_t)
-            st = np.sin(ang_t)
+            # true angle = commanded angle + d, d = g (z - z_lvdt) is tiny (LVDT error):
+            # rotate by d with a 4th-order series instead of two more trig calls
+            d = ap[AP_GAMMA] * (x[2] - z_comm + ap[AP_OFFSET])
+            if abs(d) < 0.05:
+                d2 = d * d
+                cd = 1.0 - 0.5 * d2 * (1.0 - d2 / 12.0)
+                sd = d * (1.0 - d2 / 6.0 * (1.0 - d2 / 20.0))
+                ct = ca * cd - sa * sd
+                st = sa * cd + ca * sd
+            else:
+                ct = np.cos(ang + d)
+                st = np.sin(ang + d)
             f_out = 0.0
             for p in range(3):
                 volt = _quantize(i_cmd[p] / gains[p], ap[AP_DAC_LSB], ap[AP_DAC_LIM])

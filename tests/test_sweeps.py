@@ -1,0 +1,73 @@
+import numpy as np
+import pytest
+
+import qcar_web as qw
+from qcar_web.sweeps import MAX_RUNS, autotune, evaluate, frequency_sweep, sweep, with_param
+
+
+def test_with_param_plain_and_indexed():
+    assert with_param(qw.SlidingMode(), "eps", 0.006).eps == 0.006
+    lq = with_param(qw.LQServo(), "q[1]", 100.0)
+    assert lq.q[1] == 100.0 and lq.q[0] == qw.LQServo().q[0]
+    with pytest.raises(ValueError, match="no parameter"):
+        with_param(qw.SlidingMode(), "nope", 1.0)
+
+
+def test_eps_sweep_reports_each_value_and_progress():
+    calls = []
+    s = sweep(qw.SlidingMode(), "eps", [0.002, 0.005, 0.009], duration_s=4.0,
+              progress=lambda d, n: calls.append((d, n)))
+    assert calls == [(1, 3), (2, 3), (3, 3)]
+    att = s.column("attenuation_pct")
+    assert att.shape == (3,) and np.all(np.isfinite(att))
+    assert np.all(s.column("peak_current_a") <= 4.0 + 1e-3)
+
+
+def test_invalid_values_are_flagged_not_nan():
+    s = sweep(qw.SlidingMode(), "eps", [0.004, -1.0], duration_s=2.0)
+    assert s.valid.tolist() == [True, False]
+    assert "eps" in s.points[1].reason
+    assert np.all(np.isfinite(s.column("attenuation_pct")))
+
+
+def test_diverging_design_is_a_point_with_reason():
+    p = evaluate(qw.SlidingMode(), duration_s=2.0, ideal=True)   # no limit at all: diverges
+    assert not p.valid and "diverged" in p.reason
+
+
+def test_frequency_sweep_all_controllers():
+    ctrls = {k: c() for k, c in qw.CONTROLLERS.items()}
+    out = frequency_sweep(ctrls, [2.0, 5.0, 8.0], duration_s=4.0)
+    assert set(out) == set(ctrls)
+    for s in out.values():
+        assert s.values.tolist() == [2.0, 5.0, 8.0]
+
+
+def test_study_size_is_bounded():
+    with pytest.raises(ValueError, match="runs"):
+        sweep(qw.SlidingMode(), "eps", np.linspace(0.001, 0.01, MAX_RUNS + 1))
+
+
+def test_cancel_by_raising_from_progress():
+    class Cancelled(Exception):
+        pass
+
+    def progress(done, total):
+        if done == 2:
+            raise Cancelled
+
+    with pytest.raises(Cancelled):
+        sweep(qw.SlidingMode(), "eps", [0.002, 0.003, 0.004, 0.005], duration_s=1.0,
+              progress=progress)
+
+
+def test_autotune_improves_lead_lag_within_current_limit():
+    base = qw.LeadLag(gain=2.0)          # feasible start, well inside the 4 A limit
+    start = evaluate(base, duration_s=4.0, ideal=True, limit_in_ideal=True)
+    res = autotune(base, {"gain": (1.0, 40.0)}, current_limit_a=4.0, max_evals=25,
+                   duration_s=4.0, ideal=True, limit_in_ideal=True)
+    assert res.evaluations <= 25
+    assert res.point.attenuation_pct > start.attenuation_pct + 1.0
+    assert res.parameters["gain"] > 2.0
+    unlimited = evaluate(res.controller, duration_s=4.0, ideal=True)
+    assert unlimited.peak_current_a <= 4.0 + 1e-6

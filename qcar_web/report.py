@@ -1,0 +1,334 @@
+"""The reproduction report: the model's figures beside the thesis's (issue 3, SPEC sections 4-5).
+
+Pure functions, no printing: :func:`reproduce` runs every controller at its thesis defaults on
+the 3.5 Hz cam in three modes and gathers the design figures into a JSON-ready ``dict``;
+:func:`format_table` renders it as text; :func:`eps_sweep` sweeps the sliding-mode guard width
+(Figs. 20-22).  ``python -m qcar_web report [--json] [--eps-sweep]`` prints them.
+
+Modes of each run (10 s, controller on for the first half, off for the second, as in the
+thesis's experiments; attenuation from the last 2 s of each half):
+
+- ``bed``: the test bed: sensor chain, 4 A design limit, D/A and amplifier limits.
+- ``ideal``: perfect state measurement, no limits at all.
+- ``ideal_with_limit``: perfect measurement, only the 4 A design limit (``limit_in_ideal``).
+  The sliding mode needs it: with the thesis's gains its sampled equivalent control is
+  unstable at 1 kHz (:func:`smc_equivalent_poles`), so its unlimited ideal run diverges.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from . import analysis, metrics
+from .actuator import Actuator
+from .controllers import CONTROLLERS, THESIS_ATTENUATION_PCT
+from .controllers.smc import high_frequency_fraction, switching_rate_hz
+from .engine import discretize
+from .loopform import MEAS_DEFLECTION, MEAS_SPRUNG_POS, MEAS_SPRUNG_VEL, N_MEAS, static_gain
+from .plant import QuarterCar
+from .road import CamRoad
+from .sensors import Sensors
+from .simulation import closed_loop_poles, simulate
+from .validation import check_range
+
+#: Thesis Section IV: peak-to-peak sprung velocity with the controller on / off, m/s.
+THESIS_P2P_M_S = {"leadlag": {"on": 0.24, "off": 1.0}, "lq": {"on": 0.28, "off": 0.89},
+                  "fuzzy": {"on": 0.22, "off": 1.0}, "smc": {"on": 0.40, "off": 0.88}}
+#: Figures the thesis states for the lead-lag loop (Fig. 8 caption, Section III.A text).
+THESIS_LEADLAG = {"gain_margin_db": 28.2, "phase_margin_deg": 66.4,
+                  "loop_gain_at_22_rad_s_db": 56.0, "bandwidth_rad_s": [10.0, 80.0]}
+#: Thesis Section I: force "up to 29.6 N with a +-6-A phase current".
+THESIS_FORCE_AT_6A_N = 29.6
+#: Fuzzy forces the thesis states (Section III.C), error m/s -> N.
+THESIS_FUZZY_FORCE_N = {"-0.1": -4.04, "0.1": 8.01}
+#: Guard widths of Figs. 20-22 (0.002 ... 0.009).
+DEFAULT_EPS = tuple(round(0.001 * i, 3) for i in range(2, 10))
+#: Road frequency used by the thesis to quote loop gains, rad/s ("22 rad/s").
+THESIS_ROAD_RAD_S = 22.0
+
+MODES = {"bed": dict(ideal=False), "ideal": dict(ideal=True),
+         "ideal_with_limit": dict(ideal=True, limit_in_ideal=True)}
+
+
+# --- helpers ---------------------------------------------------------------------------------
+def _f(x) -> float | None:
+    """A JSON-safe float (None for None / NaN / inf)."""
+    if x is None:
+        return None
+    x = float(x)
+    return x if math.isfinite(x) else None
+
+
+def _list(a) -> list:
+    return [_f(v) for v in np.asarray(a, float).ravel()]
+
+
+def _complex_list(a) -> list:
+    """Complex numbers as ``[re, im]`` pairs (JSON has no complex)."""
+    return [[_f(z.real), _f(z.imag)] for z in np.asarray(a, complex).ravel()]
+
+
+def _margins_dict(m: analysis.Margins) -> dict:
+    return {"crossover_rad_s": [_f(w) for w in m.gain_crossovers_rad_s],
+            "phase_margin_deg": _f(m.phase_margin_deg),
+            "phase_margin_rad_s": _f(m.phase_margin_rad_s),
+            "phase_margins_deg": [_f(p) for p in m.phase_margins_deg],
+            "gain_margin_db": _f(m.gain_margin_db),
+            "gain_margin_rad_s": _f(m.gain_margin_rad_s),
+            "phase_crossovers_rad_s": [_f(w) for w in m.phase_crossovers_rad_s],
+            "stable": bool(m.stable)}
+
+
+def run_summary(res) -> dict:
+    """Attenuation, p2p on/off, currents, time at the limit and stability of one run."""
+    out = {"diverged": bool(res.diverged), "unstable": bool(res.unstable),
+           "unstable_poles": _complex_list(res.unstable_poles)}
+    if res.diverged:
+        out.update(attenuation_pct=None, p2p_on_m_s=None, p2p_off_m_s=None,
+                   peak_phase_current_a=None, rms_phase_current_a=None,
+                   fraction_at_limit=None, diverged_at_s=_f(res.t[-1]))
+        return out
+    m = res.metrics()
+    out.update(attenuation_pct=_f(m.attenuation_pct), p2p_on_m_s=_f(m.v_p2p_on_m_s),
+               p2p_off_m_s=_f(m.v_p2p_off_m_s), peak_phase_current_a=_f(m.current_peak_a),
+               rms_phase_current_a=_f(m.current_rms_a),
+               fraction_at_limit=_f(m.fraction_at_limit))
+    return out
+
+
+def smc_equivalent_poles(controller=None, plant: QuarterCar = QuarterCar(),
+                         dt_s: float = 1e-3) -> np.ndarray:
+    """Sampled closed-loop poles of the sliding mode's linear part, no limit, no switching.
+
+    Eq. (29) is ``u = k (xs - xus) - (Ms w1/w2) xs' - (Ms alpha/w2) sgn(s)``; without its small
+    switching term it is a static velocity feedback of ``Ms w1/w2`` (6897 N s/m at the thesis
+    gains), whose sampled sprung-velocity pole sits near ``1 - (w1/w2) dt`` (-2 at 1 kHz).
+    """
+    from .controllers import SlidingMode
+    c = SlidingMode() if controller is None else controller
+    g = np.zeros(N_MEAS)
+    g[MEAS_DEFLECTION] = plant.k
+    g[MEAS_SPRUNG_VEL] = -plant.ms * c.w1 / c.w2
+    return closed_loop_poles(static_gain(g, dt_s), discretize(plant, dt_s))
+
+
+# --- the report --------------------------------------------------------------------------------
+def reproduce(plant: QuarterCar = QuarterCar(), road=None, duration_s: float = 10.0,
+              sensors: Sensors = Sensors(), actuator: Actuator = Actuator(),
+              dt_s: float = 1e-3, seed: int = 0, controllers: dict | None = None) -> dict:
+    """Reproduce the thesis's figures with the model; a JSON-ready dict.
+
+    Parameters
+    ----------
+    plant, road, duration_s, sensors, actuator, dt_s, seed
+        As :func:`qcar_web.simulate` (road default: the 3.5 Hz, 0.03 m cam).
+    controllers : dict key -> design, optional
+        Designs to report (default: each of ``CONTROLLERS`` at its thesis defaults).
+
+    Returns
+    -------
+    dict
+        ``{"plant": {"num", "den", ...}, "controllers": {key: {...}}, "thesis": {key: %},
+        ...}``.  Each controller entry holds ``attenuation_pct`` and ``peak_phase_current_a``
+        of the test-bed run, ``attenuation_ideal_pct`` / ``attenuation_ideal_with_limit_pct``,
+        the three run summaries under ``runs`` and the controller's design figures (lead-lag
+        margins, LQ gains and Kalman gain, fuzzy forces, sliding-mode equivalent control).
+        Unbounded or unmeasurable figures are ``None`` (JSON ``null``).
+    """
+    road = CamRoad(3.5) if road is None else road
+    designs = {k: cls() for k, cls in CONTROLLERS.items()} if controllers is None else controllers
+    num, den = (np.asarray(p, float) for p in (plant.g().num[0][0], plant.g().den[0][0]))
+    out = {"plant": {"num": _list(num), "den": _list(den),
+                     "natural_frequencies_hz": _list(plant.natural_frequencies_hz()),
+                     "road_input": plant.road_input},
+           "road": road.to_dict() if hasattr(road, "to_dict") else repr(road),
+           "duration_s": float(duration_s), "dt_s": float(dt_s),
+           "actuator": {"force_at_6a_n": _f(actuator.max_force_n(6.0)),
+                        "thesis_force_at_6a_n": THESIS_FORCE_AT_6A_N,
+                        "force_at_design_limit_n": _f(actuator.max_force_n()),
+                        "design_limit_a": float(actuator.design_limit_a)},
+           "controllers": {}, "thesis": {k: float(v) for k, v in THESIS_ATTENUATION_PCT.items()},
+           "thesis_p2p_m_s": THESIS_P2P_M_S}
+    for key, design in designs.items():
+        runs = {mode: run_summary(simulate(design, road=road, plant=plant, duration_s=duration_s,
+                                           dt_s=dt_s, sensors=sensors, actuator=actuator,
+                                           seed=seed, **kw))
+                for mode, kw in MODES.items()}
+        entry = {"label": getattr(design, "label", key),
+                 "attenuation_pct": runs["bed"]["attenuation_pct"],
+                 "peak_phase_current_a": runs["bed"]["peak_phase_current_a"],
+                 "attenuation_ideal_pct": runs["ideal"]["attenuation_pct"],
+                 "attenuation_ideal_with_limit_pct": runs["ideal_with_limit"]["attenuation_pct"],
+                 "runs": runs}
+        entry.update(_design_figures(key, design, plant, dt_s))
+        out["controllers"][key] = entry
+    return out
+
+
+def _design_figures(key: str, design, plant: QuarterCar, dt_s: float) -> dict:
+    """Controller-specific design figures for :func:`reproduce`."""
+    if key == "leadlag":
+        lc = analysis.continuous_loop(plant, design)
+        ld = analysis.discrete_loop(plant, design, dt_s)
+        mc = _margins_dict(analysis.margins(lc))
+        w_road = THESIS_ROAD_RAD_S
+        c_tf = design.tf()
+        return {**{k: mc[k] for k in ("crossover_rad_s", "gain_margin_db", "phase_margin_deg")},
+                "continuous": mc, "discrete_1khz": _margins_dict(analysis.margins(ld)),
+                "loop_gain_at_22_rad_s_db": _f(analysis.loop_gain_at(lc, w_road)),
+                "controller_gain_at_22_rad_s_db": _f(analysis.loop_gain_at(c_tf, w_road)),
+                "controller_dc_gain_db": _f(analysis.loop_gain_at(c_tf, 0.0)),
+                "sensitivity_at_22_rad_s_db": _f(analysis.sensitivity(lc, w_road)),
+                "thesis": THESIS_LEADLAG}
+    if key == "lq":
+        d = design.design(plant)
+        return {"gains": _list(d.gains), "kalman_gain": _list(d.kalman_gain),
+                "feasible": bool(d.feasible),
+                "integrator_uncontrollable": bool(d.integrator_uncontrollable),
+                "design_leak_rad_s": _f(d.design_leak_rad_s),
+                "design_notes": list(d.notes),
+                "thesis_gains": [0.0013, 147.58, -25.7212, 0.0, 272.5471],
+                "thesis_kalman_gain": [46.9286, 41.9643, -1.6644, -28.9742]}
+    if key == "fuzzy":
+        forces = {s: _f(design.force(float(s))) for s in THESIS_FUZZY_FORCE_N}
+        return {"force_at_error": forces, "thesis_force_at_error": THESIS_FUZZY_FORCE_N,
+                "fired_at_-0.1": list(design.inference(-0.1).fired),
+                "slope_near_zero_n_s_per_m": {"-0.01": _f(design.force(-0.01) / -0.01),
+                                              "0.01": _f(design.force(0.01) / 0.01)},
+                "table_max_error_n": _f(design.table_max_error_n())}
+    if key == "smc":
+        poles = smc_equivalent_poles(design, plant, dt_s)
+        return {"equivalent_velocity_gain_n_s_per_m": _f(plant.ms * design.w1 / design.w2),
+                "switching_gain_n": _f(design.switching_gain_n(plant)),
+                "equivalent_control_poles_1khz": _complex_list(poles),
+                "equivalent_control_max_pole_modulus": _f(np.max(np.abs(poles))),
+                "eps": float(design.eps), "guard": design.guard}
+    return {}
+
+
+# --- sliding-mode eps sweep -------------------------------------------------------------------
+def eps_sweep(eps_values=DEFAULT_EPS, *, ideal: bool = False, limit_in_ideal: bool = False,
+              guard: str = "deadband", plant: QuarterCar = QuarterCar(), road=None,
+              duration_s: float = 10.0, sensors: Sensors = Sensors(),
+              actuator: Actuator = Actuator(), seed: int = 0) -> list[dict]:
+    """Sliding mode at each guard width ``eps`` (Figs. 20-22); one dict per eps.
+
+    Keys: ``eps``, ``attenuation_pct``, ``p2p_on_m_s``, ``peak_phase_current_a``,
+    ``fraction_at_limit`` (samples with a phase at the 4 A limit), ``fraction_in_band``
+    (samples with ``|s| <= eps``, where the thesis's guard applies no control),
+    ``switching_rate_hz`` (changes of the applied switch term) and ``hf_force_fraction``
+    (force power above 50 Hz), all over the steady window of the controller-on half.
+    ``s`` is computed from the measurements the controller saw.
+    """
+    from .controllers import SlidingMode
+    road = CamRoad(3.5) if road is None else road
+    rows = []
+    for eps in eps_values:
+        eps = check_range("eps", eps, 0.0, 10.0)
+        c = SlidingMode(eps=eps, guard=guard)
+        res = simulate(c, road=road, plant=plant, duration_s=duration_s, ideal=ideal,
+                       limit_in_ideal=limit_in_ideal, sensors=sensors, actuator=actuator,
+                       seed=seed)
+        row = {"eps": eps, **{k: v for k, v in run_summary(res).items()
+                             if k in ("attenuation_pct", "p2p_on_m_s", "peak_phase_current_a",
+                                      "fraction_at_limit", "diverged")}}
+        if not res.diverged:
+            w = metrics.steady_window(res.t, res.controller_on)
+            s = c.switching_function(res.measurements[w, MEAS_SPRUNG_POS],
+                                     res.measurements[w, MEAS_SPRUNG_VEL])
+            row.update(fraction_in_band=_f(np.mean(np.abs(s) <= eps)),
+                       switching_rate_hz=_f(switching_rate_hz(s, eps, res.t[w])),
+                       hf_force_fraction=_f(high_frequency_fraction(res.force[w], res.dt_s)),
+                       s_rms=_f(np.sqrt(np.mean(s * s))))
+        rows.append(row)
+    return rows
+
+
+# --- text -------------------------------------------------------------------------------------
+def _fmt(x, spec: str = ".1f", none: str = "-") -> str:
+    return none if x is None else format(x, spec)
+
+
+def format_table(data: dict) -> str:
+    """The report of :func:`reproduce` as a plain-text table plus design figures."""
+    lines = []
+    p = data["plant"]
+    lines.append("Plant G(s) = xs'/F (eq. 5): num " + ", ".join(f"{v:.4g}" for v in p["num"])
+                 + "; den " + ", ".join(f"{v:.4g}" for v in p["den"]))
+    a = data["actuator"]
+    lines.append(f"Actuator: {a['force_at_6a_n']:.2f} N at 6 A from eq. (1) (thesis: "
+                 f"{a['thesis_force_at_6a_n']} N); {a['force_at_design_limit_n']:.2f} N at the "
+                 f"{a['design_limit_a']:g} A design limit")
+    lines.append("")
+    hdr = (f"{'controller':<11}{'bed %':>7}{'ideal %':>9}{'ideal+4A %':>11}{'on m/s':>8}"
+           f"{'off m/s':>8}{'Ipk A':>7}{'at lim':>7}{'thesis %':>9}{'thesis on/off':>15}")
+    lines += [hdr, "-" * len(hdr)]
+    for key, c in data["controllers"].items():
+        bed = c["runs"]["bed"]
+        ideal = c["attenuation_ideal_pct"]
+        ideal_s = "diverged" if c["runs"]["ideal"]["diverged"] else _fmt(ideal)
+        tp = data.get("thesis_p2p_m_s", {}).get(key)
+        tps = f"{tp['on']:.2f}/{tp['off']:.2f}" if tp else "-"
+        lines.append(f"{key:<11}{_fmt(c['attenuation_pct']):>7}{ideal_s:>9}"
+                     f"{_fmt(c['attenuation_ideal_with_limit_pct']):>11}"
+                     f"{_fmt(bed['p2p_on_m_s'], '.3f'):>8}{_fmt(bed['p2p_off_m_s'], '.3f'):>8}"
+                     f"{_fmt(c['peak_phase_current_a'], '.2f'):>7}"
+                     f"{_fmt(bed['fraction_at_limit'], '.2f'):>7}"
+                     f"{_fmt(data['thesis'].get(key), '.0f'):>9}{tps:>15}")
+    lines.append("(bed: sensors + 4 A limit + D/A + amplifiers; ideal: perfect states, no limits; "
+                 "ideal+4A: perfect states, 4 A design limit; on/off/Ipk/at lim: bed run)")
+    ctl = data["controllers"]
+    if "leadlag" in ctl:
+        c = ctl["leadlag"]
+        cc, cd = c["continuous"], c["discrete_1khz"]
+        lines += ["", "Lead-lag (eq. 6)  model vs thesis:",
+                  f"  crossovers, continuous: {', '.join(f'{w:.2f}' for w in cc['crossover_rad_s'])}"
+                  f" rad/s; 1 kHz: {', '.join(f'{w:.2f}' for w in cd['crossover_rad_s'])} rad/s"
+                  f"   (thesis bandwidth [10, 80])",
+                  f"  phase margin: {_fmt(cc['phase_margin_deg'])} deg continuous, "
+                  f"{_fmt(cd['phase_margin_deg'])} deg 1 kHz   (thesis 66.4)",
+                  f"  gain margin:  {_fmt(cc['gain_margin_db'], '.1f', 'unbounded')} continuous, "
+                  f"{_fmt(cd['gain_margin_db'])} dB 1 kHz at {_fmt(cd['gain_margin_rad_s'], '.0f')}"
+                  f" rad/s   (thesis 28.2 dB)",
+                  f"  |L(j22)| = {c['loop_gain_at_22_rad_s_db']:.1f} dB, |C(j22)| = "
+                  f"{c['controller_gain_at_22_rad_s_db']:.1f} dB, |C(0)| = "
+                  f"{c['controller_dc_gain_db']:.1f} dB   (thesis: 56 dB at 22 rad/s)"]
+    if "lq" in ctl:
+        c = ctl["lq"]
+        lines += ["", "LQ servo:",
+                  "  G = [" + ", ".join(f"{g:.6g}" for g in c["gains"]) + "]   (eq. 15: "
+                  "[0.0013, 147.58, -25.7212, 0, 272.5471])",
+                  "  H = [" + ", ".join(f"{h:.6g}" for h in c["kalman_gain"]) + "]   (eq. 19: "
+                  "[46.9286, 41.9643, -1.6644, -28.9742])",
+                  f"  integrator uncontrollable (PBH): {c['integrator_uncontrollable']}"]
+    if "fuzzy" in ctl:
+        c = ctl["fuzzy"]
+        f = c["force_at_error"]
+        lines += ["", f"Fuzzy: F(-0.1) = {f['-0.1']:.3f} N (thesis -4.04), F(+0.1) = "
+                      f"{f['0.1']:.3f} N (thesis 8.01); fired at -0.1: "
+                      f"{', '.join(c['fired_at_-0.1'])}"]
+    if "smc" in ctl:
+        c = ctl["smc"]
+        lines += ["", f"Sliding mode: equivalent velocity gain Ms w1/w2 = "
+                      f"{c['equivalent_velocity_gain_n_s_per_m']:.0f} N s/m, largest sampled pole "
+                      f"|z| = {c['equivalent_control_max_pole_modulus']:.3f} without a limit; "
+                      f"switching term {c['switching_gain_n']:.4f} N"]
+    return "\n".join(lines)
+
+
+def format_eps_table(rows: list[dict]) -> str:
+    """The rows of :func:`eps_sweep` as a text table."""
+    hdr = (f"{'eps':>6}{'atten %':>9}{'on m/s':>8}{'at limit':>10}{'in band':>9}"
+           f"{'switch Hz':>11}{'>50 Hz':>8}")
+    lines = [hdr, "-" * len(hdr)]
+    for r in rows:
+        if r.get("diverged"):
+            lines.append(f"{r['eps']:>6.3f}  diverged")
+            continue
+        lines.append(f"{r['eps']:>6.3f}{_fmt(r['attenuation_pct']):>9}"
+                     f"{_fmt(r['p2p_on_m_s'], '.3f'):>8}{_fmt(r['fraction_at_limit'], '.3f'):>10}"
+                     f"{_fmt(r['fraction_in_band'], '.4f'):>9}"
+                     f"{_fmt(r['switching_rate_hz'], '.1f'):>11}"
+                     f"{_fmt(r['hf_force_fraction'], '.3f'):>8}")
+    return "\n".join(lines)

@@ -1,0 +1,160 @@
+"""The reproduction report: the thesis's numbers out of the model, the JSON shape, the CLI."""
+import io
+import json
+import math
+import sys
+from contextlib import redirect_stdout
+
+import numpy as np
+import pytest
+
+import qcar_web as qw
+from qcar_web import report
+from qcar_web.__main__ import main
+
+
+@pytest.fixture(scope="module")
+def data():
+    return report.reproduce()
+
+
+def test_eq5_coefficients(data):
+    num, den = data["plant"]["num"], data["plant"]["den"]
+    np.testing.assert_allclose(num[:3], [0.435, 9.547, 29.79], rtol=2e-3)
+    assert num[3] == 0.0                        # the zero at s = 0 is exact
+    np.testing.assert_allclose(den, [1.0, 21.95, 1398.0, 1.452e4, 4.531e4], rtol=2e-3)
+
+
+def test_eq15_gains(data):
+    g = data["controllers"]["lq"]["gains"]
+    np.testing.assert_allclose(g[1:3], [147.58, -25.7212], rtol=1e-4)
+    np.testing.assert_allclose(g[4], 272.5471, rtol=1e-4)
+    assert abs(g[0]) < 2e-3 and abs(g[3]) < 1e-3    # Gi and Gr2 near zero, as printed
+    assert data["controllers"]["lq"]["integrator_uncontrollable"] is True
+
+
+def test_eq19_kalman_gain(data):
+    np.testing.assert_allclose(data["controllers"]["lq"]["kalman_gain"],
+                               [46.9286, 41.9643, -1.6644, -28.9742], rtol=1e-5)
+
+
+def test_fuzzy_forces(data):
+    fz = data["controllers"]["fuzzy"]
+    assert fz["force_at_error"]["-0.1"] == pytest.approx(-4.04, abs=0.05)
+    assert fz["force_at_error"]["0.1"] == pytest.approx(8.01, abs=0.05)
+    assert sorted(fz["fired_at_-0.1"]) == ["NME", "NSE"]
+
+
+def test_leadlag_crossovers_and_margins(data):
+    ll = data["controllers"]["leadlag"]
+    lo, hi = ll["crossover_rad_s"]
+    assert lo == pytest.approx(10.77, abs=0.05) and hi == pytest.approx(80.77, abs=0.05)
+    assert ll["gain_margin_db"] is None                 # unbounded in continuous time
+    assert ll["phase_margin_deg"] == pytest.approx(71.0, abs=0.3)
+    d = ll["discrete_1khz"]
+    assert d["phase_margin_deg"] == pytest.approx(68.7, abs=0.3)
+    assert d["gain_margin_db"] == pytest.approx(51.6, abs=0.3)
+    assert ll["loop_gain_at_22_rad_s_db"] == pytest.approx(6.4, abs=0.1)
+    # the thesis's "56 dB" matches the controller's DC gain, not |L(j22)|
+    assert ll["controller_dc_gain_db"] == pytest.approx(56.5, abs=0.1)
+
+
+def test_json_shape(data):
+    text = json.dumps(data, allow_nan=False)          # strict JSON: no NaN / inf
+    d = json.loads(text)
+    assert set(d["plant"]) >= {"num", "den"}
+    want = {"leadlag": {"attenuation_pct", "peak_phase_current_a", "crossover_rad_s",
+                        "gain_margin_db", "phase_margin_deg"},
+            "lq": {"attenuation_pct", "peak_phase_current_a", "gains", "kalman_gain"},
+            "fuzzy": {"attenuation_pct", "peak_phase_current_a", "force_at_error"},
+            "smc": {"attenuation_pct", "peak_phase_current_a"}}
+    assert set(d["controllers"]) == set(want)
+    for key, keys in want.items():
+        assert keys <= set(d["controllers"][key]), key
+    assert set(d["controllers"]["fuzzy"]["force_at_error"]) == {"-0.1", "0.1"}
+    assert len(d["controllers"]["lq"]["gains"]) == 5
+    assert len(d["controllers"]["lq"]["kalman_gain"]) == 4
+    assert len(d["controllers"]["leadlag"]["crossover_rad_s"]) == 2
+    assert d["thesis"] == {"leadlag": 76, "lq": 70, "fuzzy": 78, "smc": 55}
+
+
+@pytest.mark.parametrize("key", ["leadlag", "lq", "fuzzy"])
+def test_stable_in_ideal_mode_and_attenuating(data, key):
+    c = data["controllers"][key]
+    ideal = c["runs"]["ideal"]
+    assert not ideal["unstable"] and not ideal["diverged"]
+    assert ideal["attenuation_pct"] > 10.0
+    assert c["attenuation_pct"] > 10.0                 # test-bed mode too
+    assert c["peak_phase_current_a"] <= 4.0 + 1e-3     # the design limit holds on the bed
+
+
+def test_smc_unstable_without_limit_stable_with_it(data):
+    smc = data["controllers"]["smc"]
+    # equivalent control Ms w1/w2 = 6897 N s/m: sampled pole near 1 - 6897 dt / Ms = -2
+    assert smc["equivalent_velocity_gain_n_s_per_m"] == pytest.approx(6897, abs=1)
+    assert smc["equivalent_control_max_pole_modulus"] == pytest.approx(2.0, abs=0.01)
+    re = [p[0] for p in smc["equivalent_control_poles_1khz"]]
+    assert min(re) == pytest.approx(1 - 6897.0 * 1e-3 / 2.299, abs=0.01)
+    assert smc["runs"]["ideal"]["diverged"] and smc["attenuation_ideal_pct"] is None
+    lim = smc["runs"]["ideal_with_limit"]
+    assert not lim["diverged"] and lim["attenuation_pct"] > 10.0
+    assert lim["fraction_at_limit"] > 0.9               # it lives at the current limit
+    assert smc["attenuation_pct"] > 5.0
+    assert smc["runs"]["bed"]["fraction_at_limit"] > 0.9
+
+
+def test_open_loop_p2p_agrees_with_measured(data):
+    # eq. (3) road: the thesis measured 0.88-1.0 m/s with the controller off
+    for c in data["controllers"].values():
+        assert 0.85 < c["runs"]["bed"]["p2p_off_m_s"] < 1.1
+
+
+def test_force_at_6a(data):
+    a = data["actuator"]
+    assert a["force_at_6a_n"] == pytest.approx(6.0 / (2 * 0.1383), rel=1e-9)
+    assert a["force_at_6a_n"] < a["thesis_force_at_6a_n"]
+
+
+def test_eps_sweep():
+    eps = [0.002, 0.005, 0.009]
+    rows = report.eps_sweep(eps, duration_s=6.0)
+    assert [r["eps"] for r in rows] == eps
+    for r in rows:
+        assert math.isfinite(r["attenuation_pct"]) and r["attenuation_pct"] > 0
+        assert r["fraction_at_limit"] > 0.9
+        assert 0.0 <= r["fraction_in_band"] < 0.05      # |s| >> eps: the band is rarely entered
+        assert r["switching_rate_hz"] >= 0
+    # a wide guard does regulate less: many samples in the band, less attenuation
+    wide = report.eps_sweep([2.0], duration_s=6.0)[0]
+    assert wide["fraction_in_band"] > rows[-1]["fraction_in_band"]
+    assert wide["attenuation_pct"] < rows[0]["attenuation_pct"]
+    assert "eps" in report.format_eps_table(rows)
+
+
+def test_format_table(data):
+    text = report.format_table(data)
+    for key in ("leadlag", "lq", "fuzzy", "smc", "thesis", "diverged"):
+        assert key in text
+    assert f"{data['controllers']['leadlag']['attenuation_pct']:.1f}" in text
+
+
+def test_reproduce_honours_a_custom_controller():
+    d = report.reproduce(controllers={"leadlag": qw.LeadLag(gain=6.0)}, duration_s=4.0)
+    lo, hi = d["controllers"]["leadlag"]["crossover_rad_s"]
+    assert hi < 80.0                                   # half the gain: lower upper crossover
+    assert set(d["controllers"]) == {"leadlag"}
+
+
+def test_cli_report_json():
+    buf = io.StringIO()
+    with redirect_stdout(buf):
+        rc = main(["report", "--json"])
+    assert rc == 0
+    d = json.loads(buf.getvalue())
+    assert d["thesis"]["fuzzy"] == 78
+
+
+def test_cli_bench_missing_module(monkeypatch, capsys):
+    monkeypatch.setitem(sys.modules, "qcar_web.bench", None)   # import now fails
+    assert main(["bench"]) == 2
+    assert "qcar_web.bench" in capsys.readouterr().err

@@ -1,0 +1,298 @@
+"""Registry of every tunable parameter of the dashboard: ranges, defaults, units, tooltips.
+
+This is the single source the UI controls, the URL query state and the JSON design
+import/export take their ranges and defaults from.  No Dash in here.
+
+A design is a *flat* dict ``{param_id: value}`` (ids are the dashboard's component ids, e.g.
+``smc-epsilon``).  :func:`clean_params` validates any such dict (what a browser, a URL or a
+JSON file sent): numbers are clamped into range with a notice, non-numbers and unknown
+choices fall back to the default with a notice, unknown keys are ignored.
+:func:`controller_from_params` and :func:`scenario_from_params` build the backend objects;
+:func:`params_key` gives a hashable tuple of scalars for memoization.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+from .actuator import Actuator
+from .controllers import CONTROLLERS, Fuzzy, LeadLag, LQServo, SlidingMode
+from .road import BumpRoad, CamRoad, IsoRoad, StepRoad
+from .validation import check_choice
+
+#: Longest run the dashboard accepts, s (bounded work per request).
+MAX_DASHBOARD_DURATION_S = 30.0
+#: Longest string accepted for a choice value or a URL value (characters).
+MAX_STRING_LEN = 64
+
+
+@dataclass(frozen=True)
+class ParamSpec:
+    """One tunable parameter.
+
+    ``kind``: ``"float"`` (clamped to ``[min, max]``), ``"int"`` (rounded too) or ``"choice"``
+    (one of ``choices``; ``default`` is then a string).  ``log``: the slider moves in log10
+    (for ranges spanning decades).  ``step``: slider/entry resolution (linear scale only).
+    """
+
+    id: str
+    label: str
+    unit: str
+    min: float
+    max: float
+    default: object
+    step: float | None = None
+    log: bool = False
+    tooltip: str = ""
+    kind: str = "float"
+    choices: tuple = ()
+    choice_labels: tuple = ()
+
+    def clean(self, value) -> tuple[object, str | None]:
+        """``(valid value, notice or None)`` for anything a client may send."""
+        if self.kind == "choice":
+            if isinstance(value, str) and len(value) <= MAX_STRING_LEN and value in self.choices:
+                return value, None
+            shown = repr(value)[:40]
+            return self.default, (f"{self.label}: {shown} is not one of "
+                                  f"{', '.join(self.choices)}; using {self.default}.")
+        x = _number(value)
+        if x is None:
+            shown = repr(value)[:40]
+            return self.default, f"{self.label}: {shown} is not a number; using {self.default:g}."
+        clamped = min(max(x, self.min), self.max)
+        if self.kind == "int":
+            clamped = int(round(clamped))
+        if clamped != x:
+            return clamped, (f"{self.label}: {x:g} {self.unit} is outside [{self.min:g}, "
+                             f"{self.max:g}]; clamped to {clamped:g}.").replace("  ", " ")
+        return clamped, None
+
+
+def _number(value) -> float | None:
+    """A finite float from a number or numeric string, else None (bool is not a number)."""
+    if isinstance(value, bool) or value is None:
+        return None
+    if isinstance(value, str):
+        if len(value) > MAX_STRING_LEN:
+            return None
+        try:
+            value = float(value)
+        except ValueError:
+            return None
+    if not isinstance(value, (int, float)):
+        return None
+    x = float(value)
+    return x if math.isfinite(x) else None
+
+
+def _f(id, label, unit, lo, hi, default, step=None, log=False, tooltip=""):
+    return ParamSpec(id, label, unit, lo, hi, default, step, log, tooltip)
+
+
+def _c(id, label, choices, default, labels=(), tooltip=""):
+    return ParamSpec(id, label, "", 0, 0, default, None, False, tooltip, "choice",
+                     tuple(choices), tuple(labels) or tuple(choices))
+
+
+_LL = LeadLag()
+_LQ = LQServo()
+_FZ = Fuzzy()
+_SM = SlidingMode()
+
+#: Per controller, in panel order.
+CONTROLLER_PARAMS: dict[str, tuple[ParamSpec, ...]] = {
+    "leadlag": (
+        _f("ll-gain", "Gain K", "N s/m", 0.1, 1000.0, _LL.gain, log=True,
+           tooltip="Leading coefficient of C(s) = K (s+z1)(s+z2)(s+z3)/((s+p1)(s+p2)(s+p3)), eq. (6)."),
+        *(_f(f"ll-z{i + 1}", f"Zero z{i + 1}", "rad/s", 0.1, 1e4, z, log=True,
+             tooltip=f"Corner frequency of zero {i + 1} (root at -z{i + 1}).")
+          for i, z in enumerate(_LL.zeros_rad_s)),
+        *(_f(f"ll-p{i + 1}", f"Pole p{i + 1}", "rad/s", 0.1, 1e4, p, log=True,
+             tooltip=f"Corner frequency of pole {i + 1} (root at -p{i + 1}).")
+          for i, p in enumerate(_LL.poles_rad_s)),
+    ),
+    "lq": (
+        *(_f(f"lq-q{i}", f"Q weight {name}", "", 1e-4, 1e4, q, log=True,
+             tooltip=f"Diagonal state weight on {name} in the LQ cost, eq. (12).")
+          for i, (name, q) in enumerate(zip(("z", "xs'", "xus'", "xs-xus", "xus-xr"), _LQ.q))),
+        _f("lq-r", "Control weight R", "1/N^2", 1e-5, 1.0, _LQ.r, log=True,
+           tooltip="Weight on the force in the LQ cost, eq. (12); smaller R = stronger control."),
+        _c("lq-integrator", "Integrator", ("on", "off"), "on" if _LQ.integrator else "off",
+           ("with integrator (model b)", "without (model a)"),
+           tooltip="Model b adds the integrator of eq. (9); model a is the plain LQ servo."),
+        _f("lq-theta", "Theta (meas. noise)", "", 1e-8, 1e-2, _LQ.theta, log=True,
+           tooltip="Measurement-noise intensity of xs' in the Kalman filter, eq. (17)."),
+        _f("lq-xi", "Xi (process noise)", "", 1e-5, 10.0, _LQ.xi, log=True,
+           tooltip="Process-noise intensity through L = [0 0 0 -1]', eq. (17)."),
+    ),
+    "fuzzy": (
+        _f("fz-in-domain", "Error domain", "m/s", 0.1, 3.0, _FZ.in_domain_m_s, 0.01,
+           tooltip="Half-width of the input (error e = -xs') universe."),
+        _f("fz-out-domain", "Force domain", "N", 5.0, 100.0, _FZ.out_domain_n, 0.5,
+           tooltip="Half-width of the output (force) universe."),
+        _f("fz-in-width", "Input set width", "x", 0.25, 2.0, 1.0, 0.05,
+           tooltip="Scales every input set's half-width (1 = the thesis's sets)."),
+        _f("fz-out-width", "Output set width", "of domain", 0.02, 0.3, _FZ.out_half_widths[3],
+           0.01, tooltip="Half-width of the five interior output sets, fraction of the force domain."),
+        _f("fz-psf-widening", "PSF widening", "of domain", 0.0, 0.6, _FZ.psf_widening, 0.01,
+           tooltip="Extra right half-width of PSF (the thesis's asymmetry, Fig. 16); 0 = symmetric."),
+        _f("fz-error", "Error shown", "m/s", -1.0, 1.0, 0.1, 0.01,
+           tooltip="The error at which the rule firing (Figs. 18-19) is drawn; display only."),
+    ),
+    "smc": (
+        _f("smc-w1", "w1", "1/s", 1.0, 1e4, _SM.w1, log=True,
+           tooltip="Position weight of the switching function s = w1 xs + w2 xs'."),
+        _f("smc-w2", "w2", "", 1e-3, 10.0, _SM.w2, log=True,
+           tooltip="Velocity weight of s; the sliding line has slope -w1/w2."),
+        _f("smc-alpha", "alpha", "m/s^2", 1e-5, 1.0, _SM.alpha, log=True,
+           tooltip="Switching gain of eq. (29)."),
+        _f("smc-epsilon", "eps (guard)", "", 0.0, 0.02, _SM.eps, 0.0005,
+           tooltip="Chattering guard width on s (Figs. 20-22 sweep 0.002 to 0.009)."),
+        _c("smc-guard", "Guard", ("deadband", "boundary", "sign"), _SM.guard,
+           ("thesis dead band", "boundary layer", "pure sign"),
+           tooltip="Dead band: no control while |s| <= eps (thesis); boundary: sat(s/eps)."),
+    ),
+}
+
+#: The road, run and hardware settings shared by all controllers.
+SCENARIO_PARAMS: tuple[ParamSpec, ...] = (
+    _c("road", "Road", ("cam", "bump", "step", "iso"), "cam",
+       ("cam (sine)", "bump", "step", "ISO 8608 random"),
+       tooltip="The test bed's cam, a single bump, a smoothed step or an ISO 8608 road."),
+    _f("road-freq", "Cam frequency", "Hz", 0.5, 10.0, 3.5, 0.05,
+       tooltip="Cam (road) frequency; Table 3: 3.5, 4 and 5 Hz."),
+    _f("road-amplitude", "Cam amplitude", "mm", 0.0, 50.0, 30.0, 0.5,
+       tooltip="Cam amplitude; the bed's is 30 mm."),
+    _f("bump-height", "Bump/step height", "mm", -50.0, 50.0, 20.0, 0.5,
+       tooltip="Height of the bump or step (negative = pothole)."),
+    _f("bump-length", "Bump length", "ms", 5.0, 1000.0, 100.0, 5.0,
+       tooltip="Time the tire takes to cross the bump."),
+    _c("iso-class", "ISO 8608 class", tuple("ABCDEFGH"), "C",
+       tooltip="Road roughness class, A (very good) to H (very poor)."),
+    _f("iso-speed", "Speed", "m/s", 0.5, 60.0, 10.0, 0.5, tooltip="Vehicle speed on the ISO road."),
+    _f("duration", "Duration", "s", 1.0, MAX_DASHBOARD_DURATION_S, 10.0, 0.5,
+       tooltip="Length of the simulated run."),
+    _f("switch-off", "Controller off at", "s", 0.5, MAX_DASHBOARD_DURATION_S, 5.0, 0.5,
+       tooltip="When the controller is switched off (must lie inside the run)."),
+    _c("mode", "Mode", ("testbed", "ideal", "ideal-limited"), "testbed",
+       ("test bed (sensors, D/A, limits)", "ideal (no noise, no limits)",
+        "ideal + current limit"),
+       tooltip="Test bed: sensor noise, D/A, current limits. Ideal: perfect measurement."),
+    _f("current-limit", "Current limit", "A", 0.5, 6.0, 4.0, 0.1,
+       tooltip="Controller's per-phase design limit (thesis: 4 A; amplifiers clip at 6 A)."),
+)
+
+CONTROLLER_KEYS = tuple(CONTROLLERS)
+DEFAULT_CONTROLLER = "leadlag"
+#: Every parameter by id.
+ALL_PARAMS: dict[str, ParamSpec] = {p.id: p for group in (*CONTROLLER_PARAMS.values(),
+                                                           SCENARIO_PARAMS) for p in group}
+#: The thesis's design, as a flat dict.
+DEFAULTS: dict[str, object] = {pid: p.default for pid, p in ALL_PARAMS.items()}
+
+
+def clean_controller(value) -> tuple[str, str | None]:
+    """A valid controller key, with a notice when ``value`` was not one."""
+    if isinstance(value, str) and value in CONTROLLERS:
+        return value, None
+    return DEFAULT_CONTROLLER, (f"Controller {repr(value)[:40]} is not one of "
+                                f"{', '.join(CONTROLLER_KEYS)}; using {DEFAULT_CONTROLLER}.")
+
+
+def clean_params(flat) -> tuple[dict, list[str]]:
+    """Validate a flat dict of parameters: every registered id present and valid.
+
+    Missing ids take their default silently; bad or out-of-range values are replaced or
+    clamped with a notice; unknown keys are ignored.  Never raises.
+    """
+    flat = flat if isinstance(flat, dict) else {}
+    out, notices = {}, []
+    for pid, spec in ALL_PARAMS.items():
+        if pid not in flat or flat[pid] is None and spec.kind != "choice":
+            out[pid] = spec.default
+            continue
+        out[pid], note = spec.clean(flat[pid])
+        if note:
+            notices.append(note)
+    # the switch-off time must lie inside the run, with a little of both phases
+    dur = out["duration"]
+    lo, hi = 0.1 * dur, 0.9 * dur
+    if not lo <= out["switch-off"] <= hi:
+        new = min(max(out["switch-off"], lo), hi)
+        notices.append(f"Controller off at {out['switch-off']:g} s is outside the run "
+                       f"({lo:g} to {hi:g} s for a {dur:g} s run); set to {new:g} s.")
+        out["switch-off"] = new
+    return out, notices
+
+
+def params_key(key: str, flat: dict) -> tuple:
+    """Hashable ``(key, (id, value), ...)`` of a *cleaned* design: controller + scenario only."""
+    ids = [p.id for p in CONTROLLER_PARAMS[key]] + [p.id for p in SCENARIO_PARAMS]
+    return (key,) + tuple((pid, flat[pid]) for pid in ids)
+
+
+def controller_from_params(key: str, flat: dict):
+    """Build the controller ``key`` from a flat dict (cleaned here first).
+
+    Raises ``ValueError`` (with the backend's message) when the values are in range one by
+    one but do not make a valid design together (e.g. fuzzy sets that overlap).
+    """
+    check_choice("controller", key, CONTROLLER_KEYS)
+    p, _ = clean_params(flat)
+    if key == "leadlag":
+        return LeadLag(gain=p["ll-gain"], zeros_rad_s=tuple(p[f"ll-z{i}"] for i in (1, 2, 3)),
+                       poles_rad_s=tuple(p[f"ll-p{i}"] for i in (1, 2, 3)))
+    if key == "lq":
+        return LQServo(q=tuple(p[f"lq-q{i}"] for i in range(5)), r=p["lq-r"],
+                       integrator=p["lq-integrator"] == "on", theta=p["lq-theta"],
+                       xi=p["lq-xi"])
+    if key == "fuzzy":
+        ow = p["fz-out-width"]
+        return Fuzzy(in_domain_m_s=p["fz-in-domain"], out_domain_n=p["fz-out-domain"],
+                     in_half_widths=tuple(w * p["fz-in-width"] for w in _FZ.in_half_widths),
+                     out_half_widths=(_FZ.out_half_widths[0], ow, ow, ow, ow, ow,
+                                      _FZ.out_half_widths[-1]),
+                     psf_widening=p["fz-psf-widening"])
+    return SlidingMode(w1=p["smc-w1"], w2=p["smc-w2"], alpha=p["smc-alpha"],
+                       eps=p["smc-epsilon"], guard=p["smc-guard"])
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """Road and run settings for :func:`qcar_web.simulate` (``kwargs()`` gives its arguments)."""
+
+    road: object
+    duration_s: float
+    switch_off_s: float
+    ideal: bool
+    limit_in_ideal: bool
+    actuator: Actuator = field(default_factory=Actuator)
+
+    @property
+    def road_freq_rad_s(self) -> float | None:
+        """The cam's frequency, rad/s (None for other roads)."""
+        return 2.0 * math.pi * self.road.freq_hz if isinstance(self.road, CamRoad) else None
+
+    def kwargs(self) -> dict:
+        return dict(road=self.road, duration_s=self.duration_s, switch_off_s=self.switch_off_s,
+                    ideal=self.ideal, limit_in_ideal=self.limit_in_ideal,
+                    actuator=self.actuator)
+
+
+def scenario_from_params(flat: dict) -> Scenario:
+    """Build the :class:`Scenario` from a flat dict (cleaned here first)."""
+    p, _ = clean_params(flat)
+    kind = p["road"]
+    if kind == "cam":
+        road = CamRoad(freq_hz=p["road-freq"], amplitude_m=p["road-amplitude"] * 1e-3)
+    elif kind == "bump":
+        road = BumpRoad(height_m=p["bump-height"] * 1e-3, length_s=p["bump-length"] * 1e-3,
+                        start_s=0.5)
+    elif kind == "step":
+        road = StepRoad(height_m=p["bump-height"] * 1e-3, start_s=0.5)
+    else:
+        road = IsoRoad(road_class=p["iso-class"], speed_m_s=p["iso-speed"])
+    return Scenario(road=road, duration_s=p["duration"], switch_off_s=p["switch-off"],
+                    ideal=p["mode"] != "testbed", limit_in_ideal=p["mode"] == "ideal-limited",
+                    actuator=Actuator(design_limit_a=p["current-limit"]))

@@ -1,0 +1,367 @@
+"""Plotly figures of the dashboard: pure functions of results and analysis -> ``go.Figure``.
+
+Traces get float32 numpy arrays (plotly sends them as typed arrays), long traces are min-max
+downsampled to about :data:`MAX_POINTS` points (peaks kept), and no figure ever carries NaN
+or inf: a builder given non-finite data returns :func:`empty_figure` with the reason.
+Figures are assembled as plain dicts and wrapped once without per-property validation
+(plotly's validated ``add_hline`` & co. cost ~20 ms each), which keeps a slider update fast.
+"""
+from __future__ import annotations
+
+import numpy as np
+import plotly.graph_objects as go
+
+MAX_POINTS = 2000
+#: The thesis's design band for the velocity loop, rad/s (Fig. 8).
+DESIGN_BAND_RAD_S = (10.0, 80.0)
+PHASE_COLORS = ("#1f77b4", "#d62728", "#2ca02c")
+COLORWAY = ("#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd", "#8c564b", "#e377c2")
+CONTROLLER_COLORS = {"leadlag": "#1f77b4", "lq": "#ff7f0e", "fuzzy": "#2ca02c", "smc": "#9467bd"}
+ROAD_COLOR = "#8e24aa"
+_AXIS = dict(showgrid=True, gridcolor="#e5e5e5", zeroline=False, linecolor="#888",
+             ticks="outside", automargin=True)
+_BASE_LAYOUT = dict(
+    font=dict(family="system-ui, -apple-system, Segoe UI, Roboto, sans-serif", size=14),
+    paper_bgcolor="white", plot_bgcolor="white", colorway=list(COLORWAY),
+    margin=dict(l=60, r=20, t=95, b=50), hovermode="x unified",
+    legend=dict(orientation="h", yanchor="bottom", y=1.02, x=0))
+
+
+def _finite(*arrays) -> bool:
+    return all(np.all(np.isfinite(np.asarray(a, dtype=float))) for a in arrays)
+
+
+def _f32(a) -> np.ndarray:
+    return np.ascontiguousarray(a, dtype=np.float32)
+
+
+def downsample_minmax(x, y, max_points: int = MAX_POINTS) -> tuple[np.ndarray, np.ndarray]:
+    """Keep the min and max of ``y`` in each of ``max_points // 2`` buckets (in x order).
+
+    Peaks survive, so a p2p read off the plot matches the data; short traces pass through.
+    """
+    x = np.asarray(x, dtype=float)
+    y = np.asarray(y, dtype=float)
+    n = y.size
+    if n <= max_points:
+        return x, y
+    n_b = max(1, max_points // 2)
+    edges = np.linspace(0, n, n_b + 1).astype(int)
+    starts = edges[:-1]
+    i_min = np.minimum.reduceat(y, starts)
+    i_max = np.maximum.reduceat(y, starts)
+    # positions of the extrema inside each bucket
+    bucket = np.repeat(np.arange(n_b), np.diff(edges))
+    is_min = y == i_min[bucket]
+    is_max = y == i_max[bucket]
+    first_min = np.full(n_b, -1)
+    first_max = np.full(n_b, -1)
+    idx_all = np.arange(n)
+    np.maximum.at(first_min, bucket[is_min], idx_all[is_min])
+    np.maximum.at(first_max, bucket[is_max], idx_all[is_max])
+    idx = np.unique(np.concatenate([first_min, first_max]))
+    return x[idx], y[idx]
+
+
+def _line(x, y, name, color=None, width=1.5, dash=None, **kw) -> dict:
+    tr = dict(type="scatter", mode="lines", x=_f32(x), y=_f32(y), name=name,
+              line=dict(width=width, **({"color": color} if color else {}),
+                        **({"dash": dash} if dash else {})))
+    tr.update(kw)
+    return tr
+
+
+def _hline(y, yref="y", color="#555", dash="dash", width=1.0, xref="x domain") -> dict:
+    return dict(type="line", xref=xref, x0=0, x1=1, yref=yref, y0=y, y1=y,
+                line=dict(color=color, dash=dash, width=width))
+
+
+def _vline(x, xref="x", color=ROAD_COLOR, dash="dot", width=1.5, yref="paper") -> dict:
+    return dict(type="line", xref=xref, x0=x, x1=x, yref=yref, y0=0, y1=1,
+                line=dict(color=color, dash=dash, width=width))
+
+
+def _vrect(x0, x1, color, opacity=0.2, xref="x", yref="paper") -> dict:
+    return dict(type="rect", xref=xref, x0=x0, x1=x1, yref=yref, y0=0, y1=1, fillcolor=color,
+                opacity=opacity, line=dict(width=0), layer="below")
+
+
+def _figure(traces, title="", **layout) -> go.Figure:
+    lay = dict(_BASE_LAYOUT, title=dict(text=title, x=0.01, y=0.98, yanchor="top") if title else None)
+    lay.setdefault("xaxis", dict(_AXIS))
+    lay.setdefault("yaxis", dict(_AXIS))
+    lay.update(layout)
+    return go.Figure(data=list(traces), layout=lay, _validate=False)
+
+
+def empty_figure(message: str, title: str = "") -> go.Figure:
+    """A blank figure with ``message`` in the middle (no axes, no data)."""
+    return _figure([], title, xaxis=dict(visible=False), yaxis=dict(visible=False),
+                   annotations=[dict(text=message, showarrow=False, x=0.5, y=0.5, xref="paper",
+                                     yref="paper", font=dict(size=16, color="#a33"))])
+
+
+def _two_rows(top=(0.5, 1.0), bottom=(0.0, 0.42), log_x=False, xtitle="", ytitles=("", "")):
+    kind = "log" if log_x else "linear"
+    return dict(
+        xaxis=dict(_AXIS, type=kind, anchor="y", matches="x2", showticklabels=False),
+        yaxis=dict(_AXIS, domain=list(top), title=dict(text=ytitles[0])),
+        xaxis2=dict(_AXIS, type=kind, anchor="y2", title=dict(text=xtitle)),
+        yaxis2=dict(_AXIS, domain=list(bottom), title=dict(text=ytitles[1])))
+
+
+# --- loop (Bode) -------------------------------------------------------------------------------
+def bode_figure(curves, margins=(), band_rad_s=DESIGN_BAND_RAD_S, road_rad_s=None,
+                title: str = "Loop") -> go.Figure:
+    """Bode magnitude and phase (Fig. 8 / Fig. 12).
+
+    ``curves``: ``(name, omega_rad_s, mag_db, phase_deg)`` tuples; ``margins``:
+    ``(name, qcar_web.analysis.Margins)`` (same order as the curves they belong to) whose
+    crossovers and margins are marked.  Also drawn: the 0 dB and -180 deg lines, the design
+    band and the road frequency.
+    """
+    curves = list(curves)
+    if not curves:
+        return empty_figure("No loop to draw.", title)
+    for _, w, m, p in curves:
+        if not _finite(w, m, p) or np.any(np.asarray(w) <= 0):
+            return empty_figure("The loop's frequency response is not finite.", title)
+    traces, shapes, notes = [], [_hline(0.0), _hline(-180.0, "y2", xref="x2 domain")], []
+    for k, (name, w, m, p) in enumerate(curves):
+        c = COLORWAY[k % len(COLORWAY)]
+        traces.append(_line(w, m, name, c, 2, legendgroup=name))
+        traces.append(_line(w, p, name, c, 2, legendgroup=name, showlegend=False,
+                            xaxis="x2", yaxis="y2"))
+    if band_rad_s:
+        shapes += [_vrect(*band_rad_s, "#ffd54f", 0.25, xref=x) for x in ("x", "x2")]
+    if road_rad_s:
+        shapes += [_vline(road_rad_s, xref=x) for x in ("x", "x2")]
+        notes.append(dict(x=float(np.log10(road_rad_s)), y=1.0, xref="x", yref="paper",
+                          text="road", showarrow=False, yanchor="bottom",
+                          font=dict(color=ROAD_COLOR)))
+    names = [c[0] for c in curves]
+    for name, mg in margins:
+        k = names.index(name) if name in names else 0
+        c = COLORWAY[k % len(COLORWAY)]
+        _, ws, _, ph_curve = curves[k]
+        for w, ph in zip(mg.gain_crossovers_rad_s, mg.phase_at_gain_crossovers_deg):
+            drawn = float(np.interp(np.log10(w), np.log10(ws), ph_curve))
+            base = drawn - (ph + 180.0) if abs(ph) < 180 else -180.0  # the -180 line nearest
+            traces.append(dict(type="scatter", mode="markers", x=[w], y=[0.0], showlegend=False,
+                               marker=dict(color=c, size=11, symbol="circle-open",
+                                           line=dict(width=2)),
+                               hovertemplate=f"{name}: gain crossover %{{x:.3g}} rad/s<extra></extra>"))
+            traces.append(dict(type="scatter", mode="lines+markers", x=[w, w], y=[base, drawn],
+                               showlegend=False, xaxis="x2", yaxis="y2",
+                               line=dict(color=c, width=4), marker=dict(size=5),
+                               hovertemplate=f"{name}: PM {180 - abs(ph):.1f} deg at "
+                                             f"{w:.3g} rad/s<extra></extra>"))
+        for w, gm in zip(mg.phase_crossovers_rad_s, mg.gain_margins_db):
+            traces.append(dict(type="scatter", mode="lines+markers", x=[w, w], y=[0.0, -gm],
+                               showlegend=False, line=dict(color=c, width=4),
+                               hovertemplate=f"{name}: GM {gm:.1f} dB<extra></extra>"))
+    return _figure(traces, title, shapes=shapes, annotations=notes, hovermode="closest",
+                   uirevision="bode",
+                   **_two_rows(log_x=True, xtitle="frequency (rad/s)",
+                               ytitles=("magnitude (dB)", "phase (deg)")))
+
+
+def sensitivity_figure(omega_rad_s, s_db, band_rad_s=DESIGN_BAND_RAD_S, road_rad_s=None,
+                       title: str = "Sensitivity |S| = |1/(1+L)|") -> go.Figure:
+    """Magnitude of the sensitivity: below 0 dB the loop attenuates road-induced motion."""
+    if not _finite(omega_rad_s, s_db):
+        return empty_figure("The sensitivity is not finite.", title)
+    shapes, notes = [_hline(0.0)], []
+    if band_rad_s:
+        shapes.append(_vrect(*band_rad_s, "#ffd54f", 0.25))
+    if road_rad_s:
+        shapes.append(_vline(road_rad_s))
+        s_road = float(np.interp(np.log10(road_rad_s), np.log10(omega_rad_s), s_db))
+        notes.append(dict(x=float(np.log10(road_rad_s)), y=s_road, text=f"{s_road:.1f} dB at "
+                          f"the road", showarrow=True, arrowhead=2))
+    return _figure([_line(omega_rad_s, s_db, "|S|", width=2)], title, shapes=shapes,
+                   annotations=notes, hovermode="closest",
+                   xaxis=dict(_AXIS, type="log", title=dict(text="frequency (rad/s)")),
+                   yaxis=dict(_AXIS, title=dict(text="|S| (dB)")))
+
+
+# --- time responses ----------------------------------------------------------------------------
+def response_figure(t_s, v_m_s, controller_on, attenuation_pct=None, windows=None,
+                    title: str = "Sprung-mass velocity") -> go.Figure:
+    """xs' with the controller-on and -off phases shaded (Figs. 25-28).
+
+    ``windows``: optional ``{"on": (t0, t1, vmin, vmax), "off": (...)}`` steady windows whose
+    peak-to-peak bands are drawn; ``attenuation_pct`` goes into the title.
+    """
+    t = np.asarray(t_s, float)
+    v = np.asarray(v_m_s, float)
+    on = np.asarray(controller_on, bool)
+    if t.size < 2 or on.shape != t.shape or not _finite(t, v):
+        return empty_figure("The run produced no finite response to draw.", title)
+    x, y = downsample_minmax(t, v)
+    traces = [_line(x, y, "xs'", "#1f77b4", 1.5)]
+    shapes, notes = [], []
+    edges = np.flatnonzero(np.diff(on.astype(int))) + 1
+    bounds = np.concatenate([[0], edges, [t.size - 1]])
+    for a, b in zip(bounds[:-1], bounds[1:]):
+        state = bool(on[a])
+        shapes.append(_vrect(float(t[a]), float(t[b]), "#a5d6a7" if state else "#e0e0e0", 0.35))
+        notes.append(dict(x=float(t[a]), y=1.0, xref="x", yref="paper", xanchor="left",
+                          yanchor="top", showarrow=False,
+                          text="controller on" if state else "controller off"))
+    for name, color in (("on", "#2e7d32"), ("off", "#424242")):
+        if windows and windows.get(name):
+            t0, t1, lo, hi = windows[name]
+            traces.append(dict(type="scatter", mode="lines", name=f"p2p {name}",
+                               x=[t0, t1, None, t0, t1], y=[lo, lo, None, hi, hi],
+                               line=dict(color=color, width=2.5, dash="dash"),
+                               hoverinfo="skip"))
+    if attenuation_pct is not None and np.isfinite(attenuation_pct):
+        title = f"{title}: attenuation {attenuation_pct:.1f} %"
+    return _figure(traces, title, shapes=shapes, annotations=notes,
+                   xaxis=dict(_AXIS, title=dict(text="time (s)")),
+                   yaxis=dict(_AXIS, title=dict(text="xs' (m/s)")))
+
+
+def current_figure(t_s, currents_a, design_limit_a=4.0, amp_limit_a=6.0, force_n=None,
+                   dac_v=None, title: str = "Phase currents") -> go.Figure:
+    """ia, ib, ic with the design-limit and amplifier-limit bands (Fig. 9).
+
+    ``force_n`` (n,) and ``dac_v`` (n, 3), when given, are drawn in a second row.
+    """
+    t = np.asarray(t_s, float)
+    i = np.asarray(currents_a, float)
+    extras = [(np.asarray(d, float).reshape(t.size, -1), lab)
+              for d, lab in ((force_n, "force (N)"), (dac_v, "D/A (V)")) if d is not None]
+    if t.size < 2 or i.shape != (t.size, 3) or not _finite(t, i, *(e[0] for e in extras)):
+        return empty_figure("The run produced no finite currents to draw.", title)
+    traces = []
+    for k, name in enumerate("abc"):
+        x, y = downsample_minmax(t, i[:, k])
+        traces.append(_line(x, y, f"i{name}", PHASE_COLORS[k], 1.2))
+    shapes, notes = [], []
+    for level, color, text in ((design_limit_a, "#e65100", "design limit"),
+                               (amp_limit_a, "#b71c1c", "amplifier limit")):
+        shapes += [_hline(s * level, color=color, width=1.5) for s in (1, -1)]
+        notes.append(dict(x=1.0, xref="x domain", y=level, yref="y", xanchor="right",
+                          yanchor="bottom", showarrow=False, font=dict(color=color),
+                          text=f"{text} ±{level:g} A"))
+    if not extras:
+        return _figure(traces, title, shapes=shapes, annotations=notes,
+                       xaxis=dict(_AXIS, title=dict(text="time (s)")),
+                       yaxis=dict(_AXIS, title=dict(text="current (A)")))
+    labels = " / ".join(lab for _, lab in extras)
+    for data, lab in extras:
+        for k in range(data.shape[1]):
+            x, y = downsample_minmax(t, data[:, k])
+            name = lab.split()[0] + (f" {'abc'[k]}" if data.shape[1] > 1 else "")
+            traces.append(_line(x, y, name, PHASE_COLORS[k] if data.shape[1] > 1 else "#333",
+                                1.0, xaxis="x2", yaxis="y2",
+                                **({"line": dict(width=1.0, dash="dot",
+                                                 color=PHASE_COLORS[k])} if data.shape[1] > 1
+                                   else {})))
+    return _figure(traces, title, shapes=shapes, annotations=notes,
+                   **_two_rows(top=(0.45, 1.0), bottom=(0.0, 0.38), xtitle="time (s)",
+                               ytitles=("current (A)", labels)))
+
+
+def estimate_figure(t_s, estimate_m, truth_m,
+                    title: str = "Tire deflection: Kalman estimate vs truth (Fig. 13)"):
+    """Fig. 13: the LQ controller's tire-deflection estimate against the plant's truth."""
+    t = np.asarray(t_s, float)
+    if t.size < 2 or not _finite(t, estimate_m, truth_m):
+        return empty_figure("No finite estimate to draw.", title)
+    traces = []
+    for data, name, color in ((truth_m, "truth xus - xr", "#333"),
+                              (estimate_m, "estimate", "#ff7f0e")):
+        x, y = downsample_minmax(t, np.asarray(data, float) * 1e3)
+        traces.append(_line(x, y, name, color, 1.3))
+    return _figure(traces, title, xaxis=dict(_AXIS, title=dict(text="time (s)")),
+                   yaxis=dict(_AXIS, title=dict(text="tire deflection (mm)")))
+
+
+def fuzzy_figure(fuzzy, error_m_s: float, reference=None,
+                 title: str = "Fuzzy controller (Figs. 15, 16, 18, 19)") -> go.Figure:
+    """Input and output sets, F(e) (and a reference F, e.g. the symmetric one), rule firing."""
+    inf = fuzzy.inference(error_m_s)
+    ex, em, names = fuzzy.input_sets(301)
+    fy, fm, onames = fuzzy.output_sets(301)
+    e = np.linspace(-fuzzy.in_domain_m_s, fuzzy.in_domain_m_s, 401)
+    f = fuzzy.force(e)
+    f_ref = None if reference is None else reference.force(e)
+    if not _finite(em, fm, f, inf.firing, inf.force_n) or (f_ref is not None and not _finite(f_ref)):
+        return empty_figure("The fuzzy controller gives non-finite values here.", title)
+    tr = []
+    for k in range(len(names)):
+        c = COLORWAY[k % len(COLORWAY)]
+        tr.append(_line(ex, em[k], names[k], c, 1.5, showlegend=False,
+                        hovertemplate=f"{names[k]} %{{y:.2f}}<extra></extra>"))
+        tr.append(_line(fy, fm[k], onames[k], c, 1.5, showlegend=False, xaxis="x2", yaxis="y2",
+                        hovertemplate=f"{onames[k]} %{{y:.2f}}<extra></extra>"))
+    tr.append(_line(e, f, "F(e)", "#2ca02c", 2.5, xaxis="x3", yaxis="y3"))
+    if f_ref is not None:
+        tr.append(_line(e, f_ref, "symmetric (no widening)", "#888", 1.5, "dash",
+                        xaxis="x3", yaxis="y3"))
+    tr.append(dict(type="scatter", mode="markers", x=[inf.error_m_s], y=[inf.force_n],
+                   name="chosen e", marker=dict(color="#b71c1c", size=10), xaxis="x3",
+                   yaxis="y3"))
+    tr.append(dict(type="bar", x=list(inf.input_names), y=_f32(inf.firing), name="firing",
+                   marker=dict(color="#1f77b4"), showlegend=False, xaxis="x4", yaxis="y4",
+                   hovertemplate="%{x}: %{y:.3f}<extra></extra>"))
+    shapes = [_vline(inf.error_m_s, "x", "#b71c1c", yref="y domain"),
+              _vline(inf.force_n, "x2", "#b71c1c", yref="y2 domain")]
+
+    def ax(dom, anchor, text=""):
+        return dict(_AXIS, domain=dom, anchor=anchor, title=dict(text=text))
+    sub = [("input sets", 0.0, 1.0), ("output sets", 0.55, 1.0),
+           ("F(e), eq. (20)", 0.0, 0.40), (f"firing at e = {inf.error_m_s:g} m/s", 0.55, 0.40)]
+    notes = [dict(text=s, x=x0 + 0.225, y=y0 + 0.02 if y0 < 1 else 1.02, xref="paper",
+                  yref="paper", showarrow=False, yanchor="bottom", font=dict(size=13))
+             for s, x0, y0 in sub]
+    return _figure(tr, f"{title}: F({inf.error_m_s:g}) = {inf.force_n:.2f} N",
+                   shapes=shapes, annotations=notes, hovermode="closest", showlegend=True,
+                   xaxis=ax([0.0, 0.45], "y", "e (m/s)"), yaxis=ax([0.6, 1.0], "x"),
+                   xaxis2=ax([0.55, 1.0], "y2", "F (N)"), yaxis2=ax([0.6, 1.0], "x2"),
+                   xaxis3=ax([0.0, 0.45], "y3", "e (m/s)"), yaxis3=ax([0.0, 0.4], "x3", "F (N)"),
+                   xaxis4=ax([0.55, 1.0], "y4"), yaxis4=dict(ax([0.0, 0.4], "x4"), range=[0, 1.05]))
+
+
+def phase_plane_figure(position_m, velocity_m_s, line_x, line_y, eps: float, w1: float,
+                       w2: float, controller_on=None, max_points: int = 3000,
+                       title: str = "Sliding-mode phase plane (Fig. 23)") -> go.Figure:
+    """The (xs, xs') trajectory, the sliding line s = 0 and the guard band s = ±eps."""
+    y = np.asarray(position_m, float)
+    yd = np.asarray(velocity_m_s, float)
+    if y.size < 2 or not _finite(y, yd, line_x, line_y):
+        return empty_figure("No finite trajectory to draw.", title)
+    on = np.ones(y.size, bool) if controller_on is None else np.asarray(controller_on, bool)
+    traces = []
+    for mask, name, color in ((on, "controller on", "#9467bd"), (~on, "controller off", "#aaa")):
+        idx = np.flatnonzero(mask)
+        if idx.size:
+            idx = idx[:: max(1, idx.size // max_points)]
+            traces.append(_line(y[idx] * 1e3, yd[idx], name, color, 1.0))
+    lx = np.asarray(line_x, float)
+    traces.append(_line(lx * 1e3, line_y, "s = 0", "#b71c1c", 2.5))
+    for sgn in (1.0, -1.0):
+        traces.append(_line(lx * 1e3, (sgn * eps - w1 * lx) / w2, "s = ±eps", "#b71c1c", 1.0,
+                            "dot", showlegend=sgn > 0, legendgroup="eps"))
+    span = max(float(np.max(np.abs(y))), 1e-6) * 1e3 * 1.1
+    vspan = max(float(np.max(np.abs(yd))), 1e-6) * 1.1
+    return _figure(traces, title, hovermode="closest",
+                   xaxis=dict(_AXIS, title=dict(text="xs (mm)"), range=[-span, span]),
+                   yaxis=dict(_AXIS, title=dict(text="xs' (m/s)"), range=[-vspan, vspan]))
+
+
+def compare_figure(runs, title: str = "All four controllers, same scenario") -> go.Figure:
+    """Overlaid xs' responses; ``runs``: ``(key, label, t_s, v_m_s)`` (skips non-finite ones)."""
+    traces = []
+    for key, label, t, v in runs:
+        if t is None or len(t) < 2 or not _finite(t, v):
+            continue
+        x, y = downsample_minmax(t, v, MAX_POINTS // 2)
+        traces.append(_line(x, y, label, CONTROLLER_COLORS.get(key), 1.3))
+    if not traces:
+        return empty_figure("No controller produced a finite run.", title)
+    return _figure(traces, title, xaxis=dict(_AXIS, title=dict(text="time (s)")),
+                   yaxis=dict(_AXIS, title=dict(text="xs' (m/s)")))

@@ -1,0 +1,132 @@
+"""The dashboard's layout: controller selector, parameter panels, scenario, graphs, compare.
+
+Controls are generated from :mod:`qcar_web.params` (ranges, defaults, units, tooltips).  A
+linear parameter is a ``dcc.Slider`` with its built-in entry box; a log-scale one is a number
+box (the value) driven by a log10 slider (:func:`ids.log_slider_id`).
+"""
+from __future__ import annotations
+
+import math
+import os
+
+from dash import dcc, html
+
+from ..controllers import CONTROLLERS
+from ..params import CONTROLLER_PARAMS, DEFAULT_CONTROLLER, SCENARIO_PARAMS, ParamSpec
+from . import ids
+
+ASSETS_FOLDER = os.path.join(os.path.dirname(os.path.dirname(os.path.dirname(
+    os.path.abspath(__file__)))), "assets")
+#: Scenario rows shown only for some roads: row id -> parameter ids.
+ROAD_ROWS = {"row-cam": ("road-freq", "road-amplitude"), "row-bump": ("bump-height", "bump-length"),
+             "row-iso": ("iso-class", "iso-speed")}
+GRAPH_CONFIG = {"displaylogo": False, "responsive": True}
+
+
+def _label(spec: ParamSpec, html_for: str) -> html.Label:
+    unit = f" ({spec.unit})" if spec.unit else ""
+    return html.Label([spec.label + unit, html.Span(" ⓘ", className="tip")],
+                      title=spec.tooltip, htmlFor=html_for, className="param-label")
+
+
+def _log_marks(spec: ParamSpec) -> dict:
+    lo, hi = math.ceil(math.log10(spec.min)), math.floor(math.log10(spec.max))
+    return {k: f"{10.0 ** k:g}" for k in range(lo, hi + 1)}
+
+
+def control(spec: ParamSpec) -> html.Div:
+    """One parameter's control, labelled with its unit and tooltip."""
+    if spec.kind == "choice":
+        widget = dcc.RadioItems(id=spec.id, value=spec.default, inline=True,
+                                className="choice",
+                                options=[{"label": lab, "value": v}
+                                         for v, lab in zip(spec.choices, spec.choice_labels)])
+        return html.Div([_label(spec, spec.id), widget], className="param", title=spec.tooltip)
+    if spec.log:
+        slider = dcc.Slider(id=ids.log_slider_id(spec.id), min=math.log10(spec.min),
+                            max=math.log10(spec.max), step=0.01,
+                            value=math.log10(spec.default), marks=_log_marks(spec),
+                            updatemode="drag", allow_direct_input=False, className="slider")
+        box = dcc.Input(id=spec.id, type="number", value=spec.default, min=spec.min,
+                        max=spec.max, step="any", debounce=True, className="num",
+                        inputMode="decimal")
+        return html.Div([_label(spec, spec.id), html.Div([slider, box], className="log-row")],
+                        className="param", title=spec.tooltip)
+    marks = {spec.min: f"{spec.min:g}", spec.max: f"{spec.max:g}"}
+    if spec.id == "road-freq":
+        marks.update({3.5: "3.5", 4.0: "4", 5.0: "5"})
+    slider = dcc.Slider(id=spec.id, min=spec.min, max=spec.max, step=spec.step,
+                        value=spec.default, marks=marks, updatemode="drag", className="slider")
+    return html.Div([_label(spec, spec.id), slider], className="param", title=spec.tooltip)
+
+
+def controller_panels() -> list:
+    return [html.Fieldset([html.Legend(CONTROLLERS[key].label),
+                           *[control(s) for s in specs]],
+                          id=ids.panel_id(key), className="panel", hidden=key != DEFAULT_CONTROLLER)
+            for key, specs in CONTROLLER_PARAMS.items()]
+
+
+def scenario_panel() -> html.Fieldset:
+    in_rows = {pid for pids in ROAD_ROWS.values() for pid in pids}
+    by_id = {s.id: s for s in SCENARIO_PARAMS}
+    kids = [html.Legend("Scenario"), control(by_id["road"])]
+    for row, pids in ROAD_ROWS.items():
+        kids.append(html.Div([control(by_id[p]) for p in pids], id=row,
+                             hidden=row != "row-cam"))
+    kids += [control(s) for s in SCENARIO_PARAMS if s.id not in in_rows and s.id != "road"]
+    return html.Fieldset(kids, id=ids.panel_id("scenario"), className="panel")
+
+
+def _graph(gid: str, height: str = "420px") -> dcc.Loading:
+    return dcc.Loading(dcc.Graph(id=gid, config=GRAPH_CONFIG, style={"height": height}),
+                       delay_show=400, type="dot")
+
+
+def build_layout() -> html.Div:
+    header = html.Header([
+        html.H1("Quarter-car active suspension: tuning dashboard"),
+        html.Div([
+            html.Button("Reset to thesis defaults", id=ids.RESET, n_clicks=0),
+            html.Button("Export design (JSON)", id=ids.EXPORT_JSON, n_clicks=0),
+            html.Button("Export traces (CSV)", id=ids.EXPORT_CSV, n_clicks=0),
+            dcc.Upload(html.Button("Import design (JSON)", tabIndex="-1"), id=ids.UPLOAD,
+                       accept="application/json,.json", max_size=64_000, multiple=False),
+            html.A("Permalink", id=ids.PERMALINK, href="/", className="permalink"),
+        ], className="toolbar"),
+    ])
+    selector = html.Div([
+        html.Label("Controller", htmlFor=ids.CONTROLLER, className="param-label"),
+        dcc.RadioItems(id=ids.CONTROLLER, value=DEFAULT_CONTROLLER, inline=True,
+                       className="controller-select",
+                       options=[{"label": cls.label, "value": key}
+                                for key, cls in CONTROLLERS.items()]),
+    ], className="selector")
+    sidebar = html.Aside([selector, *controller_panels(), scenario_panel()], className="sidebar")
+    tune = html.Div([
+        html.Div(id=ids.ATTENUATION, className="readout", **{"aria-live": "polite"}),
+        html.Ul(id=ids.NOTICE, className="notice"),
+        html.Div([_graph(ids.RESPONSE_GRAPH), _graph(ids.LOOP_GRAPH, "520px")], className="grid"),
+        html.Div([
+            html.Div([dcc.Checklist(id=ids.EXTRA_TRACES, value=[], inline=True,
+                                    options=[{"label": "force", "value": "force"},
+                                             {"label": "D/A voltages", "value": "dac"}]),
+                      _graph(ids.CURRENT_GRAPH)]),
+            html.Div(_graph(ids.DETAIL_GRAPH, "520px"), id="detail-box"),
+        ], className="grid"),
+    ])
+    compare = html.Div([
+        html.P("All four controllers with their current settings on the same scenario."),
+        html.Button("Run comparison", id=ids.COMPARE_RUN, n_clicks=0),
+        dcc.Loading(html.Div(id=ids.COMPARE_TABLE), type="dot"),
+        _graph(ids.COMPARE_GRAPH),
+    ])
+    main = html.Main(dcc.Tabs(id=ids.TABS, value="tune", children=[
+        dcc.Tab(tune, label="Tune", value="tune"),
+        dcc.Tab(compare, label="Compare", value="compare")]), className="main")
+    return html.Div([
+        dcc.Location(id=ids.URL, refresh=False),
+        dcc.Store(id=ids.DESIGN_STORE),
+        dcc.Download(id=ids.DOWNLOAD_JSON), dcc.Download(id=ids.DOWNLOAD_CSV),
+        header, html.Div([sidebar, main], className="body"),
+    ], className="app")

@@ -1,0 +1,31 @@
+"""Shared pytest setup: the ``browser`` marker and headless Debian Chromium for dash_duo."""
+import os
+
+import pytest
+
+os.environ.setdefault("SE_OFFLINE", "true")  # selenium must never download a driver
+
+
+def pytest_configure(config):
+    config.addinivalue_line("markers", "browser: real-browser test (dash_duo, Debian Chromium)")
+
+
+def pytest_setup_options():
+    """ChromeOptions for dash_duo: the system Chromium, headless, no network side traffic."""
+    from selenium.webdriver.chrome.options import Options
+
+    options = Options()
+    options.binary_location = os.environ.get("CHROMIUM_BINARY", "/usr/bin/chromium")
+    for arg in ("--headless=new", "--no-sandbox", "--disable-gpu", "--disable-dev-shm-usage",
+                "--disable-background-networking", "--disable-component-update",
+                "--disable-sync", "--no-first-run", "--window-size=1600,1200"):
+        options.add_argument(arg)
+    return options
+
+
+@pytest.fixture
+def dash_app():
+    """A fresh dashboard app."""
+    from qcar_web.ui import create_app
+
+    return create_app()

@@ -1,0 +1,151 @@
+"""Real-browser tests of the dashboard (dash_duo + Debian Chromium, headless)."""
+import json
+import os
+import time
+from pathlib import Path
+
+import pytest
+from dash.testing.wait import until
+from selenium.webdriver.common.keys import Keys
+
+from qcar_web.params import CONTROLLER_KEYS
+
+pytestmark = pytest.mark.browser
+ROOT = Path(__file__).resolve().parents[2]
+READOUT = "#attenuation-value"
+
+
+def _text(duo, sel):
+    found = duo.driver.find_elements("css selector", sel)
+    return found[0].text if found else ""
+
+
+def _wait_change(duo, sel, old, timeout=20):
+    until(lambda: _text(duo, sel) not in ("", old), timeout=timeout)
+    return _text(duo, sel)
+
+
+def _graph_title(duo, gid):
+    return duo.driver.execute_script(
+        "const g = document.getElementById(arguments[0]).querySelector('.js-plotly-plot');"
+        "return g && g.layout && g.layout.title ? g.layout.title.text : '';", gid)
+
+
+def _no_console_errors(duo):
+    logs = [entry for entry in duo.get_logs() if entry.get("level") == "SEVERE"]
+    assert logs == [], logs
+
+
+def _type_into(duo, sel, text):
+    """Enter ``text`` in a number box the way a user's edit reaches React, then commit."""
+    box = duo.find_element(sel)
+    box.click()
+    duo.driver.execute_script(
+        "const el = arguments[0];"
+        "const set = Object.getOwnPropertyDescriptor(HTMLInputElement.prototype, 'value').set;"
+        "set.call(el, arguments[1]);"
+        "el.dispatchEvent(new Event('input', {bubbles: true}));", box, text)
+    box.send_keys(Keys.ENTER)
+    box.send_keys(Keys.TAB)
+
+
+def test_switch_controllers_and_tune(dash_duo, dash_app):
+    dash_duo.start_server(dash_app)
+    until(lambda: "%" in _text(dash_duo, READOUT), timeout=30)
+    (ROOT / "docs").mkdir(exist_ok=True)
+    until(lambda: _graph_title(dash_duo, "loop-graph") != "", timeout=20)
+    time.sleep(0.5)
+    dash_duo.driver.save_screenshot(str(ROOT / "docs" / "screenshot.png"))
+    seen = {}
+    for key in CONTROLLER_KEYS:
+        before = _graph_title(dash_duo, "loop-graph")
+        dash_duo.find_element(f"#controller input[value='{key}']").click()
+        until(lambda: f"controller={key}" in dash_duo.driver.current_url, timeout=20)
+        until(lambda: dash_duo.find_element(f"#panel-{key}").is_displayed(), timeout=20)
+        if key == "lq":  # the loop view changes from lead-lag to the LQ loops
+            until(lambda: _graph_title(dash_duo, "loop-graph") != before, timeout=20)
+        until(lambda: "thesis" in _text(dash_duo, "#attenuation")
+                          and f"{_thesis(key)} %" in _text(dash_duo, "#attenuation"), timeout=20)
+        seen[key] = _text(dash_duo, READOUT)
+        for gid in ("loop-graph", "response-graph", "current-graph"):
+            assert dash_duo.find_element(f"#{gid} .main-svg")
+    assert len(set(seen.values())) > 1, seen
+    # sliding mode is selected: type a new eps into the slider's entry box
+    old_value = _text(dash_duo, READOUT)
+    old_title = _graph_title(dash_duo, "response-graph")
+    _type_into(dash_duo, "#smc-epsilon input[type=number]", "0.012")
+    until(lambda: "smc-epsilon=0.012" in dash_duo.driver.current_url, timeout=20)
+    new_value = _wait_change(dash_duo, READOUT, old_value)
+    assert new_value != old_value
+    until(lambda: _graph_title(dash_duo, "response-graph") != old_title, timeout=20)
+    # and a log-scale parameter through its slider, by keyboard
+    thumb = dash_duo.find_element("#smc-w1-log [role=slider]")
+    thumb.send_keys(Keys.ARROW_RIGHT * 10)
+    until(lambda: "smc-w1=" in dash_duo.driver.current_url, timeout=20)
+    assert float(dash_duo.find_element("#smc-w1").get_attribute("value")) > 300.0
+    _no_console_errors(dash_duo)
+
+
+def _thesis(key):
+    from qcar_web.controllers import THESIS_ATTENUATION_PCT
+    return f"{THESIS_ATTENUATION_PCT[key]:.0f}"
+
+
+def test_permalink_restores_state(dash_duo, dash_app):
+    dash_duo.start_server(dash_app)
+    until(lambda: "%" in _text(dash_duo, READOUT), timeout=30)
+    dash_duo.driver.get(dash_duo.server_url + "/?controller=smc&smc-epsilon=0.006&lq-r=0.02")
+    until(lambda: dash_duo.find_element("#panel-smc").is_displayed(), timeout=20)
+    until(lambda: dash_duo.find_element("#smc-epsilon input[type=number]")
+                      .get_attribute("value") == "0.006", timeout=20)
+    assert dash_duo.find_element("#controller input[value='smc']").is_selected()
+    assert float(dash_duo.find_element("#lq-r").get_attribute("value")) == pytest.approx(0.02)
+    until(lambda: "%" in _text(dash_duo, READOUT), timeout=20)
+    assert "55 %" in _text(dash_duo, "#attenuation")
+    _no_console_errors(dash_duo)
+
+
+def test_export_and_reimport_design(dash_duo, dash_app):
+    dash_duo.start_server(dash_app)
+    until(lambda: "%" in _text(dash_duo, READOUT), timeout=30)
+    try:
+        dash_duo.driver.execute_cdp_cmd("Page.setDownloadBehavior",
+                                        {"behavior": "allow", "downloadPath": dash_duo.download_path})
+    except Exception:  # noqa: BLE001 - older drivers: the prefs already allow downloads
+        pass
+    dash_duo.driver.get(dash_duo.server_url + "/?controller=fuzzy&fz-psf-widening=0.2")
+    until(lambda: dash_duo.find_element("#panel-fuzzy").is_displayed(), timeout=20)
+    until(lambda: "%" in _text(dash_duo, READOUT), timeout=20)
+    dash_duo.find_element("#export-json").click()
+    target = Path(dash_duo.download_path) / "qcar-design-fuzzy.json"
+    until(lambda: target.exists() and target.stat().st_size > 0, timeout=20)
+    doc = json.loads(target.read_text())
+    assert doc["controller"] == "fuzzy"
+    assert doc["params"]["fz-psf-widening"] == pytest.approx(0.2)
+    # reset, then import the file back
+    dash_duo.find_element("#reset").click()
+    until(lambda: "fz-psf-widening" not in dash_duo.driver.current_url, timeout=20)
+    dash_duo.find_element("#upload-design input[type=file]").send_keys(str(target))
+    until(lambda: "fz-psf-widening=0.2" in dash_duo.driver.current_url, timeout=20)
+    until(lambda: "Design imported" in _text(dash_duo, "#notice"), timeout=20)
+    _no_console_errors(dash_duo)
+
+
+def test_bad_link_gives_notice_not_error(dash_duo, dash_app):
+    dash_duo.start_server(dash_app)
+    dash_duo.driver.get(dash_duo.server_url + "/?controller=nope&smc-epsilon=1e308&ll-gain=abc")
+    until(lambda: "clamped" in _text(dash_duo, "#notice"), timeout=30)
+    assert "not a number" in _text(dash_duo, "#notice")
+    until(lambda: "%" in _text(dash_duo, READOUT), timeout=20)
+    _no_console_errors(dash_duo)
+
+
+def test_compare_view(dash_duo, dash_app):
+    dash_duo.start_server(dash_app)
+    until(lambda: "%" in _text(dash_duo, READOUT), timeout=30)
+    dash_duo.find_element("#tabs").find_elements("css selector", "[role=tab], .tab")[1].click()
+    until(lambda: len(dash_duo.find_elements("#compare-table tbody tr")) == 4,
+                      timeout=30)
+    text = _text(dash_duo, "#compare-table")
+    assert "Sliding mode" in text and "LQ servo" in text
+    _no_console_errors(dash_duo)

@@ -1,0 +1,105 @@
+"""Figure builders and callbacks called as plain functions."""
+import numpy as np
+import pytest
+
+from qcar_web import params as P
+from qcar_web.ui import callbacks as cb
+from qcar_web.ui import figures as fg
+
+
+def _all_finite(fig):
+    for tr in fig.to_plotly_json()["data"]:
+        for axis in ("x", "y"):
+            v = tr.get(axis)
+            if isinstance(v, np.ndarray):
+                assert np.all(np.isfinite(v.astype(float)))
+
+
+def test_downsample_keeps_peaks_and_bounds_size():
+    t = np.linspace(0, 10, 100_000)
+    y = np.sin(2 * np.pi * 3.5 * t)
+    y[12_345] = 7.0
+    x2, y2 = fg.downsample_minmax(t, y, 2000)
+    assert y2.size <= 2000 and y2.max() == 7.0 and y2.min() == y.min()
+    assert np.all(np.diff(x2) > 0)
+
+
+def test_builders_refuse_non_finite_data():
+    t = np.linspace(0, 1, 100)
+    v = np.sin(t)
+    v[3] = np.nan
+    for fig in (fg.response_figure(t, v, t < 0.5),
+                fg.current_figure(t, np.column_stack([v, v, v])),
+                fg.bode_figure([("L", t + 1, v, v)])):
+        assert fig.data == () and "finite" in fig.layout.annotations[0].text
+
+
+@pytest.mark.parametrize("key", P.CONTROLLER_KEYS)
+def test_evaluate_defaults(key):
+    out = cb.evaluate(key, P.DEFAULTS, ["force", "dac"])
+    assert out["headline"].endswith(" %") and out["attenuation_pct"] is not None
+    assert any("thesis" in line for line in out["lines"])
+    for name in ("loop", "response", "current"):
+        assert len(out[name].data) > 0
+        _all_finite(out[name])
+    if key in ("lq", "fuzzy", "smc"):
+        assert out["detail"] is not None and len(out["detail"].data) > 0
+    if key == "leadlag":
+        assert any("phase margin" in line for line in out["lines"])
+
+
+def test_evaluate_changes_with_a_parameter():
+    a = cb.evaluate("smc", P.DEFAULTS)["attenuation_pct"]
+    b = cb.evaluate("smc", dict(P.DEFAULTS, **{"smc-epsilon": 0.012}))["attenuation_pct"]
+    assert a != b
+
+
+def test_evaluate_infeasible_design_gives_a_sentence_and_empty_plots(monkeypatch):
+    def refuse(key, flat):
+        raise ValueError("CARE: no stabilizing solution")
+    monkeypatch.setattr(cb, "controller_from_params", refuse)
+    out = cb.evaluate("lq", P.DEFAULTS)
+    assert out["headline"] == "—" and "cannot be built" in out["warnings"][0]
+    for name in ("loop", "response", "current"):
+        assert out[name].data == () and out[name].layout.annotations
+
+
+def test_evaluate_unstable_loop_is_reported():
+    out = cb.evaluate("leadlag", dict(P.DEFAULTS, **{"ll-gain": 1000.0, "ll-p1": 0.1,
+                                                     "ll-p2": 0.1, "ll-p3": 0.1, "mode": "ideal"}))
+    text = " ".join(out["warnings"])
+    assert "unstable" in text.lower() or "limit" in text.lower()
+    for name in ("response", "current"):
+        _all_finite(out[name])
+
+
+def test_evaluate_garbage_inputs_never_raise():
+    out = cb.evaluate("nonsense", {"ll-gain": "NaN", "duration": 1e308}, ["evil", 3])
+    assert out["notices"] and out["headline"]
+
+
+def test_sync_state_paths():
+    r = cb.sync_state(None, "?controller=lq&lq-r=0.02", None, "leadlag", {}, {})
+    assert r["controller"] == "lq" and r["store"]["params"]["lq-r"] == 0.02
+    assert r["sliders"]["lq-r"] == pytest.approx(np.log10(0.02))
+    vals = dict(P.DEFAULTS)
+    r = cb.sync_state("lq-r-log", "?controller=lq", None, "lq", vals, {"lq-r": -1.0})
+    assert r["values"] == {"lq-r": 0.1} and "lq-r" not in r["sliders"]
+    assert "lq-r=0.1" in r["search"]
+    r = cb.sync_state("smc-epsilon", "", None, "smc", dict(vals, **{"smc-epsilon": 9.0}), {})
+    assert r["values"]["smc-epsilon"] == 0.02 and r["notices"]
+    r = cb.sync_state("reset", "?controller=smc&smc-epsilon=0.01", None, "smc", vals, {})
+    assert r["store"]["params"] == P.DEFAULTS and r["controller"] == "smc"
+    r = cb.sync_state("upload-design", "", "data:x;base64,!!!", "smc", vals, {})
+    assert r["notices"][0].startswith("Import failed")
+
+
+def test_compare_and_csv():
+    rows, runs = cb.compare(P.DEFAULTS)
+    assert [r["key"] for r in rows] == list(P.CONTROLLER_KEYS) and len(runs) == 4
+    assert all(r["attenuation_pct"] is not None for r in rows)
+    fig = fg.compare_figure(runs)
+    assert len(fig.data) == 4
+    csv = cb.traces_csv("lq", P.DEFAULTS)
+    lines = csv.splitlines()
+    assert lines[0].startswith("t_s,") and len(lines) == 10_001

@@ -1,0 +1,76 @@
+"""Parameter registry validation and URL/JSON state round-trips."""
+import json
+import math
+
+import pytest
+
+from qcar_web import params as P
+from qcar_web.ui import state
+
+
+def test_defaults_build_every_controller_and_the_scenario():
+    for key in P.CONTROLLER_KEYS:
+        ctrl = P.controller_from_params(key, P.DEFAULTS)
+        assert ctrl.key == key
+    scen = P.scenario_from_params(P.DEFAULTS)
+    assert scen.road.freq_hz == 3.5 and scen.duration_s == 10.0 and not scen.ideal
+    assert scen.road_freq_rad_s == pytest.approx(2 * math.pi * 3.5)
+
+
+@pytest.mark.parametrize("bad", [float("nan"), float("inf"), -1e308, 1e308, None, [1, 2],
+                                 {"a": 1}, "x" * 10_000, True, "abc"])
+def test_clean_params_never_raises_and_stays_in_range(bad):
+    flat = {pid: bad for pid in P.ALL_PARAMS}
+    out, notices = P.clean_params(flat)
+    for pid, spec in P.ALL_PARAMS.items():
+        if spec.kind == "choice":
+            assert out[pid] in spec.choices
+        else:
+            assert spec.min <= out[pid] <= spec.max and math.isfinite(out[pid])
+    if bad is not None:
+        assert notices
+    for key in P.CONTROLLER_KEYS:  # the cleaned values always build
+        P.controller_from_params(key, out)
+    P.scenario_from_params(out)
+
+
+def test_out_of_range_is_clamped_with_a_notice():
+    out, notices = P.clean_params({"smc-epsilon": 5.0, "duration": 10.0, "switch-off": 9.9})
+    assert out["smc-epsilon"] == P.ALL_PARAMS["smc-epsilon"].max
+    assert out["switch-off"] == pytest.approx(9.0)
+    assert any("clamped" in n for n in notices) and any("outside the run" in n for n in notices)
+
+
+def test_query_round_trip_and_only_non_defaults():
+    params = dict(P.DEFAULTS, **{"smc-epsilon": 0.006, "lq-r": 0.0123, "road": "iso"})
+    q = state.to_query("smc", params)
+    assert q.startswith("?controller=smc") and "smc-epsilon=0.006" in q and "ll-gain" not in q
+    ctrl, back, notices = state.from_query(q)
+    assert ctrl == "smc" and back == params and notices == []
+
+
+def test_bad_query_gives_defaults_and_notices():
+    ctrl, back, notices = state.from_query("?controller=evil&smc-epsilon=nan&zzz=1")
+    assert ctrl == "leadlag" and back["smc-epsilon"] == P.DEFAULTS["smc-epsilon"]
+    assert len(notices) == 3
+    assert state.from_query("?" + "a" * 10_000)[1] == P.DEFAULTS
+
+
+def test_json_export_import_round_trip():
+    params = dict(P.DEFAULTS, **{"fz-psf-widening": 0.2, "mode": "ideal"})
+    text = state.export_design("fuzzy", params)
+    assert json.loads(text)["controller"] == "fuzzy"
+    ctrl, back, notices = state.import_design(text)
+    assert (ctrl, back, notices) == ("fuzzy", params, [])
+    import base64
+    url = "data:application/json;base64," + base64.b64encode(text.encode()).decode()
+    assert state.import_design(state.decode_upload(url))[1] == params
+    for bad in ("not json", "[]", json.dumps({"format": "other"}), 42):
+        with pytest.raises(ValueError):
+            state.import_design(bad)
+
+
+def test_log_slider_mapping():
+    assert state.from_slider("lq-r", state.to_slider("lq-r", 0.005)) == pytest.approx(0.005)
+    assert state.from_slider("lq-r", 99) == P.ALL_PARAMS["lq-r"].max
+    assert state.from_slider("lq-r", "junk") == P.ALL_PARAMS["lq-r"].default

@@ -1,8 +1,9 @@
-"""Command line: ``python -m qcar_web report [--json] [--eps-sweep]`` and ``python -m qcar_web bench``.
+"""Command line: ``python -m qcar_web report [--json] [--eps-sweep]``, ``bench`` and ``perf``.
 
 ``report`` prints the reproduction table of :mod:`qcar_web.report` (``--json``: the data as
 JSON; ``--eps-sweep``: also the sliding-mode guard sweep of Figs. 20-22).  ``bench`` runs
-:mod:`qcar_web.bench`, imported only when asked for.
+:mod:`qcar_web.bench` and ``perf`` :mod:`qcar_web.perf` (service level), imported only when
+asked for.
 """
 from __future__ import annotations
 
@@ -53,7 +54,15 @@ def main(argv=None) -> int:
     ben = sub.add_parser("bench", help="time each controller's 10 s run")
     ben.add_argument("args", nargs=argparse.REMAINDER, help="passed to qcar_web.bench.main")
     ben.set_defaults(func=_bench)
-    args = parser.parse_args(argv)
+    prf = sub.add_parser("perf", help="service benchmarks of issue 5 (latency, payload, load, startup)")
+    prf.add_argument("args", nargs=argparse.REMAINDER, help="passed to qcar_web.perf.main")
+    prf.set_defaults(func=lambda a: int(importlib.import_module("qcar_web.perf").main(a.args) or 0))
+    argv = sys.argv[1:] if argv is None else list(argv)
+    if argv and argv[0] in ("bench", "perf"):   # their options belong to their own parsers
+        args = parser.parse_args(argv[:1])
+        args.args = argv[1:]
+    else:
+        args = parser.parse_args(argv)
     return args.func(args)
 
 

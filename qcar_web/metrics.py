@@ -12,6 +12,7 @@ returns NaN.
 from __future__ import annotations
 
 import math
+from functools import lru_cache
 from dataclasses import dataclass
 
 import numpy as np
@@ -134,6 +135,7 @@ def wk_analog(f_hz) -> np.ndarray:
     return np.abs(hh * hl * ht * hs)
 
 
+@lru_cache(maxsize=16)
 def wk_filter(fs_hz: float) -> np.ndarray:
     """ISO 2631-1 Wk weighting as second-order sections (scipy ``sos``) at ``fs_hz``.
 
@@ -141,7 +143,7 @@ def wk_filter(fs_hz: float) -> np.ndarray:
     Q = 1/sqrt 2; a-v transition f3 = f4 = 12.5 Hz, Q4 = 0.63; upward step f5 = 2.37 Hz,
     Q5 = 0.91, f6 = 3.35 Hz, Q6 = 0.91), each discretized by the bilinear transform with its
     break frequencies prewarped (``w -> 2 fs tan(w / (2 fs))``), so every corner lands exactly.
-    ``fs_hz`` must be at least 250 Hz.
+    ``fs_hz`` must be at least 250 Hz.  Memoized per rate (a pure function).
     """
     fs = check_range("fs_hz (Hz)", fs_hz, WK_MIN_FS_HZ, 1e7)
     w = lambda f: 2.0 * fs * math.tan(math.pi * f / fs)  # noqa: E731  prewarped, rad/s
@@ -158,7 +160,9 @@ def wk_filter(fs_hz: float) -> np.ndarray:
         bz = np.pad(bz, (3 - len(bz), 0))
         az = np.pad(az, (3 - len(az), 0))
         sos.append(np.concatenate([bz, az]) / az[0])
-    return np.array(sos)
+    out = np.array(sos)
+    out.setflags(write=False)  # memoized per rate: shared, so read-only
+    return out
 
 
 def wk_weighted(acc_m_s2, fs_hz: float) -> np.ndarray:
@@ -167,7 +171,7 @@ def wk_weighted(acc_m_s2, fs_hz: float) -> np.ndarray:
     The 0.4 Hz high-pass settles in a few seconds; evaluate RMS on a later window.
     """
     a = _vec("acc_m_s2", acc_m_s2)
-    return signal.sosfilt(wk_filter(fs_hz), a)
+    return signal.sosfilt(wk_filter(fs_hz).copy(), a)  # sosfilt wants a writable sos
 
 
 def wk_weighted_rms(acc_m_s2, fs_hz: float, discard_s: float = 0.0) -> float:

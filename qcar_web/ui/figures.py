@@ -24,7 +24,10 @@ _BASE_LAYOUT = dict(
     font=dict(family="system-ui, -apple-system, Segoe UI, Roboto, sans-serif", size=14),
     paper_bgcolor="white", plot_bgcolor="white", colorway=list(COLORWAY),
     margin=dict(l=60, r=20, t=95, b=50), hovermode="x unified",
-    legend=dict(orientation="h", yanchor="bottom", y=1.02, x=0))
+    legend=dict(orientation="h", yanchor="bottom", y=1.02, x=0),
+    # an empty template: the styling is all here, and Plotly's default template costs ~4 ms
+    # per figure to build and ~10 KB per figure to send
+    template={})
 
 
 def _finite(*arrays) -> bool:

@@ -109,6 +109,15 @@ def format_bench(res: dict) -> str:
     return "\n".join(lines)
 
 
+def write_figures(path: str, res: dict, text: str) -> None:
+    """Print a benchmark's table and write its figures as JSON to ``path``."""
+    print(text)
+    os.makedirs(os.path.dirname(path) or ".", exist_ok=True)
+    with open(path, "w") as fh:
+        json.dump(res, fh, indent=2)
+    print(f"written {path}")
+
+
 def main(argv=None) -> int:
     import argparse
     ap = argparse.ArgumentParser(prog="python -m qcar_web bench", description=__doc__)
@@ -116,11 +125,7 @@ def main(argv=None) -> int:
     ap.add_argument("--repeat", type=int, default=30)
     args = ap.parse_args(argv)
     res = bench(repeat=args.repeat)
-    print(format_bench(res))
-    os.makedirs(os.path.dirname(args.json) or ".", exist_ok=True)
-    with open(args.json, "w") as fh:
-        json.dump(res, fh, indent=2)
-    print(f"written {args.json}")
+    write_figures(args.json, res, format_bench(res))
     return 0
 
 

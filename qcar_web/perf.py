@@ -33,6 +33,8 @@ from pathlib import Path
 
 import numpy as np
 
+from .bench import bench, write_figures
+
 ROOT = Path(__file__).resolve().parent.parent
 
 
@@ -259,7 +261,6 @@ def measure_startup(numba_cache: str | None) -> dict:
 
 
 def perf(users: int = 30, load_s: float = 30.0) -> dict:
-    from .bench import bench
     out = {"backend": bench(repeat=20)}
     runs = out["backend"]["controllers"]
     out["run_10s_testbed_median_ms_worst_controller"] = max(
@@ -321,11 +322,7 @@ def main(argv=None) -> int:
     ap.add_argument("--load-s", type=float, default=30.0)
     args = ap.parse_args(argv)
     res = perf(users=args.users, load_s=args.load_s)
-    print(format_perf(res))
-    os.makedirs(os.path.dirname(args.json) or ".", exist_ok=True)
-    with open(args.json, "w") as fh:
-        json.dump(res, fh, indent=2)
-    print(f"written {args.json}")
+    write_figures(args.json, res, format_perf(res))
     return 0
 
 

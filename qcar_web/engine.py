@@ -100,12 +100,13 @@ def discretize(plant: QuarterCar, dt_s: float = 1e-3) -> DiscretePlant:
 
 
 @numba.njit(cache=True, error_model='numpy')
-def _quantize(v, lsb, lim):
+def _quantize(v, lsb, inv_lsb, lim):
+    """Clip to +-lim and round to the converter's step (``inv_lsb = 1/lsb``, no division)."""
     if v > lim:
         v = lim
     elif v < -lim:
         v = -lim
-    return np.floor(v / lsb + 0.5) * lsb
+    return np.floor(v * inv_lsb + 0.5) * lsb
 
 
 _U64 = numba.uint64
@@ -164,6 +165,14 @@ def run_kernel(dt, phi, gam_f, gam_s, gam_r0, gam_r1, a_c, b_f, b_s, b_r, r_dot,
     i_cmd = np.zeros(3)
     w = np.zeros(3)
     gains = np.array([ap[AP_GAIN_A], ap[AP_GAIN_B], ap[AP_GAIN_C]])
+    inv_gains = 1.0 / gains
+    # reciprocals hoisted out of the loop: divisions are the slow part of a step
+    adc_lsb, inv_adc_lsb, adc_lim = sp[SP_ADC_LSB], 1.0 / sp[SP_ADC_LSB], sp[SP_ADC_LIM]
+    dac_lsb, inv_dac_lsb, dac_lim = ap[AP_DAC_LSB], 1.0 / ap[AP_DAC_LSB], ap[AP_DAC_LIM]
+    g_acc, inv_g_acc = sp[SP_ACC_V_PER_MS2], 1.0 / sp[SP_ACC_V_PER_MS2]
+    g_lvdt, inv_g_lvdt = sp[SP_LVDT_V_PER_M], 1.0 / sp[SP_LVDT_V_PER_M]
+    inv_6c = 1.0 / (6.0 * ap[AP_C_INV])
+    inv_tab_dx = 1.0 / tab_dx
     f_prev = 0.0
     fs_prev = 0.0
     # sensor-chain state
@@ -201,12 +210,11 @@ def run_kernel(dt, phi, gam_f, gam_s, gam_r0, gam_r1, a_c, b_f, b_s, b_r, r_dot,
                 hp_us = sp[SP_HP_ALPHA] * (hp_us + acc_us - acc_prev_us)
             acc_prev_s = acc_s
             acc_prev_us = acc_us
-            g = sp[SP_ACC_V_PER_MS2]
             n_s = _noise(rng, sp[SP_ACC_NOISE])
             n_us = _noise(rng, sp[SP_ACC_NOISE])
             n_z = _noise(rng, sp[SP_LVDT_NOISE])
-            am_s = _quantize((hp_s + n_s) * g, sp[SP_ADC_LSB], sp[SP_ADC_LIM]) / g
-            am_us = _quantize((hp_us + n_us) * g, sp[SP_ADC_LSB], sp[SP_ADC_LIM]) / g
+            am_s = _quantize((hp_s + n_s) * g_acc, adc_lsb, inv_adc_lsb, adc_lim) * inv_g_acc
+            am_us = _quantize((hp_us + n_us) * g_acc, adc_lsb, inv_adc_lsb, adc_lim) * inv_g_acc
             vel_s = sp[SP_LEAK_V] * vel_s + dt * am_s
             vel_us = sp[SP_LEAK_V] * vel_us + dt * am_us
             pos_s = sp[SP_LEAK_P] * pos_s + dt * vel_s
@@ -217,10 +225,9 @@ def run_kernel(dt, phi, gam_f, gam_s, gam_r0, gam_r1, a_c, b_f, b_s, b_r, r_dot,
             elif z < -z_range:
                 z = -z_range
             lvdt_lp += sp[SP_LVDT_LP_ALPHA] * (z - lvdt_lp)
-            gl = sp[SP_LVDT_V_PER_M]
             m[0] = vel_s
             m[1] = vel_us
-            m[2] = _quantize((lvdt_lp + n_z) * gl, sp[SP_ADC_LSB], sp[SP_ADC_LIM]) / gl
+            m[2] = _quantize((lvdt_lp + n_z) * g_lvdt, adc_lsb, inv_adc_lsb, adc_lim) * inv_g_lvdt
             m[3] = pos_s
         # --- controller ----------------------------------------------------------
         for r in range(2):
@@ -231,7 +238,7 @@ def run_kernel(dt, phi, gam_f, gam_s, gam_r0, gam_r1, a_c, b_f, b_s, b_r, r_dot,
                 acc += dc[r, j] * m[j]
             v[r] = acc
         if stage == STAGE_TABLE:
-            pos = (v[0] - tab_x0) / tab_dx
+            pos = (v[0] - tab_x0) * inv_tab_dx
             nt = tab_y.shape[0]
             if pos <= 0.0:
                 u = tab_y[0]
@@ -302,7 +309,7 @@ def run_kernel(dt, phi, gam_f, gam_s, gam_r0, gam_r1, a_c, b_f, b_s, b_r, r_dot,
                 st = np.sin(ang + d)
             f_out = 0.0
             for p in range(3):
-                volt = _quantize(i_cmd[p] / gains[p], ap[AP_DAC_LSB], ap[AP_DAC_LIM])
+                volt = _quantize(i_cmd[p] * inv_gains[p], dac_lsb, inv_dac_lsb, dac_lim)
                 cur = volt * gains[p]
                 if cur > ap[AP_AMP_LIM]:
                     cur = ap[AP_AMP_LIM]
@@ -311,11 +318,11 @@ def run_kernel(dt, phi, gam_f, gam_s, gam_r0, gam_r1, a_c, b_f, b_s, b_r, r_dot,
                 out_v[k, p] = volt
                 out_i[k, p] = cur
             f_out = (2.0 * ct * out_i[k, 0] + (-ct + sqrt3 * st) * out_i[k, 1]
-                     + (-ct - sqrt3 * st) * out_i[k, 2]) / (6.0 * ap[AP_C_INV])
+                     + (-ct - sqrt3 * st) * out_i[k, 2]) * inv_6c
         else:
             for p in range(3):
                 out_i[k, p] = i_cmd[p]
-                out_v[k, p] = i_cmd[p] / gains[p]
+                out_v[k, p] = i_cmd[p] * inv_gains[p]
             f_out = u_lim
         # --- controller state update -------------------------------------------
         for r in range(nc):

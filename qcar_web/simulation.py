@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from functools import cached_property, lru_cache
 
 import numpy as np
 
@@ -17,6 +18,39 @@ from .sensors import Sensors
 from .validation import check_range
 
 MAX_DURATION_S = 120.0
+
+
+@lru_cache(maxsize=64)
+def road_samples(road, n: int, dt_s: float) -> tuple[np.ndarray, np.ndarray]:
+    """The road's height and velocity at ``k dt_s``, ``k = 0..n`` (read-only arrays).
+
+    Memoized on the (frozen, hashable) road: an ISO 8608 road costs a cosine per component
+    and sample, and a slider move rarely changes the road.
+    """
+    xr, xr_dot = road.profile(np.arange(n + 1) * dt_s)
+    xr = np.ascontiguousarray(xr, dtype=float)
+    xr_dot = np.ascontiguousarray(xr_dot, dtype=float)
+    xr.setflags(write=False)
+    xr_dot.setflags(write=False)
+    return xr, xr_dot
+
+
+@lru_cache(maxsize=128)
+def _designed(controller, plant: QuarterCar, dt_s: float) -> LoopForm:
+    return controller.loop(plant, dt_s)
+
+
+def design_loop(controller, plant: QuarterCar, dt_s: float) -> LoopForm:
+    """``controller.loop(plant, dt_s)``, memoized for hashable (frozen) designs.
+
+    A LoopForm is immutable, so sharing it is safe; the design step (Riccati, Tustin, fuzzy
+    tables, matrix exponentials) then runs once per distinct parameter set per process.
+    """
+    try:
+        hash(controller)
+    except TypeError:
+        return controller.loop(plant, dt_s)
+    return _designed(controller, plant, dt_s)
 
 
 def schedule_mask(t_s: np.ndarray, schedule) -> np.ndarray:
@@ -107,7 +141,8 @@ class Results:
     actuator: Actuator
     ideal: bool
     diverged: bool = False
-    closed_loop_poles: np.ndarray = field(default_factory=lambda: np.zeros(0, complex))
+    loop: LoopForm | None = None
+    discrete_plant: DiscretePlant | None = None
     state_names: tuple = ()
     controller_key: str = "open"
     dt_s: float = 1e-3
@@ -143,6 +178,14 @@ class Results:
     def tire_deflection_rate(self) -> np.ndarray:
         """d/dt (xus - xr) = xus' - xr', m/s."""
         return self.unsprung_velocity - self.road_velocity
+
+    @cached_property
+    def closed_loop_poles(self) -> np.ndarray:
+        """Discrete poles of the linear closed loop (ideal measurement, no limits); empty for
+        nonlinear controllers and the open loop.  Computed on first use."""
+        if self.loop is None or not self.loop.is_linear or not self.controller_on.any():
+            return np.zeros(0, complex)
+        return closed_loop_poles(self.loop, self.discrete_plant)
 
     @property
     def unstable(self) -> bool:
@@ -191,8 +234,7 @@ def run(loop: LoopForm | None, road=None, plant: QuarterCar = QuarterCar(),
     dt = loop.dt_s
     n = int(round(duration_s / dt))
     t = np.arange(n) * dt
-    t_road = np.arange(n + 1) * dt
-    xr, xr_dot = road.profile(t_road)
+    xr, xr_dot = road_samples(road, n, dt)
     schedule = default_schedule(duration_s) if schedule is None else schedule
     on = schedule_mask(t, schedule)
     disc = discretize(plant, dt)
@@ -207,21 +249,20 @@ def run(loop: LoopForm | None, road=None, plant: QuarterCar = QuarterCar(),
     x0 = np.zeros(N_PLANT)
     n_done, status = run_kernel(
         dt, disc.phi, disc.gam_f, disc.gam_s, disc.gam_r0, disc.gam_r1, disc.a, disc.b_f,
-        disc.b_s, disc.b_r, np.ascontiguousarray(xr_dot, dtype=float), x0,
+        disc.b_s, disc.b_r, xr_dot, x0,
         loop.ac, loop.bc, loop.bu, loop.cc, loop.dc, loop.stage, loop.table_x0, loop.table_dx,
         loop.table_y_n, loop.switch_gain_n, loop.eps, loop.guard,
         on.astype(np.uint8), bool(ideal), sensors.kernel_params(dt), int(seed),
         actuator_params(actuator), not ideal, (not ideal) or limit_in_ideal,
         asymmetry_n_s_per_m,
         out_x, out_f, out_u, out_i, out_v, out_m, out_xc)
-    poles = closed_loop_poles(loop, disc) if loop.is_linear and on.any() else np.zeros(0, complex)
     cut = slice(0, n_done)
     return Results(t=t[cut], state=out_x[cut], force=out_f[cut], force_command=out_u[cut],
                    phase_currents=out_i[cut], dac_voltages=out_v[cut], measurements=out_m[cut],
                    controller_states=out_xc[cut], controller_on=on[cut],
                    road_position=xr[:n][cut], road_velocity=xr_dot[:n][cut], plant=plant,
                    actuator=actuator, ideal=bool(ideal), diverged=status == STATUS_DIVERGED,
-                   closed_loop_poles=poles, state_names=tuple(loop.state_names),
+                   loop=loop, discrete_plant=disc, state_names=tuple(loop.state_names),
                    controller_key=controller_key, dt_s=dt)
 
 
@@ -266,7 +307,7 @@ def simulate(controller=None, road=None, plant: QuarterCar = QuarterCar(),
         if switch_off_s is not None:
             check_range("switch_off_s (s)", switch_off_s, 0.0, duration_s)
         schedule = default_schedule(duration_s, switch_off_s)
-    loop = static_gain(np.zeros(N_MEAS), dt_s) if controller is None else controller.loop(plant, dt_s)
+    loop = static_gain(np.zeros(N_MEAS), dt_s) if controller is None else design_loop(controller, plant, dt_s)
     if controller is None:
         schedule = ((0.0, False),)
     key = "open" if controller is None else getattr(controller, "key", type(controller).__name__)

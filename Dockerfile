@@ -10,7 +10,8 @@ ENV PYTHONDONTWRITEBYTECODE=1 \
     PORT=8050 \
     WEB_CONCURRENCY=2 \
     GUNICORN_THREADS=4 \
-    QCAR_DEBUG=0
+    QCAR_DEBUG=0 \
+    QCAR_CONTAINER=1
 
 WORKDIR /app
 RUN useradd --create-home --uid 10001 --shell /usr/sbin/nologin qcar

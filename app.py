@@ -1,15 +1,22 @@
 """Entry point of the tuning dashboard: ``python app.py`` or ``gunicorn app:server``.
 
 Serves on ``HOST`` (default 127.0.0.1) and ``PORT`` (default 8050); Dash debug mode only
-when ``QCAR_DEBUG=1``.
+when ``QCAR_DEBUG=1``, and never in the container (``QCAR_CONTAINER=1``: refused).
 """
 import os
+import sys
 
-from qcar_web.ui import create_app
+from qcar_web.ui import background, create_app, security
 
 app = create_app()
 server = app.server
+#: Celery app of the background studies when REDIS_URL is set (``celery -A app:celery_app worker``).
+celery_app = background.celery_app_of(app)
 
 if __name__ == "__main__":
+    try:
+        options = security.run_options()
+    except RuntimeError as exc:
+        sys.exit(f"app.py: {exc}")
     app.run(host=os.environ.get("HOST", "127.0.0.1"), port=int(os.environ.get("PORT", "8050")),
-            debug=os.environ.get("QCAR_DEBUG") == "1")
+            **options)

@@ -53,12 +53,12 @@ class ParamSpec:
         if self.kind == "choice":
             if isinstance(value, str) and len(value) <= MAX_STRING_LEN and value in self.choices:
                 return value, None
-            shown = repr(value)[:40]
+            shown = _shown(value)
             return self.default, (f"{self.label}: {shown} is not one of "
                                   f"{', '.join(self.choices)}; using {self.default}.")
         x = _number(value)
         if x is None:
-            shown = repr(value)[:40]
+            shown = _shown(value)
             return self.default, f"{self.label}: {shown} is not a number; using {self.default:g}."
         clamped = min(max(x, self.min), self.max)
         if self.kind == "int":
@@ -82,8 +82,29 @@ def _number(value) -> float | None:
             return None
     if not isinstance(value, (int, float)):
         return None
-    x = float(value)
+    try:
+        x = float(value)  # an int beyond the float range (JSON allows 400-digit ints) overflows
+    except OverflowError:
+        return None
     return x if math.isfinite(x) else None
+
+
+def _shown(value) -> str:
+    """A short, safe rendering of any client value for a notice (no full repr of big or deep
+    structures: a 1 MB string or a 900-deep list must not cost a copy or a RecursionError)."""
+    if isinstance(value, str):
+        return repr(value[:30]) + ("..." if len(value) > 30 else "")
+    if isinstance(value, bool) or value is None:
+        return repr(value)
+    if isinstance(value, int):
+        return repr(value) if abs(value) < 10 ** 30 else "a huge integer"
+    if isinstance(value, float):
+        return repr(value)
+    if isinstance(value, (list, tuple)):
+        return f"a list of {len(value)}"
+    if isinstance(value, dict):
+        return f"an object of {len(value)} key(s)"
+    return f"a {type(value).__name__}"
 
 
 def _f(id, label, unit, lo, hi, default, step=None, log=False, tooltip=""):
@@ -196,7 +217,7 @@ def clean_controller(value) -> tuple[str, str | None]:
     """A valid controller key, with a notice when ``value`` was not one."""
     if isinstance(value, str) and value in CONTROLLERS:
         return value, None
-    return DEFAULT_CONTROLLER, (f"Controller {repr(value)[:40]} is not one of "
+    return DEFAULT_CONTROLLER, (f"Controller {_shown(value)} is not one of "
                                 f"{', '.join(CONTROLLER_KEYS)}; using {DEFAULT_CONTROLLER}.")
 
 

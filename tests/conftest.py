@@ -8,6 +8,9 @@ os.environ.setdefault("SE_OFFLINE", "true")  # selenium must never download a dr
 
 def pytest_configure(config):
     config.addinivalue_line("markers", "browser: real-browser test (dash_duo, Debian Chromium)")
+    config.addinivalue_line("markers", "redis: needs Debian's redis-server (started by the test)")
+    config.addinivalue_line("markers", "celery: starts a real celery worker subprocess")
+    config.addinivalue_line("markers", "gunicorn: starts a real gunicorn server (slow-ish; default run)")
 
 
 def pytest_setup_options():

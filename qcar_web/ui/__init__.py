@@ -7,15 +7,25 @@ from __future__ import annotations
 
 
 def create_app(**dash_kwargs):
-    """Build the dashboard's ``dash.Dash`` app (layout + callbacks); kwargs go to ``Dash``."""
+    """Build the dashboard's ``dash.Dash`` app (layout + callbacks); kwargs go to ``Dash``.
+
+    Caching (:mod:`.cache`) and the studies' background manager (:mod:`.background`) follow
+    the environment: ``REDIS_URL``, ``QCAR_CACHE_DIR``, ``QCAR_JOBS_DIR``.
+    """
     import dash
 
-    from . import callbacks, layout
+    from . import background, cache, callbacks, layout, studies
 
+    manager = dash_kwargs.pop("background_callback_manager", None) or background.make_manager()
     app = dash.Dash(__name__, title="Quarter-car active suspension",
-                    assets_folder=layout.ASSETS_FOLDER, **dash_kwargs)
+                    assets_folder=layout.ASSETS_FOLDER, background_callback_manager=manager,
+                    **dash_kwargs)
     app.layout = layout.build_layout()
-    callbacks.register(app)
+    memo = cache.install(app.server)
+    callbacks.register(app, memo)
+    studies.register(app, memo)
+    from . import security
+    security.install(app.server)
     return app
 
 

@@ -19,7 +19,7 @@ from ..controllers import CONTROLLERS, THESIS_ATTENUATION_PCT
 from ..controllers.lq import TIRE_DEFLECTION_STATE
 from ..metrics import steady_window
 from ..params import (ALL_PARAMS, DEFAULT_CONTROLLER, DEFAULTS, clean_controller, clean_params,
-                      controller_from_params, scenario_from_params)
+                      controller_from_params, params_key, scenario_from_params)
 from ..plant import QuarterCar
 from ..simulation import simulate
 from . import figures as fg
@@ -242,6 +242,47 @@ def evaluate(controller, params, extras=()) -> dict:
             "lines": lines, "warnings": warnings, "notices": notices}
 
 
+# --- the memoized units: pure functions of tuples of scalars, compact results ---------------------
+def design_key(controller, params) -> tuple:
+    """``params_key`` of the cleaned design: the controller's parameters and the scenario."""
+    key, _ = clean_controller(controller)
+    params, _ = clean_params(params)
+    return params_key(key, params)
+
+
+def full_key(params) -> tuple:
+    """Every parameter of the cleaned ``params`` as ``((id, value), ...)``, in registry order."""
+    params, _ = clean_params(params)
+    return tuple((pid, params[pid]) for pid in PARAM_IDS)
+
+
+def extras_key(extras) -> tuple:
+    """The valid extra traces, sorted, as a tuple."""
+    return tuple(sorted({e for e in (extras or ()) if isinstance(e, str) and e in EXTRA_CHOICES}))
+
+
+def _fig_dict(fig):
+    return None if fig is None else fig.to_plotly_json()
+
+
+def evaluate_view(dkey: tuple, extras: tuple = ()) -> dict:
+    """:func:`evaluate` of a :func:`design_key`, figures as plain dicts (what is cached).
+
+    The figures' dicts carry float32 typed arrays: ~100-220 KB pickled, against ~1.6 MB for
+    the run's ``Results``.
+    """
+    out = evaluate(dkey[0], dict(dkey[1:]), list(extras))
+    for name in ("loop", "response", "current", "detail"):
+        out[name] = _fig_dict(out[name])
+    return out
+
+
+def compare_view(fkey: tuple) -> dict:
+    """:func:`compare` of a :func:`full_key`: ``{"rows": [...], "figure": dict}``."""
+    rows, runs = compare(dict(fkey))
+    return {"rows": rows, "figure": fg.compare_figure(runs).to_plotly_json()}
+
+
 def readout_children(out: dict) -> list:
     """The ``attenuation`` readout as Dash components."""
     kids = [html.Span("model attenuation ", className="readout-label"),
@@ -305,8 +346,17 @@ def traces_csv(controller, params) -> str:
 
 
 # --- registration -------------------------------------------------------------------------------
-def register(app) -> None:
-    """Attach every callback to ``app``."""
+def register(app, memo=None) -> None:
+    """Attach every callback to ``app``.
+
+    ``memo``: a :class:`qcar_web.ui.cache.Memo` over the app's cache; the design + run +
+    figures of a design and the compare view are memoized through it (None: no caching).
+    """
+    from .cache import Memo
+
+    memo = memo if memo is not None else Memo(None)
+    evaluate_cached = memo.wrap("evaluate", evaluate_view)
+    compare_cached = memo.wrap("compare", compare_view)
     param_inputs = [Input(pid, "value") for pid in PARAM_IDS]
     slider_inputs = [Input(ids.log_slider_id(pid), "value") for pid in LOG_PARAMS]
     n_p, n_s = len(PARAM_IDS), len(LOG_PARAMS)
@@ -350,7 +400,7 @@ def register(app) -> None:
     def _evaluate(data, extras):
         controller, params, _ = design_from_store(data)
         extras = extras if isinstance(extras, list) else []
-        out = evaluate(controller, params, extras)
+        out = evaluate_cached(design_key(controller, params), extras_key(extras))
         detail = out["detail"]
         return (out["loop"], out["response"], out["current"],
                 detail if detail is not None else fg.empty_figure(""), detail is None,
@@ -380,5 +430,5 @@ def register(app) -> None:
         if tab != "compare":
             return no_update, no_update
         _, params, _ = design_from_store(data)
-        rows, runs = compare(params)
-        return compare_table(rows), fg.compare_figure(runs)
+        view = compare_cached(full_key(params))
+        return compare_table(view["rows"]), view["figure"]

@@ -21,7 +21,8 @@ ROAD_COLOR = "#8e24aa"
 _AXIS = dict(showgrid=True, gridcolor="#e5e5e5", zeroline=False, linecolor="#888",
              ticks="outside", automargin=True)
 _BASE_LAYOUT = dict(
-    font=dict(family="system-ui, -apple-system, Segoe UI, Roboto, sans-serif", size=14),
+    font=dict(family="system-ui, -apple-system, Segoe UI, Roboto, sans-serif", size=14,
+              color="#2a3f5f"),
     paper_bgcolor="white", plot_bgcolor="white", colorway=list(COLORWAY),
     margin=dict(l=60, r=20, t=95, b=50), hovermode="x unified",
     legend=dict(orientation="h", yanchor="bottom", y=1.02, x=0),
@@ -64,6 +65,23 @@ def downsample_minmax(x, y, max_points: int = MAX_POINTS) -> tuple[np.ndarray, n
     np.maximum.at(first_max, bucket[is_max], idx_all[is_max])
     idx = np.unique(np.concatenate([first_min, first_max]))
     return x[idx], y[idx]
+
+
+def simplify_polyline(x, y, rtol: float = 1e-9) -> tuple[np.ndarray, np.ndarray]:
+    """Drop the samples of a piecewise-linear curve that lie on a straight segment.
+
+    Exact for what is drawn (the kept vertices join into the same polyline); fuzzy sets
+    sampled on 301 points shrink to a handful of vertices.
+    """
+    x = np.asarray(x, dtype=float)
+    y = np.asarray(y, dtype=float)
+    if x.size <= 2:
+        return x, y
+    slope = np.diff(y) / np.where(np.diff(x) == 0, np.finfo(float).tiny, np.diff(x))
+    scale = max(float(np.max(np.abs(slope))), 1.0)
+    bend = np.abs(np.diff(slope)) > rtol * scale
+    keep = np.concatenate([[True], bend, [True]])
+    return x[keep], y[keep]
 
 
 def _line(x, y, name, color=None, width=1.5, dash=None, **kw) -> dict:
@@ -297,9 +315,10 @@ def fuzzy_figure(fuzzy, error_m_s: float, reference=None,
     tr = []
     for k in range(len(names)):
         c = COLORWAY[k % len(COLORWAY)]
-        tr.append(_line(ex, em[k], names[k], c, 1.5, showlegend=False,
+        tr.append(_line(*simplify_polyline(ex, em[k]), names[k], c, 1.5, showlegend=False,
                         hovertemplate=f"{names[k]} %{{y:.2f}}<extra></extra>"))
-        tr.append(_line(fy, fm[k], onames[k], c, 1.5, showlegend=False, xaxis="x2", yaxis="y2",
+        tr.append(_line(*simplify_polyline(fy, fm[k]), onames[k], c, 1.5, showlegend=False,
+                        xaxis="x2", yaxis="y2",
                         hovertemplate=f"{onames[k]} %{{y:.2f}}<extra></extra>"))
     tr.append(_line(e, f, "F(e)", "#2ca02c", 2.5, xaxis="x3", yaxis="y3"))
     if f_ref is not None:
@@ -330,9 +349,12 @@ def fuzzy_figure(fuzzy, error_m_s: float, reference=None,
 
 
 def phase_plane_figure(position_m, velocity_m_s, line_x, line_y, eps: float, w1: float,
-                       w2: float, controller_on=None, max_points: int = 3000,
+                       w2: float, controller_on=None, max_points: int = 1500,
                        title: str = "Sliding-mode phase plane (Fig. 23)") -> go.Figure:
-    """The (xs, xs') trajectory, the sliding line s = 0 and the guard band s = ±eps."""
+    """The (xs, xs') trajectory, the sliding line s = 0 and the guard band s = ±eps.
+
+    Each phase (controller on / off) is decimated to at most ``max_points`` points.
+    """
     y = np.asarray(position_m, float)
     yd = np.asarray(velocity_m_s, float)
     if y.size < 2 or not _finite(y, yd, line_x, line_y):
@@ -342,7 +364,7 @@ def phase_plane_figure(position_m, velocity_m_s, line_x, line_y, eps: float, w1:
     for mask, name, color in ((on, "controller on", "#9467bd"), (~on, "controller off", "#aaa")):
         idx = np.flatnonzero(mask)
         if idx.size:
-            idx = idx[:: max(1, idx.size // max_points)]
+            idx = idx[:: max(1, -(-idx.size // max_points))]
             traces.append(_line(y[idx] * 1e3, yd[idx], name, color, 1.0))
     lx = np.asarray(line_x, float)
     traces.append(_line(lx * 1e3, line_y, "s = 0", "#b71c1c", 2.5))
@@ -368,3 +390,124 @@ def compare_figure(runs, title: str = "All four controllers, same scenario") -> 
         return empty_figure("No controller produced a finite run.", title)
     return _figure(traces, title, xaxis=dict(_AXIS, title=dict(text="time (s)")),
                    yaxis=dict(_AXIS, title=dict(text="xs' (m/s)")))
+
+
+# --- studies -----------------------------------------------------------------------------------
+def _valid_points(series):
+    """``(x, attenuation, peak current, fraction at limit)`` of the valid, finite points."""
+    x = np.asarray(series.get("x", ()), float)
+    cols = [np.asarray(series.get(c, ()), float)
+            for c in ("attenuation_pct", "peak_current_a", "fraction_at_limit")]
+    valid = np.asarray(series.get("valid", ()), bool)
+    if any(c.shape != x.shape for c in cols) or valid.shape != x.shape:
+        return (np.zeros(0),) * 4
+    ok = valid & np.isfinite(x) & np.isfinite(cols[0]) & np.isfinite(cols[1]) & \
+        np.isfinite(cols[2])
+    return x[ok], cols[0][ok], cols[1][ok], cols[2][ok]
+
+
+def invalid_points(series_list, x_label: str) -> list[str]:
+    """One sentence per point left out of a study plot (design failed, diverged, unstable)."""
+    out = []
+    for s in series_list:
+        x = s.get("x", ())
+        for i, ok in enumerate(s.get("valid", ())):
+            if ok and all(np.isfinite(float(s[c][i])) for c in
+                          ("attenuation_pct", "peak_current_a", "fraction_at_limit")):
+                continue
+            reason = (s.get("reason") or [""] * len(x))[i] or "no valid result"
+            who = f"{s['label']}, " if len(series_list) > 1 else ""
+            out.append(f"{who}{x_label} = {float(x[i]):.4g}: {reason}")
+    return out
+
+
+def sweep_figure(series, x_label: str, title: str, log_x: bool = False,
+                 limit_a: float | None = 4.0) -> go.Figure:
+    """A one-parameter study: attenuation (top) and peak phase current (bottom) against it.
+
+    ``series``: ``{"label", "x", "attenuation_pct", "peak_current_a", "fraction_at_limit",
+    "valid", "reason"}`` (lists); invalid or non-finite points are omitted (see
+    :func:`invalid_points`).
+    """
+    x, att, peak, frac = _valid_points(series)
+    n_bad = len(series.get("x", ())) - x.size
+    if n_bad:
+        title = f"{title} ({n_bad} invalid point{'s' if n_bad > 1 else ''} omitted)"
+    if x.size == 0:
+        return empty_figure("No valid point in this study.", title)
+    hover = "%{x:.4g}: %{y:.1f} %<extra></extra>"
+    traces = [dict(type="scatter", mode="lines+markers", x=_f32(x), y=_f32(att),
+                   name="attenuation", line=dict(color="#1f77b4", width=2),
+                   hovertemplate=hover),
+              dict(type="scatter", mode="lines+markers", x=_f32(x), y=_f32(peak),
+                   name="peak phase current", line=dict(color="#d62728", width=2),
+                   customdata=_f32(100.0 * frac), xaxis="x2", yaxis="y2",
+                   hovertemplate="%{x:.4g}: %{y:.2f} A, at the limit %{customdata:.0f} % "
+                                 "of the time<extra></extra>")]
+    shapes, notes = [], []
+    if limit_a:
+        shapes.append(_hline(limit_a, "y2", "#e65100", xref="x2 domain", width=1.5))
+        notes.append(dict(x=1.0, xref="x2 domain", y=limit_a, yref="y2", xanchor="right",
+                          yanchor="bottom", showarrow=False, font=dict(color="#e65100"),
+                          text=f"design limit {limit_a:g} A"))
+    layout = _two_rows(log_x=log_x, xtitle=x_label,
+                       ytitles=("attenuation (%)", "peak current (A)"))
+    layout["yaxis2"]["rangemode"] = "tozero"
+    return _figure(traces, title, shapes=shapes, annotations=notes, hovermode="closest",
+                   **layout)
+
+
+def frequency_figure(series_list, title: str = "Attenuation against road frequency") -> go.Figure:
+    """Attenuation against cam frequency, one line per controller (invalid points omitted)."""
+    traces, n_bad = [], 0
+    for s in series_list:
+        x, att, peak, _ = _valid_points(s)
+        n_bad += len(s.get("x", ())) - x.size
+        if x.size == 0:
+            continue
+        traces.append(dict(type="scatter", mode="lines+markers", x=_f32(x), y=_f32(att),
+                           name=s["label"], customdata=_f32(peak),
+                           line=dict(color=CONTROLLER_COLORS.get(s.get("key")), width=2),
+                           hovertemplate=f"{s['label']}: %{{y:.1f}} % at %{{x:.2f}} Hz, peak "
+                                         f"%{{customdata:.2f}} A<extra></extra>"))
+    if n_bad:
+        title = f"{title} ({n_bad} invalid point{'s' if n_bad > 1 else ''} omitted)"
+    if not traces:
+        return empty_figure("No valid point in this study.", title)
+    return _figure(traces, title, hovermode="closest",
+                   xaxis=dict(_AXIS, title=dict(text="road (cam) frequency (Hz)")),
+                   yaxis=dict(_AXIS, title=dict(text="attenuation (%)")))
+
+
+def autotune_figure(before: dict, after: dict, limit_a: float = 4.0,
+                    title: str = "Auto-tune: current design against the tuned one") -> go.Figure:
+    """Attenuation and peak phase current before and after the auto-tune (bars).
+
+    ``before`` / ``after``: ``{"attenuation_pct", "peak_current_a", "valid"}``; a point that
+    is invalid or not finite is drawn as missing, with a note.
+    """
+    names, att, peak, missing = [], [], [], []
+    for name, p in (("current design", before), ("auto-tuned", after)):
+        a, i = float(p.get("attenuation_pct", np.nan)), float(p.get("peak_current_a", np.nan))
+        if p.get("valid") and np.isfinite(a) and np.isfinite(i):
+            names.append(name)
+            att.append(a)
+            peak.append(i)
+        else:
+            missing.append(name)
+    if missing:
+        title = f"{title} (no valid result for: {', '.join(missing)})"
+    if not names:
+        return empty_figure("Neither design gives a valid, stable run.", title)
+    traces = [dict(type="bar", x=names, y=_f32(att), name="attenuation (%)",
+                   marker=dict(color="#1f77b4"), hovertemplate="%{y:.1f} %<extra></extra>"),
+              dict(type="bar", x=names, y=_f32(peak), name="peak current (A)",
+                   marker=dict(color="#d62728"), xaxis="x2", yaxis="y2",
+                   hovertemplate="%{y:.2f} A<extra></extra>")]
+    shapes = [_hline(limit_a, "y2", "#e65100", xref="x2 domain", width=1.5)] if limit_a else []
+
+    def ax(dom, anchor, text=""):
+        return dict(_AXIS, domain=dom, anchor=anchor, title=dict(text=text))
+    return _figure(traces, title, shapes=shapes, hovermode="closest", barmode="group",
+                   xaxis=ax([0.0, 0.45], "y"), yaxis=ax([0.0, 1.0], "x", "attenuation (%)"),
+                   xaxis2=ax([0.55, 1.0], "y2"), yaxis2=ax([0.0, 1.0], "x2", "peak current (A)"))

@@ -13,7 +13,7 @@ from dash import dcc, html
 
 from ..controllers import CONTROLLERS
 from ..params import CONTROLLER_PARAMS, DEFAULT_CONTROLLER, SCENARIO_PARAMS, ParamSpec
-from . import ids
+from . import ids, studies
 
 ASSETS_FOLDER = os.path.join(os.path.dirname(os.path.dirname(os.path.dirname(
     os.path.abspath(__file__)))), "assets")
@@ -123,7 +123,8 @@ def build_layout() -> html.Div:
     ])
     main = html.Main(dcc.Tabs(id=ids.TABS, value="tune", children=[
         dcc.Tab(tune, label="Tune", value="tune"),
-        dcc.Tab(compare, label="Compare", value="compare")]), className="main")
+        dcc.Tab(compare, label="Compare", value="compare"),
+        dcc.Tab(studies.layout(), label="Studies", value="studies")]), className="main")
     return html.Div([
         dcc.Location(id=ids.URL, refresh=False),
         dcc.Store(id=ids.DESIGN_STORE),

@@ -1,0 +1,76 @@
+"""Background-callback manager of the dashboard (the studies run through it).
+
+- default: ``dash.DiskcacheManager`` over a ``diskcache.Cache`` in ``QCAR_JOBS_DIR``
+  (default ``<tmp>/qcar-web-jobs-<uid>``): each job runs in a child process of the web worker;
+- ``REDIS_URL`` set: ``dash.CeleryManager`` over a Celery app whose broker and result
+  backend are that Redis; jobs run in Celery workers started with
+  ``celery -A app:celery_app worker`` (``app.celery_app`` is :func:`celery_app_of` the app).
+"""
+from __future__ import annotations
+
+import logging
+import os
+import tempfile
+
+log = logging.getLogger("qcar_web.background")
+
+#: A finished job's result is dropped after this long, s (Celery result backend).
+RESULT_EXPIRES_S = 3600
+#: A job may run this long, s, before Celery stops it (a study is bounded far below that).
+TASK_TIME_LIMIT_S = 600
+
+
+def default_jobs_dir() -> str:
+    """``QCAR_JOBS_DIR`` or ``<tmp>/qcar-web-jobs-<uid>``."""
+    env = os.environ.get("QCAR_JOBS_DIR")
+    if env:
+        return env
+    uid = os.getuid() if hasattr(os, "getuid") else os.environ.get("USERNAME", "user")
+    return os.path.join(tempfile.gettempdir(), f"qcar-web-jobs-{uid}")
+
+
+def make_celery(redis_url: str):
+    """A Celery app with ``redis_url`` as broker and result backend (JSON, short timeouts)."""
+    from celery import Celery
+
+    app = Celery("qcar_web", broker=redis_url, backend=redis_url)
+    app.conf.update(
+        task_serializer="json", result_serializer="json", accept_content=["json"],
+        result_expires=RESULT_EXPIRES_S, task_time_limit=TASK_TIME_LIMIT_S,
+        worker_prefetch_multiplier=1, task_acks_late=False,
+        broker_connection_retry_on_startup=True, broker_connection_timeout=2.0,
+        redis_socket_connect_timeout=2.0, redis_socket_timeout=5.0,
+        result_backend_transport_options={"retry_policy": {"timeout": 2.0}},
+        worker_hijack_root_logger=False)
+    return app
+
+
+def make_manager(environ=None):
+    """The background-callback manager the environment asks for (see the module doc).
+
+    Returns None, with a warning, when the embedded manager's extras (``diskcache``,
+    ``multiprocess``, ``psutil``) are missing: the studies then run inline.
+    """
+    environ = os.environ if environ is None else environ
+    import dash
+
+    url = environ.get("REDIS_URL", "").strip()
+    if url:
+        return dash.CeleryManager(make_celery(url), expire=RESULT_EXPIRES_S)
+    try:
+        import diskcache
+
+        directory = environ.get("QCAR_JOBS_DIR") or default_jobs_dir()
+        os.makedirs(directory, mode=0o700, exist_ok=True)
+        return dash.DiskcacheManager(diskcache.Cache(directory), expire=RESULT_EXPIRES_S)
+    except ImportError as exc:
+        log.warning("background studies run inline (no background manager: %s)", exc)
+        return None
+
+
+def celery_app_of(app):
+    """The Celery app behind ``app``'s background manager, or None (no ``REDIS_URL``)."""
+    manager = getattr(app, "_background_manager", None)
+    import dash
+
+    return manager.handle if isinstance(manager, dash.CeleryManager) else None

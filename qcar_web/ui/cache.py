@@ -1,0 +1,229 @@
+"""Server-side memoization of the dashboard's expensive pure steps (flask-caching).
+
+:func:`init_cache` attaches a ``flask_caching.Cache`` to the Flask server (:func:`install`
+also builds the app's :class:`Memo` over it):
+
+- ``RedisCache`` when ``REDIS_URL`` is set (short socket timeouts, so a dead Redis costs
+  milliseconds, not seconds);
+- else ``FileSystemCache`` in ``QCAR_CACHE_DIR`` (default: a per-user folder under the
+  system temp dir), shared by every worker process of the host.
+
+:class:`Memo` wraps a pure function of *scalars* (str, int, float, bool, None and tuples of
+them; never arrays, lists or dicts) into a memoized one.  The key is the function's name,
+a fingerprint of the package's source (so a code change never serves stale figures) and a
+hash of the arguments.  When the backend fails (Redis down, refused, timing out, a full
+disk), the wrapper computes the value instead, logs one warning line (then at most one every
+:data:`WARN_EVERY_S`) and leaves the backend alone for :data:`RETRY_AFTER_S` before trying
+again.  The state of that breaker lives on the :class:`Memo` instance (one per app), never
+at module level.
+"""
+from __future__ import annotations
+
+import hashlib
+import logging
+import math
+import os
+import pickle
+import tempfile
+import threading
+import time
+from pathlib import Path
+
+from flask_caching import Cache
+
+log = logging.getLogger("qcar_web.cache")
+
+#: Redis socket timeouts, s: connect, then each read/write.
+REDIS_CONNECT_TIMEOUT_S = 0.2
+REDIS_READ_TIMEOUT_S = 0.5
+#: Entries expire after this long, s.
+DEFAULT_TIMEOUT_S = 24 * 3600
+#: Files kept by the FileSystemCache before it prunes (each entry is ~100-250 KB).
+FILE_THRESHOLD = 500
+#: After a backend failure, skip the backend this long, s, before trying it again.
+RETRY_AFTER_S = 10.0
+#: At most one outage warning per this many seconds (per process).
+WARN_EVERY_S = 60.0
+KEY_PREFIX = "qcar:"
+_SCALARS = (str, int, float, bool, type(None))
+
+
+def default_cache_dir() -> str:
+    """``QCAR_CACHE_DIR`` or ``<tmp>/qcar-web-cache-<uid>``."""
+    env = os.environ.get("QCAR_CACHE_DIR")
+    if env:
+        return env
+    uid = os.getuid() if hasattr(os, "getuid") else os.environ.get("USERNAME", "user")
+    return os.path.join(tempfile.gettempdir(), f"qcar-web-cache-{uid}")
+
+
+def cache_config(environ=None) -> dict:
+    """flask-caching configuration from the environment (``REDIS_URL``, ``QCAR_CACHE_DIR``)."""
+    environ = os.environ if environ is None else environ
+    url = environ.get("REDIS_URL", "").strip()
+    if url:
+        return {"CACHE_TYPE": "RedisCache", "CACHE_REDIS_URL": url,
+                "CACHE_KEY_PREFIX": KEY_PREFIX, "CACHE_DEFAULT_TIMEOUT": DEFAULT_TIMEOUT_S,
+                "CACHE_OPTIONS": {"socket_connect_timeout": REDIS_CONNECT_TIMEOUT_S,
+                                  "socket_timeout": REDIS_READ_TIMEOUT_S}}
+    directory = environ.get("QCAR_CACHE_DIR") or default_cache_dir()
+    return {"CACHE_TYPE": "FileSystemCache", "CACHE_DIR": directory,
+            "CACHE_THRESHOLD": FILE_THRESHOLD, "CACHE_DEFAULT_TIMEOUT": DEFAULT_TIMEOUT_S}
+
+
+def init_cache(server, config: dict | None = None) -> Cache:
+    """Attach a ``flask_caching.Cache`` to the Flask ``server`` (see :func:`cache_config`)."""
+    config = dict(cache_config() if config is None else config)
+    if config.get("CACHE_TYPE") == "FileSystemCache":
+        os.makedirs(config["CACHE_DIR"], mode=0o700, exist_ok=True)
+    cache = Cache(server, config=config)
+    kind = config.get("CACHE_TYPE")
+    where = _redacted(config.get("CACHE_REDIS_URL", "")) if kind == "RedisCache" else \
+        config.get("CACHE_DIR")
+    log.info("qcar-web cache: %s (%s)", kind, where)
+    return cache
+
+
+def install(server, config: dict | None = None) -> "Memo":
+    """:func:`init_cache` on ``server`` and a :class:`Memo` over it, kept in
+    ``server.extensions["qcar_memo"]`` (benchmarks and tests read its ``stats``)."""
+    memo = Memo(init_cache(server, config))
+    server.extensions["qcar_memo"] = memo
+    return memo
+
+
+def _redacted(url: str) -> str:
+    """A Redis URL without its password."""
+    if "@" in url and "://" in url:
+        scheme, rest = url.split("://", 1)
+        return f"{scheme}://***@{rest.rsplit('@', 1)[1]}"
+    return url
+
+
+def code_fingerprint() -> str:
+    """Short hash of the package's Python source: part of every key."""
+    root = Path(__file__).resolve().parents[1]
+    h = hashlib.sha256()
+    for path in sorted(root.rglob("*.py")):
+        h.update(str(path.relative_to(root)).encode())
+        h.update(path.read_bytes())
+    return h.hexdigest()[:12]
+
+
+def check_scalars(args) -> None:
+    """``TypeError`` unless ``args`` is made of scalars and tuples of scalars only."""
+    stack = [args]
+    while stack:
+        x = stack.pop()
+        if isinstance(x, tuple):
+            stack.extend(x)
+        elif not isinstance(x, _SCALARS):
+            raise TypeError(f"memoized arguments must be scalars or tuples of scalars, "
+                            f"not {type(x).__name__}")
+        elif isinstance(x, float) and not math.isfinite(x):
+            raise TypeError("memoized arguments must be finite")
+
+
+class Memo:
+    """Memoizer over one flask-caching ``Cache``, tolerant of backend outages.
+
+    ``stats`` counts ``hits``, ``misses`` (computed and stored) and ``errors`` (backend
+    failures, value computed) in this process.
+    """
+
+    def __init__(self, cache: Cache | None, namespace: str | None = None,
+                 retry_after_s: float = RETRY_AFTER_S, warn_every_s: float = WARN_EVERY_S,
+                 logger: logging.Logger | None = None):
+        self.cache = cache
+        self.namespace = namespace or ("nocache" if cache is None else code_fingerprint())
+        self.retry_after_s = retry_after_s
+        self.warn_every_s = warn_every_s
+        self.log = logger or log
+        self.stats = {"hits": 0, "misses": 0, "errors": 0}
+        self._lock = threading.Lock()
+        self._down_until = 0.0
+        self._warned_at = -math.inf
+        self._down = False
+
+    def key(self, name: str, args: tuple) -> str:
+        check_scalars(args)
+        digest = hashlib.sha256(repr(args).encode()).hexdigest()[:32]
+        return f"{name}:{self.namespace}:{digest}"
+
+    def cached(self, name: str, args: tuple, compute):
+        """The value stored for ``(name, args)``, else ``compute()`` (then stored)."""
+        k = self.key(name, args)
+        found, value = self._get(k)
+        if found:
+            return value
+        value = compute()
+        self._set(k, value)
+        return value
+
+    def wrap(self, name: str, fn):
+        """A memoized ``fn(*args)``; ``.uncached`` is ``fn``."""
+        def memoized(*args):
+            return self.cached(name, args, lambda: fn(*args))
+        memoized.uncached = fn
+        memoized.__name__ = f"memoized_{name}"
+        memoized.__doc__ = fn.__doc__
+        return memoized
+
+    # --- backend access with a breaker ----------------------------------------------------
+    def _usable(self) -> bool:
+        return self.cache is not None and time.monotonic() >= self._down_until
+
+    def _get(self, key):
+        if self.cache is None:
+            return False, None
+        if not self._usable():
+            self._count("errors")
+            return False, None
+        try:
+            raw = self.cache.get(key)
+        except Exception as exc:  # noqa: BLE001 - any backend failure: compute instead
+            self._failed(exc)
+            return False, None
+        self._recovered()
+        if isinstance(raw, tuple) and len(raw) == 2 and raw[0] == "qcar-memo":
+            self._count("hits")
+            return True, raw[1]
+        self._count("misses")
+        return False, None
+
+    def _set(self, key, value) -> None:
+        if not self._usable():
+            return
+        try:
+            self.cache.set(key, ("qcar-memo", value))
+        except (pickle.PicklingError, TypeError, AttributeError) as exc:
+            self.log.warning("qcar-web cache: value of %s not cacheable: %s", key, exc)
+        except Exception as exc:  # noqa: BLE001
+            self._failed(exc)
+
+    def _count(self, what: str) -> None:
+        with self._lock:
+            self.stats[what] += 1
+
+    def _failed(self, exc: Exception) -> None:
+        now = time.monotonic()
+        with self._lock:
+            self.stats["errors"] += 1
+            self._down_until = now + self.retry_after_s
+            first = not self._down
+            self._down = True
+            warn = first or now - self._warned_at >= self.warn_every_s
+            if warn:
+                self._warned_at = now
+        if warn:
+            detail = (str(exc).splitlines() or [""])[0][:200]
+            self.log.warning("qcar-web cache unavailable (%s: %s); computing without it, "
+                             "retrying every %g s", type(exc).__name__, detail,
+                             self.retry_after_s)
+
+    def _recovered(self) -> None:
+        if self._down:
+            with self._lock:
+                was, self._down = self._down, False
+            if was:
+                self.log.warning("qcar-web cache reachable again")

@@ -1,0 +1,276 @@
+"""HTTP hardening of the dashboard's Flask server: headers, limits, errors, secret key, debug.
+
+:func:`install` (called once at the end of ``create_app``) adds to the Flask server:
+
+- on **every** response (pages, assets, component suites, callback answers, errors): a
+  Content-Security-Policy that admits only this origin's scripts plus the hashes of Dash's own
+  inline scripts (no ``'unsafe-inline'`` or ``'unsafe-eval'`` for scripts; styles need
+  ``'unsafe-inline'`` because plotly.js and the Dash components inject ``<style>`` elements),
+  ``frame-ancestors 'none'`` with ``X-Frame-Options: DENY``, ``X-Content-Type-Options:
+  nosniff``, ``Referrer-Policy``, ``Cross-Origin-Opener-Policy`` and a ``Permissions-Policy``;
+- a request-body limit (:data:`MAX_BODY_BYTES`, answered with a short 413);
+- a structural check of ``/_dash-update-component`` bodies (valid JSON, an object with the
+  renderer's fields, bounded nesting) answered with a 400 before Dash sees them;
+- an error handler: any exception in a route answers a short JSON ``{"error", "status"}``
+  with its 4xx/5xx status and never a traceback (the traceback goes to the server log);
+- the secret key that signs Dash's background-callback handles, from ``QCAR_SECRET_KEY``
+  (or the file named by ``QCAR_SECRET_KEY_FILE``), shared by all workers; when unset, a
+  random per-process key is generated and a warning logged;
+- debug forced off when ``QCAR_CONTAINER=1`` (the image).
+
+No module-level mutable state: everything lives on the Flask app.
+"""
+from __future__ import annotations
+
+import json
+import logging
+import os
+import secrets
+
+from werkzeug.exceptions import BadRequest, HTTPException
+
+#: Largest accepted request body, bytes (a design upload is at most 64 kB, base64 ~86 kB).
+MAX_BODY_BYTES = 2 * 1024 * 1024
+#: Deepest JSON nesting accepted in a callback request (the renderer sends depth <= ~6).
+MAX_JSON_DEPTH = 64
+#: Largest integer accepted in a callback request (beyond it ``float(x)`` overflows).
+MAX_JSON_INT = 2 ** 1023
+#: Shortest secret key accepted without a warning, characters.
+MIN_SECRET_LEN = 32
+#: Dash's default inline renderer script (its CSP hash is used if the app cannot be found).
+DEFAULT_RENDERER_SCRIPT = "var renderer = new DashRenderer();"
+UPDATE_PATH_SUFFIX = "_dash-update-component"
+
+log = logging.getLogger(__name__)
+
+
+def env_flag(name: str, env=None) -> bool:
+    """``True`` for ``1/true/yes/on`` (any case) in environment variable ``name``."""
+    env = os.environ if env is None else env
+    return str(env.get(name, "")).strip().lower() in ("1", "true", "yes", "on")
+
+
+def in_container(env=None) -> bool:
+    """Whether we run in the Docker image (``QCAR_CONTAINER=1``, set by the Dockerfile)."""
+    return env_flag("QCAR_CONTAINER", env)
+
+
+def debug_requested(env=None) -> bool:
+    """Debug for ``python app.py``: only with ``QCAR_DEBUG=1`` and never in the container.
+
+    Raises ``RuntimeError`` when debug is asked for inside the container (refused loudly
+    rather than silently ignored, so the misconfiguration is seen).
+    """
+    wanted = env_flag("QCAR_DEBUG", env)
+    if wanted and in_container(env):
+        raise RuntimeError("QCAR_DEBUG=1 is refused: debug mode is impossible in the container "
+                           "(QCAR_CONTAINER=1).")
+    return wanted
+
+
+def run_options(env=None) -> dict:
+    """Keyword arguments for ``Dash.run`` with every dev tool pinned to the debug decision.
+
+    Pinning them explicitly keeps ``DASH_DEBUG``/``DASH_UI``/``DASH_SERVE_DEV_BUNDLES``-style
+    environment variables from switching dev tools (tracebacks in the page, eval'ing dev
+    bundles) on behind our back.
+    """
+    debug = debug_requested(env)
+    return dict(debug=debug, dev_tools_ui=debug, dev_tools_props_check=debug,
+                dev_tools_serve_dev_bundles=debug, dev_tools_hot_reload=debug,
+                dev_tools_silence_routes_logging=not debug, dev_tools_prune_errors=True)
+
+
+def secret_key_from_env(env=None) -> tuple[str | None, str]:
+    """``(key or None, where it came from)`` from ``QCAR_SECRET_KEY`` / ``QCAR_SECRET_KEY_FILE``."""
+    env = os.environ if env is None else env
+    key = env.get("QCAR_SECRET_KEY", "")
+    if key:
+        return key, "QCAR_SECRET_KEY"
+    path = env.get("QCAR_SECRET_KEY_FILE", "")
+    if path:
+        try:
+            with open(path, encoding="utf-8") as fh:
+                key = fh.read().strip()
+        except OSError as exc:
+            log.error("QCAR_SECRET_KEY_FILE %s cannot be read (%s)", path, exc.strerror)
+            return None, ""
+        if key:
+            return key, "QCAR_SECRET_KEY_FILE"
+    return None, ""
+
+
+def configure_secret_key(server, env=None) -> str:
+    """Set ``server.secret_key``; returns ``"env"``, ``"file"`` or ``"generated"``."""
+    key, source = secret_key_from_env(env)
+    if key:
+        if len(key) < MIN_SECRET_LEN:
+            log.warning("%s is only %d characters; use at least %d random characters "
+                        "(e.g. python -c 'import secrets; print(secrets.token_hex(32))').",
+                        source, len(key), MIN_SECRET_LEN)
+        server.secret_key = key
+        return "file" if source.endswith("_FILE") else "env"
+    server.secret_key = secrets.token_hex(32)
+    log.warning("QCAR_SECRET_KEY is not set: generated a random secret key for this process. "
+                "Workers forked from one preloaded gunicorn master share it, but background "
+                "handles will not survive a restart and will not verify across hosts or "
+                "separately started workers; set QCAR_SECRET_KEY for those deployments.")
+    return "generated"
+
+
+def _dash_app(server):
+    """The ``dash.Dash`` instance served by ``server`` (via its layout route), or None."""
+    for rule in server.url_map.iter_rules():
+        if rule.rule.endswith("_dash-layout"):
+            owner = getattr(server.view_functions.get(rule.endpoint), "__self__", None)
+            if owner is not None and hasattr(owner, "csp_hashes"):
+                return owner
+    return None
+
+
+def _script_hashes(server) -> list[str]:
+    import base64
+    import hashlib
+
+    app = _dash_app(server)
+    if app is not None:
+        try:
+            return list(app.csp_hashes())
+        except Exception:  # noqa: BLE001 - fall back to the default renderer's hash
+            log.exception("could not compute Dash's CSP hashes; using the default renderer's")
+    digest = hashlib.sha256(DEFAULT_RENDERER_SCRIPT.encode("utf-8")).digest()
+    return [f"'sha256-{base64.b64encode(digest).decode('ascii')}'"]
+
+
+def content_security_policy(script_hashes=()) -> str:
+    """The CSP header value: same-origin everything, Dash's inline scripts by hash."""
+    directives = {
+        "default-src": ["'self'"],
+        "script-src": ["'self'", *script_hashes],
+        "style-src": ["'self'", "'unsafe-inline'"],  # plotly.js and dcc inject <style>
+        "img-src": ["'self'", "data:", "blob:"],
+        "font-src": ["'self'", "data:"],
+        "connect-src": ["'self'"],
+        "worker-src": ["'self'", "blob:"],
+        "object-src": ["'none'"],
+        "base-uri": ["'self'"],
+        "form-action": ["'self'"],
+        "frame-ancestors": ["'none'"],
+    }
+    return "; ".join(f"{k} {' '.join(v)}" for k, v in directives.items())
+
+
+def security_headers(script_hashes=()) -> dict:
+    """Every header :func:`install` sets on every response."""
+    return {
+        "Content-Security-Policy": content_security_policy(script_hashes),
+        "X-Content-Type-Options": "nosniff",
+        "X-Frame-Options": "DENY",
+        "Referrer-Policy": "same-origin",
+        "Cross-Origin-Opener-Policy": "same-origin",
+        "Permissions-Policy": "camera=(), microphone=(), geolocation=(), payment=(), usb=()",
+    }
+
+
+def _json_problem(doc, limit: int) -> str | None:
+    """Why ``doc`` is unsafe to hand on (nesting deeper than ``limit``, an integer beyond the
+    float range), else None.  Iterative: no recursion on hostile input."""
+    stack = [(doc, 1)]
+    while stack:
+        node, depth = stack.pop()
+        if isinstance(node, int) and not isinstance(node, bool):
+            if abs(node) > MAX_JSON_INT:
+                return "a number is beyond the floating-point range"
+        elif isinstance(node, (list, dict)):
+            if depth > limit:
+                return f"the body nests deeper than {limit} levels"
+            children = node.values() if isinstance(node, dict) else node
+            stack.extend((c, depth + 1) for c in children
+                         if isinstance(c, (list, dict, int)))
+    return None
+
+
+def _bad_update_body(body) -> str | None:
+    """Why a ``/_dash-update-component`` body is not what the renderer sends (None if fine)."""
+    if not isinstance(body, dict):
+        return "the body is not a JSON object"
+    if not isinstance(body.get("output"), str):
+        return "'output' is missing or not a string"
+    if not isinstance(body.get("outputs"), (list, dict)):
+        return "'outputs' is missing or not a list/object"
+    for field in ("inputs", "state"):
+        if field in body and not isinstance(body[field], list):
+            return f"'{field}' is not a list"
+    for field in ("inputs", "state"):
+        for item in body.get(field, []):
+            entries = item if isinstance(item, list) else [item]
+            if not all(isinstance(e, dict) and "id" in e and isinstance(e.get("property"), str)
+                       for e in entries):
+                return f"an entry of '{field}' is not an {{id, property, value}} object"
+    changed = body.get("changedPropIds", [])
+    if not isinstance(changed, list) or not all(isinstance(x, str) for x in changed):
+        return "'changedPropIds' is not a list of strings"
+    return _json_problem(body, MAX_JSON_DEPTH)
+
+
+def _error(status: int, message: str, headers=None):
+    from flask import Response
+
+    body = json.dumps({"error": message, "status": status})
+    return Response(body, status=status, mimetype="application/json", headers=headers)
+
+
+def install(server) -> None:
+    """Harden the Flask ``server`` (see the module docstring); call once, after the callbacks."""
+    from dash.exceptions import DependencyException, InvalidResourceError
+    from flask import request
+
+    server.config["MAX_CONTENT_LENGTH"] = MAX_BODY_BYTES
+    if in_container():
+        server.debug = False
+    configure_secret_key(server)
+    headers = security_headers(_script_hashes(server))
+
+    @server.before_request
+    def _check_update_body():
+        if request.method != "POST" or not request.path.endswith(UPDATE_PATH_SUFFIX):
+            return None
+        try:
+            body = request.get_json(force=True, silent=False)  # cached for Dash's dispatch
+        except RecursionError:
+            return _error(400, "Bad request: the JSON nests too deeply.")
+        reason = _bad_update_body(body)
+        if reason:
+            return _error(400, f"Bad request: {reason}.")
+        return None
+
+    @server.errorhandler(InvalidResourceError)  # replaces Dash's, which echoes the path as HTML
+    @server.errorhandler(Exception)
+    def _handle_any(exc):
+        if isinstance(exc, HTTPException):
+            if exc.code is None or exc.code < 400:
+                return exc
+            extra = {}
+            allow = exc.get_response().headers.get("Allow") if exc.code == 405 else None
+            if allow:
+                extra["Allow"] = allow
+            message = exc.name
+            if exc.code == 413:
+                message = f"Request body larger than {MAX_BODY_BYTES // (1024 * 1024)} MB."
+            elif isinstance(exc, BadRequest) and exc.code == 400:
+                message = "Bad request: the body is not valid JSON or not well-formed."
+            return _error(exc.code, message, extra)
+        if isinstance(exc, (DependencyException, InvalidResourceError)):
+            return _error(404, "Not found.")  # a bad component-suite path: no log noise
+        if isinstance(exc, RecursionError):
+            return _error(400, "Bad request: the input nests too deeply.")
+        if isinstance(exc, KeyError) and "Callback function not found" in str(exc):
+            return _error(404, "No such callback.")
+        server.logger.exception("unhandled exception on %s %s", request.method, request.path)
+        return _error(500, "Internal error: the request could not be processed.")
+
+    @server.after_request
+    def _add_headers(response):
+        for name, value in headers.items():
+            response.headers[name] = value
+        return response

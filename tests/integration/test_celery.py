@@ -1,0 +1,121 @@
+"""End to end through Celery: Debian's redis-server, a real ``celery -A app:celery_app worker``
+subprocess, and the dashboard (created under ``REDIS_URL``) running a sweep from the browser."""
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+from dash.testing.wait import until
+
+from tests.servers import redis_server  # noqa: F401 - fixture
+
+pytestmark = [pytest.mark.redis, pytest.mark.celery, pytest.mark.browser]
+ROOT = Path(__file__).resolve().parents[2]
+CELERY = str(Path(sys.executable).with_name("celery"))
+
+
+@pytest.fixture
+def celery_env(redis_server, tmp_path, monkeypatch):
+    """REDIS_URL and private cache dirs for this process and the worker."""
+    env = {"REDIS_URL": redis_server.url, "QCAR_CACHE_DIR": str(tmp_path / "cache"),
+           "QCAR_JOBS_DIR": str(tmp_path / "jobs"), "QCAR_SECRET_KEY": "test-" + "k" * 40}
+    for k, v in env.items():
+        monkeypatch.setenv(k, v)
+    return env
+
+
+@pytest.fixture
+def celery_worker(celery_env, tmp_path):
+    """``celery -A app:celery_app worker --pool=solo`` on the test's Redis; stopped at the end."""
+    log_path = tmp_path / "worker.log"
+    log = open(log_path, "w")
+    proc = subprocess.Popen(
+        [CELERY, "-A", "app:celery_app", "worker", "--pool=solo", "--concurrency=1",
+         "--without-gossip", "--without-mingle", "--without-heartbeat", "--loglevel=INFO",
+         "-n", f"qcar-test-{os.getpid()}@127.0.0.1"],
+        cwd=ROOT, env={**os.environ, **celery_env}, stdout=log, stderr=subprocess.STDOUT,
+        start_new_session=True)
+    from qcar_web.ui.background import make_celery
+
+    client = make_celery(celery_env["REDIS_URL"])
+    deadline = time.monotonic() + 90.0
+    try:
+        while not client.control.ping(timeout=0.5):
+            if proc.poll() is not None or time.monotonic() > deadline:
+                raise RuntimeError("the celery worker did not start:\n" + log_path.read_text()[-3000:])
+        yield proc, client, log_path
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGTERM)
+            try:
+                proc.wait(timeout=15)
+            except subprocess.TimeoutExpired:
+                os.killpg(proc.pid, signal.SIGKILL)
+                proc.wait(timeout=10)
+        log.close()
+        client.close()
+
+
+def _text(duo, sel):
+    found = duo.driver.find_elements("css selector", sel)
+    return found[0].text if found else ""
+
+
+def _set_number(duo, sel, value):
+    box = duo.find_element(sel)
+    duo.driver.execute_script(
+        "const el = arguments[0];"
+        "const set = Object.getOwnPropertyDescriptor(HTMLInputElement.prototype, 'value').set;"
+        "set.call(el, arguments[1]);"
+        "el.dispatchEvent(new Event('input', {bubbles: true}));", box, str(value))
+    until(lambda: duo.find_element(sel).get_attribute("value") == str(value), timeout=10)
+
+
+def _traces(duo):
+    return duo.driver.execute_script(
+        "const g = document.getElementById('study-graph').querySelector('.js-plotly-plot');"
+        "return g && g.data ? g.data.length : 0;")
+
+
+def test_sweep_runs_in_the_celery_worker(dash_duo, celery_worker, celery_env, redis_server):
+    proc, client, log_path = celery_worker
+    import dash
+
+    from qcar_web.ui import create_app
+
+    app = create_app()
+    assert isinstance(app._background_manager, dash.CeleryManager)
+    dash_duo.start_server(app)
+    dash_duo.driver.get(dash_duo.server_url + "/?controller=smc")
+    until(lambda: "%" in _text(dash_duo, "#attenuation-value"), timeout=30)
+    dash_duo.find_element("#tabs").find_elements("css selector", "[role=tab], .tab")[2].click()
+    until(lambda: dash_duo.find_element("#study-run").is_displayed(), timeout=10)
+    _set_number(dash_duo, "#study-points", "40")
+    dash_duo.find_element("#study-run").click()
+    until(lambda: "40 runs, 40 valid" in _text(dash_duo, "#study-summary"), timeout=120)
+    until(lambda: _traces(dash_duo) == 2, timeout=10)
+    assert not dash_duo.find_element("#study-run").get_attribute("disabled")
+    log = log_path.read_text()
+    assert "background_callback_" in log and "succeeded" in log, log[-2000:]
+    # the worker memoized the study in the same Redis
+    assert redis_server.client.keys("qcar:study:*")
+
+    # a job that raises inside the worker: its error is stored, the worker stays free
+    names = [n for n in app._background_manager.handle.tasks
+             if n.startswith("background_callback_")]
+    assert len(names) == 1, names
+    result_key = "qcar-test-broken-job"
+    client.send_task(names[0],
+                     args=[result_key, result_key + "-progress", ["too", "few"], {}])
+    until(lambda: redis_server.client.get(result_key) is not None, timeout=60)
+    stored = json.loads(redis_server.client.get(result_key))
+    assert "background_callback_error" in stored
+    # ... and the next study still runs
+    _set_number(dash_duo, "#study-points", "5")
+    dash_duo.find_element("#study-run").click()
+    until(lambda: "5 runs, 5 valid" in _text(dash_duo, "#study-summary"), timeout=120)
+    assert proc.poll() is None

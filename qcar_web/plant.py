@@ -8,6 +8,7 @@ term (``road_input="eq4"``), which SPEC section 1 explains.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import lru_cache
 
 import control
 import numpy as np
@@ -85,14 +86,8 @@ class QuarterCar:
 
     def g(self) -> control.TransferFunction:
         """G(s) = xs'(s)/F(s) of eq. (5), with the exact zero at s = 0 kept exact."""
-        sys = control.ss(self.a, self.b_force.reshape(4, 1), self.c_velocity, 0.0)
-        tf = control.ss2tf(sys)
-        num = np.array(tf.num[0][0], dtype=float)
-        den = np.array(tf.den[0][0], dtype=float)
-        num = num / den[0]
-        den = den / den[0]
-        num[-1] = 0.0  # a constant force makes no steady velocity: the zero is exact
-        return control.tf(num, den)
+        num, den = _g_polys(self)
+        return control.tf(list(num), list(den))
 
     def g_road(self) -> control.TransferFunction:
         """Open-loop transmissibility xs'(s)/xr'(s) for the chosen road input."""
@@ -103,6 +98,19 @@ class QuarterCar:
         """Undamped natural frequencies of the open-loop modes, Hz, ascending."""
         ev = np.linalg.eigvals(self.a)
         return np.sort(np.abs(ev[np.abs(ev.imag) > 0]))[::2] / (2 * np.pi)
+
+
+@lru_cache(maxsize=64)
+def _g_polys(plant: QuarterCar) -> tuple[tuple, tuple]:
+    """G(s)'s monic numerator and denominator, memoized per (frozen) plant."""
+    sys = control.ss(plant.a, plant.b_force.reshape(4, 1), plant.c_velocity, 0.0)
+    tf = control.ss2tf(sys)
+    num = np.array(tf.num[0][0], dtype=float)
+    den = np.array(tf.den[0][0], dtype=float)
+    num = num / den[0]
+    den = den / den[0]
+    num[-1] = 0.0  # a constant force makes no steady velocity: the zero is exact
+    return tuple(num), tuple(den)
 
 
 def g_coefficients(plant: QuarterCar | None = None) -> tuple[np.ndarray, np.ndarray]:

@@ -261,26 +261,19 @@ def extras_key(extras) -> tuple:
     return tuple(sorted({e for e in (extras or ()) if isinstance(e, str) and e in EXTRA_CHOICES}))
 
 
-def _fig_dict(fig):
-    return None if fig is None else fig.to_plotly_json()
-
-
 def evaluate_view(dkey: tuple, extras: tuple = ()) -> dict:
-    """:func:`evaluate` of a :func:`design_key`, figures as plain dicts (what is cached).
+    """:func:`evaluate` of a :func:`design_key` (what is cached).
 
-    The figures' dicts carry float32 typed arrays: ~100-220 KB pickled, against ~1.6 MB for
+    The figure dicts carry float32 typed arrays: ~100-220 KB pickled, against ~1.6 MB for
     the run's ``Results``.
     """
-    out = evaluate(dkey[0], dict(dkey[1:]), list(extras))
-    for name in ("loop", "response", "current", "detail"):
-        out[name] = _fig_dict(out[name])
-    return out
+    return evaluate(dkey[0], dict(dkey[1:]), list(extras))
 
 
 def compare_view(fkey: tuple) -> dict:
     """:func:`compare` of a :func:`full_key`: ``{"rows": [...], "figure": dict}``."""
     rows, runs = compare(dict(fkey))
-    return {"rows": rows, "figure": fg.compare_figure(runs).to_plotly_json()}
+    return {"rows": rows, "figure": fg.compare_figure(runs)}
 
 
 def readout_children(out: dict) -> list:

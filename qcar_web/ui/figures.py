@@ -1,15 +1,18 @@
-"""Plotly figures of the dashboard: pure functions of results and analysis -> ``go.Figure``.
+"""Plotly figures of the dashboard: pure functions of results and analysis -> figure dicts.
 
-Traces get float32 numpy arrays (plotly sends them as typed arrays), long traces are min-max
-downsampled to about :data:`MAX_POINTS` points (peaks kept), and no figure ever carries NaN
-or inf: a builder given non-finite data returns :func:`empty_figure` with the reason.
-Figures are assembled as plain dicts and wrapped once without per-property validation
-(plotly's validated ``add_hline`` & co. cost ~20 ms each), which keeps a slider update fast.
+A figure is the plain ``{"data": [...], "layout": {...}}`` dict that Dash sends and plotly.js
+draws; numeric arrays go as plotly.js typed arrays (``{"dtype": "f4", "bdata": base64}``),
+float32, long traces min-max downsampled to about :data:`MAX_POINTS` points (peaks kept).
+No figure ever carries NaN or inf: a builder given non-finite data returns
+:func:`empty_figure` with the reason.  Building ``plotly.graph_objects.Figure`` objects
+instead costs ~10 ms per figure (property objects, deep copies, re-encoding), more than the
+design and the 10 s run together; ``go.Figure(decode(fig))`` gives one when wanted.
 """
 from __future__ import annotations
 
+import base64
+
 import numpy as np
-import plotly.graph_objects as go
 
 MAX_POINTS = 2000
 #: The thesis's design band for the velocity loop, rad/s (Fig. 8).
@@ -107,15 +110,52 @@ def _vrect(x0, x1, color, opacity=0.2, xref="x", yref="paper") -> dict:
                 opacity=opacity, line=dict(width=0), layer="below")
 
 
-def _figure(traces, title="", **layout) -> go.Figure:
+_TYPED = {"float32": "f4", "float64": "f8", "int8": "i1", "int16": "i2", "int32": "i4",
+          "uint8": "u1", "uint16": "u2", "uint32": "u4"}
+_NUMPY = {v: k for k, v in _TYPED.items()}
+
+
+def _encode(obj):
+    """Numpy arrays -> plotly.js typed-array specs, numpy scalars -> Python numbers."""
+    if isinstance(obj, np.ndarray):
+        if obj.dtype.kind == "b":
+            obj = obj.astype(np.uint8)
+        elif obj.dtype.kind in "iu" and str(obj.dtype) not in _TYPED:
+            obj = obj.astype(np.int32)
+        code = _TYPED.get(str(obj.dtype))
+        if code is None or obj.ndim != 1:
+            return obj.tolist()
+        return {"dtype": code, "bdata": base64.b64encode(np.ascontiguousarray(obj)).decode("ascii")}
+    if isinstance(obj, dict):
+        return {k: _encode(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_encode(v) for v in obj]
+    if isinstance(obj, np.generic):
+        return obj.item()
+    return obj
+
+
+def decode(fig: dict) -> dict:
+    """A copy of a figure dict with its typed arrays back as numpy arrays (for inspection,
+    tests and ``plotly.graph_objects.Figure(decode(fig))``)."""
+    if isinstance(fig, dict):
+        if set(fig) == {"dtype", "bdata"} and fig["dtype"] in _NUMPY:
+            return np.frombuffer(base64.b64decode(fig["bdata"]), dtype=_NUMPY[fig["dtype"]])
+        return {k: decode(v) for k, v in fig.items()}
+    if isinstance(fig, list):
+        return [decode(v) for v in fig]
+    return fig
+
+
+def _figure(traces, title="", **layout) -> dict:
     lay = dict(_BASE_LAYOUT, title=dict(text=title, x=0.01, y=0.98, yanchor="top") if title else None)
     lay.setdefault("xaxis", dict(_AXIS))
     lay.setdefault("yaxis", dict(_AXIS))
     lay.update(layout)
-    return go.Figure(data=list(traces), layout=lay, _validate=False)
+    return {"data": _encode(list(traces)), "layout": _encode(lay)}
 
 
-def empty_figure(message: str, title: str = "") -> go.Figure:
+def empty_figure(message: str, title: str = "") -> dict:
     """A blank figure with ``message`` in the middle (no axes, no data)."""
     return _figure([], title, xaxis=dict(visible=False), yaxis=dict(visible=False),
                    annotations=[dict(text=message, showarrow=False, x=0.5, y=0.5, xref="paper",
@@ -133,7 +173,7 @@ def _two_rows(top=(0.5, 1.0), bottom=(0.0, 0.42), log_x=False, xtitle="", ytitle
 
 # --- loop (Bode) -------------------------------------------------------------------------------
 def bode_figure(curves, margins=(), band_rad_s=DESIGN_BAND_RAD_S, road_rad_s=None,
-                title: str = "Loop") -> go.Figure:
+                title: str = "Loop") -> dict:
     """Bode magnitude and phase (Fig. 8 / Fig. 12).
 
     ``curves``: ``(name, omega_rad_s, mag_db, phase_deg)`` tuples; ``margins``:
@@ -188,7 +228,7 @@ def bode_figure(curves, margins=(), band_rad_s=DESIGN_BAND_RAD_S, road_rad_s=Non
 
 
 def sensitivity_figure(omega_rad_s, s_db, band_rad_s=DESIGN_BAND_RAD_S, road_rad_s=None,
-                       title: str = "Sensitivity |S| = |1/(1+L)|") -> go.Figure:
+                       title: str = "Sensitivity |S| = |1/(1+L)|") -> dict:
     """Magnitude of the sensitivity: below 0 dB the loop attenuates road-induced motion."""
     if not _finite(omega_rad_s, s_db):
         return empty_figure("The sensitivity is not finite.", title)
@@ -208,7 +248,7 @@ def sensitivity_figure(omega_rad_s, s_db, band_rad_s=DESIGN_BAND_RAD_S, road_rad
 
 # --- time responses ----------------------------------------------------------------------------
 def response_figure(t_s, v_m_s, controller_on, attenuation_pct=None, windows=None,
-                    title: str = "Sprung-mass velocity") -> go.Figure:
+                    title: str = "Sprung-mass velocity") -> dict:
     """xs' with the controller-on and -off phases shaded (Figs. 25-28).
 
     ``windows``: optional ``{"on": (t0, t1, vmin, vmax), "off": (...)}`` steady windows whose
@@ -245,7 +285,7 @@ def response_figure(t_s, v_m_s, controller_on, attenuation_pct=None, windows=Non
 
 
 def current_figure(t_s, currents_a, design_limit_a=4.0, amp_limit_a=6.0, force_n=None,
-                   dac_v=None, title: str = "Phase currents") -> go.Figure:
+                   dac_v=None, title: str = "Phase currents") -> dict:
     """ia, ib, ic with the design-limit and amplifier-limit bands (Fig. 9).
 
     ``force_n`` (n,) and ``dac_v`` (n, 3), when given, are drawn in a second row.
@@ -302,7 +342,7 @@ def estimate_figure(t_s, estimate_m, truth_m,
 
 
 def fuzzy_figure(fuzzy, error_m_s: float, reference=None,
-                 title: str = "Fuzzy controller (Figs. 15, 16, 18, 19)") -> go.Figure:
+                 title: str = "Fuzzy controller (Figs. 15, 16, 18, 19)") -> dict:
     """Input and output sets, F(e) (and a reference F, e.g. the symmetric one), rule firing."""
     inf = fuzzy.inference(error_m_s)
     ex, em, names = fuzzy.input_sets(301)
@@ -350,7 +390,7 @@ def fuzzy_figure(fuzzy, error_m_s: float, reference=None,
 
 def phase_plane_figure(position_m, velocity_m_s, line_x, line_y, eps: float, w1: float,
                        w2: float, controller_on=None, max_points: int = 1500,
-                       title: str = "Sliding-mode phase plane (Fig. 23)") -> go.Figure:
+                       title: str = "Sliding-mode phase plane (Fig. 23)") -> dict:
     """The (xs, xs') trajectory, the sliding line s = 0 and the guard band s = ±eps.
 
     Each phase (controller on / off) is decimated to at most ``max_points`` points.
@@ -378,7 +418,7 @@ def phase_plane_figure(position_m, velocity_m_s, line_x, line_y, eps: float, w1:
                    yaxis=dict(_AXIS, title=dict(text="xs' (m/s)"), range=[-vspan, vspan]))
 
 
-def compare_figure(runs, title: str = "All four controllers, same scenario") -> go.Figure:
+def compare_figure(runs, title: str = "All four controllers, same scenario") -> dict:
     """Overlaid xs' responses; ``runs``: ``(key, label, t_s, v_m_s)`` (skips non-finite ones)."""
     traces = []
     for key, label, t, v in runs:
@@ -422,7 +462,7 @@ def invalid_points(series_list, x_label: str) -> list[str]:
 
 
 def sweep_figure(series, x_label: str, title: str, log_x: bool = False,
-                 limit_a: float | None = 4.0) -> go.Figure:
+                 limit_a: float | None = 4.0) -> dict:
     """A one-parameter study: attenuation (top) and peak phase current (bottom) against it.
 
     ``series``: ``{"label", "x", "attenuation_pct", "peak_current_a", "fraction_at_limit",
@@ -457,7 +497,7 @@ def sweep_figure(series, x_label: str, title: str, log_x: bool = False,
                    **layout)
 
 
-def frequency_figure(series_list, title: str = "Attenuation against road frequency") -> go.Figure:
+def frequency_figure(series_list, title: str = "Attenuation against road frequency") -> dict:
     """Attenuation against cam frequency, one line per controller (invalid points omitted)."""
     traces, n_bad = [], 0
     for s in series_list:
@@ -480,7 +520,7 @@ def frequency_figure(series_list, title: str = "Attenuation against road frequen
 
 
 def autotune_figure(before: dict, after: dict, limit_a: float = 4.0,
-                    title: str = "Auto-tune: current design against the tuned one") -> go.Figure:
+                    title: str = "Auto-tune: current design against the tuned one") -> dict:
     """Attenuation and peak phase current before and after the auto-tune (bars).
 
     ``before`` / ``after``: ``{"attenuation_pct", "peak_current_a", "valid"}``; a point that

@@ -213,9 +213,11 @@ def test_killed_worker_is_replaced_and_only_its_requests_fail(gunicorn_server):
     late = [r for r in failed if r[1] > t_kill + 0.05]
     assert not late, late
     assert len(failed) <= n_clients, failed
-    # ... and they fail as dropped connections, never as an HTTP error answer
+    # ... and they fail as dropped connections (or a body cut short by the dying worker:
+    # an empty or partial JSON body), never as an HTTP error answer
     odd = [r for r in failed if not any(w in r[3] for w in (
-        "ConnectionError", "ChunkedEncodingError", "RemoteDisconnected", "reset by peer"))]
+        "ConnectionError", "ChunkedEncodingError", "RemoteDisconnected", "reset by peer",
+        "JSONDecodeError", "IncompleteRead"))]
     assert not odd, odd
     after = [r for r in ok if r[1] > t_replaced]
     assert after, "no request succeeded after the replacement"

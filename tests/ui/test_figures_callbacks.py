@@ -1,5 +1,6 @@
 """Figure builders and callbacks called as plain functions."""
 import numpy as np
+import plotly.graph_objects as go
 import pytest
 
 from qcar_web import params as P
@@ -7,8 +8,13 @@ from qcar_web.ui import callbacks as cb
 from qcar_web.ui import figures as fg
 
 
+def _go(fig):
+    """The figure dict as a plotly Figure, for attribute-style inspection."""
+    return go.Figure(fg.decode(fig))
+
+
 def _all_finite(fig):
-    for tr in fig.to_plotly_json()["data"]:
+    for tr in fg.decode(fig)["data"]:
         for axis in ("x", "y"):
             v = tr.get(axis)
             if isinstance(v, np.ndarray):
@@ -31,7 +37,7 @@ def test_builders_refuse_non_finite_data():
     for fig in (fg.response_figure(t, v, t < 0.5),
                 fg.current_figure(t, np.column_stack([v, v, v])),
                 fg.bode_figure([("L", t + 1, v, v)])):
-        assert fig.data == () and "finite" in fig.layout.annotations[0].text
+        assert _go(fig).data == () and "finite" in _go(fig).layout.annotations[0].text
 
 
 @pytest.mark.parametrize("key", P.CONTROLLER_KEYS)
@@ -40,10 +46,10 @@ def test_evaluate_defaults(key):
     assert out["headline"].endswith(" %") and out["attenuation_pct"] is not None
     assert any("thesis" in line for line in out["lines"])
     for name in ("loop", "response", "current"):
-        assert len(out[name].data) > 0
+        assert len(out[name]["data"]) > 0
         _all_finite(out[name])
     if key in ("lq", "fuzzy", "smc"):
-        assert out["detail"] is not None and len(out["detail"].data) > 0
+        assert out["detail"] is not None and len(out["detail"]["data"]) > 0
     if key == "leadlag":
         assert any("phase margin" in line for line in out["lines"])
 
@@ -61,7 +67,7 @@ def test_evaluate_infeasible_design_gives_a_sentence_and_empty_plots(monkeypatch
     out = cb.evaluate("lq", P.DEFAULTS)
     assert out["headline"] == "—" and "cannot be built" in out["warnings"][0]
     for name in ("loop", "response", "current"):
-        assert out[name].data == () and out[name].layout.annotations
+        assert out[name]["data"] == [] and out[name]["layout"]["annotations"]
 
 
 def test_evaluate_unstable_loop_is_reported():
@@ -99,7 +105,7 @@ def test_compare_and_csv():
     assert [r["key"] for r in rows] == list(P.CONTROLLER_KEYS) and len(runs) == 4
     assert all(r["attenuation_pct"] is not None for r in rows)
     fig = fg.compare_figure(runs)
-    assert len(fig.data) == 4
+    assert len(_go(fig).data) == 4
     csv = cb.traces_csv("lq", P.DEFAULTS)
     lines = csv.splitlines()
     assert lines[0].startswith("t_s,") and len(lines) == 10_001

@@ -72,7 +72,7 @@ def sync_state(trigger, search, upload, controller, values: dict, sliders: dict)
     changed = {}
     slider_changes = {}
     for pid in PARAM_IDS:
-        if set_all or not _same(params[pid], (values or {}).get(pid)):
+        if set_all or params[pid] != (values or {}).get(pid):  # exact, even for huge ints
             changed[pid] = params[pid]
         if pid in LOG_PARAMS and (set_all or pid in changed):
             slider_changes[pid] = state.to_slider(pid, params[pid])
@@ -82,12 +82,6 @@ def sync_state(trigger, search, upload, controller, values: dict, sliders: dict)
     return {"controller": controller, "values": changed, "sliders": slider_changes,
             "search": None if search_out == search else search_out,
             "store": {"controller": controller, "params": params}, "notices": notices}
-
-
-def _same(a, b) -> bool:
-    if isinstance(a, (int, float)) and isinstance(b, (int, float)) and not isinstance(b, bool):
-        return float(a) == float(b)
-    return a == b
 
 
 def design_from_store(data) -> tuple[str, dict, list[str]]:

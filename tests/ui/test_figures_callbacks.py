@@ -109,3 +109,9 @@ def test_compare_and_csv():
     csv = cb.traces_csv("lq", P.DEFAULTS)
     lines = csv.splitlines()
     assert lines[0].startswith("t_s,") and len(lines) == 10_001
+
+
+def test_sync_state_survives_integers_beyond_float_range():
+    out = cb.sync_state("ll-gain", "", None, "leadlag", {"ll-gain": 10 ** 400}, {})
+    assert out["values"]["ll-gain"] == P.DEFAULTS["ll-gain"]
+    assert any("not a number" in n for n in out["notices"])

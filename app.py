@@ -6,10 +6,12 @@ when ``QCAR_DEBUG=1``, and never in the container (``QCAR_CONTAINER=1``: refused
 import os
 import sys
 
-from qcar_web.ui import background, create_app, security
+from qcar_web.ui import background, create_app, security, warm_up
 
 app = create_app()
 server = app.server
+if os.environ.get("QCAR_WARMUP", "1") != "0":
+    warm_up()   # in gunicorn's master (preload_app): forked workers start warm
 #: Celery app of the background studies when REDIS_URL is set (``celery -A app:celery_app worker``).
 celery_app = background.celery_app_of(app)
 

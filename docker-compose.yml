@@ -15,7 +15,7 @@ services:
       <<: *app-env
       PORT: "8050"
       WEB_CONCURRENCY: ${WEB_CONCURRENCY:-2}
-      GUNICORN_THREADS: ${GUNICORN_THREADS:-4}
+      GUNICORN_THREADS: ${GUNICORN_THREADS:-1}
     ports:
       - "${QCAR_PUBLISH_PORT:-8050}:8050"
     depends_on:

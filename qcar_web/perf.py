@@ -153,8 +153,9 @@ def wait_http(port: int, timeout_s: float = 120.0):
 
 
 def start_gunicorn(port: int, workers: int, env_extra=None) -> subprocess.Popen:
-    env = dict(os.environ, PORT=str(port), WEB_CONCURRENCY=str(workers), GUNICORN_THREADS="4",
-               **(env_extra or {}))
+    env = dict(os.environ, PORT=str(port), WEB_CONCURRENCY=str(workers))
+    env.setdefault("GUNICORN_THREADS", "1")
+    env.update(env_extra or {})
     return subprocess.Popen([sys.executable, "-m", "gunicorn", "-c", "gunicorn.conf.py",
                              "--bind", f"127.0.0.1:{port}", "app:server"], cwd=ROOT, env=env,
                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,

@@ -14,7 +14,7 @@ def create_app(**dash_kwargs):
     """
     import dash
 
-    from . import background, cache, callbacks, layout, studies
+    from . import background, cache, callbacks, layout, security, studies
 
     manager = dash_kwargs.pop("background_callback_manager", None) or background.make_manager()
     app = dash.Dash(__name__, title="Quarter-car active suspension",
@@ -24,9 +24,22 @@ def create_app(**dash_kwargs):
     memo = cache.install(app.server)
     callbacks.register(app, memo)
     studies.register(app, memo)
-    from . import security
     security.install(app.server)
     return app
 
 
-__all__ = ["create_app"]
+def warm_up() -> None:
+    """Evaluate every controller's default design once, uncached.
+
+    Loads the compiled kernels and the design code paths into this process; called by
+    ``app.py`` before gunicorn forks (``preload_app``), every worker inherits them and no
+    student's first slider move pays for it.
+    """
+    from ..params import CONTROLLER_KEYS, DEFAULTS
+    from . import callbacks
+
+    for key in CONTROLLER_KEYS:
+        callbacks.evaluate(key, dict(DEFAULTS))
+
+
+__all__ = ["create_app", "warm_up"]

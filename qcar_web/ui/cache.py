@@ -30,6 +30,7 @@ import time
 from pathlib import Path
 
 from flask_caching import Cache
+from flask_caching.backends.filesystemcache import FileSystemCache
 
 log = logging.getLogger("qcar_web.cache")
 
@@ -46,6 +47,41 @@ RETRY_AFTER_S = 10.0
 WARN_EVERY_S = 60.0
 KEY_PREFIX = "qcar:"
 _SCALARS = (str, int, float, bool, type(None))
+
+
+#: A full FileSystemCache is pruned down to this fraction of its threshold in one go.
+PRUNE_TO = 0.8
+#: ``CACHE_TYPE`` of the file cache (flask-caching imports it by this path).
+FILE_CACHE_TYPE = "qcar_web.ui.cache.BulkPruningFileSystemCache"
+
+
+class BulkPruningFileSystemCache(FileSystemCache):
+    """flask-caching's FileSystemCache with a pruning that stays cheap when the cache is full.
+
+    The stock one, once over its threshold, opens every file to read its expiry and then
+    deletes a single file, on *every* write: a full cache of 500 entries turned a 30 ms
+    answer into 1-2 s under a classroom's load.  This one deletes the oldest files by
+    modification time (no file opened) down to ``PRUNE_TO`` of the threshold, so a scan
+    happens once per ``(1 - PRUNE_TO) * threshold`` writes.
+    """
+
+    def _prune(self) -> None:
+        if not self._over_threshold():
+            return
+        entries = []
+        for fname in self._list_dir():
+            try:
+                entries.append((os.stat(fname).st_mtime, fname))
+            except FileNotFoundError:
+                pass
+        entries.sort()
+        excess = max(0, len(entries) - int(self._threshold * PRUNE_TO))
+        for _, fname in entries[:excess]:
+            try:
+                os.remove(fname)
+            except FileNotFoundError:
+                pass
+        self._update_count(value=len(entries) - excess)
 
 
 def default_cache_dir() -> str:
@@ -67,14 +103,14 @@ def cache_config(environ=None) -> dict:
                 "CACHE_OPTIONS": {"socket_connect_timeout": REDIS_CONNECT_TIMEOUT_S,
                                   "socket_timeout": REDIS_READ_TIMEOUT_S}}
     directory = environ.get("QCAR_CACHE_DIR") or default_cache_dir()
-    return {"CACHE_TYPE": "FileSystemCache", "CACHE_DIR": directory,
+    return {"CACHE_TYPE": FILE_CACHE_TYPE, "CACHE_DIR": directory,
             "CACHE_THRESHOLD": FILE_THRESHOLD, "CACHE_DEFAULT_TIMEOUT": DEFAULT_TIMEOUT_S}
 
 
 def init_cache(server, config: dict | None = None) -> Cache:
     """Attach a ``flask_caching.Cache`` to the Flask ``server`` (see :func:`cache_config`)."""
     config = dict(cache_config() if config is None else config)
-    if config.get("CACHE_TYPE") == "FileSystemCache":
+    if config.get("CACHE_TYPE") in ("FileSystemCache", FILE_CACHE_TYPE):
         os.makedirs(config["CACHE_DIR"], mode=0o700, exist_ok=True)
     cache = Cache(server, config=config)
     kind = config.get("CACHE_TYPE")

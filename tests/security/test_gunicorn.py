@@ -25,7 +25,7 @@ from .dashreq import UPDATE, from_json
 
 pytestmark = pytest.mark.gunicorn
 ROOT = Path(__file__).resolve().parents[2]
-WORKERS, THREADS = 2, 4
+WORKERS, THREADS = 2, 1
 REQUEST_TIMEOUT_S = 30
 SOAK_S = float(os.environ.get("QCAR_SOAK_SECONDS", "60"))
 SOAK_CLIENTS = 10
@@ -187,7 +187,8 @@ def test_killed_worker_is_replaced_and_only_its_requests_fail(gunicorn_server):
     client = Client(srv.url)
     before = srv.workers()
     assert len(before) == WORKERS
-    listening = {c.laddr for c in psutil.Process(srv.proc.pid).net_connections("inet")
+    master = psutil.Process(srv.proc.pid)   # with reuse_port each worker listens too
+    listening = {c.laddr for p in [master, *master.children()] for c in p.net_connections("inet")
                  if c.status == psutil.CONN_LISTEN}
     assert listening and all(a.ip == "127.0.0.1" for a in listening), listening   # loopback only
     records, n_clients = [], 10

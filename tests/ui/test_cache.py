@@ -76,7 +76,7 @@ def test_namespaces_and_names_keep_keys_apart(tmp_path):
 
 def test_config_from_environment(tmp_path):
     cfg = C.cache_config({"QCAR_CACHE_DIR": str(tmp_path)})
-    assert cfg["CACHE_TYPE"] == "FileSystemCache" and cfg["CACHE_DIR"] == str(tmp_path)
+    assert cfg["CACHE_TYPE"] == C.FILE_CACHE_TYPE and cfg["CACHE_DIR"] == str(tmp_path)
     assert C.cache_config({})["CACHE_DIR"] == C.default_cache_dir()
     cfg = C.cache_config({"REDIS_URL": "redis://127.0.0.1:6399/0"})
     assert cfg["CACHE_TYPE"] == "RedisCache"
@@ -125,7 +125,7 @@ def test_app_memoizes_the_evaluate_path(monkeypatch, tmp_path):
     monkeypatch.setattr(cb, "evaluate_view", fn)
     _, client, memo = _app(monkeypatch, QCAR_CACHE_DIR=str(tmp_path / "c"),
                            QCAR_JOBS_DIR=str(tmp_path / "j"))
-    assert memo.cache.config["CACHE_TYPE"] == "FileSystemCache"
+    assert memo.cache.config["CACHE_TYPE"] == C.FILE_CACHE_TYPE
     first = _post(client, "smc", P.DEFAULTS)
     again = _post(client, "smc", dict(P.DEFAULTS))
     assert len(calls) == 1 and memo.stats["hits"] >= 1
@@ -197,3 +197,17 @@ def test_killing_redis_mid_run_leaves_the_app_answering(redis_server, monkeypatc
     assert _post(client, "leadlag", P.DEFAULTS)["attenuation"] == a["attenuation"]
     warnings = [r for r in caplog.records if r.name == "qcar_web.cache"]
     assert 1 <= len(warnings) <= 2 and not any(r.exc_info for r in warnings)
+
+
+def test_full_file_cache_prunes_oldest_in_bulk(tmp_path):
+    server = flask.Flask("prune")
+    cache = C.init_cache(server, {"CACHE_TYPE": C.FILE_CACHE_TYPE, "CACHE_DIR": str(tmp_path),
+                                  "CACHE_THRESHOLD": 20, "CACHE_DEFAULT_TIMEOUT": 3600})
+    counts = []
+    for i in range(40):
+        cache.set(f"k{i}", i)
+        counts.append(sum(1 for _ in tmp_path.iterdir()))
+    drops = [a - b for a, b in zip(counts, counts[1:]) if b < a]
+    assert drops and min(drops) >= 3           # one prune removes many files, not one per write
+    assert max(counts) <= 20 + 2               # threshold (+ the count file, + the new entry)
+    assert cache.get("k39") == 39 and cache.get("k0") is None   # oldest go first

@@ -239,13 +239,14 @@ def run(loop: LoopForm | None, road=None, plant: QuarterCar = QuarterCar(),
     on = schedule_mask(t, schedule)
     disc = discretize(plant, dt)
     nc = loop.n_states
-    out_x = np.zeros((n, N_PLANT))
-    out_f = np.zeros(n)
-    out_u = np.zeros(n)
-    out_i = np.zeros((n, 3))
-    out_v = np.zeros((n, 3))
-    out_m = np.zeros((n, N_MEAS))
-    out_xc = np.zeros((n, nc))
+    # the kernel writes every row it reaches and the rest is cut off: no need to zero
+    out_x = np.empty((n, N_PLANT))
+    out_f = np.empty(n)
+    out_u = np.empty(n)
+    out_i = np.empty((n, 3))
+    out_v = np.empty((n, 3))
+    out_m = np.empty((n, N_MEAS))
+    out_xc = np.empty((n, nc))
     x0 = np.zeros(N_PLANT)
     n_done, status = run_kernel(
         dt, disc.phi, disc.gam_f, disc.gam_s, disc.gam_r0, disc.gam_r1, disc.a, disc.b_f,

@@ -4,6 +4,7 @@ import time
 import psutil
 import pytest
 from dash.testing.wait import until
+from tests.helpers import set_number, text_of
 
 pytestmark = pytest.mark.browser
 
@@ -22,21 +23,6 @@ def studies_app(monkeypatch, tmp_path):
     return app
 
 
-def _text(duo, sel):
-    found = duo.driver.find_elements("css selector", sel)
-    return found[0].text if found else ""
-
-
-def _set_number(duo, sel, value):
-    box = duo.find_element(sel)
-    duo.driver.execute_script(
-        "const el = arguments[0];"
-        "const set = Object.getOwnPropertyDescriptor(HTMLInputElement.prototype, 'value').set;"
-        "set.call(el, arguments[1]);"
-        "el.dispatchEvent(new Event('input', {bubbles: true}));", box, str(value))
-    until(lambda: duo.find_element(sel).get_attribute("value") == str(value), timeout=10)
-
-
 def _graph_title(duo, gid):
     return duo.driver.execute_script(
         "const g = document.getElementById(arguments[0]).querySelector('.js-plotly-plot');"
@@ -51,7 +37,7 @@ def _traces(duo, gid):
 
 def _open_studies(duo, query):
     duo.driver.get(duo.server_url + query)
-    until(lambda: "%" in _text(duo, "#attenuation-value"), timeout=30)
+    until(lambda: "%" in text_of(duo, "#attenuation-value"), timeout=30)
     tabs = duo.find_element("#tabs").find_elements("css selector", "[role=tab], .tab")
     tabs[2].click()
     until(lambda: duo.find_element("#study-run").is_displayed(), timeout=10)
@@ -83,7 +69,7 @@ def _watch_progress(duo, done_when, timeout):
     """Poll the progress text until ``done_when()``; the texts seen on the way."""
     seen, deadline = set(), time.monotonic() + timeout
     while time.monotonic() < deadline:
-        seen.add(_text(duo, "#study-progress-text"))
+        seen.add(text_of(duo, "#study-progress-text"))
         if done_when():
             return seen
         time.sleep(0.1)
@@ -94,13 +80,13 @@ def test_eps_sweep_in_the_background_and_cancel(dash_duo, studies_app):
     dash_duo.start_server(studies_app)
     # a 30 s run per point: the 150-point sweep takes a few seconds, long enough to watch
     _open_studies(dash_duo, "/?controller=smc&duration=30&switch-off=15")
-    assert "Figs. 20-22" in _text(dash_duo, "#study-kind")
+    assert "Figs. 20-22" in text_of(dash_duo, "#study-kind")
     assert dash_duo.find_element("#study-cancel").get_attribute("disabled")
-    _set_number(dash_duo, "#study-low", "0")
-    _set_number(dash_duo, "#study-high", "0.02")
-    _set_number(dash_duo, "#study-points", "150")
+    set_number(dash_duo, "#study-low", "0")
+    set_number(dash_duo, "#study-high", "0.02")
+    set_number(dash_duo, "#study-points", "150")
     dash_duo.find_element("#study-run").click()
-    seen = _watch_progress(dash_duo, lambda: "150 runs" in _text(dash_duo, "#study-summary"),
+    seen = _watch_progress(dash_duo, lambda: "150 runs" in text_of(dash_duo, "#study-summary"),
                            timeout=90)
     partial = [s for s in seen if s.endswith("/ 150 runs") and not s.startswith("150 ")]
     assert partial, f"no intermediate progress seen: {sorted(seen)}"
@@ -112,12 +98,12 @@ def test_eps_sweep_in_the_background_and_cancel(dash_duo, studies_app):
     # the road-frequency sweep (400 runs of 30 s): start it, then cancel it
     _choose(dash_duo, "Road frequency")
     until(lambda: dash_duo.find_element("#study-low").get_attribute("value") == "2", timeout=10)
-    _set_number(dash_duo, "#study-points", "100")
+    set_number(dash_duo, "#study-points", "100")
     dash_duo.find_element("#study-run").click()
-    until(lambda: "/ 400 runs" in _text(dash_duo, "#study-progress-text"), timeout=30)
+    until(lambda: "/ 400 runs" in text_of(dash_duo, "#study-progress-text"), timeout=30)
     assert _job_processes(), "the study should be running in a job process"
     dash_duo.find_element("#study-cancel").click()
-    until(lambda: "cancelled" in _text(dash_duo, "#study-note"), timeout=10)
+    until(lambda: "cancelled" in text_of(dash_duo, "#study-note"), timeout=10)
     until(lambda: not dash_duo.find_element("#study-run").get_attribute("disabled"), timeout=20)
     until(lambda: not _job_processes(), timeout=20)  # the job process was killed
     assert "eps" in _graph_title(dash_duo, "study-graph")  # the eps plot stayed

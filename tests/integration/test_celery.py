@@ -12,6 +12,7 @@ import pytest
 from dash.testing.wait import until
 
 from tests.servers import redis_server  # noqa: F401 - fixture
+from tests.helpers import set_number, text_of
 
 pytestmark = [pytest.mark.redis, pytest.mark.celery, pytest.mark.browser]
 ROOT = Path(__file__).resolve().parents[2]
@@ -60,21 +61,6 @@ def celery_worker(celery_env, tmp_path):
         client.close()
 
 
-def _text(duo, sel):
-    found = duo.driver.find_elements("css selector", sel)
-    return found[0].text if found else ""
-
-
-def _set_number(duo, sel, value):
-    box = duo.find_element(sel)
-    duo.driver.execute_script(
-        "const el = arguments[0];"
-        "const set = Object.getOwnPropertyDescriptor(HTMLInputElement.prototype, 'value').set;"
-        "set.call(el, arguments[1]);"
-        "el.dispatchEvent(new Event('input', {bubbles: true}));", box, str(value))
-    until(lambda: duo.find_element(sel).get_attribute("value") == str(value), timeout=10)
-
-
 def _traces(duo):
     return duo.driver.execute_script(
         "const g = document.getElementById('study-graph').querySelector('.js-plotly-plot');"
@@ -91,12 +77,12 @@ def test_sweep_runs_in_the_celery_worker(dash_duo, celery_worker, celery_env, re
     assert isinstance(app._background_manager, dash.CeleryManager)
     dash_duo.start_server(app)
     dash_duo.driver.get(dash_duo.server_url + "/?controller=smc")
-    until(lambda: "%" in _text(dash_duo, "#attenuation-value"), timeout=30)
+    until(lambda: "%" in text_of(dash_duo, "#attenuation-value"), timeout=30)
     dash_duo.find_element("#tabs").find_elements("css selector", "[role=tab], .tab")[2].click()
     until(lambda: dash_duo.find_element("#study-run").is_displayed(), timeout=10)
-    _set_number(dash_duo, "#study-points", "40")
+    set_number(dash_duo, "#study-points", "40")
     dash_duo.find_element("#study-run").click()
-    until(lambda: "40 runs, 40 valid" in _text(dash_duo, "#study-summary"), timeout=120)
+    until(lambda: "40 runs, 40 valid" in text_of(dash_duo, "#study-summary"), timeout=120)
     until(lambda: _traces(dash_duo) == 2, timeout=10)
     assert not dash_duo.find_element("#study-run").get_attribute("disabled")
     log = log_path.read_text()
@@ -115,7 +101,7 @@ def test_sweep_runs_in_the_celery_worker(dash_duo, celery_worker, celery_env, re
     stored = json.loads(redis_server.client.get(result_key))
     assert "background_callback_error" in stored
     # ... and the next study still runs
-    _set_number(dash_duo, "#study-points", "5")
+    set_number(dash_duo, "#study-points", "5")
     dash_duo.find_element("#study-run").click()
-    until(lambda: "5 runs, 5 valid" in _text(dash_duo, "#study-summary"), timeout=120)
+    until(lambda: "5 runs, 5 valid" in text_of(dash_duo, "#study-summary"), timeout=120)
     assert proc.poll() is None

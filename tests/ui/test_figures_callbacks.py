@@ -1,24 +1,11 @@
 """Figure builders and callbacks called as plain functions."""
 import numpy as np
-import plotly.graph_objects as go
 import pytest
 
 from qcar_web import params as P
 from qcar_web.ui import callbacks as cb
 from qcar_web.ui import figures as fg
-
-
-def _go(fig):
-    """The figure dict as a plotly Figure, for attribute-style inspection."""
-    return go.Figure(fg.decode(fig))
-
-
-def _all_finite(fig):
-    for tr in fg.decode(fig)["data"]:
-        for axis in ("x", "y"):
-            v = tr.get(axis)
-            if isinstance(v, np.ndarray):
-                assert np.all(np.isfinite(v.astype(float)))
+from tests.helpers import as_go, assert_finite_figure
 
 
 def test_downsample_keeps_peaks_and_bounds_size():
@@ -37,7 +24,7 @@ def test_builders_refuse_non_finite_data():
     for fig in (fg.response_figure(t, v, t < 0.5),
                 fg.current_figure(t, np.column_stack([v, v, v])),
                 fg.bode_figure([("L", t + 1, v, v)])):
-        assert _go(fig).data == () and "finite" in _go(fig).layout.annotations[0].text
+        assert as_go(fig).data == () and "finite" in as_go(fig).layout.annotations[0].text
 
 
 @pytest.mark.parametrize("key", P.CONTROLLER_KEYS)
@@ -47,7 +34,7 @@ def test_evaluate_defaults(key):
     assert any("thesis" in line for line in out["lines"])
     for name in ("loop", "response", "current"):
         assert len(out[name]["data"]) > 0
-        _all_finite(out[name])
+        assert_finite_figure(out[name])
     if key in ("lq", "fuzzy", "smc"):
         assert out["detail"] is not None and len(out["detail"]["data"]) > 0
     if key == "leadlag":
@@ -76,7 +63,7 @@ def test_evaluate_unstable_loop_is_reported():
     text = " ".join(out["warnings"])
     assert "unstable" in text.lower() or "limit" in text.lower()
     for name in ("response", "current"):
-        _all_finite(out[name])
+        assert_finite_figure(out[name])
 
 
 def test_evaluate_garbage_inputs_never_raise():
@@ -105,7 +92,7 @@ def test_compare_and_csv():
     assert [r["key"] for r in rows] == list(P.CONTROLLER_KEYS) and len(runs) == 4
     assert all(r["attenuation_pct"] is not None for r in rows)
     fig = fg.compare_figure(runs)
-    assert len(_go(fig).data) == 4
+    assert len(as_go(fig).data) == 4
     csv = cb.traces_csv("lq", P.DEFAULTS)
     lines = csv.splitlines()
     assert lines[0].startswith("t_s,") and len(lines) == 10_001

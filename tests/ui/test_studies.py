@@ -1,33 +1,16 @@
 """The Studies tab as plain functions: validation, runs, outputs, figure builders."""
 import flask
 import numpy as np
-import plotly.graph_objects as go
 import pytest
 
 from qcar_web import params as P
 from qcar_web.ui import cache as C
 from qcar_web.ui import callbacks as cb
 from qcar_web.ui import figures as fg
-
-
-def _go(fig):
-    """The figure dict as a plotly Figure, for attribute-style inspection."""
-    return go.Figure(fg.decode(fig))
 from qcar_web.ui import studies as S
+from tests.helpers import as_go, assert_finite_figure
 
 FULL = cb.full_key(P.DEFAULTS)
-
-
-def _finite_figure(fig):
-    for tr in fg.decode(fig)["data"]:
-        for axis in ("x", "y"):
-            v = tr.get(axis)
-            if isinstance(v, np.ndarray):
-                assert np.all(np.isfinite(v.astype(float)))
-            elif isinstance(v, dict) and "bdata" in v:
-                import base64
-                arr = np.frombuffer(base64.b64decode(v["bdata"]), dtype=v["dtype"])
-                assert np.all(np.isfinite(arr))
 
 
 def test_clean_study_clamps_and_explains():
@@ -60,10 +43,10 @@ def test_eps_sweep_runs_with_progress_and_draws():
     s = r["series"][0]
     assert s["key"] == "smc" and len(s["x"]) == 8 and all(s["valid"])
     fig, summary, invalid = S.study_outputs(r)
-    assert len(_go(fig).data) == 2 and invalid == []
+    assert len(as_go(fig).data) == 2 and invalid == []
     assert "8 runs, 8 valid" in summary[0].children
-    _finite_figure(fig)
-    assert "eps" in _go(fig).layout.xaxis2.title.text
+    assert_finite_figure(fig)
+    assert "eps" in as_go(fig).layout.xaxis2.title.text
 
 
 def test_frequency_sweep_all_four_controllers_on_one_plot():
@@ -71,8 +54,8 @@ def test_frequency_sweep_all_four_controllers_on_one_plot():
     assert [s["key"] for s in r["series"]] == list(P.CONTROLLER_KEYS)
     assert r["series"][0]["x"] == [2.0, 4.0, 6.0, 8.0]
     fig, _, _ = S.study_outputs(r)
-    assert len(_go(fig).data) == 4 and {t.name for t in _go(fig).data} >= {"Sliding mode"}
-    _finite_figure(fig)
+    assert len(as_go(fig).data) == 4 and {t.name for t in as_go(fig).data} >= {"Sliding mode"}
+    assert_finite_figure(fig)
 
 
 def test_autotune_respects_the_limit_and_links_the_design():
@@ -82,7 +65,7 @@ def test_autotune_respects_the_limit_and_links_the_design():
     assert old == P.DEFAULTS["ll-gain"] and old / 10 <= new <= old * 10
     assert r["query"].startswith("?controller=leadlag")
     fig, summary, invalid = S.study_outputs(r)
-    assert len(_go(fig).data) == 2
+    assert len(as_go(fig).data) == 2
     assert any(getattr(c, "href", "").startswith("/?controller=leadlag") for c in summary)
 
 
@@ -92,34 +75,34 @@ def test_invalid_points_are_omitted_and_listed():
               "peak_current_a": [1.0, 0.0, 3.0, 1.0], "fraction_at_limit": [0.0, 0.0, 0.1, 0.0],
               "valid": [True, False, True, True], "reason": ["", "diverged at t = 1.00 s", "", ""]}
     fig = fg.sweep_figure(series, "eps", "Study", limit_a=4.0)
-    assert list(_go(fig).data[0].x) == [1.0, 3.0] and "2 invalid points omitted" in _go(fig).layout.title.text
+    assert list(as_go(fig).data[0].x) == [1.0, 3.0] and "2 invalid points omitted" in as_go(fig).layout.title.text
     bad = fg.invalid_points([series], "eps")
     assert bad == ["eps = 2: diverged at t = 1.00 s", "eps = 4: no valid result"]
-    _finite_figure(fig)
+    assert_finite_figure(fig)
     none = dict(series, valid=[False] * 4)
-    assert _go(fg.sweep_figure(none, "eps", "Study")).data == ()
-    assert _go(fg.frequency_figure([none])).data == ()
-    assert "omitted" in _go(fg.frequency_figure([series, none])).layout.title.text
+    assert as_go(fg.sweep_figure(none, "eps", "Study")).data == ()
+    assert as_go(fg.frequency_figure([none])).data == ()
+    assert "omitted" in as_go(fg.frequency_figure([series, none])).layout.title.text
     bad_shape = dict(series, x=[1.0])
-    assert _go(fg.sweep_figure(bad_shape, "eps", "Study")).data == ()
+    assert as_go(fg.sweep_figure(bad_shape, "eps", "Study")).data == ()
 
 
 def test_autotune_figure_missing_points():
     ok = {"valid": True, "attenuation_pct": 50.0, "peak_current_a": 3.0}
     bad = {"valid": False, "attenuation_pct": 0.0, "peak_current_a": float("nan")}
-    assert len(_go(fg.autotune_figure(ok, ok)).data) == 2
+    assert len(as_go(fg.autotune_figure(ok, ok)).data) == 2
     fig = fg.autotune_figure(bad, ok)
-    assert list(_go(fig).data[0].x) == ["auto-tuned"] and "current design" in _go(fig).layout.title.text
-    assert _go(fg.autotune_figure(bad, bad)).data == ()
+    assert list(as_go(fig).data[0].x) == ["auto-tuned"] and "current design" in as_go(fig).layout.title.text
+    assert as_go(fg.autotune_figure(bad, bad)).data == ()
 
 
 def test_execute_never_raises_and_uses_the_store():
     fig, summary, invalid = S.execute("nope", 0, 1, 2, {"controller": "smc"})
-    assert _go(fig).data == () and "could not run" in summary[0].children
+    assert as_go(fig).data == () and "could not run" in summary[0].children
     fig, summary, _ = S.execute("smc-eps", 0.002, 0.004, 2,
                                 {"controller": "bogus", "params": {"duration": "x"}})
     texts = " ".join(str(p.children) for p in summary)
-    assert len(_go(fig).data) == 2 and "not a number" in texts and "Controller" in texts
+    assert len(as_go(fig).data) == 2 and "not a number" in texts and "Controller" in texts
 
 
 def test_execute_reports_a_failing_study_as_a_sentence(monkeypatch):
@@ -128,7 +111,7 @@ def test_execute_reports_a_failing_study_as_a_sentence(monkeypatch):
     monkeypatch.setattr(S, "run_study", boom)
     fig, summary, _ = S.execute("smc-eps", 0.002, 0.004, 2, None)
     assert "The study failed: RuntimeError: worker exploded." == summary[0].children
-    assert _go(fig).layout.annotations[0].text == summary[0].children
+    assert as_go(fig).layout.annotations[0].text == summary[0].children
 
 
 def test_execute_memoizes_the_study(tmp_path, monkeypatch):
@@ -170,7 +153,7 @@ def test_a_job_that_raised_in_the_worker_shows_a_sentence(caplog):
 
     out = S.job_failed(BackgroundCallbackError("An error occurred: boom\nTraceback ..."))
     fig, summary, invalid = out
-    assert _go(fig).data == () and "failed in the background worker" in summary[0].children
+    assert as_go(fig).data == () and "failed in the background worker" in summary[0].children
     assert invalid == [] and "boom" in caplog.text and "Traceback" not in caplog.text
 
 

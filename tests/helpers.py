@@ -1,0 +1,37 @@
+"""Helpers shared by the test modules: figure inspection and browser input."""
+import numpy as np
+import plotly.graph_objects as go
+from dash.testing.wait import until
+
+from qcar_web.ui import figures as fg
+
+
+def as_go(fig) -> go.Figure:
+    """A figure dict as a plotly Figure, for attribute-style inspection."""
+    return go.Figure(fg.decode(fig))
+
+
+def assert_finite_figure(fig) -> None:
+    """Every x and y array of every trace is finite (typed arrays decoded)."""
+    for tr in fg.decode(fig)["data"]:
+        for axis in ("x", "y"):
+            v = tr.get(axis)
+            if isinstance(v, np.ndarray):
+                assert np.all(np.isfinite(v.astype(float)))
+
+
+def text_of(duo, sel) -> str:
+    """Text of the first element matching ``sel``, or "" if there is none yet."""
+    found = duo.driver.find_elements("css selector", sel)
+    return found[0].text if found else ""
+
+
+def set_number(duo, sel, value) -> None:
+    """Type ``value`` into a React-controlled input the way a user's edit reaches React."""
+    box = duo.find_element(sel)
+    duo.driver.execute_script(
+        "const el = arguments[0];"
+        "const set = Object.getOwnPropertyDescriptor(HTMLInputElement.prototype, 'value').set;"
+        "set.call(el, arguments[1]);"
+        "el.dispatchEvent(new Event('input', {bubbles: true}));", box, str(value))
+    until(lambda: duo.find_element(sel).get_attribute("value") == str(value), timeout=10)

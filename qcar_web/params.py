@@ -146,6 +146,11 @@ CONTROLLER_PARAMS: dict[str, tuple[ParamSpec, ...]] = {
            tooltip="Measurement-noise intensity of xs' in the Kalman filter, eq. (17)."),
         _f("lq-xi", "Xi (process noise)", "", 1e-5, 10.0, _LQ.xi, log=True,
            tooltip="Process-noise intensity through L = [0 0 0 -1]', eq. (17)."),
+        _c("lq-noise", "Kalman disturbance model", ("eq16", "plant"), _LQ.noise_input,
+           ("L of eq. (16), as printed", "the plant's own road input (cw path kept)"),
+           tooltip="Eq. (16)'s L ignores the road's path through the tire damper, which makes "
+                   "the tire-deflection estimate swing several times the truth under the cam; "
+                   "'plant' uses the road column of eq. (3) instead (docs/REPRODUCTION.md)."),
     ),
     "fuzzy": (
         _f("fz-in-domain", "Error domain", "m/s", 0.1, 3.0, _FZ.in_domain_m_s, 0.01,
@@ -267,7 +272,7 @@ def controller_from_params(key: str, flat: dict):
     if key == "lq":
         return LQServo(q=tuple(p[f"lq-q{i}"] for i in range(5)), r=p["lq-r"],
                        integrator=p["lq-integrator"] == "on", theta=p["lq-theta"],
-                       xi=p["lq-xi"])
+                       xi=p["lq-xi"], noise_input=p["lq-noise"])
     if key == "fuzzy":
         ow = p["fz-out-width"]
         return Fuzzy(in_domain_m_s=p["fz-in-domain"], out_domain_n=p["fz-out-domain"],

@@ -74,3 +74,14 @@ def test_log_slider_mapping():
     assert state.from_slider("lq-r", state.to_slider("lq-r", 0.005)) == pytest.approx(0.005)
     assert state.from_slider("lq-r", 99) == P.ALL_PARAMS["lq-r"].max
     assert state.from_slider("lq-r", "junk") == P.ALL_PARAMS["lq-r"].default
+
+
+def test_lq_disturbance_model_reaches_the_design_and_the_link():
+    from qcar_web import params as P
+    from qcar_web.ui import state
+    p = dict(P.DEFAULTS, **{"lq-noise": "plant"})
+    assert P.controller_from_params("lq", p).noise_input == "plant"
+    controller, back, notices = state.from_query(state.to_query("lq", p))
+    assert controller == "lq" and back["lq-noise"] == "plant" and not notices
+    cleaned, notes = P.clean_params(dict(P.DEFAULTS, **{"lq-noise": "kalman!"}))
+    assert cleaned["lq-noise"] == "eq16" and notes

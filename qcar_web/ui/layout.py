@@ -25,7 +25,7 @@ GRAPH_CONFIG = {"displaylogo": False, "responsive": True}
 
 def _label(spec: ParamSpec, html_for: str) -> html.Label:
     unit = f" ({spec.unit})" if spec.unit else ""
-    return html.Label([spec.label + unit, html.Span(" ⓘ", className="tip")],
+    return html.Label([spec.label + unit, html.Span("?", className="tip", **{"aria-hidden": "true"})],
                       title=spec.tooltip, htmlFor=html_for, className="param-label")
 
 

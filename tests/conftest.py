@@ -32,3 +32,14 @@ def dash_app():
     from qcar_web.ui import create_app
 
     return create_app()
+
+
+@pytest.fixture(scope="module")
+def isolated_env(tmp_path_factory):
+    """Cache and job folders of this module's own, and no Redis: the app as on a fresh host."""
+    tmp = tmp_path_factory.mktemp("env")
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setenv("QCAR_CACHE_DIR", str(tmp / "cache"))
+        mp.setenv("QCAR_JOBS_DIR", str(tmp / "jobs"))
+        mp.delenv("REDIS_URL", raising=False)
+        yield tmp

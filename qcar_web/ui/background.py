@@ -10,7 +10,8 @@ from __future__ import annotations
 
 import logging
 import os
-import tempfile
+
+from .cache import per_user_dir
 
 log = logging.getLogger("qcar_web.background")
 
@@ -22,11 +23,7 @@ TASK_TIME_LIMIT_S = 600
 
 def default_jobs_dir() -> str:
     """``QCAR_JOBS_DIR`` or ``<tmp>/qcar-web-jobs-<uid>``."""
-    env = os.environ.get("QCAR_JOBS_DIR")
-    if env:
-        return env
-    uid = os.getuid() if hasattr(os, "getuid") else os.environ.get("USERNAME", "user")
-    return os.path.join(tempfile.gettempdir(), f"qcar-web-jobs-{uid}")
+    return per_user_dir("QCAR_JOBS_DIR", "jobs")
 
 
 def make_celery(redis_url: str):

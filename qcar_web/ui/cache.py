@@ -84,13 +84,19 @@ class BulkPruningFileSystemCache(FileSystemCache):
         self._update_count(value=len(entries) - excess)
 
 
-def default_cache_dir() -> str:
-    """``QCAR_CACHE_DIR`` or ``<tmp>/qcar-web-cache-<uid>``."""
-    env = os.environ.get("QCAR_CACHE_DIR")
+def per_user_dir(env_var: str, stem: str) -> str:
+    """The folder named by ``env_var``, else ``<tmp>/qcar-web-<stem>-<uid>`` (one per user,
+    shared by all workers of the host)."""
+    env = os.environ.get(env_var)
     if env:
         return env
     uid = os.getuid() if hasattr(os, "getuid") else os.environ.get("USERNAME", "user")
-    return os.path.join(tempfile.gettempdir(), f"qcar-web-cache-{uid}")
+    return os.path.join(tempfile.gettempdir(), f"qcar-web-{stem}-{uid}")
+
+
+def default_cache_dir() -> str:
+    """``QCAR_CACHE_DIR`` or ``<tmp>/qcar-web-cache-<uid>``."""
+    return per_user_dir("QCAR_CACHE_DIR", "cache")
 
 
 def cache_config(environ=None) -> dict:

@@ -114,13 +114,8 @@ def _check(resp, dt, where, failures):
 
 
 @pytest.fixture(scope="module")
-def env(tmp_path_factory):
-    tmp = tmp_path_factory.mktemp("fuzz")
-    with pytest.MonkeyPatch.context() as mp:
-        mp.setenv("QCAR_CACHE_DIR", str(tmp / "cache"))
-        mp.setenv("QCAR_JOBS_DIR", str(tmp / "jobs"))
-        mp.delenv("REDIS_URL", raising=False)
-        yield tmp
+def env(isolated_env):
+    return isolated_env
 
 
 def _normal_requests_work(client, callbacks):

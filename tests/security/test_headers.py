@@ -24,13 +24,8 @@ REQUIRED = {"X-Content-Type-Options": "nosniff", "X-Frame-Options": "DENY",
 
 
 @pytest.fixture(scope="module")
-def app(tmp_path_factory):
-    tmp = tmp_path_factory.mktemp("hdr")
-    with pytest.MonkeyPatch.context() as mp:
-        mp.setenv("QCAR_CACHE_DIR", str(tmp / "cache"))
-        mp.setenv("QCAR_JOBS_DIR", str(tmp / "jobs"))
-        mp.delenv("REDIS_URL", raising=False)
-        yield create_app()
+def app(isolated_env):
+    return create_app()
 
 
 @pytest.fixture(scope="module")

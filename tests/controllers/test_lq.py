@@ -20,9 +20,11 @@ EQ14 = np.array([[1.1078, 0, 0, -1.1078, -1.1078], [0, 0, 0, -0.0003, 0],
                  [-1.1078, 0, 0, 1.1104, 1.1102]])
 
 
-def sig(x, n=4):
-    """Round to n significant digits."""
-    return float(f"{x:.{n - 1}e}")
+#: "Agrees to four significant digits" as a tolerance (not as equality after rounding, which
+#: a last-bit difference between BLAS builds could flip at a rounding boundary).
+SIG4_RTOL = 5e-4
+#: Half a unit in the last printed place of eqs. (18), (19) (four decimals).
+PRINTED_4DP_ATOL = 5e-5
 
 
 def zoh(a, b, dt):
@@ -65,10 +67,24 @@ def simulate(plant, lf, t_end, xp0, xc0, road_amp=0.0, road_hz=3.5):
 # --- eq. (15), (14): the CARE ---------------------------------------------------------------
 def test_eq15_gy_gr_to_four_significant_digits_gi_near_zero():
     g = LQServo().gains()
-    for i in (1, 2, 4):
-        assert sig(g[i]) == sig(EQ15[i]), (i, g[i])
+    np.testing.assert_allclose(g[[1, 2, 4]], EQ15[[1, 2, 4]], rtol=SIG4_RTOL)
     assert abs(g[0]) < 2e-3      # Gi: thesis 0.0013
     assert abs(g[3]) < 1e-3      # thesis prints 0
+
+
+def _care_residual(k, a, b, q, r):
+    """Relative residual of ``A'K + KA - K B R^-1 B'K + Q = 0``."""
+    res = a.T @ k + k @ a - k @ b @ np.linalg.solve(r, b.T) @ k + q
+    return np.abs(res).max() / max(1.0, np.abs(k).max(), np.abs(q).max())
+
+
+def _is_stabilizing_care_solution(k, a, b, q, r, rtol=1e-8):
+    """True iff ``k`` solves the CARE and ``A - B R^-1 B' K`` is Hurwitz (with margin)."""
+    if k is None or k.shape != a.shape or not np.all(np.isfinite(k)):
+        return False
+    a_cl = a - b @ np.linalg.solve(r, b.T) @ k
+    margin = rtol * max(1.0, np.linalg.norm(a_cl, 2))
+    return _care_residual(k, a, b, q, r) < rtol and np.linalg.eigvals(a_cl).real.max() < -margin
 
 
 def test_pbh_detects_uncontrollable_integrator_for_default_design():
@@ -76,17 +92,44 @@ def test_pbh_detects_uncontrollable_integrator_for_default_design():
     d = LQServo().design(plant)
     assert d.integrator_uncontrollable
     assert d.uncontrollable_modes.size == 1 and abs(d.uncontrollable_modes[0]) < 1e-9
-    # z' = -xs' makes z + xs = z + (xs - xus) + (xus - xr) conserved
-    np.testing.assert_allclose(d.uncontrollable_directions[0], np.array([1, 0, 0, 1, 1]) / 3**0.5,
-                               atol=1e-8)
-    assert any("uncontrollable" in n for n in LQServo().design_notes(plant))
-    # the raw CARE on the pure-integrator model indeed has no stabilizing solution
+    # z' = -xs' makes z + xs = z + (xs - xus) + (xus - xr) conserved: the left null direction
+    # [1, 0, 0, 1, 1]/sqrt(3) of [A0, B0] (compared up to sign: a direction has none)
+    w = np.real(d.uncontrollable_directions[0])
+    expected = np.array([1, 0, 0, 1, 1]) / 3**0.5
+    assert abs(w @ expected) == pytest.approx(1.0, abs=1e-8)
     a0, b0 = augmented(plant, 0.0)
-    with pytest.raises(np.linalg.LinAlgError):
-        sla.solve_continuous_are(a0, b0, np.diag(LQServo().q), np.array([[0.005]]))
+    assert np.abs(expected @ a0).max() < 1e-12 and np.abs(expected @ b0).max() < 1e-12
+    assert any("uncontrollable" in n for n in LQServo().design_notes(plant))
     # the leaky model the design uses passes PBH (controllable, if weakly)
     a, b = augmented(plant, LQServo().leak_rad_s)
     assert pbh_uncontrollable(a, b)[0].size == 0
+
+
+def test_pure_integrator_model_has_no_stabilizing_care_solution():
+    """Whatever the solver does on the pure-integrator model (raise, or return some matrix,
+    depending on the BLAS/LAPACK underneath), nothing it returns is a stabilizing solution:
+    ``w' (A0 - B0 G) = 0`` for every gain ``G``, so the mode at s = 0 stays put."""
+    plant = QuarterCar()
+    a0, b0 = augmented(plant, 0.0)
+    q, r = np.diag(LQServo().q), np.array([[LQServo().r]])
+    w = np.array([1, 0, 0, 1, 1]) / 3**0.5
+    # any feedback at all, including the design's own gains, keeps an eigenvalue at 0
+    rng = np.random.default_rng(10)
+    for g in [LQServo().gains(plant), *rng.normal(0.0, 100.0, (5, 5))]:
+        a_cl = a0 - b0 @ g.reshape(1, 5)
+        assert np.abs(w @ a_cl).max() < 1e-12 * max(1.0, np.abs(g).max())
+        assert np.min(np.abs(np.linalg.eigvals(a_cl))) < 1e-8 * max(1.0, np.linalg.norm(a_cl, 2))
+    try:
+        k = sla.solve_continuous_are(a0, b0, q, r)
+    except (np.linalg.LinAlgError, ValueError):
+        k = None   # this LAPACK says so outright; another may hand back a matrix instead
+    assert not _is_stabilizing_care_solution(k, a0, b0, q, r)
+    # a matrix a solver might return: the leak -> 0 limit solves the residual nearly, yet
+    # leaves the closed-loop eigenvalue at 0, so it is refused
+    assert not _is_stabilizing_care_solution(LQServo(leak_rad_s=0.0).care(plant), a0, b0, q, r)
+    # the check itself accepts a real stabilizing solution: the leaky model's
+    a, b = augmented(plant, LQServo().leak_rad_s)
+    assert _is_stabilizing_care_solution(LQServo().care(plant), a, b, q, r)
 
 
 def test_care_solution_vs_eq14():
@@ -119,7 +162,7 @@ def test_leak_only_regularizes():
 def test_zero_leak_does_not_crash_and_reports_marginal_loop():
     s = LQServo(leak_rad_s=0.0)
     g = s.gains()
-    assert sig(g[1]) == sig(EQ15[1]) and sig(g[4]) == sig(EQ15[4])
+    np.testing.assert_allclose(g[[1, 4]], EQ15[[1, 4]], rtol=SIG4_RTOL)
     assert any("marginally stable" in n for n in s.design_notes())
     bad = s.unstable_poles()["sampled_loop"]
     assert bad.size == 1 and abs(bad[0] - 1) < 1e-9
@@ -141,15 +184,17 @@ def test_model_a_vs_b_gains():
 
 # --- eqs. (18), (19): the Kalman filter ----------------------------------------------------
 def test_eq19_kalman_gain_and_eq18_p():
-    h, p = LQServo().kalman_gain()
-    np.testing.assert_array_equal(np.round(h, 4), EQ19)
-    np.testing.assert_array_equal(np.round(p, 4) + 0.0, EQ18)
-    assert np.all(LQServo().design().observer_poles.real < 0)
+    d = LQServo().design()
+    assert d.kalman_gain.shape == (4,) and d.kalman_p.shape == (4, 4)
+    np.testing.assert_allclose(d.kalman_gain, EQ19, rtol=0, atol=PRINTED_4DP_ATOL)
+    np.testing.assert_allclose(d.kalman_p, EQ18, rtol=0, atol=PRINTED_4DP_ATOL)
+    np.testing.assert_allclose(d.kalman_p, d.kalman_p.T, rtol=0, atol=1e-15)
+    assert np.all(d.observer_poles.real < 0)
 
 
 def test_zero_process_noise_gives_zero_gain():
-    h, p = LQServo(xi=0.0).kalman_gain()
-    assert np.abs(h).max() < 1e-9 and np.abs(p).max() < 1e-12
+    d = LQServo(xi=0.0).design()
+    assert np.abs(d.kalman_gain).max() < 1e-9 and np.abs(d.kalman_p).max() < 1e-12
 
 
 # --- Fig. 12: loop transfer functions ------------------------------------------------------
@@ -227,7 +272,7 @@ def test_kalman_estimate_under_3p5hz_road():
     assert np.abs(est2 - est)[late].max() < 1e-4 * 0.02
     assert np.abs(true2 - true)[late].max() < 1e-4 * 0.02
     # steady estimation error = the road through the error dynamics (sI - (A - H C))^-1 Bd
-    h, _ = s.kalman_gain(plant)
+    h = s.design(plant).kalman_gain
     ae = plant.a - np.outer(h, [1, 0, 0, 0])
     w = 2 * np.pi * 3.5
     e_amp = abs(np.linalg.solve(1j * w * np.eye(4) - ae, plant.b_road)[3]) * 0.03 * w

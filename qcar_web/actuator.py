@@ -18,6 +18,14 @@ import numpy as np
 
 from .validation import check_range
 
+# Layout of the parameter vector the kernel reads (:meth:`Actuator.kernel_params`): inverse
+# force constant, electrical wavenumber, mounting offset, design current limit, the three
+# amplifier gains (phases A, B, C from ``AP_AMP_GAIN_A_PER_V``), D/A swing and step, amplifier
+# current limit.
+(AP_C_INV_A_PER_N, AP_GAMMA_RAD_PER_M, AP_OFFSET_M, AP_DESIGN_LIMIT_A, AP_AMP_GAIN_A_PER_V,
+ _AP_AMP_GAIN_B, _AP_AMP_GAIN_C, AP_DAC_LIMIT_V, AP_DAC_LSB_V, AP_AMP_LIMIT_A) = range(10)
+N_ACTUATOR_PARAMS = 10
+
 #: Phase-mixing matrix of the balanced eq. (1): columns multiply cos(g z0), sin(g z0).
 MIX = np.array([[2.0, 0.0], [-1.0, np.sqrt(3.0)], [-1.0, -np.sqrt(3.0)]])
 
@@ -77,6 +85,19 @@ class Actuator:
     def dac_lsb_v(self) -> float:
         """D/A step, V."""
         return 2.0 * self.dac_limit_v / 2.0 ** self.dac_bits
+
+    def kernel_params(self) -> np.ndarray:
+        """The actuator as the kernel's parameter vector (layout ``AP_*``)."""
+        ap = np.zeros(N_ACTUATOR_PARAMS)
+        ap[AP_C_INV_A_PER_N] = self.c_inv_a_per_n
+        ap[AP_GAMMA_RAD_PER_M] = self.gamma_rad_per_m
+        ap[AP_OFFSET_M] = self.offset_m
+        ap[AP_DESIGN_LIMIT_A] = self.design_limit_a
+        ap[AP_AMP_GAIN_A_PER_V:AP_AMP_GAIN_A_PER_V + 3] = self.amp_gains_a_per_v
+        ap[AP_DAC_LIMIT_V] = self.dac_limit_v
+        ap[AP_DAC_LSB_V] = self.dac_lsb_v
+        ap[AP_AMP_LIMIT_A] = self.amp_limit_a
+        return ap
 
     def max_force_n(self, current_a: float | None = None) -> float:
         """Force guaranteed at every position with per-phase limit ``current_a`` (default design limit).

@@ -21,7 +21,8 @@ from .engine import discretize
 from .loopform import LoopForm
 from .plant import QuarterCar
 from .road import CamRoad
-from .simulation import measurement_map, run, simulate
+from .linearloop import closed_loop
+from .simulation import run, simulate
 
 
 def _median_ms(fn, repeat: int) -> float:
@@ -38,20 +39,10 @@ def linear_closed_loop(loop: LoopForm, plant: QuarterCar, dt_s: float) -> contro
     """The ideal-mode sampled loop of plant + linear controller as one python-control system.
 
     Inputs ``[r_k, r_k+1]`` (road velocity at both ends of a sample, the kernel's first-order
-    hold), output xs'.  Same equations as the kernel with ``ideal=True``, for timing and checks.
+    hold), output xs' (:func:`qcar_web.linearloop.closed_loop`), for timing and checks.
     """
-    d = discretize(plant, dt_s)
-    cm = measurement_map()[:, :4]
-    phi, gam = d.phi[:4, :4], d.gam_f[:4]
-    k_x, k_c = loop.dc[0] @ cm, loop.cc[0]
-    nc = loop.n_states
-    a = np.block([[phi + np.outer(gam, k_x), np.outer(gam, k_c)],
-                  [loop.bc @ cm + np.outer(loop.bu, k_x), loop.ac + np.outer(loop.bu, k_c)]])
-    b_r = np.column_stack([d.gam_r0[:4] - d.gam_r1[:4], d.gam_r1[:4]])
-    b = np.vstack([b_r, np.zeros((nc, 2))])
-    c = np.zeros((1, 4 + nc))
-    c[0, 0] = 1.0
-    return control.ss(a, b, c, np.zeros((1, 2)), dt_s)
+    cl = closed_loop(loop, discretize(plant, dt_s))
+    return control.ss(cl.a, cl.b, cl.c, np.zeros((1, 2)), dt_s)
 
 
 def bench(duration_s: float = 10.0, repeat: int = 30) -> dict:

@@ -18,22 +18,42 @@ import numba
 import numpy as np
 from scipy.linalg import expm
 
-from .loopform import (GUARD_BOUNDARY, GUARD_DEADBAND, N_MEAS, STAGE_SWITCH, STAGE_TABLE)
+from .actuator import (AP_AMP_GAIN_A_PER_V, AP_AMP_LIMIT_A, AP_C_INV_A_PER_N, AP_DAC_LIMIT_V,
+                       AP_DAC_LSB_V, AP_DESIGN_LIMIT_A, AP_GAMMA_RAD_PER_M, AP_OFFSET_M)
+from .loopform import GUARD_BOUNDARY, GUARD_DEADBAND, N_MEAS, STAGE_SWITCH, STAGE_TABLE
 from .plant import QuarterCar
-from .sensors import (SP_ACC_V_PER_MS2, SP_ADC_LIM, SP_ADC_LSB, SP_HP_ALPHA, SP_LEAK_P,
-                      SP_LEAK_V, SP_LVDT_LP_ALPHA, SP_LVDT_RANGE, SP_LVDT_V_PER_M,
-                      SP_ACC_NOISE, SP_LVDT_NOISE)
+from .sensors import (SP_ACCEL_HIGHPASS_ALPHA, SP_ACCEL_NOISE_M_S2, SP_ACCEL_V_PER_M_S2,
+                      SP_ADC_LIMIT_V, SP_ADC_LSB_V, SP_LVDT_LOWPASS_ALPHA, SP_LVDT_NOISE_M,
+                      SP_LVDT_RANGE_M, SP_LVDT_V_PER_M, SP_POSITION_LEAK_FACTOR,
+                      SP_VELOCITY_LEAK_FACTOR)
 
 N_PLANT = 5
 STATUS_OK = 0
 STATUS_DIVERGED = 1
-#: A state this large (m/s or m) means the loop has left any physical meaning.
+#: A plant state this large (m/s or m) means the loop has left any physical meaning.
 DIVERGENCE_BOUND = 1e3
+#: The same for a controller state (its units vary: integrals, filter states).
+CONTROLLER_STATE_BOUND = 1e9
 
-# Actuator parameter vector layout.
-AP_C_INV, AP_GAMMA, AP_OFFSET, AP_DESIGN_LIM, AP_GAIN_A, AP_GAIN_B, AP_GAIN_C, \
-    AP_DAC_LIM, AP_DAC_LSB, AP_AMP_LIM = range(10)
-N_ACT_PARAMS = 10
+# Rows of the plant's input matrices as the kernel receives them (DiscretePlant.kernel_arrays):
+# sampled ``gam`` (4, 5): force, sprung-only force, road velocity at k, its change over k..k+1;
+# continuous ``b_c`` (3, 5): force, sprung-only force, road velocity (for the accelerometers).
+G_FORCE, G_SPRUNG, G_ROAD0, G_ROAD1 = range(4)
+B_FORCE, B_SPRUNG, B_ROAD = range(3)
+
+# Sensor-chain state (kernel-internal): high-passed accelerations, previous raw accelerations,
+# integrated velocities and position, LVDT low-pass output.
+(_SS_HP_S, _SS_HP_US, _SS_ACC_PREV_S, _SS_ACC_PREV_US, _SS_VEL_S, _SS_VEL_US, _SS_POS_S,
+ _SS_LVDT_LP) = range(8)
+# Derived constants the stages use (reciprocals hoisted out of the loop: a division is the
+# slowest operation of a step).
+(_K_INV_ADC_LSB, _K_INV_ACC_GAIN, _K_INV_LVDT_GAIN, _K_INV_DAC_LSB, _K_INV_6C, _K_INV_GAIN_A,
+ _K_INV_GAIN_B, _K_INV_GAIN_C) = range(8)
+_SQRT3 = 1.7320508075688772
+#: Below this commutation-angle error (rad) a 4th-order series replaces two trig calls.
+_SMALL_ANGLE_RAD = 0.05
+#: The kernel's compile options: contraction and reassociation of the small dot products.
+_FASTMATH = {'contract', 'arcp', 'nsz', 'afn', 'reassoc'}
 
 
 def continuous_matrices(plant: QuarterCar):
@@ -99,6 +119,16 @@ def discretize(plant: QuarterCar, dt_s: float = 1e-3) -> DiscretePlant:
     return DiscretePlant(*arrays, float(dt_s))
 
 
+@lru_cache(maxsize=256)
+def plant_kernel_arrays(disc: DiscretePlant) -> tuple:
+    """``(phi, gam, a_c, b_c)``: the plant as the kernel reads it (rows ``G_*``, ``B_*``)."""
+    arrays = (disc.phi, np.vstack([disc.gam_f, disc.gam_s, disc.gam_r0, disc.gam_r1]), disc.a,
+              np.vstack([disc.b_f, disc.b_s, disc.b_r]))
+    for v in arrays:
+        v.setflags(write=False)
+    return arrays
+
+
 @numba.njit(cache=True, error_model='numpy')
 def _quantize(v, lsb, inv_lsb, lim):
     """Clip to +-lim and round to the converter's step (``inv_lsb = 1/lsb``, no division)."""
@@ -136,232 +166,268 @@ def _noise(st, sigma):
     return sigma * (acc - 2.0) * 1.7320508075688772
 
 
-@numba.njit(cache=True, fastmath={'contract', 'arcp', 'nsz', 'afn', 'reassoc'},
-            error_model='numpy')
-def run_kernel(dt, phi, gam_f, gam_s, gam_r0, gam_r1, a_c, b_f, b_s, b_r, r_dot, x0,
-               ac, bc, bu, cc, dc, stage, tab_x0, tab_dx, tab_y, sw_gain, sw_eps, guard,
-               enabled, ideal, sp, seed, ap, limits, design_limit, asym_c,
-               out_x, out_f, out_u, out_i, out_v, out_m, out_xc):
-    """Step the closed loop ``len(enabled)`` samples of ``dt`` s; returns ``(n_done, status)``.
+@numba.njit(cache=True, inline='always')
+def _sign(s):
+    return 1.0 if s > 0 else (-1.0 if s < 0 else 0.0)
 
-    Outputs are written into the preallocated ``out_*`` arrays (row k = sample k):
-    plant state, produced force, design-limited command, phase currents, D/A volts,
-    measurements, controller state.  ``design_limit`` scales the force command so no phase
-    exceeds the design current; ``limits`` adds the D/A and amplifier clipping.
+
+@numba.njit(cache=True, fastmath=_FASTMATH, error_model='numpy')
+def _constants(sp, ap):
+    """Reciprocals of the sensor and actuator parameters (layout ``_K_*``)."""
+    kc = np.empty(8)
+    kc[_K_INV_ADC_LSB] = 1.0 / sp[SP_ADC_LSB_V]
+    kc[_K_INV_ACC_GAIN] = 1.0 / sp[SP_ACCEL_V_PER_M_S2]
+    kc[_K_INV_LVDT_GAIN] = 1.0 / sp[SP_LVDT_V_PER_M]
+    kc[_K_INV_DAC_LSB] = 1.0 / ap[AP_DAC_LSB_V]
+    kc[_K_INV_6C] = 1.0 / (6.0 * ap[AP_C_INV_A_PER_N])
+    for p in range(3):
+        kc[_K_INV_GAIN_A + p] = 1.0 / ap[AP_AMP_GAIN_A_PER_V + p]
+    return kc
+
+
+@numba.njit(cache=True, fastmath=_FASTMATH, error_model='numpy')
+def _sense(k, x, f_prev, fs_prev, r_k, a_c, b_c, sp, kc, dt, ss, rng, m):
+    """The bed's sensor chain for sample k: accelerometers (high-pass, noise, A/D) integrated
+    to velocities and the sprung position, the LVDT (range, anti-alias, noise, A/D); into ``m``.
+
+    The accelerations are eq. (2)'s at the start of the sample, with the force held over the
+    previous one.  ``ss`` is the chain's state (layout ``_SS_*``), ``rng`` the noise state.
     """
+    acc_s = b_c[B_FORCE, 0] * f_prev + b_c[B_SPRUNG, 0] * fs_prev + b_c[B_ROAD, 0] * r_k
+    acc_us = b_c[B_FORCE, 1] * f_prev + b_c[B_ROAD, 1] * r_k
+    for j in range(x.shape[0]):
+        acc_s += a_c[0, j] * x[j]
+        acc_us += a_c[1, j] * x[j]
+    if k == 0:
+        ss[_SS_HP_S] = 0.0
+        ss[_SS_HP_US] = 0.0
+    else:
+        alpha = sp[SP_ACCEL_HIGHPASS_ALPHA]
+        ss[_SS_HP_S] = alpha * (ss[_SS_HP_S] + acc_s - ss[_SS_ACC_PREV_S])
+        ss[_SS_HP_US] = alpha * (ss[_SS_HP_US] + acc_us - ss[_SS_ACC_PREV_US])
+    ss[_SS_ACC_PREV_S] = acc_s
+    ss[_SS_ACC_PREV_US] = acc_us
+    n_s = _noise(rng, sp[SP_ACCEL_NOISE_M_S2])
+    n_us = _noise(rng, sp[SP_ACCEL_NOISE_M_S2])
+    n_z = _noise(rng, sp[SP_LVDT_NOISE_M])
+    lsb, inv_lsb, lim = sp[SP_ADC_LSB_V], kc[_K_INV_ADC_LSB], sp[SP_ADC_LIMIT_V]
+    g_acc, inv_g_acc = sp[SP_ACCEL_V_PER_M_S2], kc[_K_INV_ACC_GAIN]
+    am_s = _quantize((ss[_SS_HP_S] + n_s) * g_acc, lsb, inv_lsb, lim) * inv_g_acc
+    am_us = _quantize((ss[_SS_HP_US] + n_us) * g_acc, lsb, inv_lsb, lim) * inv_g_acc
+    ss[_SS_VEL_S] = sp[SP_VELOCITY_LEAK_FACTOR] * ss[_SS_VEL_S] + dt * am_s
+    ss[_SS_VEL_US] = sp[SP_VELOCITY_LEAK_FACTOR] * ss[_SS_VEL_US] + dt * am_us
+    ss[_SS_POS_S] = sp[SP_POSITION_LEAK_FACTOR] * ss[_SS_POS_S] + dt * ss[_SS_VEL_S]
+    z = x[2]
+    z_range = sp[SP_LVDT_RANGE_M]
+    if z > z_range:
+        z = z_range
+    elif z < -z_range:
+        z = -z_range
+    ss[_SS_LVDT_LP] += sp[SP_LVDT_LOWPASS_ALPHA] * (z - ss[_SS_LVDT_LP])
+    m[0] = ss[_SS_VEL_S]
+    m[1] = ss[_SS_VEL_US]
+    m[2] = _quantize((ss[_SS_LVDT_LP] + n_z) * sp[SP_LVDT_V_PER_M], lsb, inv_lsb,
+                     lim) * kc[_K_INV_LVDT_GAIN]
+    m[3] = ss[_SS_POS_S]
+
+
+@numba.njit(cache=True, fastmath=_FASTMATH, error_model='numpy')
+def _output_stage(v, stage, guard, table_x0, inv_table_dx, table_y, switch_gain, eps):
+    """The static stage after the linear part: force command ``u`` from ``v`` (loopform)."""
+    if stage == STAGE_TABLE:
+        pos = (v[0] - table_x0) * inv_table_dx
+        nt = table_y.shape[0]
+        if pos <= 0.0:
+            return table_y[0]
+        if pos >= nt - 1:
+            return table_y[nt - 1]
+        i0 = int(pos)
+        fr = pos - i0
+        return table_y[i0] + fr * (table_y[i0 + 1] - table_y[i0])
+    if stage == STAGE_SWITCH:
+        s = v[1]
+        if guard == GUARD_DEADBAND:
+            if s > eps:
+                return v[0] - switch_gain
+            if s < -eps:
+                return v[0] + switch_gain
+            return 0.0
+        if guard == GUARD_BOUNDARY:
+            sat = _sign(s)
+            if eps > 0.0:
+                sat = min(1.0, max(-1.0, s / eps))
+            return v[0] - switch_gain * sat
+        return v[0] - switch_gain * _sign(s)
+    return v[0]
+
+
+@numba.njit(cache=True, fastmath=_FASTMATH, error_model='numpy')
+def _actuate(u, z_comm, z_true, ap, kc, design_limit, hardware, i_cmd, cur, volt):
+    """The motor drive: phase currents for ``u`` at the measured position ``z_comm`` (eq. 1),
+    the design-limit scaling, then (``hardware``) D/A and amplifier clipping per phase and the
+    force of the currents that flow at the true position ``z_true``.
+
+    Writes the currents and D/A volts into ``cur`` and ``volt``; returns ``(u_lim, force)``.
+    """
+    ang = ap[AP_GAMMA_RAD_PER_M] * (z_comm + ap[AP_OFFSET_M])
+    ca = np.cos(ang)
+    sa = np.sin(ang)
+    c_inv = ap[AP_C_INV_A_PER_N]
+    i_cmd[0] = c_inv * (2.0 * ca) * u
+    i_cmd[1] = c_inv * (-ca + _SQRT3 * sa) * u
+    i_cmd[2] = c_inv * (-ca - _SQRT3 * sa) * u
+    peak = max(abs(i_cmd[0]), abs(i_cmd[1]), abs(i_cmd[2]))
+    u_lim = u
+    if design_limit and peak > ap[AP_DESIGN_LIMIT_A]:
+        sc = ap[AP_DESIGN_LIMIT_A] / peak
+        u_lim = u * sc
+        for p in range(3):
+            i_cmd[p] *= sc
+    if not hardware:
+        for p in range(3):
+            cur[p] = i_cmd[p]
+            volt[p] = i_cmd[p] * kc[_K_INV_GAIN_A + p]
+        return u_lim, u_lim
+    # the true commutation angle differs from the commanded one by the LVDT's error d,
+    # which is tiny: rotate by d with a 4th-order series instead of two more trig calls
+    d = ap[AP_GAMMA_RAD_PER_M] * (z_true - z_comm)
+    if abs(d) < _SMALL_ANGLE_RAD:
+        d2 = d * d
+        cd = 1.0 - 0.5 * d2 * (1.0 - d2 / 12.0)
+        sd = d * (1.0 - d2 / 6.0 * (1.0 - d2 / 20.0))
+        ct = ca * cd - sa * sd
+        st = sa * cd + ca * sd
+    else:
+        ct = np.cos(ang + d)
+        st = np.sin(ang + d)
+    lsb, inv_lsb, lim = ap[AP_DAC_LSB_V], kc[_K_INV_DAC_LSB], ap[AP_DAC_LIMIT_V]
+    amp_lim = ap[AP_AMP_LIMIT_A]
+    for p in range(3):
+        vq = _quantize(i_cmd[p] * kc[_K_INV_GAIN_A + p], lsb, inv_lsb, lim)
+        volt[p] = vq
+        cur[p] = min(amp_lim, max(-amp_lim, vq * ap[AP_AMP_GAIN_A_PER_V + p]))
+    force = (2.0 * ct * cur[0] + (-ct + _SQRT3 * st) * cur[1]
+             + (-ct - _SQRT3 * st) * cur[2]) * kc[_K_INV_6C]
+    return u_lim, force
+
+
+@numba.njit(cache=True, fastmath=_FASTMATH, error_model='numpy')
+def _controller_outputs(xc, m, cc, dc, v):
+    """The linear part's pre-outputs ``v = cc xc + dc m``."""
+    for r in range(v.shape[0]):
+        acc = 0.0
+        for j in range(xc.shape[0]):
+            acc += cc[r, j] * xc[j]
+        for j in range(N_MEAS):
+            acc += dc[r, j] * m[j]
+        v[r] = acc
+
+
+@numba.njit(cache=True, fastmath=_FASTMATH, error_model='numpy')
+def _controller_step(xc, m, u_lim, ac, bc, bu, xcn):
+    """Controller state update ``xc <- ac xc + bc m + bu u_lim``; False if it left the bound."""
+    ok = True
+    nc = xc.shape[0]
+    for r in range(nc):
+        acc = bu[r] * u_lim
+        for j in range(nc):
+            acc += ac[r, j] * xc[j]
+        for j in range(N_MEAS):
+            acc += bc[r, j] * m[j]
+        xcn[r] = acc
+        if not (abs(acc) < CONTROLLER_STATE_BOUND):
+            ok = False
+    for r in range(nc):
+        xc[r] = xcn[r]
+    return ok
+
+
+@numba.njit(cache=True, fastmath=_FASTMATH, error_model='numpy')
+def _plant_step(x, f, fs, r_k, dr, phi, gam, xn):
+    """Exact sampled plant step (``DiscretePlant``); False if a state left the bound."""
+    ok = True
+    for r in range(N_PLANT):
+        acc = (gam[G_FORCE, r] * f + gam[G_SPRUNG, r] * fs + gam[G_ROAD0, r] * r_k
+               + gam[G_ROAD1, r] * dr)
+        for j in range(N_PLANT):
+            acc += phi[r, j] * x[j]
+        xn[r] = acc
+        if not (abs(acc) < DIVERGENCE_BOUND):
+            ok = False
+    for r in range(N_PLANT):
+        x[r] = xn[r]
+    return ok
+
+
+@numba.njit(cache=True, fastmath=_FASTMATH, error_model='numpy')
+def run_kernel(plant, ctrl, stage, ap, sp, run, ideal, design_limit, out):
+    """Step the closed loop ``len(enabled)`` samples; returns ``(n_done, status)``.
+
+    Parameters (grouped as the data they describe)
+    ----------------------------------------------
+    plant : ``(phi, gam, a_c, b_c)`` of :func:`plant_kernel_arrays`.
+    ctrl : ``(ac, bc, bu, cc, dc, table_y)`` of :meth:`LoopForm.kernel_arrays`.
+    stage : ``(stage, guard, table_x0, table_dx, switch_gain, eps)`` of
+        :meth:`LoopForm.kernel_stage`.
+    ap, sp : actuator and sensor parameter vectors (``Actuator``/``Sensors.kernel_params``).
+    run : ``(dt, r_dot, x0, enabled, seed, asym_c)``: period (s), road velocity at every
+        sample boundary (n + 1), initial state, controller-on mask (n), noise seed, guide
+        asymmetry (N s/m on the sprung mass's downward motion).
+    ideal : perfect measurement, and neither D/A nor amplifier (the test bed otherwise).
+    design_limit : scale the command so no phase exceeds the design current.
+    out : ``(x, f, u, i, v, m, xc)`` preallocated, row k = sample k: plant state, force
+        produced, design-limited command, phase currents, D/A volts, measurements,
+        controller state.
+    """
+    phi, gam, a_c, b_c = plant
+    ac, bc, bu, cc, dc, table_y = ctrl
+    stage_kind, guard, table_x0, table_dx, switch_gain, eps = stage
+    dt, r_dot, x0, enabled, seed, asym_c = run
+    out_x, out_f, out_u, out_i, out_v, out_m, out_xc = out
     n = enabled.shape[0]
-    nx = N_PLANT  # a compile-time constant: LLVM unrolls the 5x5 products
+    nc = ac.shape[0]
     rng = np.empty(1, dtype=np.uint64)
     rng[0] = _U64(seed) * _U64(6364136223846793005) + _U64(1442695040888963407)
     if rng[0] == _U64(0):
         rng[0] = _U64(1)
-    nc = ac.shape[0]
+    kc = _constants(sp, ap)
+    inv_table_dx = 1.0 / table_dx
     x = x0.copy()
-    xn = np.zeros(nx)
+    xn = np.zeros(N_PLANT)
     xc = np.zeros(nc)
     xcn = np.zeros(nc)
     m = np.zeros(N_MEAS)
     v = np.zeros(2)
     i_cmd = np.zeros(3)
-    w = np.zeros(3)
-    gains = np.array([ap[AP_GAIN_A], ap[AP_GAIN_B], ap[AP_GAIN_C]])
-    inv_gains = 1.0 / gains
-    # reciprocals hoisted out of the loop: divisions are the slow part of a step
-    adc_lsb, inv_adc_lsb, adc_lim = sp[SP_ADC_LSB], 1.0 / sp[SP_ADC_LSB], sp[SP_ADC_LIM]
-    dac_lsb, inv_dac_lsb, dac_lim = ap[AP_DAC_LSB], 1.0 / ap[AP_DAC_LSB], ap[AP_DAC_LIM]
-    g_acc, inv_g_acc = sp[SP_ACC_V_PER_MS2], 1.0 / sp[SP_ACC_V_PER_MS2]
-    g_lvdt, inv_g_lvdt = sp[SP_LVDT_V_PER_M], 1.0 / sp[SP_LVDT_V_PER_M]
-    inv_6c = 1.0 / (6.0 * ap[AP_C_INV])
-    inv_tab_dx = 1.0 / tab_dx
+    ss = np.zeros(8)
     f_prev = 0.0
     fs_prev = 0.0
-    # sensor-chain state
-    hp_s = 0.0
-    hp_us = 0.0
-    acc_prev_s = 0.0
-    acc_prev_us = 0.0
-    vel_s = 0.0
-    vel_us = 0.0
-    pos_s = 0.0
-    lvdt_lp = 0.0
-    sqrt3 = np.sqrt(3.0)
-    status = 0
-    k_done = n
     for k in range(n):
-        # --- sensors -------------------------------------------------------------
         if ideal:
             m[0] = x[0]
             m[1] = x[1]
             m[2] = x[2]
             m[3] = x[4]
         else:
-            acc_s = b_f[0] * f_prev + b_s[0] * fs_prev + b_r[0] * r_dot[k]
-            acc_us = b_f[1] * f_prev + b_r[1] * r_dot[k]
-            for j in range(nx):
-                acc_s += a_c[0, j] * x[j]
-                acc_us += a_c[1, j] * x[j]
-            if k == 0:
-                acc_prev_s = acc_s
-                acc_prev_us = acc_us
-                hp_s = 0.0
-                hp_us = 0.0
-            else:
-                hp_s = sp[SP_HP_ALPHA] * (hp_s + acc_s - acc_prev_s)
-                hp_us = sp[SP_HP_ALPHA] * (hp_us + acc_us - acc_prev_us)
-            acc_prev_s = acc_s
-            acc_prev_us = acc_us
-            n_s = _noise(rng, sp[SP_ACC_NOISE])
-            n_us = _noise(rng, sp[SP_ACC_NOISE])
-            n_z = _noise(rng, sp[SP_LVDT_NOISE])
-            am_s = _quantize((hp_s + n_s) * g_acc, adc_lsb, inv_adc_lsb, adc_lim) * inv_g_acc
-            am_us = _quantize((hp_us + n_us) * g_acc, adc_lsb, inv_adc_lsb, adc_lim) * inv_g_acc
-            vel_s = sp[SP_LEAK_V] * vel_s + dt * am_s
-            vel_us = sp[SP_LEAK_V] * vel_us + dt * am_us
-            pos_s = sp[SP_LEAK_P] * pos_s + dt * vel_s
-            z = x[2]
-            z_range = sp[SP_LVDT_RANGE]
-            if z > z_range:
-                z = z_range
-            elif z < -z_range:
-                z = -z_range
-            lvdt_lp += sp[SP_LVDT_LP_ALPHA] * (z - lvdt_lp)
-            m[0] = vel_s
-            m[1] = vel_us
-            m[2] = _quantize((lvdt_lp + n_z) * g_lvdt, adc_lsb, inv_adc_lsb, adc_lim) * inv_g_lvdt
-            m[3] = pos_s
-        # --- controller ----------------------------------------------------------
-        for r in range(2):
-            acc = 0.0
-            for j in range(nc):
-                acc += cc[r, j] * xc[j]
-            for j in range(N_MEAS):
-                acc += dc[r, j] * m[j]
-            v[r] = acc
-        if stage == STAGE_TABLE:
-            pos = (v[0] - tab_x0) * inv_tab_dx
-            nt = tab_y.shape[0]
-            if pos <= 0.0:
-                u = tab_y[0]
-            elif pos >= nt - 1:
-                u = tab_y[nt - 1]
-            else:
-                i0 = int(pos)
-                fr = pos - i0
-                u = tab_y[i0] + fr * (tab_y[i0 + 1] - tab_y[i0])
-        elif stage == STAGE_SWITCH:
-            s = v[1]
-            if guard == GUARD_DEADBAND:
-                if s > sw_eps:
-                    u = v[0] - sw_gain
-                elif s < -sw_eps:
-                    u = v[0] + sw_gain
-                else:
-                    u = 0.0
-            elif guard == GUARD_BOUNDARY:
-                if sw_eps > 0.0:
-                    sat = s / sw_eps
-                    if sat > 1.0:
-                        sat = 1.0
-                    elif sat < -1.0:
-                        sat = -1.0
-                else:
-                    sat = 1.0 if s > 0 else (-1.0 if s < 0 else 0.0)
-                u = v[0] - sw_gain * sat
-            else:
-                sg = 1.0 if s > 0 else (-1.0 if s < 0 else 0.0)
-                u = v[0] - sw_gain * sg
-        else:
-            u = v[0]
-        if not enabled[k]:
-            u = 0.0
-        # --- actuator ------------------------------------------------------------
-        z_comm = (x[2] if ideal else m[2]) + ap[AP_OFFSET]
-        ang = ap[AP_GAMMA] * z_comm
-        ca = np.cos(ang)
-        sa = np.sin(ang)
-        w[0] = 2.0 * ca
-        w[1] = -ca + sqrt3 * sa
-        w[2] = -ca - sqrt3 * sa
-        peak = 0.0
-        for p in range(3):
-            i_cmd[p] = ap[AP_C_INV] * w[p] * u
-            if abs(i_cmd[p]) > peak:
-                peak = abs(i_cmd[p])
-        u_lim = u
-        if design_limit and peak > ap[AP_DESIGN_LIM]:
-            sc = ap[AP_DESIGN_LIM] / peak
-            u_lim = u * sc
-            for p in range(3):
-                i_cmd[p] *= sc
-        if limits:
-            # the motor's true commutation angle (the command used the LVDT's)
-            # true angle = commanded angle + d, d = g (z - z_lvdt) is tiny (LVDT error):
-            # rotate by d with a 4th-order series instead of two more trig calls
-            d = ap[AP_GAMMA] * (x[2] - z_comm + ap[AP_OFFSET])
-            if abs(d) < 0.05:
-                d2 = d * d
-                cd = 1.0 - 0.5 * d2 * (1.0 - d2 / 12.0)
-                sd = d * (1.0 - d2 / 6.0 * (1.0 - d2 / 20.0))
-                ct = ca * cd - sa * sd
-                st = sa * cd + ca * sd
-            else:
-                ct = np.cos(ang + d)
-                st = np.sin(ang + d)
-            f_out = 0.0
-            for p in range(3):
-                volt = _quantize(i_cmd[p] * inv_gains[p], dac_lsb, inv_dac_lsb, dac_lim)
-                cur = volt * gains[p]
-                if cur > ap[AP_AMP_LIM]:
-                    cur = ap[AP_AMP_LIM]
-                elif cur < -ap[AP_AMP_LIM]:
-                    cur = -ap[AP_AMP_LIM]
-                out_v[k, p] = volt
-                out_i[k, p] = cur
-            f_out = (2.0 * ct * out_i[k, 0] + (-ct + sqrt3 * st) * out_i[k, 1]
-                     + (-ct - sqrt3 * st) * out_i[k, 2]) * inv_6c
-        else:
-            for p in range(3):
-                out_i[k, p] = i_cmd[p]
-                out_v[k, p] = i_cmd[p] * inv_gains[p]
-            f_out = u_lim
-        # --- controller state update -------------------------------------------
-        for r in range(nc):
-            acc = bu[r] * u_lim
-            for j in range(nc):
-                acc += ac[r, j] * xc[j]
-            for j in range(N_MEAS):
-                acc += bc[r, j] * m[j]
-            xcn[r] = acc
-        # --- record sample k -------------------------------------------------------
-        for j in range(nx):
+            _sense(k, x, f_prev, fs_prev, r_dot[k], a_c, b_c, sp, kc, dt, ss, rng, m)
+        _controller_outputs(xc, m, cc, dc, v)
+        u = _output_stage(v, stage_kind, guard, table_x0, inv_table_dx, table_y, switch_gain,
+                          eps) if enabled[k] else 0.0
+        u_lim, f = _actuate(u, m[2], x[2], ap, kc, design_limit, not ideal, i_cmd, out_i[k],
+                            out_v[k])
+        for j in range(N_PLANT):
             out_x[k, j] = x[j]
         for j in range(N_MEAS):
             out_m[k, j] = m[j]
         for j in range(nc):
             out_xc[k, j] = xc[j]
-        out_f[k] = f_out
+        out_f[k] = f
         out_u[k] = u_lim
-        # --- plant step ------------------------------------------------------------
+        ok = _controller_step(xc, m, u_lim, ac, bc, bu, xcn)
         fs = -asym_c * x[0] if x[0] < 0.0 else 0.0
-        dr = r_dot[k + 1] - r_dot[k]
-        bad = False
-        for r in range(nx):
-            acc = gam_f[r] * f_out + gam_s[r] * fs + gam_r0[r] * r_dot[k] + gam_r1[r] * dr
-            for j in range(nx):
-                acc += phi[r, j] * x[j]
-            xn[r] = acc
-            if not (abs(acc) < DIVERGENCE_BOUND):
-                bad = True
-        for r in range(nc):
-            xc[r] = xcn[r]
-            if not (abs(xcn[r]) < 1e9):
-                bad = True
-        for r in range(nx):
-            x[r] = xn[r]
-        f_prev = f_out
+        ok = _plant_step(x, f, fs, r_dot[k], r_dot[k + 1] - r_dot[k], phi, gam, xn) and ok
+        f_prev = f
         fs_prev = fs
-        if bad:
-            status = STATUS_DIVERGED
-            k_done = k + 1
-            break
-    return k_done, status
+        if not ok:
+            return k + 1, STATUS_DIVERGED
+    return n, STATUS_OK

@@ -58,8 +58,15 @@ GUARD_BOUNDARY = 1
 GUARD_SIGN = 2
 
 
-def _f64(a, shape) -> np.ndarray:
-    arr = np.ascontiguousarray(np.asarray(a, dtype=np.float64).reshape(shape))
+def _f64(name: str, a, shape: tuple) -> np.ndarray:
+    """``a`` as a read-only contiguous float array of exactly ``shape``, else ``ValueError``.
+
+    Nothing is reshaped: a transposed or flattened matrix is a mistake worth a message.
+    """
+    arr = np.asarray(a, dtype=np.float64)
+    if arr.shape != shape:
+        raise ValueError(f"{name} must have shape {shape}, got {arr.shape}")
+    arr = np.ascontiguousarray(arr)
     arr.setflags(write=False)
     return arr
 
@@ -101,13 +108,19 @@ class LoopForm:
     state_names: tuple = ()
 
     def __post_init__(self):
-        nc = int(np.asarray(self.ac).size ** 0.5 + 0.5) if np.asarray(self.ac).size else 0
-        object.__setattr__(self, "ac", _f64(self.ac, (nc, nc)))
-        object.__setattr__(self, "bc", _f64(self.bc, (nc, N_MEAS)))
-        object.__setattr__(self, "bu", _f64(self.bu, (nc,)))
-        object.__setattr__(self, "cc", _f64(self.cc, (N_OUT, nc)))
-        object.__setattr__(self, "dc", _f64(self.dc, (N_OUT, N_MEAS)))
-        object.__setattr__(self, "table_y_n", _f64(self.table_y_n, (-1,)))
+        ac_shape = np.shape(self.ac)
+        if len(ac_shape) != 2 or ac_shape[0] != ac_shape[1]:
+            raise ValueError(f"LoopForm.ac must be square (nc, nc), got shape {ac_shape}")
+        nc = ac_shape[0]
+        for name, shape in (("ac", (nc, nc)), ("bc", (nc, N_MEAS)), ("bu", (nc,)),
+                            ("cc", (N_OUT, nc)), ("dc", (N_OUT, N_MEAS))):
+            object.__setattr__(self, name, _f64(f"LoopForm.{name}", getattr(self, name), shape))
+        ny = np.size(self.table_y_n)
+        object.__setattr__(self, "table_y_n", _f64("LoopForm.table_y_n", self.table_y_n, (ny,)))
+        if ny < 1:
+            raise ValueError("LoopForm.table_y_n must hold at least one value")
+        if self.stage == STAGE_TABLE and not (self.table_dx > 0):
+            raise ValueError(f"table_dx must be > 0, got {self.table_dx!r}")
         if self.stage not in (STAGE_LINEAR, STAGE_TABLE, STAGE_SWITCH):
             raise ValueError(f"stage must be 0, 1 or 2, got {self.stage!r}")
         if self.guard not in (GUARD_DEADBAND, GUARD_BOUNDARY, GUARD_SIGN):
@@ -117,6 +130,16 @@ class LoopForm:
         for name in ("ac", "bc", "bu", "cc", "dc", "table_y_n"):
             if not np.all(np.isfinite(getattr(self, name))):
                 raise ValueError(f"LoopForm.{name} holds non-finite values")
+
+    def kernel_arrays(self) -> tuple:
+        """``(ac, bc, bu, cc, dc, table_y_n)``: the arrays the compiled kernel reads."""
+        return self.ac, self.bc, self.bu, self.cc, self.dc, self.table_y_n
+
+    def kernel_stage(self) -> tuple:
+        """``(stage, guard, table_x0, table_dx, switch_gain_n, eps)``: the output stage's
+        scalars as the compiled kernel reads them (two ints, then four floats)."""
+        return (int(self.stage), int(self.guard), float(self.table_x0), float(self.table_dx),
+                float(self.switch_gain_n), float(self.eps))
 
     @property
     def n_states(self) -> int:
@@ -132,7 +155,7 @@ class LoopForm:
 def static_gain(gains, dt_s: float = 1e-3, output: int = 0) -> LoopForm:
     """A memoryless linear controller ``u = gains @ m`` (length-``N_MEAS`` gains)."""
     dc = np.zeros((N_OUT, N_MEAS))
-    dc[output] = np.asarray(gains, dtype=float).reshape(N_MEAS)
+    dc[output] = _f64("gains", gains, (N_MEAS,))
     return LoopForm(ac=np.zeros((0, 0)), bc=np.zeros((0, N_MEAS)), bu=np.zeros(0),
                     cc=np.zeros((N_OUT, 0)), dc=dc, dt_s=dt_s)
 
@@ -143,13 +166,22 @@ def from_ss(a, b, c, d, inputs, dt_s: float = 1e-3, input_gains=None,
 
     ``inputs`` lists which measurement indices feed the columns of ``b``/``d``;
     ``input_gains`` (default ones) scales them, e.g. ``-1`` for the error ``e = -xs'``.
+    Shapes must be exact: ``a (nc, nc)``, ``b (nc, ni)``, ``c (1, nc)``, ``d (1, ni)`` with
+    ``ni = len(inputs)``; anything else raises ``ValueError`` naming the array and both shapes.
     """
-    a = np.atleast_2d(np.asarray(a, dtype=float))
-    nc = a.shape[0] if a.size else 0
-    b = np.asarray(b, dtype=float).reshape(nc, len(inputs))
-    c = np.asarray(c, dtype=float).reshape(1, nc)
-    d = np.asarray(d, dtype=float).reshape(1, len(inputs))
-    g = np.ones(len(inputs)) if input_gains is None else np.asarray(input_gains, float)
+    inputs = tuple(int(i) for i in inputs)
+    ni = len(inputs)
+    if ni == 0 or not all(0 <= i < N_MEAS for i in inputs):
+        raise ValueError(f"inputs must be measurement indices 0..{N_MEAS - 1}, got {inputs}")
+    a_shape = np.shape(a)
+    if len(a_shape) != 2 or a_shape[0] != a_shape[1]:
+        raise ValueError(f"a must be square (nc, nc), got shape {a_shape}")
+    nc = a_shape[0]
+    a = _f64("a", a, (nc, nc))
+    b = _f64("b", b, (nc, ni))
+    c = _f64("c", c, (1, nc))
+    d = _f64("d", d, (1, ni))
+    g = _f64("input_gains", np.ones(ni) if input_gains is None else input_gains, (ni,))
     bc = np.zeros((nc, N_MEAS))
     dc = np.zeros((N_OUT, N_MEAS))
     cc = np.zeros((N_OUT, nc))
@@ -157,5 +189,5 @@ def from_ss(a, b, c, d, inputs, dt_s: float = 1e-3, input_gains=None,
         bc[:, idx] += b[:, j] * g[j]
         dc[0, idx] += d[0, j] * g[j]
     cc[0] = c[0]
-    return LoopForm(ac=a.reshape(nc, nc), bc=bc, bu=np.zeros(nc) if bu is None else bu,
+    return LoopForm(ac=a, bc=bc, bu=np.zeros(nc) if bu is None else bu,
                     cc=cc, dc=dc, dt_s=dt_s, state_names=state_names)

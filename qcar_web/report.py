@@ -20,7 +20,7 @@ import math
 
 import numpy as np
 
-from . import analysis, metrics
+from . import analysis, metrics, sweeps
 from .actuator import Actuator
 from .controllers import CONTROLLERS, THESIS_ATTENUATION_PCT
 from .controllers.smc import high_frequency_fraction, switching_rate_hz
@@ -29,7 +29,8 @@ from .loopform import MEAS_DEFLECTION, MEAS_SPRUNG_POS, MEAS_SPRUNG_VEL, N_MEAS,
 from .plant import QuarterCar
 from .road import CamRoad
 from .sensors import Sensors
-from .simulation import closed_loop_poles, simulate
+from .linearloop import closed_loop_poles
+from .simulation import simulate
 from .validation import check_range
 
 #: Thesis Section IV: peak-to-peak sprung velocity with the controller on / off, m/s.
@@ -222,27 +223,29 @@ def eps_sweep(eps_values=DEFAULT_EPS, *, ideal: bool = False, limit_in_ideal: bo
     ``s`` is computed from the measurements the controller saw.
     """
     from .controllers import SlidingMode
-    road = CamRoad(3.5) if road is None else road
-    rows = []
-    for eps in eps_values:
-        eps = check_range("eps", eps, 0.0, 10.0)
-        c = SlidingMode(eps=eps, guard=guard)
-        res = simulate(c, road=road, plant=plant, duration_s=duration_s, ideal=ideal,
-                       limit_in_ideal=limit_in_ideal, sensors=sensors, actuator=actuator,
-                       seed=seed)
-        row = {"eps": eps, **{k: v for k, v in run_summary(res).items()
-                             if k in ("attenuation_pct", "p2p_on_m_s", "peak_phase_current_a",
-                                      "fraction_at_limit", "diverged")}}
-        if not res.diverged:
-            w = metrics.steady_window(res.t, res.controller_on)
-            s = c.switching_function(res.measurements[w, MEAS_SPRUNG_POS],
-                                     res.measurements[w, MEAS_SPRUNG_VEL])
-            row.update(fraction_in_band=_f(np.mean(np.abs(s) <= eps)),
-                       switching_rate_hz=_f(switching_rate_hz(s, eps, res.t[w])),
-                       hf_force_fraction=_f(high_frequency_fraction(res.force[w], res.dt_s)),
-                       s_rms=_f(np.sqrt(np.mean(s * s))))
-        rows.append(row)
-    return rows
+    eps_values = [check_range("eps", eps, 0.0, 10.0) for eps in eps_values]
+    sw = sweeps.sweep(SlidingMode(guard=guard), "eps", eps_values, reduce=_eps_row,
+                      road=CamRoad(3.5) if road is None else road, plant=plant,
+                      duration_s=duration_s, ideal=ideal, limit_in_ideal=limit_in_ideal,
+                      sensors=sensors, actuator=actuator, seed=seed)
+    return list(sw.points)
+
+
+def _eps_row(c, **sim_kwargs) -> dict:
+    """One row of :func:`eps_sweep`: the run of sliding mode ``c`` reduced to its figures."""
+    res = simulate(c, **sim_kwargs)
+    row = {"eps": c.eps, **{k: v for k, v in run_summary(res).items()
+                            if k in ("attenuation_pct", "p2p_on_m_s", "peak_phase_current_a",
+                                     "fraction_at_limit", "diverged")}}
+    if not res.diverged:
+        w = metrics.steady_window(res.t, res.controller_on)
+        s = c.switching_function(res.measurements[w, MEAS_SPRUNG_POS],
+                                 res.measurements[w, MEAS_SPRUNG_VEL])
+        row.update(fraction_in_band=_f(np.mean(np.abs(s) <= c.eps)),
+                   switching_rate_hz=_f(switching_rate_hz(s, c.eps, res.t[w])),
+                   hf_force_fraction=_f(high_frequency_fraction(res.force[w], res.dt_s)),
+                   s_rms=_f(np.sqrt(np.mean(s * s))))
+    return row
 
 
 # --- text -------------------------------------------------------------------------------------

@@ -17,9 +17,14 @@ from .validation import check_range
 
 G_M_S2 = 9.80665
 
-# Layout of the parameter vector the kernel reads (one place, used by engine and tests).
-SP_HP_ALPHA, SP_ACC_V_PER_MS2, SP_ADC_LSB, SP_ADC_LIM, SP_LEAK_V, SP_LEAK_P, \
-    SP_LVDT_V_PER_M, SP_LVDT_RANGE, SP_LVDT_LP_ALPHA, SP_ACC_NOISE, SP_LVDT_NOISE = range(11)
+# Layout of the parameter vector the kernel reads (one place, used by engine and tests):
+# the per-sample factor of the accelerometer high-pass, the accelerometer chain's volts per
+# m/s^2, the A/D step and swing, the per-sample factors of the velocity and position leaky
+# integrators, the LVDT's volts per metre, half range and anti-alias low-pass factor, and the
+# RMS noise of the accelerometers and the LVDT.
+(SP_ACCEL_HIGHPASS_ALPHA, SP_ACCEL_V_PER_M_S2, SP_ADC_LSB_V, SP_ADC_LIMIT_V,
+ SP_VELOCITY_LEAK_FACTOR, SP_POSITION_LEAK_FACTOR, SP_LVDT_V_PER_M, SP_LVDT_RANGE_M,
+ SP_LVDT_LOWPASS_ALPHA, SP_ACCEL_NOISE_M_S2, SP_LVDT_NOISE_M) = range(11)
 N_SENSOR_PARAMS = 11
 
 
@@ -80,16 +85,16 @@ class Sensors:
         """The sensor chain as the kernel's parameter vector (layout ``SP_*``)."""
         sp = np.zeros(N_SENSOR_PARAMS)
         rc = 1.0 / (2 * np.pi * self.accel_highpass_hz) if self.accel_highpass_hz > 0 else np.inf
-        sp[SP_HP_ALPHA] = 1.0 if np.isinf(rc) else rc / (rc + dt_s)
-        sp[SP_ACC_V_PER_MS2] = self.accel_sensitivity_v_per_g * self.accel_amp_gain / G_M_S2
-        sp[SP_ADC_LSB] = 2.0 * self.adc_limit_v / 2.0 ** self.adc_bits
-        sp[SP_ADC_LIM] = self.adc_limit_v
-        sp[SP_LEAK_V] = np.exp(-2 * np.pi * self.velocity_leak_hz * dt_s)
-        sp[SP_LEAK_P] = np.exp(-2 * np.pi * self.position_leak_hz * dt_s)
+        sp[SP_ACCEL_HIGHPASS_ALPHA] = 1.0 if np.isinf(rc) else rc / (rc + dt_s)
+        sp[SP_ACCEL_V_PER_M_S2] = self.accel_sensitivity_v_per_g * self.accel_amp_gain / G_M_S2
+        sp[SP_ADC_LSB_V] = 2.0 * self.adc_limit_v / 2.0 ** self.adc_bits
+        sp[SP_ADC_LIMIT_V] = self.adc_limit_v
+        sp[SP_VELOCITY_LEAK_FACTOR] = np.exp(-2 * np.pi * self.velocity_leak_hz * dt_s)
+        sp[SP_POSITION_LEAK_FACTOR] = np.exp(-2 * np.pi * self.position_leak_hz * dt_s)
         sp[SP_LVDT_V_PER_M] = self.adc_limit_v / self.lvdt_range_m
-        sp[SP_LVDT_RANGE] = self.lvdt_range_m
+        sp[SP_LVDT_RANGE_M] = self.lvdt_range_m
         rc_aa = 1.0 / (2 * np.pi * self.lvdt_antialias_hz)
-        sp[SP_LVDT_LP_ALPHA] = dt_s / (rc_aa + dt_s)
-        sp[SP_ACC_NOISE] = self.accel_noise_m_s2
-        sp[SP_LVDT_NOISE] = self.lvdt_noise_m
+        sp[SP_LVDT_LOWPASS_ALPHA] = dt_s / (rc_aa + dt_s)
+        sp[SP_ACCEL_NOISE_M_S2] = self.accel_noise_m_s2
+        sp[SP_LVDT_NOISE_M] = self.lvdt_noise_m
         return sp

@@ -8,10 +8,11 @@ import numpy as np
 
 from . import metrics
 from .actuator import Actuator
-from .engine import (AP_AMP_LIM, AP_C_INV, AP_DAC_LIM, AP_DAC_LSB, AP_DESIGN_LIM, AP_GAIN_A,
-                     AP_GAIN_B, AP_GAIN_C, AP_GAMMA, AP_OFFSET, N_ACT_PARAMS, N_PLANT,
-                     STATUS_DIVERGED, DiscretePlant, discretize, run_kernel)
-from .loopform import MEAS_SPRUNG_POS, N_MEAS, LoopForm, static_gain
+from .controllers.base import Controller
+from .engine import (N_PLANT, STATUS_DIVERGED, DiscretePlant, discretize, plant_kernel_arrays,
+                     run_kernel)
+from .linearloop import closed_loop_poles
+from .loopform import N_MEAS, LoopForm, static_gain
 from .plant import QuarterCar
 from .road import CamRoad
 from .sensors import Sensors
@@ -69,50 +70,6 @@ def default_schedule(duration_s: float, switch_off_s: float | None = None,
     """The thesis's experiment: on from ``switch_on_s``, off at ``switch_off_s`` (default half-way)."""
     off = duration_s / 2.0 if switch_off_s is None else switch_off_s
     return ((switch_on_s, True), (off, False))
-
-
-def actuator_params(act: Actuator) -> np.ndarray:
-    """The actuator as the kernel's parameter vector (layout ``AP_*``)."""
-    ap = np.zeros(N_ACT_PARAMS)
-    ap[AP_C_INV] = act.c_inv_a_per_n
-    ap[AP_GAMMA] = act.gamma_rad_per_m
-    ap[AP_OFFSET] = act.offset_m
-    ap[AP_DESIGN_LIM] = act.design_limit_a
-    ap[AP_GAIN_A], ap[AP_GAIN_B], ap[AP_GAIN_C] = act.amp_gains_a_per_v
-    ap[AP_DAC_LIM] = act.dac_limit_v
-    ap[AP_DAC_LSB] = act.dac_lsb_v
-    ap[AP_AMP_LIM] = act.amp_limit_a
-    return ap
-
-
-def measurement_map() -> np.ndarray:
-    """Ideal measurements as a function of the plant state: ``m = Cm @ x`` (N_MEAS x 5)."""
-    cm = np.zeros((N_MEAS, N_PLANT))
-    cm[0, 0] = cm[1, 1] = cm[2, 2] = 1.0
-    cm[MEAS_SPRUNG_POS, 4] = 1.0
-    return cm
-
-
-def closed_loop_poles(loop: LoopForm, disc: DiscretePlant) -> np.ndarray:
-    """Eigenvalues of plant + linear controller with ideal measurements and no limits.
-
-    For a ``STAGE_LINEAR`` loop.  The sprung-position integrator (a plant state only the
-    sliding-mode controller looks at) is left out when the controller ignores it, since it
-    is then an unobservable pole at z = 1 that says nothing about the loop.
-    """
-    cm = measurement_map()
-    uses_pos = np.any(loop.bc[:, MEAS_SPRUNG_POS]) or np.any(loop.dc[0, MEAS_SPRUNG_POS])
-    keep = slice(None) if uses_pos else slice(0, 4)
-    phi = disc.phi[keep, keep]
-    gam = disc.gam_f[keep]
-    cmx = cm[:, keep]
-    nx, nc = phi.shape[0], loop.n_states
-    k_x = loop.dc[0] @ cmx           # u = k_x x + cc0 xc
-    k_c = loop.cc[0]
-    top = np.hstack([phi + np.outer(gam, k_x), np.outer(gam, k_c)])
-    bot = np.hstack([loop.bc @ cmx + np.outer(loop.bu, k_x), loop.ac + np.outer(loop.bu, k_c)])
-    acl = np.vstack([top, bot]) if nc else top
-    return np.linalg.eigvals(acl)
 
 
 @dataclass(frozen=True, eq=False)
@@ -247,16 +204,12 @@ def run(loop: LoopForm | None, road=None, plant: QuarterCar = QuarterCar(),
     out_v = np.empty((n, 3))
     out_m = np.empty((n, N_MEAS))
     out_xc = np.empty((n, nc))
-    x0 = np.zeros(N_PLANT)
     n_done, status = run_kernel(
-        dt, disc.phi, disc.gam_f, disc.gam_s, disc.gam_r0, disc.gam_r1, disc.a, disc.b_f,
-        disc.b_s, disc.b_r, xr_dot, x0,
-        loop.ac, loop.bc, loop.bu, loop.cc, loop.dc, loop.stage, loop.table_x0, loop.table_dx,
-        loop.table_y_n, loop.switch_gain_n, loop.eps, loop.guard,
-        on.astype(np.uint8), bool(ideal), sensors.kernel_params(dt), int(seed),
-        actuator_params(actuator), not ideal, (not ideal) or limit_in_ideal,
-        asymmetry_n_s_per_m,
-        out_x, out_f, out_u, out_i, out_v, out_m, out_xc)
+        plant_kernel_arrays(disc), loop.kernel_arrays(), loop.kernel_stage(),
+        actuator.kernel_params(), sensors.kernel_params(dt),
+        (dt, xr_dot, np.zeros(N_PLANT), on.astype(np.uint8), int(seed), asymmetry_n_s_per_m),
+        bool(ideal), (not ideal) or limit_in_ideal,
+        (out_x, out_f, out_u, out_i, out_v, out_m, out_xc))
     cut = slice(0, n_done)
     return Results(t=t[cut], state=out_x[cut], force=out_f[cut], force_command=out_u[cut],
                    phase_currents=out_i[cut], dac_voltages=out_v[cut], measurements=out_m[cut],
@@ -267,7 +220,7 @@ def run(loop: LoopForm | None, road=None, plant: QuarterCar = QuarterCar(),
                    controller_key=controller_key, dt_s=dt)
 
 
-def simulate(controller=None, road=None, plant: QuarterCar = QuarterCar(),
+def simulate(controller: Controller | None = None, road=None, plant: QuarterCar = QuarterCar(),
              duration_s: float = 10.0, ideal: bool = False, *, switch_off_s: float | None = None,
              schedule=None, dt_s: float = 1e-3, sensors: Sensors = Sensors(),
              actuator: Actuator = Actuator(), asymmetry_n_s_per_m: float = 0.0,
@@ -304,6 +257,9 @@ def simulate(controller=None, road=None, plant: QuarterCar = QuarterCar(),
     """
     dt_s = check_range("dt_s (s)", dt_s, 1e-4, 1e-2)
     duration_s = check_range("duration_s (s)", duration_s, 0.05, MAX_DURATION_S)
+    if controller is not None and not isinstance(controller, Controller):
+        raise TypeError(f"controller must be None or a controller design (key, label and "
+                        f"loop(plant, dt_s) -> LoopForm), got {type(controller).__name__}")
     if schedule is None and controller is not None:
         if switch_off_s is not None:
             check_range("switch_off_s (s)", switch_off_s, 0.0, duration_s)
@@ -311,7 +267,7 @@ def simulate(controller=None, road=None, plant: QuarterCar = QuarterCar(),
     loop = static_gain(np.zeros(N_MEAS), dt_s) if controller is None else design_loop(controller, plant, dt_s)
     if controller is None:
         schedule = ((0.0, False),)
-    key = "open" if controller is None else getattr(controller, "key", type(controller).__name__)
+    key = "open" if controller is None else controller.key
     return run(loop, road, plant, duration_s, ideal, schedule=schedule, sensors=sensors,
                actuator=actuator, asymmetry_n_s_per_m=asymmetry_n_s_per_m, seed=seed,
                controller_key=key, limit_in_ideal=limit_in_ideal)

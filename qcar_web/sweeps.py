@@ -87,12 +87,16 @@ def _check_size(n: int):
         raise ValueError(f"a study needs 1 to {MAX_RUNS} runs, got {n}")
 
 
-def sweep(controller, parameter: str, values, progress=None, **sim_kwargs) -> Sweep:
+def sweep(controller, parameter: str, values, progress=None, reduce=None, **sim_kwargs) -> Sweep:
     """Attenuation, peak current and time at the limit as one parameter varies.
 
     ``parameter`` is a field of the controller (``"eps"``, ``"r"``, ``"gain"``) or a tuple item
-    (``"q[1]"``); ``sim_kwargs`` go to :func:`~qcar_web.simulation.simulate`.
+    (``"q[1]"``); ``sim_kwargs`` go to :func:`~qcar_web.simulation.simulate`.  ``reduce``
+    (default :func:`evaluate`) turns one varied controller and ``sim_kwargs`` into the point
+    kept for it, for studies that want more than a :class:`Point` (the report's eps sweep).
+    A value the controller refuses becomes an invalid :class:`Point` naming the reason.
     """
+    reduce = evaluate if reduce is None else reduce
     values = np.asarray(values, dtype=float).ravel()
     _check_size(values.size)
     points = []
@@ -102,7 +106,7 @@ def sweep(controller, parameter: str, values, progress=None, **sim_kwargs) -> Sw
         except ValueError as exc:
             points.append(Point(False, 0.0, 0.0, 0.0, str(exc)))
         else:
-            points.append(evaluate(ctrl, **sim_kwargs))
+            points.append(reduce(ctrl, **sim_kwargs))
         if progress is not None:
             progress(i + 1, values.size)
     return Sweep(parameter, values, tuple(points))

@@ -6,7 +6,7 @@ from .lq import TIRE_DEFLECTION_STATE, LQDesign, LQServo
 from .smc import SlidingMode
 
 #: Registry by UI/report key, in the thesis's order.
-CONTROLLERS = {"leadlag": LeadLag, "lq": LQServo, "fuzzy": Fuzzy, "smc": SlidingMode}
+CONTROLLERS: dict[str, type[Controller]] = {"leadlag": LeadLag, "lq": LQServo, "fuzzy": Fuzzy, "smc": SlidingMode}
 
 __all__ = ["CONTROLLERS", "Controller", "Fuzzy", "FuzzyInference", "LQServo", "LeadLag",
            "SlidingMode", "THESIS_ATTENUATION_PCT", "LQDesign", "TIRE_DEFLECTION_STATE"]

@@ -15,12 +15,13 @@ class Controller(Protocol):
     """A controller design: a frozen dataclass of parameters that yields a :class:`LoopForm`.
 
     ``key`` is the short name used in the UI and the report (``leadlag``, ``lq``, ``fuzzy``,
-    ``smc``).  ``loop`` does all design work (it may raise ``ValueError`` with the reason a
-    setting cannot be designed) and returns the arrays the 1 kHz kernel runs.
+    ``smc``).  ``loop(plant=None, dt_s=1e-3)`` does all design work for ``plant`` (default
+    ``QuarterCar()``) at the sample period ``dt_s`` (it may raise ``ValueError`` with the reason
+    a setting cannot be designed) and returns the arrays the 1 kHz kernel runs.
     """
 
     key: ClassVar[str]
     label: ClassVar[str]
 
-    def loop(self, plant: QuarterCar, dt_s: float = 1e-3) -> LoopForm:  # pragma: no cover
-        ...
+    def loop(self, plant: QuarterCar | None = None, dt_s: float = 1e-3) -> LoopForm:
+        """The sampled controller for ``plant`` at ``dt_s`` (see the class docstring)."""

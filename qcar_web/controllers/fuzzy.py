@@ -288,7 +288,7 @@ class Fuzzy:
         approx = np.interp(fine, grid, y)
         return float(np.max(np.abs(approx - self.force(fine))))
 
-    def loop(self, plant: QuarterCar, dt_s: float = 1e-3) -> LoopForm:
+    def loop(self, plant: QuarterCar | None = None, dt_s: float = 1e-3) -> LoopForm:
         """Static table controller: ``v[0] = e = -xs'``, ``u = table(v[0])``."""
         dt_s = check_range("dt_s (s)", dt_s, 0.0, 1.0, low_open=True)
         x0, dx, y = self.table()

@@ -51,6 +51,8 @@ import scipy.linalg as sla
 
 from ..loopform import (MEAS_DEFLECTION, MEAS_SPRUNG_VEL, MEAS_UNSPRUNG_VEL, N_MEAS, N_OUT,
                         LoopForm)
+from ..engine import discretize
+from ..linearloop import closed_loop_poles
 from ..plant import QuarterCar
 from ..validation import check_choice, check_range
 
@@ -244,10 +246,10 @@ class LQServo:
         """Riccati solution K of eq. (13) for the model actually designed (with the leak)."""
         return self._feasible(plant).care.copy()
 
-    def kalman_gain(self, plant: QuarterCar | None = None) -> tuple[np.ndarray, np.ndarray]:
-        """Kalman gain ``H`` (4,) of eq. (19) and FARE solution ``P`` (4x4) of eq. (18)."""
-        d = self._feasible(plant)
-        return d.kalman_gain.copy(), d.kalman_p.copy()
+    def kalman_gain(self, plant: QuarterCar | None = None) -> np.ndarray:
+        """Kalman gain ``H`` (4,) of eq. (19), as :meth:`gains` returns G; the FARE solution
+        ``P`` of eq. (18) is ``design(plant).kalman_p``.  ValueError if infeasible."""
+        return self._feasible(plant).kalman_gain.copy()
 
     def design_notes(self, plant: QuarterCar | None = None) -> tuple[str, ...]:
         """Plain-language diagnosis (PBH result, regularization, stability) for the UI."""
@@ -313,14 +315,7 @@ class LQServo:
                                   dt_s: float = 1e-3) -> np.ndarray:
         """Poles of the ZOH plant + :meth:`loop` controller at ``dt_s``, ideal measurements."""
         plant = plant or QuarterCar()
-        lf = self.loop(plant, dt_s)
-        ad, bd = _zoh(plant.a, plant.b_force, dt_s)
-        cm = np.zeros((N_MEAS, 4))
-        cm[:3, :3] = np.eye(3)  # m[3] (xs) is not used by this controller: dc[:, 3] = 0
-        ku, kx = lf.dc[0] @ cm, lf.cc[0]  # u = kx xc + ku xp
-        top = np.hstack([ad + np.outer(bd, ku), np.outer(bd, kx)])
-        bot = np.hstack([lf.bc @ cm + np.outer(lf.bu, ku), lf.ac + np.outer(lf.bu, kx)])
-        return np.linalg.eigvals(np.vstack([top, bot]))
+        return closed_loop_poles(self.loop(plant, dt_s), discretize(plant, dt_s))
 
     def unstable_poles(self, plant: QuarterCar | None = None, dt_s: float = 1e-3,
                        tol: float = 1e-9) -> dict[str, np.ndarray]:
@@ -336,15 +331,6 @@ class LQServo:
         zs = self.sampled_closed_loop_poles(plant, dt_s)
         return {"state_feedback": sf[sf.real >= -tol], "observer": ob[ob.real >= -tol],
                 "sampled_loop": zs[np.abs(zs) >= 1.0 - tol]}
-
-
-def _zoh(a, b, dt_s):
-    n = a.shape[0]
-    big = np.zeros((n + 1, n + 1))
-    big[:n, :n] = a
-    big[:n, n] = b
-    e = sla.expm(big * dt_s)
-    return e[:n, :n], e[:n, n]
 
 
 @functools.lru_cache(maxsize=64)

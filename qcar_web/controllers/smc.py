@@ -64,12 +64,14 @@ class SlidingMode:
         """Slope of the sliding line ``s = 0`` in the (xs, xs') plane, 1/s: ``-w1/w2``."""
         return -self.w1 / self.w2
 
-    def switching_gain_n(self, plant: QuarterCar) -> float:
+    def switching_gain_n(self, plant: QuarterCar | None = None) -> float:
         """Force amplitude of the switching term, ``Ms alpha / w2``, N."""
-        return plant.ms * self.alpha / self.w2
+        return (plant or QuarterCar()).ms * self.alpha / self.w2
 
-    def loop(self, plant: QuarterCar, dt_s: float = 1e-3) -> LoopForm:
+    def loop(self, plant: QuarterCar | None = None, dt_s: float = 1e-3) -> LoopForm:
         """Static switching law: ``v0`` the equivalent control, ``v1 = s``."""
+        dt_s = check_range("dt_s (s)", dt_s, 0.0, 1.0, low_open=True)
+        plant = plant or QuarterCar()
         dc = np.zeros((N_OUT, N_MEAS))
         dc[0, MEAS_DEFLECTION] = plant.k
         dc[0, MEAS_SPRUNG_VEL] = -plant.ms * self.w1 / self.w2

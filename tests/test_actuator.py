@@ -7,14 +7,18 @@ from qcar_web.actuator import Actuator, drive, forward_park, inverse_park
 ACT = Actuator()
 forces = st.floats(-200, 200, allow_nan=False)
 positions = st.floats(-0.1, 0.1, allow_nan=False)
+#: No per-example wall-clock deadline: speed is measured in benchmarks, never asserted here.
+NO_DEADLINE = settings(deadline=None)
 
 
+@NO_DEADLINE
 @given(forces, positions)
 def test_phase_currents_sum_to_zero(f, z):
     i = inverse_park(f, z)
     assert abs(i.sum()) <= 1e-12 * max(1.0, abs(f))
 
 
+@NO_DEADLINE
 @given(st.floats(-10, 10, allow_nan=False), positions)
 def test_forward_after_inverse_is_identity(f, z):
     assert forward_park(inverse_park(f, z), z) == pytest.approx(f, abs=1e-12)
@@ -27,7 +31,7 @@ def test_peak_phase_current_bound():
     assert np.max(np.abs(i)) == pytest.approx(2 * ACT.c_inv_a_per_n, rel=1e-4)
 
 
-@settings(max_examples=300)
+@settings(max_examples=300, deadline=None)
 @given(forces, positions)
 def test_limits_respected_and_force_from_clipped_currents(f, z):
     f_lim, v, i, f_out = drive(f, z)

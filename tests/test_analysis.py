@@ -98,13 +98,22 @@ def test_gain_margin_is_where_the_sampled_loop_goes_unstable(marg):
 
 
 # --- against python-control's general routine ------------------------------------------------
+def _on_negative_real_axis(v, rtol=1e-6):
+    """L(jw) is a genuine phase crossover: nonzero and on the negative real axis."""
+    v = np.asarray(v, complex)
+    return (np.abs(v) > 0) & (v.real < 0) & (np.abs(v.imag) <= rtol * np.abs(v))
+
+
 def test_control_continuous_spurious_phase_crossover_at_dc(loops, marg):
-    """control reports a phase crossover at w = 0, where L is exactly 0 (the zero of G at
-    s = 0), and a negative phase margin at the lower crossover of this stable loop."""
+    """python-control may report a phase crossover at w = 0, where L is exactly 0 (the zero
+    of G at s = 0), and a negative phase margin at the lower crossover of this stable loop.
+    Ours: no phase crossover at all, and the angular distance of L(j wc) from -1."""
     gm, pm, _, wpc, wgc, _ = control.stability_margins(loops[0], returnall=True)
-    assert 0.0 in list(wpc)                             # control's answer
-    assert _l_cont(np.array([0.0]))[0] == 0.0           # ... but L(j0) = 0: not on -180
+    assert _l_cont(np.array([0.0]))[0] == 0.0           # L(j0) = 0 exactly: not on -180
     assert marg[0].phase_crossovers_rad_s == ()
+    # whatever control reports as phase crossovers, none is a real one (L never reaches -180)
+    wpc = np.atleast_1d(np.asarray(wpc, float))
+    assert not np.any(_on_negative_real_axis(_l_cont(wpc)))
     i = int(np.argmin(wgc))
     assert pm[i] < 0                                     # control: about -137.5 deg
     # ours: the angular distance of L(j wc) from -1, checked on the unit circle
@@ -114,21 +123,27 @@ def test_control_continuous_spurious_phase_crossover_at_dc(loops, marg):
     assert pm_lo == pytest.approx(-pm[i], abs=0.05) and pm_lo > 90
 
 
-def test_control_discrete_poly_spurious_crossings(loops, marg):
+def test_control_discrete_poly_crossings_are_checked_against_l(loops, marg):
     """control.stability_margins(method='poly') on the 1 kHz loop (as a transfer function)
-    reports phase and gain crossovers that L does not have; ours are exactly where L is."""
+    can report phase and gain crossovers that L does not have (how many depends on the
+    polynomial root finder and the BLAS under it); ours are exactly where L is."""
     ld_tf = control.ss2tf(loops[1])
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         _, _, _, wpc, wgc, _ = control.stability_margins(ld_tf, returnall=True, method="poly")
     ours_pc = np.array(marg[1].phase_crossovers_rad_s)
     ours_gc = np.array(marg[1].gain_crossovers_rad_s)
-    extra_pc = [w for w in wpc if np.min(np.abs(ours_pc - w)) > 1.0]
-    extra_gc = [w for w in wgc if np.min(np.abs(ours_gc - w)) > 1.0]
-    assert extra_pc and extra_gc                      # control's extra answers exist
-    ph = np.degrees(np.angle(_l_disc(extra_pc)))
-    assert np.all(np.abs(np.abs(ph) - 180.0) > 10.0)  # none is on the negative real axis
-    assert np.all(np.abs(np.abs(_l_disc(extra_gc)) - 1.0) > 0.05)  # none has |L| = 1
+    assert ours_pc.size >= 1 and ours_gc.size == 2
+    assert np.all(_on_negative_real_axis(_l_disc(ours_pc), rtol=1e-6))
+    np.testing.assert_allclose(np.abs(_l_disc(ours_gc)), 1.0, atol=1e-7)
+    # every answer of control's that is not one of ours is no crossing of L
+    extra_pc = [w for w in np.atleast_1d(wpc) if np.min(np.abs(ours_pc - w)) > 1.0]
+    extra_gc = [w for w in np.atleast_1d(wgc) if np.min(np.abs(ours_gc - w)) > 1.0]
+    if extra_pc:
+        ph = np.degrees(np.angle(_l_disc(extra_pc)))
+        assert np.all(np.abs(np.abs(ph) - 180.0) > 10.0)  # none is on the negative real axis
+    if extra_gc:
+        assert np.all(np.abs(np.abs(_l_disc(extra_gc)) - 1.0) > 0.05)  # none has |L| = 1
 
 
 # --- building blocks ---------------------------------------------------------------------------
@@ -149,9 +164,9 @@ def test_discrete_loop_keeps_the_zero_at_dc(loops):
 
 
 def test_discrete_loop_rejects_mismatched_rates():
-    with pytest.raises(ValueError):
+    with pytest.raises(ValueError, match="sampled at 0.002 s"):
         an.discrete_loop(QuarterCar(), LeadLag().discrete(2e-3), DT)
-    with pytest.raises(ValueError):
+    with pytest.raises(ValueError, match="dt_s"):
         an.discrete_loop(QuarterCar(), LeadLag(), 0.0)
 
 

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from qcar_web.actuator import drive, forward_park
+from qcar_web.actuator import Actuator, drive, forward_park
 from qcar_web.engine import discretize
 from qcar_web.loopform import static_gain
 from qcar_web.plant import QuarterCar
@@ -84,9 +84,16 @@ def test_linear_loop_matches_forced_response():
 def test_kernel_actuator_matches_reference_drive():
     from qcar_web.controllers.smc import SlidingMode  # saturates hard: every limit active
     res = simulate(SlidingMode(), duration_s=2.0, switch_off_s=1.5)
-    f_lim, v, i, f = drive(res.force_command, res.measurements[:, 2], limits=True)
-    np.testing.assert_allclose(res.phase_currents, i, atol=1e-12)
-    np.testing.assert_allclose(res.dac_voltages, v, atol=1e-12)
+    act = Actuator()
+    f_lim, v, i, f = drive(res.force_command, res.measurements[:, 2], act, limits=True)
+    # the kernel (numba, fastmath) and the numpy reference round to the D/A step on different
+    # code paths: a value on a half step may land one step apart; nothing more, and rarely
+    step_v = act.dac_lsb_v
+    step_a = step_v * np.asarray(act.amp_gains_a_per_v)
+    assert np.all(np.abs(res.dac_voltages - v) <= step_v * (1 + 1e-9))
+    assert np.all(np.abs(res.phase_currents - i) <= step_a * (1 + 1e-9))
+    exact = np.all(np.abs(res.phase_currents - i) <= 1e-12, axis=1)
+    assert np.mean(exact) > 0.999
     np.testing.assert_allclose(res.force, forward_park(res.phase_currents, res.deflection),
                                atol=1e-9)
     assert np.max(np.abs(res.phase_currents)) <= 4.0 + 1e-3

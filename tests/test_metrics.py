@@ -32,9 +32,9 @@ def test_sine_p2p_rms():
     assert rms(x - 0.1) == pytest.approx(0.7 / math.sqrt(2), rel=1e-9)
     assert rms(x) == pytest.approx(math.sqrt(0.7 ** 2 / 2 + 0.01), rel=1e-9)
     assert max_abs(x) == pytest.approx(0.8, rel=1e-6)
-    with pytest.raises(ValueError):
+    with pytest.raises(ValueError, match="NaN or infinite"):
         rms([1.0, np.nan])
-    with pytest.raises(ValueError):
+    with pytest.raises(ValueError, match="empty"):
         peak_to_peak([])
 
 
@@ -53,7 +53,7 @@ def test_steady_window_long_and_short_segments():
     assert (w2.start, w2.stop) == (8000, 9000)
     with pytest.raises(ValueError, match="never true"):
         steady_window(t, np.zeros_like(t, bool))
-    with pytest.raises(ValueError):
+    with pytest.raises(ValueError, match="window_s"):
         steady_window(t, on, 0.0)
 
 
@@ -77,7 +77,7 @@ def test_attenuation_errors_name_the_missing_segment():
         attenuation_pct(t, v, np.zeros_like(on))
     with pytest.raises(ValueError, match="off is 0"):
         attenuation_pct(t, np.where(on, v, 0.0), on)
-    with pytest.raises(ValueError):
+    with pytest.raises(ValueError, match="same length"):
         attenuation_pct(t, v[:-1], on)
 
 
@@ -99,7 +99,7 @@ def test_wk_digital_response(fs):
     f = np.array([0.5, 1.0, 2.0, 4.0, 8.0, 16.0])
     _, h = signal.sosfreqz(wk_filter(fs), worN=f, fs=fs)
     np.testing.assert_allclose(np.abs(h), [WK_TABLE[x] for x in f], rtol=0.02)
-    with pytest.raises(ValueError):
+    with pytest.raises(ValueError, match="fs_hz"):
         wk_filter(100.0)
 
 
@@ -113,7 +113,7 @@ def test_dynamic_tire_load_and_travel():
     assert s["p2p_m"] == pytest.approx(0.008, rel=2e-4)     # sampled peaks, 1 kHz
     assert s["max_abs_m"] == pytest.approx(0.005, rel=2e-4)
     assert s["rms_m"] == pytest.approx(math.sqrt(0.004 ** 2 / 2 + 0.001 ** 2), rel=1e-6)
-    with pytest.raises(ValueError):
+    with pytest.raises(ValueError, match="kw"):
         dynamic_tire_load_n(d, r, kw=-1.0, cw=50.0)
 
 
@@ -144,9 +144,9 @@ def test_phase_current_stats_clipped_sines():
     # per-phase limits: phase C (4.57 A D/A limit) alone
     perph = phase_current_stats(i3, [6.0, 6.0, 4.5], tol_a=0.0)
     assert perph.fraction_at_limit == pytest.approx(one_phase, abs=1e-4)
-    with pytest.raises(ValueError):
+    with pytest.raises(ValueError, match=r"shape \(n, 3\)"):
         phase_current_stats(i3[:, :2], lim)
-    with pytest.raises(ValueError):
+    with pytest.raises(ValueError, match=r"limit_a\[0\]"):
         phase_current_stats(i3, 0.0)
 
 

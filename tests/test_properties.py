@@ -1,6 +1,10 @@
 """Property-based tests over the backend's parameter space (hypothesis): no crash, no NaN,
 the physical invariants hold whatever the design."""
+import math
+import re
+
 import numpy as np
+import pytest
 from hypothesis import HealthCheck, given, settings, strategies as st
 
 import qcar_web as qw
@@ -53,25 +57,31 @@ def test_ideal_runs_are_balanced_or_flagged(ctrl, road):
 
 @FAST
 @given(ctrl=controllers)
-def test_attenuation_is_finite_or_a_clear_error(ctrl):
-    res = qw.simulate(ctrl, duration_s=2.0)
-    if ctrl is None:
-        return
-    try:
-        a = res.attenuation_pct
-    except ValueError as exc:
-        assert "diverged" in str(exc) or "segment" in str(exc)
+def test_attenuation_is_finite_unless_the_run_diverged(ctrl):
+    res = qw.simulate(ctrl, duration_s=2.0)    # on, then off at 1 s: both segments exist
+    if ctrl is None:                            # open loop: the controller is never on
+        with pytest.raises(ValueError, match="no controller-on segment"):
+            res.attenuation_pct
+    elif res.diverged:
+        with pytest.raises(ValueError, match="diverged"):
+            res.attenuation_pct
     else:
-        assert np.isfinite(a)
+        assert np.isfinite(res.attenuation_pct)
+
+
+#: The plant's documented ranges (QuarterCar's checks): value inside -> accepted.
+PLANT_RANGES = {"ms": (0.01, 1e4), "mus": (0.01, 1e4), "k": (0.0, 1e7), "cw": (0.0, 1e5),
+                "kw": (0.0, 1e7)}
 
 
 @settings(max_examples=60, deadline=None)
 @given(f=st.floats(allow_nan=True, allow_infinity=True), name=st.sampled_from(
-    ["ms", "mus", "k", "cw", "kw"]))
-def test_plant_parameters_valid_or_value_error(f, name):
-    try:
+    sorted(PLANT_RANGES)))
+def test_plant_parameters_accepted_exactly_inside_their_range(f, name):
+    lo, hi = PLANT_RANGES[name]
+    if math.isfinite(f) and lo <= f <= hi:
         p = qw.QuarterCar(**{name: f})
-    except ValueError as exc:
-        assert name in str(exc)
-    else:
         assert np.all(np.isfinite(p.a))
+    else:
+        with pytest.raises(ValueError, match=rf"^{name} .*{re.escape(repr(f))}"):
+            qw.QuarterCar(**{name: f})

@@ -123,9 +123,13 @@ def test_eps_sweep():
         assert math.isfinite(r["attenuation_pct"]) and r["attenuation_pct"] > 0
         assert r["fraction_at_limit"] > 0.9
         assert 0.0 <= r["fraction_in_band"] < 0.05      # |s| >> eps: the band is rarely entered
-        assert r["switching_rate_hz"] >= 0
+        # s follows the 3.5 Hz road: the switch term flips at least at its two zero
+        # crossings per period (jumping over a narrow band in one sample)
+        assert r["switching_rate_hz"] >= 0.9 * 2 * 3.5
     # a wide guard does regulate less: many samples in the band, less attenuation
     wide = report.eps_sweep([2.0], duration_s=6.0)[0]
+    # ... and s now stops inside the band on each crossing: +1 -> 0 -> -1, twice the changes
+    assert wide["switching_rate_hz"] >= 0.9 * 4 * 3.5
     assert wide["fraction_in_band"] > rows[-1]["fraction_in_band"]
     assert wide["attenuation_pct"] < rows[0]["attenuation_pct"]
     assert "eps" in report.format_eps_table(rows)

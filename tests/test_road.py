@@ -121,17 +121,23 @@ def test_dict_round_trip(road):
     assert isinstance(road.label, str) and road.label
 
 
-@pytest.mark.parametrize("make", [
-    lambda: CamRoad(freq_hz=0.0), lambda: CamRoad(freq_hz=60.0), lambda: CamRoad(amplitude_m=-0.01),
-    lambda: CamRoad(freq_hz=float("nan")), lambda: BumpRoad(length_s=0.0),
-    lambda: BumpRoad(height_m=0.5), lambda: StepRoad(rise_s=0.0), lambda: StepRoad(start_s=-1.0),
-    lambda: IsoRoad(road_class="Z"), lambda: IsoRoad(speed_m_s=0.1), lambda: IsoRoad(seed=-1),
-    lambda: IsoRoad(seed=1.5), lambda: IsoRoad(n_components=0), lambda: IsoRoad(n_components=2.5),
-    lambda: IsoRoad(band_cyc_m=(2.0, 1.0)), lambda: IsoRoad(band_cyc_m=(0.0, 1.0)),
-    lambda: IsoRoad(band_cyc_m=3.0), lambda: road_from_dict({"kind": "wave"}),
-    lambda: road_from_dict({"kind": "cam", "speed": 3}), lambda: road_from_dict([1]),
-    lambda: CamRoad().profile(np.array([0.0, np.inf])),
+@pytest.mark.parametrize("make, word", [
+    (lambda: CamRoad(freq_hz=0.0), "freq_hz"), (lambda: CamRoad(freq_hz=60.0), "freq_hz"),
+    (lambda: CamRoad(amplitude_m=-0.01), "amplitude_m"),
+    (lambda: CamRoad(freq_hz=float("nan")), "freq_hz"), (lambda: BumpRoad(length_s=0.0), "length_s"),
+    (lambda: BumpRoad(height_m=0.5), "height_m"), (lambda: StepRoad(rise_s=0.0), "rise_s"),
+    (lambda: StepRoad(start_s=-1.0), "start_s"), (lambda: IsoRoad(road_class="Z"), "road_class"),
+    (lambda: IsoRoad(speed_m_s=0.1), "speed_m_s"), (lambda: IsoRoad(seed=-1), "seed"),
+    (lambda: IsoRoad(seed=1.5), "seed"), (lambda: IsoRoad(n_components=0), "n_components"),
+    (lambda: IsoRoad(n_components=2.5), "n_components"),
+    (lambda: IsoRoad(band_cyc_m=(2.0, 1.0)), r"band_cyc_m\[1\]"),
+    (lambda: IsoRoad(band_cyc_m=(0.0, 1.0)), r"band_cyc_m\[0\]"),
+    (lambda: IsoRoad(band_cyc_m=3.0), "band_cyc_m"),
+    (lambda: road_from_dict({"kind": "wave"}), "kind"),
+    (lambda: road_from_dict({"kind": "cam", "speed": 3}), "speed"),
+    (lambda: road_from_dict([1]), "dict"),
+    (lambda: CamRoad().profile(np.array([0.0, np.inf])), "finite"),
 ])
-def test_bad_parameters_raise(make):
-    with pytest.raises(ValueError):
+def test_bad_parameters_raise(make, word):
+    with pytest.raises(ValueError, match=word):
         make()

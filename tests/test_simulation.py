@@ -44,8 +44,10 @@ def test_ideal_mode_is_exact_measurement_and_unlimited():
     res = qw.simulate(qw.LeadLag(), duration_s=4.0, ideal=True)
     np.testing.assert_array_equal(res.measurements[:, 0], res.sprung_velocity)
     np.testing.assert_array_equal(res.force, res.force_command)
-    assert np.max(np.abs(res.phase_currents)) > 4.0      # the design limit is off
-    np.testing.assert_allclose(res.phase_currents.sum(axis=1), 0.0, atol=1e-12)
+    peak = np.max(np.abs(res.phase_currents))
+    assert peak > 4.0                                    # the design limit is off
+    # balanced to rounding (relative to the currents: the kernel's fastmath may contract)
+    np.testing.assert_allclose(res.phase_currents.sum(axis=1), 0.0, atol=1e-13 * peak)
 
 
 def test_testbed_differs_from_ideal_and_noise_is_seeded():

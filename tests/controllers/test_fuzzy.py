@@ -1,4 +1,7 @@
 """Tests for the Mamdani fuzzy controller (thesis Section III.C, SPEC section 4)."""
+import dataclasses
+import re
+
 import numpy as np
 import pytest
 from hypothesis import given, settings
@@ -206,12 +209,11 @@ def test_loop_form():
     ({"in_domain_m_s": float("nan")}, "in_domain_m_s"),
 ])
 def test_bad_parameters_raise(kw, word):
-    with pytest.raises(ValueError, match=None) as exc:
+    with pytest.raises(ValueError, match=re.escape(word)):
         Fuzzy(**kw)
-    assert word in str(exc.value)
 
 
 def test_key_label_and_frozen():
     assert Fuzzy.key == "fuzzy" and "Mamdani" in Fuzzy.label
-    with pytest.raises(Exception):
+    with pytest.raises(dataclasses.FrozenInstanceError, match="psf_widening"):
         F.psf_widening = 0.0  # type: ignore[misc]

@@ -87,15 +87,18 @@ def test_discrete_poles_are_tustin_images():
     assert np.allclose(pd, expect, rtol=1e-6)
 
 
-@pytest.mark.parametrize("kwargs", [
-    dict(gain=0.0), dict(gain=-1.0), dict(gain=float("nan")), dict(gain=float("inf")),
-    dict(zeros_rad_s=(2147.0, 51.31)), dict(zeros_rad_s=(2147.0, -51.31, 5.107)),
-    dict(poles_rad_s=(100.0, 100.0, 0.0)), dict(poles_rad_s=(1e6, 100.0, 1.0)),
-    dict(zeros_rad_s=(float("inf"), 1.0, 1.0)), dict(zeros_rad_s=5.0),
-    dict(prewarp_hz=0.0), dict(prewarp_hz=-3.5), dict(gain="twelve"),
+@pytest.mark.parametrize("kwargs, word", [
+    (dict(gain=0.0), "gain"), (dict(gain=-1.0), "gain"), (dict(gain=float("nan")), "gain"),
+    (dict(gain=float("inf")), "gain"), (dict(zeros_rad_s=(2147.0, 51.31)), "exactly 3"),
+    (dict(zeros_rad_s=(2147.0, -51.31, 5.107)), r"zeros_rad_s\[1\]"),
+    (dict(poles_rad_s=(100.0, 100.0, 0.0)), r"poles_rad_s\[2\]"),
+    (dict(poles_rad_s=(1e6, 100.0, 1.0)), r"poles_rad_s\[0\]"),
+    (dict(zeros_rad_s=(float("inf"), 1.0, 1.0)), r"zeros_rad_s\[0\]"),
+    (dict(zeros_rad_s=5.0), "zeros_rad_s"), (dict(prewarp_hz=0.0), "prewarp_hz"),
+    (dict(prewarp_hz=-3.5), "prewarp_hz"), (dict(gain="twelve"), "gain .*must be a number"),
 ])
-def test_invalid_parameters_raise(kwargs):
-    with pytest.raises(ValueError):
+def test_invalid_parameters_raise(kwargs, word):
+    with pytest.raises(ValueError, match=word):
         LeadLag(**kwargs)
 
 
@@ -104,9 +107,9 @@ def test_invalid_discretization_raises():
         LeadLag(prewarp_hz=600.0).discrete(1e-3)         # above the 500 Hz Nyquist
     with pytest.raises(ValueError, match="dt_s"):
         LeadLag().discrete(0.0)
-    with pytest.raises(ValueError):
+    with pytest.raises(ValueError, match="lead"):
         LeadLag.from_stages(lead=(1.949, 100.0))
-    with pytest.raises(ValueError):
+    with pytest.raises(ValueError, match="low_lag"):
         LeadLag.from_stages(low_lag=(0.0, 1.15, 1.005))
 
 

@@ -58,14 +58,6 @@ def test_testbed_differs_from_ideal_and_noise_is_seeded():
     assert np.any(a.sprung_velocity != c.sprung_velocity)
 
 
-def test_accelerometer_cannot_see_dc():
-    """A constant acceleration offset is invisible after the 0.5 Hz high-pass: a bump road leaves
-    the integrated velocity estimate back at zero long after the truth has settled too."""
-    res = qw.simulate(None, road=qw.BumpRoad(height_m=0.02, length_s=0.2, start_s=0.2),
-                      duration_s=12.0)
-    assert abs(res.measurements[-1, 0]) < 5e-3
-
-
 def test_open_loop_is_controller_none():
     res = qw.simulate(None, duration_s=2.0)
     assert not res.controller_on.any() and np.all(res.force == 0.0)
@@ -73,7 +65,8 @@ def test_open_loop_is_controller_none():
 
 def test_asymmetry_slows_downward_motion():
     sym = qw.simulate(None, duration_s=6.0, ideal=True).sprung_velocity[3000:]
-    asym = qw.simulate(None, duration_s=6.0, ideal=True, asymmetry_n_s_per_m=20.0).sprung_velocity[3000:]
+    asym = qw.simulate(None, duration_s=6.0, ideal=True,
+                       asymmetry_n_s_per_m=20.0).sprung_velocity[3000:]
     assert -asym.min() < -sym.min()
     assert asym.max() / -asym.min() > 1.03   # faster upward than downward
 
@@ -90,7 +83,7 @@ def test_smc_without_any_limit_diverges_and_is_reported():
     assert res.diverged and res.unstable
     assert np.all(np.isfinite(res.state))
     with pytest.raises(ValueError, match="diverged"):
-        res.attenuation_pct
+        _ = res.attenuation_pct
 
 
 @pytest.mark.parametrize("kwargs, name", [

@@ -1,0 +1,91 @@
+"""The one place for parameter checks: ``check_range`` and ``check_choice``."""
+import math
+import re
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from qcar_web.validation import check_choice, check_range
+
+
+# --- check_range ------------------------------------------------------------------------------
+def test_accepts_and_returns_a_float():
+    assert check_range("x", 3, 0.0, 10.0) == 3.0 and isinstance(check_range("x", 3, 0, 10), float)
+    assert check_range("x", np.float32(0.5), 0.0, 1.0) == 0.5
+    assert check_range("x", np.int64(7)) == 7.0
+    assert check_range("x", -1e300) == -1e300          # default range: every finite number
+
+
+def test_error_names_the_parameter_its_value_and_the_range():
+    with pytest.raises(ValueError) as exc:
+        check_range("gain (N s/m)", 2.5e6, 0.0, 1e6, low_open=True)
+    assert str(exc.value) == "gain (N s/m) = 2500000.0 is outside the allowed range (0, 1e+06]"
+    with pytest.raises(ValueError, match=re.escape("k = -3 is outside the allowed range [0, 10)")):
+        check_range("k", -3, 0.0, 10.0, high_open=True)
+
+
+@pytest.mark.parametrize("low_open, high_open, accepted", [
+    (False, False, (0.0, 1.0)), (True, False, (1.0,)), (False, True, (0.0,)), (True, True, ()),
+])
+def test_bounds_open_or_closed(low_open, high_open, accepted):
+    for x in (0.0, 1.0):
+        if x in accepted:
+            assert check_range("x", x, 0.0, 1.0, low_open, high_open) == x
+        else:
+            with pytest.raises(ValueError, match=r"^x = "):
+                check_range("x", x, 0.0, 1.0, low_open, high_open)
+    assert check_range("x", 0.5, 0.0, 1.0, low_open, high_open) == 0.5
+
+
+@pytest.mark.parametrize("value", [math.nan, math.inf, -math.inf, np.nan, np.float64("inf")])
+def test_non_finite_values_are_refused_even_with_infinite_bounds(value):
+    with pytest.raises(ValueError, match=rf"^w1 = {re.escape(repr(value))} is outside"):
+        check_range("w1", value)                   # (-inf, inf) closed: inf still refused
+    with pytest.raises(ValueError, match=r"^w1 = "):
+        check_range("w1", value, 0.0, math.inf)
+
+
+NUMPY_BOOL_GAP = pytest.mark.xfail(
+    strict=True, reason="check_range tests isinstance(value, bool) only: numpy's bool passes")
+
+
+@pytest.mark.parametrize("value", [True, False, pytest.param(np.bool_(True), marks=NUMPY_BOOL_GAP)])
+def test_booleans_are_not_numbers(value):
+    with pytest.raises(ValueError, match=rf"^flag must be a number, got {re.escape(repr(value))}"):
+        check_range("flag", value, 0.0, 1.0)
+
+
+@pytest.mark.parametrize("value", [None, "abc", "", [1.0], (1.0, 2.0), {"a": 1}, object(), 1j])
+def test_non_numbers_are_refused_with_the_name(value):
+    with pytest.raises(ValueError, match=r"^r must be a number, got "):
+        check_range("r", value, 0.0, 1.0)
+
+
+@settings(max_examples=200, deadline=None)
+@given(x=st.floats(allow_nan=True, allow_infinity=True),
+       lo=st.floats(-1e6, 1e6), width=st.floats(0.0, 1e6))
+def test_accepted_exactly_when_finite_and_in_range(x, lo, width):
+    hi = lo + width
+    if math.isfinite(x) and lo <= x <= hi:
+        assert check_range("p", x, lo, hi) == x
+    else:
+        with pytest.raises(ValueError, match=r"^p = .* is outside the allowed range \["):
+            check_range("p", x, lo, hi)
+
+
+# --- check_choice -----------------------------------------------------------------------------
+def test_choice_returns_the_value_or_lists_the_choices():
+    assert check_choice("guard", "sign", ("deadband", "boundary", "sign")) == "sign"
+    assert check_choice("mode", 2, [1, 2, 3]) == 2
+    with pytest.raises(ValueError) as exc:
+        check_choice("guard", "saturate", ("deadband", "boundary", "sign"))
+    assert str(exc.value) == "guard = 'saturate' is not one of 'deadband', 'boundary', 'sign'"
+
+
+def test_choice_accepts_any_iterable_of_choices():
+    assert check_choice("road_class", "C", "ABC") == "C"
+    assert check_choice("kind", "iso", (k for k in ("cam", "iso"))) == "iso"
+    with pytest.raises(ValueError, match=r"^kind = None is not one of 'cam', 'iso'$"):
+        check_choice("kind", None, ["cam", "iso"])

@@ -1,6 +1,7 @@
 import numpy as np
 import pytest
-from hypothesis import given, settings, strategies as st
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from qcar_web.actuator import Actuator, drive, forward_park, inverse_park
 
@@ -46,7 +47,7 @@ def test_limits_respected_and_force_from_clipped_currents(f, z):
 
 
 def test_design_limit_scales_whole_current_set():
-    f_lim, v, i, f_out = drive(100.0, 0.0)
+    f_lim, _, i, _ = drive(100.0, 0.0)
     # at z = 0 phase A carries 2 C f: the scale is 4 A / (2 C 100 N)
     assert f_lim == pytest.approx(4.0 / (2 * ACT.c_inv_a_per_n))
     assert np.max(np.abs(i)) == pytest.approx(4.0, abs=2e-3)
@@ -67,7 +68,7 @@ def test_phase_c_dac_clips_alone_when_design_limit_raised():
 
 
 def test_ideal_drive_has_no_limits():
-    f_lim, v, i, f_out = drive(500.0, 0.01, limits=False)
+    _, _, i, f_out = drive(500.0, 0.01, limits=False)
     assert f_out == 500.0 and np.max(np.abs(i)) > 6.0
 
 

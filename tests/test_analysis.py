@@ -108,7 +108,7 @@ def test_control_continuous_spurious_phase_crossover_at_dc(loops, marg):
     """python-control may report a phase crossover at w = 0, where L is exactly 0 (the zero
     of G at s = 0), and a negative phase margin at the lower crossover of this stable loop.
     Ours: no phase crossover at all, and the angular distance of L(j wc) from -1."""
-    gm, pm, _, wpc, wgc, _ = control.stability_margins(loops[0], returnall=True)
+    _, pm, _, wpc, wgc, _ = control.stability_margins(loops[0], returnall=True)
     assert _l_cont(np.array([0.0]))[0] == 0.0           # L(j0) = 0 exactly: not on -180
     assert marg[0].phase_crossovers_rad_s == ()
     # whatever control reports as phase crossovers, none is a real one (L never reaches -180)
@@ -164,7 +164,7 @@ def test_discrete_loop_keeps_the_zero_at_dc(loops):
 
 
 def test_discrete_loop_rejects_mismatched_rates():
-    with pytest.raises(ValueError, match="sampled at 0.002 s"):
+    with pytest.raises(ValueError, match=r"sampled at 0\.002 s"):
         an.discrete_loop(QuarterCar(), LeadLag().discrete(2e-3), DT)
     with pytest.raises(ValueError, match="dt_s"):
         an.discrete_loop(QuarterCar(), LeadLag(), 0.0)

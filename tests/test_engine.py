@@ -12,8 +12,9 @@ from qcar_web.road import CamRoad
 from qcar_web.simulation import closed_loop_poles, run, simulate
 
 
-def _solve_ivp_open_loop(freq_hz, duration_s=8.0, plant=QuarterCar(), a_m=0.03):
+def _solve_ivp_open_loop(freq_hz, duration_s=8.0, plant=None, a_m=0.03):
     """Eqs. (2)-(3) in positions, integrated by SciPy; returns t and xs'."""
+    plant = plant or QuarterCar()
     ms, mus, k, cw, kw = plant.ms, plant.mus, plant.k, plant.cw, plant.kw
     w = 2 * np.pi * freq_hz
 
@@ -85,7 +86,7 @@ def test_kernel_actuator_matches_reference_drive():
     from qcar_web.controllers.smc import SlidingMode  # saturates hard: every limit active
     res = simulate(SlidingMode(), duration_s=2.0, switch_off_s=1.5)
     act = Actuator()
-    f_lim, v, i, f = drive(res.force_command, res.measurements[:, 2], act, limits=True)
+    _, v, i, _ = drive(res.force_command, res.measurements[:, 2], act, limits=True)
     # the kernel (numba, fastmath) and the numpy reference round to the D/A step on different
     # code paths: a value on a half step may land one step apart; nothing more, and rarely
     step_v = act.dac_lsb_v

@@ -30,7 +30,7 @@ def test_g_equals_state_space_frequency_response():
 def test_road_input_eq3_keeps_tire_damper_term():
     assert QuarterCar().b_road[1] == pytest.approx(50.0 / 2.278)
     assert QuarterCar(road_input="eq4").b_road[1] == 0.0
-    # with the soft tire most of the road forcing comes through cw: several-fold difference at 22 rad/s
+    # with the soft tire most of the road forcing comes through cw: several-fold at 22 rad/s
     g3 = abs(QuarterCar().g_road()(22j))
     g4 = abs(QuarterCar(road_input="eq4").g_road()(22j))
     assert g3 / g4 > 3.0

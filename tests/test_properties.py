@@ -5,7 +5,8 @@ import re
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, given, settings, strategies as st
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 
 import qcar_web as qw
 
@@ -61,10 +62,10 @@ def test_attenuation_is_finite_unless_the_run_diverged(ctrl):
     res = qw.simulate(ctrl, duration_s=2.0)    # on, then off at 1 s: both segments exist
     if ctrl is None:                            # open loop: the controller is never on
         with pytest.raises(ValueError, match="no controller-on segment"):
-            res.attenuation_pct
+            _ = res.attenuation_pct
     elif res.diverged:
         with pytest.raises(ValueError, match="diverged"):
-            res.attenuation_pct
+            _ = res.attenuation_pct
     else:
         assert np.isfinite(res.attenuation_pct)
 

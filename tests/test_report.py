@@ -144,7 +144,7 @@ def test_format_table(data):
 
 def test_reproduce_honours_a_custom_controller():
     d = report.reproduce(controllers={"leadlag": qw.LeadLag(gain=6.0)}, duration_s=4.0)
-    lo, hi = d["controllers"]["leadlag"]["crossover_rad_s"]
+    _, hi = d["controllers"]["leadlag"]["crossover_rad_s"]
     assert hi < 80.0                                   # half the gain: lower upper crossover
     assert set(d["controllers"]) == {"leadlag"}
 

@@ -1,12 +1,21 @@
 """Road inputs: exact derivatives, shapes, ISO 8608 spectrum, reproducibility, validation."""
+import itertools
 import json
 
 import numpy as np
 import pytest
 from scipy import signal
 
-from qcar_web.road import (CAM_PRESETS, CAM_TURNS_HZ, ISO8608_GD0_M3, BumpRoad, CamRoad,
-                           IsoRoad, StepRoad, road_from_dict)
+from qcar_web.road import (
+    CAM_PRESETS,
+    CAM_TURNS_HZ,
+    ISO8608_GD0_M3,
+    BumpRoad,
+    CamRoad,
+    IsoRoad,
+    StepRoad,
+    road_from_dict,
+)
 
 ROADS = [CamRoad(), CamRoad(5.0, 0.01), BumpRoad(), BumpRoad(-0.03, 0.4, 1.0), StepRoad(),
          StepRoad(0.05, 0.2, 0.1), IsoRoad(), IsoRoad("E", 30.0, seed=3, n_components=50)]
@@ -67,7 +76,7 @@ def test_iso_psd_matches_class_in_octave_bands():
     lo, hi = road.band_cyc_m
     edges = 0.0125 * 2.0 ** np.arange(0, 9)   # octaves 0.0125 .. 3.2
     errs = []
-    for a, b in zip(edges[:-1], edges[1:]):
+    for a, b in itertools.pairwise(edges):
         if a < 1.5 * lo or b > hi / 1.2:
             continue
         sel = (f >= a) & (f < b)
@@ -124,7 +133,8 @@ def test_dict_round_trip(road):
 @pytest.mark.parametrize("make, word", [
     (lambda: CamRoad(freq_hz=0.0), "freq_hz"), (lambda: CamRoad(freq_hz=60.0), "freq_hz"),
     (lambda: CamRoad(amplitude_m=-0.01), "amplitude_m"),
-    (lambda: CamRoad(freq_hz=float("nan")), "freq_hz"), (lambda: BumpRoad(length_s=0.0), "length_s"),
+    (lambda: CamRoad(freq_hz=float("nan")), "freq_hz"),
+    (lambda: BumpRoad(length_s=0.0), "length_s"),
     (lambda: BumpRoad(height_m=0.5), "height_m"), (lambda: StepRoad(rise_s=0.0), "rise_s"),
     (lambda: StepRoad(start_s=-1.0), "start_s"), (lambda: IsoRoad(road_class="Z"), "road_class"),
     (lambda: IsoRoad(speed_m_s=0.1), "speed_m_s"), (lambda: IsoRoad(seed=-1), "seed"),

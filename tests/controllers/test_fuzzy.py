@@ -8,8 +8,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.integrate import quad
 
-from qcar_web.controllers.fuzzy import (DEFAULT_TABLE_POINTS, INPUT_NAMES, OUTPUT_NAMES,
-                                        Fuzzy)
+from qcar_web.controllers.fuzzy import DEFAULT_TABLE_POINTS, INPUT_NAMES, OUTPUT_NAMES, Fuzzy
 from qcar_web.loopform import MEAS_SPRUNG_VEL, STAGE_TABLE
 from qcar_web.plant import QuarterCar
 
@@ -18,11 +17,11 @@ F = Fuzzy()
 
 def _out_mu(bp, y):
     """Independent trapezoid membership from its four vertices (np.interp)."""
-    l, p1, p2, r = bp
-    xs = [l - 1.0, l, p1, p2, r, r + 1.0]
-    ys = [0.0, 0.0 if p1 > l else 1.0, 1.0, 1.0, 0.0 if r > p2 else 1.0, 0.0]
+    left, p1, p2, r = bp
+    xs = [left - 1.0, left, p1, p2, r, r + 1.0]
+    ys = [0.0, 0.0 if p1 > left else 1.0, 1.0, 1.0, 0.0 if r > p2 else 1.0, 0.0]
     mu = np.interp(y, xs, ys)
-    return np.where((y >= l) & (y <= r), mu, 0.0)
+    return np.where((y >= left) & (y <= r), mu, 0.0)
 
 
 def _numeric_force(ctrl, e, n=40001):
@@ -32,7 +31,7 @@ def _numeric_force(ctrl, e, n=40001):
     d = ctrl.out_domain_n
     y = np.union1d(np.linspace(-d, d, n), bps.ravel())
     num = den = 0.0
-    for hi, bp in zip(h, bps):
+    for hi, bp in zip(h, bps, strict=True):
         clip = np.minimum(hi, _out_mu(bp, y))
         num += np.trapezoid(y * clip, y)
         den += np.trapezoid(clip, y)
@@ -113,8 +112,9 @@ def test_clipped_areas_match_quad():
                 assert inf.areas[i] == 0
                 continue
             pts = list(bp)
-            a, _ = quad(lambda y: min(h, _out_mu(bp, y)), bp[0], bp[3], points=pts)
-            m, _ = quad(lambda y: y * min(h, _out_mu(bp, y)), bp[0], bp[3], points=pts)
+            a, _ = quad(lambda y, h=h, bp=bp: min(h, _out_mu(bp, y)), bp[0], bp[3], points=pts)
+            m, _ = quad(lambda y, h=h, bp=bp: y * min(h, _out_mu(bp, y)), bp[0], bp[3],
+                        points=pts)
             assert inf.areas[i] == pytest.approx(a, rel=1e-9)
             assert inf.centroids_n[i] == pytest.approx(m / a, abs=1e-9)
 

@@ -6,8 +6,7 @@ import numpy as np
 import pytest
 
 from qcar_web.controllers.base import Controller
-from qcar_web.controllers.leadlag import (THESIS_HIGH_LAG, THESIS_LEAD, THESIS_LOW_LAG,
-                                          LeadLag)
+from qcar_web.controllers.leadlag import THESIS_HIGH_LAG, THESIS_LEAD, THESIS_LOW_LAG, LeadLag
 from qcar_web.loopform import MEAS_SPRUNG_VEL, N_MEAS, N_OUT
 from qcar_web.plant import QuarterCar
 
@@ -52,7 +51,7 @@ def test_from_stages_is_the_product_of_the_printed_stages():
 
 def test_stages_are_two_lags_and_a_lead():
     c = LeadLag.from_stages()
-    kinds = ["lag" if z > p else "lead" for z, p in zip(c.zeros_rad_s, c.poles_rad_s)]
+    kinds = ["lag" if z > p else "lead" for z, p in zip(c.zeros_rad_s, c.poles_rad_s, strict=True)]
     assert kinds == ["lag", "lead", "lag"]
 
 

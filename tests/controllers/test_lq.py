@@ -5,8 +5,13 @@ import numpy as np
 import pytest
 import scipy.linalg as sla
 
-from qcar_web.controllers.lq import (STATE_NAMES, TIRE_DEFLECTION_STATE, LQServo, augmented,
-                                     pbh_uncontrollable)
+from qcar_web.controllers.lq import (
+    STATE_NAMES,
+    TIRE_DEFLECTION_STATE,
+    LQServo,
+    augmented,
+    pbh_uncontrollable,
+)
 from qcar_web.loopform import N_MEAS
 from qcar_web.plant import QuarterCar
 
@@ -51,7 +56,7 @@ def simulate(plant, lf, t_end, xp0, xc0, road_amp=0.0, road_hz=3.5):
     """Kernel-order simulation; returns true tire deflection and its estimate per sample."""
     ad, bd = zoh(plant.a, np.column_stack([plant.b_force, plant.b_road]), DT)
     xp, xc = np.array(xp0, float), np.array(xc0, float)
-    n = int(round(t_end / DT))
+    n = round(t_end / DT)
     true, est = np.empty(n), np.empty(n)
     for i in range(n):
         t = i * DT

@@ -5,9 +5,21 @@ import numpy as np
 import pytest
 from scipy import signal
 
-from qcar_web.metrics import (Metrics, attenuation_pct, dynamic_tire_load_n, max_abs,
-                              peak_to_peak, phase_current_stats, rms, steady_window, summarize,
-                              suspension_travel, wk_analog, wk_filter, wk_weighted_rms)
+from qcar_web.metrics import (
+    Metrics,
+    attenuation_pct,
+    dynamic_tire_load_n,
+    max_abs,
+    peak_to_peak,
+    phase_current_stats,
+    rms,
+    steady_window,
+    summarize,
+    suspension_travel,
+    wk_analog,
+    wk_filter,
+    wk_weighted_rms,
+)
 
 DT = 1e-3
 FS = 1.0 / DT

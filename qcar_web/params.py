@@ -12,8 +12,10 @@ choices fall back to the default with a notice, unknown keys are ignored.
 """
 from __future__ import annotations
 
+import dataclasses
 import math
-from dataclasses import dataclass, field
+import re
+from dataclasses import dataclass
 
 from .actuator import Actuator
 from .controllers import CONTROLLERS, Fuzzy, LeadLag, LQServo, SlidingMode
@@ -30,9 +32,16 @@ MAX_STRING_LEN = 64
 class ParamSpec:
     """One tunable parameter.
 
+    ``id`` is the parameter's one name in the dashboard: its component id, its URL query
+    name and its key in a flat design dict.  ``field`` is the controller attribute it sets
+    (``"eps"``; ``"q[1]"`` for an item of a tuple attribute, the syntax of
+    :func:`qcar_web.sweeps.with_param`), None for scenario and display-only parameters and
+    for the fuzzy set widths that scale several items at once.
+
     ``kind``: ``"float"`` (clamped to ``[min, max]``), ``"int"`` (rounded too) or ``"choice"``
-    (one of ``choices``; ``default`` is then a string).  ``log``: the slider moves in log10
-    (for ranges spanning decades).  ``step``: slider/entry resolution (linear scale only).
+    (one of ``choices``; ``default`` is then a string; ``field_values``, when given, is the
+    attribute's value for each choice).  ``log``: the slider moves in log10 (for ranges
+    spanning decades).  ``step``: slider/entry resolution (linear scale only).
     """
 
     id: str
@@ -47,6 +56,8 @@ class ParamSpec:
     kind: str = "float"
     choices: tuple = ()
     choice_labels: tuple = ()
+    field: str | None = None
+    field_values: tuple = ()
 
     def clean(self, value) -> tuple[object, str | None]:
         """``(valid value, notice or None)`` for anything a client may send."""
@@ -56,7 +67,7 @@ class ParamSpec:
             shown = _shown(value)
             return self.default, (f"{self.label}: {shown} is not one of "
                                   f"{', '.join(self.choices)}; using {self.default}.")
-        x = _number(value)
+        x = parse_number(value)
         if x is None:
             shown = _shown(value)
             return self.default, f"{self.label}: {shown} is not a number; using {self.default:g}."
@@ -68,9 +79,19 @@ class ParamSpec:
                              f"{self.max:g}]; clamped to {clamped:g}.").replace("  ", " ")
         return clamped, None
 
+    def field_value(self, value):
+        """The controller attribute's value for the cleaned parameter ``value``."""
+        if self.field_values:
+            return self.field_values[self.choices.index(value)]
+        return value
 
-def _number(value) -> float | None:
-    """A finite float from a number or numeric string, else None (bool is not a number)."""
+
+def parse_number(value) -> float | None:
+    """A finite float from a number or numeric string, else None (bool is not a number).
+
+    The one parser of client numbers (parameters, study forms): strings longer than
+    :data:`MAX_STRING_LEN`, containers and ints beyond the float range are not numbers.
+    """
     if isinstance(value, bool) or value is None:
         return None
     if isinstance(value, str):
@@ -107,13 +128,14 @@ def _shown(value) -> str:
     return f"a {type(value).__name__}"
 
 
-def _f(id, label, unit, lo, hi, default, step=None, log=False, tooltip=""):
-    return ParamSpec(id, label, unit, lo, hi, default, step, log, tooltip)
+def _f(id, label, unit, lo, hi, default, step=None, log=False, tooltip="", field=None):
+    return ParamSpec(id, label, unit, lo, hi, default, step, log, tooltip, field=field)
 
 
-def _c(id, label, choices, default, labels=(), tooltip=""):
+def _c(id, label, choices, default, labels=(), tooltip="", field=None, field_values=()):
     return ParamSpec(id, label, "", 0, 0, default, None, False, tooltip, "choice",
-                     tuple(choices), tuple(labels) or tuple(choices))
+                     tuple(choices), tuple(labels) or tuple(choices), field,
+                     tuple(field_values))
 
 
 _LL = LeadLag()
@@ -125,59 +147,67 @@ _SM = SlidingMode()
 CONTROLLER_PARAMS: dict[str, tuple[ParamSpec, ...]] = {
     "leadlag": (
         _f("ll-gain", "Gain K", "N s/m", 0.1, 1000.0, _LL.gain, log=True,
-           tooltip="Leading coefficient of C(s) = K (s+z1)(s+z2)(s+z3)/((s+p1)(s+p2)(s+p3)), eq. (6)."),
+           tooltip="Leading coefficient of C(s) = K (s+z1)(s+z2)(s+z3)/((s+p1)(s+p2)(s+p3)), eq. (6).",
+           field="gain"),
         *(_f(f"ll-z{i + 1}", f"Zero z{i + 1}", "rad/s", 0.1, 1e4, z, log=True,
-             tooltip=f"Corner frequency of zero {i + 1} (root at -z{i + 1}).")
+             tooltip=f"Corner frequency of zero {i + 1} (root at -z{i + 1}).",
+             field=f"zeros_rad_s[{i}]")
           for i, z in enumerate(_LL.zeros_rad_s)),
         *(_f(f"ll-p{i + 1}", f"Pole p{i + 1}", "rad/s", 0.1, 1e4, p, log=True,
-             tooltip=f"Corner frequency of pole {i + 1} (root at -p{i + 1}).")
+             tooltip=f"Corner frequency of pole {i + 1} (root at -p{i + 1}).",
+             field=f"poles_rad_s[{i}]")
           for i, p in enumerate(_LL.poles_rad_s)),
     ),
     "lq": (
         *(_f(f"lq-q{i}", f"Q weight {name}", "", 1e-4, 1e4, q, log=True,
-             tooltip=f"Diagonal state weight on {name} in the LQ cost, eq. (12).")
+             tooltip=f"Diagonal state weight on {name} in the LQ cost, eq. (12).", field=f"q[{i}]")
           for i, (name, q) in enumerate(zip(("z", "xs'", "xus'", "xs-xus", "xus-xr"), _LQ.q))),
         _f("lq-r", "Control weight R", "1/N^2", 1e-5, 1.0, _LQ.r, log=True,
-           tooltip="Weight on the force in the LQ cost, eq. (12); smaller R = stronger control."),
+           tooltip="Weight on the force in the LQ cost, eq. (12); smaller R = stronger control.",
+           field="r"),
         _c("lq-integrator", "Integrator", ("on", "off"), "on" if _LQ.integrator else "off",
            ("with integrator (model b)", "without (model a)"),
-           tooltip="Model b adds the integrator of eq. (9); model a is the plain LQ servo."),
+           tooltip="Model b adds the integrator of eq. (9); model a is the plain LQ servo.",
+           field="integrator", field_values=(True, False)),
         _f("lq-theta", "Theta (meas. noise)", "", 1e-8, 1e-2, _LQ.theta, log=True,
-           tooltip="Measurement-noise intensity of xs' in the Kalman filter, eq. (17)."),
+           tooltip="Measurement-noise intensity of xs' in the Kalman filter, eq. (17).", field="theta"),
         _f("lq-xi", "Xi (process noise)", "", 1e-5, 10.0, _LQ.xi, log=True,
-           tooltip="Process-noise intensity through L = [0 0 0 -1]', eq. (17)."),
+           tooltip="Process-noise intensity through L = [0 0 0 -1]', eq. (17).", field="xi"),
         _c("lq-noise", "Kalman disturbance model", ("eq16", "plant"), _LQ.noise_input,
            ("L of eq. (16), as printed", "the plant's own road input (cw path kept)"),
            tooltip="Eq. (16)'s L ignores the road's path through the tire damper, which makes "
                    "the tire-deflection estimate swing several times the truth under the cam; "
-                   "'plant' uses the road column of eq. (3) instead (docs/REPRODUCTION.md)."),
+                   "'plant' uses the road column of eq. (3) instead (docs/REPRODUCTION.md).",
+           field="noise_input"),
     ),
     "fuzzy": (
         _f("fz-in-domain", "Error domain", "m/s", 0.1, 3.0, _FZ.in_domain_m_s, 0.01,
-           tooltip="Half-width of the input (error e = -xs') universe."),
+           tooltip="Half-width of the input (error e = -xs') universe.", field="in_domain_m_s"),
         _f("fz-out-domain", "Force domain", "N", 5.0, 100.0, _FZ.out_domain_n, 0.5,
-           tooltip="Half-width of the output (force) universe."),
+           tooltip="Half-width of the output (force) universe.", field="out_domain_n"),
         _f("fz-in-width", "Input set width", "x", 0.25, 2.0, 1.0, 0.05,
            tooltip="Scales every input set's half-width (1 = the thesis's sets)."),
         _f("fz-out-width", "Output set width", "of domain", 0.02, 0.3, _FZ.out_half_widths[3],
            0.01, tooltip="Half-width of the five interior output sets, fraction of the force domain."),
         _f("fz-psf-widening", "PSF widening", "of domain", 0.0, 0.6, _FZ.psf_widening, 0.01,
-           tooltip="Extra right half-width of PSF (the thesis's asymmetry, Fig. 16); 0 = symmetric."),
+           tooltip="Extra right half-width of PSF (the thesis's asymmetry, Fig. 16); 0 = symmetric.",
+           field="psf_widening"),
         _f("fz-error", "Error shown", "m/s", -1.0, 1.0, 0.1, 0.01,
            tooltip="The error at which the rule firing (Figs. 18-19) is drawn; display only."),
     ),
     "smc": (
         _f("smc-w1", "w1", "1/s", 1.0, 1e4, _SM.w1, log=True,
-           tooltip="Position weight of the switching function s = w1 xs + w2 xs'."),
+           tooltip="Position weight of the switching function s = w1 xs + w2 xs'.", field="w1"),
         _f("smc-w2", "w2", "", 1e-3, 10.0, _SM.w2, log=True,
-           tooltip="Velocity weight of s; the sliding line has slope -w1/w2."),
+           tooltip="Velocity weight of s; the sliding line has slope -w1/w2.", field="w2"),
         _f("smc-alpha", "alpha", "m/s^2", 1e-5, 1.0, _SM.alpha, log=True,
-           tooltip="Switching gain of eq. (29)."),
+           tooltip="Switching gain of eq. (29).", field="alpha"),
         _f("smc-epsilon", "eps (guard)", "", 0.0, 0.02, _SM.eps, 0.0005,
-           tooltip="Chattering guard width on s (Figs. 20-22 sweep 0.002 to 0.009)."),
+           tooltip="Chattering guard width on s (Figs. 20-22 sweep 0.002 to 0.009).", field="eps"),
         _c("smc-guard", "Guard", ("deadband", "boundary", "sign"), _SM.guard,
            ("thesis dead band", "boundary layer", "pure sign"),
-           tooltip="Dead band: no control while |s| <= eps (thesis); boundary: sat(s/eps)."),
+           tooltip="Dead band: no control while |s| <= eps (thesis); boundary: sat(s/eps).",
+           field="guard"),
     ),
 }
 
@@ -258,6 +288,39 @@ def params_key(key: str, flat: dict) -> tuple:
     return (key,) + tuple((pid, flat[pid]) for pid in ids)
 
 
+#: Each controller with the thesis's defaults: the base every design starts from.
+_BASE = {"leadlag": _LL, "lq": _LQ, "fuzzy": _FZ, "smc": _SM}
+_INDEXED = re.compile(r"^(\w+)\[(\d+)\]$")
+
+
+def _fuzzy_widths(p: dict) -> dict:
+    """The two width parameters that scale several fuzzy sets at once (no single field)."""
+    ow = p["fz-out-width"]
+    return {"in_half_widths": tuple(w * p["fz-in-width"] for w in _FZ.in_half_widths),
+            "out_half_widths": (_FZ.out_half_widths[0], ow, ow, ow, ow, ow,
+                                _FZ.out_half_widths[-1])}
+
+
+def controller_kwargs(key: str, p: dict) -> dict:
+    """The controller's keyword arguments from a *cleaned* flat dict, by each spec's ``field``."""
+    base, kwargs = _BASE[key], {}
+    for spec in CONTROLLER_PARAMS[key]:
+        if spec.field is None:
+            continue
+        value = spec.field_value(p[spec.id])
+        m = _INDEXED.match(spec.field)
+        if m:
+            name, idx = m.group(1), int(m.group(2))
+            items = kwargs.setdefault(name, list(getattr(base, name)))
+            items[idx] = value
+        else:
+            kwargs[spec.field] = value
+    kwargs = {k: tuple(v) if isinstance(v, list) else v for k, v in kwargs.items()}
+    if key == "fuzzy":
+        kwargs.update(_fuzzy_widths(p))
+    return kwargs
+
+
 def controller_from_params(key: str, flat: dict):
     """Build the controller ``key`` from a flat dict (cleaned here first).
 
@@ -266,22 +329,7 @@ def controller_from_params(key: str, flat: dict):
     """
     check_choice("controller", key, CONTROLLER_KEYS)
     p, _ = clean_params(flat)
-    if key == "leadlag":
-        return LeadLag(gain=p["ll-gain"], zeros_rad_s=tuple(p[f"ll-z{i}"] for i in (1, 2, 3)),
-                       poles_rad_s=tuple(p[f"ll-p{i}"] for i in (1, 2, 3)))
-    if key == "lq":
-        return LQServo(q=tuple(p[f"lq-q{i}"] for i in range(5)), r=p["lq-r"],
-                       integrator=p["lq-integrator"] == "on", theta=p["lq-theta"],
-                       xi=p["lq-xi"], noise_input=p["lq-noise"])
-    if key == "fuzzy":
-        ow = p["fz-out-width"]
-        return Fuzzy(in_domain_m_s=p["fz-in-domain"], out_domain_n=p["fz-out-domain"],
-                     in_half_widths=tuple(w * p["fz-in-width"] for w in _FZ.in_half_widths),
-                     out_half_widths=(_FZ.out_half_widths[0], ow, ow, ow, ow, ow,
-                                      _FZ.out_half_widths[-1]),
-                     psf_widening=p["fz-psf-widening"])
-    return SlidingMode(w1=p["smc-w1"], w2=p["smc-w2"], alpha=p["smc-alpha"],
-                       eps=p["smc-epsilon"], guard=p["smc-guard"])
+    return CONTROLLERS[key](**controller_kwargs(key, p))
 
 
 @dataclass(frozen=True)
@@ -293,7 +341,7 @@ class Scenario:
     switch_off_s: float
     ideal: bool
     limit_in_ideal: bool
-    actuator: Actuator = field(default_factory=Actuator)
+    actuator: Actuator = dataclasses.field(default_factory=Actuator)
 
     @property
     def road_freq_rad_s(self) -> float | None:

@@ -13,7 +13,8 @@ Rows measured (printed and written as JSON; nothing here asserts a time):
    warm compiled caches, and the first-ever start (empty numba cache).
 
 The client speaks Dash's own protocol: it reads ``/_dash-layout`` and ``/_dash-dependencies``
-and posts ``/_dash-update-component`` bodies as the renderer does.
+and posts ``/_dash-update-component`` bodies as the renderer does (:mod:`qcar_web.ui.dashreq`,
+which imports no Dash).
 """
 from __future__ import annotations
 
@@ -34,36 +35,21 @@ from pathlib import Path
 import numpy as np
 
 from .bench import bench, write_figures
+from .ui import dashreq, ids
 
 ROOT = Path(__file__).resolve().parent.parent
 
 
 # --- a minimal Dash client --------------------------------------------------------------------
-def _walk(node, out):
-    if isinstance(node, dict):
-        props = node.get("props")
-        if isinstance(props, dict):
-            cid = props.get("id")
-            if isinstance(cid, str):
-                out[cid] = props
-            for v in props.values():
-                _walk(v, out)
-        else:
-            for v in node.values():
-                _walk(v, out)
-    elif isinstance(node, list):
-        for v in node:
-            _walk(v, out)
-
-
 class DashClient:
-    """Holds the page's component values and replays callbacks like the renderer."""
+    """Holds the page's component values and replays callbacks like the renderer
+    (bodies from :mod:`qcar_web.ui.dashreq`), over one keep-alive connection."""
 
     def __init__(self, host: str, port: int, timeout_s: float = 30.0):
         self.host, self.port, self.timeout_s = host, port, timeout_s
         self.conn = http.client.HTTPConnection(host, port, timeout=timeout_s)
         self.values = {}
-        self.deps = []
+        self.callbacks = []
 
     def get(self, path: str) -> bytes:
         self.conn.request("GET", path)
@@ -75,31 +61,18 @@ class DashClient:
 
     def load(self):
         self.get("/")
-        comps = {}
-        _walk(json.loads(self.get("/_dash-layout")), comps)
-        self.values = {cid: dict(props) for cid, props in comps.items()}
-        self.deps = json.loads(self.get("/_dash-dependencies"))
+        layout = json.loads(self.get("/_dash-layout"))
+        self.callbacks = dashreq.from_json(json.loads(self.get("/_dash-dependencies")), layout)
+        self.values = {cid: dict(props) for cid, props in dashreq.component_props(layout).items()}
 
     def _val(self, cid, prop):
         return self.values.get(cid, {}).get(prop)
 
-    def callback_for(self, output_contains: str):
-        return next(d for d in self.deps if output_contains in d["output"])
-
-    def fire(self, dep, changed: list) -> tuple[dict, int]:
+    def fire(self, cb: dashreq.Callback, changed: list) -> tuple[dict, int]:
         """POST one callback; apply its outputs to the held values; returns (response, bytes)."""
-        body = {
-            "output": dep["output"],
-            "outputs": [{"id": o.split(".")[0], "property": o.split(".")[1]}
-                        for o in dep["output"].strip(".").split("...")],
-            "inputs": [dict(i, value=self._val(i["id"], i["property"])) for i in dep["inputs"]],
-            "state": [dict(s, value=self._val(s["id"], s["property"])) for s in dep["state"]],
-            "changedPropIds": changed,
-        }
-        if len(body["outputs"]) == 1 and not dep["output"].startswith(".."):
-            body["outputs"] = body["outputs"][0]
-        data = json.dumps(body)
-        self.conn.request("POST", "/_dash-update-component", body=data,
+        body = cb.body(changed=changed[0], values=self.values)
+        body["changedPropIds"] = list(changed)
+        self.conn.request("POST", dashreq.UPDATE, body=json.dumps(body),
                           headers={"Content-Type": "application/json"})
         r = self.conn.getresponse()
         raw = r.read()
@@ -107,28 +80,30 @@ class DashClient:
             return {}, len(raw)
         if r.status != 200:
             raise RuntimeError(f"update: HTTP {r.status}: {raw[:200]!r}")
-        resp = json.loads(raw).get("response", {})
-        for cid, props in resp.items():
-            self.values.setdefault(cid, {}).update(props)
-        return resp, len(raw)
+        answer = json.loads(raw)
+        dashreq.apply(self.values, answer)
+        return answer.get("response", {}), len(raw)
 
     def change(self, cid: str, prop: str, value) -> tuple[float, int]:
-        """A user's slider change: the sync callback, then whatever its outputs trigger that
-        draws the figures.  Returns (seconds, bytes received)."""
+        """A user's change of page id ``cid``'s ``prop``: the sync callback, then whatever its
+        outputs trigger that draws the figures.  Returns (seconds, bytes received)."""
         self.values.setdefault(cid, {})[prop] = value
         t0 = time.perf_counter()
-        sync = next(d for d in self.deps
-                    if any(i["id"] == cid and i["property"] == prop for i in d["inputs"]))
+        sync = next(cb for cb in self.callbacks if cb.listens_to(cid, prop))
         resp, n1 = self.fire(sync, [f"{cid}.{prop}"])
         n2 = 0
         for out_id, props in resp.items():
             for p in props:
-                for d in self.deps:
-                    if d is not sync and any(i["id"] == out_id and i["property"] == p
-                                             for i in d["inputs"]) and "attenuation" in d["output"]:
-                        _, n = self.fire(d, [f"{out_id}.{p}"])
+                for cb in self.callbacks:
+                    if cb is not sync and cb.listens_to(out_id, p) and "attenuation" in cb.output:
+                        _, n = self.fire(cb, [f"{out_id}.{p}"])
                         n2 += n
         return time.perf_counter() - t0, n1 + n2
+
+
+def param_dom_id(pid: str) -> str:
+    """Page id of parameter ``pid``'s control."""
+    return ids.dom_id(ids.param_id(pid))
 
 
 # --- servers ------------------------------------------------------------------------------------
@@ -173,15 +148,6 @@ def stop(proc: subprocess.Popen):
             pass
 
 
-SLIDERS = (("ll-gain", 1.0, 30.0), ("smc-epsilon", 0.001, 0.01), ("lq-r", 0.001, 0.05))
-
-
-def _random_change(client: DashClient, rng: random.Random):
-    cid, lo, hi = SLIDERS[0] if client._val("controller", "value") == "leadlag" else \
-        rng.choice(SLIDERS)
-    return client.change(cid, "value", round(rng.uniform(lo, hi), 4))
-
-
 def measure_changes(port: int, n: int = 60, seed: int = 1) -> dict:
     client = DashClient("127.0.0.1", port)
     client.load()
@@ -189,7 +155,8 @@ def measure_changes(port: int, n: int = 60, seed: int = 1) -> dict:
     rng = random.Random(seed)
     times, sizes = [], []
     for _ in range(n):
-        dt, nbytes = client.change("ll-gain", "value", round(rng.uniform(1.0, 30.0), 5))
+        dt, nbytes = client.change(param_dom_id("ll-gain"), "value",
+                                   round(rng.uniform(1.0, 30.0), 5))
         times.append(dt * 1e3)
         sizes.append(nbytes)
     return {"n": n, "p50_ms": float(np.percentile(times, 50)),
@@ -214,7 +181,8 @@ def measure_load(port: int, users: int = 30, load_s: float = 30.0, seed: int = 2
         while time.time() < t_end:
             t0 = time.time()
             try:
-                dt, _ = client.change("ll-gain", "value", round(rng.uniform(1.0, 30.0), 5))
+                dt, _ = client.change(param_dom_id("ll-gain"), "value",
+                                      round(rng.uniform(1.0, 30.0), 5))
                 with lock:
                     lat.append(dt * 1e3)
             except Exception as exc:  # noqa: BLE001

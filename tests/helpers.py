@@ -1,9 +1,10 @@
-"""Helpers shared by the test modules: figure inspection and browser input."""
+"""Helpers shared by the test modules: figure inspection, parameter ids, browser input."""
 import numpy as np
 import plotly.graph_objects as go
 from dash.testing.wait import until
 
 from qcar_web.ui import figures as fg
+from qcar_web.ui import ids
 
 
 def as_go(fig) -> go.Figure:
@@ -20,10 +21,31 @@ def assert_finite_figure(fig) -> None:
                 assert np.all(np.isfinite(v.astype(float)))
 
 
+def param_dom_id(pid: str, log: bool = False) -> str:
+    """Page id of parameter ``pid``'s control (``log``: of its log10 slider)."""
+    return ids.dom_id(ids.log_slider_id(pid) if log else ids.param_id(pid))
+
+
+def param_selector(pid: str, log: bool = False) -> str:
+    """CSS selector of parameter ``pid``'s control (``log``: of its log10 slider).
+
+    A pattern-matching id is JSON in the page (``{"name":"lq-r","type":"param"}``), which a
+    ``#id`` selector cannot spell: an attribute selector matches it exactly.
+    """
+    return "[id='" + param_dom_id(pid, log) + "']"
+
+
 def text_of(duo, sel) -> str:
     """Text of the first element matching ``sel``, or "" if there is none yet."""
     found = duo.driver.find_elements("css selector", sel)
     return found[0].text if found else ""
+
+
+def graph_title(duo, gid) -> str:
+    """Title of the plotly graph inside the element with id ``gid`` ("" if none yet)."""
+    return duo.driver.execute_script(
+        "const g = document.getElementById(arguments[0]).querySelector('.js-plotly-plot');"
+        "return g && g.layout && g.layout.title ? g.layout.title.text : '';", gid)
 
 
 def set_number(duo, sel, value) -> None:

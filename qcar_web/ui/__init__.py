@@ -10,20 +10,26 @@ def create_app(**dash_kwargs):
     """Build the dashboard's ``dash.Dash`` app (layout + callbacks); kwargs go to ``Dash``.
 
     Caching (:mod:`.cache`) and the studies' background manager (:mod:`.background`) follow
-    the environment: ``REDIS_URL``, ``QCAR_CACHE_DIR``, ``QCAR_JOBS_DIR``.
+    the environment: ``REDIS_URL``, ``QCAR_CACHE_DIR``, ``QCAR_JOBS_DIR``.  A
+    ``background_callback_manager`` keyword (None: studies run inline) replaces the
+    environment's; :func:`.background.manager_of` gives the one the app uses.
     """
     import dash
 
-    from . import background, cache, callbacks, layout, security, studies
+    from . import background, cache, callbacks, layout, security, studies_tab
 
-    manager = dash_kwargs.pop("background_callback_manager", None) or background.make_manager()
+    if "background_callback_manager" in dash_kwargs:
+        manager = dash_kwargs.pop("background_callback_manager")
+    else:
+        manager = background.make_manager()
     app = dash.Dash(__name__, title="Quarter-car active suspension",
                     assets_folder=layout.ASSETS_FOLDER, background_callback_manager=manager,
                     **dash_kwargs)
     app.layout = layout.build_layout()
     memo = cache.install(app.server)
+    background.install(app.server, manager)
     callbacks.register(app, memo)
-    studies.register(app, memo)
+    studies_tab.register(app, memo, manager)
     security.install(app.server)
     return app
 
@@ -36,10 +42,10 @@ def warm_up() -> None:
     student's first slider move pays for it.
     """
     from ..params import CONTROLLER_KEYS, DEFAULTS
-    from . import callbacks
+    from . import views
 
     for key in CONTROLLER_KEYS:
-        callbacks.evaluate(key, dict(DEFAULTS))
+        views.evaluate(key, dict(DEFAULTS))
 
 
 __all__ = ["create_app", "warm_up"]

@@ -65,9 +65,23 @@ def make_manager(environ=None):
         return None
 
 
+#: Key of the app's background manager in ``server.extensions``.
+EXTENSION = "qcar_background"
+
+
+def install(server, manager) -> None:
+    """Record ``manager`` (or None) as the background manager of the Flask ``server``."""
+    server.extensions[EXTENSION] = manager
+
+
+def manager_of(app):
+    """The background manager ``app`` was built with (:func:`install`), or None."""
+    return app.server.extensions.get(EXTENSION)
+
+
 def celery_app_of(app):
     """The Celery app behind ``app``'s background manager, or None (no ``REDIS_URL``)."""
-    manager = getattr(app, "_background_manager", None)
     import dash
 
+    manager = manager_of(app)
     return manager.handle if isinstance(manager, dash.CeleryManager) else None

@@ -1,310 +1,35 @@
-"""Dashboard callbacks: thin wrappers around pure functions of (controller, params).
+"""Dashboard callbacks: registration only; each callback validates, calls :mod:`.views`, and
+hands figures and components to Dash.
 
-Every callback input is validated here, server-side, through :mod:`qcar_web.params` (a
-browser can post anything); backend errors become plain sentences and empty figures, never
-a traceback.  The pure functions (:func:`sync_state`, :func:`evaluate`, :func:`compare`,
-:func:`traces_csv`) take and return plain data so they can be tested and memoized on
-tuples of scalars (:func:`qcar_web.params.params_key`).  No module-level mutable state.
+The state callback serves every parameter through pattern-matching ids (:func:`ids.param_id`
+and :func:`ids.log_slider_id` with ``ALL``): one input and one output per kind, whatever the
+number of parameters.  Its ``ALL`` outputs are sized from what the request asked for
+(``ctx.outputs_list``), so a malformed request cannot make the answer's shape wrong.
 """
 from __future__ import annotations
 
-import dataclasses
-import io
-
 import numpy as np
-from dash import Input, Output, State, ctx, html, no_update
+from dash import ALL, Input, Output, State, ctx, html, no_update
 
-from .. import analysis
-from ..controllers import CONTROLLERS, THESIS_ATTENUATION_PCT
-from ..controllers.lq import TIRE_DEFLECTION_STATE
-from ..metrics import steady_window
-from ..params import (ALL_PARAMS, DEFAULT_CONTROLLER, DEFAULTS, clean_controller, clean_params,
-                      controller_from_params, params_key, scenario_from_params)
-from ..plant import QuarterCar
-from ..simulation import simulate
+from ..controllers import CONTROLLERS
+from ..params import ALL_PARAMS, clean_controller
 from . import figures as fg
-from . import ids, state
-
-#: Log-scale parameters (number box + log10 slider).
-LOG_PARAMS = tuple(pid for pid, p in ALL_PARAMS.items() if p.log)
-PARAM_IDS = tuple(ALL_PARAMS)
-EXTRA_CHOICES = ("force", "dac")
-#: Fraction of the steady window at the current limit above which the readout says it binds.
-LIMIT_BINDS_FRACTION = 0.01
-OMEGA_RAD_S = np.logspace(-1.0, 4.0, 500)
-
-
-# --- state: URL, reset, import, controls ------------------------------------------------------
-def sync_state(trigger, search, upload, controller, values: dict, sliders: dict) -> dict:
-    """Resolve one state change into the controls to update, the URL and the store.
-
-    ``trigger``: the id that fired (None on page load).  Returns ``{"controller": ...,
-    "values": {pid: v} (only controls to change), "sliders": {pid: pos}, "search": str or
-    None (unchanged), "store": {...}, "notices": [...]}``.
-    """
-    notices: list[str] = []
-    set_all = False
-    if trigger in (None, ids.URL):
-        controller, params, notices = state.from_query(search)
-        set_all = True
-    elif trigger == ids.RESET:
-        controller, _ = clean_controller(controller)
-        params = dict(DEFAULTS)
-        set_all = True
-        notices = ["Reset to the thesis's defaults."]
-    elif trigger == ids.UPLOAD:
-        try:
-            controller, params, notices = state.import_design(state.decode_upload(upload))
-            notices = ["Design imported."] + notices
-            set_all = True
-        except ValueError as exc:
-            controller, _ = clean_controller(controller)
-            params, _ = clean_params(values)
-            notices = [f"Import failed: {exc}."]
-    else:
-        raw = dict(values) if isinstance(values, dict) else {}
-        if isinstance(trigger, str) and trigger.endswith("-log") and trigger[:-4] in LOG_PARAMS:
-            pid = trigger[:-4]
-            raw[pid] = state.from_slider(pid, (sliders or {}).get(pid))
-        controller, note = clean_controller(controller)
-        params, notices = clean_params(raw)
-        notices = ([note] if note else []) + notices
-    changed = {}
-    slider_changes = {}
-    for pid in PARAM_IDS:
-        if set_all or params[pid] != (values or {}).get(pid):  # exact, even for huge ints
-            changed[pid] = params[pid]
-        if pid in LOG_PARAMS and (set_all or pid in changed):
-            slider_changes[pid] = state.to_slider(pid, params[pid])
-    if isinstance(trigger, str) and trigger.endswith("-log"):
-        slider_changes.pop(trigger[:-4], None)  # do not fight the handle being dragged
-    search_out = state.to_query(controller, params)
-    return {"controller": controller, "values": changed, "sliders": slider_changes,
-            "search": None if search_out == search else search_out,
-            "store": {"controller": controller, "params": params}, "notices": notices}
-
-
-def design_from_store(data) -> tuple[str, dict, list[str]]:
-    """Validate whatever arrived as the design store: ``(controller, params, notices)``."""
-    data = data if isinstance(data, dict) else {}
-    controller, note = clean_controller(data.get("controller", DEFAULT_CONTROLLER))
-    params, notices = clean_params(data.get("params"))
-    return controller, params, ([note] if note else []) + notices
-
-
-# --- evaluation ---------------------------------------------------------------------------------
-def _fmt_margins(name: str, mg) -> str:
-    pm = "none" if mg.phase_margin_deg is None else (
-        f"{mg.phase_margin_deg:.1f} deg at {mg.phase_margin_rad_s:.3g} rad/s")
-    gm = "infinite" if mg.gain_margin_db is None else (
-        f"{mg.gain_margin_db:.1f} dB at {mg.gain_margin_rad_s:.3g} rad/s")
-    return f"{name}: phase margin {pm}, gain margin {gm}" + ("" if mg.stable else " (UNSTABLE)")
-
-
-def loop_analysis(key: str, ctrl, scen) -> tuple[object, object, list[str], list[str]]:
-    """``(loop figure, detail figure or None, margin lines, warnings)`` for the design."""
-    plant = QuarterCar()
-    road = scen.road_freq_rad_s
-    g = plant.g()
-    gm, gp = analysis.bode(g, OMEGA_RAD_S)
-    lines, warnings = [], []
-    if key == "leadlag":
-        loop = analysis.continuous_loop(plant, ctrl)
-        cm, cp = analysis.bode(ctrl.tf(), OMEGA_RAD_S)
-        lm, lp = analysis.bode(loop, OMEGA_RAD_S)
-        mg = analysis.margins(loop)
-        lines.append(_fmt_margins("L = CG", mg))
-        if not mg.stable:
-            warnings.append("The continuous loop C G is unstable (closed-loop poles in the "
-                            "right half-plane).")
-        fig = fg.bode_figure([("G", OMEGA_RAD_S, gm, gp), ("C", OMEGA_RAD_S, cm, cp),
-                              ("L = CG", OMEGA_RAD_S, lm, lp)], [("L = CG", mg)],
-                             road_rad_s=road, title="Loop: G, C and L = CG (Fig. 8)")
-        detail = fg.sensitivity_figure(OMEGA_RAD_S, analysis.sensitivity(loop, OMEGA_RAD_S),
-                                       road_rad_s=road)
-        return fig, detail, lines, warnings
-    if key == "lq":
-        curves, mgs = [], []
-        for model, name in (("a", "L model a"), ("b", "L model b")):
-            loop = ctrl.loop_tf(plant, model=model)
-            m, p = analysis.bode(loop, OMEGA_RAD_S)
-            mg = analysis.margins(loop)
-            curves.append((name, OMEGA_RAD_S, m, p))
-            mgs.append((name, mg))
-            lines.append(_fmt_margins(name, mg))
-        fig = fg.bode_figure(curves, mgs, road_rad_s=road,
-                             title="LQ loops broken at the plant input, models a and b (Fig. 12)")
-        return fig, None, lines, warnings
-    label = "fuzzy" if key == "fuzzy" else "sliding-mode"
-    fig = fg.bode_figure([("G", OMEGA_RAD_S, gm, gp)], road_rad_s=road,
-                         title=f"Plant G(s); the {label} controller is nonlinear: no loop "
-                               f"transfer function")
-    return fig, None, lines, warnings
-
-
-def _windows(res) -> dict:
-    out = {}
-    for name, mask in (("on", res.controller_on), ("off", ~res.controller_on)):
-        try:
-            sl = steady_window(res.t, mask)
-        except ValueError:
-            continue
-        v = res.sprung_velocity[sl]
-        out[name] = (float(res.t[sl][0]), float(res.t[sl][-1]), float(v.min()), float(v.max()))
-    return out
-
-
-def _failed(message: str, notices, title_lines=()) -> dict:
-    empty = fg.empty_figure(message)
-    return {"loop": empty, "response": empty, "current": empty, "detail": empty,
-            "attenuation_pct": None, "headline": "—", "lines": list(title_lines),
-            "warnings": [message], "notices": list(notices)}
-
-
-def evaluate(controller, params, extras=()) -> dict:
-    """Design, simulate, analyse and draw one design; never raises.
-
-    Returns ``{"loop", "response", "current", "detail"}`` figures, ``attenuation_pct``
-    (float or None), ``headline`` ("NN.N %"), ``lines`` (thesis figure, peak current,
-    margins), ``warnings`` (plain sentences: limit, infeasible, unstable) and ``notices``
-    (clamped inputs).
-    """
-    key, note = clean_controller(controller)
-    params, notices = clean_params(params)
-    notices = ([note] if note else []) + notices
-    extras = [e for e in (extras or []) if isinstance(e, str) and e in EXTRA_CHOICES]
-    thesis = f"thesis, measured on the bed: {THESIS_ATTENUATION_PCT[key]:.0f} %"
-    try:
-        ctrl = controller_from_params(key, params)
-        scen = scenario_from_params(params)
-        if key == "lq":
-            design = ctrl.design()
-            if not design.feasible:
-                raise ValueError(" ".join(design.notes))
-        res = simulate(ctrl, **scen.kwargs())
-    except (ValueError, ArithmeticError, np.linalg.LinAlgError) as exc:
-        return _failed(f"This design cannot be built or run: {exc}", notices, [thesis])
-    try:
-        loop_fig, detail, margin_lines, warnings = loop_analysis(key, ctrl, scen)
-    except (ValueError, ArithmeticError, np.linalg.LinAlgError) as exc:
-        loop_fig, detail, margin_lines = fg.empty_figure(f"No loop analysis: {exc}"), None, []
-        warnings = [f"The loop could not be analysed: {exc}"]
-    if res.diverged:
-        t_end = float(res.t[-1]) if res.t.size else 0.0
-        msg = (f"The loop is unstable: the run diverged at t = {t_end:.2f} s, so nothing is "
-               f"plotted.")
-        out = _failed(msg, notices, [thesis] + margin_lines)
-        out["loop"] = loop_fig
-        return out
-    if res.unstable:
-        poles = ", ".join(f"{abs(p):.4f}" for p in res.unstable_poles[:3])
-        warnings.append(f"The linear closed loop is unstable (|z| = {poles} > 1); only the "
-                        f"limits keep this run bounded.")
-    met = res.metrics()
-    att = met.attenuation_pct
-    if met.fraction_at_limit > LIMIT_BINDS_FRACTION and not scen.ideal:
-        warnings.append(f"The {scen.actuator.design_limit_a:g} A current limit binds "
-                        f"{100 * met.fraction_at_limit:.0f} % of the time with the controller on.")
-    elif scen.limit_in_ideal and met.fraction_at_limit > LIMIT_BINDS_FRACTION:
-        warnings.append(f"The {scen.actuator.design_limit_a:g} A limit binds "
-                        f"{100 * met.fraction_at_limit:.0f} % of the time.")
-    if att is None:
-        warnings.append("No attenuation: the run needs a controller-on and an off phase with "
-                        "motion to compare.")
-    if key == "lq":
-        notes = [n for n in ctrl.design_notes() if "not asymptotically stable" in n]
-        warnings += notes
-    lines = [thesis, f"peak phase current {met.current_peak_a:.2f} A"] + margin_lines
-    windows = _windows(res)
-    response = fg.response_figure(res.t, res.sprung_velocity, res.controller_on, att, windows)
-    current = fg.current_figure(res.t, res.phase_currents, scen.actuator.design_limit_a,
-                                scen.actuator.amp_limit_a,
-                                force_n=res.force if "force" in extras else None,
-                                dac_v=res.dac_voltages if "dac" in extras else None)
-    if key == "lq":
-        detail = fg.estimate_figure(res.t, res.controller_states[:, TIRE_DEFLECTION_STATE],
-                                    res.tire_deflection)
-    elif key == "fuzzy":
-        detail = fg.fuzzy_figure(ctrl, params["fz-error"],
-                                 reference=dataclasses.replace(ctrl, psf_widening=0.0))
-    elif key == "smc":
-        y, yd, lx, ly = ctrl.phase_plane(res.sprung_position, res.sprung_velocity)
-        detail = fg.phase_plane_figure(y, yd, lx, ly, ctrl.eps, ctrl.w1, ctrl.w2,
-                                       res.controller_on)
-    return {"loop": loop_fig, "response": response, "current": current, "detail": detail,
-            "attenuation_pct": att, "headline": "—" if att is None else f"{att:.1f} %",
-            "lines": lines, "warnings": warnings, "notices": notices}
-
-
-# --- the memoized units: pure functions of tuples of scalars, compact results ---------------------
-def design_key(controller, params) -> tuple:
-    """``params_key`` of the cleaned design: the controller's parameters and the scenario."""
-    key, _ = clean_controller(controller)
-    params, _ = clean_params(params)
-    return params_key(key, params)
-
-
-def full_key(params) -> tuple:
-    """Every parameter of the cleaned ``params`` as ``((id, value), ...)``, in registry order."""
-    params, _ = clean_params(params)
-    return tuple((pid, params[pid]) for pid in PARAM_IDS)
-
-
-def extras_key(extras) -> tuple:
-    """The valid extra traces, sorted, as a tuple."""
-    return tuple(sorted({e for e in (extras or ()) if isinstance(e, str) and e in EXTRA_CHOICES}))
-
-
-def evaluate_view(dkey: tuple, extras: tuple = ()) -> dict:
-    """:func:`evaluate` of a :func:`design_key` (what is cached).
-
-    The figure dicts carry float32 typed arrays: ~100-220 KB pickled, against ~1.6 MB for
-    the run's ``Results``.
-    """
-    return evaluate(dkey[0], dict(dkey[1:]), list(extras))
-
-
-def compare_view(fkey: tuple) -> dict:
-    """:func:`compare` of a :func:`full_key`: ``{"rows": [...], "figure": dict}``."""
-    rows, runs = compare(dict(fkey))
-    return {"rows": rows, "figure": fg.compare_figure(runs)}
+from . import ids, state, views
+from .layout import ROAD_ROWS
 
 
 def readout_children(out: dict) -> list:
-    """The ``attenuation`` readout as Dash components."""
+    """The ``attenuation`` readout of an :func:`views.evaluate` result as Dash components."""
     kids = [html.Span("model attenuation ", className="readout-label"),
-            html.Span(out["headline"], className="readout-value", id="attenuation-value"),
+            html.Span(out["headline"], className="readout-value", id=ids.ATTENUATION_VALUE),
             html.Ul([html.Li(x) for x in out["lines"]], className="readout-lines")]
     if out["warnings"]:
         kids.append(html.Ul([html.Li(w) for w in out["warnings"]], className="readout-warn"))
     return kids
 
 
-def compare(params, scenario_only: bool = False) -> tuple[list[dict], list]:
-    """Run all four controllers on one scenario: ``(table rows, runs for the figure)``."""
-    params, _ = clean_params(params)
-    rows, runs = [], []
-    for key, cls in CONTROLLERS.items():
-        row = {"key": key, "controller": cls.label,
-               "thesis_pct": THESIS_ATTENUATION_PCT[key]}
-        try:
-            ctrl = controller_from_params(key, params)
-            res = simulate(ctrl, **scenario_from_params(params).kwargs())
-            if res.diverged:
-                raise ValueError(f"diverged at t = {float(res.t[-1]):.2f} s")
-            met = res.metrics()
-            row.update(attenuation_pct=met.attenuation_pct, peak_a=met.current_peak_a,
-                       acc_rms=met.acc_rms_m_s2, travel_mm=1e3 * met.travel_p2p_m,
-                       status="unstable loop" if res.unstable else "ok")
-            runs.append((key, cls.label, res.t, res.sprung_velocity))
-        except (ValueError, ArithmeticError, np.linalg.LinAlgError) as exc:
-            row.update(attenuation_pct=None, peak_a=None, acc_rms=None, travel_mm=None,
-                       status=f"failed: {exc}")
-        rows.append(row)
-    return rows, runs
-
-
 def compare_table(rows) -> html.Table:
+    """The comparison table of :func:`views.compare` rows."""
     def f(x, spec):
         return "—" if x is None else format(x, spec)
     head = html.Tr([html.Th(h) for h in ("controller", "model attenuation", "thesis (bed)",
@@ -317,24 +42,30 @@ def compare_table(rows) -> html.Table:
     return html.Table([html.Thead(head), html.Tbody(body)], className="compare-table")
 
 
-def traces_csv(controller, params) -> str:
-    """The run of the design as CSV (t, velocities, force, currents, on/off)."""
-    key, _ = clean_controller(controller)
-    params, _ = clean_params(params)
-    res = simulate(controller_from_params(key, params), **scenario_from_params(params).kwargs())
-    cols = np.column_stack([res.t, res.sprung_velocity, res.unsprung_velocity, res.deflection,
-                            res.tire_deflection, res.force_command, res.force,
-                            res.phase_currents, res.controller_on.astype(float)])
-    buf = io.StringIO()
-    np.savetxt(buf, cols, delimiter=",", fmt="%.7g",
-               header="t_s,xs_dot_m_s,xus_dot_m_s,deflection_m,tire_deflection_m,"
-                      "force_command_n,force_n,ia_a,ib_a,ic_a,controller_on", comments="")
-    return buf.getvalue()
+def _slot(items, i: int):
+    """``items[i]`` of a request's inputs/outputs list, or ``[]`` when the request lacks it."""
+    return items[i] if isinstance(items, list) and 0 <= i < len(items) else []
 
 
-# --- registration -------------------------------------------------------------------------------
+def _by_name(entries) -> dict:
+    """``{parameter id: value}`` of an ``ALL`` input's ``[{"id": {...}, "value": v}, ...]``."""
+    out = {}
+    for e in entries if isinstance(entries, list) else ():
+        cid = e.get("id") if isinstance(e, dict) else None
+        if isinstance(cid, dict) and isinstance(cid.get("name"), str):
+            out[cid["name"]] = e.get("value")
+    return out
+
+
+def _pattern_outputs(specs, changes: dict) -> list:
+    """One value per component of an ``ALL`` output: ``changes[name]`` or ``no_update``."""
+    return [changes.get(s["id"].get("name"), no_update)
+            if isinstance(s, dict) and isinstance(s.get("id"), dict) else no_update
+            for s in (specs if isinstance(specs, list) else ())]
+
+
 def register(app, memo=None) -> None:
-    """Attach every callback to ``app``.
+    """Attach every callback of the Tune and Compare tabs to ``app``.
 
     ``memo``: a :class:`qcar_web.ui.cache.Memo` over the app's cache; the design + run +
     figures of a design and the compare view are memoized through it (None: no caching).
@@ -342,52 +73,48 @@ def register(app, memo=None) -> None:
     from .cache import Memo
 
     memo = memo if memo is not None else Memo(None)
-    evaluate_cached = memo.wrap("evaluate", evaluate_view)
-    compare_cached = memo.wrap("compare", compare_view)
-    param_inputs = [Input(pid, "value") for pid in PARAM_IDS]
-    slider_inputs = [Input(ids.log_slider_id(pid), "value") for pid in LOG_PARAMS]
-    n_p, n_s = len(PARAM_IDS), len(LOG_PARAMS)
+    evaluate_cached = memo.wrap("evaluate", views.evaluate_view)
+    compare_cached = memo.wrap("compare", views.compare_view)
 
     @app.callback(
-        Output(ids.CONTROLLER, "value"),
-        *[Output(pid, "value") for pid in PARAM_IDS],
-        *[Output(ids.log_slider_id(pid), "value") for pid in LOG_PARAMS],
+        Output(ids.CONTROLLER, "value"), Output(ids.param_id(ALL), "value"),
+        Output(ids.log_slider_id(ALL), "value"),
         Output(ids.URL, "search"), Output(ids.DESIGN_STORE, "data"),
         Output(ids.NOTICE, "children"), Output(ids.PERMALINK, "href"),
         Input(ids.URL, "search"), Input(ids.RESET, "n_clicks"), Input(ids.UPLOAD, "contents"),
-        Input(ids.CONTROLLER, "value"), *param_inputs, *slider_inputs)
-    def _sync(search, _reset, upload, controller, *vals):
-        values = dict(zip(PARAM_IDS, vals[:n_p]))
-        sliders = dict(zip(LOG_PARAMS, vals[n_p:n_p + n_s]))
-        trig = ctx.triggered_id if isinstance(ctx.triggered_id, str) else None
-        r = sync_state(trig, search, upload, controller, values, sliders)
+        Input(ids.CONTROLLER, "value"), Input(ids.param_id(ALL), "value"),
+        Input(ids.log_slider_id(ALL), "value"))
+    def _sync(search, _reset, upload, controller, _values, _sliders):
+        values = _by_name(_slot(ctx.inputs_list, 4))
+        sliders = _by_name(_slot(ctx.inputs_list, 5))
+        trig = ctx.triggered_id if isinstance(ctx.triggered_id, (str, dict)) else None
+        r = views.sync_state(trig, search, upload, controller, values, sliders)
         ctrl_out = r["controller"] if r["controller"] != controller else no_update
-        pv = [r["values"].get(pid, no_update) for pid in PARAM_IDS]
-        sv = [r["sliders"].get(pid, no_update) for pid in LOG_PARAMS]
         search_out = no_update if r["search"] is None else r["search"]
         notice = [html.Li(n) for n in r["notices"]] or None
-        return (ctrl_out, *pv, *sv, search_out, r["store"], notice,
-                "/" + state.to_query(r["controller"], r["store"]["params"]))
+        return (ctrl_out, _pattern_outputs(_slot(ctx.outputs_list, 1), r["values"]),
+                _pattern_outputs(_slot(ctx.outputs_list, 2), r["sliders"]), search_out, r["store"],
+                notice, "/" + state.to_query(r["controller"], r["store"]["params"]))
 
     @app.callback(
         *[Output(ids.panel_id(k), "hidden") for k in CONTROLLERS],
-        Output("row-cam", "hidden"), Output("row-bump", "hidden"), Output("row-iso", "hidden"),
-        Input(ids.CONTROLLER, "value"), Input("road", "value"))
+        *[Output(row, "hidden") for row in ROAD_ROWS],
+        Input(ids.CONTROLLER, "value"), Input(ids.param_id("road"), "value"))
     def _panels(controller, road):
         key, _ = clean_controller(controller)
-        road = road if road in ("cam", "bump", "step", "iso") else "cam"
-        return (*[k != key for k in CONTROLLERS], road != "cam", road not in ("bump", "step"),
-                road != "iso")
+        road, _ = ALL_PARAMS["road"].clean(road)
+        return (*[k != key for k in CONTROLLERS],
+                *[road not in roads for roads, _ in ROAD_ROWS.values()])
 
     @app.callback(
         Output(ids.LOOP_GRAPH, "figure"), Output(ids.RESPONSE_GRAPH, "figure"),
         Output(ids.CURRENT_GRAPH, "figure"), Output(ids.DETAIL_GRAPH, "figure"),
-        Output("detail-box", "hidden"), Output(ids.ATTENUATION, "children"),
+        Output(ids.DETAIL_BOX, "hidden"), Output(ids.ATTENUATION, "children"),
         Input(ids.DESIGN_STORE, "data"), Input(ids.EXTRA_TRACES, "value"))
     def _evaluate(data, extras):
-        controller, params, _ = design_from_store(data)
+        controller, params, _ = views.design_from_store(data)
         extras = extras if isinstance(extras, list) else []
-        out = evaluate_cached(design_key(controller, params), extras_key(extras))
+        out = evaluate_cached(views.design_key(controller, params), views.extras_key(extras))
         detail = out["detail"]
         return (out["loop"], out["response"], out["current"],
                 detail if detail is not None else fg.empty_figure(""), detail is None,
@@ -396,16 +123,16 @@ def register(app, memo=None) -> None:
     @app.callback(Output(ids.DOWNLOAD_JSON, "data"), Input(ids.EXPORT_JSON, "n_clicks"),
                   State(ids.DESIGN_STORE, "data"), prevent_initial_call=True)
     def _export_json(_n, data):
-        controller, params, _ = design_from_store(data)
+        controller, params, _ = views.design_from_store(data)
         return dict(content=state.export_design(controller, params),
                     filename=f"qcar-design-{controller}.json", type="application/json")
 
     @app.callback(Output(ids.DOWNLOAD_CSV, "data"), Input(ids.EXPORT_CSV, "n_clicks"),
                   State(ids.DESIGN_STORE, "data"), prevent_initial_call=True)
     def _export_csv(_n, data):
-        controller, params, _ = design_from_store(data)
+        controller, params, _ = views.design_from_store(data)
         try:
-            text = traces_csv(controller, params)
+            text = views.traces_csv(controller, params)
         except (ValueError, ArithmeticError, np.linalg.LinAlgError):
             return no_update
         return dict(content=text, filename=f"qcar-traces-{controller}.csv", type="text/csv")
@@ -414,8 +141,8 @@ def register(app, memo=None) -> None:
                   Input(ids.COMPARE_RUN, "n_clicks"), Input(ids.TABS, "value"),
                   State(ids.DESIGN_STORE, "data"), prevent_initial_call=True)
     def _compare(_n, tab, data):
-        if tab != "compare":
+        if tab != ids.TAB_COMPARE:
             return no_update, no_update
-        _, params, _ = design_from_store(data)
-        view = compare_cached(full_key(params))
+        _, params, _ = views.design_from_store(data)
+        view = compare_cached(views.full_key(params))
         return compare_table(view["rows"]), view["figure"]

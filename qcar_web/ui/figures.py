@@ -15,6 +15,8 @@ import base64
 import numpy as np
 
 MAX_POINTS = 2000
+#: plotly.js config of every graph of the dashboard.
+GRAPH_CONFIG = {"displaylogo": False, "responsive": True}
 #: The thesis's design band for the velocity loop, rad/s (Fig. 8).
 DESIGN_BAND_RAD_S = (10.0, 80.0)
 PHASE_COLORS = ("#1f77b4", "#d62728", "#2ca02c")

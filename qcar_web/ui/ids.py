@@ -1,20 +1,36 @@
-"""Component ids of the dashboard, defined once.
+"""Component ids of the dashboard: every id the layout, the callbacks and the tests use is
+defined here and nowhere else.
 
-Every tunable parameter's control has the parameter's own id (``qcar_web.params``); a
-log-scale parameter's control is a number box with that id, driven by a log10 slider whose
-id is :func:`log_slider_id`.
+Plain string ids name the single components (``controller``, ``attenuation``, the graphs:
+ids named by earlier issues keep their spelling).  The tunable parameters use Dash
+pattern-matching ids, so that one callback serves all of them:
+
+- :func:`param_id` ``{"type": "param", "name": pid}``: the control holding the value
+  (a slider with its entry box, a number box, or radio items);
+- :func:`log_slider_id` ``{"type": "param-log", "name": pid}``: the log10 slider that drives
+  a log-scale parameter's number box;
+- :func:`param_box_id` ``pid``: the element around one parameter's label and control, so a
+  parameter is still found at ``#<pid>`` (``#smc-epsilon``) in the page.
+
+``pid`` is the parameter's one id of :mod:`qcar_web.params` (also its URL query name).
+No Dash import here: :mod:`.views` uses these ids too.  Pass ``dash.ALL`` as ``pid`` for
+the wildcard; :func:`dom_id` gives the id a pattern-matching component carries in the page.
 """
+from __future__ import annotations
+
+import json
 
 CONTROLLER = "controller"
 URL = "url"
 DESIGN_STORE = "design-store"
 NOTICE = "notice"
 ATTENUATION = "attenuation"
-READOUT = "readout"
+ATTENUATION_VALUE = "attenuation-value"
 LOOP_GRAPH = "loop-graph"
 RESPONSE_GRAPH = "response-graph"
 CURRENT_GRAPH = "current-graph"
 DETAIL_GRAPH = "detail-graph"
+DETAIL_BOX = "detail-box"
 EXTRA_TRACES = "extra-traces"
 RESET = "reset"
 EXPORT_JSON = "export-json"
@@ -24,6 +40,7 @@ DOWNLOAD_CSV = "download-csv"
 UPLOAD = "upload-design"
 PERMALINK = "permalink"
 TABS = "tabs"
+TAB_TUNE, TAB_COMPARE, TAB_STUDIES = "tune", "compare", "studies"
 COMPARE_RUN = "compare-run"
 COMPARE_TABLE = "compare-table"
 COMPARE_GRAPH = "compare-graph"
@@ -42,6 +59,29 @@ STUDY_NOTE = "study-note"
 STUDY_GRAPH = "study-graph"
 STUDY_SUMMARY = "study-summary"
 STUDY_INVALID = "study-invalid"
+STUDY_APPLY = "study-apply"
+
+#: The scenario rows shown only for some roads.
+ROW_CAM, ROW_BUMP, ROW_ISO = "row-cam", "row-bump", "row-iso"
+
+#: ``type`` of the pattern-matching ids of the parameter controls and of the log10 sliders.
+PARAM = "param"
+PARAM_LOG = "param-log"
+
+
+def param_id(pid) -> dict:
+    """Id of the control holding parameter ``pid``'s value (``dash.ALL``: every parameter)."""
+    return {"type": PARAM, "name": pid}
+
+
+def log_slider_id(pid) -> dict:
+    """Id of the log10 slider that drives the number box of log-scale parameter ``pid``."""
+    return {"type": PARAM_LOG, "name": pid}
+
+
+def param_box_id(pid: str) -> str:
+    """Id of the element around parameter ``pid``'s label and control: the parameter id."""
+    return pid
 
 
 def panel_id(key: str) -> str:
@@ -49,6 +89,23 @@ def panel_id(key: str) -> str:
     return f"panel-{key}"
 
 
-def log_slider_id(param_id: str) -> str:
-    """Id of the log10 slider that drives the number box of a log-scale parameter."""
-    return f"{param_id}-log"
+def dom_id(cid) -> str:
+    """The id a component with id ``cid`` has in the page (and in Dash's answers).
+
+    A string stays as it is; a dict becomes Dash's compact JSON with sorted keys, e.g.
+    ``{"name":"lq-r","type":"param"}`` (what ``dash._utils.stringify_id`` does).
+    """
+    if not isinstance(cid, dict):
+        return cid
+    return "{" + ",".join(f"{json.dumps(k)}:{json.dumps(cid[k])}" for k in sorted(cid)) + "}"
+
+
+def parse_dom_id(text):
+    """Inverse of :func:`dom_id`: a dict for a pattern-matching id, else the string."""
+    if isinstance(text, str) and text.startswith("{"):
+        try:
+            value = json.loads(text)
+        except ValueError:
+            return text
+        return value if isinstance(value, dict) else text
+    return text

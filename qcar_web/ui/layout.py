@@ -2,7 +2,9 @@
 
 Controls are generated from :mod:`qcar_web.params` (ranges, defaults, units, tooltips).  A
 linear parameter is a ``dcc.Slider`` with its built-in entry box; a log-scale one is a number
-box (the value) driven by a log10 slider (:func:`ids.log_slider_id`).
+box (the value) driven by a log10 slider; a choice is radio items.  Every control has the
+pattern-matching id :func:`ids.param_id` (a log slider :func:`ids.log_slider_id`), inside an
+element whose id is the parameter's own (:func:`ids.param_box_id`).
 """
 from __future__ import annotations
 
@@ -13,14 +15,15 @@ from dash import dcc, html
 
 from ..controllers import CONTROLLERS
 from ..params import CONTROLLER_PARAMS, DEFAULT_CONTROLLER, SCENARIO_PARAMS, ParamSpec
-from . import ids, studies
+from . import figures as fg
+from . import ids, studies_tab
 
 ASSETS_FOLDER = os.path.join(os.path.dirname(os.path.dirname(os.path.dirname(
     os.path.abspath(__file__)))), "assets")
-#: Scenario rows shown only for some roads: row id -> parameter ids.
-ROAD_ROWS = {"row-cam": ("road-freq", "road-amplitude"), "row-bump": ("bump-height", "bump-length"),
-             "row-iso": ("iso-class", "iso-speed")}
-GRAPH_CONFIG = {"displaylogo": False, "responsive": True}
+#: Scenario rows shown only for some roads: row id -> (the roads it shows for, its parameters).
+ROAD_ROWS = {ids.ROW_CAM: (("cam",), ("road-freq", "road-amplitude")),
+             ids.ROW_BUMP: (("bump", "step"), ("bump-height", "bump-length")),
+             ids.ROW_ISO: (("iso",), ("iso-class", "iso-speed"))}
 
 
 def _label(spec: ParamSpec, html_for: str) -> html.Label:
@@ -36,28 +39,30 @@ def _log_marks(spec: ParamSpec) -> dict:
 
 def control(spec: ParamSpec) -> html.Div:
     """One parameter's control, labelled with its unit and tooltip."""
+    cid = ids.param_id(spec.id)
     if spec.kind == "choice":
-        widget = dcc.RadioItems(id=spec.id, value=spec.default, inline=True,
-                                className="choice",
+        widget = dcc.RadioItems(id=cid, value=spec.default, inline=True, className="choice",
                                 options=[{"label": lab, "value": v}
                                          for v, lab in zip(spec.choices, spec.choice_labels)])
-        return html.Div([_label(spec, spec.id), widget], className="param", title=spec.tooltip)
-    if spec.log:
+        kids = [_label(spec, ids.dom_id(cid)), widget]
+    elif spec.log:
         slider = dcc.Slider(id=ids.log_slider_id(spec.id), min=math.log10(spec.min),
                             max=math.log10(spec.max), step=0.01,
                             value=math.log10(spec.default), marks=_log_marks(spec),
                             updatemode="drag", allow_direct_input=False, className="slider")
-        box = dcc.Input(id=spec.id, type="number", value=spec.default, min=spec.min,
+        box = dcc.Input(id=cid, type="number", value=spec.default, min=spec.min,
                         max=spec.max, step="any", debounce=True, className="num",
                         inputMode="decimal")
-        return html.Div([_label(spec, spec.id), html.Div([slider, box], className="log-row")],
-                        className="param", title=spec.tooltip)
-    marks = {spec.min: f"{spec.min:g}", spec.max: f"{spec.max:g}"}
-    if spec.id == "road-freq":
-        marks.update({3.5: "3.5", 4.0: "4", 5.0: "5"})
-    slider = dcc.Slider(id=spec.id, min=spec.min, max=spec.max, step=spec.step,
-                        value=spec.default, marks=marks, updatemode="drag", className="slider")
-    return html.Div([_label(spec, spec.id), slider], className="param", title=spec.tooltip)
+        kids = [_label(spec, ids.dom_id(cid)), html.Div([slider, box], className="log-row")]
+    else:
+        marks = {spec.min: f"{spec.min:g}", spec.max: f"{spec.max:g}"}
+        if spec.id == "road-freq":
+            marks.update({3.5: "3.5", 4.0: "4", 5.0: "5"})
+        slider = dcc.Slider(id=cid, min=spec.min, max=spec.max, step=spec.step,
+                            value=spec.default, marks=marks, updatemode="drag",
+                            className="slider")
+        kids = [_label(spec, ids.dom_id(cid)), slider]
+    return html.Div(kids, id=ids.param_box_id(spec.id), className="param", title=spec.tooltip)
 
 
 def controller_panels() -> list:
@@ -68,18 +73,19 @@ def controller_panels() -> list:
 
 
 def scenario_panel() -> html.Fieldset:
-    in_rows = {pid for pids in ROAD_ROWS.values() for pid in pids}
+    in_rows = {pid for _, pids in ROAD_ROWS.values() for pid in pids}
     by_id = {s.id: s for s in SCENARIO_PARAMS}
+    road = by_id["road"].default
     kids = [html.Legend("Scenario"), control(by_id["road"])]
-    for row, pids in ROAD_ROWS.items():
+    for row, (roads, pids) in ROAD_ROWS.items():
         kids.append(html.Div([control(by_id[p]) for p in pids], id=row,
-                             hidden=row != "row-cam"))
+                             hidden=road not in roads))
     kids += [control(s) for s in SCENARIO_PARAMS if s.id not in in_rows and s.id != "road"]
     return html.Fieldset(kids, id=ids.panel_id("scenario"), className="panel")
 
 
 def _graph(gid: str, height: str = "420px") -> dcc.Loading:
-    return dcc.Loading(dcc.Graph(id=gid, config=GRAPH_CONFIG, style={"height": height}),
+    return dcc.Loading(dcc.Graph(id=gid, config=fg.GRAPH_CONFIG, style={"height": height}),
                        delay_show=400, type="dot")
 
 
@@ -112,7 +118,7 @@ def build_layout() -> html.Div:
                                     options=[{"label": "force", "value": "force"},
                                              {"label": "D/A voltages", "value": "dac"}]),
                       _graph(ids.CURRENT_GRAPH)]),
-            html.Div(_graph(ids.DETAIL_GRAPH, "520px"), id="detail-box"),
+            html.Div(_graph(ids.DETAIL_GRAPH, "520px"), id=ids.DETAIL_BOX),
         ], className="grid"),
     ])
     compare = html.Div([
@@ -121,10 +127,11 @@ def build_layout() -> html.Div:
         dcc.Loading(html.Div(id=ids.COMPARE_TABLE), type="dot"),
         _graph(ids.COMPARE_GRAPH),
     ])
-    main = html.Main(dcc.Tabs(id=ids.TABS, value="tune", children=[
-        dcc.Tab(tune, label="Tune", value="tune"),
-        dcc.Tab(compare, label="Compare", value="compare"),
-        dcc.Tab(studies.layout(), label="Studies", value="studies")]), className="main")
+    main = html.Main(dcc.Tabs(id=ids.TABS, value=ids.TAB_TUNE, children=[
+        dcc.Tab(tune, label="Tune", value=ids.TAB_TUNE),
+        dcc.Tab(compare, label="Compare", value=ids.TAB_COMPARE),
+        dcc.Tab(studies_tab.layout(), label="Studies", value=ids.TAB_STUDIES)]),
+        className="main")
     return html.Div([
         dcc.Location(id=ids.URL, refresh=False),
         dcc.Store(id=ids.DESIGN_STORE),

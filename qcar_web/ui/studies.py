@@ -1,41 +1,37 @@
-"""The "Studies" tab: parameter sweeps, the road-frequency sweep and the auto-tune.
+"""The "Studies" tab's pure part: study specs, validation, runs and their plain-data views.
 
-Each study runs as a Dash background callback (progress bar, cancel button) through the
-app's manager (:mod:`qcar_web.ui.background`), on the design and scenario of the app's
-store, validated again here.  The pure parts take and return plain data:
-:func:`clean_study` validates the form, :func:`run_study` runs a study (memoizable on its
-scalar arguments) and :func:`study_outputs` turns its result into a figure and sentences.
+No Dash here (the tab's layout and callbacks are :mod:`.studies_tab`).  :func:`clean_study`
+validates the form, :func:`run_study` runs a study through :mod:`qcar_web.sweeps`
+(memoizable on its scalar arguments), :func:`study_view` turns its result into a figure
+and sentences, and :func:`execute` does all three for one request, never raising.
 Sizes are bounded (:data:`StudySpec.max_points`, :data:`qcar_web.sweeps.MAX_RUNS`).
 """
 from __future__ import annotations
 
 import logging
-import math
 from dataclasses import dataclass
 
 import numpy as np
-from dash import Input, Output, State, dcc, html, no_update
 
 from .. import sweeps
 from ..controllers import CONTROLLERS
-from ..params import (ALL_PARAMS, CONTROLLER_KEYS, controller_from_params, scenario_from_params)
+from ..params import (ALL_PARAMS, CONTROLLER_KEYS, controller_from_params, parse_number,
+                      scenario_from_params)
 from . import figures as fg
-from . import ids, state
+from . import state, views
 
 log = logging.getLogger("qcar_web.studies")
-
-#: How often the page asks for a running study's progress, ms.
-POLL_INTERVAL_MS = 500
 
 
 @dataclass(frozen=True)
 class StudySpec:
     """One study of the tab.
 
-    ``kind``: ``"sweep"`` (one parameter ``param_id`` of ``controller``, field ``field`` of the
-    controller object), ``"frequency"`` (cam frequency, all four controllers) or
-    ``"autotune"`` (the store's controller; ``points`` = evaluations).  ``low``/``high``/
-    ``points`` are the form's defaults; ``max_points`` bounds the work.
+    ``kind``: ``"sweep"`` (one parameter ``param_id`` of ``controller``; the controller
+    attribute swept is the parameter's :attr:`~qcar_web.params.ParamSpec.field`),
+    ``"frequency"`` (cam frequency, all four controllers) or ``"autotune"`` (the store's
+    controller; ``points`` = evaluations).  ``low``/``high``/``points`` are the form's
+    defaults; ``max_points`` bounds the work.
     """
 
     key: str
@@ -43,7 +39,6 @@ class StudySpec:
     kind: str
     controller: str | None = None
     param_id: str | None = None
-    field: str | None = None
     low: float = 0.0
     high: float = 0.0
     points: int = 10
@@ -52,6 +47,11 @@ class StudySpec:
     @property
     def spec(self):
         return ALL_PARAMS[self.param_id] if self.param_id else None
+
+    @property
+    def field(self) -> str | None:
+        """The controller attribute swept (the parameter's own ``field``)."""
+        return self.spec.field if self.spec is not None else None
 
     @property
     def log(self) -> bool:
@@ -69,19 +69,19 @@ def _q_studies():
     for i, name in enumerate(names):
         q = ALL_PARAMS[f"lq-q{i}"].default
         out.append(StudySpec(f"lq-q{i}", f"LQ servo: Q weight on {name}", "sweep", "lq",
-                             f"lq-q{i}", f"q[{i}]", float(f"{q / 100:.3g}"),
-                             float(f"{q * 100:.3g}"), 13, 100))
+                             f"lq-q{i}", float(f"{q / 100:.3g}"), float(f"{q * 100:.3g}"),
+                             13, 100))
     return out
 
 
 STUDIES: dict[str, StudySpec] = {s.key: s for s in (
     StudySpec("smc-eps", "Sliding mode: guard width eps (Figs. 20-22)", "sweep", "smc",
-              "smc-epsilon", "eps", 0.002, 0.009, 8, 200),
-    StudySpec("lq-r", "LQ servo: control weight R", "sweep", "lq", "lq-r", "r", 1e-4, 1e-1,
+              "smc-epsilon", 0.002, 0.009, 8, 200),
+    StudySpec("lq-r", "LQ servo: control weight R", "sweep", "lq", "lq-r", 1e-4, 1e-1,
               13, 100),
     *_q_studies(),
-    StudySpec("ll-gain", "Lead-lag: gain K", "sweep", "leadlag", "ll-gain", "gain", 1.0,
-              100.0, 13, 200),
+    StudySpec("ll-gain", "Lead-lag: gain K", "sweep", "leadlag", "ll-gain", 1.0, 100.0,
+              13, 200),
     StudySpec("road-freq", "Road frequency 2-8 Hz, all four controllers", "frequency",
               param_id="road-freq", low=2.0, high=8.0, points=13,
               max_points=sweeps.MAX_RUNS // len(CONTROLLERS)),
@@ -89,25 +89,16 @@ STUDIES: dict[str, StudySpec] = {s.key: s for s in (
               "autotune", points=30, max_points=60),
 )}
 DEFAULT_STUDY = "smc-eps"
-#: Auto-tuned parameters per controller: parameter id -> field of the controller object.
-AUTOTUNE_PARAMS = {"leadlag": {"ll-gain": "gain"}, "lq": {"lq-r": "r"},
-                   "fuzzy": {"fz-out-domain": "out_domain_n"},
-                   "smc": {"smc-alpha": "alpha", "smc-w1": "w1"}}
+#: Auto-tuned parameters per controller (each sets its spec's ``field``).
+AUTOTUNE_PARAMS = {"leadlag": ("ll-gain",), "lq": ("lq-r",), "fuzzy": ("fz-out-domain",),
+                   "smc": ("smc-alpha", "smc-w1")}
 #: Auto-tune bounds: the current value divided and multiplied by this (within its range).
 AUTOTUNE_SPAN = 10.0
+#: At most this many invalid points are listed under the plot.
+MAX_INVALID_LISTED = 50
 
 
 # --- validation ---------------------------------------------------------------------------------
-def _number(value):
-    if isinstance(value, bool) or value is None:
-        return None
-    try:
-        x = float(value)
-    except (TypeError, ValueError, OverflowError):
-        return None
-    return x if math.isfinite(x) else None
-
-
 def clean_study(kind, low, high, points) -> tuple[StudySpec, float, float, int, list[str]]:
     """Validate the study form: ``(spec, low, high, points, notices)``; ``ValueError`` if
     ``kind`` is not a study."""
@@ -115,7 +106,7 @@ def clean_study(kind, low, high, points) -> tuple[StudySpec, float, float, int, 
         raise ValueError("that is not one of the studies offered")
     st = STUDIES[kind]
     notices = []
-    n = _number(points)
+    n = parse_number(points)
     if n is None:
         n = st.points
         notices.append(f"Points: not a number; using {n}.")
@@ -127,7 +118,7 @@ def clean_study(kind, low, high, points) -> tuple[StudySpec, float, float, int, 
     spec = st.spec
     lo_hi = []
     for name, value, default in (("From", low, st.low), ("To", high, st.high)):
-        x = _number(value)
+        x = parse_number(value)
         if x is None:
             notices.append(f"{name}: not a number; using {default:g}.")
             x = default
@@ -184,7 +175,7 @@ def run_study(kind: str, low: float, high: float, points: int, controller: str,
               fkey: tuple, progress=None) -> dict:
     """Run the study ``kind`` on the design ``(controller, dict(fkey))``; plain-data result.
 
-    Arguments are the cleaned ones (:func:`clean_study`, :func:`~.callbacks.full_key`).
+    Arguments are the cleaned ones (:func:`clean_study`, :func:`.views.full_key`).
     ``progress(done, total)`` is called as runs complete.  ``ValueError`` when the design
     cannot be built at all.
     """
@@ -218,41 +209,43 @@ def run_study(kind: str, low: float, high: float, points: int, controller: str,
     ctrl = controller_from_params(controller, params)
     tuned = AUTOTUNE_PARAMS[controller]
     bounds = {}
-    for pid, fld in tuned.items():
+    for pid in tuned:
         spec, v = ALL_PARAMS[pid], float(params[pid])
-        bounds[fld] = (max(spec.min, v / AUTOTUNE_SPAN), min(spec.max, v * AUTOTUNE_SPAN))
+        bounds[spec.field] = (max(spec.min, v / AUTOTUNE_SPAN), min(spec.max, v * AUTOTUNE_SPAN))
     kw = scen.kwargs()
     before = sweeps.evaluate(ctrl, **kw)
     res = sweeps.autotune(ctrl, bounds, current_limit_a=scen.actuator.design_limit_a,
                           max_evals=points, progress=report, **kw)
     after_params = dict(params)
-    for pid, fld in tuned.items():
+    for pid in tuned:
         spec = ALL_PARAMS[pid]
-        after_params[pid] = float(f"{min(max(res.parameters[fld], spec.min), spec.max):.4g}")
+        after_params[pid] = float(f"{min(max(res.parameters[spec.field], spec.min), spec.max):.4g}")
     return dict(base, controller=controller, label=CONTROLLERS[controller].label,
                 before=_point(before), after=_point(res.point), evaluations=res.evaluations,
                 changed={pid: (float(params[pid]), after_params[pid]) for pid in tuned},
                 query=state.to_query(controller, after_params))
 
 
-def study_outputs(result: dict) -> tuple:
-    """``(figure, summary children, invalid-point children)`` of a :func:`run_study` result."""
+def study_view(result: dict) -> dict:
+    """The plain-data view of a :func:`run_study` result.
+
+    ``{"figure", "error": None, "notices": [], "summary": [sentences], "changes":
+    [sentences] (auto-tune), "link": href of the tuned design or None, "invalid": [one
+    sentence per point left out of the plot]}``.
+    """
     limit = result.get("limit_a")
     if result["kind"] == "autotune":
-        fig = fg.autotune_figure(result["before"], result["after"], limit_a=limit)
         b, a = result["before"], result["after"]
 
         def att(p):
             return f"{p['attenuation_pct']:.1f} %" if p["valid"] else f"invalid ({p['reason']})"
-        changes = [html.Li(f"{ALL_PARAMS[pid].label}: {old:.4g} -> {new:.4g}")
-                   for pid, (old, new) in result["changed"].items()]
-        summary = [html.P(f"{result['label']}: {result['evaluations']} evaluations; attenuation "
-                          f"{att(b)} -> {att(a)}, peak current {a['peak_current_a']:.2f} A "
-                          f"(limit {limit:g} A)."),
-                   html.Ul(changes),
-                   dcc.Link("Open the tuned design in the Tune tab", href="/" + result["query"],
-                            id="study-apply")]
-        return fig, summary, []
+        summary = [f"{result['label']}: {result['evaluations']} evaluations; attenuation "
+                   f"{att(b)} -> {att(a)}, peak current {a['peak_current_a']:.2f} A "
+                   f"(limit {limit:g} A)."]
+        return _view(fg.autotune_figure(b, a, limit_a=limit), summary=summary,
+                     changes=[f"{ALL_PARAMS[pid].label}: {old:.4g} -> {new:.4g}"
+                              for pid, (old, new) in result["changed"].items()],
+                     link="/" + result["query"])
     series = result["series"]
     if result["kind"] == "frequency":
         fig = fg.frequency_figure(series, title=result["title"])
@@ -261,51 +254,42 @@ def study_outputs(result: dict) -> tuple:
                               log_x=result["log_x"], limit_a=limit)
     bad = fg.invalid_points(series, result["x_label"])
     n = sum(len(s["x"]) for s in series)
-    summary = [html.P(f"{n} runs, {n - len(bad)} valid.")]
-    summary += [html.P(note) for note in result.get("notes", [])]
-    invalid = ([html.P("Left out of the plot:"), html.Ul([html.Li(x) for x in bad[:50]])]
-               if bad else [])
-    return fig, summary, invalid
+    return _view(fig, summary=[f"{n} runs, {n - len(bad)} valid.", *result.get("notes", [])],
+                 invalid=bad[:MAX_INVALID_LISTED])
 
 
-def error_outputs(message: str) -> tuple:
-    """The outputs of a study that could not run: the sentence in the plot and the summary."""
-    return fg.empty_figure(message), [html.P(message, className="study-error")], []
+def _view(figure, error=None, notices=(), summary=(), changes=(), link=None,
+          invalid=()) -> dict:
+    return {"figure": figure, "error": error, "notices": list(notices), "summary": list(summary),
+            "changes": list(changes), "link": link, "invalid": list(invalid)}
 
 
-def job_failed(exc) -> list:
-    """Outputs for a background job that raised outside :func:`execute` (Dash's ``on_error``):
-    one log line, and a plain sentence in the page."""
-    first = (str(exc).splitlines() or [""])[0][:300]
-    log.error("background study failed: %s", first)
-    return list(error_outputs("The study failed in the background worker (see the server "
-                              "log); nothing was computed."))
+def error_view(message: str) -> dict:
+    """The view of a study that could not run: the sentence in the plot and the summary."""
+    return _view(fg.empty_figure(message), error=message)
 
 
-def execute(kind, low, high, points, data, memo=None, progress=None) -> tuple:
-    """Validate, run (memoized through ``memo``) and draw one study; never raises."""
-    from .callbacks import design_from_store, full_key
+def execute(kind, low, high, points, data, memo=None, progress=None) -> dict:
+    """Validate, run (memoized through ``memo``) and view one study; never raises.
 
+    ``data``: the design store; ``memo``: a :class:`.cache.Memo` or None; ``progress(done,
+    total)``: as for :func:`run_study`.  Returns a :func:`study_view` dict, with the
+    validation notices of the form and the store in ``notices``.
+    """
     try:
         st, lo, hi, n, notices = clean_study(kind, low, high, points)
-        controller, params, more = design_from_store(data)
-        args = (st.key, lo, hi, n, controller, full_key(params))
+        controller, params, more = views.design_from_store(data)
+        args = (st.key, lo, hi, n, controller, views.full_key(params))
         compute = lambda: run_study(*args, progress=progress)  # noqa: E731
         result = compute() if memo is None else memo.cached("study", args, compute)
-        fig, summary, invalid = study_outputs(result)
+        view = study_view(result)
     except ValueError as exc:
-        return error_outputs(f"The study could not run: {exc}.")
+        return error_view(f"The study could not run: {exc}.")
     except Exception as exc:  # noqa: BLE001 - a bug must still end the job with a sentence
         log.exception("study %r failed", kind)
-        return error_outputs(f"The study failed: {type(exc).__name__}: {exc}.")
-    notes = [html.P(x, className="study-notice") for x in notices + more]
-    return fig, notes + summary, invalid
-
-
-# --- layout and callbacks ---------------------------------------------------------------------
-def _graph_config():
-    from .layout import GRAPH_CONFIG
-    return GRAPH_CONFIG
+        return error_view(f"The study failed: {type(exc).__name__}: {exc}.")
+    view["notices"] = notices + more
+    return view
 
 
 def form_values(kind) -> tuple:
@@ -324,82 +308,3 @@ def form_values(kind) -> tuple:
             + (" (log spacing)" if st.log else "") + f"; at most {st.max_points} points"
             + (" per controller." if st.kind == "frequency" else "."))
     return st.low, st.high, st.points, False, hint
-
-
-def layout() -> html.Div:
-    """The Studies tab's content."""
-    low, high, n, hidden, hint = form_values(DEFAULT_STUDY)
-    return html.Div([
-        html.P("Parameter studies on the current design and scenario; they run in the "
-               "background."),
-        html.Div([
-            html.Label("Study", htmlFor=ids.STUDY_KIND, className="param-label"),
-            dcc.Dropdown(id=ids.STUDY_KIND, value=DEFAULT_STUDY, clearable=False,
-                         options=[{"label": s.label, "value": k} for k, s in STUDIES.items()]),
-        ], className="param"),
-        html.Div([
-            html.Label(["From ", dcc.Input(id=ids.STUDY_LOW, type="number", value=low,
-                                           step="any", className="num")]),
-            html.Label(["To ", dcc.Input(id=ids.STUDY_HIGH, type="number", value=high,
-                                         step="any", className="num")]),
-        ], id=ids.STUDY_RANGE_ROW, hidden=hidden, className="study-row"),
-        html.Label(["Points ", dcc.Input(id=ids.STUDY_POINTS, type="number", value=n, min=1,
-                                         step=1, className="num")]),
-        html.P(hint, id=ids.STUDY_HINT, className="study-hint"),
-        html.Div([html.Button("Run study", id=ids.STUDY_RUN, n_clicks=0),
-                  html.Button("Cancel", id=ids.STUDY_CANCEL, n_clicks=0, disabled=True)],
-                 className="toolbar"),
-        html.Div([html.Progress(id=ids.STUDY_PROGRESS, value=0, max=1),
-                  html.Span(id=ids.STUDY_PROGRESS_TEXT, className="study-progress-text")],
-                 id=ids.STUDY_PROGRESS_BOX, hidden=True),
-        html.Div(id=ids.STUDY_NOTE, className="study-note", **{"aria-live": "polite"}),
-        html.Div(id=ids.STUDY_SUMMARY, className="study-summary"),
-        dcc.Graph(id=ids.STUDY_GRAPH, config=_graph_config(), style={"height": "560px"},
-                  figure=fg.empty_figure("Choose a study and press Run.")),
-        html.Div(id=ids.STUDY_INVALID, className="study-invalid"),
-    ])
-
-
-def register(app, memo=None) -> None:
-    """Attach the Studies callbacks to ``app``: background ones when it has a manager."""
-    manager = getattr(app, "_background_manager", None)
-    outputs = (Output(ids.STUDY_GRAPH, "figure"), Output(ids.STUDY_SUMMARY, "children"),
-               Output(ids.STUDY_INVALID, "children"))
-    inputs = (Input(ids.STUDY_RUN, "n_clicks"), State(ids.STUDY_KIND, "value"),
-              State(ids.STUDY_LOW, "value"), State(ids.STUDY_HIGH, "value"),
-              State(ids.STUDY_POINTS, "value"), State(ids.DESIGN_STORE, "data"))
-
-    if manager is not None:
-        @app.callback(
-            *outputs, *inputs, background=True, prevent_initial_call=True,
-            interval=POLL_INTERVAL_MS, on_error=job_failed,
-            running=[(Output(ids.STUDY_RUN, "disabled"), True, False),
-                     (Output(ids.STUDY_CANCEL, "disabled"), False, True),
-                     (Output(ids.STUDY_PROGRESS_BOX, "hidden"), False, True)],
-            progress=[Output(ids.STUDY_PROGRESS, "value"), Output(ids.STUDY_PROGRESS, "max"),
-                      Output(ids.STUDY_PROGRESS_TEXT, "children")],
-            progress_default=[0, 1, ""],
-            cancel=[Input(ids.STUDY_CANCEL, "n_clicks")])
-        def _study(set_progress, _n, kind, low, high, points, data):
-            def progress(done, total):
-                set_progress((done, total, f"{done} / {total} runs"))
-            return execute(kind, low, high, points, data, memo, progress)
-    else:
-        @app.callback(*outputs, *inputs, prevent_initial_call=True)
-        def _study(_n, kind, low, high, points, data):
-            return execute(kind, low, high, points, data, memo)
-
-    @app.callback(Output(ids.STUDY_NOTE, "children"), Input(ids.STUDY_RUN, "n_clicks"),
-                  Input(ids.STUDY_CANCEL, "n_clicks"), prevent_initial_call=True)
-    def _note(_run, _cancel):
-        from dash import ctx
-        return "Study cancelled." if ctx.triggered_id == ids.STUDY_CANCEL else ""
-
-    @app.callback(Output(ids.STUDY_LOW, "value"), Output(ids.STUDY_HIGH, "value"),
-                  Output(ids.STUDY_POINTS, "value"), Output(ids.STUDY_RANGE_ROW, "hidden"),
-                  Output(ids.STUDY_HINT, "children"), Input(ids.STUDY_KIND, "value"),
-                  prevent_initial_call=True)
-    def _form(kind):
-        if not isinstance(kind, str) or kind not in STUDIES:
-            return (no_update,) * 5
-        return form_values(kind)

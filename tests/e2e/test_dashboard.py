@@ -9,26 +9,18 @@ from dash.testing.wait import until
 from selenium.webdriver.common.keys import Keys
 
 from qcar_web.params import CONTROLLER_KEYS
+from tests.helpers import graph_title as _graph_title
+from tests.helpers import param_selector
+from tests.helpers import text_of as _text
 
 pytestmark = pytest.mark.browser
 ROOT = Path(__file__).resolve().parents[2]
 READOUT = "#attenuation-value"
 
 
-def _text(duo, sel):
-    found = duo.driver.find_elements("css selector", sel)
-    return found[0].text if found else ""
-
-
 def _wait_change(duo, sel, old, timeout=20):
     until(lambda: _text(duo, sel) not in ("", old), timeout=timeout)
     return _text(duo, sel)
-
-
-def _graph_title(duo, gid):
-    return duo.driver.execute_script(
-        "const g = document.getElementById(arguments[0]).querySelector('.js-plotly-plot');"
-        "return g && g.layout && g.layout.title ? g.layout.title.text : '';", gid)
 
 
 def _no_console_errors(duo):
@@ -70,19 +62,21 @@ def test_switch_controllers_and_tune(dash_duo, dash_app):
         for gid in ("loop-graph", "response-graph", "current-graph"):
             assert dash_duo.find_element(f"#{gid} .main-svg")
     assert len(set(seen.values())) > 1, seen
-    # sliding mode is selected: type a new eps into the slider's entry box
+    # sliding mode is selected: type a new eps into the slider's entry box (found through
+    # the public id #smc-epsilon, the element around the parameter's control)
     old_value = _text(dash_duo, READOUT)
     old_title = _graph_title(dash_duo, "response-graph")
+    assert dash_duo.find_element("#smc-epsilon " + param_selector("smc-epsilon"))
     _type_into(dash_duo, "#smc-epsilon input[type=number]", "0.012")
     until(lambda: "smc-epsilon=0.012" in dash_duo.driver.current_url, timeout=20)
     new_value = _wait_change(dash_duo, READOUT, old_value)
     assert new_value != old_value
     until(lambda: _graph_title(dash_duo, "response-graph") != old_title, timeout=20)
     # and a log-scale parameter through its slider, by keyboard
-    thumb = dash_duo.find_element("#smc-w1-log [role=slider]")
+    thumb = dash_duo.find_element(param_selector("smc-w1", log=True) + " [role=slider]")
     thumb.send_keys(Keys.ARROW_RIGHT * 10)
     until(lambda: "smc-w1=" in dash_duo.driver.current_url, timeout=20)
-    assert float(dash_duo.find_element("#smc-w1").get_attribute("value")) > 300.0
+    assert float(dash_duo.find_element(param_selector("smc-w1")).get_attribute("value")) > 300.0
     _no_console_errors(dash_duo)
 
 
@@ -96,10 +90,11 @@ def test_permalink_restores_state(dash_duo, dash_app):
     until(lambda: "%" in _text(dash_duo, READOUT), timeout=30)
     dash_duo.driver.get(dash_duo.server_url + "/?controller=smc&smc-epsilon=0.006&lq-r=0.02")
     until(lambda: dash_duo.find_element("#panel-smc").is_displayed(), timeout=20)
-    until(lambda: dash_duo.find_element("#smc-epsilon input[type=number]")
+    until(lambda: dash_duo.find_element(param_selector("smc-epsilon") + " input[type=number]")
                       .get_attribute("value") == "0.006", timeout=20)
     assert dash_duo.find_element("#controller input[value='smc']").is_selected()
-    assert float(dash_duo.find_element("#lq-r").get_attribute("value")) == pytest.approx(0.02)
+    lq_r = dash_duo.find_element(param_selector("lq-r"))
+    assert float(lq_r.get_attribute("value")) == pytest.approx(0.02)
     until(lambda: "%" in _text(dash_duo, READOUT), timeout=20)
     assert "55 %" in _text(dash_duo, "#attenuation")
     _no_console_errors(dash_duo)

@@ -4,6 +4,7 @@ import time
 import psutil
 import pytest
 from dash.testing.wait import until
+from tests.helpers import graph_title as _graph_title
 from tests.helpers import set_number, text_of
 
 pytestmark = pytest.mark.browser
@@ -15,18 +16,13 @@ def studies_app(monkeypatch, tmp_path):
     monkeypatch.delenv("REDIS_URL", raising=False)
     monkeypatch.setenv("QCAR_CACHE_DIR", str(tmp_path / "cache"))
     monkeypatch.setenv("QCAR_JOBS_DIR", str(tmp_path / "jobs"))
-    from qcar_web.ui import create_app
+    import dash
+
+    from qcar_web.ui import background, create_app
 
     app = create_app()
-    import dash
-    assert isinstance(app._background_manager, dash.DiskcacheManager)
+    assert isinstance(background.manager_of(app), dash.DiskcacheManager)
     return app
-
-
-def _graph_title(duo, gid):
-    return duo.driver.execute_script(
-        "const g = document.getElementById(arguments[0]).querySelector('.js-plotly-plot');"
-        "return g && g.layout && g.layout.title ? g.layout.title.text : '';", gid)
 
 
 def _traces(duo, gid):

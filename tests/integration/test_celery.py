@@ -71,10 +71,11 @@ def test_sweep_runs_in_the_celery_worker(dash_duo, celery_worker, celery_env, re
     proc, client, log_path = celery_worker
     import dash
 
-    from qcar_web.ui import create_app
+    from qcar_web.ui import background, create_app
 
     app = create_app()
-    assert isinstance(app._background_manager, dash.CeleryManager)
+    manager = background.manager_of(app)
+    assert isinstance(manager, dash.CeleryManager)
     dash_duo.start_server(app)
     dash_duo.driver.get(dash_duo.server_url + "/?controller=smc")
     until(lambda: "%" in text_of(dash_duo, "#attenuation-value"), timeout=30)
@@ -91,7 +92,7 @@ def test_sweep_runs_in_the_celery_worker(dash_duo, celery_worker, celery_env, re
     assert redis_server.client.keys("qcar:study:*")
 
     # a job that raises inside the worker: its error is stored, the worker stays free
-    names = [n for n in app._background_manager.handle.tasks
+    names = [n for n in manager.handle.tasks
              if n.startswith("background_callback_")]
     assert len(names) == 1, names
     result_key = "qcar-test-broken-job"

@@ -19,8 +19,8 @@ import pytest
 
 from qcar_web.params import ALL_PARAMS
 from qcar_web.ui import create_app
-
-from .dashreq import UPDATE, discover
+from qcar_web.ui.dashreq import UPDATE, discover
+from tests.helpers import param_dom_id
 
 ROOT = Path(__file__).resolve().parents[2]
 #: Generous per-answer bound, s (not a performance assertion: a hung worker would show here).
@@ -161,6 +161,11 @@ def test_fuzz_every_callback_input(env):
                 per_cb[cb.name] = per_cb.get(cb.name, 0.0) + dt
                 _check(resp, dt, where, failures)
     assert not failures, "\n".join(failures[:30])
+    # the pattern-matching state callback was fuzzed through every parameter's control
+    sync = next(cb for cb in callbacks if cb.output.startswith("..controller.value"))
+    assert {(param_dom_id(p), "value") for p in ALL_PARAMS} <= set(sync.inputs)
+    assert {(param_dom_id(p, log=True), "value") for p, s in ALL_PARAMS.items() if s.log} \
+        <= set(sync.inputs)
     _normal_requests_work(client, callbacks)      # the app still works afterwards
     timings.sort(reverse=True)
     codes = {}

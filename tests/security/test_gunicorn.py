@@ -21,7 +21,8 @@ import psutil
 import pytest
 import requests
 
-from .dashreq import UPDATE, from_json
+from qcar_web.ui.dashreq import UPDATE, from_json
+from tests.helpers import param_dom_id
 
 pytestmark = pytest.mark.gunicorn
 ROOT = Path(__file__).resolve().parents[2]
@@ -120,19 +121,21 @@ class Client:
     @staticmethod
     def slider_move(rng):
         controller = rng.choice(["smc", "leadlag", "lq", "fuzzy"])
-        pid, value = {
-            "smc": ("smc-epsilon", round(rng.randrange(0, 41) * 0.0005, 4)),
-            "leadlag": ("ll-gain-log", round(rng.randrange(-100, 301) * 0.01, 2)),
-            "lq": ("lq-r-log", round(rng.randrange(-500, 1) * 0.01, 2)),
-            "fuzzy": ("fz-psf-widening", round(rng.randrange(0, 61) * 0.01, 2)),
+        cid, value = {
+            "smc": (param_dom_id("smc-epsilon"), round(rng.randrange(0, 41) * 0.0005, 4)),
+            "leadlag": (param_dom_id("ll-gain", log=True),
+                        round(rng.randrange(-100, 301) * 0.01, 2)),
+            "lq": (param_dom_id("lq-r", log=True), round(rng.randrange(-500, 1) * 0.01, 2)),
+            "fuzzy": (param_dom_id("fz-psf-widening"), round(rng.randrange(0, 61) * 0.01, 2)),
         }[controller]
-        return controller, pid, value
+        return controller, cid, value
 
     def one_move(self, rng, record):
         """Post one slider move then its evaluation; ``record(kind, t0, t1, error or None)``."""
         controller, pid, value = self.slider_move(rng)
         body = self.sync.body({"controller.value": controller, f"{pid}.value": value,
-                               "duration.value": 5.0, "switch-off.value": 2.5},
+                               f"{param_dom_id('duration')}.value": 5.0,
+                               f"{param_dom_id('switch-off')}.value": 2.5},
                               changed=f"{pid}.value")
         store = self._timed("sync", body, record,
                             lambda out: out["response"]["design-store"]["data"])

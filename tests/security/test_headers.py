@@ -16,7 +16,7 @@ import pytest
 
 from qcar_web.ui import create_app, security
 
-from .dashreq import UPDATE, discover
+from qcar_web.ui.dashreq import UPDATE, discover
 
 ROOT = Path(__file__).resolve().parents[2]
 REQUIRED = {"X-Content-Type-Options": "nosniff", "X-Frame-Options": "DENY",

@@ -7,7 +7,7 @@ import pytest
 
 from qcar_web import params as P
 from qcar_web.ui import cache as C
-from qcar_web.ui import callbacks as cb
+from qcar_web.ui import views as V
 from tests.servers import free_port, redis_server  # noqa: F401 - fixture
 
 OUTPUTS = ("loop-graph.figure", "response-graph.figure", "current-graph.figure",
@@ -85,13 +85,13 @@ def test_config_from_environment(tmp_path):
     assert C._redacted("redis://user:pw@host:1/0") == "redis://***@host:1/0"
 
 
-def test_callbacks_pure_functions_need_no_app():
-    key = cb.design_key("smc", P.DEFAULTS)
-    out = cb.evaluate_view(key, ())
+def test_view_functions_need_no_app():
+    key = V.design_key("smc", P.DEFAULTS)
+    out = V.evaluate_view(key, ())
     assert isinstance(out["response"], dict) and out["response"]["data"]
-    assert cb.extras_key(["dac", "force", "dac", "evil", 3]) == ("dac", "force")
-    assert cb.design_key("smc", dict(P.DEFAULTS, **{"ll-gain": 50.0})) == key  # other controller
-    assert cb.full_key(dict(P.DEFAULTS, **{"ll-gain": 50.0})) != cb.full_key(P.DEFAULTS)
+    assert V.extras_key(["dac", "force", "dac", "evil", 3]) == ("dac", "force")
+    assert V.design_key("smc", dict(P.DEFAULTS, **{"ll-gain": 50.0})) == key  # other controller
+    assert V.full_key(dict(P.DEFAULTS, **{"ll-gain": 50.0})) != V.full_key(P.DEFAULTS)
 
 
 # --- through the app --------------------------------------------------------------------------
@@ -121,8 +121,8 @@ def _app(monkeypatch, **env):
 
 
 def test_app_memoizes_the_evaluate_path(monkeypatch, tmp_path):
-    fn, calls = _counting(cb.evaluate_view)
-    monkeypatch.setattr(cb, "evaluate_view", fn)
+    fn, calls = _counting(V.evaluate_view)
+    monkeypatch.setattr(V, "evaluate_view", fn)
     _, client, memo = _app(monkeypatch, QCAR_CACHE_DIR=str(tmp_path / "c"),
                            QCAR_JOBS_DIR=str(tmp_path / "j"))
     assert memo.cache.config["CACHE_TYPE"] == C.FILE_CACHE_TYPE

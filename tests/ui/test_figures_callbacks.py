@@ -1,10 +1,11 @@
-"""Figure builders and callbacks called as plain functions."""
+"""Figure builders and the view functions behind the callbacks, called as plain functions."""
 import numpy as np
 import pytest
 
 from qcar_web import params as P
-from qcar_web.ui import callbacks as cb
 from qcar_web.ui import figures as fg
+from qcar_web.ui import ids
+from qcar_web.ui import views as V
 from tests.helpers import as_go, assert_finite_figure
 
 
@@ -29,7 +30,7 @@ def test_builders_refuse_non_finite_data():
 
 @pytest.mark.parametrize("key", P.CONTROLLER_KEYS)
 def test_evaluate_defaults(key):
-    out = cb.evaluate(key, P.DEFAULTS, ["force", "dac"])
+    out = V.evaluate(key, P.DEFAULTS, ["force", "dac"])
     assert out["headline"].endswith(" %") and out["attenuation_pct"] is not None
     assert any("thesis" in line for line in out["lines"])
     for name in ("loop", "response", "current"):
@@ -42,23 +43,23 @@ def test_evaluate_defaults(key):
 
 
 def test_evaluate_changes_with_a_parameter():
-    a = cb.evaluate("smc", P.DEFAULTS)["attenuation_pct"]
-    b = cb.evaluate("smc", dict(P.DEFAULTS, **{"smc-epsilon": 0.012}))["attenuation_pct"]
+    a = V.evaluate("smc", P.DEFAULTS)["attenuation_pct"]
+    b = V.evaluate("smc", dict(P.DEFAULTS, **{"smc-epsilon": 0.012}))["attenuation_pct"]
     assert a != b
 
 
 def test_evaluate_infeasible_design_gives_a_sentence_and_empty_plots(monkeypatch):
     def refuse(key, flat):
         raise ValueError("CARE: no stabilizing solution")
-    monkeypatch.setattr(cb, "controller_from_params", refuse)
-    out = cb.evaluate("lq", P.DEFAULTS)
+    monkeypatch.setattr(V, "controller_from_params", refuse)
+    out = V.evaluate("lq", P.DEFAULTS)
     assert out["headline"] == "—" and "cannot be built" in out["warnings"][0]
     for name in ("loop", "response", "current"):
         assert out[name]["data"] == [] and out[name]["layout"]["annotations"]
 
 
 def test_evaluate_unstable_loop_is_reported():
-    out = cb.evaluate("leadlag", dict(P.DEFAULTS, **{"ll-gain": 1000.0, "ll-p1": 0.1,
+    out = V.evaluate("leadlag", dict(P.DEFAULTS, **{"ll-gain": 1000.0, "ll-p1": 0.1,
                                                      "ll-p2": 0.1, "ll-p3": 0.1, "mode": "ideal"}))
     text = " ".join(out["warnings"])
     assert "unstable" in text.lower() or "limit" in text.lower()
@@ -67,38 +68,40 @@ def test_evaluate_unstable_loop_is_reported():
 
 
 def test_evaluate_garbage_inputs_never_raise():
-    out = cb.evaluate("nonsense", {"ll-gain": "NaN", "duration": 1e308}, ["evil", 3])
+    out = V.evaluate("nonsense", {"ll-gain": "NaN", "duration": 1e308}, ["evil", 3])
     assert out["notices"] and out["headline"]
 
 
 def test_sync_state_paths():
-    r = cb.sync_state(None, "?controller=lq&lq-r=0.02", None, "leadlag", {}, {})
+    r = V.sync_state(None, "?controller=lq&lq-r=0.02", None, "leadlag", {}, {})
     assert r["controller"] == "lq" and r["store"]["params"]["lq-r"] == 0.02
     assert r["sliders"]["lq-r"] == pytest.approx(np.log10(0.02))
     vals = dict(P.DEFAULTS)
-    r = cb.sync_state("lq-r-log", "?controller=lq", None, "lq", vals, {"lq-r": -1.0})
+    r = V.sync_state(ids.log_slider_id("lq-r"), "?controller=lq", None, "lq", vals,
+                      {"lq-r": -1.0})
     assert r["values"] == {"lq-r": 0.1} and "lq-r" not in r["sliders"]
     assert "lq-r=0.1" in r["search"]
-    r = cb.sync_state("smc-epsilon", "", None, "smc", dict(vals, **{"smc-epsilon": 9.0}), {})
+    r = V.sync_state(ids.param_id("smc-epsilon"), "", None, "smc",
+                      dict(vals, **{"smc-epsilon": 9.0}), {})
     assert r["values"]["smc-epsilon"] == 0.02 and r["notices"]
-    r = cb.sync_state("reset", "?controller=smc&smc-epsilon=0.01", None, "smc", vals, {})
+    r = V.sync_state(ids.RESET, "?controller=smc&smc-epsilon=0.01", None, "smc", vals, {})
     assert r["store"]["params"] == P.DEFAULTS and r["controller"] == "smc"
-    r = cb.sync_state("upload-design", "", "data:x;base64,!!!", "smc", vals, {})
+    r = V.sync_state(ids.UPLOAD, "", "data:x;base64,!!!", "smc", vals, {})
     assert r["notices"][0].startswith("Import failed")
 
 
 def test_compare_and_csv():
-    rows, runs = cb.compare(P.DEFAULTS)
+    rows, runs = V.compare(P.DEFAULTS)
     assert [r["key"] for r in rows] == list(P.CONTROLLER_KEYS) and len(runs) == 4
     assert all(r["attenuation_pct"] is not None for r in rows)
     fig = fg.compare_figure(runs)
     assert len(as_go(fig).data) == 4
-    csv = cb.traces_csv("lq", P.DEFAULTS)
+    csv = V.traces_csv("lq", P.DEFAULTS)
     lines = csv.splitlines()
     assert lines[0].startswith("t_s,") and len(lines) == 10_001
 
 
 def test_sync_state_survives_integers_beyond_float_range():
-    out = cb.sync_state("ll-gain", "", None, "leadlag", {"ll-gain": 10 ** 400}, {})
+    out = V.sync_state(ids.param_id("ll-gain"), "", None, "leadlag", {"ll-gain": 10 ** 400}, {})
     assert out["values"]["ll-gain"] == P.DEFAULTS["ll-gain"]
     assert any("not a number" in n for n in out["notices"])

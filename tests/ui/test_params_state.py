@@ -85,3 +85,33 @@ def test_lq_disturbance_model_reaches_the_design_and_the_link():
     assert controller == "lq" and back["lq-noise"] == "plant" and not notices
     cleaned, notes = P.clean_params(dict(P.DEFAULTS, **{"lq-noise": "kalman!"}))
     assert cleaned["lq-noise"] == "eq16" and notes
+
+
+def test_each_parameter_names_its_controller_field_once():
+    """A spec's ``field`` is the attribute it sets: changing the parameter builds the same
+    controller as changing that field (the sweeps' syntax), for every controller parameter."""
+    import dataclasses
+
+    from qcar_web.sweeps import with_param
+
+    derived = {"fz-in-width", "fz-out-width", "fz-error"}   # no single field (see ParamSpec)
+    for key, specs in P.CONTROLLER_PARAMS.items():
+        base = P.controller_from_params(key, P.DEFAULTS)
+        for spec in specs:
+            assert (spec.field is None) == (spec.id in derived), spec.id
+            if spec.field is None:
+                continue
+            if spec.kind == "choice":
+                new = spec.choices[-1]
+            else:
+                new = spec.min if spec.default != spec.min else spec.max
+            built = P.controller_from_params(key, dict(P.DEFAULTS, **{spec.id: new}))
+            assert built == with_param(base, spec.field, spec.field_value(new)), spec.id
+            assert dataclasses.is_dataclass(built)
+    assert all(s.field is None for s in P.SCENARIO_PARAMS)
+
+
+def test_one_number_parser():
+    assert P.parse_number("0.5") == 0.5 and P.parse_number(3) == 3.0
+    for bad in (True, None, "nan", "1e999", "x" * 100, [1], {"a": 1}, 10 ** 400, float("inf")):
+        assert P.parse_number(bad) is None

@@ -1,16 +1,22 @@
-"""The Studies tab as plain functions: validation, runs, outputs, figure builders."""
+"""The Studies tab as plain functions: validation, runs, views, components, figure builders."""
 import flask
 import numpy as np
 import pytest
 
 from qcar_web import params as P
 from qcar_web.ui import cache as C
-from qcar_web.ui import callbacks as cb
 from qcar_web.ui import figures as fg
 from qcar_web.ui import studies as S
+from qcar_web.ui import studies_tab as T
+from qcar_web.ui import views as V
 from tests.helpers import as_go, assert_finite_figure
 
-FULL = cb.full_key(P.DEFAULTS)
+FULL = V.full_key(P.DEFAULTS)
+
+
+def _run(*args, **kw):
+    """:func:`S.execute` as the tab's callback answers it: (figure, summary, invalid)."""
+    return T.outputs(S.execute(*args, **kw))
 
 
 def test_clean_study_clamps_and_explains():
@@ -42,7 +48,9 @@ def test_eps_sweep_runs_with_progress_and_draws():
     assert calls[-1] == (8, 8) and len(calls) == 8
     s = r["series"][0]
     assert s["key"] == "smc" and len(s["x"]) == 8 and all(s["valid"])
-    fig, summary, invalid = S.study_outputs(r)
+    view = S.study_view(r)
+    assert view["summary"] == ["8 runs, 8 valid."] and view["invalid"] == []
+    fig, summary, invalid = T.outputs(view)
     assert len(as_go(fig).data) == 2 and invalid == []
     assert "8 runs, 8 valid" in summary[0].children
     assert_finite_figure(fig)
@@ -53,7 +61,7 @@ def test_frequency_sweep_all_four_controllers_on_one_plot():
     r = S.run_study("road-freq", 2.0, 8.0, 4, "smc", FULL)
     assert [s["key"] for s in r["series"]] == list(P.CONTROLLER_KEYS)
     assert r["series"][0]["x"] == [2.0, 4.0, 6.0, 8.0]
-    fig, _, _ = S.study_outputs(r)
+    fig, _, _ = T.outputs(S.study_view(r))
     assert len(as_go(fig).data) == 4 and {t.name for t in as_go(fig).data} >= {"Sliding mode"}
     assert_finite_figure(fig)
 
@@ -64,9 +72,10 @@ def test_autotune_respects_the_limit_and_links_the_design():
     old, new = r["changed"]["ll-gain"]
     assert old == P.DEFAULTS["ll-gain"] and old / 10 <= new <= old * 10
     assert r["query"].startswith("?controller=leadlag")
-    fig, summary, invalid = S.study_outputs(r)
-    assert len(as_go(fig).data) == 2
+    fig, summary, invalid = T.outputs(S.study_view(r))
+    assert len(as_go(fig).data) == 2 and invalid == []
     assert any(getattr(c, "href", "").startswith("/?controller=leadlag") for c in summary)
+    assert [c.id for c in summary if getattr(c, "href", None)] == ["study-apply"]
 
 
 def test_invalid_points_are_omitted_and_listed():
@@ -97,10 +106,10 @@ def test_autotune_figure_missing_points():
 
 
 def test_execute_never_raises_and_uses_the_store():
-    fig, summary, invalid = S.execute("nope", 0, 1, 2, {"controller": "smc"})
+    fig, summary, invalid = _run("nope", 0, 1, 2, {"controller": "smc"})
     assert as_go(fig).data == () and "could not run" in summary[0].children
-    fig, summary, _ = S.execute("smc-eps", 0.002, 0.004, 2,
-                                {"controller": "bogus", "params": {"duration": "x"}})
+    fig, summary, _ = _run("smc-eps", 0.002, 0.004, 2,
+                           {"controller": "bogus", "params": {"duration": "x"}})
     texts = " ".join(str(p.children) for p in summary)
     assert len(as_go(fig).data) == 2 and "not a number" in texts and "Controller" in texts
 
@@ -109,7 +118,7 @@ def test_execute_reports_a_failing_study_as_a_sentence(monkeypatch):
     def boom(*a, **k):
         raise RuntimeError("worker exploded")
     monkeypatch.setattr(S, "run_study", boom)
-    fig, summary, _ = S.execute("smc-eps", 0.002, 0.004, 2, None)
+    fig, summary, _ = _run("smc-eps", 0.002, 0.004, 2, None)
     assert "The study failed: RuntimeError: worker exploded." == summary[0].children
     assert as_go(fig).layout.annotations[0].text == summary[0].children
 
@@ -128,7 +137,7 @@ def test_execute_memoizes_the_study(tmp_path, monkeypatch):
     b = S.execute("ll-gain", 5.0, 20.0, 3, {}, memo)
     S.execute("ll-gain", 5.0, 21.0, 3, {}, memo)
     assert len(calls) == 2 and memo.stats["hits"] == 1
-    assert a[0] == b[0]
+    assert a["figure"] == b["figure"]
 
 
 def test_form_values_per_kind():
@@ -151,7 +160,7 @@ def test_layout_has_a_studies_tab():
 def test_a_job_that_raised_in_the_worker_shows_a_sentence(caplog):
     from dash.exceptions import BackgroundCallbackError
 
-    out = S.job_failed(BackgroundCallbackError("An error occurred: boom\nTraceback ..."))
+    out = T.job_failed(BackgroundCallbackError("An error occurred: boom\nTraceback ..."))
     fig, summary, invalid = out
     assert as_go(fig).data == () and "failed in the background worker" in summary[0].children
     assert invalid == [] and "boom" in caplog.text and "Traceback" not in caplog.text
@@ -181,7 +190,7 @@ def test_without_a_manager_studies_run_inline(tmp_path, monkeypatch):
     monkeypatch.setenv("QCAR_CACHE_DIR", str(tmp_path))
     monkeypatch.delenv("REDIS_URL", raising=False)
     app = create_app()
-    assert app._background_manager is None and B.celery_app_of(app) is None
+    assert B.manager_of(app) is None and B.celery_app_of(app) is None
     client = app.server.test_client()
     client.get("/")
     outs = ("study-graph.figure", "study-summary.children", "study-invalid.children")

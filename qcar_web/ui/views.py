@@ -1,0 +1,329 @@
+"""The dashboard's view models: pure functions of (controller, params) -> plain data.
+
+No Dash here.  The callbacks (:mod:`.callbacks`) validate what arrived, call these and hand
+the result to Dash; everything here can be tested and memoized on tuples of scalars
+(:func:`qcar_web.params.params_key`, :func:`design_key`, :func:`full_key`):
+
+- :func:`sync_state`: one change of the URL, reset, import or a control -> the controls to
+  update, the URL and the design store;
+- :func:`evaluate` (:func:`evaluate_view` cached): design, run, loop analysis and figures;
+- :func:`compare` (:func:`compare_view` cached): all four controllers on one scenario;
+- :func:`traces_csv`: the run as CSV.
+
+Every input is validated through :mod:`qcar_web.params` (a browser can post anything);
+backend errors become plain sentences and empty figures, never a traceback.  No
+module-level mutable state.
+"""
+from __future__ import annotations
+
+import dataclasses
+import io
+
+import numpy as np
+
+from .. import analysis
+from ..controllers import CONTROLLERS, THESIS_ATTENUATION_PCT
+from ..controllers.lq import TIRE_DEFLECTION_STATE
+from ..metrics import steady_window
+from ..params import (ALL_PARAMS, DEFAULT_CONTROLLER, DEFAULTS, clean_controller, clean_params,
+                      controller_from_params, params_key, scenario_from_params)
+from ..plant import QuarterCar
+from ..simulation import simulate
+from . import figures as fg
+from . import ids, state
+
+#: Log-scale parameters (number box + log10 slider).
+LOG_PARAMS = tuple(pid for pid, p in ALL_PARAMS.items() if p.log)
+PARAM_IDS = tuple(ALL_PARAMS)
+EXTRA_CHOICES = ("force", "dac")
+#: Fraction of the steady window at the current limit above which the readout says it binds.
+LIMIT_BINDS_FRACTION = 0.01
+#: Points of the Bode plots' frequency grid (:func:`qcar_web.analysis.default_omega`).
+BODE_POINTS = 500
+
+
+# --- state: URL, reset, import, controls ------------------------------------------------------
+def _dragged_slider(trigger) -> str | None:
+    """The log-scale parameter whose log10 slider is ``trigger``, else None."""
+    if isinstance(trigger, dict) and trigger.get("type") == ids.PARAM_LOG:
+        pid = trigger.get("name")
+        return pid if isinstance(pid, str) and pid in LOG_PARAMS else None
+    return None
+
+
+def sync_state(trigger, search, upload, controller, values: dict, sliders: dict) -> dict:
+    """Resolve one state change into the controls to update, the URL and the store.
+
+    ``trigger``: the id that fired (None on page load; a dict for a parameter's control or
+    log slider, :mod:`.ids`).  ``values``: ``{pid: control value}``; ``sliders``: ``{pid:
+    log10 slider position}``.  Returns ``{"controller": ...,
+    "values": {pid: v} (only controls to change), "sliders": {pid: pos}, "search": str or
+    None (unchanged), "store": {...}, "notices": [...]}``.
+    """
+    notices: list[str] = []
+    set_all = False
+    if trigger in (None, ids.URL):
+        controller, params, notices = state.from_query(search)
+        set_all = True
+    elif trigger == ids.RESET:
+        controller, _ = clean_controller(controller)
+        params = dict(DEFAULTS)
+        set_all = True
+        notices = ["Reset to the thesis's defaults."]
+    elif trigger == ids.UPLOAD:
+        try:
+            controller, params, notices = state.import_design(state.decode_upload(upload))
+            notices = ["Design imported."] + notices
+            set_all = True
+        except ValueError as exc:
+            controller, _ = clean_controller(controller)
+            params, _ = clean_params(values)
+            notices = [f"Import failed: {exc}."]
+    else:
+        raw = dict(values) if isinstance(values, dict) else {}
+        dragged = _dragged_slider(trigger)
+        if dragged is not None:
+            sliders = sliders if isinstance(sliders, dict) else {}
+            raw[dragged] = state.from_slider(dragged, sliders.get(dragged))
+        controller, note = clean_controller(controller)
+        params, notices = clean_params(raw)
+        notices = ([note] if note else []) + notices
+    changed = {}
+    slider_changes = {}
+    for pid in PARAM_IDS:
+        if set_all or params[pid] != (values or {}).get(pid):  # exact, even for huge ints
+            changed[pid] = params[pid]
+        if pid in LOG_PARAMS and (set_all or pid in changed):
+            slider_changes[pid] = state.to_slider(pid, params[pid])
+    slider_changes.pop(_dragged_slider(trigger), None)  # do not fight the handle being dragged
+    search_out = state.to_query(controller, params)
+    return {"controller": controller, "values": changed, "sliders": slider_changes,
+            "search": None if search_out == search else search_out,
+            "store": {"controller": controller, "params": params}, "notices": notices}
+
+
+def design_from_store(data) -> tuple[str, dict, list[str]]:
+    """Validate whatever arrived as the design store: ``(controller, params, notices)``."""
+    data = data if isinstance(data, dict) else {}
+    controller, note = clean_controller(data.get("controller", DEFAULT_CONTROLLER))
+    params, notices = clean_params(data.get("params"))
+    return controller, params, ([note] if note else []) + notices
+
+
+# --- evaluation ---------------------------------------------------------------------------------
+def _fmt_margins(name: str, mg) -> str:
+    pm = "none" if mg.phase_margin_deg is None else (
+        f"{mg.phase_margin_deg:.1f} deg at {mg.phase_margin_rad_s:.3g} rad/s")
+    gm = "infinite" if mg.gain_margin_db is None else (
+        f"{mg.gain_margin_db:.1f} dB at {mg.gain_margin_rad_s:.3g} rad/s")
+    return f"{name}: phase margin {pm}, gain margin {gm}" + ("" if mg.stable else " (UNSTABLE)")
+
+
+def loop_analysis(key: str, ctrl, scen) -> tuple[object, object, list[str], list[str]]:
+    """``(loop figure, detail figure or None, margin lines, warnings)`` for the design."""
+    plant = QuarterCar()
+    road = scen.road_freq_rad_s
+    omega = analysis.default_omega(n=BODE_POINTS)
+    gm, gp = analysis.bode(plant.g(), omega)
+    lines, warnings = [], []
+    if key == "leadlag":
+        loop = analysis.continuous_loop(plant, ctrl)
+        cm, cp = analysis.bode(ctrl.tf(), omega)
+        lm, lp = analysis.bode(loop, omega)
+        mg = analysis.margins(loop)
+        lines.append(_fmt_margins("L = CG", mg))
+        if not mg.stable:
+            warnings.append("The continuous loop C G is unstable (closed-loop poles in the "
+                            "right half-plane).")
+        fig = fg.bode_figure([("G", omega, gm, gp), ("C", omega, cm, cp),
+                              ("L = CG", omega, lm, lp)], [("L = CG", mg)],
+                             road_rad_s=road, title="Loop: G, C and L = CG (Fig. 8)")
+        detail = fg.sensitivity_figure(omega, analysis.sensitivity(loop, omega),
+                                       road_rad_s=road)
+        return fig, detail, lines, warnings
+    if key == "lq":
+        curves, mgs = [], []
+        for model, name in (("a", "L model a"), ("b", "L model b")):
+            loop = ctrl.loop_tf(plant, model=model)
+            m, p = analysis.bode(loop, omega)
+            mg = analysis.margins(loop)
+            curves.append((name, omega, m, p))
+            mgs.append((name, mg))
+            lines.append(_fmt_margins(name, mg))
+        fig = fg.bode_figure(curves, mgs, road_rad_s=road,
+                             title="LQ loops broken at the plant input, models a and b (Fig. 12)")
+        return fig, None, lines, warnings
+    label = "fuzzy" if key == "fuzzy" else "sliding-mode"
+    fig = fg.bode_figure([("G", omega, gm, gp)], road_rad_s=road,
+                         title=f"Plant G(s); the {label} controller is nonlinear: no loop "
+                               f"transfer function")
+    return fig, None, lines, warnings
+
+
+def _windows(res) -> dict:
+    out = {}
+    for name, mask in (("on", res.controller_on), ("off", ~res.controller_on)):
+        try:
+            sl = steady_window(res.t, mask)
+        except ValueError:
+            continue
+        v = res.sprung_velocity[sl]
+        out[name] = (float(res.t[sl][0]), float(res.t[sl][-1]), float(v.min()), float(v.max()))
+    return out
+
+
+def _failed(message: str, notices, title_lines=()) -> dict:
+    empty = fg.empty_figure(message)
+    return {"loop": empty, "response": empty, "current": empty, "detail": empty,
+            "attenuation_pct": None, "headline": "—", "lines": list(title_lines),
+            "warnings": [message], "notices": list(notices)}
+
+
+def evaluate(controller, params, extras=()) -> dict:
+    """Design, simulate, analyse and draw one design; never raises.
+
+    Returns ``{"loop", "response", "current", "detail"}`` figures, ``attenuation_pct``
+    (float or None), ``headline`` ("NN.N %"), ``lines`` (thesis figure, peak current,
+    margins), ``warnings`` (plain sentences: limit, infeasible, unstable) and ``notices``
+    (clamped inputs).
+    """
+    key, note = clean_controller(controller)
+    params, notices = clean_params(params)
+    notices = ([note] if note else []) + notices
+    extras = [e for e in (extras or []) if isinstance(e, str) and e in EXTRA_CHOICES]
+    thesis = f"thesis, measured on the bed: {THESIS_ATTENUATION_PCT[key]:.0f} %"
+    try:
+        ctrl = controller_from_params(key, params)
+        scen = scenario_from_params(params)
+        if key == "lq":
+            design = ctrl.design()
+            if not design.feasible:
+                raise ValueError(" ".join(design.notes))
+        res = simulate(ctrl, **scen.kwargs())
+    except (ValueError, ArithmeticError, np.linalg.LinAlgError) as exc:
+        return _failed(f"This design cannot be built or run: {exc}", notices, [thesis])
+    try:
+        loop_fig, detail, margin_lines, warnings = loop_analysis(key, ctrl, scen)
+    except (ValueError, ArithmeticError, np.linalg.LinAlgError) as exc:
+        loop_fig, detail, margin_lines = fg.empty_figure(f"No loop analysis: {exc}"), None, []
+        warnings = [f"The loop could not be analysed: {exc}"]
+    if res.diverged:
+        t_end = float(res.t[-1]) if res.t.size else 0.0
+        msg = (f"The loop is unstable: the run diverged at t = {t_end:.2f} s, so nothing is "
+               f"plotted.")
+        out = _failed(msg, notices, [thesis] + margin_lines)
+        out["loop"] = loop_fig
+        return out
+    if res.unstable:
+        poles = ", ".join(f"{abs(p):.4f}" for p in res.unstable_poles[:3])
+        warnings.append(f"The linear closed loop is unstable (|z| = {poles} > 1); only the "
+                        f"limits keep this run bounded.")
+    met = res.metrics()
+    att = met.attenuation_pct
+    if met.fraction_at_limit > LIMIT_BINDS_FRACTION and not scen.ideal:
+        warnings.append(f"The {scen.actuator.design_limit_a:g} A current limit binds "
+                        f"{100 * met.fraction_at_limit:.0f} % of the time with the controller on.")
+    elif scen.limit_in_ideal and met.fraction_at_limit > LIMIT_BINDS_FRACTION:
+        warnings.append(f"The {scen.actuator.design_limit_a:g} A limit binds "
+                        f"{100 * met.fraction_at_limit:.0f} % of the time.")
+    if att is None:
+        warnings.append("No attenuation: the run needs a controller-on and an off phase with "
+                        "motion to compare.")
+    if key == "lq":
+        notes = [n for n in ctrl.design_notes() if "not asymptotically stable" in n]
+        warnings += notes
+    lines = [thesis, f"peak phase current {met.current_peak_a:.2f} A"] + margin_lines
+    windows = _windows(res)
+    response = fg.response_figure(res.t, res.sprung_velocity, res.controller_on, att, windows)
+    current = fg.current_figure(res.t, res.phase_currents, scen.actuator.design_limit_a,
+                                scen.actuator.amp_limit_a,
+                                force_n=res.force if "force" in extras else None,
+                                dac_v=res.dac_voltages if "dac" in extras else None)
+    if key == "lq":
+        detail = fg.estimate_figure(res.t, res.controller_states[:, TIRE_DEFLECTION_STATE],
+                                    res.tire_deflection)
+    elif key == "fuzzy":
+        detail = fg.fuzzy_figure(ctrl, params["fz-error"],
+                                 reference=dataclasses.replace(ctrl, psf_widening=0.0))
+    elif key == "smc":
+        y, yd, lx, ly = ctrl.phase_plane(res.sprung_position, res.sprung_velocity)
+        detail = fg.phase_plane_figure(y, yd, lx, ly, ctrl.eps, ctrl.w1, ctrl.w2,
+                                       res.controller_on)
+    return {"loop": loop_fig, "response": response, "current": current, "detail": detail,
+            "attenuation_pct": att, "headline": "—" if att is None else f"{att:.1f} %",
+            "lines": lines, "warnings": warnings, "notices": notices}
+
+
+# --- the memoized units: pure functions of tuples of scalars, compact results ---------------------
+def design_key(controller, params) -> tuple:
+    """``params_key`` of the cleaned design: the controller's parameters and the scenario."""
+    key, _ = clean_controller(controller)
+    params, _ = clean_params(params)
+    return params_key(key, params)
+
+
+def full_key(params) -> tuple:
+    """Every parameter of the cleaned ``params`` as ``((id, value), ...)``, in registry order."""
+    params, _ = clean_params(params)
+    return tuple((pid, params[pid]) for pid in PARAM_IDS)
+
+
+def extras_key(extras) -> tuple:
+    """The valid extra traces, sorted, as a tuple."""
+    return tuple(sorted({e for e in (extras or ()) if isinstance(e, str) and e in EXTRA_CHOICES}))
+
+
+def evaluate_view(dkey: tuple, extras: tuple = ()) -> dict:
+    """:func:`evaluate` of a :func:`design_key` (what is cached).
+
+    The figure dicts carry float32 typed arrays: ~100-220 KB pickled, against ~1.6 MB for
+    the run's ``Results``.
+    """
+    return evaluate(dkey[0], dict(dkey[1:]), list(extras))
+
+
+def compare_view(fkey: tuple) -> dict:
+    """:func:`compare` of a :func:`full_key`: ``{"rows": [...], "figure": dict}``."""
+    rows, runs = compare(dict(fkey))
+    return {"rows": rows, "figure": fg.compare_figure(runs)}
+
+
+
+
+def compare(params) -> tuple[list[dict], list]:
+    """Run all four controllers on one scenario: ``(table rows, runs for the figure)``."""
+    params, _ = clean_params(params)
+    rows, runs = [], []
+    for key, cls in CONTROLLERS.items():
+        row = {"key": key, "controller": cls.label,
+               "thesis_pct": THESIS_ATTENUATION_PCT[key]}
+        try:
+            ctrl = controller_from_params(key, params)
+            res = simulate(ctrl, **scenario_from_params(params).kwargs())
+            if res.diverged:
+                raise ValueError(f"diverged at t = {float(res.t[-1]):.2f} s")
+            met = res.metrics()
+            row.update(attenuation_pct=met.attenuation_pct, peak_a=met.current_peak_a,
+                       acc_rms=met.acc_rms_m_s2, travel_mm=1e3 * met.travel_p2p_m,
+                       status="unstable loop" if res.unstable else "ok")
+            runs.append((key, cls.label, res.t, res.sprung_velocity))
+        except (ValueError, ArithmeticError, np.linalg.LinAlgError) as exc:
+            row.update(attenuation_pct=None, peak_a=None, acc_rms=None, travel_mm=None,
+                       status=f"failed: {exc}")
+        rows.append(row)
+    return rows, runs
+
+
+def traces_csv(controller, params) -> str:
+    """The run of the design as CSV (t, velocities, force, currents, on/off)."""
+    key, _ = clean_controller(controller)
+    params, _ = clean_params(params)
+    res = simulate(controller_from_params(key, params), **scenario_from_params(params).kwargs())
+    cols = np.column_stack([res.t, res.sprung_velocity, res.unsprung_velocity, res.deflection,
+                            res.tire_deflection, res.force_command, res.force,
+                            res.phase_currents, res.controller_on.astype(float)])
+    buf = io.StringIO()
+    np.savetxt(buf, cols, delimiter=",", fmt="%.7g",
+               header="t_s,xs_dot_m_s,xus_dot_m_s,deflection_m,tire_deflection_m,"
+                      "force_command_n,force_n,ia_a,ib_a,ic_a,controller_on", comments="")
+    return buf.getvalue()

@@ -1,0 +1,99 @@
+"""The registered callbacks: their size, their ids, and the pattern-matching state sync
+through the app (requests built by :mod:`qcar_web.ui.dashreq`, as the renderer builds them)."""
+import json
+
+import pytest
+from dash._utils import stringify_id
+
+from qcar_web import params as P
+from qcar_web.ui import create_app, ids, layout
+from qcar_web.ui.dashreq import UPDATE, discover, parse_outputs
+from tests.helpers import param_dom_id
+
+#: The issue-10 bound: no callback has more outputs (a pattern-matching ALL output counts one).
+MAX_OUTPUTS = 20
+
+
+@pytest.fixture(scope="module")
+def client(isolated_env):
+    app = create_app(background_callback_manager=None)
+    c = app.server.test_client()
+    c.get("/")
+    return c
+
+
+def _page_ids(node, out):
+    if isinstance(node, (list, tuple)):
+        for v in node:
+            _page_ids(v, out)
+    elif hasattr(node, "_prop_names"):
+        cid = getattr(node, "id", None)
+        if cid is not None:
+            out.append(ids.dom_id(cid))
+        _page_ids(getattr(node, "children", None), out)
+
+
+def test_no_callback_has_more_than_twenty_outputs(client):
+    deps = client.get("/_dash-dependencies").get_json()
+    counts = {d["output"][:50]: len(parse_outputs(d["output"])) for d in deps}
+    assert max(counts.values()) <= MAX_OUTPUTS, counts
+    sync = next(d for d in deps if d["output"].startswith("..controller.value"))
+    assert len(parse_outputs(sync["output"])) == 7 and len(sync["inputs"]) == 6
+
+
+def test_dom_ids_are_dash_s_and_unique():
+    for cid in (ids.param_id("lq-r"), ids.log_slider_id("smc-w1"), ids.CONTROLLER):
+        assert ids.dom_id(cid) == stringify_id(cid)
+        assert ids.parse_dom_id(ids.dom_id(cid)) == cid
+    assert ids.dom_id(ids.param_id("lq-r")) == '{"name":"lq-r","type":"param"}'
+    found = []
+    _page_ids(layout.build_layout(), found)
+    assert len(found) == len(set(found))
+    # every parameter: its control, its box under the parameter's own id (#smc-epsilon), and
+    # a log slider for the log-scale ones; the public ids of earlier issues are plain strings
+    for pid, spec in P.ALL_PARAMS.items():
+        assert param_dom_id(pid) in found and ids.param_box_id(pid) == pid and pid in found
+        assert (param_dom_id(pid, log=True) in found) == spec.log
+    for public in ("controller", "smc-epsilon", "attenuation", "loop-graph", "response-graph",
+                   "current-graph"):
+        assert public in found
+
+
+def _sync(client):
+    return next(cb for cb in discover(client) if cb.output.startswith("..controller.value"))
+
+
+def _post(client, body):
+    r = client.post(UPDATE, data=json.dumps(body), content_type="application/json")
+    assert r.status_code == 200, r.get_data(as_text=True)[:300]
+    return r.get_json()["response"]
+
+
+def test_a_log_slider_sets_its_box_and_the_link(client):
+    sync = _sync(client)
+    key = f"{param_dom_id('lq-r', log=True)}.value"
+    out = _post(client, sync.body({"controller.value": "lq", key: -1.0}, changed=key))
+    assert out[param_dom_id("lq-r")] == {"value": 0.1}
+    assert param_dom_id("lq-r", log=True) not in out     # the dragged handle is left alone
+    assert "lq-r=0.1" in out["url"]["search"] and out["design-store"]["data"]["params"]["lq-r"] == 0.1
+
+
+def test_a_link_sets_every_control_and_clamps_with_a_notice(client):
+    sync = _sync(client)
+    out = _post(client, sync.body({"url.search": "?controller=smc&smc-epsilon=9"},
+                                  changed="url.search"))
+    assert out["controller"]["value"] == "smc"
+    assert out[param_dom_id("smc-epsilon")]["value"] == P.ALL_PARAMS["smc-epsilon"].max
+    assert all(param_dom_id(p) in out for p in P.ALL_PARAMS)
+    assert "clamped" in json.dumps(out["notice"]["children"])
+
+
+def test_outputs_follow_the_request_not_the_registry(client):
+    """A request naming fewer components (a hostile or stale page) gets an answer of its own
+    shape, never a 500."""
+    sync = _sync(client)
+    body = sync.body({"url.search": "?controller=smc"}, changed="url.search")
+    body["outputs"][1] = body["outputs"][1][:3]
+    body["inputs"][4] = body["inputs"][4][:2]
+    out = _post(client, body)
+    assert sum(1 for k in out if k.startswith('{"name"') and '"param"' in k) == 3

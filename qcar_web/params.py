@@ -3,8 +3,10 @@
 This is the single source the UI controls, the URL query state and the JSON design
 import/export take their ranges and defaults from.  No Dash in here.
 
-A design is a *flat* dict ``{param_id: value}`` (ids are the dashboard's component ids, e.g.
-``smc-epsilon``).  :func:`clean_params` validates any such dict (what a browser, a URL or a
+A design is a *flat* dict ``{param_id: value}``.  A parameter's id (e.g. ``smc-epsilon``) is
+its one name everywhere: the key of the flat dict, the URL query name, the ``name`` of its
+dashboard control's pattern-matching id (:mod:`qcar_web.ui.ids`); its :class:`ParamSpec`
+also names the controller field it sets.  :func:`clean_params` validates any such dict (what a browser, a URL or a
 JSON file sent): numbers are clamped into range with a notice, non-numbers and unknown
 choices fall back to the default with a notice, unknown keys are ignored.
 :func:`controller_from_params` and :func:`scenario_from_params` build the backend objects;

@@ -15,8 +15,13 @@ import numpy as np
 
 from .. import sweeps
 from ..controllers import CONTROLLERS
-from ..params import (ALL_PARAMS, CONTROLLER_KEYS, controller_from_params, parse_number,
-                      scenario_from_params)
+from ..params import (
+    ALL_PARAMS,
+    CONTROLLER_KEYS,
+    controller_from_params,
+    parse_number,
+    scenario_from_params,
+)
 from . import figures as fg
 from . import state, views
 

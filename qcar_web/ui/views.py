@@ -25,8 +25,16 @@ from .. import analysis
 from ..controllers import CONTROLLERS, THESIS_ATTENUATION_PCT
 from ..controllers.lq import TIRE_DEFLECTION_STATE
 from ..metrics import steady_window
-from ..params import (ALL_PARAMS, DEFAULT_CONTROLLER, DEFAULTS, clean_controller, clean_params,
-                      controller_from_params, params_key, scenario_from_params)
+from ..params import (
+    ALL_PARAMS,
+    DEFAULT_CONTROLLER,
+    DEFAULTS,
+    clean_controller,
+    clean_params,
+    controller_from_params,
+    params_key,
+    scenario_from_params,
+)
 from ..plant import QuarterCar
 from ..simulation import simulate
 from . import figures as fg

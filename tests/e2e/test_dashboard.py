@@ -1,6 +1,5 @@
 """Real-browser tests of the dashboard (dash_duo + Debian Chromium, headless)."""
 import json
-import os
 import time
 from pathlib import Path
 

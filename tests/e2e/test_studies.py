@@ -4,6 +4,7 @@ import time
 import psutil
 import pytest
 from dash.testing.wait import until
+
 from tests.helpers import graph_title as _graph_title
 from tests.helpers import set_number, text_of
 
@@ -11,11 +12,8 @@ pytestmark = pytest.mark.browser
 
 
 @pytest.fixture
-def studies_app(monkeypatch, tmp_path):
+def studies_app(isolated_env):
     """A dashboard with a fresh cache and job store (nothing memoized from earlier runs)."""
-    monkeypatch.delenv("REDIS_URL", raising=False)
-    monkeypatch.setenv("QCAR_CACHE_DIR", str(tmp_path / "cache"))
-    monkeypatch.setenv("QCAR_JOBS_DIR", str(tmp_path / "jobs"))
     import dash
 
     from qcar_web.ui import background, create_app

@@ -11,8 +11,8 @@ from pathlib import Path
 import pytest
 from dash.testing.wait import until
 
-from tests.servers import redis_server  # noqa: F401 - fixture
 from tests.helpers import set_number, text_of
+from tests.servers import redis_server  # noqa: F401 - fixture
 
 pytestmark = [pytest.mark.redis, pytest.mark.celery, pytest.mark.browser]
 ROOT = Path(__file__).resolve().parents[2]

@@ -9,7 +9,6 @@ still answers normal requests correctly.  The slowest answers go to bench-result
 """
 import base64
 import json
-import math
 import re
 import time
 from pathlib import Path

@@ -15,7 +15,6 @@ from pathlib import Path
 import pytest
 
 from qcar_web.ui import create_app, security
-
 from qcar_web.ui.dashreq import UPDATE, discover
 
 ROOT = Path(__file__).resolve().parents[2]

@@ -47,21 +47,22 @@ def _slot(items, i: int):
     return items[i] if isinstance(items, list) and 0 <= i < len(items) else []
 
 
+def _name(entry):
+    """The ``name`` of a pattern-matching entry ``{"id": {"name": ...}, ...}``, else None."""
+    cid = entry.get("id") if isinstance(entry, dict) else None
+    name = cid.get("name") if isinstance(cid, dict) else None
+    return name if isinstance(name, str) else None
+
+
 def _by_name(entries) -> dict:
     """``{parameter id: value}`` of an ``ALL`` input's ``[{"id": {...}, "value": v}, ...]``."""
-    out = {}
-    for e in entries if isinstance(entries, list) else ():
-        cid = e.get("id") if isinstance(e, dict) else None
-        if isinstance(cid, dict) and isinstance(cid.get("name"), str):
-            out[cid["name"]] = e.get("value")
-    return out
+    return {_name(e): e.get("value") for e in (entries if isinstance(entries, list) else ())
+            if _name(e) is not None}
 
 
 def _pattern_outputs(specs, changes: dict) -> list:
     """One value per component of an ``ALL`` output: ``changes[name]`` or ``no_update``."""
-    return [changes.get(s["id"].get("name"), no_update)
-            if isinstance(s, dict) and isinstance(s.get("id"), dict) else no_update
-            for s in (specs if isinstance(specs, list) else ())]
+    return [changes.get(_name(s), no_update) for s in (specs if isinstance(specs, list) else ())]
 
 
 def register(app, memo=None) -> None:

@@ -99,13 +99,3 @@ def dom_id(cid) -> str:
         return cid
     return "{" + ",".join(f"{json.dumps(k)}:{json.dumps(cid[k])}" for k in sorted(cid)) + "}"
 
-
-def parse_dom_id(text):
-    """Inverse of :func:`dom_id`: a dict for a pattern-matching id, else the string."""
-    if isinstance(text, str) and text.startswith("{"):
-        try:
-            value = json.loads(text)
-        except ValueError:
-            return text
-        return value if isinstance(value, dict) else text
-    return text

@@ -28,8 +28,9 @@ ROAD_ROWS = {ids.ROW_CAM: (("cam",), ("road-freq", "road-amplitude")),
 
 def _label(spec: ParamSpec, html_for: str) -> html.Label:
     unit = f" ({spec.unit})" if spec.unit else ""
-    return html.Label([spec.label + unit, html.Span("?", className="tip", **{"aria-hidden": "true"})],
-                      title=spec.tooltip, htmlFor=html_for, className="param-label")
+    tip = html.Span("?", className="tip", **{"aria-hidden": "true"})
+    return html.Label([spec.label + unit, tip], title=spec.tooltip, htmlFor=html_for,
+                      className="param-label")
 
 
 def _log_marks(spec: ParamSpec) -> dict:
@@ -43,7 +44,8 @@ def control(spec: ParamSpec) -> html.Div:
     if spec.kind == "choice":
         widget = dcc.RadioItems(id=cid, value=spec.default, inline=True, className="choice",
                                 options=[{"label": lab, "value": v}
-                                         for v, lab in zip(spec.choices, spec.choice_labels)])
+                                         for v, lab in zip(spec.choices, spec.choice_labels,
+                                                           strict=True)])
         kids = [_label(spec, ids.dom_id(cid)), widget]
     elif spec.log:
         slider = dcc.Slider(id=ids.log_slider_id(spec.id), min=math.log10(spec.min),

@@ -10,7 +10,8 @@
   nosniff``, ``Referrer-Policy``, ``Cross-Origin-Opener-Policy`` and a ``Permissions-Policy``;
 - a request-body limit (:data:`MAX_BODY_BYTES`, answered with a short 413);
 - a structural check of ``/_dash-update-component`` bodies (valid JSON, an object with the
-  renderer's fields, bounded nesting) answered with a 400 before Dash sees them;
+  renderer's fields, bounded nesting, pattern-matching trigger ids that are JSON objects)
+  answered with a 400 before Dash sees them;
 - an error handler: any exception in a route answers a short JSON ``{"error", "status"}``
   with its 4xx/5xx status and never a traceback (the traceback goes to the server log);
 - the secret key that signs Dash's background-callback handles, from ``QCAR_SECRET_KEY``
@@ -35,6 +36,8 @@ MAX_BODY_BYTES = 2 * 1024 * 1024
 MAX_JSON_DEPTH = 64
 #: Largest integer accepted in a callback request (beyond it ``float(x)`` overflows).
 MAX_JSON_INT = 2 ** 1023
+#: Longest pattern-matching id accepted in ``changedPropIds``, characters.
+MAX_PATTERN_ID_LEN = 1000
 #: Shortest secret key accepted without a warning, characters.
 MIN_SECRET_LEN = 32
 #: Dash's default inline renderer script (its CSP hash is used if the app cannot be found).
@@ -210,7 +213,22 @@ def _bad_update_body(body) -> str | None:
     changed = body.get("changedPropIds", [])
     if not isinstance(changed, list) or not all(isinstance(x, str) for x in changed):
         return "'changedPropIds' is not a list of strings"
+    if not all(_pattern_id_ok(x.rpartition(".")[0]) for x in changed):
+        return "a 'changedPropIds' entry names a malformed pattern-matching id"
     return _json_problem(body, MAX_JSON_DEPTH)
+
+
+def _pattern_id_ok(cid: str) -> bool:
+    """Whether a component id of ``changedPropIds`` is a plain id or a JSON object (Dash
+    parses an id starting with ``{`` as JSON, and would fail on anything else)."""
+    if not cid.startswith("{"):
+        return True
+    if len(cid) > MAX_PATTERN_ID_LEN:
+        return False
+    try:
+        return isinstance(json.loads(cid), dict)
+    except (ValueError, RecursionError):
+        return False
 
 
 def _error(status: int, message: str, headers=None):

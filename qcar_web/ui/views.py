@@ -81,7 +81,7 @@ def sync_state(trigger, search, upload, controller, values: dict, sliders: dict)
     elif trigger == ids.UPLOAD:
         try:
             controller, params, notices = state.import_design(state.decode_upload(upload))
-            notices = ["Design imported."] + notices
+            notices = ["Design imported.", *notices]
             set_all = True
         except ValueError as exc:
             controller, _ = clean_controller(controller)
@@ -219,7 +219,7 @@ def evaluate(controller, params, extras=()) -> dict:
         t_end = float(res.t[-1]) if res.t.size else 0.0
         msg = (f"The loop is unstable: the run diverged at t = {t_end:.2f} s, so nothing is "
                f"plotted.")
-        out = _failed(msg, notices, [thesis] + margin_lines)
+        out = _failed(msg, notices, [thesis, *margin_lines])
         out["loop"] = loop_fig
         return out
     if res.unstable:
@@ -240,7 +240,7 @@ def evaluate(controller, params, extras=()) -> dict:
     if key == "lq":
         notes = [n for n in ctrl.design_notes() if "not asymptotically stable" in n]
         warnings += notes
-    lines = [thesis, f"peak phase current {met.current_peak_a:.2f} A"] + margin_lines
+    lines = [thesis, f"peak phase current {met.current_peak_a:.2f} A", *margin_lines]
     windows = _windows(res)
     response = fg.response_figure(res.t, res.sprung_velocity, res.controller_on, att, windows)
     current = fg.current_figure(res.t, res.phase_currents, scen.actuator.design_limit_a,

@@ -234,3 +234,35 @@ def test_fuzz_background_callbacks(env):
     resp, _ = _post(client, body, "?" + urlencode({"cacheKey": "x~y", "job": "1~z",
                                                   "oldJob": "1~z", "endId": end_id}))
     assert resp.status_code < 500
+
+
+#: Malformed triggers: Dash parses a trigger id starting with "{" as JSON.
+BAD_TRIGGERS = ["{bad.value", "{.value", '{"name":"x"}junk.value', "{" * 2000 + ".value",
+                '["x"].value', "nodot", "", '{"name":[1],"type":"param-log"}.value']
+
+
+def test_malformed_pattern_ids_and_triggers(env):
+    """Hostile request *structure* around the pattern-matching ids: bad trigger ids, ids
+    whose ``name`` is not a string, and ALL lists cut short: never a 500."""
+    app = create_app(background_callback_manager=None)
+    client = app.server.test_client()
+    failures = []
+    for cb in discover(client):
+        for changed in BAD_TRIGGERS:
+            resp, dt = _post(client, cb.body(BASE, changed=changed))
+            _check(resp, dt, f"{cb.name} <- changedPropIds {changed[:30]!r}", failures)
+        body = cb.body(BASE)
+        for group in (body["outputs"] if isinstance(body["outputs"], list) else [],
+                      body["inputs"]):
+            for entry in group:
+                for e in entry if isinstance(entry, list) else ():
+                    e["id"] = dict(e["id"], name=["x"])
+        resp, dt = _post(client, body)
+        _check(resp, dt, f"{cb.name} <- unhashable pattern names", failures)
+        short = cb.body(BASE)
+        for key in ("outputs", "inputs"):
+            if isinstance(short[key], list):
+                short[key] = [e[:1] if isinstance(e, list) else e for e in short[key]]
+        resp, dt = _post(client, short)
+        _check(resp, dt, f"{cb.name} <- ALL lists cut short", failures)
+    assert not failures, "\n".join(failures[:30])

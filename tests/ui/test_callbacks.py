@@ -44,7 +44,6 @@ def test_no_callback_has_more_than_twenty_outputs(client):
 def test_dom_ids_are_dash_s_and_unique():
     for cid in (ids.param_id("lq-r"), ids.log_slider_id("smc-w1"), ids.CONTROLLER):
         assert ids.dom_id(cid) == stringify_id(cid)
-        assert ids.parse_dom_id(ids.dom_id(cid)) == cid
     assert ids.dom_id(ids.param_id("lq-r")) == '{"name":"lq-r","type":"param"}'
     found = []
     _page_ids(layout.build_layout(), found)
@@ -75,7 +74,8 @@ def test_a_log_slider_sets_its_box_and_the_link(client):
     out = _post(client, sync.body({"controller.value": "lq", key: -1.0}, changed=key))
     assert out[param_dom_id("lq-r")] == {"value": 0.1}
     assert param_dom_id("lq-r", log=True) not in out     # the dragged handle is left alone
-    assert "lq-r=0.1" in out["url"]["search"] and out["design-store"]["data"]["params"]["lq-r"] == 0.1
+    assert "lq-r=0.1" in out["url"]["search"]
+    assert out["design-store"]["data"]["params"]["lq-r"] == 0.1
 
 
 def test_a_link_sets_every_control_and_clamps_with_a_notice(client):

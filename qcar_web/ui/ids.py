@@ -1,5 +1,5 @@
-"""Component ids of the dashboard: every id the layout, the callbacks and the tests use is
-defined here and nowhere else.
+"""Component ids of the dashboard: every id the layout and the callbacks use is defined
+here and nowhere else.
 
 Plain string ids name the single components (``controller``, ``attenuation``, the graphs:
 ids named by earlier issues keep their spelling).  The tunable parameters use Dash

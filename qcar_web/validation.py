@@ -3,6 +3,16 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
+
+
+def _shown(value) -> str:
+    """``value`` as a user reads it: numpy scalars as plain numbers (``0.5``, not
+    ``np.float64(0.5)``), everything else as its repr."""
+    if isinstance(value, np.generic):
+        value = value.item()
+    return repr(value)
+
 
 def check_range(name: str, value, low: float = -math.inf, high: float = math.inf,
                 low_open: bool = False, high_open: bool = False) -> float:
@@ -11,23 +21,24 @@ def check_range(name: str, value, low: float = -math.inf, high: float = math.inf
     Non-numbers, NaN and infinities are refused too.  ``low_open``/``high_open`` make the
     bound exclusive (``(0, inf)`` for a mass, say).
     """
-    if isinstance(value, bool):
-        raise ValueError(f"{name} must be a number, got {value!r}")
+    if isinstance(value, (bool, np.bool_)):
+        raise ValueError(f"{name} must be a number, got {_shown(value)}")
     try:
         x = float(value)
     except (TypeError, ValueError):
-        raise ValueError(f"{name} must be a number, got {value!r}") from None
+        raise ValueError(f"{name} must be a number, got {_shown(value)}") from None
     lo_ok = x > low if low_open else x >= low
     hi_ok = x < high if high_open else x <= high
     if not (math.isfinite(x) and lo_ok and hi_ok):
         lb = "(" if low_open else "["
         hb = ")" if high_open else "]"
-        raise ValueError(f"{name} = {value!r} is outside the allowed range {lb}{low:g}, {high:g}{hb}")
+        raise ValueError(f"{name} = {_shown(value)} is outside the allowed range "
+                         f"{lb}{low:g}, {high:g}{hb}")
     return x
 
 
 def check_choice(name: str, value, choices) -> object:
     """Return ``value`` if it is one of ``choices``, else raise ``ValueError`` listing them."""
     if value not in tuple(choices):
-        raise ValueError(f"{name} = {value!r} is not one of {', '.join(map(repr, choices))}")
+        raise ValueError(f"{name} = {_shown(value)} is not one of {', '.join(map(repr, choices))}")
     return value

@@ -4,11 +4,21 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from qcar_web.actuator import Actuator, drive, forward_park
+from qcar_web import engine
+from qcar_web.actuator import Actuator, drive, forward_park, inverse_park
 from qcar_web.engine import discretize
-from qcar_web.loopform import static_gain
+from qcar_web.loopform import (
+    GUARD_BOUNDARY,
+    GUARD_DEADBAND,
+    GUARD_SIGN,
+    STAGE_LINEAR,
+    STAGE_SWITCH,
+    STAGE_TABLE,
+    static_gain,
+)
 from qcar_web.plant import QuarterCar
 from qcar_web.road import CamRoad
+from qcar_web.sensors import Sensors
 from qcar_web.simulation import closed_loop_poles, run, simulate
 
 
@@ -107,3 +117,63 @@ def test_unstable_static_loop_is_flagged_and_stops_finite():
     assert res.unstable and res.unstable_poles.size > 0
     assert res.diverged and res.t.size < 10000
     assert np.all(np.isfinite(res.state))
+
+
+# --- the kernel's stages, each on its own ------------------------------------------------------
+@pytest.mark.parametrize("guard, eps, s, expected", [
+    (GUARD_DEADBAND, 0.004, 0.01, 2.0 - 5.0), (GUARD_DEADBAND, 0.004, -0.01, 2.0 + 5.0),
+    (GUARD_DEADBAND, 0.004, 0.004, 0.0), (GUARD_DEADBAND, 0.004, -0.002, 0.0),   # no control
+    (GUARD_BOUNDARY, 0.004, 0.002, 2.0 - 5.0 * 0.5), (GUARD_BOUNDARY, 0.004, -0.1, 2.0 + 5.0),
+    (GUARD_BOUNDARY, 0.0, 0.001, 2.0 - 5.0), (GUARD_BOUNDARY, 0.0, 0.0, 2.0),
+    (GUARD_SIGN, 0.004, 0.001, 2.0 - 5.0), (GUARD_SIGN, 0.004, 0.0, 2.0),
+])
+def test_switching_stage_laws(guard, eps, s, expected):
+    """Thesis guard: no force at all inside |s| <= eps; boundary layer sat(s/eps); pure sign."""
+    v = np.array([2.0, s])
+    u = engine._output_stage(v, STAGE_SWITCH, guard, 0.0, 1.0, np.zeros(1), 5.0, eps)
+    assert u == pytest.approx(expected, abs=1e-12)
+
+
+def test_table_stage_interpolates_and_holds_its_ends():
+    y = np.array([-3.0, 0.0, 1.0, 4.0])
+    x0, dx = -1.5, 1.0
+    for e in (-5.0, -1.5, -1.0, 0.25, 1.5, 9.0):
+        u = engine._output_stage(np.array([e, 0.0]), STAGE_TABLE, 0, x0, 1.0 / dx, y, 0.0, 0.0)
+        assert u == pytest.approx(np.interp(e, x0 + dx * np.arange(4), y), abs=1e-12)
+
+
+def test_linear_stage_passes_the_first_pre_output():
+    u = engine._output_stage(np.array([3.5, -7.0]), STAGE_LINEAR, 0, 0.0, 1.0, np.zeros(1),
+                             9.0, 1.0)
+    assert u == 3.5
+
+
+def test_plant_step_is_the_sampled_plant():
+    d = discretize(QuarterCar())
+    phi, gam, _, _ = engine.plant_kernel_arrays(d)
+    rng = np.random.default_rng(1)
+    x = rng.normal(size=5)
+    f, fs, r0, dr = 3.0, -1.0, 0.2, 0.05
+    expected = d.phi @ x + d.gam_f * f + d.gam_s * fs + d.gam_r0 * r0 + d.gam_r1 * dr
+    xs = x.copy()
+    assert engine._plant_step(xs, f, fs, r0, dr, phi, gam, np.zeros(5))
+    np.testing.assert_allclose(xs, expected, rtol=1e-12, atol=1e-15)
+    big = np.full(5, 2.0 * engine.DIVERGENCE_BOUND)
+    assert not engine._plant_step(big, 0.0, 0.0, 0.0, 0.0, phi, gam, np.zeros(5))
+    assert not engine._plant_step(np.full(5, np.nan), 0.0, 0.0, 0.0, 0.0, phi, gam, np.zeros(5))
+
+
+def test_actuate_ideal_follows_inverse_park_and_the_design_limit():
+    act = Actuator()
+    ap, kc = act.kernel_params(), engine._constants(Sensors().kernel_params(1e-3),
+                                                    act.kernel_params())
+    cur, volt = np.zeros((1, 3)), np.zeros((1, 3))
+    for force, z in ((5.0, 0.01), (80.0, -0.02)):
+        u_lim, f = engine._actuate(force, z, z, ap, kc, True, False, np.zeros(3), 0, cur, volt)
+        i_ref = inverse_park(force, z, act)
+        scale = min(1.0, act.design_limit_a / np.max(np.abs(i_ref)))
+        assert u_lim == pytest.approx(force * scale, rel=1e-12) and f == u_lim
+        np.testing.assert_allclose(cur[0], i_ref * scale, rtol=1e-12, atol=1e-15)
+        np.testing.assert_allclose(volt[0], cur[0] / np.asarray(act.amp_gains_a_per_v),
+                                   rtol=1e-12)
+        assert abs(cur[0].sum()) < 1e-12 * max(1.0, np.abs(cur[0]).max())   # balanced phases

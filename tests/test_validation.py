@@ -41,19 +41,16 @@ def test_bounds_open_or_closed(low_open, high_open, accepted):
 
 @pytest.mark.parametrize("value", [math.nan, math.inf, -math.inf, np.nan, np.float64("inf")])
 def test_non_finite_values_are_refused_even_with_infinite_bounds(value):
-    with pytest.raises(ValueError, match=rf"^w1 = {re.escape(repr(value))} is outside"):
+    with pytest.raises(ValueError, match=rf"^w1 = {re.escape(repr(float(value)))} is outside"):
         check_range("w1", value)                   # (-inf, inf) closed: inf still refused
     with pytest.raises(ValueError, match=r"^w1 = "):
         check_range("w1", value, 0.0, math.inf)
 
 
-NUMPY_BOOL_GAP = pytest.mark.xfail(
-    strict=True, reason="check_range tests isinstance(value, bool) only: numpy's bool passes")
-
-
-@pytest.mark.parametrize("value", [True, False, pytest.param(np.bool_(True), marks=NUMPY_BOOL_GAP)])
+@pytest.mark.parametrize("value", [True, False, np.bool_(True)])
 def test_booleans_are_not_numbers(value):
-    with pytest.raises(ValueError, match=rf"^flag must be a number, got {re.escape(repr(value))}"):
+    shown = re.escape(repr(bool(value)))
+    with pytest.raises(ValueError, match=rf"^flag must be a number, got {shown}"):
         check_range("flag", value, 0.0, 1.0)
 
 
@@ -89,3 +86,8 @@ def test_choice_accepts_any_iterable_of_choices():
     assert check_choice("kind", "iso", (k for k in ("cam", "iso"))) == "iso"
     with pytest.raises(ValueError, match=r"^kind = None is not one of 'cam', 'iso'$"):
         check_choice("kind", None, ["cam", "iso"])
+
+
+def test_numpy_scalars_are_shown_as_plain_numbers():
+    with pytest.raises(ValueError, match=r"^limit_a = 0\.0 is outside"):
+        check_range("limit_a", np.float64(0.0), 0.0, 10.0, low_open=True)

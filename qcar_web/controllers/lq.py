@@ -49,10 +49,9 @@ import control
 import numpy as np
 import scipy.linalg as sla
 
-from ..loopform import (MEAS_DEFLECTION, MEAS_SPRUNG_VEL, MEAS_UNSPRUNG_VEL, N_MEAS, N_OUT,
-                        LoopForm)
 from ..engine import discretize
 from ..linearloop import closed_loop_poles
+from ..loopform import MEAS_DEFLECTION, MEAS_SPRUNG_VEL, MEAS_UNSPRUNG_VEL, N_MEAS, N_OUT, LoopForm
 from ..plant import QuarterCar
 from ..validation import check_choice, check_range
 
@@ -153,13 +152,31 @@ class LQDesign:
     notes: tuple
 
 
+#: Relative Riccati residual above which a solver's answer is not taken as a solution.
+CARE_RESIDUAL_RTOL = 1e-6
+
+
 def _solve_care(a, b, q, r):
-    """Stabilizing CARE solution or None (no exception escapes)."""
+    """The stabilizing CARE solution, or None when there is none (no exception escapes).
+
+    The solver's answer is checked, not trusted: where no stabilizing solution exists some
+    LAPACK builds raise and others return a matrix.  It is accepted only when it is finite,
+    solves the Riccati equation to ``CARE_RESIDUAL_RTOL`` of the equation's own scale, and
+    makes ``a - b r^-1 b^T k`` asymptotically stable.
+    """
     try:
         k = sla.solve_continuous_are(a, b, q, r)
     except (np.linalg.LinAlgError, ValueError):
         return None
     if not np.all(np.isfinite(k)):
+        return None
+    g = np.linalg.solve(r, b.T @ k)
+    terms = (a.T @ k, k @ a, k @ b @ g, q)
+    residual = np.linalg.norm(terms[0] + terms[1] - terms[2] + terms[3])
+    scale = max(1.0, *(np.linalg.norm(t) for t in terms))
+    if not residual <= CARE_RESIDUAL_RTOL * scale:
+        return None
+    if np.any(np.linalg.eigvals(a - b @ g).real >= 0.0):
         return None
     return k
 
@@ -239,7 +256,9 @@ class LQServo:
         return _design(self, plant or QuarterCar())
 
     def gains(self, plant: QuarterCar | None = None) -> np.ndarray:
-        """``[Gi, Gy, Gr1, Gr2, Gr3]`` (eq. 15); ``Gi = 0`` for model a.  ValueError if infeasible."""
+        """``[Gi, Gy, Gr1, Gr2, Gr3]`` (eq. 15); ``Gi = 0`` for model a.
+
+        ValueError if infeasible."""
         return self._feasible(plant).gains.copy()
 
     def care(self, plant: QuarterCar | None = None) -> np.ndarray:

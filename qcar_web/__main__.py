@@ -54,7 +54,8 @@ def main(argv=None) -> int:
     ben = sub.add_parser("bench", help="time each controller's 10 s run")
     ben.add_argument("args", nargs=argparse.REMAINDER, help="passed to qcar_web.bench.main")
     ben.set_defaults(func=_bench)
-    prf = sub.add_parser("perf", help="service benchmarks of issue 5 (latency, payload, load, startup)")
+    prf = sub.add_parser("perf",
+                         help="service benchmarks of issue 5 (latency, payload, load, startup)")
     prf.add_argument("args", nargs=argparse.REMAINDER, help="passed to qcar_web.perf.main")
     prf.set_defaults(func=lambda a: int(importlib.import_module("qcar_web.perf").main(a.args) or 0))
     argv = sys.argv[1:] if argv is None else list(argv)

@@ -100,7 +100,8 @@ class Actuator:
         return ap
 
     def max_force_n(self, current_a: float | None = None) -> float:
-        """Force guaranteed at every position with per-phase limit ``current_a`` (default design limit).
+        """Force guaranteed at every position with per-phase limit ``current_a``
+        (default design limit).
 
         The largest phase current for force f is at most 2 C |f| (phase A at cos = 1)."""
         i = self.design_limit_a if current_a is None else current_a
@@ -121,7 +122,8 @@ def inverse_park(force_n, z_m, act: Actuator = Actuator()) -> np.ndarray:
 
 
 def forward_park(currents_a, z_m, act: Actuator = Actuator()) -> np.ndarray:
-    """Force produced by phase currents ``(..., 3)`` at position z, N: ``(MIX [cos, sin]) . i / (6 C)``."""
+    """Force produced by phase currents ``(..., 3)`` at position z, N:
+    ``(MIX [cos, sin]) . i / (6 C)``."""
     w = commutation(z_m, act)
     return np.sum(w * np.asarray(currents_a, dtype=float), axis=-1) / (6.0 * act.c_inv_a_per_n)
 

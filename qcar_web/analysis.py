@@ -231,7 +231,7 @@ def margin_grid(loop, n_per_decade: int = _PTS_PER_DECADE) -> np.ndarray:
     lo = min(lo, 1e-3 * hi)
     w = np.logspace(math.log10(lo), math.log10(hi), int(n_per_decade * math.log10(hi / lo)) + 2)
     extra = [wi * (1.0 + max(abs(z), 1e-6) * np.linspace(-4, 4, 33))
-             for wi, z in zip(wn, zeta) if abs(z) < 0.1]
+             for wi, z in zip(wn, zeta, strict=True) if abs(z) < 0.1]
     if extra:
         w = np.concatenate([w, *extra])
     w = np.unique(w[(w >= lo) & (w <= hi)])

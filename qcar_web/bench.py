@@ -18,10 +18,10 @@ import numpy as np
 
 from .controllers import CONTROLLERS
 from .engine import discretize
+from .linearloop import closed_loop
 from .loopform import LoopForm
 from .plant import QuarterCar
 from .road import CamRoad
-from .linearloop import closed_loop
 from .simulation import run, simulate
 
 
@@ -61,15 +61,18 @@ def bench(duration_s: float = 10.0, repeat: int = 30) -> dict:
         for mode, ideal in (("testbed", False), ("ideal", True)):
             lim = key == "smc"
             row[f"simulate_{mode}_ms"] = _median_ms(
-                lambda: simulate(ctrl, road=road, duration_s=duration_s, ideal=ideal,
-                                 limit_in_ideal=lim), repeat)
+                lambda ctrl=ctrl, ideal=ideal, lim=lim: simulate(
+                    ctrl, road=road, duration_s=duration_s, ideal=ideal, limit_in_ideal=lim),
+                repeat)
             row[f"run_{mode}_ms"] = _median_ms(
-                lambda: run(loop, road, plant, duration_s, ideal, limit_in_ideal=lim), repeat)
+                lambda loop=loop, ideal=ideal, lim=lim: run(
+                    loop, road, plant, duration_s, ideal, limit_in_ideal=lim),
+                repeat)
         out["controllers"][key] = row
     # reference: python-control on the same linear loop (lead-lag, ideal)
     loop = CONTROLLERS["leadlag"]().loop(plant, 1e-3)
     sys = linear_closed_loop(loop, plant, 1e-3)
-    n = int(round(duration_s / 1e-3))
+    n = round(duration_s / 1e-3)
     t = np.arange(n) * 1e-3
     _, rdot = road.profile(np.arange(n + 1) * 1e-3)
     u = np.vstack([rdot[:-1], rdot[1:]])
@@ -94,7 +97,8 @@ def format_bench(res: dict) -> str:
         lines.append(f"{key:10s} {r['simulate_testbed_ms']:12.2f} {r['run_testbed_ms']:8.2f} "
                      f"{r['simulate_ideal_ms']:12.2f} {r['run_ideal_ms']:8.2f}")
     fr = res["forced_response"]
-    lines.append(f"python-control forced_response, same lead-lag loop: {fr['python_control_ms']:.2f} ms"
+    lines.append("python-control forced_response, same lead-lag loop: "
+                 f"{fr['python_control_ms']:.2f} ms"
                  f" vs kernel {fr['kernel_run_ms']:.2f} ms -> {fr['speedup']:.1f}x"
                  f" (max |diff| {fr['max_abs_difference_m_s']:.1e} m/s)")
     return "\n".join(lines)

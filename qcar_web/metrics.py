@@ -12,8 +12,8 @@ returns NaN.
 from __future__ import annotations
 
 import math
-from functools import lru_cache
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 from scipy import signal
@@ -93,7 +93,7 @@ def steady_window(t_s, mask, window_s: float = 2.0) -> slice:
     n_seg = end - start
     if n_seg < 4:
         raise ValueError(f"the last segment has only {n_seg} sample(s); too short for a window")
-    n_win = int(round(window_s / dt))
+    n_win = round(window_s / dt)
     n = n_win if n_seg >= 2 * n_win else n_seg // 2
     return slice(end - n, end)
 
@@ -177,7 +177,7 @@ def wk_weighted(acc_m_s2, fs_hz: float) -> np.ndarray:
 def wk_weighted_rms(acc_m_s2, fs_hz: float, discard_s: float = 0.0) -> float:
     """ISO 2631-1 weighted RMS acceleration a_w, m/s^2, skipping the first ``discard_s``."""
     aw = wk_weighted(acc_m_s2, fs_hz)
-    n0 = int(round(check_range("discard_s (s)", discard_s, 0.0) * float(fs_hz)))
+    n0 = round(check_range("discard_s (s)", discard_s, 0.0) * float(fs_hz))
     if n0 >= aw.size:
         raise ValueError(f"discard_s = {discard_s!r} leaves no samples")
     return rms(aw[n0:])

@@ -6,9 +6,10 @@ import/export take their ranges and defaults from.  No Dash in here.
 A design is a *flat* dict ``{param_id: value}``.  A parameter's id (e.g. ``smc-epsilon``) is
 its one name everywhere: the key of the flat dict, the URL query name, the ``name`` of its
 dashboard control's pattern-matching id (:mod:`qcar_web.ui.ids`); its :class:`ParamSpec`
-also names the controller field it sets.  :func:`clean_params` validates any such dict (what a browser, a URL or a
-JSON file sent): numbers are clamped into range with a notice, non-numbers and unknown
-choices fall back to the default with a notice, unknown keys are ignored.
+also names the controller field it sets.  :func:`clean_params` validates any such dict
+(what a browser, a URL or a JSON file sent): numbers are clamped into range with a notice,
+non-numbers and unknown choices fall back to the default with a notice, unknown keys are
+ignored.
 :func:`controller_from_params` and :func:`scenario_from_params` build the backend objects;
 :func:`params_key` gives a hashable tuple of scalars for memoization.
 """
@@ -75,7 +76,7 @@ class ParamSpec:
             return self.default, f"{self.label}: {shown} is not a number; using {self.default:g}."
         clamped = min(max(x, self.min), self.max)
         if self.kind == "int":
-            clamped = int(round(clamped))
+            clamped = round(clamped)
         if clamped != x:
             return clamped, (f"{self.label}: {x:g} {self.unit} is outside [{self.min:g}, "
                              f"{self.max:g}]; clamped to {clamped:g}.").replace("  ", " ")
@@ -149,7 +150,8 @@ _SM = SlidingMode()
 CONTROLLER_PARAMS: dict[str, tuple[ParamSpec, ...]] = {
     "leadlag": (
         _f("ll-gain", "Gain K", "N s/m", 0.1, 1000.0, _LL.gain, log=True,
-           tooltip="Leading coefficient of C(s) = K (s+z1)(s+z2)(s+z3)/((s+p1)(s+p2)(s+p3)), eq. (6).",
+           tooltip="Leading coefficient of C(s) = K (s+z1)(s+z2)(s+z3)/((s+p1)(s+p2)(s+p3)), "
+                   "eq. (6).",
            field="gain"),
         *(_f(f"ll-z{i + 1}", f"Zero z{i + 1}", "rad/s", 0.1, 1e4, z, log=True,
              tooltip=f"Corner frequency of zero {i + 1} (root at -z{i + 1}).",
@@ -163,7 +165,8 @@ CONTROLLER_PARAMS: dict[str, tuple[ParamSpec, ...]] = {
     "lq": (
         *(_f(f"lq-q{i}", f"Q weight {name}", "", 1e-4, 1e4, q, log=True,
              tooltip=f"Diagonal state weight on {name} in the LQ cost, eq. (12).", field=f"q[{i}]")
-          for i, (name, q) in enumerate(zip(("z", "xs'", "xus'", "xs-xus", "xus-xr"), _LQ.q))),
+          for i, (name, q) in enumerate(zip(("z", "xs'", "xus'", "xs-xus", "xus-xr"), _LQ.q,
+                                            strict=True))),
         _f("lq-r", "Control weight R", "1/N^2", 1e-5, 1.0, _LQ.r, log=True,
            tooltip="Weight on the force in the LQ cost, eq. (12); smaller R = stronger control.",
            field="r"),
@@ -172,7 +175,8 @@ CONTROLLER_PARAMS: dict[str, tuple[ParamSpec, ...]] = {
            tooltip="Model b adds the integrator of eq. (9); model a is the plain LQ servo.",
            field="integrator", field_values=(True, False)),
         _f("lq-theta", "Theta (meas. noise)", "", 1e-8, 1e-2, _LQ.theta, log=True,
-           tooltip="Measurement-noise intensity of xs' in the Kalman filter, eq. (17).", field="theta"),
+           tooltip="Measurement-noise intensity of xs' in the Kalman filter, eq. (17).",
+           field="theta"),
         _f("lq-xi", "Xi (process noise)", "", 1e-5, 10.0, _LQ.xi, log=True,
            tooltip="Process-noise intensity through L = [0 0 0 -1]', eq. (17).", field="xi"),
         _c("lq-noise", "Kalman disturbance model", ("eq16", "plant"), _LQ.noise_input,
@@ -190,9 +194,11 @@ CONTROLLER_PARAMS: dict[str, tuple[ParamSpec, ...]] = {
         _f("fz-in-width", "Input set width", "x", 0.25, 2.0, 1.0, 0.05,
            tooltip="Scales every input set's half-width (1 = the thesis's sets)."),
         _f("fz-out-width", "Output set width", "of domain", 0.02, 0.3, _FZ.out_half_widths[3],
-           0.01, tooltip="Half-width of the five interior output sets, fraction of the force domain."),
+           0.01,
+           tooltip="Half-width of the five interior output sets, fraction of the force domain."),
         _f("fz-psf-widening", "PSF widening", "of domain", 0.0, 0.6, _FZ.psf_widening, 0.01,
-           tooltip="Extra right half-width of PSF (the thesis's asymmetry, Fig. 16); 0 = symmetric.",
+           tooltip="Extra right half-width of PSF (the thesis's asymmetry, Fig. 16); "
+                   "0 = symmetric.",
            field="psf_widening"),
         _f("fz-error", "Error shown", "m/s", -1.0, 1.0, 0.1, 0.01,
            tooltip="The error at which the rule firing (Figs. 18-19) is drawn; display only."),
@@ -267,7 +273,7 @@ def clean_params(flat) -> tuple[dict, list[str]]:
     flat = flat if isinstance(flat, dict) else {}
     out, notices = {}, []
     for pid, spec in ALL_PARAMS.items():
-        if pid not in flat or flat[pid] is None and spec.kind != "choice":
+        if pid not in flat or (flat[pid] is None and spec.kind != "choice"):
             out[pid] = spec.default
             continue
         out[pid], note = spec.clean(flat[pid])
@@ -287,7 +293,7 @@ def clean_params(flat) -> tuple[dict, list[str]]:
 def params_key(key: str, flat: dict) -> tuple:
     """Hashable ``(key, (id, value), ...)`` of a *cleaned* design: controller + scenario only."""
     ids = [p.id for p in CONTROLLER_PARAMS[key]] + [p.id for p in SCENARIO_PARAMS]
-    return (key,) + tuple((pid, flat[pid]) for pid in ids)
+    return (key, *((pid, flat[pid]) for pid in ids))
 
 
 #: Each controller with the thesis's defaults: the base every design starts from.

@@ -173,7 +173,7 @@ def measure_load(port: int, users: int = 30, load_s: float = 30.0, seed: int = 2
         try:
             client = DashClient("127.0.0.1", port)
             client.load()
-        except Exception as exc:  # noqa: BLE001 - counted, reported
+        except Exception as exc:
             with lock:
                 errors.append(f"load: {exc}")
             return
@@ -185,13 +185,13 @@ def measure_load(port: int, users: int = 30, load_s: float = 30.0, seed: int = 2
                                       round(rng.uniform(1.0, 30.0), 5))
                 with lock:
                     lat.append(dt * 1e3)
-            except Exception as exc:  # noqa: BLE001
+            except Exception as exc:
                 with lock:
                     errors.append(str(exc)[:200])
                 client = DashClient("127.0.0.1", port)
                 try:
                     client.load()
-                except Exception:  # noqa: BLE001
+                except Exception:
                     pass
             time.sleep(max(0.0, 1.0 - (time.time() - t0)))
 
@@ -259,11 +259,11 @@ def perf(users: int = 30, load_s: float = 30.0) -> dict:
 
 
 TARGETS = [
-    ("one 10 s run, worst controller, test bed (median)", "run_10s_testbed_median_ms_worst_controller",
-     2.0, "ms"),
+    ("one 10 s run, worst controller, test bed (median)",
+     "run_10s_testbed_median_ms_worst_controller", 2.0, "ms"),
     ("slider change -> answer p95", ("slider_change", "p95_ms"), 80.0, "ms"),
     ("answer payload (max)", ("slider_change", "payload_bytes_max"), 250_000, "B"),
-    (f"load p95 (users x 1/s, 2 workers)", ("load", "p95_ms"), 300.0, "ms"),
+    ("load p95 (users x 1/s, 2 workers)", ("load", "p95_ms"), 300.0, "ms"),
     ("load errors", ("load", "errors"), 0, ""),
     ("python app.py -> first full page (warm)", ("startup_warm", "first_full_page_s"), 5.0, "s"),
     ("python app.py -> first full page (first ever)", ("startup_first_ever", "first_full_page_s"),

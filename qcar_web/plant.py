@@ -70,7 +70,8 @@ class QuarterCar:
 
     @property
     def b_road(self) -> np.ndarray:
-        """Road-velocity input column: eq. (3) ``[0, cw/Mus, 0, -1]`` or eq. (4) ``[0, 0, 0, -1]``."""
+        """Road-velocity input column: eq. (3) ``[0, cw/Mus, 0, -1]`` or eq. (4)
+        ``[0, 0, 0, -1]``."""
         cw_term = self.cw / self.mus if self.road_input == "eq3" else 0.0
         return np.array([0.0, cw_term, 0.0, -1.0])
 

@@ -25,11 +25,11 @@ from .actuator import Actuator
 from .controllers import CONTROLLERS, THESIS_ATTENUATION_PCT
 from .controllers.smc import high_frequency_fraction, switching_rate_hz
 from .engine import discretize
+from .linearloop import closed_loop_poles
 from .loopform import MEAS_DEFLECTION, MEAS_SPRUNG_POS, MEAS_SPRUNG_VEL, N_MEAS, static_gain
 from .plant import QuarterCar
 from .road import CamRoad
 from .sensors import Sensors
-from .linearloop import closed_loop_poles
 from .simulation import simulate
 from .validation import check_range
 
@@ -286,7 +286,8 @@ def format_table(data: dict) -> str:
         c = ctl["leadlag"]
         cc, cd = c["continuous"], c["discrete_1khz"]
         lines += ["", "Lead-lag (eq. 6)  model vs thesis:",
-                  f"  crossovers, continuous: {', '.join(f'{w:.2f}' for w in cc['crossover_rad_s'])}"
+                  "  crossovers, continuous: "
+                  f"{', '.join(f'{w:.2f}' for w in cc['crossover_rad_s'])}"
                   f" rad/s; 1 kHz: {', '.join(f'{w:.2f}' for w in cd['crossover_rad_s'])} rad/s"
                   f"   (thesis bandwidth [10, 80])",
                   f"  phase margin: {_fmt(cc['phase_margin_deg'])} deg continuous, "

@@ -126,7 +126,8 @@ class BumpRoad(_Road):
 
     @property
     def label(self) -> str:
-        return f"bump {self.height_m * 1e3:g} mm over {self.length_s * 1e3:g} ms at {self.start_s:g} s"
+        return (f"bump {self.height_m * 1e3:g} mm over {self.length_s * 1e3:g} ms "
+                f"at {self.start_s:g} s")
 
     def profile(self, t_s):
         t = _time(t_s)
@@ -168,7 +169,8 @@ class StepRoad(_Road):
 
     @property
     def label(self) -> str:
-        return f"step {self.height_m * 1e3:g} mm at {self.start_s:g} s (rise {self.rise_s * 1e3:g} ms)"
+        return (f"step {self.height_m * 1e3:g} mm at {self.start_s:g} s "
+                f"(rise {self.rise_s * 1e3:g} ms)")
 
     def profile(self, t_s):
         t = _time(t_s)
@@ -279,7 +281,7 @@ class IsoRoad(_Road):
         w_k = 2.0 * np.pi * n_k * self.speed_m_s         # rad/s
         xr = np.zeros_like(t)
         xr_dot = np.zeros_like(t)
-        for w, a, p in zip(w_k, amp, phi):                # O(len(t)) memory for long records
+        for w, a, p in zip(w_k, amp, phi, strict=True):   # O(len(t)) memory for long records
             arg = w * t + p
             xr += a * np.cos(arg)
             xr_dot -= a * w * np.sin(arg)

@@ -1,7 +1,7 @@
 """Run the test bed: one call from parameters to results (design once, then the 1 kHz kernel)."""
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from functools import cached_property, lru_cache
 
 import numpy as np
@@ -9,8 +9,14 @@ import numpy as np
 from . import metrics
 from .actuator import Actuator
 from .controllers.base import Controller
-from .engine import (N_PLANT, STATUS_DIVERGED, DiscretePlant, discretize, plant_kernel_arrays,
-                     run_kernel)
+from .engine import (
+    N_PLANT,
+    STATUS_DIVERGED,
+    DiscretePlant,
+    discretize,
+    plant_kernel_arrays,
+    run_kernel,
+)
 from .linearloop import closed_loop_poles
 from .loopform import N_MEAS, LoopForm, static_gain
 from .plant import QuarterCar
@@ -67,7 +73,8 @@ def schedule_mask(t_s: np.ndarray, schedule) -> np.ndarray:
 
 def default_schedule(duration_s: float, switch_off_s: float | None = None,
                      switch_on_s: float = 0.0) -> tuple:
-    """The thesis's experiment: on from ``switch_on_s``, off at ``switch_off_s`` (default half-way)."""
+    """The thesis's experiment: on from ``switch_on_s``, off at ``switch_off_s``
+    (default half-way)."""
     off = duration_s / 2.0 if switch_off_s is None else switch_off_s
     return ((switch_on_s, True), (off, False))
 
@@ -146,7 +153,8 @@ class Results:
 
     @property
     def unstable(self) -> bool:
-        """True if the linear closed loop has a pole outside the unit circle, or the run diverged."""
+        """True if the linear closed loop has a pole outside the unit circle, or the run
+        diverged."""
         return self.diverged or bool(np.any(np.abs(self.closed_loop_poles) > 1.0 + 1e-9))
 
     @property
@@ -189,7 +197,7 @@ def run(loop: LoopForm | None, road=None, plant: QuarterCar = QuarterCar(),
         loop = static_gain(np.zeros(N_MEAS))
         schedule = ((0.0, False),) if schedule is None else schedule
     dt = loop.dt_s
-    n = int(round(duration_s / dt))
+    n = round(duration_s / dt)
     t = np.arange(n) * dt
     xr, xr_dot = road_samples(road, n, dt)
     schedule = default_schedule(duration_s) if schedule is None else schedule
@@ -264,7 +272,8 @@ def simulate(controller: Controller | None = None, road=None, plant: QuarterCar 
         if switch_off_s is not None:
             check_range("switch_off_s (s)", switch_off_s, 0.0, duration_s)
         schedule = default_schedule(duration_s, switch_off_s)
-    loop = static_gain(np.zeros(N_MEAS), dt_s) if controller is None else design_loop(controller, plant, dt_s)
+    loop = (static_gain(np.zeros(N_MEAS), dt_s) if controller is None
+            else design_loop(controller, plant, dt_s))
     if controller is None:
         schedule = ((0.0, False),)
     key = "open" if controller is None else controller.key

@@ -163,7 +163,7 @@ def autotune(controller, bounds: dict, current_limit_a: float = 4.0, max_evals: 
 
     def build(x):
         ctrl = controller
-        for n, v in zip(names, np.exp(np.clip(x, lo, hi))):
+        for n, v in zip(names, np.exp(np.clip(x, lo, hi)), strict=True):
             ctrl = with_param(ctrl, n, float(v))
         return ctrl
 

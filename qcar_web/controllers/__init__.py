@@ -6,7 +6,18 @@ from .lq import TIRE_DEFLECTION_STATE, LQDesign, LQServo
 from .smc import SlidingMode
 
 #: Registry by UI/report key, in the thesis's order.
-CONTROLLERS: dict[str, type[Controller]] = {"leadlag": LeadLag, "lq": LQServo, "fuzzy": Fuzzy, "smc": SlidingMode}
+CONTROLLERS: dict[str, type[Controller]] = {"leadlag": LeadLag, "lq": LQServo, "fuzzy": Fuzzy,
+                                            "smc": SlidingMode}
 
-__all__ = ["CONTROLLERS", "Controller", "Fuzzy", "FuzzyInference", "LQServo", "LeadLag",
-           "SlidingMode", "THESIS_ATTENUATION_PCT", "LQDesign", "TIRE_DEFLECTION_STATE"]
+__all__ = [
+           "CONTROLLERS",
+           "THESIS_ATTENUATION_PCT",
+           "TIRE_DEFLECTION_STATE",
+           "Controller",
+           "Fuzzy",
+           "FuzzyInference",
+           "LQDesign",
+           "LQServo",
+           "LeadLag",
+           "SlidingMode",
+]

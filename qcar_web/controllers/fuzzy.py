@@ -31,7 +31,7 @@ from typing import ClassVar
 
 import numpy as np
 
-from ..loopform import LoopForm, MEAS_SPRUNG_VEL, N_MEAS, N_OUT, STAGE_TABLE
+from ..loopform import MEAS_SPRUNG_VEL, N_MEAS, N_OUT, STAGE_TABLE, LoopForm
 from ..plant import QuarterCar
 from ..validation import check_range
 
@@ -45,22 +45,23 @@ PSF_INDEX = 4
 DEFAULT_TABLE_POINTS = 1601
 
 
-def _trap_clip(l, p1, p2, r, h):
-    """Area and centroid of trapezoid ``(l, p1, p2, r)`` (unit height) clipped at height ``h``.
+def _trap_clip(left, p1, p2, right, h):
+    """Area and centroid of trapezoid ``(left, p1, p2, right)`` (unit height) clipped at height
+    ``h``.
 
     All arguments broadcast.  Where ``h == 0`` the area is 0 and the centroid is the limit
-    ``h -> 0``, the base midpoint ``(l + r) / 2``.
+    ``h -> 0``, the base midpoint ``(left + right) / 2``.
     """
-    x1 = l + h * (p1 - l)
-    x2 = r - h * (r - p2)
-    a_rise = 0.5 * h * (x1 - l)
+    x1 = left + h * (p1 - left)
+    x2 = right - h * (right - p2)
+    a_rise = 0.5 * h * (x1 - left)
     a_flat = h * (x2 - x1)
-    a_fall = 0.5 * h * (r - x2)
+    a_fall = 0.5 * h * (right - x2)
     area = a_rise + a_flat + a_fall
-    moment = (a_rise * (l + 2.0 * (x1 - l) / 3.0) + a_flat * 0.5 * (x1 + x2)
-              + a_fall * (x2 + (r - x2) / 3.0))
+    moment = (a_rise * (left + 2.0 * (x1 - left) / 3.0) + a_flat * 0.5 * (x1 + x2)
+              + a_fall * (x2 + (right - x2) / 3.0))
     with np.errstate(invalid="ignore", divide="ignore"):
-        cen = np.where(area > 0, moment / np.where(area > 0, area, 1.0), 0.5 * (l + r))
+        cen = np.where(area > 0, moment / np.where(area > 0, area, 1.0), 0.5 * (left + right))
     return area, cen
 
 
@@ -84,7 +85,7 @@ class FuzzyInference:
     @property
     def fired(self) -> tuple:
         """Names of the input sets with nonzero membership."""
-        return tuple(n for n, h in zip(self.input_names, self.firing) if h > 0)
+        return tuple(n for n, h in zip(self.input_names, self.firing, strict=True) if h > 0)
 
 
 def _tuple7(name, value, low, high, low_open=False):
@@ -166,7 +167,7 @@ class Fuzzy:
 
     @property
     def output_breakpoints_n(self) -> np.ndarray:
-        """(7, 4) trapezoids ``[l, p1, p2, r]`` of the output sets, N (PSF widened)."""
+        """(7, 4) trapezoids ``[left, p1, p2, right]`` of the output sets, N (PSF widened)."""
         d = self.out_domain_n
         c = np.asarray(self.out_centers) * d
         w = np.asarray(self.out_half_widths) * d
@@ -183,7 +184,7 @@ class Fuzzy:
         """Input memberships ``(7, ...)`` (firing strengths) at error(s) ``e``, m/s."""
         e = np.asarray(e, dtype=float)
         bp = self.input_breakpoints_m_s
-        out = np.empty((N_SETS,) + e.shape)
+        out = np.empty((N_SETS, *e.shape))
         for i, (a, c, b) in enumerate(bp):
             rise = np.ones_like(e) if i == 0 else (e - a) / (c - a)
             fall = np.ones_like(e) if i == N_SETS - 1 else (b - e) / (b - c)
@@ -192,21 +193,23 @@ class Fuzzy:
 
     def _output_membership(self, y) -> np.ndarray:
         y = np.asarray(y, dtype=float)
-        out = np.empty((N_SETS,) + y.shape)
-        for i, (l, p1, p2, r) in enumerate(self.output_breakpoints_n):
+        out = np.empty((N_SETS, *y.shape))
+        for i, (left, p1, p2, right) in enumerate(self.output_breakpoints_n):
             with np.errstate(invalid="ignore", divide="ignore"):
-                rise = np.where(y >= p1, 1.0, (y - l) / (p1 - l)) if p1 > l else np.ones_like(y)
-                fall = np.where(y <= p2, 1.0, (r - y) / (r - p2)) if r > p2 else np.ones_like(y)
+                rise = (np.where(y >= p1, 1.0, (y - left) / (p1 - left)) if p1 > left
+                        else np.ones_like(y))
+                fall = (np.where(y <= p2, 1.0, (right - y) / (right - p2)) if right > p2
+                        else np.ones_like(y))
             m = np.clip(np.minimum(rise, fall), 0.0, 1.0)
-            out[i] = np.where((y >= l) & (y <= r), m, 0.0)
+            out[i] = np.where((y >= left) & (y <= right), m, 0.0)
         return out
 
     # --- inference ----------------------------------------------------------------------
     def _clipped(self, h):
         bp = self.output_breakpoints_n
         shape = (N_SETS,) + (1,) * (h.ndim - 1)
-        l, p1, p2, r = (bp[:, j].reshape(shape) for j in range(4))
-        return _trap_clip(l, p1, p2, r, h)
+        left, p1, p2, right = (bp[:, j].reshape(shape) for j in range(4))
+        return _trap_clip(left, p1, p2, right, h)
 
     def _gap_force(self, e: np.ndarray) -> np.ndarray:
         """Eq. (20)'s limit at the nearest edge of the input supports (see module docstring)."""

@@ -41,7 +41,8 @@ def _corners(name: str, values) -> tuple:
     try:
         vals = tuple(values)
     except TypeError:
-        raise ValueError(f"{name} must be a sequence of 3 corner frequencies, got {values!r}") from None
+        raise ValueError(f"{name} must be a sequence of 3 corner frequencies, "
+                         f"got {values!r}") from None
     if len(vals) != 3:
         raise ValueError(f"{name} must hold exactly 3 corner frequencies, got {len(vals)}")
     lo, hi = CORNER_RANGE_RAD_S

@@ -11,6 +11,7 @@ design and the 10 s run together; ``go.Figure(decode(fig))`` gives one when want
 from __future__ import annotations
 
 import base64
+from itertools import pairwise
 
 import numpy as np
 
@@ -150,7 +151,8 @@ def decode(fig: dict) -> dict:
 
 
 def _figure(traces, title="", **layout) -> dict:
-    lay = dict(_BASE_LAYOUT, title=dict(text=title, x=0.01, y=0.98, yanchor="top") if title else None)
+    lay = dict(_BASE_LAYOUT,
+               title=dict(text=title, x=0.01, y=0.98, yanchor="top") if title else None)
     lay.setdefault("xaxis", dict(_AXIS))
     lay.setdefault("yaxis", dict(_AXIS))
     lay.update(layout)
@@ -207,19 +209,21 @@ def bode_figure(curves, margins=(), band_rad_s=DESIGN_BAND_RAD_S, road_rad_s=Non
         k = names.index(name) if name in names else 0
         c = COLORWAY[k % len(COLORWAY)]
         _, ws, _, ph_curve = curves[k]
-        for w, ph in zip(mg.gain_crossovers_rad_s, mg.phase_at_gain_crossovers_deg):
+        for w, ph in zip(mg.gain_crossovers_rad_s, mg.phase_at_gain_crossovers_deg,
+                         strict=True):
             drawn = float(np.interp(np.log10(w), np.log10(ws), ph_curve))
             base = drawn - (ph + 180.0) if abs(ph) < 180 else -180.0  # the -180 line nearest
             traces.append(dict(type="scatter", mode="markers", x=[w], y=[0.0], showlegend=False,
                                marker=dict(color=c, size=11, symbol="circle-open",
                                            line=dict(width=2)),
-                               hovertemplate=f"{name}: gain crossover %{{x:.3g}} rad/s<extra></extra>"))
+                               hovertemplate=f"{name}: gain crossover %{{x:.3g}} rad/s"
+                                             "<extra></extra>"))
             traces.append(dict(type="scatter", mode="lines+markers", x=[w, w], y=[base, drawn],
                                showlegend=False, xaxis="x2", yaxis="y2",
                                line=dict(color=c, width=4), marker=dict(size=5),
                                hovertemplate=f"{name}: PM {180 - abs(ph):.1f} deg at "
                                              f"{w:.3g} rad/s<extra></extra>"))
-        for w, gm in zip(mg.phase_crossovers_rad_s, mg.gain_margins_db):
+        for w, gm in zip(mg.phase_crossovers_rad_s, mg.gain_margins_db, strict=True):
             traces.append(dict(type="scatter", mode="lines+markers", x=[w, w], y=[0.0, -gm],
                                showlegend=False, line=dict(color=c, width=4),
                                hovertemplate=f"{name}: GM {gm:.1f} dB<extra></extra>"))
@@ -266,7 +270,7 @@ def response_figure(t_s, v_m_s, controller_on, attenuation_pct=None, windows=Non
     shapes, notes = [], []
     edges = np.flatnonzero(np.diff(on.astype(int))) + 1
     bounds = np.concatenate([[0], edges, [t.size - 1]])
-    for a, b in zip(bounds[:-1], bounds[1:]):
+    for a, b in pairwise(bounds):
         state = bool(on[a])
         shapes.append(_vrect(float(t[a]), float(t[b]), "#a5d6a7" if state else "#e0e0e0", 0.35))
         notes.append(dict(x=float(t[a]), y=1.0, xref="x", yref="paper", xanchor="left",
@@ -352,7 +356,8 @@ def fuzzy_figure(fuzzy, error_m_s: float, reference=None,
     e = np.linspace(-fuzzy.in_domain_m_s, fuzzy.in_domain_m_s, 401)
     f = fuzzy.force(e)
     f_ref = None if reference is None else reference.force(e)
-    if not _finite(em, fm, f, inf.firing, inf.force_n) or (f_ref is not None and not _finite(f_ref)):
+    if (not _finite(em, fm, f, inf.firing, inf.force_n)
+            or (f_ref is not None and not _finite(f_ref))):
         return empty_figure("The fuzzy controller gives non-finite values here.", title)
     tr = []
     for k in range(len(names)):

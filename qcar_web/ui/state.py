@@ -54,7 +54,8 @@ def from_query(search) -> tuple[str, dict, list[str]]:
     notices += [note] if note else []
     unknown = sorted(k for k in pairs if k not in ALL_PARAMS)
     if unknown:
-        notices.append("Ignored unknown link parameter(s): " + ", ".join(u[:30] for u in unknown[:5]))
+        notices.append("Ignored unknown link parameter(s): "
+                       + ", ".join(u[:30] for u in unknown[:5]))
     params, more = clean_params({k: v for k, v in pairs.items() if k in ALL_PARAMS})
     return controller, params, notices + more
 
@@ -91,7 +92,7 @@ def decode_upload(contents) -> str:
         raise ValueError("no file content received")
     if len(contents) > MAX_UPLOAD_BYTES * 4 // 3 + 200:
         raise ValueError("the design file is too large")
-    header, data = contents.split(",", 1)
+    _header, data = contents.split(",", 1)
     try:
         raw = base64.b64decode(data, validate=False)
     except (binascii.Error, ValueError):

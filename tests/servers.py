@@ -1,4 +1,5 @@
-"""Test helpers: free loopback ports and a throwaway ``redis-server`` (Debian's)."""
+"""Test helpers: free loopback ports and a throwaway ``redis-server`` (Debian's; the
+``redis_server`` fixture of ``tests/conftest.py`` starts one per test)."""
 from __future__ import annotations
 
 import shutil
@@ -12,6 +13,7 @@ REDIS_SERVER = shutil.which("redis-server")
 
 
 def free_port() -> int:
+    """A loopback TCP port that was free a moment ago (the kernel's choice, never a fixed one)."""
     with socket.socket() as s:
         s.bind(("127.0.0.1", 0))
         return s.getsockname()[1]
@@ -53,10 +55,3 @@ class RedisServer:
             except subprocess.TimeoutExpired:  # pragma: no cover
                 pass
 
-
-@pytest.fixture
-def redis_server(tmp_path):
-    """A fresh redis-server for one test (killed at the end)."""
-    server = RedisServer(tmp_path)
-    yield server
-    server.stop()

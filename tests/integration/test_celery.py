@@ -12,7 +12,6 @@ import pytest
 from dash.testing.wait import until
 
 from tests.helpers import set_number, text_of
-from tests.servers import redis_server  # noqa: F401 - fixture
 
 pytestmark = [pytest.mark.redis, pytest.mark.celery, pytest.mark.browser]
 ROOT = Path(__file__).resolve().parents[2]
@@ -47,7 +46,8 @@ def celery_worker(celery_env, tmp_path):
     try:
         while not client.control.ping(timeout=0.5):
             if proc.poll() is not None or time.monotonic() > deadline:
-                raise RuntimeError("the celery worker did not start:\n" + log_path.read_text()[-3000:])
+                raise RuntimeError("the celery worker did not start:\n"
+                                   + log_path.read_text()[-3000:])
         yield proc, client, log_path
     finally:
         if proc.poll() is None:

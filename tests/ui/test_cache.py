@@ -1,5 +1,7 @@
-"""Memoization (flask-caching): hits and misses, the shared FileSystemCache, Redis and its outage."""
+"""Memoization (flask-caching): hits and misses, the shared FileSystemCache, Redis, outages."""
+import itertools
 import logging
+import os
 
 import flask
 import numpy as np
@@ -8,8 +10,11 @@ import pytest
 from qcar_web import params as P
 from qcar_web.ui import cache as C
 from qcar_web.ui import views as V
-from tests.servers import free_port, redis_server  # noqa: F401 - fixture
+from tests.servers import free_port
 
+#: Breaker pause and warning interval longer than any test, so the number of outage warnings is
+#: exact whatever the machine's speed (``cache.Memo``'s ``retry_after_s``/``warn_every_s``).
+LONG_S = 24 * 3600.0
 OUTPUTS = ("loop-graph.figure", "response-graph.figure", "current-graph.figure",
            "detail-graph.figure", "detail-box.hidden", "attenuation.children")
 
@@ -97,7 +102,8 @@ def test_view_functions_need_no_app():
 # --- through the app --------------------------------------------------------------------------
 def _post(client, controller, params, extras=()):
     body = {"output": ".." + "...".join(OUTPUTS) + "..",
-            "outputs": [dict(zip(("id", "property"), o.split("."))) for o in OUTPUTS],
+            "outputs": [dict(zip(("id", "property"), o.split("."), strict=True))
+                        for o in OUTPUTS],
             "inputs": [{"id": "design-store", "property": "data",
                         "value": {"controller": controller, "params": params}},
                        {"id": "extra-traces", "property": "value", "value": list(extras)}],
@@ -108,6 +114,7 @@ def _post(client, controller, params, extras=()):
 
 
 def _app(monkeypatch, **env):
+    """The app under ``env``, its test client and its Memo (breaker pauses: :data:`LONG_S`)."""
     from qcar_web.ui import create_app
 
     for k in ("REDIS_URL", "QCAR_CACHE_DIR", "QCAR_JOBS_DIR"):
@@ -115,9 +122,11 @@ def _app(monkeypatch, **env):
     for k, v in env.items():
         monkeypatch.setenv(k, v)
     app = create_app()
+    memo = app.server.extensions["qcar_memo"]
+    memo.retry_after_s = memo.warn_every_s = LONG_S
     client = app.server.test_client()
     client.get("/")
-    return app, client, app.server.extensions["qcar_memo"]
+    return app, client, memo
 
 
 def test_app_memoizes_the_evaluate_path(monkeypatch, tmp_path):
@@ -150,7 +159,7 @@ def test_redis_outage_keeps_answering_and_warns_once(monkeypatch, tmp_path, capl
     assert len(seen) == 4
     warnings = [r for r in caplog.records if r.name == "qcar_web.cache"
                 and r.levelno == logging.WARNING]
-    assert 1 <= len(warnings) <= 2, [r.getMessage() for r in warnings]
+    assert len(warnings) == 1, [r.getMessage() for r in warnings]  # once: the breaker holds
     assert "unavailable" in warnings[0].getMessage() and not warnings[0].exc_info
     assert memo.stats["errors"] >= 4 and memo.stats["hits"] == 0
 
@@ -159,7 +168,8 @@ def test_redis_outage_retries_after_the_pause(tmp_path, caplog):
     caplog.set_level(logging.WARNING, logger="qcar_web.cache")
     server = flask.Flask("dead")
     memo = C.Memo(C.init_cache(server, C.cache_config(
-        {"REDIS_URL": f"redis://127.0.0.1:{free_port()}/0"})), namespace="t", retry_after_s=0.0)
+        {"REDIS_URL": f"redis://127.0.0.1:{free_port()}/0"})), namespace="t", retry_after_s=0.0,
+        warn_every_s=LONG_S)
     f = memo.wrap("f", lambda x: x + 1)
     assert [f(i) for i in range(5)] == [1, 2, 3, 4, 5]
     assert memo.stats["errors"] >= 5  # every call tried the backend (no pause) and fell back
@@ -196,18 +206,24 @@ def test_killing_redis_mid_run_leaves_the_app_answering(redis_server, monkeypatc
         assert out["loop-graph"]["figure"]["data"] and out["attenuation"]["children"]
     assert _post(client, "leadlag", P.DEFAULTS)["attenuation"] == a["attenuation"]
     warnings = [r for r in caplog.records if r.name == "qcar_web.cache"]
-    assert 1 <= len(warnings) <= 2 and not any(r.exc_info for r in warnings)
+    assert len(warnings) == 1, [r.getMessage() for r in warnings]   # the outage, once
+    assert "unavailable" in warnings[0].getMessage() and not warnings[0].exc_info
 
 
 def test_full_file_cache_prunes_oldest_in_bulk(tmp_path):
     server = flask.Flask("prune")
     cache = C.init_cache(server, {"CACHE_TYPE": C.FILE_CACHE_TYPE, "CACHE_DIR": str(tmp_path),
                                   "CACHE_THRESHOLD": 20, "CACHE_DEFAULT_TIMEOUT": 3600})
-    counts = []
+    backend = cache.cache
+    counts, t0 = [], 1_000_000_000.0
     for i in range(40):
         cache.set(f"k{i}", i)
+        # each entry its own modification time, one second apart: quick writes would tie on
+        # st_mtime (its resolution is coarse on some file systems), and the prune sorts by it
+        os.utime(backend._get_filename(f"k{i}"), (t0 + i, t0 + i))
         counts.append(sum(1 for _ in tmp_path.iterdir()))
-    drops = [a - b for a, b in zip(counts, counts[1:]) if b < a]
+    drops = [a - b for a, b in itertools.pairwise(counts) if b < a]
     assert drops and min(drops) >= 3           # one prune removes many files, not one per write
     assert max(counts) <= 20 + 2               # threshold (+ the count file, + the new entry)
-    assert cache.get("k39") == 39 and cache.get("k0") is None   # oldest go first
+    kept = [i for i in range(40) if cache.get(f"k{i}") == i]
+    assert kept == list(range(40 - len(kept), 40)) and 0 < len(kept) < 40   # oldest go first

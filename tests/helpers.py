@@ -1,10 +1,28 @@
-"""Helpers shared by the test modules: figure inspection, parameter ids, browser input."""
+"""Helpers shared by the test modules: figure inspection, parameter ids, browser input,
+where a test's benchmark figures go."""
+import os
+from pathlib import Path
+
 import numpy as np
 import plotly.graph_objects as go
 from dash.testing.wait import until
 
 from qcar_web.ui import figures as fg
 from qcar_web.ui import ids
+
+ROOT = Path(__file__).resolve().parents[1]
+#: Set to 1 to have the fuzz and soak tests write their figures to ``bench-results/``.
+WRITE_BENCH_ENV = "QCAR_WRITE_BENCH"
+
+
+def bench_output(name: str, tmp_path: Path) -> Path:
+    """Where a test writes its figures file ``name``: ``tmp_path`` (a test never modifies the
+    repository), or ``bench-results/`` when ``QCAR_WRITE_BENCH=1``."""
+    if os.environ.get(WRITE_BENCH_ENV) == "1":
+        out = ROOT / "bench-results"
+        out.mkdir(exist_ok=True)
+        return out / name
+    return tmp_path / name
 
 
 def as_go(fig) -> go.Figure:

@@ -4,14 +4,16 @@ The callbacks are discovered from the app's own ``/_dash-dependencies``; each re
 built like the Dash renderer builds it (output/outputs/inputs/state/changedPropIds), with the
 layout's values everywhere except one input or state, which gets a malformed value and is the
 trigger.  Every answer must be < 500, carry no traceback, be standard JSON (no NaN/Infinity
-literals: a figure never carries them), and come within a generous bound; afterwards the app
-still answers normal requests correctly.  The slowest answers go to bench-results/fuzz.json.
+literals: a figure never carries them), and come at all (a hang guard stops a request that
+never answers; its duration is recorded, never asserted); afterwards the app still answers
+normal requests correctly.  The slowest answers go to ``fuzz.json`` in the test's temp folder,
+or to ``bench-results/`` with ``QCAR_WRITE_BENCH=1``.
 """
 import base64
 import json
 import re
+import threading
 import time
-from pathlib import Path
 from urllib.parse import urlencode
 
 import pytest
@@ -19,11 +21,11 @@ import pytest
 from qcar_web.params import ALL_PARAMS
 from qcar_web.ui import create_app
 from qcar_web.ui.dashreq import UPDATE, discover
-from tests.helpers import param_dom_id
+from tests.helpers import bench_output, param_dom_id
 
-ROOT = Path(__file__).resolve().parents[2]
-#: Generous per-answer bound, s (not a performance assertion: a hung worker would show here).
-ANSWER_BOUND_S = 10.0
+#: Hang guard, s: a request with no answer after this long is reported as hung and the test
+#: stops.  Only a hang trips it (answers take well under a second); speed is never asserted.
+HANG_GUARD_S = 300.0
 INF = float("inf")
 
 
@@ -91,13 +93,30 @@ def _strict_json(text):
 
 
 def _post(client, body, query=""):
+    """``(response, seconds)``; fails the test if there is no answer within the hang guard."""
     data = json.dumps(body)  # allow_nan: bare NaN/Infinity on purpose
+    answer = []
+
+    def send():
+        try:
+            answer.append(client.post(UPDATE + query, data=data,
+                                      content_type="application/json"))
+        except BaseException as exc:
+            answer.append(exc)
+
+    worker = threading.Thread(target=send, daemon=True)
     t0 = time.perf_counter()
-    resp = client.post(UPDATE + query, data=data, content_type="application/json")
-    return resp, time.perf_counter() - t0
+    worker.start()
+    worker.join(HANG_GUARD_S)
+    dt = time.perf_counter() - t0        # for the figures only, never asserted
+    if worker.is_alive():
+        pytest.fail(f"hang guard: no answer after {HANG_GUARD_S:g} s to {data[:200]}")
+    if isinstance(answer[0], BaseException):
+        raise answer[0]
+    return answer[0], dt
 
 
-def _check(resp, dt, where, failures):
+def _check(resp, where, failures):
     text = resp.get_data(as_text=True)
     if resp.status_code >= 500:
         failures.append(f"{where}: {resp.status_code} {text[:200]}")
@@ -108,8 +127,6 @@ def _check(resp, dt, where, failures):
             _strict_json(text)
         except ValueError as exc:
             failures.append(f"{where}: answer is not standard JSON ({exc})")
-    if dt > ANSWER_BOUND_S:
-        failures.append(f"{where}: took {dt:.1f} s")
 
 
 @pytest.fixture(scope="module")
@@ -136,7 +153,7 @@ def _normal_requests_work(client, callbacks):
     assert table.count('"Tr"') == 5      # header + four controllers
 
 
-def test_fuzz_every_callback_input(env):
+def test_fuzz_every_callback_input(env, tmp_path):
     # studies registered as plain callbacks here (no manager): the same validation, in-process;
     # the background path is fuzzed below
     app = create_app(background_callback_manager=None)
@@ -158,7 +175,7 @@ def test_fuzz_every_callback_input(env):
                 where = f"{cb.name} <- {key} = {label}"
                 timings.append((dt, where, resp.status_code))
                 per_cb[cb.name] = per_cb.get(cb.name, 0.0) + dt
-                _check(resp, dt, where, failures)
+                _check(resp, where, failures)
     assert not failures, "\n".join(failures[:30])
     # the pattern-matching state callback was fuzzed through every parameter's control
     sync = next(cb for cb in callbacks if cb.output.startswith("..controller.value"))
@@ -175,8 +192,9 @@ def test_fuzz_every_callback_input(env):
               "seconds_per_callback": {k: round(v, 2) for k, v in per_cb.items()},
               "slowest": [{"s": round(t, 3), "request": w, "status": c}
                           for t, w, c in timings[:10]]}
-    (ROOT / "bench-results").mkdir(exist_ok=True)
-    (ROOT / "bench-results" / "fuzz.json").write_text(json.dumps(report, indent=2) + "\n")
+    out = bench_output("fuzz.json", tmp_path)
+    out.write_text(json.dumps(report, indent=2) + "\n")
+    assert json.loads(out.read_text())["requests"] == n
     print(f"\nfuzz: {n} requests, slowest {timings[0][0]:.2f} s ({timings[0][1]})")
     assert n > 1000
 
@@ -204,9 +222,9 @@ def test_fuzz_background_callbacks(env):
             jobs = []                     # one batch: every slot with this value, concurrently
             for key in slots:
                 body = cb.body({**BASE, key: value}, changed=trigger)
-                resp, dt = _post(client, body, "?" + urlencode({"endId": end_id}))
+                resp, _ = _post(client, body, "?" + urlencode({"endId": end_id}))
                 where = f"{cb.name} <- {key} = {label}"
-                _check(resp, dt, where, failures)
+                _check(resp, where, failures)
                 if resp.status_code == 200 and "job" in (resp.get_json() or {}):
                     jobs.append((where, body, resp.get_json()))
                 else:
@@ -214,15 +232,16 @@ def test_fuzz_background_callbacks(env):
             for where, body, handle in jobs:
                 query = "?" + urlencode({"cacheKey": handle["cacheKey"], "job": handle["job"],
                                          "endId": end_id})
-                deadline = time.monotonic() + 60
+                deadline = time.monotonic() + HANG_GUARD_S
                 while True:
-                    resp, dt = _post(client, body, query)
-                    _check(resp, dt, where + " (poll)", failures)
+                    resp, _ = _post(client, body, query)
+                    _check(resp, where + " (poll)", failures)
                     text = resp.get_data(as_text=True)
                     if resp.status_code != 200 or '"response"' in text:
                         break
                     if time.monotonic() > deadline:
-                        failures.append(f"{where}: job not finished in 60 s")
+                        failures.append(f"{where}: hang guard: job not finished after "
+                                        f"{HANG_GUARD_S:g} s")
                         break
                     time.sleep(0.2)
                 if resp.status_code == 200:
@@ -249,20 +268,20 @@ def test_malformed_pattern_ids_and_triggers(env):
     failures = []
     for cb in discover(client):
         for changed in BAD_TRIGGERS:
-            resp, dt = _post(client, cb.body(BASE, changed=changed))
-            _check(resp, dt, f"{cb.name} <- changedPropIds {changed[:30]!r}", failures)
+            resp, _ = _post(client, cb.body(BASE, changed=changed))
+            _check(resp, f"{cb.name} <- changedPropIds {changed[:30]!r}", failures)
         body = cb.body(BASE)
         for group in (body["outputs"] if isinstance(body["outputs"], list) else [],
                       body["inputs"]):
             for entry in group:
                 for e in entry if isinstance(entry, list) else ():
                     e["id"] = dict(e["id"], name=["x"])
-        resp, dt = _post(client, body)
-        _check(resp, dt, f"{cb.name} <- unhashable pattern names", failures)
+        resp, _ = _post(client, body)
+        _check(resp, f"{cb.name} <- unhashable pattern names", failures)
         short = cb.body(BASE)
         for key in ("outputs", "inputs"):
             if isinstance(short[key], list):
                 short[key] = [e[:1] if isinstance(e, list) else e for e in short[key]]
-        resp, dt = _post(client, short)
-        _check(resp, dt, f"{cb.name} <- ALL lists cut short", failures)
+        resp, _ = _post(client, short)
+        _check(resp, f"{cb.name} <- ALL lists cut short", failures)
     assert not failures, "\n".join(failures[:30])

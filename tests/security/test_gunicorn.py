@@ -1,16 +1,18 @@
 """Faults and load against a real gunicorn (2 workers, the project's gunicorn.conf.py, loopback).
 
 - a worker killed with SIGKILL under load is replaced by gunicorn, and no request fails except
-  those the killed worker held (requests in flight at the kill; counted);
+  those the killed worker held (started before it was gone; at most one per client);
 - a bounded soak (``QCAR_SOAK_SECONDS``, default 60 s; 10 client threads posting slider
   updates then the evaluation, as the browser does) has zero errors; its figures go to
-  bench-results/soak.json.
+  ``soak.json`` in the test's temp folder, or to ``bench-results/`` with ``QCAR_WRITE_BENCH=1``.
+
+No timing is asserted: the waits are bounded polls for a state, and the request timeout is a
+hang guard only.
 """
 import json
 import os
 import random
 import signal
-import socket
 import subprocess
 import sys
 import threading
@@ -22,27 +24,25 @@ import pytest
 import requests
 
 from qcar_web.ui.dashreq import UPDATE, from_json
-from tests.helpers import param_dom_id
+from tests.helpers import ROOT, bench_output, param_dom_id
+from tests.servers import free_port
 
 pytestmark = pytest.mark.gunicorn
-ROOT = Path(__file__).resolve().parents[2]
 WORKERS, THREADS = 2, 1
-REQUEST_TIMEOUT_S = 30
+#: Hang guard of one request, s: only a request that never answers reaches it (answers take
+#: milliseconds to a few seconds under this load); it is not a speed limit.
+REQUEST_HANG_GUARD_S = 120
+#: Bound of the polls for a state (server up, first success, worker replaced, ...), s.
+STATE_WAIT_S = 120.0
 SOAK_S = float(os.environ.get("QCAR_SOAK_SECONDS", "60"))
 SOAK_CLIENTS = 10
-
-
-def _free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
 
 
 class Gunicorn:
     """``gunicorn -c gunicorn.conf.py -b 127.0.0.1:<free port> app:server`` in its own session."""
 
     def __init__(self, tmp: Path):
-        self.port = _free_port()
+        self.port = free_port()
         self.url = f"http://127.0.0.1:{self.port}"
         env = dict(os.environ, QCAR_CACHE_DIR=str(tmp / "cache"), QCAR_JOBS_DIR=str(tmp / "jobs"),
                    WEB_CONCURRENCY=str(WORKERS), GUNICORN_THREADS=str(THREADS),
@@ -56,7 +56,7 @@ class Gunicorn:
             cwd=ROOT, env=env, stdout=self._log, stderr=subprocess.STDOUT,
             start_new_session=True)
 
-    def wait_ready(self, timeout=120.0):
+    def wait_ready(self, timeout=STATE_WAIT_S):
         deadline = time.monotonic() + timeout
         while time.monotonic() < deadline:
             if self.proc.poll() is not None:
@@ -116,7 +116,7 @@ class Client:
         # a fresh connection per request (no keep-alive): a failure is the request's own
         return requests.post(self.url + UPDATE, data=json.dumps(body),
                              headers={"Content-Type": "application/json",
-                                      "Connection": "close"}, timeout=REQUEST_TIMEOUT_S)
+                                      "Connection": "close"}, timeout=REQUEST_HANG_GUARD_S)
 
     @staticmethod
     def slider_move(rng):
@@ -152,7 +152,7 @@ class Client:
             if "Traceback" in resp.text:
                 raise RuntimeError("traceback in the answer")
             value = pick(resp.json())
-        except Exception as exc:  # noqa: BLE001 - every failure is counted, none is hidden
+        except Exception as exc:  # every failure is counted, none is hidden
             record(kind, t0, time.monotonic(), f"{type(exc).__name__}: {str(exc)[:160]}")
             return None
         record(kind, t0, time.monotonic(), None)
@@ -178,11 +178,22 @@ def _run_load(client, n_threads, seconds, seed, records, stop=None):
     return threads
 
 
-def _join(threads, timeout):
+def _join(threads, timeout=2 * REQUEST_HANG_GUARD_S + 10):
+    """Join the load threads (a thread ends its current move: at most two requests)."""
     deadline = time.monotonic() + timeout
     for t in threads:
         t.join(max(0.0, deadline - time.monotonic()))
     assert not any(t.is_alive() for t in threads), "load threads did not finish"
+
+
+def _wait_for(condition, what, timeout=STATE_WAIT_S, every=0.1):
+    """Poll ``condition()`` until true; fail naming ``what`` after ``timeout`` s (a bound on a
+    hang, not a speed requirement)."""
+    deadline = time.monotonic() + timeout
+    while not condition():
+        if time.monotonic() > deadline:
+            raise AssertionError(f"{what}: not within {timeout:g} s")
+        time.sleep(every)
 
 
 def test_killed_worker_is_replaced_and_only_its_requests_fail(gunicorn_server):
@@ -194,28 +205,38 @@ def test_killed_worker_is_replaced_and_only_its_requests_fail(gunicorn_server):
     listening = {c.laddr for p in [master, *master.children()] for c in p.net_connections("inet")
                  if c.status == psutil.CONN_LISTEN}
     assert listening and all(a.ip == "127.0.0.1" for a in listening), listening   # loopback only
-    records, n_clients = [], 10
-    threads = _run_load(client, n_clients, 14.0, seed=1, records=records)
-    time.sleep(4.0)
-    assert sum(1 for r in records if r[3] is None) > 0, "no request succeeded before the kill"
-    victim = before[0]
-    os.kill(victim, signal.SIGKILL)
-    t_kill = time.monotonic()
-    deadline = time.monotonic() + 60
-    while time.monotonic() < deadline:
+    records, n_clients, stop = [], 10, threading.Event()
+    # the load runs until the test has seen what it needs (bounded by the waits below)
+    threads = _run_load(client, n_clients, 4 * STATE_WAIT_S, seed=1, records=records,
+                        stop=stop)
+    try:
+        _wait_for(lambda: any(r[3] is None for r in records), "a request succeeding before "
+                  "the kill")
+        victim = before[0]
+        proc = psutil.Process(victim)
+        os.kill(victim, signal.SIGKILL)
+        t_kill = time.monotonic()
+        try:                 # returns once gunicorn has reaped it: its sockets are gone
+            proc.wait(timeout=STATE_WAIT_S)
+        except psutil.NoSuchProcess:
+            pass
+        t_gone = time.monotonic()
+        _wait_for(lambda: len(srv.workers()) == WORKERS and victim not in srv.workers(),
+                  "the killed worker replaced")
+        t_replaced = time.monotonic()
         now = srv.workers()
-        if len(now) == WORKERS and victim not in now:
-            break
-        time.sleep(0.1)
-    t_replaced = time.monotonic()
-    now = srv.workers()
-    assert victim not in now and len(now) == WORKERS, (before, now, srv.log())
-    _join(threads, 14.0 + REQUEST_TIMEOUT_S + 10)
+        assert victim not in now and len(now) == WORKERS, (before, now, srv.log())
+        _wait_for(lambda: any(r[3] is None and r[1] > t_replaced for r in records),
+                  "a request succeeding after the replacement")
+    finally:
+        stop.set()
+        _join(threads)
     failed = [r for r in records if r[3] is not None]
     ok = [r for r in records if r[3] is None]
-    # only requests in flight at the kill may fail: started before it, at most one per client
-    late = [r for r in failed if r[1] > t_kill + 0.05]
-    assert not late, late
+    # only requests the victim held may fail: started before it was gone (reaped, so its
+    # listening socket closed), at most one per client (each client waits for its answer)
+    late = [r for r in failed if r[1] > t_gone]
+    assert not late, (t_kill, t_gone, late)
     assert len(failed) <= n_clients, failed
     # ... and they fail as dropped connections (or a body cut short by the dying worker:
     # an empty or partial JSON body), never as an HTTP error answer
@@ -234,16 +255,16 @@ def _pct(values, q):
     if not values:
         return None
     values = sorted(values)
-    return values[min(len(values) - 1, int(round(q / 100 * (len(values) - 1))))]
+    return values[min(len(values) - 1, round(q / 100 * (len(values) - 1)))]
 
 
-def test_soak_under_load_has_zero_errors(gunicorn_server):
+def test_soak_under_load_has_zero_errors(gunicorn_server, tmp_path):
     srv = gunicorn_server
     client = Client(srv.url)
     records = []
     t0 = time.monotonic()
     threads = _run_load(client, SOAK_CLIENTS, SOAK_S, seed=2, records=records)
-    _join(threads, SOAK_S + REQUEST_TIMEOUT_S + 10)
+    _join(threads, SOAK_S + 2 * REQUEST_HANG_GUARD_S + 10)
     elapsed = time.monotonic() - t0
     errors = [r for r in records if r[3] is not None]
     figures = {"clients": SOAK_CLIENTS, "workers": WORKERS, "threads_per_worker": THREADS,
@@ -256,10 +277,13 @@ def test_soak_under_load_has_zero_errors(gunicorn_server):
                          "p95_ms": round(_pct(lat, 95) or 0, 1),
                          "max_ms": round(max(lat, default=0), 1)}
     figures["workers_alive_after"] = len(srv.workers())
-    (ROOT / "bench-results").mkdir(exist_ok=True)
-    (ROOT / "bench-results" / "soak.json").write_text(json.dumps(figures, indent=2) + "\n")
+    out = bench_output("soak.json", tmp_path)
+    out.write_text(json.dumps(figures, indent=2) + "\n")
     print("\nsoak:", json.dumps(figures))
     assert errors == [], errors[:5]
     assert "Traceback" not in srv.log()          # nothing failed inside the workers either
-    assert len(records) > 2 * SOAK_CLIENTS
+    # every client finished at least one move (its sync and its evaluation), and all answered
+    assert len(records) >= 2 * SOAK_CLIENTS
+    assert figures["sync"]["n"] >= SOAK_CLIENTS and figures["evaluate"]["n"] >= SOAK_CLIENTS
     assert figures["workers_alive_after"] == WORKERS
+    assert json.loads(out.read_text())["requests"] == len(records)

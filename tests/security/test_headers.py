@@ -143,7 +143,13 @@ def test_unexpected_exception_is_short_json_without_traceback(tmp_path, monkeypa
     text = resp.get_data(as_text=True)
     assert "Traceback" not in text and "secret internals" not in text and len(text) < 200
     check_headers(resp, "/boom")
-    assert any("secret internals" in r.getMessage() or r.exc_info for r in caplog.records)
+    # ... while the server log has it in full: one ERROR record naming the request, with the
+    # RuntimeError itself as exc_info (so the traceback is logged, not sent)
+    logged = [r for r in caplog.records if r.levelno == logging.ERROR and r.exc_info]
+    assert len(logged) == 1, [r.getMessage() for r in caplog.records]
+    assert logged[0].getMessage() == "unhandled exception on GET /boom"
+    exc_type, exc, _ = logged[0].exc_info
+    assert exc_type is RuntimeError and str(exc) == "secret internals /etc/passwd"
 
 
 def test_debug_refused_in_container_and_off_by_default():
@@ -160,13 +166,15 @@ def test_debug_refused_in_container_and_off_by_default():
 
 
 def test_app_py_refuses_debug_in_container(tmp_path):
+    # PORT is a number no machine can bind: should app.py get past the refusal, it fails at
+    # once (without "refused") instead of serving on a real port
     env = dict(os.environ, QCAR_CONTAINER="1", QCAR_DEBUG="1", QCAR_CACHE_DIR=str(tmp_path),
-               QCAR_JOBS_DIR=str(tmp_path / "j"), PORT="1")
+               QCAR_JOBS_DIR=str(tmp_path / "j"), PORT="70000")
     env.pop("REDIS_URL", None)
     proc = subprocess.run([sys.executable, "app.py"], cwd=ROOT, env=env, capture_output=True,
-                          text=True, timeout=120)
-    assert proc.returncode != 0
-    assert "refused" in proc.stderr
+                          text=True, timeout=300)   # hang guard only
+    assert proc.returncode == 1, proc.stderr[-2000:]
+    assert "app.py: QCAR_DEBUG=1 is refused" in proc.stderr, proc.stderr[-2000:]
 
 
 def test_container_forces_flask_debug_off(tmp_path, monkeypatch):

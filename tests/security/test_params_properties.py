@@ -1,9 +1,11 @@
 """Property tests (hypothesis): any JSON-like value through the parameter validation gives a
 valid design and never raises; the URL and JSON-import parsers never raise but ValueError."""
 import math
+import re
 
 import pytest
-from hypothesis import HealthCheck, given, settings, strategies as st
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 
 from qcar_web import params as P
 from qcar_web.ui import state
@@ -88,9 +90,32 @@ def test_clean_controller_any_value(value):
 def test_controllers_build_or_refuse_with_value_error(flat, key):
     out, _ = P.clean_params(flat)
     try:
-        P.controller_from_params(key, out)
-    except ValueError:
-        pass   # a combination in range one by one but invalid together: a message, not a crash
+        ctrl = P.controller_from_params(key, out)
+    except ValueError as exc:
+        # a combination in range one by one but invalid together: a message naming the
+        # parameter at fault, not a crash
+        fields = P.controller_kwargs(key, out)
+        assert any(name in str(exc) for name in fields), (key, str(exc))
+    else:
+        assert isinstance(ctrl, P.CONTROLLERS[key])
+
+
+def _bad_kwargs():
+    """``(controller, field, kwargs)``: the defaults with ``field`` made NaN (its first entry
+    for a tuple field)."""
+    for key in P.CONTROLLER_KEYS:
+        kw = P.controller_kwargs(key, P.DEFAULTS)
+        for name, value in kw.items():
+            bad = (math.nan, *value[1:]) if isinstance(value, tuple) else math.nan
+            yield pytest.param(key, name, dict(kw, **{name: bad}), id=f"{key}-{name}")
+
+
+@pytest.mark.parametrize("key, field, kwargs", _bad_kwargs())
+def test_controller_refusal_names_the_parameter(key, field, kwargs):
+    """What the property above requires of a refusal, shown for every field of every
+    controller: the ``ValueError`` names the field."""
+    with pytest.raises(ValueError, match=re.escape(field)):
+        P.CONTROLLERS[key](**kwargs)
 
 
 @SETTINGS
@@ -104,6 +129,7 @@ def test_from_query_never_raises(search):
     controller, out, notices = state.from_query(search)
     assert controller in P.CONTROLLER_KEYS
     _valid(out)
+    assert isinstance(notices, list) and all(isinstance(n, str) for n in notices)
 
 
 @SETTINGS

@@ -1,4 +1,6 @@
 """Figure builders and the view functions behind the callbacks, called as plain functions."""
+import json
+
 import numpy as np
 import pytest
 
@@ -59,11 +61,15 @@ def test_evaluate_infeasible_design_gives_a_sentence_and_empty_plots(monkeypatch
 
 
 def test_evaluate_unstable_loop_is_reported():
+    # the ideal mode has no current limit, so nothing holds the unstable loop: the run diverges
     out = V.evaluate("leadlag", dict(P.DEFAULTS, **{"ll-gain": 1000.0, "ll-p1": 0.1,
                                                      "ll-p2": 0.1, "ll-p3": 0.1, "mode": "ideal"}))
-    text = " ".join(out["warnings"])
-    assert "unstable" in text.lower() or "limit" in text.lower()
+    assert len(out["warnings"]) == 1, out["warnings"]
+    assert out["warnings"][0].startswith("The loop is unstable: the run diverged at t = ")
+    assert out["attenuation_pct"] is None and out["headline"] == "—"
+    assert out["loop"]["data"]                      # the loop analysis is still drawn
     for name in ("response", "current"):
+        assert out[name]["data"] == [] and "unstable" in json.dumps(out[name]["layout"])
         assert_finite_figure(out[name])
 
 

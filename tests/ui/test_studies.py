@@ -84,7 +84,8 @@ def test_invalid_points_are_omitted_and_listed():
               "peak_current_a": [1.0, 0.0, 3.0, 1.0], "fraction_at_limit": [0.0, 0.0, 0.1, 0.0],
               "valid": [True, False, True, True], "reason": ["", "diverged at t = 1.00 s", "", ""]}
     fig = fg.sweep_figure(series, "eps", "Study", limit_a=4.0)
-    assert list(as_go(fig).data[0].x) == [1.0, 3.0] and "2 invalid points omitted" in as_go(fig).layout.title.text
+    assert list(as_go(fig).data[0].x) == [1.0, 3.0]
+    assert "2 invalid points omitted" in as_go(fig).layout.title.text
     bad = fg.invalid_points([series], "eps")
     assert bad == ["eps = 2: diverged at t = 1.00 s", "eps = 4: no valid result"]
     assert_finite_figure(fig)
@@ -101,13 +102,14 @@ def test_autotune_figure_missing_points():
     bad = {"valid": False, "attenuation_pct": 0.0, "peak_current_a": float("nan")}
     assert len(as_go(fg.autotune_figure(ok, ok)).data) == 2
     fig = fg.autotune_figure(bad, ok)
-    assert list(as_go(fig).data[0].x) == ["auto-tuned"] and "current design" in as_go(fig).layout.title.text
+    assert list(as_go(fig).data[0].x) == ["auto-tuned"]
+    assert "current design" in as_go(fig).layout.title.text
     assert as_go(fg.autotune_figure(bad, bad)).data == ()
 
 
 def test_execute_never_raises_and_uses_the_store():
     fig, summary, invalid = _run("nope", 0, 1, 2, {"controller": "smc"})
-    assert as_go(fig).data == () and "could not run" in summary[0].children
+    assert as_go(fig).data == () and "could not run" in summary[0].children and invalid == []
     fig, summary, _ = _run("smc-eps", 0.002, 0.004, 2,
                            {"controller": "bogus", "params": {"duration": "x"}})
     texts = " ".join(str(p.children) for p in summary)
@@ -143,7 +145,7 @@ def test_execute_memoizes_the_study(tmp_path, monkeypatch):
 def test_form_values_per_kind():
     for kind in S.STUDIES:
         low, high, n, hidden, hint = S.form_values(kind)
-        assert isinstance(hint, str) and hint and n >= 1
+        assert isinstance(hint, str) and hint and n >= 1 and low <= high
         assert hidden == (kind == "autotune")
     assert S.form_values("garbage") == S.form_values(S.DEFAULT_STUDY)
 
@@ -195,7 +197,8 @@ def test_without_a_manager_studies_run_inline(tmp_path, monkeypatch):
     client.get("/")
     outs = ("study-graph.figure", "study-summary.children", "study-invalid.children")
     body = {"output": ".." + "...".join(outs) + "..",
-            "outputs": [dict(zip(("id", "property"), o.split("."))) for o in outs],
+            "outputs": [dict(zip(("id", "property"), o.split("."), strict=True))
+                        for o in outs],
             "inputs": [{"id": "study-run", "property": "n_clicks", "value": 1}],
             "state": [{"id": "study-kind", "property": "value", "value": "ll-gain"},
                       {"id": "study-low", "property": "value", "value": 5},

@@ -1,6 +1,13 @@
-"""Real-browser tests of the dashboard (dash_duo + Debian Chromium, headless)."""
+"""Real-browser tests of the dashboard (dash_duo + Debian Chromium, headless).
+
+The first test takes a screenshot into its temp folder; with ``QCAR_UPDATE_SCREENSHOT=1`` it
+also copies it to ``docs/screenshot.png`` (the README's picture; its pixels depend on the
+machine's fonts, so a normal run never touches it).
+"""
 import json
-import time
+import os
+import shutil
+import struct
 from pathlib import Path
 
 import pytest
@@ -13,8 +20,10 @@ from tests.helpers import param_selector
 from tests.helpers import text_of as _text
 
 pytestmark = pytest.mark.browser
-ROOT = Path(__file__).resolve().parents[2]
 READOUT = "#attenuation-value"
+#: Set to 1 to refresh the README's docs/screenshot.png from the first test's screenshot.
+UPDATE_SCREENSHOT_ENV = "QCAR_UPDATE_SCREENSHOT"
+PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 
 
 def _wait_change(duo, sel, old, timeout=20):
@@ -40,26 +49,36 @@ def _type_into(duo, sel, text):
     box.send_keys(Keys.TAB)
 
 
-def test_switch_controllers_and_tune(dash_duo, dash_app):
+def _png_size(path: Path) -> tuple[int, int]:
+    """``(width, height)`` from a PNG's IHDR chunk; AssertionError if it is not a PNG."""
+    head = path.read_bytes()[:24]
+    assert head[:8] == PNG_SIGNATURE and head[12:16] == b"IHDR", head
+    return struct.unpack(">II", head[16:24])
+
+
+def _screenshot(duo, tmp_path: Path) -> None:
+    """Screenshot of the page once its three graphs are drawn: a valid PNG of the window's
+    size in device pixels; copied to docs/ only with ``QCAR_UPDATE_SCREENSHOT=1``."""
+    until(lambda: duo.driver.execute_script(
+        "return document.querySelectorAll('.js-plotly-plot .main-svg').length") >= 3, timeout=20)
+    shot = tmp_path / "screenshot.png"
+    assert duo.driver.save_screenshot(str(shot))
+    width, height = duo.driver.execute_script(
+        "return [Math.round(window.innerWidth * window.devicePixelRatio),"
+        " Math.round(window.innerHeight * window.devicePixelRatio)];")
+    assert _png_size(shot) == (width, height) and width >= 800 and height >= 600
+    if os.environ.get(UPDATE_SCREENSHOT_ENV) == "1":
+        docs = Path(__file__).resolve().parents[2] / "docs"
+        docs.mkdir(exist_ok=True)
+        shutil.copyfile(shot, docs / "screenshot.png")
+
+
+def test_switch_controllers_and_tune(dash_duo, dash_app, tmp_path):
     dash_duo.start_server(dash_app)
     until(lambda: "%" in _text(dash_duo, READOUT), timeout=30)
-    (ROOT / "docs").mkdir(exist_ok=True)
     until(lambda: _graph_title(dash_duo, "loop-graph") != "", timeout=20)
-    time.sleep(0.5)
-    dash_duo.driver.save_screenshot(str(ROOT / "docs" / "screenshot.png"))
-    seen = {}
-    for key in CONTROLLER_KEYS:
-        before = _graph_title(dash_duo, "loop-graph")
-        dash_duo.find_element(f"#controller input[value='{key}']").click()
-        until(lambda: f"controller={key}" in dash_duo.driver.current_url, timeout=20)
-        until(lambda: dash_duo.find_element(f"#panel-{key}").is_displayed(), timeout=20)
-        if key == "lq":  # the loop view changes from lead-lag to the LQ loops
-            until(lambda: _graph_title(dash_duo, "loop-graph") != before, timeout=20)
-        until(lambda: "thesis" in _text(dash_duo, "#attenuation")
-                          and f"{_thesis(key)} %" in _text(dash_duo, "#attenuation"), timeout=20)
-        seen[key] = _text(dash_duo, READOUT)
-        for gid in ("loop-graph", "response-graph", "current-graph"):
-            assert dash_duo.find_element(f"#{gid} .main-svg")
+    _screenshot(dash_duo, tmp_path)
+    seen = {key: _select_controller(dash_duo, key) for key in CONTROLLER_KEYS}
     assert len(set(seen.values())) > 1, seen
     # sliding mode is selected: type a new eps into the slider's entry box (found through
     # the public id #smc-epsilon, the element around the parameter's control)
@@ -77,6 +96,21 @@ def test_switch_controllers_and_tune(dash_duo, dash_app):
     until(lambda: "smc-w1=" in dash_duo.driver.current_url, timeout=20)
     assert float(dash_duo.find_element(param_selector("smc-w1")).get_attribute("value")) > 300.0
     _no_console_errors(dash_duo)
+
+
+def _select_controller(duo, key) -> str:
+    """Click controller ``key``, wait for its panel, figures and thesis line; its readout."""
+    before = _graph_title(duo, "loop-graph")
+    duo.find_element(f"#controller input[value='{key}']").click()
+    until(lambda: f"controller={key}" in duo.driver.current_url, timeout=20)
+    until(lambda: duo.find_element(f"#panel-{key}").is_displayed(), timeout=20)
+    if key == "lq":  # the loop view changes from lead-lag to the LQ loops
+        until(lambda: _graph_title(duo, "loop-graph") != before, timeout=20)
+    until(lambda: "thesis" in _text(duo, "#attenuation")
+          and f"{_thesis(key)} %" in _text(duo, "#attenuation"), timeout=20)
+    for gid in ("loop-graph", "response-graph", "current-graph"):
+        assert duo.find_element(f"#{gid} .main-svg")
+    return _text(duo, READOUT)
 
 
 def _thesis(key):
@@ -103,9 +137,9 @@ def test_export_and_reimport_design(dash_duo, dash_app):
     dash_duo.start_server(dash_app)
     until(lambda: "%" in _text(dash_duo, READOUT), timeout=30)
     try:
-        dash_duo.driver.execute_cdp_cmd("Page.setDownloadBehavior",
-                                        {"behavior": "allow", "downloadPath": dash_duo.download_path})
-    except Exception:  # noqa: BLE001 - older drivers: the prefs already allow downloads
+        dash_duo.driver.execute_cdp_cmd("Page.setDownloadBehavior", {
+            "behavior": "allow", "downloadPath": dash_duo.download_path})
+    except Exception:  # older drivers: the prefs already allow downloads
         pass
     dash_duo.driver.get(dash_duo.server_url + "/?controller=fuzzy&fz-psf-widening=0.2")
     until(lambda: dash_duo.find_element("#panel-fuzzy").is_displayed(), timeout=20)

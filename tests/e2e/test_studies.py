@@ -1,5 +1,13 @@
-"""Browser test of the Studies tab: a background eps sweep (DiskcacheManager) and cancel."""
+"""Browser test of the Studies tab: a background eps sweep (DiskcacheManager) and cancel.
+
+Whether a real sweep outlasts the page's progress poll depends on the machine, so the test
+makes it last by construction: the job process (forked from this one, so it inherits the
+patch of :func:`gated_studies`) holds after its first intermediate progress report until the
+test opens that study's gate, a file.  The page must show that report; a gate never opened
+keeps the job running until it is cancelled.
+"""
 import time
+from pathlib import Path
 
 import psutil
 import pytest
@@ -11,8 +19,36 @@ from tests.helpers import set_number, text_of
 pytestmark = pytest.mark.browser
 
 
+#: Bound of a held job's wait for its gate, s (a test that fails leaves no job behind).
+GATE_WAIT_S = 300.0
+
+
 @pytest.fixture
-def studies_app(isolated_env):
+def gated_studies(tmp_path, monkeypatch):
+    """Patch :func:`studies.run_study` so that a study, after its first progress report short
+    of the total, waits until the file ``<gates>/<study key>`` exists.  Returns ``gates``."""
+    from qcar_web.ui import studies
+
+    gates = tmp_path / "gates"
+    gates.mkdir()
+    real = studies.run_study
+
+    def run_study(kind, *args, progress=None):
+        gate = gates / kind
+
+        def held(done, total):
+            progress(done, total)
+            deadline = time.monotonic() + GATE_WAIT_S
+            while done < total and not gate.exists() and time.monotonic() < deadline:
+                time.sleep(0.05)
+        return real(kind, *args, progress=None if progress is None else held)
+
+    monkeypatch.setattr(studies, "run_study", run_study)
+    return gates
+
+
+@pytest.fixture
+def studies_app(isolated_env, gated_studies):
     """A dashboard with a fresh cache and job store (nothing memoized from earlier runs)."""
     import dash
 
@@ -59,20 +95,18 @@ def _job_processes():
     return out
 
 
-def _watch_progress(duo, done_when, timeout):
-    """Poll the progress text until ``done_when()``; the texts seen on the way."""
-    seen, deadline = set(), time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        seen.add(text_of(duo, "#study-progress-text"))
-        if done_when():
-            return seen
-        time.sleep(0.1)
-    raise AssertionError(f"timed out; progress seen: {sorted(seen)}")
+def _partial_progress(duo, total):
+    """The progress text if it shows ``done / total runs`` with ``0 < done < total``, else ""."""
+    text = text_of(duo, "#study-progress-text")
+    done, sep, rest = text.partition(" / ")
+    if sep and rest == f"{total} runs" and done.isdigit() and 0 < int(done) < total:
+        return text
+    return ""
 
 
-def test_eps_sweep_in_the_background_and_cancel(dash_duo, studies_app):
+def test_eps_sweep_in_the_background_and_cancel(dash_duo, studies_app, gated_studies):
+    gates: Path = gated_studies
     dash_duo.start_server(studies_app)
-    # a 30 s run per point: the 150-point sweep takes a few seconds, long enough to watch
     _open_studies(dash_duo, "/?controller=smc&duration=30&switch-off=15")
     assert "Figs. 20-22" in text_of(dash_duo, "#study-kind")
     assert dash_duo.find_element("#study-cancel").get_attribute("disabled")
@@ -80,21 +114,24 @@ def test_eps_sweep_in_the_background_and_cancel(dash_duo, studies_app):
     set_number(dash_duo, "#study-high", "0.02")
     set_number(dash_duo, "#study-points", "150")
     dash_duo.find_element("#study-run").click()
-    seen = _watch_progress(dash_duo, lambda: "150 runs" in text_of(dash_duo, "#study-summary"),
-                           timeout=90)
-    partial = [s for s in seen if s.endswith("/ 150 runs") and not s.startswith("150 ")]
-    assert partial, f"no intermediate progress seen: {sorted(seen)}"
+    # the job holds at its first report: the page shows it, and the study is still running
+    until(lambda: _partial_progress(dash_duo, 150), timeout=60)
+    assert dash_duo.find_element("#study-run").get_attribute("disabled")
+    assert "150 runs" not in text_of(dash_duo, "#study-summary")
+    (gates / "smc-eps").touch()
+    until(lambda: "150 runs" in text_of(dash_duo, "#study-summary"), timeout=120)
     until(lambda: _traces(dash_duo, "study-graph") == 2, timeout=10)
     assert "eps" in _graph_title(dash_duo, "study-graph")
     until(lambda: not dash_duo.find_element("#study-run").get_attribute("disabled"), timeout=10)
     assert dash_duo.find_element("#study-progress-box").get_attribute("hidden")
 
-    # the road-frequency sweep (400 runs of 30 s): start it, then cancel it
+    # the road-frequency sweep (400 runs of 30 s): start it, then cancel it (its gate is
+    # never opened: the job is still running when the cancel arrives)
     _choose(dash_duo, "Road frequency")
     until(lambda: dash_duo.find_element("#study-low").get_attribute("value") == "2", timeout=10)
     set_number(dash_duo, "#study-points", "100")
     dash_duo.find_element("#study-run").click()
-    until(lambda: "/ 400 runs" in text_of(dash_duo, "#study-progress-text"), timeout=30)
+    until(lambda: _partial_progress(dash_duo, 400), timeout=60)
     assert _job_processes(), "the study should be running in a job process"
     dash_duo.find_element("#study-cancel").click()
     until(lambda: "cancelled" in text_of(dash_duo, "#study-note"), timeout=10)

@@ -25,7 +25,7 @@ COPY qcar_web ./qcar_web
 COPY assets ./assets
 RUN pip install --no-deps . \
  # compile the numba kernels now, so the first request does not pay for it
- && python -c "import qcar_web as qw; [qw.simulate(c(), duration_s=0.2, limit_in_ideal=True, ideal=i) for c in qw.CONTROLLERS.values() for i in (False, True)]" \
+ && python -c "from qcar_web.simulation import precompile; precompile()" \
  && chown -R qcar:qcar /app
 
 USER qcar

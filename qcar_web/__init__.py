@@ -8,13 +8,34 @@ No Dash in here: parameters are frozen dataclasses, results are numpy arrays, SI
 True
 """
 from . import analysis, metrics
-from .controllers import CONTROLLERS, Fuzzy, LeadLag, LQServo, SlidingMode
 from .actuator import Actuator, drive, forward_park, inverse_park
+from .controllers import CONTROLLERS, Fuzzy, LeadLag, LQServo, SlidingMode
 from .loopform import LoopForm
 from .plant import QuarterCar
 from .road import BumpRoad, CamRoad, IsoRoad, StepRoad
 from .sensors import Sensors
 from .simulation import Results, run, simulate
 
-__all__ = ["analysis", "metrics", "CONTROLLERS", "Fuzzy", "LeadLag", "LQServo", "SlidingMode", "Actuator", "BumpRoad", "CamRoad", "IsoRoad", "LoopForm", "QuarterCar", "Results",
-           "Sensors", "StepRoad", "drive", "forward_park", "inverse_park", "run", "simulate"]
+__all__ = [
+           "CONTROLLERS",
+           "Actuator",
+           "BumpRoad",
+           "CamRoad",
+           "Fuzzy",
+           "IsoRoad",
+           "LQServo",
+           "LeadLag",
+           "LoopForm",
+           "QuarterCar",
+           "Results",
+           "Sensors",
+           "SlidingMode",
+           "StepRoad",
+           "analysis",
+           "drive",
+           "forward_park",
+           "inverse_park",
+           "metrics",
+           "run",
+           "simulate",
+]

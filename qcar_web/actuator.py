@@ -1,6 +1,6 @@
 """The LBPMM tubular linear motor, its PWM amplifiers and the D/A (eq. 1, Table 2).
 
-The inverse Blondel-Park transform (balanced form, SPEC section 2) maps a desired force to
+The inverse Blondel-Park transform (balanced form, MODEL.md §2) maps a desired force to
 three phase currents; the forward transform gives the force the currents that really flow
 produce.  Three limits act in the order a real loop meets them: the controller's design
 limit (about 4 A per phase, applied by scaling the force), the +-10 V D/A into each PWM

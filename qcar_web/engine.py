@@ -5,6 +5,13 @@ into exact sampled matrices (matrix exponential; force held over a sample, road 
 interpolated linearly between samples, so a sinusoidal road is followed to O((w dt)^2));
 ``run_kernel`` steps the loop.  Design work never happens in here.
 
+One sample is four small stages, each a compiled function inlined into the loop: sense (the
+bed's sensor chain, or the ideal measurement), the controller's output stage (linear, table
+or switching), actuate (eq. 1, the design limit, D/A and amplifiers), and the controller and
+plant steps.  The loop takes its data grouped as it is made (plant, controller, actuator and
+sensor vectors, the run's inputs, the outputs) and is compiled once per mode
+(:func:`_compile_loop`).
+
 The plant state is eq. (4)'s four states plus the sprung position ``xs`` (an integrator of
 ``xs'``), which the sliding-mode controller regulates:
 ``x = [xs', xus', xs - xus, xus - xr, xs]``.
@@ -13,19 +20,45 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from functools import lru_cache
+from types import MappingProxyType
 
 import numba
 import numpy as np
 from scipy.linalg import expm
 
-from .actuator import (AP_AMP_GAIN_A_PER_V, AP_AMP_LIMIT_A, AP_C_INV_A_PER_N, AP_DAC_LIMIT_V,
-                       AP_DAC_LSB_V, AP_DESIGN_LIMIT_A, AP_GAMMA_RAD_PER_M, AP_OFFSET_M)
-from .loopform import GUARD_BOUNDARY, GUARD_DEADBAND, N_MEAS, STAGE_SWITCH, STAGE_TABLE
+from .actuator import (
+    AP_AMP_GAIN_A_PER_V,
+    AP_AMP_LIMIT_A,
+    AP_C_INV_A_PER_N,
+    AP_DAC_LIMIT_V,
+    AP_DAC_LSB_V,
+    AP_DESIGN_LIMIT_A,
+    AP_GAMMA_RAD_PER_M,
+    AP_OFFSET_M,
+)
+from .loopform import (
+    GUARD_BOUNDARY,
+    GUARD_DEADBAND,
+    N_MEAS,
+    N_OUT,
+    STAGE_LINEAR,
+    STAGE_SWITCH,
+    STAGE_TABLE,
+)
 from .plant import QuarterCar
-from .sensors import (SP_ACCEL_HIGHPASS_ALPHA, SP_ACCEL_NOISE_M_S2, SP_ACCEL_V_PER_M_S2,
-                      SP_ADC_LIMIT_V, SP_ADC_LSB_V, SP_LVDT_LOWPASS_ALPHA, SP_LVDT_NOISE_M,
-                      SP_LVDT_RANGE_M, SP_LVDT_V_PER_M, SP_POSITION_LEAK_FACTOR,
-                      SP_VELOCITY_LEAK_FACTOR)
+from .sensors import (
+    SP_ACCEL_HIGHPASS_ALPHA,
+    SP_ACCEL_NOISE_M_S2,
+    SP_ACCEL_V_PER_M_S2,
+    SP_ADC_LIMIT_V,
+    SP_ADC_LSB_V,
+    SP_LVDT_LOWPASS_ALPHA,
+    SP_LVDT_NOISE_M,
+    SP_LVDT_RANGE_M,
+    SP_LVDT_V_PER_M,
+    SP_POSITION_LEAK_FACTOR,
+    SP_VELOCITY_LEAK_FACTOR,
+)
 
 N_PLANT = 5
 STATUS_OK = 0
@@ -45,6 +78,9 @@ B_FORCE, B_SPRUNG, B_ROAD = range(3)
 # integrated velocities and position, LVDT low-pass output.
 (_SS_HP_S, _SS_HP_US, _SS_ACC_PREV_S, _SS_ACC_PREV_US, _SS_VEL_S, _SS_VEL_US, _SS_POS_S,
  _SS_LVDT_LP) = range(8)
+_N_SENSOR_STATE = 8
+#: Ideal measurements: the plant states the bed's sensors stand for (``m = x[these]``).
+_IDEAL_MEASURED_STATE = (0, 1, 2, 4)
 # Derived constants the stages use (reciprocals hoisted out of the loop: a division is the
 # slowest operation of a step).
 (_K_INV_ADC_LSB, _K_INV_ACC_GAIN, _K_INV_LVDT_GAIN, _K_INV_DAC_LSB, _K_INV_6C, _K_INV_GAIN_A,
@@ -185,7 +221,7 @@ def _constants(sp, ap):
     return kc
 
 
-@numba.njit(cache=True, fastmath=_FASTMATH, error_model='numpy')
+@numba.njit(cache=True, fastmath=_FASTMATH, error_model='numpy', inline='always')
 def _sense(k, x, f_prev, fs_prev, r_k, a_c, b_c, sp, kc, dt, ss, rng, m):
     """The bed's sensor chain for sample k: accelerometers (high-pass, noise, A/D) integrated
     to velocities and the sprung position, the LVDT (range, anti-alias, noise, A/D); into ``m``.
@@ -195,7 +231,7 @@ def _sense(k, x, f_prev, fs_prev, r_k, a_c, b_c, sp, kc, dt, ss, rng, m):
     """
     acc_s = b_c[B_FORCE, 0] * f_prev + b_c[B_SPRUNG, 0] * fs_prev + b_c[B_ROAD, 0] * r_k
     acc_us = b_c[B_FORCE, 1] * f_prev + b_c[B_ROAD, 1] * r_k
-    for j in range(x.shape[0]):
+    for j in range(N_PLANT):
         acc_s += a_c[0, j] * x[j]
         acc_us += a_c[1, j] * x[j]
     if k == 0:
@@ -231,9 +267,11 @@ def _sense(k, x, f_prev, fs_prev, r_k, a_c, b_c, sp, kc, dt, ss, rng, m):
     m[3] = ss[_SS_POS_S]
 
 
-@numba.njit(cache=True, fastmath=_FASTMATH, error_model='numpy')
+@numba.njit(cache=True, fastmath=_FASTMATH, error_model='numpy', inline='always')
 def _output_stage(v, stage, guard, table_x0, inv_table_dx, table_y, switch_gain, eps):
     """The static stage after the linear part: force command ``u`` from ``v`` (loopform)."""
+    if stage == STAGE_LINEAR:
+        return v[0]
     if stage == STAGE_TABLE:
         pos = (v[0] - table_x0) * inv_table_dx
         nt = table_y.shape[0]
@@ -261,13 +299,14 @@ def _output_stage(v, stage, guard, table_x0, inv_table_dx, table_y, switch_gain,
     return v[0]
 
 
-@numba.njit(cache=True, fastmath=_FASTMATH, error_model='numpy')
-def _actuate(u, z_comm, z_true, ap, kc, design_limit, hardware, i_cmd, cur, volt):
+@numba.njit(cache=True, fastmath=_FASTMATH, error_model='numpy', inline='always')
+def _actuate(u, z_comm, z_true, ap, kc, design_limit, hardware, i_cmd, k, cur, volt):
     """The motor drive: phase currents for ``u`` at the measured position ``z_comm`` (eq. 1),
     the design-limit scaling, then (``hardware``) D/A and amplifier clipping per phase and the
     force of the currents that flow at the true position ``z_true``.
 
-    Writes the currents and D/A volts into ``cur`` and ``volt``; returns ``(u_lim, force)``.
+    Writes the currents and D/A volts into row ``k`` of ``cur`` and ``volt``; returns
+    ``(u_lim, force)``.
     """
     ang = ap[AP_GAMMA_RAD_PER_M] * (z_comm + ap[AP_OFFSET_M])
     ca = np.cos(ang)
@@ -276,7 +315,10 @@ def _actuate(u, z_comm, z_true, ap, kc, design_limit, hardware, i_cmd, cur, volt
     i_cmd[0] = c_inv * (2.0 * ca) * u
     i_cmd[1] = c_inv * (-ca + _SQRT3 * sa) * u
     i_cmd[2] = c_inv * (-ca - _SQRT3 * sa) * u
-    peak = max(abs(i_cmd[0]), abs(i_cmd[1]), abs(i_cmd[2]))
+    peak = 0.0
+    for p in range(3):
+        if abs(i_cmd[p]) > peak:
+            peak = abs(i_cmd[p])
     u_lim = u
     if design_limit and peak > ap[AP_DESIGN_LIMIT_A]:
         sc = ap[AP_DESIGN_LIMIT_A] / peak
@@ -285,8 +327,8 @@ def _actuate(u, z_comm, z_true, ap, kc, design_limit, hardware, i_cmd, cur, volt
             i_cmd[p] *= sc
     if not hardware:
         for p in range(3):
-            cur[p] = i_cmd[p]
-            volt[p] = i_cmd[p] * kc[_K_INV_GAIN_A + p]
+            cur[k, p] = i_cmd[p]
+            volt[k, p] = i_cmd[p] * kc[_K_INV_GAIN_A + p]
         return u_lim, u_lim
     # the true commutation angle differs from the commanded one by the LVDT's error d,
     # which is tiny: rotate by d with a 4th-order series instead of two more trig calls
@@ -304,17 +346,17 @@ def _actuate(u, z_comm, z_true, ap, kc, design_limit, hardware, i_cmd, cur, volt
     amp_lim = ap[AP_AMP_LIMIT_A]
     for p in range(3):
         vq = _quantize(i_cmd[p] * kc[_K_INV_GAIN_A + p], lsb, inv_lsb, lim)
-        volt[p] = vq
-        cur[p] = min(amp_lim, max(-amp_lim, vq * ap[AP_AMP_GAIN_A_PER_V + p]))
-    force = (2.0 * ct * cur[0] + (-ct + _SQRT3 * st) * cur[1]
-             + (-ct - _SQRT3 * st) * cur[2]) * kc[_K_INV_6C]
+        volt[k, p] = vq
+        cur[k, p] = min(amp_lim, max(-amp_lim, vq * ap[AP_AMP_GAIN_A_PER_V + p]))
+    force = (2.0 * ct * cur[k, 0] + (-ct + _SQRT3 * st) * cur[k, 1]
+             + (-ct - _SQRT3 * st) * cur[k, 2]) * kc[_K_INV_6C]
     return u_lim, force
 
 
-@numba.njit(cache=True, fastmath=_FASTMATH, error_model='numpy')
+@numba.njit(cache=True, fastmath=_FASTMATH, error_model='numpy', inline='always')
 def _controller_outputs(xc, m, cc, dc, v):
     """The linear part's pre-outputs ``v = cc xc + dc m``."""
-    for r in range(v.shape[0]):
+    for r in range(N_OUT):
         acc = 0.0
         for j in range(xc.shape[0]):
             acc += cc[r, j] * xc[j]
@@ -323,10 +365,10 @@ def _controller_outputs(xc, m, cc, dc, v):
         v[r] = acc
 
 
-@numba.njit(cache=True, fastmath=_FASTMATH, error_model='numpy')
+@numba.njit(cache=True, fastmath=_FASTMATH, error_model='numpy', inline='always')
 def _controller_step(xc, m, u_lim, ac, bc, bu, xcn):
-    """Controller state update ``xc <- ac xc + bc m + bu u_lim``; False if it left the bound."""
-    ok = True
+    """The controller's next state ``xcn = ac xc + bc m + bu u_lim`` (taken by :func:`_commit`
+    after the plant step: the two are independent, and interleaving them is faster)."""
     nc = xc.shape[0]
     for r in range(nc):
         acc = bu[r] * u_lim
@@ -335,14 +377,20 @@ def _controller_step(xc, m, u_lim, ac, bc, bu, xcn):
         for j in range(N_MEAS):
             acc += bc[r, j] * m[j]
         xcn[r] = acc
-        if not (abs(acc) < CONTROLLER_STATE_BOUND):
-            ok = False
-    for r in range(nc):
+
+
+@numba.njit(cache=True, fastmath=_FASTMATH, error_model='numpy', inline='always')
+def _commit(xc, xcn):
+    """``xc <- xcn``; False if a controller state left ``CONTROLLER_STATE_BOUND``."""
+    ok = True
+    for r in range(xc.shape[0]):
         xc[r] = xcn[r]
+        if not (abs(xcn[r]) < CONTROLLER_STATE_BOUND):
+            ok = False
     return ok
 
 
-@numba.njit(cache=True, fastmath=_FASTMATH, error_model='numpy')
+@numba.njit(cache=True, fastmath=_FASTMATH, error_model='numpy', inline='always')
 def _plant_step(x, f, fs, r_k, dr, phi, gam, xn):
     """Exact sampled plant step (``DiscretePlant``); False if a state left the bound."""
     ok = True
@@ -358,9 +406,86 @@ def _plant_step(x, f, fs, r_k, dr, phi, gam, xn):
         x[r] = xn[r]
     return ok
 
+def _compile_loop(ideal: bool, design_limit: bool, stage_kind: int):
+    """The closed loop compiled for one mode.
 
-@numba.njit(cache=True, fastmath=_FASTMATH, error_model='numpy')
-def run_kernel(plant, ctrl, stage, ap, sp, run, ideal, design_limit, out):
+    ``ideal``, ``design_limit`` and the output stage are constants of the compiled loop
+    (closure cells, which numba folds and keys its disk cache on), so each mode's loop carries
+    no branch on them and LLVM can schedule the stages of one sample together.  Each variant
+    compiles on first use.
+    """
+
+    @numba.njit(cache=True, fastmath=_FASTMATH, error_model='numpy')
+    def closed_loop(plant, ctrl, stage, ap, sp, run, out):
+        phi, gam, a_c, b_c = plant
+        ac, bc, bu, cc, dc, table_y = ctrl
+        _, guard, table_x0, table_dx, switch_gain, eps = stage
+        dt, r_dot, x0, enabled, seed, asym_c = run
+        out_x, out_f, out_u, out_i, out_v, out_m, out_xc = out
+        n = enabled.shape[0]
+        nc = ac.shape[0]
+        rng = np.empty(1, dtype=np.uint64)
+        rng[0] = _U64(seed) * _U64(6364136223846793005) + _U64(1442695040888963407)
+        if rng[0] == _U64(0):
+            rng[0] = _U64(1)
+        kc = _constants(sp, ap)
+        inv_table_dx = 1.0 / table_dx
+        x = x0.copy()
+        xn = np.zeros(N_PLANT)
+        xc = np.zeros(nc)
+        xcn = np.zeros(nc)
+        m = np.zeros(N_MEAS)
+        v = np.zeros(N_OUT)
+        i_cmd = np.zeros(3)
+        ss = np.zeros(_N_SENSOR_STATE)
+        f_prev = 0.0
+        fs_prev = 0.0
+        for k in range(n):
+            # sense
+            if ideal:
+                for j in range(N_MEAS):
+                    m[j] = x[_IDEAL_MEASURED_STATE[j]]
+            else:
+                _sense(k, x, f_prev, fs_prev, r_dot[k], a_c, b_c, sp, kc, dt, ss, rng, m)
+            for j in range(N_PLANT):
+                out_x[k, j] = x[j]
+            for j in range(N_MEAS):
+                out_m[k, j] = m[j]
+            for j in range(nc):
+                out_xc[k, j] = xc[j]
+            # controller output stage
+            _controller_outputs(xc, m, cc, dc, v)
+            u = 0.0
+            if enabled[k]:
+                u = _output_stage(v, stage_kind, guard, table_x0, inv_table_dx, table_y,
+                                  switch_gain, eps)
+            # actuate
+            u_lim, f = _actuate(u, m[2], x[2], ap, kc, design_limit, not ideal, i_cmd, k,
+                                out_i, out_v)
+            out_f[k] = f
+            out_u[k] = u_lim
+            # controller and plant step
+            _controller_step(xc, m, u_lim, ac, bc, bu, xcn)
+            fs = -asym_c * x[0] if x[0] < 0.0 else 0.0
+            ok = _plant_step(x, f, fs, r_dot[k], r_dot[k + 1] - r_dot[k], phi, gam, xn)
+            ok = _commit(xc, xcn) and ok
+            f_prev = f
+            fs_prev = fs
+            if not ok:
+                return k + 1, STATUS_DIVERGED
+        return n, STATUS_OK
+
+    return closed_loop
+
+
+#: The compiled loops by ``(ideal, design_limit, stage)`` (compiled code, nothing per user).
+_LOOPS = MappingProxyType({
+    (ideal, limit, sk): _compile_loop(ideal, limit, sk)
+    for ideal in (False, True) for limit in (False, True)
+    for sk in (STAGE_LINEAR, STAGE_TABLE, STAGE_SWITCH)})
+
+
+def run_kernel(plant, ctrl, stage, ap, sp, run, ideal: bool, design_limit: bool, out):
     """Step the closed loop ``len(enabled)`` samples; returns ``(n_done, status)``.
 
     Parameters (grouped as the data they describe)
@@ -379,55 +504,5 @@ def run_kernel(plant, ctrl, stage, ap, sp, run, ideal, design_limit, out):
         produced, design-limited command, phase currents, D/A volts, measurements,
         controller state.
     """
-    phi, gam, a_c, b_c = plant
-    ac, bc, bu, cc, dc, table_y = ctrl
-    stage_kind, guard, table_x0, table_dx, switch_gain, eps = stage
-    dt, r_dot, x0, enabled, seed, asym_c = run
-    out_x, out_f, out_u, out_i, out_v, out_m, out_xc = out
-    n = enabled.shape[0]
-    nc = ac.shape[0]
-    rng = np.empty(1, dtype=np.uint64)
-    rng[0] = _U64(seed) * _U64(6364136223846793005) + _U64(1442695040888963407)
-    if rng[0] == _U64(0):
-        rng[0] = _U64(1)
-    kc = _constants(sp, ap)
-    inv_table_dx = 1.0 / table_dx
-    x = x0.copy()
-    xn = np.zeros(N_PLANT)
-    xc = np.zeros(nc)
-    xcn = np.zeros(nc)
-    m = np.zeros(N_MEAS)
-    v = np.zeros(2)
-    i_cmd = np.zeros(3)
-    ss = np.zeros(8)
-    f_prev = 0.0
-    fs_prev = 0.0
-    for k in range(n):
-        if ideal:
-            m[0] = x[0]
-            m[1] = x[1]
-            m[2] = x[2]
-            m[3] = x[4]
-        else:
-            _sense(k, x, f_prev, fs_prev, r_dot[k], a_c, b_c, sp, kc, dt, ss, rng, m)
-        _controller_outputs(xc, m, cc, dc, v)
-        u = _output_stage(v, stage_kind, guard, table_x0, inv_table_dx, table_y, switch_gain,
-                          eps) if enabled[k] else 0.0
-        u_lim, f = _actuate(u, m[2], x[2], ap, kc, design_limit, not ideal, i_cmd, out_i[k],
-                            out_v[k])
-        for j in range(N_PLANT):
-            out_x[k, j] = x[j]
-        for j in range(N_MEAS):
-            out_m[k, j] = m[j]
-        for j in range(nc):
-            out_xc[k, j] = xc[j]
-        out_f[k] = f
-        out_u[k] = u_lim
-        ok = _controller_step(xc, m, u_lim, ac, bc, bu, xcn)
-        fs = -asym_c * x[0] if x[0] < 0.0 else 0.0
-        ok = _plant_step(x, f, fs, r_dot[k], r_dot[k + 1] - r_dot[k], phi, gam, xn) and ok
-        f_prev = f
-        fs_prev = fs
-        if not ok:
-            return k + 1, STATUS_DIVERGED
-    return n, STATUS_OK
+    loop = _LOOPS[bool(ideal), bool(design_limit), int(stage[0])]
+    return loop(plant, ctrl, stage, ap, sp, run, out)

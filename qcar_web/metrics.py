@@ -1,7 +1,7 @@
 """Performance metrics on simulated (or measured) records: pure functions on numpy arrays.
 
 Records are sampled at a fixed rate (``dt_s = 1e-3`` typical).  The thesis's figure of merit is
-the disturbance attenuation of SPEC section 5, ``(1 - p2p_on / p2p_off) * 100 %`` on the
+the disturbance attenuation of MODEL.md §5, ``(1 - p2p_on / p2p_off) * 100 %`` on the
 sprung-mass velocity in steady state with the controller on and off; beyond it come the comfort
 and handling figures users expect (ISO 2631-1 Wk-weighted acceleration, suspension travel,
 dynamic tire load) and the actuator effort (phase currents, time at the limit).
@@ -99,7 +99,7 @@ def steady_window(t_s, mask, window_s: float = 2.0) -> slice:
 
 
 def attenuation_pct(t_s, v_m_s, controller_on, window_s: float = 2.0) -> float:
-    """Disturbance attenuation of SPEC section 5, %: ``(1 - p2p_on / p2p_off) * 100``.
+    """Disturbance attenuation of MODEL.md §5, %: ``(1 - p2p_on / p2p_off) * 100``.
 
     p2p is the peak-to-peak sprung-mass velocity in the :func:`steady_window` of the last
     controller-on segment and of the last controller-off segment.  Raises ``ValueError`` naming

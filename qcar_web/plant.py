@@ -3,7 +3,7 @@
 State ``x = [xs', xus', xs - xus, xus - xr]`` (eq. 4), inputs the actuator force ``F`` (N)
 and the road velocity ``xr'`` (m/s).  The road enters through the tire spring *and* the tire
 damper, as eq. (3) says (``road_input="eq3"``, default); eq. (4) as printed drops the damper
-term (``road_input="eq4"``), which SPEC section 1 explains.
+term (``road_input="eq4"``), which MODEL.md §1 explains.
 """
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""The reproduction report: the model's figures beside the thesis's (issue 3, SPEC sections 4-5).
+"""The reproduction report: the model's figures beside the thesis's (issue 3, MODEL.md §4-5).
 
 Pure functions, no printing: :func:`reproduce` runs every controller at its thesis defaults on
 the 3.5 Hz cam in three modes and gathers the design figures into a JSON-ready ``dict``;

@@ -1,4 +1,4 @@
-"""The bed's sensors and real-time I/O: accelerometers, LVDT, 16-bit A/D (SPEC section 3).
+"""The bed's sensors and real-time I/O: accelerometers, LVDT, 16-bit A/D (MODEL.md §3).
 
 Accelerometers (PCB 336B18, 10.28 mV/g, usable from 0.5 Hz) cannot see DC: a first-order
 0.5 Hz high-pass models that; the controller board integrates the acceleration with a leaky

@@ -166,7 +166,7 @@ class Results:
     # --- metrics -------------------------------------------------------------------
     @property
     def attenuation_pct(self) -> float:
-        """The thesis metric (SPEC section 5): ``(1 - p2p_on / p2p_off) * 100``.
+        """The thesis metric (MODEL.md §5): ``(1 - p2p_on / p2p_off) * 100``.
 
         Raises ``ValueError`` (never returns NaN) when the run diverged or lacks an on or off
         segment.
@@ -280,3 +280,17 @@ def simulate(controller: Controller | None = None, road=None, plant: QuarterCar 
     return run(loop, road, plant, duration_s, ideal, schedule=schedule, sensors=sensors,
                actuator=actuator, asymmetry_n_s_per_m=asymmetry_n_s_per_m, seed=seed,
                controller_key=key, limit_in_ideal=limit_in_ideal)
+
+
+def precompile() -> None:
+    """Compile, or load from numba's disk cache, every loop variant :func:`simulate` reaches.
+
+    The kernel is compiled per mode and output stage (:func:`qcar_web.engine.run_kernel`),
+    each on first use; a server calls this once before it forks, and an image at build time,
+    so no request pays for a compilation.
+    """
+    from .controllers import CONTROLLERS
+
+    for cls in CONTROLLERS.values():
+        for ideal, limit in ((False, False), (True, False), (True, True)):
+            simulate(cls(), duration_s=0.1, ideal=ideal, limit_in_ideal=limit)

@@ -1,4 +1,4 @@
-"""Tests of the frequency-domain loop analysis (SPEC section 4 figures)."""
+"""Tests of the frequency-domain loop analysis (MODEL.md §4 figures)."""
 import math
 import warnings
 
@@ -47,7 +47,7 @@ def marg(loops):
     return an.margins(loops[0]), an.margins(loops[1])
 
 
-# --- the SPEC figures ---------------------------------------------------------------------
+# --- the figures of MODEL.md §4 ----------------------------------------------------------
 def test_continuous_margins(marg):
     m = marg[0]
     assert m.stable

@@ -1,4 +1,4 @@
-"""The modified lead-lag controller of thesis Section III.A (SPEC section 4).
+"""The modified lead-lag controller of thesis Section III.A (MODEL.md §4).
 
 Eq. (6), the finalized design and the default::
 

@@ -16,8 +16,18 @@ from typing import ClassVar
 
 import numpy as np
 
-from ..loopform import (GUARD_BOUNDARY, GUARD_DEADBAND, GUARD_SIGN, MEAS_DEFLECTION,
-                        MEAS_SPRUNG_POS, MEAS_SPRUNG_VEL, N_MEAS, N_OUT, STAGE_SWITCH, LoopForm)
+from ..loopform import (
+    GUARD_BOUNDARY,
+    GUARD_DEADBAND,
+    GUARD_SIGN,
+    MEAS_DEFLECTION,
+    MEAS_SPRUNG_POS,
+    MEAS_SPRUNG_VEL,
+    N_MEAS,
+    N_OUT,
+    STAGE_SWITCH,
+    LoopForm,
+)
 from ..plant import QuarterCar
 from ..validation import check_choice, check_range
 

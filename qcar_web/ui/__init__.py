@@ -35,15 +35,17 @@ def create_app(**dash_kwargs):
 
 
 def warm_up() -> None:
-    """Evaluate every controller's default design once, uncached.
+    """Compile every kernel variant and evaluate every controller's default design, uncached.
 
     Loads the compiled kernels and the design code paths into this process; called by
     ``app.py`` before gunicorn forks (``preload_app``), every worker inherits them and no
-    student's first slider move pays for it.
+    student's first slider move (or first switch to ideal mode) pays for it.
     """
     from ..params import CONTROLLER_KEYS, DEFAULTS
+    from ..simulation import precompile
     from . import views
 
+    precompile()
     for key in CONTROLLER_KEYS:
         views.evaluate(key, dict(DEFAULTS))
 

@@ -223,7 +223,7 @@ class Memo:
             return False, None
         try:
             raw = self.cache.get(key)
-        except Exception as exc:  # noqa: BLE001 - any backend failure: compute instead
+        except Exception as exc:
             self._failed(exc)
             return False, None
         self._recovered()
@@ -240,7 +240,7 @@ class Memo:
             self.cache.set(key, ("qcar-memo", value))
         except (pickle.PicklingError, TypeError, AttributeError) as exc:
             self.log.warning("qcar-web cache: value of %s not cacheable: %s", key, exc)
-        except Exception as exc:  # noqa: BLE001
+        except Exception as exc:
             self._failed(exc)
 
     def _count(self, what: str) -> None:

@@ -139,7 +139,7 @@ def _script_hashes(server) -> list[str]:
     if app is not None:
         try:
             return list(app.csp_hashes())
-        except Exception:  # noqa: BLE001 - fall back to the default renderer's hash
+        except Exception:
             log.exception("could not compute Dash's CSP hashes; using the default renderer's")
     digest = hashlib.sha256(DEFAULT_RENDERER_SCRIPT.encode("utf-8")).digest()
     return [f"'sha256-{base64.b64encode(digest).decode('ascii')}'"]

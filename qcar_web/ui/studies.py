@@ -290,7 +290,7 @@ def execute(kind, low, high, points, data, memo=None, progress=None) -> dict:
         view = study_view(result)
     except ValueError as exc:
         return error_view(f"The study could not run: {exc}.")
-    except Exception as exc:  # noqa: BLE001 - a bug must still end the job with a sentence
+    except Exception as exc:
         log.exception("study %r failed", kind)
         return error_view(f"The study failed: {type(exc).__name__}: {exc}.")
     view["notices"] = notices + more

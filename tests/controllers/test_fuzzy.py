@@ -1,4 +1,4 @@
-"""Tests for the Mamdani fuzzy controller (thesis Section III.C, SPEC section 4)."""
+"""Tests for the Mamdani fuzzy controller (thesis Section III.C, MODEL.md §4)."""
 import dataclasses
 import re
 

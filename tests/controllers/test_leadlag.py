@@ -40,7 +40,7 @@ def test_from_stages_is_the_product_of_the_printed_stages():
     for b1, b0, a0 in (THESIS_HIGH_LAG, THESIS_LEAD, THESIS_LOW_LAG):
         prod *= (b1 * 1j * w + b0) / (1j * w + a0)
     assert np.allclose(_eval(c.tf(), 1j * w), prod, rtol=1e-12)
-    # corners agree with eq. (6) to the printed digits, the gain does not (SPEC section 4)
+    # corners agree with eq. (6) to the printed digits, the gain does not (MODEL.md §4)
     eq6 = LeadLag()
     assert np.allclose(c.zeros_rad_s, eq6.zeros_rad_s, rtol=2e-4)
     assert c.poles_rad_s == eq6.poles_rad_s

@@ -1,4 +1,4 @@
-"""LQ servo with integrator + Kalman filter (thesis III.B, eqs. 7-19; SPEC section 4)."""
+"""LQ servo with integrator + Kalman filter (thesis III.B, eqs. 7-19; MODEL.md §4)."""
 import math
 
 import numpy as np

@@ -26,7 +26,7 @@ Per sample ``k`` the kernel computes::
 with ``stage`` one of
 
 * ``STAGE_LINEAR``: ``u = v[0]``;
-* ``STAGE_TABLE``: ``u = interp(v[0])`` on a uniform grid ``table_x0_m_s + i*table_dx``,
+* ``STAGE_TABLE``: ``u = interp(v[0])`` on a uniform grid ``table_x0 + i * table_dx``,
   end values held outside the grid;
 * ``STAGE_SWITCH``: sliding mode, ``s = v[1]``, ``u = v[0] - switch_gain * guard(s)``
   where the guard is ``GUARD_DEADBAND`` (thesis: no control at all while ``|s| <= eps``),

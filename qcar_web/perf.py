@@ -65,9 +65,6 @@ class DashClient:
         self.callbacks = dashreq.from_json(json.loads(self.get("/_dash-dependencies")), layout)
         self.values = {cid: dict(props) for cid, props in dashreq.component_props(layout).items()}
 
-    def _val(self, cid, prop):
-        return self.values.get(cid, {}).get(prop)
-
     def fire(self, cb: dashreq.Callback, changed: list) -> tuple[dict, int]:
         """POST one callback; apply its outputs to the held values; returns (response, bytes)."""
         body = cb.body(changed=changed[0], values=self.values)

@@ -25,14 +25,21 @@ from .road import CamRoad
 from .simulation import run, simulate
 
 
-def _median_ms(fn, repeat: int) -> float:
-    fn()  # warm: compilation and caches are not what is measured
+def _times_ms(fn, repeat: int) -> tuple[float, float]:
+    """Median and best of ``repeat`` timed calls, ms, after one warm call (compilation and
+    caches are not what is measured).  The best is the figure least disturbed by a shared
+    machine; the median what a user sees."""
+    fn()
     times = []
     for _ in range(repeat):
         t0 = time.perf_counter()
         fn()
         times.append(time.perf_counter() - t0)
-    return float(np.median(times) * 1e3)
+    return float(np.median(times) * 1e3), float(np.min(times) * 1e3)
+
+
+def _median_ms(fn, repeat: int) -> float:
+    return _times_ms(fn, repeat)[0]
 
 
 def linear_closed_loop(loop: LoopForm, plant: QuarterCar, dt_s: float) -> control.StateSpace:
@@ -60,14 +67,12 @@ def bench(duration_s: float = 10.0, repeat: int = 30) -> dict:
         row = {}
         for mode, ideal in (("testbed", False), ("ideal", True)):
             lim = key == "smc"
-            row[f"simulate_{mode}_ms"] = _median_ms(
-                lambda ctrl=ctrl, ideal=ideal, lim=lim: simulate(
-                    ctrl, road=road, duration_s=duration_s, ideal=ideal, limit_in_ideal=lim),
-                repeat)
-            row[f"run_{mode}_ms"] = _median_ms(
-                lambda loop=loop, ideal=ideal, lim=lim: run(
-                    loop, road, plant, duration_s, ideal, limit_in_ideal=lim),
-                repeat)
+            for what, fn in (
+                    ("simulate", lambda c=ctrl, i=ideal, li=lim: simulate(
+                        c, road=road, duration_s=duration_s, ideal=i, limit_in_ideal=li)),
+                    ("run", lambda lp=loop, i=ideal, li=lim: run(
+                        lp, road, plant, duration_s, i, limit_in_ideal=li))):
+                row[f"{what}_{mode}_ms"], row[f"{what}_{mode}_best_ms"] = _times_ms(fn, repeat)
         out["controllers"][key] = row
     # reference: python-control on the same linear loop (lead-lag, ideal)
     loop = CONTROLLERS["leadlag"]().loop(plant, 1e-3)

@@ -88,6 +88,8 @@ class Results:
     produced (N), ``force_command`` after the design limit (N), ``phase_currents`` (n, 3) A,
     ``dac_voltages`` (n, 3) V.  ``measurements`` (n, 4) what the controller saw,
     ``controller_states`` (n, nc), ``controller_on`` mask, road ``road_position``/``road_velocity``.
+    ``asymmetry_n_s_per_m`` is the run's guide asymmetry (extra damping on downward motion,
+    N s/m; 0 = symmetric), kept so the derived signals see the plant the kernel stepped.
     """
 
     t: np.ndarray
@@ -110,6 +112,7 @@ class Results:
     state_names: tuple = ()
     controller_key: str = "open"
     dt_s: float = 1e-3
+    asymmetry_n_s_per_m: float = 0.0
 
     # --- plant truth ---------------------------------------------------------------
     @property
@@ -133,10 +136,21 @@ class Results:
         return self.state[:, 4]
 
     @property
+    def guide_force(self) -> np.ndarray:
+        """Guide-asymmetry force on the sprung mass, N, held over each sample as the kernel
+        applies it: ``-c xs'`` while ``xs' < 0`` (c = ``asymmetry_n_s_per_m``), else 0."""
+        return -self.asymmetry_n_s_per_m * np.minimum(self.sprung_velocity, 0.0)
+
+    @property
     def sprung_acceleration(self) -> np.ndarray:
-        """xs'' from eq. (2), m/s^2 (the force acting during each sample)."""
+        """xs'' from eq. (2) at the start of each sample, m/s^2.
+
+        The actuator force and the guide-asymmetry force are those held over the sample, so
+        this is the acceleration of the plant the kernel steps (the spring term then varies
+        within the sample with the deflection).
+        """
         p = self.plant
-        return (-p.k * self.deflection + self.force) / p.ms
+        return (-p.k * self.deflection + self.force + self.guide_force) / p.ms
 
     @property
     def tire_deflection_rate(self) -> np.ndarray:
@@ -225,7 +239,8 @@ def run(loop: LoopForm | None, road=None, plant: QuarterCar = QuarterCar(),
                    road_position=xr[:n][cut], road_velocity=xr_dot[:n][cut], plant=plant,
                    actuator=actuator, ideal=bool(ideal), diverged=status == STATUS_DIVERGED,
                    loop=loop, discrete_plant=disc, state_names=tuple(loop.state_names),
-                   controller_key=controller_key, dt_s=dt)
+                   controller_key=controller_key, dt_s=dt,
+                   asymmetry_n_s_per_m=asymmetry_n_s_per_m)
 
 
 def simulate(controller: Controller | None = None, road=None, plant: QuarterCar = QuarterCar(),

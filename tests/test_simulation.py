@@ -1,4 +1,6 @@
 """The public API of issue 2: shapes, units, schedule, modes, errors."""
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -102,3 +104,88 @@ def test_metrics_summary_is_finite(leadlag_run):
     for name in ("acc_rms_m_s2", "acc_wk_rms_m_s2", "travel_p2p_m", "tire_load_rms_n",
                  "current_peak_a", "fraction_at_limit"):
         assert np.isfinite(getattr(m, name))
+
+
+# --- the guide asymmetry in the derived acceleration ------------------------------------------
+ASYM_N_S_PER_M = 20.0
+
+
+@pytest.fixture(scope="module", params=[(None, True), ("leadlag", False), ("leadlag", True)],
+            ids=["open-ideal", "leadlag-bed", "leadlag-ideal"])
+def asym_run(request):
+    ctrl, ideal = request.param
+    return qw.simulate(None if ctrl is None else qw.LeadLag(), ideal=ideal,
+                       asymmetry_n_s_per_m=ASYM_N_S_PER_M)
+
+
+def _spring_half_step(res):
+    """(k / 2 Ms) (d[k+1] - d[k]): the sample-start acceleration minus the sample's mean one
+    when the forces are held and only the spring term moves (trapezoid on the deflection)."""
+    p = res.plant
+    return p.k / (2.0 * p.ms) * np.diff(res.deflection)
+
+
+def _trapezoid_bound(res):
+    """Largest error of the trapezoid on the spring term over one sample, m/s^2:
+    (k/Ms) h^2/12 max|d''|, with max|d''| taken from second differences (x 2 for its
+    variation within a sample)."""
+    p, h = res.plant, res.dt_s
+    d2_max = np.abs(np.diff(res.deflection, 2)).max() / h ** 2
+    return 2.0 * p.k / p.ms * h ** 2 / 12.0 * d2_max
+
+
+def test_sprung_acceleration_includes_the_guide_force_per_sample(asym_run):
+    """Each sample's velocity step of the exact sampled plant is the held-force acceleration
+    averaged over the sample: sprung_acceleration minus the spring term's half step."""
+    res = asym_run
+    assert res.asymmetry_n_s_per_m == ASYM_N_S_PER_M
+    h, p = res.dt_s, res.plant
+    mean_acc = np.diff(res.sprung_velocity) / h
+    err = np.abs(mean_acc - (res.sprung_acceleration[:-1] - _spring_half_step(res)))
+    tol = _trapezoid_bound(res)
+    guide = res.guide_force[:-1] / p.ms
+    assert guide.max() > 100.0 * tol                 # the guide force is far above the tolerance
+    assert err.max() <= tol
+    without = (-p.k * res.deflection + res.force) / p.ms          # the guide force left out
+    assert np.abs(mean_acc - (without[:-1] - _spring_half_step(res))).max() > 50.0 * tol
+
+
+def test_sprung_acceleration_integrates_to_the_velocity(asym_run):
+    """Over the whole run, v0 + sum(a h) equals v up to the spring term's telescoped half
+    step (k/Ms)(h/2)|d - d0| and the per-sample trapezoid errors."""
+    res = asym_run
+    h, p = res.dt_s, res.plant
+    v = res.sprung_velocity
+    integrated = v[0] + np.concatenate([[0.0], np.cumsum(res.sprung_acceleration[:-1] * h)])
+    d = res.deflection
+    bound = p.k / p.ms * h / 2.0 * np.abs(d - d[0]).max() + v.size * h * _trapezoid_bound(res)
+    assert np.abs(integrated - v).max() <= bound
+    assert bound < 0.05 * np.ptp(v)
+
+
+def test_wk_weighted_acceleration_follows_the_guide_force(asym_run):
+    """The reported Wk RMS is that of the acceleration rebuilt from the velocity record, and
+    leaving the guide force out (the old figure) overstates it by more than 1 %."""
+    res = asym_run
+    h, p = res.dt_s, res.plant
+    rebuilt = np.diff(res.sprung_velocity) / h + _spring_half_step(res)
+    rebuilt = np.append(rebuilt, res.sprung_acceleration[-1])
+    on = res.controller_on if res.controller_on.any() else ~res.controller_on
+    w = qw.metrics.steady_window(res.t, on)
+    fs = 1.0 / h
+    m = res.metrics()
+    assert m.acc_wk_rms_m_s2 == pytest.approx(
+        qw.metrics.rms(qw.metrics.wk_weighted(rebuilt, fs)[w]), rel=1e-3)
+    without = (-p.k * res.deflection + res.force) / p.ms
+    old = qw.metrics.rms(qw.metrics.wk_weighted(without, fs)[w])
+    assert old / m.acc_wk_rms_m_s2 - 1.0 > 0.01
+
+
+def test_symmetric_guides_add_no_force():
+    res = qw.simulate(qw.LeadLag(), duration_s=2.0)
+    assert res.asymmetry_n_s_per_m == 0.0 and np.all(res.guide_force == 0.0)
+    p = res.plant
+    np.testing.assert_array_equal(res.sprung_acceleration,
+                                  (-p.k * res.deflection + res.force) / p.ms)
+    defaults = {f.name: f.default for f in dataclasses.fields(qw.Results)}
+    assert defaults["asymmetry_n_s_per_m"] == 0.0     # older constructions keep working

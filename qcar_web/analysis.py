@@ -15,11 +15,13 @@ polynomial coefficients, with all roots crowded near z = 1, lose several digits.
 """
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
 import control
 import numpy as np
+from scipy.linalg import expm
 from scipy.optimize import brentq
 
 from .plant import QuarterCar
@@ -317,3 +319,142 @@ def margins(loop, omega_max_rad_s: float | None = None) -> Margins:
         stable=closed_loop_stable(loop),
         omega_max_rad_s=w_max,
     )
+
+
+# --- the current limit's ceiling on attenuation -------------------------------------------------
+#: Points per cam period of the ceiling's force waveform (the bound moves < 0.1 point beyond).
+CEILING_POINTS = 256
+
+
+@dataclass(frozen=True, eq=False)
+class Ceiling:
+    """The best attenuation any controller can reach on a cam road, and the force that does it.
+
+    Attributes
+    ----------
+    attenuation_pct : float
+        Upper bound on ``(1 - p2p_on / p2p_off) * 100`` for every controller, %.
+    force_bound_n : float
+        The largest force the design current limit allows at any commutation angle, N.
+    t_s, force_n, velocity_on_m_s, velocity_off_m_s : ndarray
+        One period of the best force waveform and the sprung velocities with and without it.
+    sinusoid_pct : float
+        The best a sinusoidal force of amplitude ``force_bound_n`` reaches, % (for comparison).
+    """
+
+    attenuation_pct: float
+    force_bound_n: float
+    t_s: np.ndarray
+    force_n: np.ndarray
+    velocity_on_m_s: np.ndarray
+    velocity_off_m_s: np.ndarray
+    sinusoid_pct: float
+
+
+def force_bound_n(actuator) -> float:
+    """Largest force the design current limit allows at any commutation angle, N.
+
+    Eq. (1): the largest phase current for force ``f`` at angle ``theta`` is
+    ``C_inv |f| max_p |w_p(theta)|`` with ``max_p |w_p|`` between sqrt(3) and 2, so the
+    scaling to the design limit ``I`` keeps ``|f| <= I / (sqrt(3) C_inv)`` (16.7 N at 4 A);
+    the D/A and amplifier limits clip currents further and can only lower it.
+    """
+    return actuator.design_limit_a / (math.sqrt(3.0) * actuator.c_inv_a_per_n)
+
+
+def _response(plant: QuarterCar, column: np.ndarray, omega_rad_s: np.ndarray) -> np.ndarray:
+    """``xs'`` per unit input through ``column`` at ``j omega``: ``c (j w I - A)^-1 column``."""
+    a, c = plant.a, plant.c_velocity[0]
+    eye = np.eye(a.shape[0])
+    return np.array([c @ np.linalg.solve(1j * w * eye - a, column) for w in omega_rad_s])
+
+
+def ceiling(road=None, plant: QuarterCar | None = None, actuator=None,
+            n_points: int = CEILING_POINTS) -> Ceiling:
+    """The current limit's ceiling on the attenuation of a cam road (see :class:`Ceiling`).
+
+    The bound.  In steady state under the cam ``xr = a sin(w t)`` every signal of a run
+    that attenuates is periodic; the sprung velocity is ``v = v_off + G * F`` (the plant is
+    linear, ``G`` from force to ``xs'``), and whatever the controller, its force obeys
+    ``|F(t)| <= F_max`` (:func:`force_bound_n`).  The smallest peak-to-peak of ``v`` over all
+    such forces is a linear program (minimize ``hi - lo`` subject to ``lo <= v_k <= hi`` and
+    ``|F_k| <= F_max``) over forces held constant on ``n_points`` steps of one period, the
+    response exact at the steps (matrix exponential, periodic steady state).  The held forces
+    approach any bounded waveform as the steps shrink (sinusoid, square wave, anything a
+    controller with any sensors could make, the kernel's own 1 ms steps), and the plant
+    smooths them, so the optimum converges (to 0.1 point at the default ``n_points``, a test
+    checks it) to the bound for every controller.  ``p2p_on`` is taken at the steps, which
+    can only overstate the attenuation, and ``p2p_off`` is the exact open-loop ``2 |V_off|``.
+    Not covered: the guide asymmetry (a nonlinear damping, ``asymmetry_n_s_per_m > 0``) and
+    transients (the metric's windows start after them).
+
+    Raises ``ValueError`` for a road other than :class:`~qcar_web.road.CamRoad` (the
+    attenuation metric needs a periodic steady state) or a cam of zero amplitude.
+    """
+    from scipy.optimize import linprog
+
+    from .actuator import Actuator
+    from .road import CamRoad
+
+    road = CamRoad() if road is None else road
+    plant = QuarterCar() if plant is None else plant
+    actuator = Actuator() if actuator is None else actuator
+    if not isinstance(road, CamRoad):
+        raise ValueError("the attenuation ceiling is defined for the periodic cam road only "
+                         f"(got {type(road).__name__})")
+    if not road.amplitude_m > 0:
+        raise ValueError("the attenuation ceiling needs a cam of non-zero amplitude")
+    n = int(check_range("n_points", n_points, 16, 4096))
+    n -= n % 2
+    w0 = 2.0 * math.pi * road.freq_hz
+    t = np.arange(n) / (n * road.freq_hz)
+    # open loop: road velocity a w cos(w t) through the road column
+    v_off_phasor = _response(plant, plant.b_road, [w0])[0] * road.amplitude_m * w0
+    v_off = np.real(v_off_phasor * np.exp(1j * w0 * t))
+    # a force held over each of the n steps -> xs' at the steps, in periodic steady state:
+    # x_k = sum_j Ad^((k-j-1) mod n) (I - Ad^n)^-1 Bd F_j (exact for the held force)
+    dt = 1.0 / (n * road.freq_hz)
+    big = np.zeros((5, 5))
+    big[:4, :4], big[:4, 4] = plant.a, plant.b_force
+    e = expm(big * dt)
+    ad, bd = e[:4, :4], e[:4, 4]
+    x = np.linalg.solve(np.eye(4) - np.linalg.matrix_power(ad, n), bd)
+    col = np.empty(n)                       # col[m] = c Ad^m (I - Ad^n)^-1 Bd
+    c = plant.c_velocity[0]
+    for m in range(n):
+        col[m] = c @ x
+        x = ad @ x
+    lag = (np.arange(n)[:, None] - np.arange(n)[None, :] - 1) % n
+    h = col[lag]
+    f_max = force_bound_n(actuator)
+    # variables [F_0 .. F_n-1, lo, hi]; minimize hi - lo
+    cost = np.zeros(n + 2)
+    cost[-2], cost[-1] = -1.0, 1.0
+    ones = np.ones((n, 1))
+    a_ub = np.block([[h, np.zeros((n, 1)), -ones], [-h, ones, np.zeros((n, 1))]])
+    b_ub = np.concatenate([-v_off, v_off])
+    bounds = [(-f_max, f_max)] * n + [(None, None)] * 2
+    sol = linprog(cost, A_ub=a_ub, b_ub=b_ub, bounds=bounds, method="highs")
+    if sol.status != 0:
+        raise ValueError(f"the ceiling's linear program failed: {sol.message}")
+    force = sol.x[:n]
+    v_on = v_off + h @ force
+    p2p_off = 2.0 * abs(v_off_phasor)
+    att = 100.0 * (1.0 - min(p2p_off, float(np.ptp(v_on))) / p2p_off)
+    g1 = abs(_response(plant, plant.b_force, [w0])[0])
+    sinusoid = 100.0 * min(1.0, g1 * f_max / abs(v_off_phasor))
+    for arr in (t, force, v_on, v_off):
+        arr.setflags(write=False)
+    return Ceiling(attenuation_pct=float(att), force_bound_n=float(f_max), t_s=t, force_n=force,
+                   velocity_on_m_s=v_on, velocity_off_m_s=v_off, sinusoid_pct=float(sinusoid))
+
+
+def attenuation_ceiling(road=None, plant: QuarterCar | None = None, actuator=None) -> float:
+    """The best attenuation (%) any controller can reach on the cam ``road`` (default 3.5 Hz,
+    30 mm) with the actuator's design current limit; :func:`ceiling` derives the bound."""
+    return _ceiling_cached(road, plant, actuator).attenuation_pct
+
+
+@functools.lru_cache(maxsize=64)
+def _ceiling_cached(road, plant, actuator) -> Ceiling:
+    return ceiling(road, plant, actuator)

@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 from scipy.signal import cont2discrete
 
+import qcar_web as qw
 from qcar_web import analysis as an
 from qcar_web.controllers.leadlag import LeadLag
 from qcar_web.plant import QuarterCar
@@ -230,3 +231,99 @@ def test_no_crossing_reported_at_an_undamped_pole():
     assert m.gain_crossovers_rad_s and np.allclose(np.abs(v), 1.0, atol=1e-9)
     v = an.freq_resp(loop, np.array(m.phase_crossovers_rad_s))
     assert np.all(v.real < 0) and np.allclose(v.imag, 0.0, atol=1e-9)
+
+
+# --- the current limit's ceiling ---------------------------------------------------------------
+def _harmonic_p2p(force_n, road, plant):
+    """Steady p2p of xs' under the cam and a periodic force sampled on one period, by harmonics
+    (FFT of the force, G(j n w) per harmonic): independent of the ceiling's own matrices."""
+    n = force_n.size
+    w0 = 2 * np.pi * road.freq_hz
+    t = np.arange(n) / (n * road.freq_hz)
+    sys_f = control.ss(plant.a, plant.b_force.reshape(4, 1), plant.c_velocity, 0)
+    sys_r = control.ss(plant.a, plant.b_road.reshape(4, 1), plant.c_velocity, 0)
+    g = np.array([complex(sys_f(1j * w0 * m)) for m in range(n // 2 + 1)])
+    g[0] = 0.0
+    v_f = np.fft.irfft(g * np.fft.rfft(force_n), n=n)
+    v_off = np.real(complex(sys_r(1j * w0)) * road.amplitude_m * w0 * np.exp(1j * w0 * t))
+    return np.ptp(v_off + v_f), np.ptp(v_off)
+
+
+def test_ceiling_waveform_checked_by_an_independent_integration():
+    """The best force, applied to eqs. (2)-(3) integrated by SciPy, gives the ceiling."""
+    from scipy.integrate import solve_ivp
+    c = an.ceiling(n_points=128)
+    p, road = QuarterCar(), qw.CamRoad()
+    w, amp, period = 2 * np.pi * road.freq_hz, road.amplitude_m, 1 / road.freq_hz
+    n = c.force_n.size
+    assert np.all(np.abs(c.force_n) <= c.force_bound_n * (1 + 1e-9))
+
+    def rhs(t, y, with_force):
+        xs, xus, vs, vus = y
+        f = c.force_n[int((t % period) / period * n) % n] if with_force else 0.0
+        xr, vr = amp * np.sin(w * t), amp * w * np.cos(w * t)
+        return [vs, vus, (-p.k * (xs - xus) + f) / p.ms,
+                (p.k * (xs - xus) - f - p.kw * (xus - xr) - p.cw * (vus - vr)) / p.mus]
+
+    te = np.linspace(30 * period, 36 * period, 6001)
+    p2p = [np.ptp(solve_ivp(rhs, (0, te[-1]), [0, 0, 0, 0], t_eval=te, args=(wf,),
+                            max_step=period / n / 2, rtol=1e-9, atol=1e-12).y[2])
+           for wf in (True, False)]
+    assert 100 * (1 - p2p[0] / p2p[1]) == pytest.approx(c.attenuation_pct, abs=0.05)
+
+
+def test_ceiling_converges_in_its_steps():
+    assert an.ceiling(n_points=128).attenuation_pct == pytest.approx(
+        an.ceiling(n_points=1024).attenuation_pct, abs=0.1)
+
+
+def test_ceiling_bounds_sinusoids_square_waves_and_random_forces():
+    road, plant = qw.CamRoad(), QuarterCar()
+    c = an.ceiling()
+    f_max = c.force_bound_n
+    n = 512
+    t = np.arange(n) / n
+    best = {}
+    phases = np.linspace(0, 1, 64, endpoint=False)
+    for name, shape in (("sine", lambda ph: np.sin(2 * np.pi * (t + ph))),
+                        ("square", lambda ph: np.sign(np.sin(2 * np.pi * (t + ph))))):
+        atts = [100 * (1 - np.divide(*_harmonic_p2p(f_max * shape(ph), road, plant)))
+                for ph in phases]
+        best[name] = max(atts)
+    rng = np.random.default_rng(0)
+    for _ in range(300):           # random bounded waveforms: a few harmonics, clipped
+        k = rng.integers(1, 8)
+        coef = rng.normal(size=(k, 2)) / np.arange(1, k + 1)[:, None]
+        f = sum(a * np.sin(2 * np.pi * (m + 1) * t) + b * np.cos(2 * np.pi * (m + 1) * t)
+                for m, (a, b) in enumerate(coef))
+        f = np.clip(f * rng.uniform(0.5, 3.0) * f_max / np.max(np.abs(f)), -f_max, f_max)
+        att = 100 * (1 - np.divide(*_harmonic_p2p(f, road, plant)))
+        assert att <= c.attenuation_pct + 0.05
+    assert best["sine"] == pytest.approx(c.sinusoid_pct, abs=0.1)   # |G| F / |V_off|
+    assert best["sine"] < best["square"] <= c.attenuation_pct + 0.05
+
+
+@pytest.mark.parametrize("ideal", [False, True], ids=["bed", "ideal-with-limit"])
+def test_no_controller_passes_the_ceiling(ideal):
+    ceiling = an.attenuation_ceiling(qw.CamRoad())
+    designs = [qw.LeadLag(), qw.LeadLag(gain=60.0), qw.LQServo(), qw.LQServo(r=5e-5),
+               qw.Fuzzy(), qw.SlidingMode(), qw.SlidingMode(guard="boundary")]
+    for ctrl in designs:
+        res = qw.simulate(ctrl, road=qw.CamRoad(), duration_s=10.0, ideal=ideal,
+                          limit_in_ideal=True)
+        if res.diverged:
+            continue
+        assert res.attenuation_pct <= ceiling + 0.5, type(ctrl).__name__
+
+
+def test_ceiling_follows_the_current_limit_and_refuses_other_roads():
+    low = an.attenuation_ceiling(qw.CamRoad(), actuator=qw.Actuator(design_limit_a=2.0))
+    mid = an.attenuation_ceiling(qw.CamRoad())
+    assert low < mid < 100.0
+    assert an.attenuation_ceiling(qw.CamRoad(), actuator=qw.Actuator(design_limit_a=100.0)) \
+        == pytest.approx(100.0, abs=0.5)
+    assert an.force_bound_n(qw.Actuator()) == pytest.approx(4.0 / (np.sqrt(3) * 0.1383))
+    with pytest.raises(ValueError, match="periodic cam road only"):
+        an.attenuation_ceiling(qw.BumpRoad())
+    with pytest.raises(ValueError, match="non-zero amplitude"):
+        an.attenuation_ceiling(qw.CamRoad(amplitude_m=0.0))

@@ -24,9 +24,22 @@ from .validation import check_range
 WK_F1_HZ, WK_F2_HZ = 0.4, 100.0          # band limiting: 2nd-order Butterworth high-/low-pass
 WK_F3_HZ, WK_F4_HZ, WK_Q4 = 12.5, 12.5, 0.63   # acceleration-velocity transition
 WK_F5_HZ, WK_Q5, WK_F6_HZ, WK_Q6 = 2.37, 0.91, 3.35, 0.91  # upward step
-#: Lowest sampling rate accepted for Wk (the 100 Hz band-limiting corner must sit well
-#: below Nyquist for the prewarped bilinear transform to be meaningful).
-WK_MIN_FS_HZ = 250.0
+#: Nominal frequency range of the whole-body weightings, Hz (ISO 8041-1:2017, Table 1): the
+#: band over which the digital Wk must meet the tolerance of :func:`wk_tolerance`.
+WK_BAND_HZ = (0.5, 80.0)
+#: Transition frequencies ft1..ft4 of the Wk tolerance regions, Hz (ISO 8041-1:2017, Table 4:
+#: 10^(k/10) with k = -6, -2, 18, 22, i.e. 0.251, 0.631, 63.1 and 158.5 Hz).
+WK_TRANSITION_HZ = tuple(10.0 ** (k / 10.0) for k in (-6, -2, 18, 22))
+#: Lowest sampling rate at which the digital Wk of :func:`wk_filter` is within the ISO 8041-1
+#: tolerance over :data:`WK_BAND_HZ`, Hz.  Chosen by measurement (:func:`wk_deviation`): the
+#: bilinear transform compresses the response towards Nyquist, so the deviation is largest
+#: at the top of each tolerance region and grows as the rate falls.  The binding limit is -11 %
+#: at ft3 = 63.1 Hz, reached at 288.6 Hz; 300 Hz leaves -10.0 % there and -16.9 % at 80 Hz
+#: (limit -21 %).  At 250 Hz the filter is -16 % at 63.1 Hz and -26 % (-2.7 dB) at 80 Hz.
+WK_MIN_FS_HZ = 300.0
+#: Relative tolerance of the rate comparison: a rate from a time vector (``1 / median(dt)``)
+#: carries rounding, e.g. ``1 / 0.004 = 249.99999...``; it is compared with this slack.
+FS_REL_TOL = 1e-6
 
 
 # --- helpers -------------------------------------------------------------------------------
@@ -135,17 +148,40 @@ def wk_analog(f_hz) -> np.ndarray:
     return np.abs(hh * hl * ht * hs)
 
 
-@lru_cache(maxsize=16)
-def wk_filter(fs_hz: float) -> np.ndarray:
-    """ISO 2631-1 Wk weighting as second-order sections (scipy ``sos``) at ``fs_hz``.
+def wk_tolerance(f_hz) -> tuple[np.ndarray, np.ndarray]:
+    """ISO 8041-1:2017 Table 5 tolerance on the Wk weighting factor, as fractions of it.
 
-    Four analog sections (band-limiting high-pass f1 = 0.4 Hz and low-pass f2 = 100 Hz,
-    Q = 1/sqrt 2; a-v transition f3 = f4 = 12.5 Hz, Q4 = 0.63; upward step f5 = 2.37 Hz,
-    Q5 = 0.91, f6 = 3.35 Hz, Q6 = 0.91), each discretized by the bilinear transform with its
-    break frequencies prewarped (``w -> 2 fs tan(w / (2 fs))``), so every corner lands exactly.
-    ``fs_hz`` must be at least 250 Hz.  Memoized per rate (a pure function).
+    Returns ``(lower, upper)``: -11 % / +12 % (about +-1 dB) for ft2 <= f <= ft3, -21 % / +26 %
+    (about +-2 dB) between ft1 and ft2 and between ft3 and ft4, and no lower limit (-100 %) /
+    +26 % outside ft1..ft4 (:data:`WK_TRANSITION_HZ`).  A response ``|H|`` conforms at ``f`` if
+    ``lower <= |H| / |Wk| - 1 <= upper``.
     """
-    fs = check_range("fs_hz (Hz)", fs_hz, WK_MIN_FS_HZ, 1e7)
+    f = np.asarray(f_hz, dtype=float)
+    ft1, ft2, ft3, ft4 = WK_TRANSITION_HZ
+    central = (f >= ft2) & (f <= ft3)
+    skirt = ((f >= ft1) & (f < ft2)) | ((f > ft3) & (f <= ft4))
+    lower = np.where(central, -0.11, np.where(skirt, -0.21, -1.0))
+    upper = np.where(central, 0.12, 0.26)
+    return lower, upper
+
+
+def wk_rate_problem(fs_hz: float) -> str | None:
+    """Why the digital Wk cannot be used at ``fs_hz`` (Hz), or None if it can.
+
+    The rate must be at least :data:`WK_MIN_FS_HZ` up to the relative slack
+    :data:`FS_REL_TOL`, so a rate computed from a sampled time vector is not refused by its
+    rounding.  Raises ``ValueError`` if ``fs_hz`` is not a rate at all (not a number, <= 0).
+    """
+    fs = check_range("fs_hz (Hz)", fs_hz, 0.0, 1e7, low_open=True)
+    if fs < WK_MIN_FS_HZ * (1.0 - FS_REL_TOL):
+        lo, hi = WK_BAND_HZ
+        return (f"fs_hz = {fs:.6g} Hz is below {WK_MIN_FS_HZ:g} Hz, the lowest rate at which "
+                f"the digital ISO 2631-1 Wk filter stays within the ISO 8041-1 tolerance over "
+                f"{lo:g}-{hi:g} Hz (sample at dt_s <= {1.0 / WK_MIN_FS_HZ:.4g} s)")
+    return None
+
+
+def _wk_sos(fs: float) -> np.ndarray:
     w = lambda f: 2.0 * fs * math.tan(math.pi * f / fs)  # noqa: E731  prewarped, rad/s
     w1, w2, w3, w4, w5, w6 = (w(f) for f in (WK_F1_HZ, WK_F2_HZ, WK_F3_HZ, WK_F4_HZ,
                                                WK_F5_HZ, WK_F6_HZ))
@@ -160,7 +196,37 @@ def wk_filter(fs_hz: float) -> np.ndarray:
         bz = np.pad(bz, (3 - len(bz), 0))
         az = np.pad(az, (3 - len(az), 0))
         sos.append(np.concatenate([bz, az]) / az[0])
-    out = np.array(sos)
+    return np.array(sos)
+
+
+def wk_deviation(fs_hz: float, f_hz) -> np.ndarray:
+    """``|H(f)| / |Wk(f)| - 1`` of the digital Wk at ``fs_hz`` against :func:`wk_analog`.
+
+    Defined for any rate above 2 x 100 Hz (the low-pass corner must be below Nyquist), so the
+    error below :data:`WK_MIN_FS_HZ` can be measured too; compare with :func:`wk_tolerance`.
+    """
+    fs = check_range("fs_hz (Hz)", fs_hz, 2.0 * WK_F2_HZ, 1e7, low_open=True)
+    f = np.asarray(f_hz, dtype=float)
+    _, h = signal.sosfreqz(_wk_sos(fs), worN=f, fs=fs)
+    return np.abs(h) / wk_analog(f) - 1.0
+
+
+@lru_cache(maxsize=16)
+def wk_filter(fs_hz: float) -> np.ndarray:
+    """ISO 2631-1 Wk weighting as second-order sections (scipy ``sos``) at ``fs_hz``.
+
+    Four analog sections (band-limiting high-pass f1 = 0.4 Hz and low-pass f2 = 100 Hz,
+    Q = 1/sqrt 2; a-v transition f3 = f4 = 12.5 Hz, Q4 = 0.63; upward step f5 = 2.37 Hz,
+    Q5 = 0.91, f6 = 3.35 Hz, Q6 = 0.91), each discretized by the bilinear transform with its
+    break frequencies prewarped (``w -> 2 fs tan(w / (2 fs))``), so every corner lands exactly.
+    Raises ``ValueError`` (:func:`wk_rate_problem`) below :data:`WK_MIN_FS_HZ`, where the
+    response leaves the ISO 8041-1 tolerance.  Memoized per rate (a pure function).
+    """
+    fs = check_range("fs_hz (Hz)", fs_hz, 0.0, 1e7, low_open=True)
+    problem = wk_rate_problem(fs)
+    if problem is not None:
+        raise ValueError(problem)
+    out = _wk_sos(fs)
     out.setflags(write=False)  # memoized per rate: shared, so read-only
     return out
 
@@ -252,12 +318,15 @@ class Metrics:
     """All figures of one run (SI units in the names).
 
     ``window`` says which steady window the per-window figures use: the last controller-on
-    segment (``"on"``) or, if the controller is never on, the last off segment (``"off"``);
-    ``window_t0_s``/``window_t1_s`` bound it.  ``v_p2p_on_m_s``, ``v_p2p_off_m_s`` and
-    ``attenuation_pct`` are ``None`` when the run has no on (resp. off) segment (attenuation
-also when ``v_p2p_off_m_s`` is 0, nothing to attenuate); every other
-    field is a finite float.  ``acc_wk_rms_m_s2`` is the Wk filter run over the whole record
-    from rest, then RMS over the window.  ``fraction_at_limit`` is over the window too.
+    segment (``"on"``), else the last off segment (``"off"``), each as :func:`steady_window`
+    takes it; a record whose segments are all shorter than 4 samples uses all of it
+    (``"all"``).  ``window_t0_s``/``window_t1_s`` bound it.  ``v_p2p_on_m_s``,
+    ``v_p2p_off_m_s`` and ``attenuation_pct`` are ``None`` when the run has no usable on (resp.
+    off) segment (attenuation also when ``v_p2p_off_m_s`` is 0, nothing to attenuate).
+    ``acc_wk_rms_m_s2`` is the Wk filter run over the whole record from rest, then RMS over the
+    window; it is ``None`` below :data:`WK_MIN_FS_HZ`, where the digital filter leaves the ISO
+    8041-1 tolerance, and ``acc_wk_unavailable`` then says why (``""`` otherwise).  Every other
+    field is a finite float.  ``fraction_at_limit`` is over the window too.
     """
 
     window: str
@@ -269,7 +338,7 @@ also when ``v_p2p_off_m_s`` is 0, nothing to attenuate); every other
     v_p2p_m_s: float
     v_rms_m_s: float
     acc_rms_m_s2: float
-    acc_wk_rms_m_s2: float
+    acc_wk_rms_m_s2: float | None
     travel_p2p_m: float
     travel_max_abs_m: float
     travel_rms_m: float
@@ -280,6 +349,19 @@ also when ``v_p2p_off_m_s`` is 0, nothing to attenuate); every other
     current_peak_phase_a: tuple
     current_rms_phase_a: tuple
     fraction_at_limit: float
+    acc_wk_unavailable: str = ""
+
+
+def _window_or_none(t: np.ndarray, mask: np.ndarray, window_s: float) -> slice | None:
+    """:func:`steady_window` of ``mask``, or None if its last segment is missing or has fewer
+    than 4 samples (the only two refusals left once ``t`` and ``window_s`` are valid)."""
+    idx = np.flatnonzero(mask)
+    if idx.size == 0:
+        return None
+    end = int(idx[-1]) + 1
+    before = np.flatnonzero(~mask[:end])
+    start = int(before[-1]) + 1 if before.size else 0
+    return steady_window(t, mask, window_s) if end - start >= 4 else None
 
 
 def summarize(t_s, xs_dot_m_s, xs_ddot_m_s2, susp_deflection_m, tire_deflection_m,
@@ -288,7 +370,10 @@ def summarize(t_s, xs_dot_m_s, xs_ddot_m_s2, susp_deflection_m, tire_deflection_
     """Compute every metric of this module for one run (see :class:`Metrics` for windows).
 
     Arrays are length n (``i_abc_a`` is (n, 3)); ``controller_on`` is a boolean mask;
-    ``kw`` (N/m) and ``cw`` (N s/m) are the plant's tire stiffness and damping.
+    ``kw`` (N/m) and ``cw`` (N s/m) are the plant's tire stiffness and damping.  Raises
+    ``ValueError`` only for malformed input (shapes, non-finite values, an irregular or too
+    short time vector, bad ``kw``/``cw``/``limit_a``/``window_s``); a figure the record cannot
+    give is ``None`` instead (see :class:`Metrics`).
     """
     t = _vec("t_s", t_s)
     n = t.size
@@ -306,15 +391,19 @@ def summarize(t_s, xs_dot_m_s, xs_ddot_m_s2, susp_deflection_m, tire_deflection_
     if on.shape != t.shape:
         raise ValueError("controller_on must have the same length as t_s")
     fs = _fs_hz(t)
+    window_s = check_range("window_s (s)", window_s, 0.0, math.inf, low_open=True)
 
     v = arr["xs_dot_m_s"]
-    p_on = peak_to_peak(v[steady_window(t, on, window_s)]) if on.any() else None
-    p_off = peak_to_peak(v[steady_window(t, ~on, window_s)]) if not on.all() else None
-    att = attenuation_pct(t, v, on, window_s) if (p_on is not None and p_off) else None
+    w_on = _window_or_none(t, on, window_s)
+    w_off = _window_or_none(t, ~on, window_s)
+    p_on = peak_to_peak(v[w_on]) if w_on is not None else None
+    p_off = peak_to_peak(v[w_off]) if w_off is not None else None
+    att = float((1.0 - p_on / p_off) * 100.0) if (p_on is not None and p_off) else None
 
-    which = "on" if on.any() else "off"
-    w = steady_window(t, on if which == "on" else ~on, window_s)
-    aw = wk_weighted(arr["xs_ddot_m_s2"], fs)
+    which, w = (("on", w_on) if w_on is not None else ("off", w_off) if w_off is not None
+                else ("all", slice(0, n)))
+    wk_problem = wk_rate_problem(fs)
+    acc_wk = (rms(wk_weighted(arr["xs_ddot_m_s2"], fs)[w]) if wk_problem is None else None)
     load = dynamic_tire_load_n(arr["tire_deflection_m"], arr["tire_deflection_rate_m_s"], kw, cw)
     travel = suspension_travel(arr["susp_deflection_m"][w])
     cur = phase_current_stats(i_abc[w], limit_a, tol_a)
@@ -322,10 +411,10 @@ def summarize(t_s, xs_dot_m_s, xs_ddot_m_s2, susp_deflection_m, tire_deflection_
         window=which, window_t0_s=float(t[w][0]), window_t1_s=float(t[w][-1]),
         v_p2p_on_m_s=p_on, v_p2p_off_m_s=p_off, attenuation_pct=att,
         v_p2p_m_s=peak_to_peak(v[w]), v_rms_m_s=rms(v[w]),
-        acc_rms_m_s2=rms(arr["xs_ddot_m_s2"][w]), acc_wk_rms_m_s2=rms(aw[w]),
+        acc_rms_m_s2=rms(arr["xs_ddot_m_s2"][w]), acc_wk_rms_m_s2=acc_wk,
         travel_p2p_m=travel["p2p_m"], travel_max_abs_m=travel["max_abs_m"],
         travel_rms_m=travel["rms_m"],
         tire_load_rms_n=rms(load[w]), tire_load_max_abs_n=max_abs(load[w]),
         current_peak_a=cur.peak_a, current_rms_a=cur.rms_a,
         current_peak_phase_a=cur.peak_phase_a, current_rms_phase_a=cur.rms_phase_a,
-        fraction_at_limit=cur.fraction_at_limit)
+        fraction_at_limit=cur.fraction_at_limit, acc_wk_unavailable=wk_problem or "")

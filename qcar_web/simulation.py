@@ -191,7 +191,13 @@ class Results:
         return metrics.attenuation_pct(self.t, self.sprung_velocity, self.controller_on)
 
     def metrics(self) -> "metrics.Metrics":
-        """Every comfort, handling and effort figure of the run (see :mod:`qcar_web.metrics`)."""
+        """Every comfort, handling and effort figure of the run (see :mod:`qcar_web.metrics`).
+
+        Does not raise for a run that did not diverge: a figure the run cannot give is
+        ``None`` (attenuation without an on or off segment; the Wk-weighted acceleration when
+        ``1 / dt_s`` is below :data:`qcar_web.metrics.WK_MIN_FS_HZ`, with the reason in
+        ``acc_wk_unavailable``).
+        """
         return metrics.summarize(
             self.t, self.sprung_velocity, self.sprung_acceleration, self.deflection,
             self.tire_deflection, self.tire_deflection_rate, self.phase_currents,

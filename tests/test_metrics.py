@@ -6,6 +6,10 @@ import pytest
 from scipy import signal
 
 from qcar_web.metrics import (
+    FS_REL_TOL,
+    WK_BAND_HZ,
+    WK_MIN_FS_HZ,
+    WK_TRANSITION_HZ,
     Metrics,
     attenuation_pct,
     dynamic_tire_load_n,
@@ -17,7 +21,10 @@ from qcar_web.metrics import (
     summarize,
     suspension_travel,
     wk_analog,
+    wk_deviation,
     wk_filter,
+    wk_rate_problem,
+    wk_tolerance,
     wk_weighted_rms,
 )
 
@@ -106,13 +113,99 @@ def test_wk_weighted_rms_of_sinusoids(f_hz):
     assert aw == pytest.approx(2.0 * WK_TABLE[f_hz], rel=0.02)
 
 
-@pytest.mark.parametrize("fs", [250.0, 1000.0, 5000.0])
+@pytest.mark.parametrize("fs", [WK_MIN_FS_HZ, 1000.0, 5000.0])
 def test_wk_digital_response(fs):
     f = np.array([0.5, 1.0, 2.0, 4.0, 8.0, 16.0])
     _, h = signal.sosfreqz(wk_filter(fs), worN=f, fs=fs)
     np.testing.assert_allclose(np.abs(h), [WK_TABLE[x] for x in f], rtol=0.02)
     with pytest.raises(ValueError, match="fs_hz"):
         wk_filter(100.0)
+
+
+#: Dense log grid over the band the weighting is used for, with the transition ft3 on it.
+BAND_F_HZ = np.unique(np.concatenate([np.geomspace(*WK_BAND_HZ, 4001), [WK_TRANSITION_HZ[2]]]))
+
+
+def _worst_margin(fs):
+    """Smallest distance of the digital Wk's deviation to an ISO 8041-1 limit over the band
+    (negative = outside)."""
+    dev = wk_deviation(fs, BAND_F_HZ)
+    lower, upper = wk_tolerance(BAND_F_HZ)
+    return float(min(np.min(dev - lower), np.min(upper - dev)))
+
+
+def test_wk_tolerance_regions():
+    """ISO 8041-1:2017 Table 5 read across the Table 4 corners of Wk."""
+    ft1, ft2, ft3, ft4 = WK_TRANSITION_HZ
+    assert (ft1, ft2, ft3, ft4) == pytest.approx((0.2512, 0.631, 63.1, 158.5), rel=1e-3)
+    lower, upper = wk_tolerance([0.2, 0.5, ft2, 16.0, ft3, 80.0, 200.0])
+    np.testing.assert_allclose(lower, [-1.0, -0.21, -0.11, -0.11, -0.11, -0.21, -1.0])
+    np.testing.assert_allclose(upper, [0.26, 0.26, 0.12, 0.12, 0.12, 0.26, 0.26])
+
+
+def test_wk_floor_is_within_iso_8041_and_chosen_by_measurement():
+    """At the floor the digital Wk meets the tolerance over 0.5-80 Hz; the lowest rate that
+    does (found by root-finding on the measured deviation) lies between 250 Hz, which fails,
+    and the floor."""
+    assert _worst_margin(WK_MIN_FS_HZ) > 0.0
+    assert _worst_margin(250.0) < 0.0
+    assert wk_deviation(250.0, [80.0])[0] < -0.21        # about -2.7 dB at 80 Hz
+    from scipy.optimize import brentq
+    lowest = brentq(_worst_margin, 250.0, WK_MIN_FS_HZ, xtol=1e-3)
+    assert 250.0 < lowest < WK_MIN_FS_HZ
+    # the error only shrinks as the rate rises (the bilinear map's compression near Nyquist)
+    margins = [_worst_margin(fs) for fs in (WK_MIN_FS_HZ, 500.0, 1000.0, 5000.0)]
+    assert margins == sorted(margins)
+
+
+def test_wk_refuses_a_rate_just_below_the_floor_and_says_why():
+    below = WK_MIN_FS_HZ * (1.0 - 100 * FS_REL_TOL)
+    with pytest.raises(ValueError, match=r"fs_hz = .* Hz is below 300 Hz.*ISO 8041-1"):
+        wk_filter(below)
+    assert "dt_s <=" in wk_rate_problem(below)
+    with pytest.raises(ValueError, match="fs_hz"):
+        wk_rate_problem(0.0)
+
+
+def test_wk_rate_compared_with_slack_not_rounding():
+    """A rate from a sampled time vector carries rounding (1/0.004 = 249.99999...): the floor is
+    compared with a relative slack, so the floor's own period is accepted."""
+    t = np.arange(0, 2000) * (1.0 / WK_MIN_FS_HZ)
+    fs = 1.0 / float(np.median(np.diff(t)))
+    assert wk_rate_problem(fs) is None
+    assert wk_filter(fs).shape == (4, 6)
+    assert wk_rate_problem(WK_MIN_FS_HZ * (1.0 - 0.1 * FS_REL_TOL)) is None
+
+
+def test_summarize_below_the_wk_floor_reports_it_unavailable():
+    """At 250 Hz every figure but the Wk one is computed; that one is None with the reason."""
+    t = np.arange(0.0, 12.0, 4e-3)
+    on = t < 6.0
+    w = 2 * np.pi * 3.5
+    amp = np.where(on, 0.12, 0.5)
+    v = amp * np.sin(w * t)
+    i = np.stack([np.where(on, 3.0, 0.0) * np.sin(w * t - k * 2 * np.pi / 3)
+                  for k in range(3)], axis=1)
+    m = summarize(t, v, amp * w * np.cos(w * t), 0.004 * np.sin(w * t),
+                  0.002 * np.sin(w * t), 0.002 * w * np.cos(w * t), i, on, 4.0,
+                  kw=156.0, cw=50.0)
+    assert m.acc_wk_rms_m_s2 is None and "below 300 Hz" in m.acc_wk_unavailable
+    assert m.attenuation_pct == pytest.approx(76.0, abs=0.05)
+    assert m.acc_rms_m_s2 == pytest.approx(0.12 * w / math.sqrt(2), rel=1e-3)
+    for name, val in vars(m).items():
+        if name not in ("acc_wk_rms_m_s2", "acc_wk_unavailable", "window"):
+            assert val is not None, name
+
+
+def test_summarize_short_segments_give_none_not_an_error():
+    """Segments under 4 samples give no p2p/attenuation; the window falls back to the record."""
+    t = np.arange(5) * 1e-2
+    on = t < 0.025                                   # 3 samples on, 2 off
+    z = np.zeros(5)
+    m = summarize(t, np.sin(t), z, z, z, z, np.zeros((5, 3)), on, 4.0, kw=156.0, cw=50.0)
+    assert m.window == "all" and m.attenuation_pct is None
+    assert m.v_p2p_on_m_s is None and m.v_p2p_off_m_s is None
+    assert (m.window_t0_s, m.window_t1_s) == pytest.approx((0.0, 0.04))
 
 
 def test_dynamic_tire_load_and_travel():
@@ -195,6 +288,7 @@ def test_summarize_on_off_run():
     assert m.tire_load_rms_n == pytest.approx(load_amp / math.sqrt(2), rel=1e-3)
     assert m.current_rms_a == pytest.approx(3.0 / math.sqrt(2), rel=1e-3)
     assert m.fraction_at_limit == 0.0
+    assert m.acc_wk_unavailable == ""
     for name, val in vars(m).items():
         if isinstance(val, float):
             assert math.isfinite(val), name

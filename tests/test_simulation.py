@@ -189,3 +189,23 @@ def test_symmetric_guides_add_no_force():
                                   (-p.k * res.deflection + res.force) / p.ms)
     defaults = {f.name: f.default for f in dataclasses.fields(qw.Results)}
     assert defaults["asymmetry_n_s_per_m"] == 0.0     # older constructions keep working
+
+
+@pytest.mark.parametrize("dt_s", [4e-3, 1e-2])
+def test_metrics_below_the_wk_floor_do_not_raise(dt_s):
+    """1/0.004 s rounds to 249.99999 Hz, below the Wk floor: the weighted figure is None with
+    the reason, every other figure is computed."""
+    m = qw.simulate(qw.LeadLag(), dt_s=dt_s).metrics()
+    assert m.acc_wk_rms_m_s2 is None and "ISO 8041-1" in m.acc_wk_unavailable
+    assert np.isfinite(m.attenuation_pct) and np.isfinite(m.acc_rms_m_s2)
+    assert np.isfinite(m.travel_p2p_m) and np.isfinite(m.current_peak_a)
+
+
+def test_metrics_at_the_wk_floor_give_the_weighted_figure():
+    m = qw.simulate(qw.LeadLag(), dt_s=1.0 / qw.metrics.WK_MIN_FS_HZ).metrics()
+    assert np.isfinite(m.acc_wk_rms_m_s2) and m.acc_wk_unavailable == ""
+
+
+def test_metrics_of_the_shortest_coarsest_run_do_not_raise():
+    m = qw.simulate(qw.LeadLag(), dt_s=1e-2, duration_s=0.05).metrics()
+    assert m.window == "all" and m.attenuation_pct is None and np.isfinite(m.v_rms_m_s)

@@ -452,9 +452,11 @@ def ceiling(road=None, plant: QuarterCar | None = None, actuator=None,
 def attenuation_ceiling(road=None, plant: QuarterCar | None = None, actuator=None) -> float:
     """The best attenuation (%) any controller can reach on the cam ``road`` (default 3.5 Hz,
     30 mm) with the actuator's design current limit; :func:`ceiling` derives the bound."""
-    return _ceiling_cached(road, plant, actuator).attenuation_pct
+    return limit_ceiling_cached(road, plant, actuator).attenuation_pct
 
 
 @functools.lru_cache(maxsize=64)
-def _ceiling_cached(road, plant, actuator) -> Ceiling:
+def limit_ceiling_cached(road, plant, actuator) -> Ceiling:
+    """:func:`ceiling` memoized on the (frozen, hashable) road, plant and actuator: a pure
+    function of them with a read-only result, so the per-process cache holds no user state."""
     return ceiling(road, plant, actuator)

@@ -20,9 +20,16 @@ from .layout import ROAD_ROWS
 
 def readout_children(out: dict) -> list:
     """The ``attenuation`` readout of an :func:`views.evaluate` result as Dash components."""
-    kids = [html.Span("model attenuation ", className="readout-label"),
+    kids = [html.Span(out.get("headline_label", "model attenuation") + " ",
+                      className="readout-label"),
             html.Span(out["headline"], className="readout-value", id=ids.ATTENUATION_VALUE),
+            html.Span(" ceiling at the current limit ", className="readout-label"),
+            html.Span(out.get("ceiling", "—"), className="readout-ceiling", id=ids.CEILING),
             html.Ul([html.Li(x) for x in out["lines"]], className="readout-lines")]
+    if out.get("why"):
+        kids.append(html.Details([html.Summary("Why this figure? What each assumption costs"),
+                                  html.Ul([html.Li(x) for x in out["why"]])],
+                                 id=ids.WHY, className="readout-why"))
     if out["warnings"]:
         kids.append(html.Ul([html.Li(w) for w in out["warnings"]], className="readout-warn"))
     return kids

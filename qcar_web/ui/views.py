@@ -18,10 +18,12 @@ from __future__ import annotations
 
 import dataclasses
 import io
+import math
 
 import numpy as np
 
 from .. import analysis
+from ..actuator import Actuator
 from ..controllers import CONTROLLERS, THESIS_ATTENUATION_PCT
 from ..controllers.lq import TIRE_DEFLECTION_STATE
 from ..metrics import steady_window
@@ -36,6 +38,7 @@ from ..params import (
     scenario_from_params,
 )
 from ..plant import QuarterCar
+from ..road import CamRoad
 from ..simulation import simulate
 from . import figures as fg
 from . import ids, state
@@ -184,7 +187,94 @@ def _failed(message: str, notices, title_lines=()) -> dict:
     empty = fg.empty_figure(message)
     return {"loop": empty, "response": empty, "current": empty, "detail": empty,
             "attenuation_pct": None, "headline": "—", "lines": list(title_lines),
-            "warnings": [message], "notices": list(notices)}
+            "warnings": [message], "notices": list(notices), "ceiling": "—", "why": []}
+
+
+#: The thesis's cam (Section IV): its measured attenuations belong to this road only.
+THESIS_ROAD = CamRoad(freq_hz=3.5, amplitude_m=0.03)
+#: Limits far beyond any force a run asks for: "the current limit removed".
+NO_LIMIT = dict(design_limit_a=100.0, dac_limit_v=100.0, amp_limit_a=100.0)
+
+
+def thesis_applies(road) -> bool:
+    """True on the thesis's own cam (3.5 Hz, 30 mm), where its measured figures were taken."""
+    return (isinstance(road, CamRoad) and math.isclose(road.freq_hz, THESIS_ROAD.freq_hz)
+            and math.isclose(road.amplitude_m, THESIS_ROAD.amplitude_m))
+
+
+def limit_ceiling(scen) -> tuple[str, list[str]]:
+    """The readout's ceiling ("NN.N %" or why there is none) and the first lines of *why*."""
+    if not isinstance(scen.road, CamRoad):
+        return "—", ["The ceiling and the attenuation are defined for the periodic cam road."]
+    if scen.ideal and not scen.limit_in_ideal:
+        return "none", ["Ideal mode has no current limit, so nothing bounds the force."]
+    c = analysis.limit_ceiling_cached(scen.road, QuarterCar(), scen.actuator)
+    act = scen.actuator
+    return f"{c.attenuation_pct:.1f} %", [
+        f"No controller can pass {c.attenuation_pct:.1f} % on this road: the "
+        f"{act.design_limit_a:g} A design limit allows at most {c.force_bound_n:.1f} N at any "
+        f"commutation angle (eq. 1), and the best force waveform that bound allows (a linear "
+        f"program over all waveforms) still leaves {np.ptp(c.velocity_on_m_s):.3f} m/s "
+        f"peak-to-peak of the open loop's {np.ptp(c.velocity_off_m_s):.3f} m/s. A sinusoidal "
+        f"force of {c.force_bound_n:.1f} N reaches {c.sinusoid_pct:.1f} %."]
+
+
+def _attenuation_if(ctrl, scen, **change) -> str:
+    """This design's attenuation with some of the scenario's assumptions changed, as text."""
+    kw = {**scen.kwargs(), **change}
+    try:
+        res = simulate(ctrl, **kw)
+        att = None if res.diverged else res.metrics().attenuation_pct
+    except (ValueError, ArithmeticError, np.linalg.LinAlgError):
+        att = None
+    return "diverges" if att is None else f"{att:.1f} %"
+
+
+def versus_passive(res, scen) -> dict | None:
+    """Reductions (%) of RMS and peak sprung acceleration and velocity against the passive run
+    of the same road over the controller-on span: the headline where the cam's attenuation
+    means nothing (bump, step, ISO roads).  None without a controller-on span."""
+    on = res.controller_on
+    if not on.any():
+        return None
+    passive = simulate(None, **scen.kwargs())
+    out = {}
+    for name, sig, ref in (("acceleration", res.sprung_acceleration, passive.sprung_acceleration),
+                           ("velocity", res.sprung_velocity, passive.sprung_velocity)):
+        a, b = sig[on], ref[: on.size][on]
+        for stat, fn in (("rms", lambda x: float(np.sqrt(np.mean(x * x)))),
+                         ("peak", lambda x: float(np.max(np.abs(x))))):
+            den = fn(b)
+            out[f"{stat}_{name}_pct"] = 100.0 * (1.0 - fn(a) / den) if den > 0 else None
+    return out
+
+
+def _pct(x) -> str:
+    return "—" if x is None else f"{x:.1f} %"
+
+
+def why_lines(ctrl, scen, att) -> list[str]:
+    """What each assumption costs this design, computed live (the readout's *why*)."""
+    if not isinstance(scen.road, CamRoad) or att is None:
+        return []
+    free = Actuator(**NO_LIMIT)
+    lines = [f"This design here: {att:.1f} %."]
+    if not scen.ideal:
+        lines += [f"With the current limit removed: {_attenuation_if(ctrl, scen, actuator=free)}.",
+                  f"With ideal sensors, the limit kept: "
+                  f"{_attenuation_if(ctrl, scen, ideal=True, limit_in_ideal=True)}.",
+                  f"With ideal sensors and no limit: "
+                  f"{_attenuation_if(ctrl, scen, ideal=True, limit_in_ideal=False)}."]
+    elif scen.limit_in_ideal:
+        lines += [f"With the current limit removed: "
+                  f"{_attenuation_if(ctrl, scen, limit_in_ideal=False)}.",
+                  f"On the test bed (sensors, D/A, amplifiers): "
+                  f"{_attenuation_if(ctrl, scen, ideal=False)}."]
+    else:
+        lines += [f"With the {scen.actuator.design_limit_a:g} A limit: "
+                  f"{_attenuation_if(ctrl, scen, limit_in_ideal=True)}.",
+                  f"On the test bed: {_attenuation_if(ctrl, scen, ideal=False)}."]
+    return lines
 
 
 def evaluate(controller, params, extras=()) -> dict:
@@ -199,17 +289,19 @@ def evaluate(controller, params, extras=()) -> dict:
     params, notices = clean_params(params)
     notices = ([note] if note else []) + notices
     extras = [e for e in (extras or []) if isinstance(e, str) and e in EXTRA_CHOICES]
-    thesis = f"thesis, measured on the bed: {THESIS_ATTENUATION_PCT[key]:.0f} %"
     try:
         ctrl = controller_from_params(key, params)
         scen = scenario_from_params(params)
+        thesis = (f"thesis, measured on the bed: {THESIS_ATTENUATION_PCT[key]:.0f} %"
+                  if thesis_applies(scen.road) else
+                  "thesis: measured only on its 3.5 Hz, 30 mm cam, not on this road")
         if key == "lq":
             design = ctrl.design()
             if not design.feasible:
                 raise ValueError(" ".join(design.notes))
         res = simulate(ctrl, **scen.kwargs())
     except (ValueError, ArithmeticError, np.linalg.LinAlgError) as exc:
-        return _failed(f"This design cannot be built or run: {exc}", notices, [thesis])
+        return _failed(f"This design cannot be built or run: {exc}", notices)
     try:
         loop_fig, detail, margin_lines, warnings = loop_analysis(key, ctrl, scen)
     except (ValueError, ArithmeticError, np.linalg.LinAlgError) as exc:
@@ -234,13 +326,28 @@ def evaluate(controller, params, extras=()) -> dict:
     elif scen.limit_in_ideal and met.fraction_at_limit > LIMIT_BINDS_FRACTION:
         warnings.append(f"The {scen.actuator.design_limit_a:g} A limit binds "
                         f"{100 * met.fraction_at_limit:.0f} % of the time.")
-    if att is None:
+    cam = isinstance(scen.road, CamRoad)
+    label, headline, vs = "model attenuation", "—" if att is None else f"{att:.1f} %", None
+    if not cam:
+        att = None               # the on/off peak-to-peak ratio means nothing off the cam
+        vs = versus_passive(res, scen)
+        label = "RMS sprung-acceleration reduction vs passive"
+        headline = "—" if vs is None else _pct(vs["rms_acceleration_pct"])
+    elif att is None:
         warnings.append("No attenuation: the run needs a controller-on and an off phase with "
                         "motion to compare.")
     if key == "lq":
         notes = [n for n in ctrl.design_notes() if "not asymptotically stable" in n]
         warnings += notes
-    lines = [thesis, f"peak phase current {met.current_peak_a:.2f} A", *margin_lines]
+    ceiling, why = limit_ceiling(scen)
+    peak_a = float(np.max(np.abs(res.phase_currents))) if res.t.size else 0.0
+    lines = [thesis, f"peak phase current {peak_a:.2f} A over the whole run "
+                     f"({met.current_peak_a:.2f} A in the steady window)", *margin_lines]
+    if vs is not None:
+        lines.insert(0, f"against the passive run, controller-on span: peak acceleration "
+                        f"{_pct(vs['peak_acceleration_pct'])} less, RMS velocity "
+                        f"{_pct(vs['rms_velocity_pct'])} less, peak velocity "
+                        f"{_pct(vs['peak_velocity_pct'])} less")
     windows = _windows(res)
     response = fg.response_figure(res.t, res.sprung_velocity, res.controller_on, att, windows)
     current = fg.current_figure(res.t, res.phase_currents, scen.actuator.design_limit_a,
@@ -258,8 +365,9 @@ def evaluate(controller, params, extras=()) -> dict:
         detail = fg.phase_plane_figure(y, yd, lx, ly, ctrl.eps, ctrl.w1, ctrl.w2,
                                        res.controller_on)
     return {"loop": loop_fig, "response": response, "current": current, "detail": detail,
-            "attenuation_pct": att, "headline": "—" if att is None else f"{att:.1f} %",
-            "lines": lines, "warnings": warnings, "notices": notices}
+            "attenuation_pct": att, "headline": headline, "headline_label": label,
+            "lines": lines, "warnings": warnings, "notices": notices, "ceiling": ceiling,
+            "why": why + why_lines(ctrl, scen, att)}
 
 
 # --- the memoized units: pure functions of tuples of scalars, compact results ---------------------

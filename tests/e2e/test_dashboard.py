@@ -177,3 +177,32 @@ def test_compare_view(dash_duo, dash_app):
     text = _text(dash_duo, "#compare-table")
     assert "Sliding mode" in text and "LQ servo" in text
     _no_console_errors(dash_duo)
+
+
+def test_readout_shows_the_ceiling_and_why(dash_duo, dash_app):
+    """The current limit's ceiling beside the model's figure, and the live breakdown."""
+    import re
+    dash_duo.start_server(dash_app)
+    until(lambda: "%" in _text(dash_duo, READOUT), timeout=30)
+    until(lambda: re.fullmatch(r"\d+\.\d %", _text(dash_duo, "#ceiling")), timeout=20)
+    ceiling = float(_text(dash_duo, "#ceiling").rstrip(" %"))
+    model = float(_text(dash_duo, READOUT).rstrip(" %"))
+    assert 0 < model <= ceiling < 100
+    why = dash_duo.find_element("#why")
+    why.find_element("css selector", "summary").click()
+    until(lambda: "current limit removed" in why.text, timeout=10)
+    assert f"{model:.1f} %" in why.text and "thesis, measured on the bed" in \
+        _text(dash_duo, "#attenuation")
+    _no_console_errors(dash_duo)
+
+
+def test_bump_road_gets_a_measure_that_means_something(dash_duo, dash_app):
+    dash_duo.start_server(dash_app)
+    dash_duo.driver.get(dash_duo.server_url + "/?controller=leadlag&road=bump")
+    until(lambda: "vs passive" in _text(dash_duo, "#attenuation"), timeout=30)
+    value = _text(dash_duo, READOUT)
+    assert value.endswith(" %") and -100.0 <= float(value.rstrip(" %")) <= 100.0
+    text = _text(dash_duo, "#attenuation")
+    assert "model attenuation" not in text and "measured on the bed" not in text
+    assert _text(dash_duo, "#ceiling") == "—"
+    _no_console_errors(dash_duo)

@@ -1,0 +1,78 @@
+"""The readout's figures fit what was run: the ceiling, the live breakdown, other roads."""
+import re
+
+import numpy as np
+import pytest
+
+import qcar_web as qw
+from qcar_web.params import DEFAULTS, scenario_from_params
+from qcar_web.ui import views
+
+
+def _params(**change):
+    p = dict(DEFAULTS)
+    p.update(change)
+    return p
+
+
+def test_default_readout_carries_the_ceiling_and_the_breakdown():
+    out = views.evaluate("leadlag", _params())
+    assert re.fullmatch(r"\d+\.\d %", out["ceiling"])
+    ceiling = float(out["ceiling"].rstrip(" %"))
+    assert ceiling == pytest.approx(qw.analysis.attenuation_ceiling(qw.CamRoad()), abs=0.05)
+    assert out["attenuation_pct"] <= ceiling
+    why = " ".join(out["why"])
+    for phrase in ("No controller can pass", "current limit removed", "ideal sensors"):
+        assert phrase in why
+    # the breakdown's own figure for this design is the headline
+    assert f"This design here: {out['headline']}." in out["why"]
+
+
+def test_breakdown_numbers_are_the_runs_they_name():
+    out = views.evaluate("smc", _params())
+    line = next(x for x in out["why"] if x.startswith("With the current limit removed"))
+    scen = scenario_from_params(_params())
+    free = qw.Actuator(**views.NO_LIMIT)
+    res = qw.simulate(qw.SlidingMode(), **{**scen.kwargs(), "actuator": free})
+    assert line == f"With the current limit removed: {res.attenuation_pct:.1f} %."
+
+
+def test_thesis_figure_only_on_the_thesis_cam():
+    assert views.thesis_applies(qw.CamRoad())
+    assert not views.thesis_applies(qw.CamRoad(freq_hz=4.0))
+    assert not views.thesis_applies(qw.CamRoad(amplitude_m=0.02))
+    assert not views.thesis_applies(qw.BumpRoad())
+    line = views.evaluate("fuzzy", _params(**{"road-freq": 5.0}))["lines"][0]
+    assert "measured only on its 3.5 Hz" in line
+
+
+@pytest.mark.parametrize("road", ["bump", "step", "iso"])
+def test_other_roads_are_measured_against_the_passive_run(road):
+    out = views.evaluate("leadlag", _params(road=road))
+    assert out["attenuation_pct"] is None and out["ceiling"] == "—"
+    assert out["headline_label"] == "RMS sprung-acceleration reduction vs passive"
+    value = float(out["headline"].rstrip(" %"))
+    assert -100.0 < value < 100.0
+    scen = scenario_from_params(_params(road=road))
+    res = qw.simulate(qw.LeadLag(), **scen.kwargs())
+    passive = qw.simulate(None, **scen.kwargs())
+    on = res.controller_on
+
+    def rms(x):
+        return np.sqrt(np.mean(x * x))
+
+    expected = 100 * (1 - rms(res.sprung_acceleration[on]) / rms(passive.sprung_acceleration[on]))
+    assert value == pytest.approx(expected, abs=0.05)
+
+
+def test_peak_current_covers_the_whole_run():
+    out = views.evaluate("leadlag", _params(road="bump"))
+    scen = scenario_from_params(_params(road="bump"))
+    res = qw.simulate(qw.LeadLag(), **scen.kwargs())
+    peak = float(np.max(np.abs(res.phase_currents)))
+    assert any(f"peak phase current {peak:.2f} A over the whole run" in x for x in out["lines"])
+
+
+def test_ideal_mode_has_no_ceiling():
+    out = views.evaluate("leadlag", _params(mode="ideal"))
+    assert out["ceiling"] == "none"

@@ -248,6 +248,76 @@ def _eps_row(c, **sim_kwargs) -> dict:
     return row
 
 
+# --- fuzzy defaults, re-derived ---------------------------------------------------------------
+#: Decimals the fuzzy defaults are written with: the fit is the default to half a unit there.
+FUZZY_FIT_DECIMALS = 3
+
+
+def fit_fuzzy_defaults(base=None, xtol: float = 1e-12) -> dict:
+    """Re-derive the fuzzy defaults the thesis's two stated forces fix (Section III.C).
+
+    The thesis draws the sets (Fig. 15) and states two forces of eq. (20):
+    F(-0.1 m/s) = -4.04 N with only NSE and NME firing, and F(+0.1 m/s) = +8.01 N.  With the
+    input sets, the domains and the output half-widths as drawn (``base``, default
+    :class:`~qcar_web.controllers.Fuzzy`), two parameters remain, one per force:
+
+    1. the NMF/PMF peak ``c`` (``out_centers[1] = -c``, ``out_centers[5] = +c``): F(-0.1)
+       involves only NSF and NMF, so it fixes ``c`` alone (``scipy.optimize.brentq`` on
+       ``F(-0.1; c) + 4.04``, monotone in ``c`` over the bracket, which keeps the sets
+       ordered and inside the domain);
+    2. then ``psf_widening`` ``w`` from F(+0.1) (PSE, PME fire: PSF, PMF), by ``brentq`` on
+       ``F(+0.1; c, w) - 8.01``, monotone in ``w`` up to the domain edge.
+
+    Returns a JSON-ready dict: ``fitted`` and ``defaults`` (``pmf_peak``, ``psf_widening``,
+    fractions of the domains), ``max_abs_difference``, ``forces_n`` (at the fit and at the
+    defaults, by error), ``fired_at_-0.1`` (at the fit) and the thesis's forces.
+    """
+    import dataclasses
+
+    from scipy.optimize import brentq
+
+    from .controllers import Fuzzy
+    base = Fuzzy() if base is None else base
+    f_neg, f_pos = THESIS_FUZZY_FORCE_N["-0.1"], THESIS_FUZZY_FORCE_N["0.1"]
+    oc = base.out_centers
+    ow = base.out_half_widths
+
+    def with_peak(c, w=base.psf_widening):
+        centers = (*oc[:1], -c, *oc[2:5], c, *oc[6:])
+        return dataclasses.replace(base, out_centers=centers, psf_widening=w)
+
+    # c between the NSF/PSF peak and the end set's peak, NMF/PMF feet inside the domain
+    lo = oc[4] + 1e-6
+    hi = min(oc[6], 1.0 - ow[5]) - 1e-6
+    c = brentq(lambda x: with_peak(x).force(-0.1) - f_neg, lo, hi, xtol=xtol)
+    w_hi = 1.0 - oc[4] - ow[4]                       # PSF's widened foot at the domain edge
+    w = brentq(lambda x: with_peak(c, x).force(0.1) - f_pos, 0.0, w_hi, xtol=xtol)
+    fit = with_peak(c, w)
+    fitted = {"pmf_peak": float(c), "psf_widening": float(w)}
+    defaults = {"pmf_peak": float(base.out_centers[5]), "psf_widening": float(base.psf_widening)}
+    return {"fitted": fitted, "defaults": defaults,
+            "max_abs_difference": max(abs(fitted[k] - defaults[k]) for k in fitted),
+            "forces_n": {"fit": {e: _f(fit.force(float(e))) for e in THESIS_FUZZY_FORCE_N},
+                         "defaults": {e: _f(base.force(float(e))) for e in THESIS_FUZZY_FORCE_N}},
+            "fired_at_-0.1": list(fit.inference(-0.1).fired),
+            "thesis_force_n": dict(THESIS_FUZZY_FORCE_N)}
+
+
+def format_fuzzy_fit(fit: dict) -> str:
+    """:func:`fit_fuzzy_defaults` as text: fitted values beside the package defaults."""
+    rows = [f"{'parameter':14s} {'fitted':>12s} {'default':>9s} {'difference':>11s}"]
+    for k, v in fit["fitted"].items():
+        d = fit["defaults"][k]
+        rows.append(f"{k:14s} {v:12.6f} {d:9.{FUZZY_FIT_DECIMALS}f} {v - d:+11.2e}")
+    fn = fit["forces_n"]
+    rows.append("")
+    for e in fit["thesis_force_n"]:
+        rows.append(f"F({float(e):+.1f} m/s): fit {fn['fit'][e]:+.4f} N, defaults "
+                    f"{fn['defaults'][e]:+.4f} N, thesis {fit['thesis_force_n'][e]:+.2f} N")
+    rows.append("fired at -0.1 m/s (fit): " + ", ".join(fit["fired_at_-0.1"]))
+    return "\n".join(rows)
+
+
 # --- text -------------------------------------------------------------------------------------
 def _fmt(x, spec: str = ".1f", none: str = "-") -> str:
     return none if x is None else format(x, spec)

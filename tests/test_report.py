@@ -2,8 +2,10 @@
 import io
 import json
 import math
+import runpy
 import sys
 from contextlib import redirect_stdout
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -162,3 +164,26 @@ def test_cli_bench_missing_module(monkeypatch, capsys):
     monkeypatch.setitem(sys.modules, "qcar_web.bench", None)   # import now fails
     assert main(["bench"]) == 2
     assert "qcar_web.bench" in capsys.readouterr().err
+
+
+def test_fuzzy_defaults_are_the_fit_of_the_two_stated_forces():
+    """Root-finding on F(-0.1) = -4.04 N and F(+0.1) = +8.01 N gives the NMF/PMF peak and the
+    PSF widening; the package defaults are that fit to their three decimals."""
+    fit = report.fit_fuzzy_defaults()
+    tol = 0.5 * 10.0 ** -report.FUZZY_FIT_DECIMALS
+    assert fit["max_abs_difference"] <= tol
+    for k, v in fit["fitted"].items():
+        assert v == pytest.approx(fit["defaults"][k], abs=tol), k
+    for e, f_n in report.THESIS_FUZZY_FORCE_N.items():
+        assert fit["forces_n"]["fit"][e] == pytest.approx(f_n, abs=1e-9)
+        assert fit["forces_n"]["defaults"][e] == pytest.approx(f_n, abs=0.005)   # 2 decimals
+    assert fit["fired_at_-0.1"] == ["NME", "NSE"]
+
+
+def test_fit_fuzzy_defaults_script_runs(capsys):
+    script = Path(__file__).resolve().parents[1] / "docs" / "fit_fuzzy_defaults.py"
+    with pytest.raises(SystemExit) as exit_info:
+        runpy.run_path(str(script), run_name="__main__")
+    assert exit_info.value.code == 0
+    out = capsys.readouterr().out
+    assert "pmf_peak" in out and "psf_widening" in out and "reproduced" in out and "NO" not in out

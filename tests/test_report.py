@@ -187,3 +187,37 @@ def test_fit_fuzzy_defaults_script_runs(capsys):
     assert exit_info.value.code == 0
     out = capsys.readouterr().out
     assert "pmf_peak" in out and "psf_widening" in out and "reproduced" in out and "NO" not in out
+
+
+def _tire_amplitudes_m(res, f_hz=3.5):
+    """3.5 Hz amplitudes of the true tire deflection and of the LQ estimate's error, m, over
+    the last 2 s on (least squares on sin, cos, offset)."""
+    from qcar_web.controllers.lq import TIRE_DEFLECTION_STATE
+    w = qw.metrics.steady_window(res.t, res.controller_on)
+    t = res.t[w]
+    basis = np.column_stack([np.sin(2 * np.pi * f_hz * t), np.cos(2 * np.pi * f_hz * t),
+                             np.ones_like(t)])
+    true = res.tire_deflection[w]
+    err = res.controller_states[w, TIRE_DEFLECTION_STATE] - true
+    amp = [np.hypot(*np.linalg.lstsq(basis, x, rcond=None)[0][:2]) for x in (true, err)]
+    return float(amp[0]), float(amp[1])
+
+
+def test_lq_diagnosis_of_reproduction_section_5():
+    """REPRODUCTION.md §5: the eq. (16) filter's tire-deflection error is several times the
+    true deflection; the attenuation is the same under both road models (nothing measured
+    carries the road); the 'plant' option changes H (not G) and with it the result."""
+    eq3, eq4 = qw.QuarterCar(), qw.QuarterCar(road_input="eq4")
+    lq, lq_plant = qw.LQServo(), qw.LQServo(noise_input="plant")
+    r3 = qw.simulate(lq, plant=eq3, ideal=True)
+    true_m, err_m = _tire_amplitudes_m(r3)
+    assert err_m > 5.0 * true_m
+    a3 = r3.attenuation_pct
+    a4 = qw.simulate(lq, plant=eq4, ideal=True).attenuation_pct
+    assert a4 == pytest.approx(a3, abs=0.01) and a3 < 20.0     # percentage points
+    np.testing.assert_array_equal(lq.gains(eq3), lq_plant.gains(eq3))
+    assert np.max(np.abs(lq_plant.kalman_gain(eq3) - lq.kalman_gain(eq3))) > 10.0
+    np.testing.assert_allclose(lq_plant.kalman_gain(eq4), lq.kalman_gain(eq4), rtol=1e-9)
+    rp = qw.simulate(lq_plant, plant=eq3, ideal=True)
+    true_p, err_p = _tire_amplitudes_m(rp)
+    assert err_p < true_p and rp.attenuation_pct > 3.0 * a3

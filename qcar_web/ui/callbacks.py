@@ -14,7 +14,7 @@ from dash import ALL, Input, Output, State, ctx, html, no_update
 from ..controllers import CONTROLLERS
 from ..params import ALL_PARAMS, clean_controller
 from . import figures as fg
-from . import ids, state, views
+from . import ids, notes, state, views
 from .layout import ROAD_ROWS
 
 
@@ -83,6 +83,7 @@ def register(app, memo=None) -> None:
     memo = memo if memo is not None else Memo(None)
     evaluate_cached = memo.wrap("evaluate", views.evaluate_view)
     compare_cached = memo.wrap("compare", views.compare_view)
+    notes_cached = memo.wrap("notes", notes.notes_view)
 
     @app.callback(
         Output(ids.CONTROLLER, "value"), Output(ids.param_id(ALL), "value"),
@@ -127,6 +128,14 @@ def register(app, memo=None) -> None:
         return (out["loop"], out["response"], out["current"],
                 detail if detail is not None else fg.empty_figure(""), detail is None,
                 readout_children(out))
+
+    @app.callback(Output(ids.note_id(ALL), "children"), Input(ids.DESIGN_STORE, "data"))
+    def _notes(data):
+        controller, params, _ = views.design_from_store(data)
+        found = notes_cached(views.design_key(controller, params))
+        specs = ctx.outputs_list          # the one ALL output: its list of components
+        specs = specs if isinstance(specs, list) else []
+        return [found.get(_name(s), "") for s in specs]
 
     @app.callback(Output(ids.DOWNLOAD_JSON, "data"), Input(ids.EXPORT_JSON, "n_clicks"),
                   State(ids.DESIGN_STORE, "data"), prevent_initial_call=True)

@@ -77,6 +77,19 @@ def param_id(pid) -> dict:
     return {"type": PARAM, "name": pid}
 
 
+PARAM_NOTE = "param-note"
+
+
+def note_id(pid) -> dict:
+    """Id of the text that says why parameter ``pid`` has no visible effect (``dash.ALL``)."""
+    return {"type": PARAM_NOTE, "name": pid}
+
+
+def note_box_id(pid: str) -> str:
+    """Id of the element around that text: ``<param id>-note`` (``smc-epsilon-note``)."""
+    return f"{pid}-note"
+
+
 def log_slider_id(pid) -> dict:
     """Id of the log10 slider that drives the number box of log-scale parameter ``pid``."""
     return {"type": PARAM_LOG, "name": pid}

@@ -64,7 +64,10 @@ def control(spec: ParamSpec) -> html.Div:
                             value=spec.default, marks=marks, updatemode="drag",
                             className="slider")
         kids = [_label(spec, ids.dom_id(cid)), slider]
-    return html.Div(kids, id=ids.param_box_id(spec.id), className="param", title=spec.tooltip)
+    note = html.Div(html.Span(id=ids.note_id(spec.id)), id=ids.note_box_id(spec.id),
+                    className="param-note", **{"aria-live": "polite"})
+    return html.Div([*kids, note], id=ids.param_box_id(spec.id), className="param",
+                    title=spec.tooltip)
 
 
 def controller_panels() -> list:

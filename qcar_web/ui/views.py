@@ -208,7 +208,10 @@ def limit_ceiling(scen) -> tuple[str, list[str]]:
         return "—", ["The ceiling and the attenuation are defined for the periodic cam road."]
     if scen.ideal and not scen.limit_in_ideal:
         return "none", ["Ideal mode has no current limit, so nothing bounds the force."]
-    c = analysis.limit_ceiling_cached(scen.road, QuarterCar(), scen.actuator)
+    try:
+        c = analysis.limit_ceiling_cached(scen.road, QuarterCar(), scen.actuator)
+    except ValueError as exc:
+        return "—", [f"No ceiling: {exc}."]
     act = scen.actuator
     return f"{c.attenuation_pct:.1f} %", [
         f"No controller can pass {c.attenuation_pct:.1f} % on this road: the "

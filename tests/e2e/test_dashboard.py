@@ -206,3 +206,24 @@ def test_bump_road_gets_a_measure_that_means_something(dash_duo, dash_app):
     assert "model attenuation" not in text and "measured on the bed" not in text
     assert _text(dash_duo, "#ceiling") == "—"
     _no_console_errors(dash_duo)
+
+
+def test_eps_either_acts_or_says_why_not(dash_duo, dash_app):
+    """Default scenario, sliding mode: eps 0.002 vs 0.009 moves the attenuation by a point, or
+    the note beside eps explains why not."""
+    dash_duo.start_server(dash_app)
+    values = []
+    for eps in ("0.002", "0.009"):
+        dash_duo.driver.get(dash_duo.server_url + f"/?controller=smc&smc-epsilon={eps}")
+        until(lambda: "%" in _text(dash_duo, READOUT) and
+              dash_duo.find_element("#panel-smc").is_displayed(), timeout=30)
+        until(lambda: dash_duo.find_element(param_selector("smc-epsilon"))
+                          .get_attribute("value") == eps, timeout=20)
+        until(lambda: "No visible effect" in _text(dash_duo, "#smc-epsilon-note")
+              or _text(dash_duo, "#smc-epsilon-note") == "", timeout=20)
+        values.append(float(_text(dash_duo, READOUT).rstrip(" %")))
+    note = _text(dash_duo, "#smc-epsilon-note")
+    assert abs(values[0] - values[1]) >= 1.0 or (
+        "No visible effect" in note and "current limit" in note), (values, note)
+    assert dash_duo.find_element("#smc-epsilon-note").is_displayed() or not note
+    _no_console_errors(dash_duo)

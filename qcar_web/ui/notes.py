@@ -1,0 +1,113 @@
+"""Why a control does nothing here: the notes beside the parameters that have no visible effect.
+
+Rule of the dashboard: in the scenario on screen every control visibly changes what is shown,
+or the page says why not right beside it.  :func:`control_notes` measures it for the current
+design: each controller parameter is moved over a probe span (a factor of 3 either way for a
+log-scale one, a quarter of its range either way for a linear one, every option of a choice)
+and the runs compared with the design's own.  A parameter whose probes move the attenuation by
+less than :data:`EFFECT_MIN_PCT` points and the controller-on velocity by less than
+:data:`RESPONSE_MIN_FRACTION` of its RMS gets a note naming the cause and the lever that would
+make it matter.  Pure (no Dash); memoized by the callbacks on :func:`views.design_key`.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from ..params import (
+    CONTROLLER_PARAMS,
+    clean_controller,
+    clean_params,
+    controller_from_params,
+    scenario_from_params,
+)
+from ..simulation import simulate
+
+#: Attenuation change (points) below which a control reads as doing nothing.
+EFFECT_MIN_PCT = 0.5
+#: RMS change of the controller-on velocity, as a fraction of its RMS, below which likewise.
+RESPONSE_MIN_FRACTION = 0.02
+#: Fraction of the controller-on window at the current limit from which the limit is the cause.
+AT_LIMIT_FRACTION = 0.9
+
+
+def probe_values(spec, value) -> list:
+    """The values a parameter is moved to (see module docstring), inside its range."""
+    if spec.kind == "choice":
+        return [c for c in spec.choices if c != value]
+    if spec.log:
+        lo, hi = value / 3.0, value * 3.0
+    else:
+        quarter = 0.25 * (spec.max - spec.min)
+        lo, hi = value - quarter, value + quarter
+    lo, hi = max(lo, spec.min), min(hi, spec.max)
+    return [v for v in (lo, hi) if v != value]
+
+
+def _run(key, params):
+    """``(attenuation, controller-on velocity, run)`` of a design, or None if it fails."""
+    try:
+        res = simulate(controller_from_params(key, params),
+                       **scenario_from_params(params).kwargs())
+        att = res.attenuation_pct          # raises when diverged or without on/off phases
+    except (ValueError, ArithmeticError, np.linalg.LinAlgError):
+        return None
+    return att, res.sprung_velocity[res.controller_on], res
+
+
+def _cause(key, spec, params, met, scen) -> str:
+    if key == "lq" and spec.id == "lq-integrator":
+        gi = controller_from_params(key, params).gains()[0] if params[spec.id] == "on" else 0.0
+        return (f"the integrator's gain Gi is only {gi:.1e} N per m: its mode is uncontrollable "
+                f"(G(s) has an exact zero at s = 0, PBH test), so the design leaves it nearly "
+                f"unweighted. Raise its weight (Q weight z) to make it act.")
+    if key == "lq" and spec.field.startswith("q["):
+        q = controller_from_params(key, params).q
+        return (f"its weight {params[spec.id]:.3g} is negligible beside the largest Q weight "
+                f"({max(q):.3g}). Raise it by decades (the slider is logarithmic) to see it act.")
+    if not scen.ideal and met.fraction_at_limit >= AT_LIMIT_FRACTION:
+        return (f"the force sits at the {scen.actuator.design_limit_a:g} A current limit "
+                f"{100 * met.fraction_at_limit:.0f} % of the time, so the control law hardly "
+                f"shapes it. Raise the current limit or choose the ideal mode to see it act.")
+    return "this scenario's response hardly depends on it."
+
+
+def control_notes(controller, params) -> dict:
+    """``{param id: note}`` for every parameter of the design's controller ("" when the
+    control has a visible effect, or when the design itself cannot be run)."""
+    key, _ = clean_controller(controller)
+    params, _ = clean_params(params)
+    specs = [s for s in CONTROLLER_PARAMS[key] if s.field is not None]
+    notes = {s.id: "" for s in CONTROLLER_PARAMS[key]}
+    base = _run(key, params)
+    if base is None:
+        return notes
+    att0, v0, res0 = base
+    met0 = res0.metrics()
+    rms0 = float(np.sqrt(np.mean(v0 * v0))) or 1.0
+    scen = scenario_from_params(params)
+    for spec in specs:
+        probes = probe_values(spec, params[spec.id])
+        atts, moved = [att0], 0.0
+        live = not probes
+        for value in probes:
+            out = _run(key, {**params, spec.id: value})
+            if out is None:          # the design breaks or diverges: a visible effect
+                live = True
+                break
+            atts.append(out[0])
+            n = min(out[1].size, v0.size)
+            moved = max(moved, float(np.sqrt(np.mean((out[1][:n] - v0[:n]) ** 2))) / rms0)
+        spread = max(atts) - min(atts)
+        if live or spread >= EFFECT_MIN_PCT or moved >= RESPONSE_MIN_FRACTION:
+            continue
+        shown = (", ".join(str(v) for v in probes) if spec.kind == "choice"
+                 else f"{min([*probes, params[spec.id]]):.3g} to "
+                      f"{max([*probes, params[spec.id]]):.3g}")
+        notes[spec.id] = (f"No visible effect here: {shown} moves the attenuation by "
+                          f"{spread:.2f} points; {_cause(key, spec, params, met0, scen)}")
+    return notes
+
+
+def notes_view(dkey: tuple) -> dict:
+    """:func:`control_notes` of a :func:`views.design_key` (what is cached)."""
+    return control_notes(dkey[0], dict(dkey[1:]))

@@ -1,0 +1,53 @@
+"""Every control visibly acts, or its note says why not (ui/notes.py)."""
+import pytest
+
+import qcar_web as qw
+from qcar_web.params import ALL_PARAMS, DEFAULTS, scenario_from_params
+from qcar_web.ui import notes
+
+
+def _params(**change):
+    p = dict(DEFAULTS)
+    p.update(change)
+    return p
+
+
+def test_probe_spans():
+    eps = ALL_PARAMS["smc-epsilon"]
+    assert notes.probe_values(eps, 0.004) == pytest.approx([0.0, 0.009])
+    gain = ALL_PARAMS["ll-gain"]
+    lo, hi = notes.probe_values(gain, 12.0)
+    assert lo == pytest.approx(4.0) and hi == pytest.approx(36.0)
+    assert notes.probe_values(ALL_PARAMS["smc-guard"], "deadband") == ["boundary", "sign"]
+
+
+def test_eps_at_the_limit_gets_a_note_naming_cause_and_lever():
+    found = notes.control_notes("smc", _params())
+    note = found["smc-epsilon"]
+    assert "No visible effect here" in note and "current limit" in note
+    assert "Raise the current limit" in note
+    # the claim is measured: eps 0 vs 0.009 really moves the attenuation by < 0.5 points
+    scen = scenario_from_params(_params())
+    a = [qw.simulate(qw.SlidingMode(eps=e), **scen.kwargs()).attenuation_pct for e in (0.0, 0.009)]
+    assert abs(a[0] - a[1]) < notes.EFFECT_MIN_PCT
+
+
+def test_the_note_goes_when_the_lever_is_pulled():
+    """In ideal mode without the limit the guard shapes the force: no note for eps."""
+    found = notes.control_notes("smc", _params(mode="ideal-limited", **{"current-limit": 20.0}))
+    assert found["smc-epsilon"] == ""
+
+
+def test_lq_integrator_note_names_the_uncontrollable_mode():
+    note = notes.control_notes("lq", _params())["lq-integrator"]
+    assert "uncontrollable" in note and "Q weight z" in note
+
+
+def test_lead_lag_controls_all_act():
+    assert all(v == "" for v in notes.control_notes("leadlag", _params()).values())
+
+
+def test_display_only_and_scenario_parameters_get_no_note():
+    found = notes.control_notes("fuzzy", _params())
+    assert found["fz-error"] == ""
+    assert set(found) == {s.id for s in notes.CONTROLLER_PARAMS["fuzzy"]}

@@ -115,8 +115,9 @@ class Fuzzy:
     psf_widening : float
         Extra right half-width of PSF, fraction of ``out_domain_n`` (0 = symmetric controller).
 
-    The defaults were fitted (offline: NMF/PMF peak and the widening) so that eq. (20) gives
-    F(-0.1 m/s) = -4.04 N, only NSE and NME firing, and F(+0.1 m/s) = +8.01 N.
+    The defaults were fitted (the NMF/PMF peak, then the widening; rerun by
+    ``qcar_web.report.fit_fuzzy_defaults``) so that eq. (20) gives F(-0.1 m/s) = -4.04 N,
+    only NSE and NME firing, and F(+0.1 m/s) = +8.01 N.
     """
 
     key: ClassVar[str] = "fuzzy"

@@ -21,8 +21,9 @@ and the design notes say that the loop is only marginally stable.
 Kalman filter (eqs. 16-19): plant model (eq. 7), process noise through ``L = [0, 0, 0, -1]^T``
 with intensity ``xi``, measurement xs' with intensity ``theta``; ``H = P C^T / theta``.
 The filter cannot see the road, so under a persistent road its estimate is the truth plus the
-road filtered by ``(sI - (Ap - H C))^-1 Bd``; with the faithful eq. (3) road and eq. (16)'s L
-that error is large (``noise_input`` offers the plant's own road column instead).
+road filtered by ``(sI - (Ap - H C))^-1 Bd``; with eq. (16)'s L that error is large, whichever
+road model drives the plant (``noise_input`` offers the plant's own road column, which changes
+H; docs/REPRODUCTION.md §5).
 
 Sampled controller (:meth:`LQServo.loop`), states in this order (``STATE_NAMES``)::
 
@@ -204,9 +205,11 @@ class LQServo:
         mode (module docstring).  0 keeps the pure integrator of the thesis.
     noise_input : {"eq16", "plant"}
         Kalman process-noise column: ``L = [0, 0, 0, -1]^T`` of eq. (16) (default), or the
-        plant's road column.  With the faithful eq. (3) road the road also pushes xus' through
-        cw, which eq. (16) ignores: under the 3.5 Hz cam the eq. (16) filter's tire-deflection
-        error is several times the true deflection; ``"plant"`` cuts it about 14-fold.
+        plant's road column.  ``L`` acts only through the Kalman gain H (the filter is driven
+        by xs' and F alone and never sees the road): under the 3.5 Hz cam eq. (16)'s H leaves
+        a tire-deflection estimate error several times the true deflection, which Gr3 feeds
+        back against the velocity term; the ``"plant"`` column gives a different H and a much
+        smaller error (docs/REPRODUCTION.md §5 has the figures).
     """
 
     key: ClassVar[str] = "lq"

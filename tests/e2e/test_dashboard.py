@@ -217,8 +217,9 @@ def test_eps_either_acts_or_says_why_not(dash_duo, dash_app):
         dash_duo.driver.get(dash_duo.server_url + f"/?controller=smc&smc-epsilon={eps}")
         until(lambda: "%" in _text(dash_duo, READOUT) and
               dash_duo.find_element("#panel-smc").is_displayed(), timeout=30)
-        until(lambda: dash_duo.find_element(param_selector("smc-epsilon"))
-                          .get_attribute("value") == eps, timeout=20)
+        box = param_selector("smc-epsilon") + " input[type=number]"
+        until(lambda e=eps, b=box: dash_duo.find_element(b).get_attribute("value") == e,
+              timeout=20)
         until(lambda: "No visible effect" in _text(dash_duo, "#smc-epsilon-note")
               or _text(dash_duo, "#smc-epsilon-note") == "", timeout=20)
         values.append(float(_text(dash_duo, READOUT).rstrip(" %")))

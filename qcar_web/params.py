@@ -20,6 +20,7 @@ import math
 import re
 from dataclasses import dataclass
 
+from . import assumptions
 from .actuator import Actuator
 from .controllers import CONTROLLERS, Fuzzy, LeadLag, LQServo, SlidingMode
 from .road import BumpRoad, CamRoad, IsoRoad, StepRoad
@@ -244,7 +245,15 @@ SCENARIO_PARAMS: tuple[ParamSpec, ...] = (
         "ideal + current limit"),
        tooltip="Test bed: sensor noise, D/A, current limits. Ideal: perfect measurement."),
     _f("current-limit", "Current limit", "A", 0.5, 6.0, 4.0, 0.1,
-       tooltip="Controller's per-phase design limit (thesis: 4 A; amplifiers clip at 6 A)."),
+       tooltip="Per-phase current limit (thesis: 4 A). The assumption set decides whether it is "
+               "a hard clamp (printed) or a flagged thermal guideline (as-run)."),
+    _c("assumptions", "Assumptions", assumptions.NAMES, assumptions.DEFAULT,
+       tuple(s.label for s in assumptions.SETS.values()),
+       tooltip="Which reading of the thesis runs. printed: eq. (1) with C = 0.1383 A/N, and "
+               "the current-limit value clamps every phase. as-run: C = 0.1014 A/N (29.6 N at "
+               "6 A, Section II), the current-limit value is only a thermal guideline flagged "
+               "when exceeded, and the amplifiers' 6 A (after the +-10 V D/A) is the hard "
+               "limit. The current-limit slider sets the limit's value in both."),
 )
 
 CONTROLLER_KEYS = tuple(CONTROLLERS)
@@ -350,6 +359,10 @@ class Scenario:
     ideal: bool
     limit_in_ideal: bool
     actuator: Actuator = dataclasses.field(default_factory=Actuator)
+    #: The assumption set's name (:mod:`qcar_web.assumptions`).
+    assumptions: str = assumptions.DEFAULT
+    #: The per-phase current flagged (not clamped) when exceeded, A; None when the limit clamps.
+    guideline_a: float | None = None
 
     @property
     def road_freq_rad_s(self) -> float | None:
@@ -363,7 +376,12 @@ class Scenario:
 
 
 def scenario_from_params(flat: dict) -> Scenario:
-    """Build the :class:`Scenario` from a flat dict (cleaned here first)."""
+    """Build the :class:`Scenario` from a flat dict (cleaned here first).
+
+    The ``assumptions`` set builds the actuator from the ``current-limit`` value: a clamp at
+    that value (``printed``) or a clamp at the amplifiers' limit with the value kept as the
+    flagged guideline ``Scenario.guideline_a`` (``as-run``).
+    """
     p, _ = clean_params(flat)
     kind = p["road"]
     if kind == "cam":
@@ -375,6 +393,8 @@ def scenario_from_params(flat: dict) -> Scenario:
         road = StepRoad(height_m=p["bump-height"] * 1e-3, start_s=0.5)
     else:
         road = IsoRoad(road_class=p["iso-class"], speed_m_s=p["iso-speed"])
+    aset = assumptions.get(p["assumptions"])
     return Scenario(road=road, duration_s=p["duration"], switch_off_s=p["switch-off"],
                     ideal=p["mode"] != "testbed", limit_in_ideal=p["mode"] == "ideal-limited",
-                    actuator=Actuator(design_limit_a=p["current-limit"]))
+                    actuator=aset.actuator(p["current-limit"]), assumptions=aset.name,
+                    guideline_a=aset.guideline_a(p["current-limit"]))

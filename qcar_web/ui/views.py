@@ -24,6 +24,7 @@ import numpy as np
 
 from .. import analysis
 from ..actuator import Actuator
+from ..assumptions import exceedance_fraction
 from ..controllers import CONTROLLERS, THESIS_ATTENUATION_PCT
 from ..controllers.lq import TIRE_DEFLECTION_STATE
 from ..metrics import steady_window
@@ -329,6 +330,13 @@ def evaluate(controller, params, extras=()) -> dict:
     elif scen.limit_in_ideal and met.fraction_at_limit > LIMIT_BINDS_FRACTION:
         warnings.append(f"The {scen.actuator.design_limit_a:g} A limit binds "
                         f"{100 * met.fraction_at_limit:.0f} % of the time.")
+    if scen.guideline_a is not None:
+        over = exceedance_fraction(res.phase_currents, res.controller_on, scen.guideline_a)
+        if over > 0:
+            shown = f"{100 * over:.0f}" if over >= 0.005 else "under 1"
+            warnings.append(f"Phase currents exceed the {scen.guideline_a:g} A thermal guideline "
+                            f"{shown} % of the time with the controller on; the thesis designed "
+                            f"for it, not clamped at it.")
     cam = isinstance(scen.road, CamRoad)
     label, headline, vs = "model attenuation", "—" if att is None else f"{att:.1f} %", None
     if not cam:

@@ -115,3 +115,26 @@ def test_one_number_parser():
     assert P.parse_number("0.5") == 0.5 and P.parse_number(3) == 3.0
     for bad in (True, None, "nan", "1e999", "x" * 100, [1], {"a": 1}, 10 ** 400, float("inf")):
         assert P.parse_number(bad) is None
+
+
+def test_assumptions_round_trip_the_url_and_set_the_scenario():
+    from qcar_web import assumptions
+    p = dict(P.DEFAULTS, **{"assumptions": "as-run", "current-limit": 3.5})
+    q = state.to_query("leadlag", p)
+    assert "assumptions=as-run" in q
+    controller, back, notices = state.from_query(q)
+    assert controller == "leadlag" and back == p and not notices
+    scen = P.scenario_from_params(back)
+    # the slider sets the guideline's value; the clamp is the amplifiers' 6 A
+    assert scen.assumptions == "as-run" and scen.guideline_a == 3.5
+    assert scen.actuator == assumptions.AS_RUN.actuator(3.5)
+    assert scen.actuator.design_limit_a == 6.0
+    printed = P.scenario_from_params(dict(p, assumptions="printed"))
+    assert printed.guideline_a is None and printed.actuator.design_limit_a == 3.5
+    assert P.DEFAULTS["assumptions"] == assumptions.DEFAULT
+
+
+def test_bad_assumptions_value_falls_back_with_a_notice():
+    _, back, notices = state.from_query("?controller=lq&assumptions=made-up")
+    assert back["assumptions"] == P.DEFAULTS["assumptions"]
+    assert len(notices) == 1 and "made-up" in notices[0] and "as-run" in notices[0]

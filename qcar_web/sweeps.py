@@ -8,6 +8,7 @@ with ``valid = False`` and a reason, never as NaN.
 from __future__ import annotations
 
 import dataclasses
+import math
 import re
 from dataclasses import dataclass
 
@@ -40,7 +41,12 @@ def with_param(controller, name: str, value):
 
 @dataclass(frozen=True)
 class Point:
-    """One run of a study: attenuation (%), peak phase current (A), time at the limit (0..1)."""
+    """One run of a study.
+
+    ``attenuation_pct`` (%); ``peak_current_a``: the largest phase current the run reports
+    (what the motor draws, after every limit) over the whole run, A; ``fraction_at_limit``:
+    the fraction of the steady controller-on window with a phase at the design limit (0..1).
+    """
 
     valid: bool
     attenuation_pct: float
@@ -58,10 +64,11 @@ def evaluate(controller, **sim_kwargs) -> Point:
     if res.diverged:
         return Point(False, 0.0, 0.0, 0.0, f"diverged at t = {res.t[-1]:.2f} s")
     m = res.metrics()
+    peak = float(np.max(np.abs(res.phase_currents))) if res.t.size else 0.0
     if m.attenuation_pct is None:
-        return Point(False, 0.0, m.current_peak_a, m.fraction_at_limit, "no on/off segments")
+        return Point(False, 0.0, peak, m.fraction_at_limit, "no on/off segments")
     reason = ("linear loop unstable (limit cycle at the current limit)" if res.unstable else "")
-    return Point(not res.unstable, float(m.attenuation_pct), float(m.current_peak_a),
+    return Point(not res.unstable, float(m.attenuation_pct), peak,
                  float(m.fraction_at_limit), reason)
 
 
@@ -135,30 +142,103 @@ def frequency_sweep(controllers: dict, freqs_hz, amplitude_m: float = 0.03, prog
     return out
 
 
+#: Slack on the current constraint, A: the drive's own rounding (D/A step, amplifier gains)
+#: lets a clipped phase current exceed the design limit by about 1e-4 A.
+CURRENT_TOL_A = 1e-2
+
+
+@dataclass(frozen=True)
+class Constraint:
+    """What an auto-tuned design must satisfy, on the run of the chosen scenario.
+
+    ``current_limit_a``: the peak of the phase currents the run reports (what the motor
+    actually draws, after every limit, over the whole run) must not exceed it (A, with
+    :data:`CURRENT_TOL_A` of slack); ``max_fraction_at_limit``: the fraction of the steady
+    controller-on window during which a phase sits at the design limit (0..1); and the
+    linear loop must be stable (a valid :class:`Point`).
+    """
+
+    current_limit_a: float = 4.0
+    max_fraction_at_limit: float = 1.0
+
+    def __post_init__(self):
+        if not (math.isfinite(self.current_limit_a) and self.current_limit_a > 0):
+            raise ValueError(f"current_limit_a must be > 0 A, got {self.current_limit_a!r}")
+        if not 0.0 <= self.max_fraction_at_limit <= 1.0:
+            raise ValueError("max_fraction_at_limit must lie in [0, 1], got "
+                             f"{self.max_fraction_at_limit!r}")
+
+    def violation(self, p: Point) -> float:
+        """0 when ``p`` satisfies the constraint, else a positive measure of how far off."""
+        if not p.valid:
+            return math.inf
+        return (max(0.0, p.peak_current_a - self.current_limit_a - CURRENT_TOL_A)
+                + max(0.0, p.fraction_at_limit - self.max_fraction_at_limit))
+
+    def admits(self, p: Point) -> bool:
+        """True when ``p`` is valid (stable) and within both limits."""
+        return self.violation(p) == 0.0
+
+    def describe(self) -> str:
+        """The constraint as one sentence (what the screen says)."""
+        return (f"stable linear loop, phase currents drawn at most {self.current_limit_a:g} A "
+                f"over the whole run, and at the limit at most "
+                f"{100 * self.max_fraction_at_limit:g} % of the steady controller-on window")
+
+
 @dataclass(frozen=True)
 class TuneResult:
-    """Best design found: its parameters, its point, and the evaluations used."""
+    """Best design found: its parameters, its point, and the evaluations used.
+
+    ``feasible``: whether any evaluated design met the constraint (if none did, ``controller``
+    is the starting design, unchanged); ``seed_best``: ``(parameters, point)`` of the best
+    feasible seed (the sweep points the search started from), or None.
+    """
 
     controller: object
     parameters: dict
     point: Point
     evaluations: int
+    constraint: Constraint = Constraint()
+    feasible: bool = True
+    seed_best: tuple | None = None
 
 
-def autotune(controller, bounds: dict, current_limit_a: float = 4.0, max_evals: int = 60,
-             progress=None, **sim_kwargs) -> TuneResult:
+def _param_value(controller, name: str) -> float:
+    m = _INDEXED.match(name)
+    return float(getattr(controller, m.group(1))[int(m.group(2))] if m
+                 else getattr(controller, name))
+
+
+def autotune(controller, bounds: dict, constraint: Constraint | None = None,
+             max_evals: int = 60, seeds=(), progress=None, current_limit_a=None,
+             **sim_kwargs) -> TuneResult:
     """Maximize attenuation over ``bounds = {param: (low, high)}`` (positive, searched in log).
 
-    Constraints: the loop stays stable and the peak phase current of an unlimited run
-    (ideal mode, no limit at all: what the design asks of the motor) does not exceed
-    ``current_limit_a``; violations are penalized.  Nelder-Mead from the current design,
-    at most ``max_evals`` runs (bounded work).
+    Parameters
+    ----------
+    controller : the starting design.
+    bounds : ``{field or "field[i]": (low, high)}``, ``0 < low < high``.
+    constraint : :class:`Constraint` (default: the 4 A limit, no bound on the time at it).
+    max_evals : Nelder-Mead evaluations after the start and the seeds (bounded work).
+    seeds : iterable of ``{param: value}`` designs evaluated first (for example the grid of
+        the sweep of the same parameter); values outside ``bounds`` are clipped into them.
+    current_limit_a : shorthand for ``Constraint(current_limit_a, 1.0)``.
+
+    The search starts from the best design that meets the constraint among the start and
+    the seeds, and the result is the best feasible design of every evaluation, so it is
+    never worse than a feasible seed.  Infeasible runs are penalized by how far they are
+    off (:meth:`Constraint.violation`), invalid ones (unstable, diverged) heavily.
     """
+    if constraint is None:
+        constraint = Constraint(4.0 if current_limit_a is None else float(current_limit_a))
+    seeds = [dict(s) for s in seeds]
     _check_size(max_evals)
+    _check_size(len(seeds) + 1)
     names = list(bounds)
     lo = np.log([bounds[n][0] for n in names])
     hi = np.log([bounds[n][1] for n in names])
-    if np.any(~np.isfinite(lo)) or np.any(hi <= lo):
+    if np.any(~np.isfinite(lo)) or np.any(~np.isfinite(hi)) or np.any(hi <= lo):
         raise ValueError("autotune bounds must be positive (low, high) pairs with low < high")
 
     def build(x):
@@ -167,39 +247,59 @@ def autotune(controller, bounds: dict, current_limit_a: float = 4.0, max_evals: 
             ctrl = with_param(ctrl, n, float(v))
         return ctrl
 
-    evals = [0]
-    best = [None, None, -np.inf]
+    def x_of(ctrl):
+        return np.clip(np.log([_param_value(ctrl, n) for n in names]), lo, hi)
 
-    def cost(x):
-        if evals[0] >= max_evals:
-            return 1e6
-        evals[0] += 1
+    evals = [0]
+    best = {"ctrl": None, "point": None}
+
+    def run(x, count=True):
         ctrl = build(x)
         p = evaluate(ctrl, **sim_kwargs)
-        unlimited = evaluate(ctrl, **{**sim_kwargs, "ideal": True, "limit_in_ideal": False})
-        penalty = 0.0 if p.valid else 200.0
-        penalty += 50.0 * max(0.0, unlimited.peak_current_a - current_limit_a)
-        score = p.attenuation_pct - penalty
-        if p.valid and unlimited.peak_current_a <= current_limit_a and score > best[2]:
-            best[:] = [ctrl, p, score]
-        if progress is not None:
-            progress(evals[0], max_evals)
-        return -score
+        if constraint.admits(p) and (best["point"] is None
+                                     or p.attenuation_pct > best["point"].attenuation_pct):
+            best.update(ctrl=ctrl, point=p)
+        return ctrl, p
 
-    x0 = []
-    for n in names:
-        m = _INDEXED.match(n)
-        v = getattr(controller, m.group(1))[int(m.group(2))] if m else getattr(controller, n)
-        x0.append(np.clip(np.log(float(v)), lo[len(x0)], hi[len(x0)]))
-    minimize(cost, np.array(x0), method="Nelder-Mead",
+    def score(p):
+        v = constraint.violation(p)
+        return p.attenuation_pct - (200.0 if math.isinf(v) else 100.0 * v)
+
+    start_x = x_of(controller)
+    start_ctrl, start_point = run(start_x)
+    candidates = [(score(start_point), start_x)]
+    seed_best = None
+    for s in seeds:
+        unknown = set(s) - set(names)
+        if unknown:
+            raise ValueError(f"seed parameter(s) {sorted(unknown)} are not tuned")
+        x = start_x.copy()
+        for i, n in enumerate(names):
+            if n in s:
+                x[i] = np.clip(np.log(float(s[n])), lo[i], hi[i])
+        ctrl, p = run(x)
+        candidates.append((score(p), x))
+        if constraint.admits(p) and (seed_best is None
+                                     or p.attenuation_pct > seed_best[1].attenuation_pct):
+            seed_best = ({n: _param_value(ctrl, n) for n in names}, p)
+    total = max_evals
+
+    def cost(x):
+        if evals[0] >= total:
+            return 1e6
+        evals[0] += 1
+        _, p = run(x)
+        if progress is not None:
+            progress(evals[0], total)
+        return -score(p)
+
+    x0 = max(candidates, key=lambda c: c[0])[1]
+    minimize(cost, x0, method="Nelder-Mead",
              options={"maxfev": max_evals, "xatol": 1e-3, "fatol": 0.05})
-    if best[0] is None:
-        ctrl = controller
-        point = evaluate(ctrl, **sim_kwargs)
-    else:
-        ctrl, point = best[0], best[1]
-    params = {}
-    for n in names:
-        m = _INDEXED.match(n)
-        params[n] = float(getattr(ctrl, m.group(1))[int(m.group(2))] if m else getattr(ctrl, n))
-    return TuneResult(ctrl, params, point, evals[0])
+    if progress is not None and evals[0] < total:
+        progress(total, total)
+    feasible = best["ctrl"] is not None
+    ctrl, point = (best["ctrl"], best["point"]) if feasible else (start_ctrl, start_point)
+    params = {n: _param_value(ctrl, n) for n in names}
+    return TuneResult(ctrl, params, point, evals[0] + 1 + len(seeds), constraint, feasible,
+                      seed_best)

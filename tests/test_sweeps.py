@@ -1,8 +1,20 @@
+import math
+
 import numpy as np
 import pytest
 
 import qcar_web as qw
-from qcar_web.sweeps import MAX_RUNS, autotune, evaluate, frequency_sweep, sweep, with_param
+from qcar_web.sweeps import (
+    CURRENT_TOL_A,
+    MAX_RUNS,
+    Constraint,
+    Point,
+    autotune,
+    evaluate,
+    frequency_sweep,
+    sweep,
+    with_param,
+)
 
 
 def test_with_param_plain_and_indexed():
@@ -63,11 +75,35 @@ def test_cancel_by_raising_from_progress():
 
 def test_autotune_improves_lead_lag_within_current_limit():
     base = qw.LeadLag(gain=2.0)          # feasible start, well inside the 4 A limit
-    start = evaluate(base, duration_s=4.0, ideal=True, limit_in_ideal=True)
-    res = autotune(base, {"gain": (1.0, 40.0)}, current_limit_a=4.0, max_evals=25,
-                   duration_s=4.0, ideal=True, limit_in_ideal=True)
-    assert res.evaluations <= 25
+    kw = dict(duration_s=4.0, ideal=True, limit_in_ideal=False)   # nothing clips the current
+    start = evaluate(base, **kw)
+    res = autotune(base, {"gain": (1.0, 40.0)}, current_limit_a=4.0, max_evals=25, **kw)
+    assert res.evaluations <= 25 + 1 and res.feasible
     assert res.point.attenuation_pct > start.attenuation_pct + 1.0
     assert res.parameters["gain"] > 2.0
-    unlimited = evaluate(res.controller, duration_s=4.0, ideal=True)
-    assert unlimited.peak_current_a <= 4.0 + 1e-6
+    # the constraint is on the current the run draws (here unclipped: the design's own)
+    assert evaluate(res.controller, **kw).peak_current_a <= 4.0 + CURRENT_TOL_A
+
+
+def test_autotune_is_never_worse_than_its_seeds_and_bounds_the_time_at_the_limit():
+    base, kw = qw.LeadLag(), dict(duration_s=4.0, switch_off_s=2.0)
+    grid = np.geomspace(1.0, 100.0, 7)
+    con = Constraint(4.0, 0.5)
+    pts = [evaluate(with_param(base, "gain", g), **kw) for g in grid]
+    best = max(p.attenuation_pct for p in pts if con.admits(p))
+    res = autotune(base, {"gain": (1.0, 100.0)}, con, max_evals=3,
+                   seeds=[{"gain": g} for g in grid], **kw)
+    assert res.feasible and res.point.attenuation_pct >= best
+    assert res.seed_best[1].attenuation_pct == best and res.point.fraction_at_limit <= 0.5
+    assert res.evaluations <= 3 + 1 + grid.size
+    # nothing feasible: the start is returned, marked infeasible
+    none = autotune(base, {"gain": (1.0, 100.0)}, Constraint(4.0, 0.0), max_evals=3,
+                    seeds=[{"gain": 50.0}], **kw)
+    assert not none.feasible and none.controller == base
+    with pytest.raises(ValueError):
+        Constraint(4.0, 1.5)
+    with pytest.raises(ValueError):
+        autotune(base, {"gain": (1.0, 100.0)}, con, seeds=[{"zeros": 1.0}], **kw)
+    assert "40 %" in Constraint(4.0, 0.4).describe()
+    assert math.isinf(con.violation(Point(False, 0.0, 0.0, 0.0)))
+

@@ -35,14 +35,20 @@ def readout_children(out: dict) -> list:
     return kids
 
 
-def compare_table(rows) -> html.Table:
-    """The comparison table of :func:`views.compare` rows."""
+def compare_table(rows, measure: str = "model attenuation") -> html.Table:
+    """The comparison table of :func:`views.compare` rows; ``measure`` names the headline
+    column (the attenuation on the cam, the reduction against the passive run elsewhere)."""
     def f(x, spec):
         return "—" if x is None else format(x, spec)
-    head = html.Tr([html.Th(h) for h in ("controller", "model attenuation", "thesis (bed)",
-                                         "peak current", "RMS accel.", "travel p2p", "status")])
-    body = [html.Tr([html.Td(r["controller"]), html.Td(f(r["attenuation_pct"], ".1f") + " %"),
-                     html.Td(f"{r['thesis_pct']:.0f} %"), html.Td(f(r["peak_a"], ".2f") + " A"),
+
+    def pct(x, spec):
+        return "—" if x is None else format(x, spec) + " %"
+    head = html.Tr([html.Th(h) for h in ("controller", measure, "thesis (bed)",
+                                         "peak current (whole run)", "RMS accel.", "travel p2p",
+                                         "status")])
+    body = [html.Tr([html.Td(r["controller"]), html.Td(pct(r["attenuation_pct"], ".1f")),
+                     html.Td(pct(r.get("thesis_pct"), ".0f")),
+                     html.Td(f(r["peak_a"], ".2f") + " A"),
                      html.Td(f(r["acc_rms"], ".3f") + " m/s²"),
                      html.Td(f(r["travel_mm"], ".1f") + " mm"), html.Td(r["status"])])
             for r in rows]
@@ -89,21 +95,25 @@ def register(app, memo=None) -> None:
         Output(ids.CONTROLLER, "value"), Output(ids.param_id(ALL), "value"),
         Output(ids.log_slider_id(ALL), "value"),
         Output(ids.URL, "search"), Output(ids.DESIGN_STORE, "data"),
-        Output(ids.NOTICE, "children"), Output(ids.PERMALINK, "href"),
+        Output(ids.NOTICE, "children"), Output(ids.PERMALINK, "href"), Output(ids.TABS, "value"),
         Input(ids.URL, "search"), Input(ids.RESET, "n_clicks"), Input(ids.UPLOAD, "contents"),
         Input(ids.CONTROLLER, "value"), Input(ids.param_id(ALL), "value"),
-        Input(ids.log_slider_id(ALL), "value"))
-    def _sync(search, _reset, upload, controller, _values, _sliders):
+        Input(ids.log_slider_id(ALL), "value"), Input(ids.TABS, "value"))
+    def _sync(search, _reset, upload, controller, _values, _sliders, tab):
         values = _by_name(_slot(ctx.inputs_list, 4))
         sliders = _by_name(_slot(ctx.inputs_list, 5))
         trig = ctx.triggered_id if isinstance(ctx.triggered_id, (str, dict)) else None
-        r = views.sync_state(trig, search, upload, controller, values, sliders)
+        r = views.sync_state(trig, search, upload, controller, values, sliders, tab)
         ctrl_out = r["controller"] if r["controller"] != controller else no_update
         search_out = no_update if r["search"] is None else r["search"]
         notice = [html.Li(n) for n in r["notices"]] or None
+        # a tab change alone leaves the design (and what depends on it) as it is
+        store_out = no_update if trig == ids.TABS else r["store"]
         return (ctrl_out, _pattern_outputs(_slot(ctx.outputs_list, 1), r["values"]),
-                _pattern_outputs(_slot(ctx.outputs_list, 2), r["sliders"]), search_out, r["store"],
-                notice, "/" + state.to_query(r["controller"], r["store"]["params"]))
+                _pattern_outputs(_slot(ctx.outputs_list, 2), r["sliders"]), search_out, store_out,
+                notice if trig != ids.TABS else no_update,
+                "/" + state.to_query(r["controller"], r["store"]["params"], tab=r["tab"]),
+                r["tab"] if r["tab"] != tab else no_update)
 
     @app.callback(
         *[Output(ids.panel_id(k), "hidden") for k in CONTROLLERS],
@@ -142,7 +152,8 @@ def register(app, memo=None) -> None:
     def _export_json(_n, data):
         controller, params, _ = views.design_from_store(data)
         return dict(content=state.export_design(controller, params),
-                    filename=f"qcar-design-{controller}.json", type="application/json")
+                    filename=state.download_name(controller, params, "json"),
+                    type="application/json")
 
     @app.callback(Output(ids.DOWNLOAD_CSV, "data"), Input(ids.EXPORT_CSV, "n_clicks"),
                   State(ids.DESIGN_STORE, "data"), prevent_initial_call=True)
@@ -152,14 +163,18 @@ def register(app, memo=None) -> None:
             text = views.traces_csv(controller, params)
         except (ValueError, ArithmeticError, np.linalg.LinAlgError):
             return no_update
-        return dict(content=text, filename=f"qcar-traces-{controller}.csv", type="text/csv")
+        return dict(content=text, filename=state.download_name(controller, params, "csv"),
+                    type="text/csv")
 
     @app.callback(Output(ids.COMPARE_TABLE, "children"), Output(ids.COMPARE_GRAPH, "figure"),
+                  Output(ids.COMPARE_CAPTION, "children"),
                   Input(ids.COMPARE_RUN, "n_clicks"), Input(ids.TABS, "value"),
-                  State(ids.DESIGN_STORE, "data"), prevent_initial_call=True)
+                  Input(ids.DESIGN_STORE, "data"), prevent_initial_call=True)
     def _compare(_n, tab, data):
+        # follows the design: recomputed on every change while shown, and on showing it
         if tab != ids.TAB_COMPARE:
-            return no_update, no_update
+            return no_update, no_update, no_update
         _, params, _ = views.design_from_store(data)
         view = compare_cached(views.full_key(params))
-        return compare_table(view["rows"]), view["figure"]
+        return (compare_table(view["rows"], view.get("measure", "model attenuation")),
+                view["figure"], view.get("caption", ""))

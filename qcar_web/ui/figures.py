@@ -453,6 +453,40 @@ def _valid_points(series):
     return x[ok], cols[0][ok], cols[1][ok], cols[2][ok]
 
 
+def valid_x(series) -> list[float]:
+    """The x values (float64, as run) of the points a study plot draws, in drawing order."""
+    return [float(v) for v in _valid_points(series)[0]]
+
+
+#: Smallest span of a study's attenuation axis, percentage points: a change of a fraction of
+#: a point is drawn as the flat line it is, not stretched into a cliff.
+MIN_SPAN_PCT = 10.0
+
+
+def span_range(values, min_span: float = MIN_SPAN_PCT, pad: float = 0.08) -> list[float]:
+    """Axis range ``[low, high]`` holding ``values`` with ``pad`` of margin, at least
+    ``min_span`` wide (centred on the data when it is narrower)."""
+    v = np.asarray(values, float)
+    v = v[np.isfinite(v)]
+    if v.size == 0:
+        return [0.0, min_span]
+    lo, hi = float(v.min()), float(v.max())
+    margin = pad * (hi - lo)
+    lo, hi = lo - margin, hi + margin
+    if hi - lo < min_span:
+        mid = 0.5 * (lo + hi)
+        lo, hi = mid - 0.5 * min_span, mid + 0.5 * min_span
+    return [lo, hi]
+
+
+def _marker(x, y, name, symbol, color, size, text, xaxis="x", yaxis="y") -> dict:
+    """A one-point marker trace (plain lists: a click on it can be moved by the page)."""
+    return dict(type="scatter", mode="markers", x=[float(x)], y=[float(y)], name=name,
+                marker=dict(symbol=symbol, color=color, size=size,
+                            line=dict(color="#222", width=1)),
+                xaxis=xaxis, yaxis=yaxis, hovertemplate=text + "<extra></extra>")
+
+
 def invalid_points(series_list, x_label: str) -> list[str]:
     """One sentence per point left out of a study plot (design failed, diverged, unstable)."""
     out = []
@@ -469,12 +503,15 @@ def invalid_points(series_list, x_label: str) -> list[str]:
 
 
 def sweep_figure(series, x_label: str, title: str, log_x: bool = False,
-                 limit_a: float | None = 4.0) -> dict:
+                 limit_a: float | None = 4.0, current: dict | None = None) -> dict:
     """A one-parameter study: attenuation (top) and peak phase current (bottom) against it.
 
     ``series``: ``{"label", "x", "attenuation_pct", "peak_current_a", "fraction_at_limit",
     "valid", "reason"}`` (lists); invalid or non-finite points are omitted (see
-    :func:`invalid_points`).
+    :func:`invalid_points`).  ``current``: the current design's ``{"x", "valid",
+    "attenuation_pct", "peak_current_a"}`` (marked with a diamond, trace 2), the best point
+    is marked with a star (trace 3).  The attenuation axis is at least :data:`MIN_SPAN_PCT`
+    points tall (:func:`span_range`); the current axis starts at 0.
     """
     x, att, peak, frac = _valid_points(series)
     n_bad = len(series.get("x", ())) - x.size
@@ -491,7 +528,23 @@ def sweep_figure(series, x_label: str, title: str, log_x: bool = False,
                    customdata=_f32(100.0 * frac), xaxis="x2", yaxis="y2",
                    hovertemplate="%{x:.4g}: %{y:.2f} A, at the limit %{customdata:.0f} % "
                                  "of the time<extra></extra>")]
+    shown = list(att)
+    cur = current if isinstance(current, dict) else None
+    if cur is not None and cur.get("valid") and all(
+            np.isfinite(float(cur.get(k, np.nan))) for k in ("x", "attenuation_pct")):
+        traces.append(_marker(cur["x"], cur["attenuation_pct"], "current design", "diamond",
+                              "#ffd600", 13, f"current design: {float(cur['x']):.4g}: "
+                              f"{float(cur['attenuation_pct']):.1f} %"))
+        shown.append(float(cur["attenuation_pct"]))
+    else:
+        traces.append(dict(type="scatter", mode="markers", x=[], y=[], name="current design",
+                           showlegend=False))
+    ib = int(np.argmax(att))
+    traces.append(_marker(x[ib], att[ib], "best point", "star", "#2e7d32", 16,
+                          f"best: {x[ib]:.4g}: {att[ib]:.1f} %"))
     shapes, notes = [], []
+    if cur is not None and np.isfinite(float(cur.get("x", np.nan))):
+        shapes.append(_vline(float(cur["x"]), color="#9e9d24", dash="dash", width=1.0))
     if limit_a:
         shapes.append(_hline(limit_a, "y2", "#e65100", xref="x2 domain", width=1.5))
         notes.append(dict(x=1.0, xref="x2 domain", y=limit_a, yref="y2", xanchor="right",
@@ -500,13 +553,17 @@ def sweep_figure(series, x_label: str, title: str, log_x: bool = False,
     layout = _two_rows(log_x=log_x, xtitle=x_label,
                        ytitles=("attenuation (%)", "peak current (A)"))
     layout["yaxis2"]["rangemode"] = "tozero"
+    layout["yaxis"]["range"] = span_range(shown)
     return _figure(traces, title, shapes=shapes, annotations=notes, hovermode="closest",
                    **layout)
 
 
-def frequency_figure(series_list, title: str = "Attenuation against road frequency") -> dict:
-    """Attenuation against cam frequency, one line per controller (invalid points omitted)."""
-    traces, n_bad = [], 0
+def frequency_figure(series_list, title: str = "Attenuation against road frequency",
+                     current_x: float | None = None) -> dict:
+    """Attenuation against cam frequency, one line per controller (invalid points omitted);
+    each line's best point starred, the current road frequency ``current_x`` (Hz) a dashed
+    line; the attenuation axis at least :data:`MIN_SPAN_PCT` points tall."""
+    traces, n_bad, stars, shown = [], 0, [], []
     for s in series_list:
         x, att, peak, _ = _valid_points(s)
         n_bad += len(s.get("x", ())) - x.size
@@ -517,24 +574,39 @@ def frequency_figure(series_list, title: str = "Attenuation against road frequen
                            line=dict(color=CONTROLLER_COLORS.get(s.get("key")), width=2),
                            hovertemplate=f"{s['label']}: %{{y:.1f}} % at %{{x:.2f}} Hz, peak "
                                          f"%{{customdata:.2f}} A<extra></extra>"))
+        ib = int(np.argmax(att))
+        shown += list(att)
+        stars.append(_marker(x[ib], att[ib], f"best, {s['label']}", "star",
+                             CONTROLLER_COLORS.get(s.get("key"), "#2e7d32"), 15,
+                             f"best for {s['label']}: {att[ib]:.1f} % at {x[ib]:.2f} Hz"))
     if n_bad:
         title = f"{title} ({n_bad} invalid point{'s' if n_bad > 1 else ''} omitted)"
     if not traces:
         return empty_figure("No valid point in this study.", title)
-    return _figure(traces, title, hovermode="closest",
+    shapes = []
+    if current_x is not None and np.isfinite(float(current_x)):
+        shapes.append(_vline(float(current_x), color="#9e9d24", dash="dash", width=1.0))
+    return _figure(traces + stars, title, hovermode="closest", shapes=shapes,
                    xaxis=dict(_AXIS, title=dict(text="road (cam) frequency (Hz)")),
-                   yaxis=dict(_AXIS, title=dict(text="attenuation (%)")))
+                   yaxis=dict(_AXIS, title=dict(text="attenuation (%)"),
+                              range=span_range(shown)))
 
 
 def autotune_figure(before: dict, after: dict, limit_a: float = 4.0,
-                    title: str = "Auto-tune: current design against the tuned one") -> dict:
+                    title: str = "Auto-tune: current design against the tuned one",
+                    sweep_best: dict | None = None) -> dict:
     """Attenuation and peak phase current before and after the auto-tune (bars).
 
-    ``before`` / ``after``: ``{"attenuation_pct", "peak_current_a", "valid"}``; a point that
-    is invalid or not finite is drawn as missing, with a note.
+    ``before`` / ``after`` / ``sweep_best`` (the best point of the sweep that seeded the
+    search, optional): ``{"attenuation_pct", "peak_current_a", "valid"}``; a point that is
+    invalid or not finite is drawn as missing, with a note.
     """
     names, att, peak, missing = [], [], [], []
-    for name, p in (("current design", before), ("auto-tuned", after)):
+    bars = [("current design", before)]
+    if sweep_best is not None:
+        bars.append(("best sweep point", sweep_best))
+    bars.append(("auto-tuned", after))
+    for name, p in bars:
         a, i = float(p.get("attenuation_pct", np.nan)), float(p.get("peak_current_a", np.nan))
         if p.get("valid") and np.isfinite(a) and np.isfinite(i):
             names.append(name)

@@ -63,6 +63,13 @@ STUDY_GRAPH = "study-graph"
 STUDY_SUMMARY = "study-summary"
 STUDY_INVALID = "study-invalid"
 STUDY_APPLY = "study-apply"
+#: The auto-tune's bound on the time at the current limit (%) and the row holding it.
+STUDY_MAX_AT_LIMIT = "study-max-at-limit"
+STUDY_TUNE_ROW = "study-tune-row"
+#: What a click on a study point applies (the view's ``targets``).
+STUDY_TARGETS = "study-targets"
+#: The Compare tab's line naming the scenario it compared.
+COMPARE_CAPTION = "compare-caption"
 
 #: The scenario rows shown only for some roads.
 ROW_CAM, ROW_BUMP, ROW_ISO = "row-cam", "row-bump", "row-iso"

@@ -127,8 +127,10 @@ def build_layout() -> html.Div:
         ], className="grid"),
     ])
     compare = html.Div([
-        html.P("All four controllers with their current settings on the same scenario."),
-        html.Button("Run comparison", id=ids.COMPARE_RUN, n_clicks=0),
+        html.P("All four controllers with their current settings on the same scenario; the "
+               "comparison follows every change of the design or the scenario."),
+        html.Button("Run comparison again", id=ids.COMPARE_RUN, n_clicks=0),
+        html.P(id=ids.COMPARE_CAPTION, className="compare-caption", **{"aria-live": "polite"}),
         dcc.Loading(html.Div(id=ids.COMPARE_TABLE), type="dot"),
         _graph(ids.COMPARE_GRAPH),
     ])

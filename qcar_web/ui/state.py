@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import base64
 import binascii
+import hashlib
 import json
 import math
 from urllib.parse import parse_qsl, urlencode
@@ -20,6 +21,12 @@ MAX_QUERY_LEN = 4000
 MAX_UPLOAD_BYTES = 64_000
 FORMAT = "qcar-web-design"
 VERSION = 1
+#: The URL parameter naming the selected tab, its values, and the one left out of links.
+TAB_PARAM = "tab"
+TABS = ("tune", "compare", "studies")
+DEFAULT_TAB = "tune"
+#: Hex digits of the design hash in download file names.
+HASH_DIGITS = 8
 
 
 def _fmt(value) -> str:
@@ -33,12 +40,46 @@ def _equal(a, b) -> bool:
     return a == b
 
 
-def to_query(controller: str, params: dict) -> str:
-    """``?controller=...&<id>=<value>...`` with only the non-default parameters."""
+def to_query(controller: str, params: dict, tab: str | None = None) -> str:
+    """``?controller=...&<id>=<value>...[&tab=...]`` with only the non-default parameters
+    (and the tab only when it is one of :data:`TABS` other than :data:`DEFAULT_TAB`)."""
     items = [("controller", controller)]
     items += [(pid, _fmt(params[pid])) for pid in ALL_PARAMS
               if pid in params and not _equal(params[pid], DEFAULTS[pid])]
+    if tab in TABS and tab != DEFAULT_TAB:
+        items.append((TAB_PARAM, tab))
     return "?" + urlencode(items)
+
+
+def tab_from_query(search) -> tuple[str, list[str]]:
+    """The tab a query string selects: ``(tab, notices)``; never raises.
+
+    No ``tab`` parameter (or an unreadable query) gives :data:`DEFAULT_TAB` silently; a
+    value that is not a tab gives it with a notice.
+    """
+    if not isinstance(search, str) or len(search) > MAX_QUERY_LEN:
+        return DEFAULT_TAB, []
+    value = dict(parse_qsl(search.lstrip("?"), keep_blank_values=True)).get(TAB_PARAM)
+    if value is None or value in TABS:
+        return value or DEFAULT_TAB, []
+    shown = value[:30].encode("ascii", "replace").decode()
+    return DEFAULT_TAB, [f"Link parameter tab={shown!r} is not a tab ({', '.join(TABS)}); "
+                         f"showing the {DEFAULT_TAB.capitalize()} tab."]
+
+
+def design_hash(controller: str, params: dict) -> str:
+    """Short hex hash of the cleaned design (:data:`HASH_DIGITS` digits of SHA-256 of its
+    canonical JSON): equal for equal designs, different for different ones in practice."""
+    controller, _ = clean_controller(controller)
+    params, _ = clean_params(params)
+    text = json.dumps({"controller": controller, "params": params}, sort_keys=True)
+    return hashlib.sha256(text.encode()).hexdigest()[:HASH_DIGITS]
+
+
+def download_name(controller: str, params: dict, ext: str) -> str:
+    """File name of an export of the design: ``qcar-<controller>-<hash>.<ext>``."""
+    controller, _ = clean_controller(controller)
+    return f"qcar-{controller}-{design_hash(controller, params)}.{ext}"
 
 
 def from_query(search) -> tuple[str, dict, list[str]]:
@@ -52,6 +93,7 @@ def from_query(search) -> tuple[str, dict, list[str]]:
     pairs = dict(parse_qsl(search.lstrip("?"), keep_blank_values=False))
     controller, note = clean_controller(pairs.pop("controller", "leadlag"))
     notices += [note] if note else []
+    pairs.pop(TAB_PARAM, None)          # the tab is read by tab_from_query
     unknown = sorted(k for k in pairs if k not in ALL_PARAMS)
     if unknown:
         notices.append("Ignored unknown link parameter(s): "
@@ -68,8 +110,13 @@ def export_design(controller: str, params: dict) -> str:
                        "params": params}, indent=2)
 
 
-def import_design(text) -> tuple[str, dict, list[str]]:
-    """Parse a design JSON (from :func:`export_design`); ``ValueError`` if it is not one."""
+def import_design(text, base: tuple | None = None) -> tuple[str, dict, list[str]]:
+    """Parse a design JSON (from :func:`export_design`); ``ValueError`` if it is not one.
+
+    ``base``: ``(controller, params)`` the file is merged onto (the current design); a
+    parameter or the controller the file leaves out keeps its value there.  Without
+    ``base``, onto the thesis's defaults.  The notices start with what the file set.
+    """
     if isinstance(text, bytes):
         text = text.decode("utf-8", errors="replace")
     if not isinstance(text, str) or len(text) > MAX_UPLOAD_BYTES:
@@ -81,9 +128,29 @@ def import_design(text) -> tuple[str, dict, list[str]]:
     if not isinstance(doc, dict) or doc.get("format") != FORMAT or not isinstance(
             doc.get("params"), dict):
         raise ValueError(f"the file is not a {FORMAT} JSON document")
-    controller, note = clean_controller(doc.get("controller"))
-    params, notices = clean_params(doc["params"])
-    return controller, params, ([note] if note else []) + notices
+    base_ctrl, base_params = base if base is not None else (None, DEFAULTS)
+    base_ctrl, _ = clean_controller(base_ctrl if base_ctrl is not None else "leadlag")
+    base_params, _ = clean_params(base_params)
+    notes = []
+    if "controller" in doc:
+        controller, note = clean_controller(doc.get("controller"))
+        notes += [note] if note else []
+    else:
+        controller = base_ctrl
+    given = {k: v for k, v in doc["params"].items() if isinstance(k, str) and k in ALL_PARAMS}
+    unknown = sorted(str(k)[:30] for k in doc["params"] if k not in given)
+    params, notices = clean_params({**base_params, **given})
+    set_ = [f"{k} = {_fmt(params[k])}" for k in ALL_PARAMS if k in given]
+    ctrl = f"the controller ({controller}) and " if "controller" in doc else ""
+    if len(set_) == len(ALL_PARAMS):
+        summary = f"The file set {ctrl}every parameter ({len(set_)})."
+    else:
+        summary = (f"The file set {ctrl}{len(set_)} parameter{'s' if len(set_) != 1 else ''}"
+                   + (f": {', '.join(set_[:12])}" + (", ..." if len(set_) > 12 else "")
+                      if set_ else "") + "; everything else kept its current value.")
+    if unknown:
+        notes.append("Ignored unknown parameter(s) in the file: " + ", ".join(unknown[:5]))
+    return controller, params, [summary, *notes, *notices]
 
 
 def decode_upload(contents) -> str:

@@ -18,6 +18,7 @@ from ..controllers import CONTROLLERS
 from ..params import (
     ALL_PARAMS,
     CONTROLLER_KEYS,
+    clean_params,
     controller_from_params,
     parse_number,
     scenario_from_params,
@@ -90,13 +91,25 @@ STUDIES: dict[str, StudySpec] = {s.key: s for s in (
     StudySpec("road-freq", "Road frequency 2-8 Hz, all four controllers", "frequency",
               param_id="road-freq", low=2.0, high=8.0, points=13,
               max_points=sweeps.MAX_RUNS // len(CONTROLLERS)),
-    StudySpec("autotune", "Auto-tune the selected controller (4 A limit, stable loop)",
-              "autotune", points=30, max_points=60),
+    StudySpec("autotune", "Auto-tune the selected controller's gain (current and time at "
+              "the limit, stable loop)", "autotune", points=30, max_points=60),
+    StudySpec("autotune-full", "Auto-tune the gain with the lead-lag zeros and poles (or every "
+              "weight of the other controllers)", "autotune", points=80, max_points=200),
 )}
 DEFAULT_STUDY = "smc-eps"
 #: Auto-tuned parameters per controller (each sets its spec's ``field``).
 AUTOTUNE_PARAMS = {"leadlag": ("ll-gain",), "lq": ("lq-r",), "fuzzy": ("fz-out-domain",),
                    "smc": ("smc-alpha", "smc-w1")}
+#: ... and for the ``autotune-full`` study: the lead-lag zeros and poles too, and so on.
+AUTOTUNE_FULL_PARAMS = {
+    "leadlag": ("ll-gain", "ll-z1", "ll-z2", "ll-z3", "ll-p1", "ll-p2", "ll-p3"),
+    "lq": ("lq-r", *(f"lq-q{i}" for i in range(5))),
+    "fuzzy": ("fz-out-domain", "fz-in-domain"),
+    "smc": ("smc-alpha", "smc-w1", "smc-w2")}
+#: Default bound on the time at the current limit for the auto-tune, % of the steady
+#: controller-on window.  A design at the limit most of the time is a bang-bang controller
+#: whose linear design and margins no longer describe it; the form lets the user change it.
+DEFAULT_MAX_AT_LIMIT_PCT = 60.0
 #: Auto-tune bounds: the current value divided and multiplied by this (within its range).
 AUTOTUNE_SPAN = 10.0
 #: At most this many invalid points are listed under the plot.
@@ -140,6 +153,22 @@ def clean_study(kind, low, high, points) -> tuple[StudySpec, float, float, int, 
     return st, lo, hi, n_clean, notices
 
 
+def clean_max_at_limit(value) -> tuple[float, list[str]]:
+    """The auto-tune's bound on the time at the current limit, % (0..100), with notices."""
+    x = parse_number(value)
+    if x is None:
+        return DEFAULT_MAX_AT_LIMIT_PCT, [f"Time at the limit: not a number; using "
+                                          f"{DEFAULT_MAX_AT_LIMIT_PCT:g} %."]
+    c = min(max(float(x), 0.0), 100.0)
+    return c, ([] if c == x else [f"Time at the limit: {x:g} % is outside [0, 100]; "
+                                  f"using {c:g} %."])
+
+
+def sweep_of(pid: str) -> StudySpec | None:
+    """The one-parameter sweep study of parameter ``pid``, if the tab offers one."""
+    return next((s for s in STUDIES.values() if s.kind == "sweep" and s.param_id == pid), None)
+
+
 def study_values(st: StudySpec, low: float, high: float, points: int) -> np.ndarray:
     """The swept values: geometric for a log-scale parameter, else linear."""
     if points == 1:
@@ -177,10 +206,12 @@ def _throttled(progress, total_hint: int):
 
 
 def run_study(kind: str, low: float, high: float, points: int, controller: str,
-              fkey: tuple, progress=None) -> dict:
+              fkey: tuple, max_at_limit_pct: float = DEFAULT_MAX_AT_LIMIT_PCT,
+              progress=None) -> dict:
     """Run the study ``kind`` on the design ``(controller, dict(fkey))``; plain-data result.
 
-    Arguments are the cleaned ones (:func:`clean_study`, :func:`.views.full_key`).
+    Arguments are the cleaned ones (:func:`clean_study`, :func:`.views.full_key`,
+    :func:`clean_max_at_limit`: the auto-tune's bound on the time at the limit, %).
     ``progress(done, total)`` is called as runs complete.  ``ValueError`` when the design
     cannot be built at all.
     """
@@ -194,7 +225,10 @@ def run_study(kind: str, low: float, high: float, points: int, controller: str,
         ctrl = controller_from_params(st.controller, params)
         sw = sweeps.sweep(ctrl, st.field, study_values(st, low, high, points), progress=report,
                           **scen.kwargs())
-        return dict(base, series=[_series(st.controller, CONTROLLERS[st.controller].label, sw)])
+        current = dict(_point(sweeps.evaluate(ctrl, **scen.kwargs())),
+                       x=float(params[st.param_id]))
+        return dict(base, current=current, param_id=st.param_id,
+                    series=[_series(st.controller, CONTROLLERS[st.controller].label, sw)])
     if st.kind == "frequency":
         ctrls, notes = {}, []
         for key in CONTROLLER_KEYS:
@@ -208,27 +242,50 @@ def run_study(kind: str, low: float, high: float, points: int, controller: str,
         out = sweeps.frequency_sweep(ctrls, study_values(st, low, high, points),
                                      amplitude_m=params["road-amplitude"] * 1e-3,
                                      progress=report, **kw)
-        return dict(base, x_label="road frequency (Hz)", notes=notes,
+        cam = params["road"] == "cam"
+        return dict(base, x_label="road frequency (Hz)", notes=notes, param_id="road-freq",
+                    current={"x": float(params["road-freq"])} if cam else None,
                     series=[_series(k, CONTROLLERS[k].label, sw) for k, sw in out.items()])
     # auto-tune
+    return _run_autotune(st, points, controller, params, scen, max_at_limit_pct, report, base)
+
+
+def _run_autotune(st, points, controller, params, scen, max_at_limit_pct, report, base):
+    """The auto-tune branch of :func:`run_study`: seeded with the grid of the sweep of each
+    tuned parameter that the tab offers, so the result is never worse than a point of it."""
     ctrl = controller_from_params(controller, params)
-    tuned = AUTOTUNE_PARAMS[controller]
-    bounds = {}
+    tuned = (AUTOTUNE_FULL_PARAMS if st.key == "autotune-full" else AUTOTUNE_PARAMS)[controller]
+    bounds, seeds, seeded_by = {}, [], []
     for pid in tuned:
         spec, v = ALL_PARAMS[pid], float(params[pid])
-        bounds[spec.field] = (max(spec.min, v / AUTOTUNE_SPAN), min(spec.max, v * AUTOTUNE_SPAN))
+        lo, hi = max(spec.min, v / AUTOTUNE_SPAN), min(spec.max, v * AUTOTUNE_SPAN)
+        sw_st = sweep_of(pid)
+        if sw_st is not None:
+            grid = study_values(sw_st, sw_st.low, sw_st.high, sw_st.points)
+            lo, hi = min(lo, float(grid.min())), max(hi, float(grid.max()))
+            seeds += [{spec.field: float(g)} for g in grid]
+            seeded_by.append(sw_st)
+        bounds[spec.field] = (lo, hi)
+    constraint = sweeps.Constraint(scen.actuator.design_limit_a, max_at_limit_pct / 100.0)
     kw = scen.kwargs()
     before = sweeps.evaluate(ctrl, **kw)
-    res = sweeps.autotune(ctrl, bounds, current_limit_a=scen.actuator.design_limit_a,
-                          max_evals=points, progress=report, **kw)
+    res = sweeps.autotune(ctrl, bounds, constraint, max_evals=points, seeds=seeds,
+                          progress=report, **kw)
+    field_to_pid = {ALL_PARAMS[pid].field: pid for pid in tuned}
     after_params = dict(params)
     for pid in tuned:
         spec = ALL_PARAMS[pid]
-        after_params[pid] = float(f"{min(max(res.parameters[spec.field], spec.min), spec.max):.4g}")
+        after_params[pid] = float(min(max(res.parameters[spec.field], spec.min), spec.max))
+    seed_best = None
+    if res.seed_best is not None:
+        seed_best = {"params": {field_to_pid[f]: v for f, v in res.seed_best[0].items()},
+                     "point": _point(res.seed_best[1])}
     return dict(base, controller=controller, label=CONTROLLERS[controller].label,
                 before=_point(before), after=_point(res.point), evaluations=res.evaluations,
+                constraint=constraint.describe(), feasible=res.feasible,
+                seeded_by=[s.label for s in seeded_by], n_seeds=len(seeds), seed_best=seed_best,
                 changed={pid: (float(params[pid]), after_params[pid]) for pid in tuned},
-                query=state.to_query(controller, after_params))
+                query=state.to_query(controller, after_params, tab="tune"))
 
 
 def study_view(result: dict) -> dict:
@@ -236,37 +293,113 @@ def study_view(result: dict) -> dict:
 
     ``{"figure", "error": None, "notices": [], "summary": [sentences], "changes":
     [sentences] (auto-tune), "link": href of the tuned design or None, "invalid": [one
-    sentence per point left out of the plot]}``.
+    sentence per point left out of the plot], "targets": what a click on a point applies}``;
+    ``targets`` is ``{"traces": {trace index: {"controller", "param", "x": [values],
+    "set": {pid: value}}}}`` or None (see :func:`apply_click`).
     """
     limit = result.get("limit_a")
     if result["kind"] == "autotune":
-        b, a = result["before"], result["after"]
-
-        def att(p):
-            return f"{p['attenuation_pct']:.1f} %" if p["valid"] else f"invalid ({p['reason']})"
-        summary = [f"{result['label']}: {result['evaluations']} evaluations; attenuation "
-                   f"{att(b)} -> {att(a)}, peak current {a['peak_current_a']:.2f} A "
-                   f"(limit {limit:g} A)."]
-        return _view(fg.autotune_figure(b, a, limit_a=limit), summary=summary,
-                     changes=[f"{ALL_PARAMS[pid].label}: {old:.4g} -> {new:.4g}"
-                              for pid, (old, new) in result["changed"].items()],
-                     link="/" + result["query"])
+        return _autotune_view(result, limit)
     series = result["series"]
+    current = result.get("current")
     if result["kind"] == "frequency":
-        fig = fg.frequency_figure(series, title=result["title"])
+        fig = fg.frequency_figure(series, title=result["title"],
+                                  current_x=None if current is None else current["x"])
+        traces, k = {}, 0
+        for s in series:
+            x = fg.valid_x(s)
+            if x:
+                traces[k] = {"controller": s["key"], "param": "road-freq", "x": x,
+                             "set": {"road": "cam"}}
+                k += 1
     else:
         fig = fg.sweep_figure(series[0], result["x_label"], result["title"],
-                              log_x=result["log_x"], limit_a=limit)
+                              log_x=result["log_x"], limit_a=limit, current=current)
+        x = fg.valid_x(series[0])
+        target = {"controller": series[0]["key"], "param": result.get("param_id"), "x": x,
+                  "set": {}}
+        traces = {0: target, 1: target} if x and target["param"] else {}
     bad = fg.invalid_points(series, result["x_label"])
     n = sum(len(s["x"]) for s in series)
-    return _view(fig, summary=[f"{n} runs, {n - len(bad)} valid.", *result.get("notes", [])],
-                 invalid=bad[:MAX_INVALID_LISTED])
+    summary = [f"{n} runs, {n - len(bad)} valid.", *result.get("notes", [])]
+    if traces:
+        summary.append("Click a point of a curve to apply it to the design (the Tune tab and "
+                       "the link follow).")
+    return _view(fig, summary=summary, invalid=bad[:MAX_INVALID_LISTED],
+                 targets={"traces": {str(i): t for i, t in traces.items()}} if traces else None)
+
+
+def _autotune_view(result: dict, limit) -> dict:
+    b, a = result["before"], result["after"]
+
+    def att(p):
+        return f"{p['attenuation_pct']:.1f} %" if p["valid"] else f"invalid ({p['reason']})"
+
+    def current(p):
+        return (f"peak phase current {p['peak_current_a']:.2f} A, at the limit "
+                f"{100 * p['fraction_at_limit']:.0f} % of the time")
+    n_seeds = result.get("n_seeds", 0)
+    summary = [f"Constraint: {result.get('constraint', '')}.",
+               f"{result['label']}: {result['evaluations']} runs"
+               + (f" ({n_seeds} on the grid of: {'; '.join(result['seeded_by'])})"
+                  if n_seeds else "")
+               + f"; attenuation {att(b)} -> {att(a)}; tuned: {current(a)}."]
+    sb = result.get("seed_best")
+    if sb is not None:
+        where = ", ".join(f"{ALL_PARAMS[pid].label} = {v:.4g}" for pid, v in sb["params"].items())
+        summary.append(f"Best point of that sweep within the constraint: {where}: "
+                       f"{att(sb['point'])}; the tuned design is at least as good.")
+    feasible = result.get("feasible", True)
+    if not feasible:
+        summary.append("No evaluated design met the constraint: the current design is kept. "
+                       "Loosen the time at the limit or start from another design.")
+    return _view(fg.autotune_figure(b, a, limit_a=limit,
+                                    sweep_best=None if sb is None else sb["point"]),
+                 summary=summary,
+                 changes=[f"{ALL_PARAMS[pid].label}: {old:.4g} -> {new:.4g}"
+                          for pid, (old, new) in result["changed"].items()] if feasible else [],
+                 link="/" + result["query"] if feasible else None)
 
 
 def _view(figure, error=None, notices=(), summary=(), changes=(), link=None,
-          invalid=()) -> dict:
+          invalid=(), targets=None) -> dict:
     return {"figure": figure, "error": error, "notices": list(notices), "summary": list(summary),
-            "changes": list(changes), "link": link, "invalid": list(invalid)}
+            "changes": list(changes), "link": link, "invalid": list(invalid),
+            "targets": targets}
+
+
+def apply_click(click, targets, data) -> tuple[str | None, str]:
+    """What a click on a study's point applies: ``(URL search or None, sentence)``.
+
+    ``click``: the graph's ``clickData``; ``targets``: the view's ``targets`` (from the
+    page: validated here); ``data``: the design store.  The value comes from ``targets``
+    (float64), not from the plotted (float32) coordinate; the parameter and the controller
+    are cleaned like every input.  The search keeps the Studies tab.  Never raises.
+    """
+    try:
+        pt = click["points"][0]
+        curve, index = pt["curveNumber"], pt.get("pointIndex", pt.get("pointNumber"))
+        if (isinstance(curve, bool) or isinstance(index, bool) or not isinstance(curve, int)
+                or not isinstance(index, int)):
+            raise TypeError
+        target = targets["traces"][str(curve)]
+        pid, xs = target["param"], target["x"]
+        if not isinstance(pid, str) or pid not in ALL_PARAMS or not 0 <= index < len(xs):
+            raise TypeError
+        value = xs[index]
+        extra = {k: v for k, v in dict(target.get("set") or {}).items() if k in ALL_PARAMS}
+    except (TypeError, KeyError, IndexError, AttributeError, ValueError):
+        return None, "That is not a point of a study curve; nothing was applied."
+    controller, params, _ = views.design_from_store(data)
+    key = target.get("controller")
+    if isinstance(key, str) and key in CONTROLLERS:
+        controller = key
+    params, notices = clean_params({**params, **extra, pid: value})
+    spec = ALL_PARAMS[pid]
+    unit = f" {spec.unit}" if spec.unit else ""
+    note = (f"Applied {spec.label} = {params[pid]:.4g}{unit} ({CONTROLLERS[controller].label}) "
+            f"to the design: the Tune tab and the link now hold it.")
+    return state.to_query(controller, params, tab="studies"), " ".join([note, *notices])
 
 
 def error_view(message: str) -> dict:
@@ -274,17 +407,23 @@ def error_view(message: str) -> dict:
     return _view(fg.empty_figure(message), error=message)
 
 
-def execute(kind, low, high, points, data, memo=None, progress=None) -> dict:
+def execute(kind, low, high, points, data, memo=None, progress=None,
+            max_at_limit=DEFAULT_MAX_AT_LIMIT_PCT) -> dict:
     """Validate, run (memoized through ``memo``) and view one study; never raises.
 
     ``data``: the design store; ``memo``: a :class:`.cache.Memo` or None; ``progress(done,
-    total)``: as for :func:`run_study`.  Returns a :func:`study_view` dict, with the
+    total)``: as for :func:`run_study`; ``max_at_limit``: the form's bound on the time at the
+    limit (auto-tune only), %.  Returns a :func:`study_view` dict, with the
     validation notices of the form and the store in ``notices``.
     """
     try:
         st, lo, hi, n, notices = clean_study(kind, low, high, points)
         controller, params, more = views.design_from_store(data)
-        args = (st.key, lo, hi, n, controller, views.full_key(params))
+        frac = DEFAULT_MAX_AT_LIMIT_PCT
+        if st.kind == "autotune":
+            frac, extra = clean_max_at_limit(max_at_limit)
+            notices += extra
+        args = (st.key, lo, hi, n, controller, views.full_key(params), frac)
         compute = lambda: run_study(*args, progress=progress)  # noqa: E731
         result = compute() if memo is None else memo.cached("study", args, compute)
         view = study_view(result)
@@ -298,18 +437,24 @@ def execute(kind, low, high, points, data, memo=None, progress=None) -> dict:
 
 
 def form_values(kind) -> tuple:
-    """``(low, high, points, range hidden, hint)`` the form shows for study ``kind``."""
+    """``(low, high, points, range hidden, hint, time-at-limit row hidden)`` the form shows
+    for study ``kind``."""
     st = STUDIES.get(kind) if isinstance(kind, str) else None
     st = st or STUDIES[DEFAULT_STUDY]
     if st.kind == "autotune":
-        hint = (f"Points = evaluations (at most {st.max_points}); tunes "
+        tuned = AUTOTUNE_FULL_PARAMS if st.key == "autotune-full" else AUTOTUNE_PARAMS
+        hint = (f"Points = search evaluations (at most {st.max_points}) after the grid of the "
+                f"sweep of each tuned parameter the tab offers; tunes "
                 + "; ".join(f"{CONTROLLERS[k].label}: "
                             + ", ".join(ALL_PARAMS[p].label for p in v)
-                            for k, v in AUTOTUNE_PARAMS.items())
-                + f" within /{AUTOTUNE_SPAN:g} .. x{AUTOTUNE_SPAN:g} of the current values.")
-        return st.low, st.high, st.points, True, hint
+                            for k, v in tuned.items())
+                + f" within /{AUTOTUNE_SPAN:g} .. x{AUTOTUNE_SPAN:g} of the current values "
+                  f"(and that sweep's range). Constraint: the phase currents drawn stay within "
+                  f"the design limit, the time at the limit within the bound below, the loop "
+                  f"stable.")
+        return st.low, st.high, st.points, True, hint, False
     spec = st.spec
     hint = (f"{st.x_label}: from {spec.min:g} to {spec.max:g}"
             + (" (log spacing)" if st.log else "") + f"; at most {st.max_points} points"
             + (" per controller." if st.kind == "frequency" else "."))
-    return st.low, st.high, st.points, False, hint
+    return st.low, st.high, st.points, False, hint, True

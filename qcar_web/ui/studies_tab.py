@@ -21,10 +21,10 @@ POLL_INTERVAL_MS = 500
 
 
 def outputs(view: dict) -> tuple:
-    """``(figure, summary children, invalid-point children)`` of a :func:`studies.execute`
-    or :func:`studies.study_view` view."""
+    """``(figure, summary children, invalid-point children, click targets)`` of a
+    :func:`studies.execute` or :func:`studies.study_view` view."""
     if view["error"] is not None:
-        return view["figure"], [html.P(view["error"], className="study-error")], []
+        return view["figure"], [html.P(view["error"], className="study-error")], [], None
     kids = [html.P(x, className="study-notice") for x in view["notices"]]
     kids += [html.P(x) for x in view["summary"]]
     if view["changes"]:
@@ -34,7 +34,7 @@ def outputs(view: dict) -> tuple:
                              id=ids.STUDY_APPLY))
     invalid = ([html.P("Left out of the plot:"), html.Ul([html.Li(x) for x in view["invalid"]])]
                if view["invalid"] else [])
-    return view["figure"], kids, invalid
+    return view["figure"], kids, invalid, view.get("targets")
 
 
 def job_failed(exc) -> list:
@@ -48,7 +48,7 @@ def job_failed(exc) -> list:
 
 def layout() -> html.Div:
     """The Studies tab's content."""
-    low, high, n, hidden, hint = studies.form_values(studies.DEFAULT_STUDY)
+    low, high, n, hidden, hint, tune_hidden = studies.form_values(studies.DEFAULT_STUDY)
     return html.Div([
         html.P("Parameter studies on the current design and scenario; they run in the "
                "background."),
@@ -64,6 +64,12 @@ def layout() -> html.Div:
             html.Label(["To ", dcc.Input(id=ids.STUDY_HIGH, type="number", value=high,
                                          step="any", className="num")]),
         ], id=ids.STUDY_RANGE_ROW, hidden=hidden, className="study-row"),
+        html.Div(html.Label(["At the current limit at most ",
+                             dcc.Input(id=ids.STUDY_MAX_AT_LIMIT, type="number", min=0, max=100,
+                                       step="any", value=studies.DEFAULT_MAX_AT_LIMIT_PCT,
+                                       className="num"),
+                             " % of the steady controller-on window"]),
+                 id=ids.STUDY_TUNE_ROW, hidden=tune_hidden, className="study-row"),
         html.Label(["Points ", dcc.Input(id=ids.STUDY_POINTS, type="number", value=n, min=1,
                                          step=1, className="num")]),
         html.P(hint, id=ids.STUDY_HINT, className="study-hint"),
@@ -78,6 +84,7 @@ def layout() -> html.Div:
         dcc.Graph(id=ids.STUDY_GRAPH, config=fg.GRAPH_CONFIG, style={"height": "560px"},
                   figure=fg.empty_figure("Choose a study and press Run.")),
         html.Div(id=ids.STUDY_INVALID, className="study-invalid"),
+        dcc.Store(id=ids.STUDY_TARGETS),
     ])
 
 
@@ -89,10 +96,11 @@ def register(app, memo=None, manager=None) -> None:
     it inline in the request.
     """
     outs = (Output(ids.STUDY_GRAPH, "figure"), Output(ids.STUDY_SUMMARY, "children"),
-            Output(ids.STUDY_INVALID, "children"))
+            Output(ids.STUDY_INVALID, "children"), Output(ids.STUDY_TARGETS, "data"))
     ins = (Input(ids.STUDY_RUN, "n_clicks"), State(ids.STUDY_KIND, "value"),
            State(ids.STUDY_LOW, "value"), State(ids.STUDY_HIGH, "value"),
-           State(ids.STUDY_POINTS, "value"), State(ids.DESIGN_STORE, "data"))
+           State(ids.STUDY_POINTS, "value"), State(ids.DESIGN_STORE, "data"),
+           State(ids.STUDY_MAX_AT_LIMIT, "value"))
 
     if manager is not None:
         @app.callback(
@@ -105,14 +113,16 @@ def register(app, memo=None, manager=None) -> None:
                       Output(ids.STUDY_PROGRESS_TEXT, "children")],
             progress_default=[0, 1, ""],
             cancel=[Input(ids.STUDY_CANCEL, "n_clicks")])
-        def _study(set_progress, _n, kind, low, high, points, data):
+        def _study(set_progress, _n, kind, low, high, points, data, at_limit):
             def progress(done, total):
                 set_progress((done, total, f"{done} / {total} runs"))
-            return outputs(studies.execute(kind, low, high, points, data, memo, progress))
+            return outputs(studies.execute(kind, low, high, points, data, memo, progress,
+                                           max_at_limit=at_limit))
     else:
         @app.callback(*outs, *ins, prevent_initial_call=True)
-        def _study(_n, kind, low, high, points, data):
-            return outputs(studies.execute(kind, low, high, points, data, memo))
+        def _study(_n, kind, low, high, points, data, at_limit):
+            return outputs(studies.execute(kind, low, high, points, data, memo,
+                                           max_at_limit=at_limit))
 
     @app.callback(Output(ids.STUDY_NOTE, "children"), Input(ids.STUDY_RUN, "n_clicks"),
                   Input(ids.STUDY_CANCEL, "n_clicks"), prevent_initial_call=True)
@@ -121,9 +131,18 @@ def register(app, memo=None, manager=None) -> None:
 
     @app.callback(Output(ids.STUDY_LOW, "value"), Output(ids.STUDY_HIGH, "value"),
                   Output(ids.STUDY_POINTS, "value"), Output(ids.STUDY_RANGE_ROW, "hidden"),
-                  Output(ids.STUDY_HINT, "children"), Input(ids.STUDY_KIND, "value"),
-                  prevent_initial_call=True)
+                  Output(ids.STUDY_HINT, "children"), Output(ids.STUDY_TUNE_ROW, "hidden"),
+                  Input(ids.STUDY_KIND, "value"), prevent_initial_call=True)
     def _form(kind):
         if not isinstance(kind, str) or kind not in studies.STUDIES:
-            return (no_update,) * 5
+            return (no_update,) * 6
         return studies.form_values(kind)
+
+    @app.callback(Output(ids.URL, "search", allow_duplicate=True),
+                  Output(ids.STUDY_NOTE, "children", allow_duplicate=True),
+                  Input(ids.STUDY_GRAPH, "clickData"), State(ids.STUDY_TARGETS, "data"),
+                  State(ids.DESIGN_STORE, "data"), prevent_initial_call=True)
+    def _apply_point(click, targets, data):
+        # the URL carries the design: the state callback sets the controls and the store
+        search, note = studies.apply_click(click, targets, data)
+        return (no_update if search is None else search), note

@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import dataclasses
 import io
+import json
 import math
 
 import numpy as np
@@ -63,19 +64,24 @@ def _dragged_slider(trigger) -> str | None:
     return None
 
 
-def sync_state(trigger, search, upload, controller, values: dict, sliders: dict) -> dict:
+def sync_state(trigger, search, upload, controller, values: dict, sliders: dict,
+               tab=None) -> dict:
     """Resolve one state change into the controls to update, the URL and the store.
 
     ``trigger``: the id that fired (None on page load; a dict for a parameter's control or
     log slider, :mod:`.ids`).  ``values``: ``{pid: control value}``; ``sliders``: ``{pid:
-    log10 slider position}``.  Returns ``{"controller": ...,
-    "values": {pid: v} (only controls to change), "sliders": {pid: pos}, "search": str or
-    None (unchanged), "store": {...}, "notices": [...]}``.
+    log10 slider position}``; ``tab``: the selected tab (part of the link as ``tab=``).
+    An imported design file is merged onto the current design.  Returns ``{"controller":
+    ..., "values": {pid: v} (only controls to change), "sliders": {pid: pos}, "tab": the
+    tab to select, "search": str or None (unchanged), "store": {...}, "notices": [...]}``.
     """
     notices: list[str] = []
     set_all = False
+    tab = tab if isinstance(tab, str) and tab in state.TABS else state.DEFAULT_TAB
     if trigger in (None, ids.URL):
         controller, params, notices = state.from_query(search)
+        tab, more = state.tab_from_query(search)
+        notices = notices + more
         set_all = True
     elif trigger == ids.RESET:
         controller, _ = clean_controller(controller)
@@ -84,7 +90,10 @@ def sync_state(trigger, search, upload, controller, values: dict, sliders: dict)
         notices = ["Reset to the thesis's defaults."]
     elif trigger == ids.UPLOAD:
         try:
-            controller, params, notices = state.import_design(state.decode_upload(upload))
+            current, _ = clean_controller(controller)
+            base, _ = clean_params(values)
+            controller, params, notices = state.import_design(state.decode_upload(upload),
+                                                              base=(current, base))
             notices = ["Design imported.", *notices]
             set_all = True
         except ValueError as exc:
@@ -108,8 +117,8 @@ def sync_state(trigger, search, upload, controller, values: dict, sliders: dict)
         if pid in LOG_PARAMS and (set_all or pid in changed):
             slider_changes[pid] = state.to_slider(pid, params[pid])
     slider_changes.pop(_dragged_slider(trigger), None)  # do not fight the handle being dragged
-    search_out = state.to_query(controller, params)
-    return {"controller": controller, "values": changed, "sliders": slider_changes,
+    search_out = state.to_query(controller, params, tab=tab)
+    return {"controller": controller, "values": changed, "sliders": slider_changes, "tab": tab,
             "search": None if search_out == search else search_out,
             "store": {"controller": controller, "params": params}, "notices": notices}
 
@@ -410,27 +419,59 @@ def evaluate_view(dkey: tuple, extras: tuple = ()) -> dict:
 
 
 def compare_view(fkey: tuple) -> dict:
-    """:func:`compare` of a :func:`full_key`: ``{"rows": [...], "figure": dict}``."""
-    rows, runs = compare(dict(fkey))
-    return {"rows": rows, "figure": fg.compare_figure(runs)}
+    """:func:`compare` of a :func:`full_key`: ``{"rows": [...], "figure": dict, "measure":
+    the headline's name, "caption": the scenario compared, in words}``."""
+    params = dict(fkey)
+    rows, runs = compare(params)
+    cam = isinstance(scenario_from_params(params).road, CamRoad)
+    return {"rows": rows, "figure": fg.compare_figure(runs), "caption": scenario_caption(params),
+            "measure": "model attenuation" if cam else "RMS sprung-acceleration reduction "
+                                                       "vs passive"}
 
 
+def scenario_caption(params) -> str:
+    """The scenario of a design in words (what the Compare tab says it compared)."""
+    p, _ = clean_params(params)
+    road = {"cam": f"cam {p['road-freq']:g} Hz, {p['road-amplitude']:g} mm",
+            "bump": f"bump {p['bump-height']:g} mm, {p['bump-length']:g} ms",
+            "step": f"step {p['bump-height']:g} mm",
+            "iso": f"ISO 8608 class {p['iso-class']} at {p['iso-speed']:g} m/s"}[p["road"]]
+    mode = ALL_PARAMS["mode"]
+    mode_label = dict(zip(mode.choices, mode.choice_labels, strict=True))[p["mode"]]
+    return (f"Each controller with its settings in the sidebar; road: {road}; {p['duration']:g} s "
+            f"run, controller off at {p['switch-off']:g} s; {mode_label}; current limit "
+            f"{p['current-limit']:g} A.")
 
 
 def compare(params) -> tuple[list[dict], list]:
-    """Run all four controllers on one scenario: ``(table rows, runs for the figure)``."""
+    """Run all four controllers on one scenario: ``(table rows, runs for the figure)``.
+
+    Each row: ``attenuation_pct`` (the cam's attenuation; on other roads the RMS
+    sprung-acceleration reduction against the passive run of the same road, as the Tune
+    readout's headline), ``thesis_pct`` (None unless the road is the thesis's own cam),
+    ``peak_a`` (the largest phase current over the whole run), ``acc_rms``, ``travel_mm``,
+    ``status``.
+    """
     params, _ = clean_params(params)
+    scen = scenario_from_params(params)
+    cam = isinstance(scen.road, CamRoad)
     rows, runs = [], []
     for key, cls in CONTROLLERS.items():
         row = {"key": key, "controller": cls.label,
-               "thesis_pct": THESIS_ATTENUATION_PCT[key]}
+               "thesis_pct": THESIS_ATTENUATION_PCT[key] if thesis_applies(scen.road) else None}
         try:
             ctrl = controller_from_params(key, params)
-            res = simulate(ctrl, **scenario_from_params(params).kwargs())
+            res = simulate(ctrl, **scen.kwargs())
             if res.diverged:
                 raise ValueError(f"diverged at t = {float(res.t[-1]):.2f} s")
             met = res.metrics()
-            row.update(attenuation_pct=met.attenuation_pct, peak_a=met.current_peak_a,
+            if cam:
+                head = met.attenuation_pct
+            else:
+                vs = versus_passive(res, scen)
+                head = None if vs is None else vs["rms_acceleration_pct"]
+            row.update(attenuation_pct=head,
+                       peak_a=float(np.max(np.abs(res.phase_currents))) if res.t.size else None,
                        acc_rms=met.acc_rms_m_s2, travel_mm=1e3 * met.travel_p2p_m,
                        status="unstable loop" if res.unstable else "ok")
             runs.append((key, cls.label, res.t, res.sprung_velocity))
@@ -441,16 +482,42 @@ def compare(params) -> tuple[list[dict], list]:
     return rows, runs
 
 
+#: Columns of :func:`traces_csv`, SI units in the names.
+CSV_COLUMNS = ("t_s", "road_position_m", "road_velocity_m_s",
+               "xs_dot_m_s", "xus_dot_m_s", "deflection_m", "tire_deflection_m",
+               "measured_xs_dot_m_s", "measured_xus_dot_m_s", "measured_deflection_m",
+               "measured_xs_m", "force_command_n", "force_n", "ia_a", "ib_a", "ic_a",
+               "dac_a_v", "dac_b_v", "dac_c_v", "controller_on")
+
+
 def traces_csv(controller, params) -> str:
-    """The run of the design as CSV (t, velocities, force, currents, on/off)."""
+    """The run of the design as CSV, loadable with ``comments="#"``.
+
+    Line 1 names the columns (:data:`CSV_COLUMNS`); lines 2-3 are comments: the units and
+    meaning, then ``# design: {...}``, the design as :func:`state.export_design` JSON on one
+    line (so the file says what produced it); then one row per 1 kHz sample.  Columns: the
+    road input (position, velocity), the plant truth (xs', xus', xs - xus, xus - xr), the
+    signals as the controller measured them (``Results.measurements``: xs', xus', xs - xus,
+    xs through the bed's sensors and A/D; the truth in ideal mode), the force commanded
+    (after the design limit) and produced, the phase currents, the D/A voltages, and the
+    on/off mask.  ``pandas.read_csv(f, comment="#")``,
+    ``numpy.genfromtxt(f, delimiter=",", names=True, comments="#")`` and
+    ``numpy.loadtxt(f, delimiter=",", skiprows=1, comments="#")`` read it.
+    """
     key, _ = clean_controller(controller)
     params, _ = clean_params(params)
     res = simulate(controller_from_params(key, params), **scenario_from_params(params).kwargs())
-    cols = np.column_stack([res.t, res.sprung_velocity, res.unsprung_velocity, res.deflection,
-                            res.tire_deflection, res.force_command, res.force,
-                            res.phase_currents, res.controller_on.astype(float)])
+    cols = np.column_stack([res.t, res.road_position, res.road_velocity, res.sprung_velocity,
+                            res.unsprung_velocity, res.deflection, res.tire_deflection,
+                            res.measurements[:, :4], res.force_command, res.force,
+                            res.phase_currents, res.dac_voltages,
+                            res.controller_on.astype(float)])
+    design = json.dumps(json.loads(state.export_design(key, params)), separators=(",", ":"))
     buf = io.StringIO()
-    np.savetxt(buf, cols, delimiter=",", fmt="%.7g",
-               header="t_s,xs_dot_m_s,xus_dot_m_s,deflection_m,tire_deflection_m,"
-                      "force_command_n,force_n,ia_a,ib_a,ic_a,controller_on", comments="")
+    buf.write(",".join(CSV_COLUMNS) + "\n")
+    buf.write("# SI units (m, m/s, N, A, V, s); measured_* = what the controller saw through "
+              "the sensors and the A/D; dac_* = the D/A output voltages (ideal mode: the "
+              "command in volts, no D/A); controller_on = 1 while the controller acts\n")
+    buf.write(f"# design: {design}\n")
+    np.savetxt(buf, cols, delimiter=",", fmt="%.7g")
     return buf.getvalue()

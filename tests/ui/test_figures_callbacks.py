@@ -6,7 +6,7 @@ import pytest
 
 from qcar_web import params as P
 from qcar_web.ui import figures as fg
-from qcar_web.ui import ids
+from qcar_web.ui import ids, state
 from qcar_web.ui import views as V
 from tests.helpers import as_go, assert_finite_figure
 
@@ -104,10 +104,55 @@ def test_compare_and_csv():
     assert len(as_go(fig).data) == 4
     csv = V.traces_csv("lq", P.DEFAULTS)
     lines = csv.splitlines()
-    assert lines[0].startswith("t_s,") and len(lines) == 10_001
+    assert lines[0].startswith("t_s,") and len(lines) == 10_003
 
 
 def test_sync_state_survives_integers_beyond_float_range():
     out = V.sync_state(ids.param_id("ll-gain"), "", None, "leadlag", {"ll-gain": 10 ** 400}, {})
     assert out["values"]["ll-gain"] == P.DEFAULTS["ll-gain"]
     assert any("not a number" in n for n in out["notices"])
+
+
+def test_csv_carries_road_measurements_dac_and_design():
+    import io
+    import json
+
+    from qcar_web.simulation import simulate
+
+    params = dict(P.DEFAULTS, **{"ll-gain": 6.0})
+    text = V.traces_csv("leadlag", params)
+    lines = text.splitlines()
+    assert lines[0] == ",".join(V.CSV_COLUMNS)
+    design = json.loads(lines[2].removeprefix("# design: "))
+    assert design["controller"] == "leadlag" and design["params"] == params
+    assert state.import_design(lines[2].removeprefix("# design: "))[1] == params
+    named = np.genfromtxt(io.StringIO(text), delimiter=",", names=True, comments="#")
+    plain = np.loadtxt(io.StringIO(text), delimiter=",", skiprows=1, comments="#")
+    assert named.shape == (10_000,) and plain.shape == (10_000, len(V.CSV_COLUMNS))
+    res = simulate(P.controller_from_params("leadlag", params),
+                   **P.scenario_from_params(params).kwargs())
+    for col, ref in (("road_position_m", res.road_position), ("road_velocity_m_s",
+                                                              res.road_velocity),
+                     ("measured_xs_dot_m_s", res.measurements[:, 0]),
+                     ("measured_xus_dot_m_s", res.measurements[:, 1]),
+                     ("measured_deflection_m", res.measurements[:, 2]),
+                     ("measured_xs_m", res.measurements[:, 3]),
+                     ("dac_a_v", res.dac_voltages[:, 0]), ("dac_c_v", res.dac_voltages[:, 2])):
+        assert np.allclose(named[col], ref, rtol=1e-6, atol=1e-9 * max(1, np.abs(ref).max())), col
+    # on the bed the measurement differs from the truth (sensor chain), the road moves
+    assert not np.allclose(named["measured_xs_dot_m_s"], named["xs_dot_m_s"])
+    assert np.ptp(named["road_position_m"]) == pytest.approx(0.06, rel=1e-3)
+
+
+def test_compare_follows_the_road_and_shows_the_thesis_only_on_its_cam():
+    rows, _ = V.compare(dict(P.DEFAULTS, road="bump"))
+    assert all(r["thesis_pct"] is None for r in rows)
+    # a reduction against the passive run (the sliding mode rings after the bump: negative)
+    assert all(np.isfinite(r["attenuation_pct"]) and r["attenuation_pct"] <= 100 for r in rows)
+    view = V.compare_view(V.full_key(dict(P.DEFAULTS, road="bump")))
+    assert view["measure"].startswith("RMS") and "bump" in view["caption"]
+    cam = V.compare_view(V.full_key(P.DEFAULTS))
+    assert cam["measure"] == "model attenuation" and "cam 3.5 Hz, 30 mm" in cam["caption"]
+    assert [r["thesis_pct"] for r in cam["rows"]] == [76, 70, 78, 55]
+    rows, _ = V.compare(dict(P.DEFAULTS, **{"road-freq": 5.0}))
+    assert all(r["thesis_pct"] is None for r in rows)

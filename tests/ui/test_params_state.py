@@ -61,7 +61,9 @@ def test_json_export_import_round_trip():
     text = state.export_design("fuzzy", params)
     assert json.loads(text)["controller"] == "fuzzy"
     ctrl, back, notices = state.import_design(text)
-    assert (ctrl, back, notices) == ("fuzzy", params, [])
+    n = len(P.ALL_PARAMS)
+    assert (ctrl, back, notices) == ("fuzzy", params, [
+        f"The file set the controller (fuzzy) and every parameter ({n})."])
     import base64
     url = "data:application/json;base64," + base64.b64encode(text.encode()).decode()
     assert state.import_design(state.decode_upload(url))[1] == params
@@ -138,3 +140,58 @@ def test_bad_assumptions_value_falls_back_with_a_notice():
     _, back, notices = state.from_query("?controller=lq&assumptions=made-up")
     assert back["assumptions"] == P.DEFAULTS["assumptions"]
     assert len(notices) == 1 and "made-up" in notices[0] and "as-run" in notices[0]
+
+
+def test_partial_import_merges_onto_the_current_design_and_says_what_it_set():
+    current = dict(P.DEFAULTS, **{"smc-epsilon": 0.006, "duration": 20.0, "switch-off": 10.0})
+    text = json.dumps({"format": state.FORMAT, "params": {"ll-gain": 6.0, "junk": 1}})
+    ctrl, back, notices = state.import_design(text, base=("smc", current))
+    assert ctrl == "smc" and back == dict(current, **{"ll-gain": 6.0})
+    assert notices[0] == ("The file set 1 parameter: ll-gain = 6.0; everything else kept "
+                          "its current value.")
+    assert "junk" in notices[1]
+    text = json.dumps({"format": state.FORMAT, "controller": "lq", "params": {}})
+    ctrl, back, notices = state.import_design(text, base=("smc", current))
+    assert ctrl == "lq" and back == current and "the controller (lq)" in notices[0]
+    # through the state callback: merged onto what the controls hold
+    import base64
+
+    from qcar_web.ui import ids
+    from qcar_web.ui import views as V
+    url = "data:application/json;base64," + base64.b64encode(
+        json.dumps({"format": state.FORMAT, "params": {"lq-r": 0.02}}).encode()).decode()
+    r = V.sync_state(ids.UPLOAD, "", url, "smc", current, {})
+    assert r["store"]["params"] == dict(current, **{"lq-r": 0.02}) and r["controller"] == "smc"
+    assert r["notices"][:2] == ["Design imported.", "The file set 1 parameter: lq-r = 0.02; "
+                                "everything else kept its current value."]
+
+
+def test_tab_in_the_link():
+    assert state.to_query("smc", P.DEFAULTS, tab="compare") == "?controller=smc&tab=compare"
+    assert state.to_query("smc", P.DEFAULTS, tab="tune") == "?controller=smc"
+    assert state.to_query("smc", P.DEFAULTS, tab="bogus") == "?controller=smc"
+    assert state.tab_from_query("?controller=smc&tab=studies") == ("studies", [])
+    assert state.tab_from_query("?controller=smc") == ("tune", [])
+    tab, notes = state.tab_from_query("?tab=%3Cscript%3E")
+    assert tab == "tune" and "is not a tab" in notes[0]
+    for junk in (None, 42, "?" + "a" * 5000, "?tab="):
+        assert state.tab_from_query(junk)[0] == "tune"
+    # the tab is no unknown parameter for the design
+    assert state.from_query("?controller=smc&tab=compare")[2] == []
+    from qcar_web.ui import ids
+    from qcar_web.ui import views as V
+    r = V.sync_state(None, "?controller=lq&tab=compare", None, "leadlag", {}, {})
+    assert r["tab"] == "compare" and r["search"] is None
+    r = V.sync_state(ids.TABS, "?controller=lq", None, "lq", dict(P.DEFAULTS), {}, "studies")
+    assert r["tab"] == "studies" and r["search"] == "?controller=lq&tab=studies"
+    r = V.sync_state(None, "?controller=lq&tab=nope", None, "leadlag", {}, {})
+    assert r["tab"] == "tune" and any("not a tab" in n for n in r["notices"])
+    assert r["search"] == "?controller=lq"
+
+
+def test_download_names_differ_per_design():
+    a = state.download_name("leadlag", P.DEFAULTS, "csv")
+    b = state.download_name("leadlag", dict(P.DEFAULTS, **{"ll-gain": 6.0}), "csv")
+    assert a.startswith("qcar-leadlag-") and a.endswith(".csv") and len(a) == 25 and a != b
+    assert state.download_name("leadlag", dict(P.DEFAULTS), "json") == a[:-3] + "json"
+    assert state.download_name("evil/../x", P.DEFAULTS, "csv").startswith("qcar-leadlag-")

@@ -16,7 +16,7 @@ FULL = V.full_key(P.DEFAULTS)
 
 def _run(*args, **kw):
     """:func:`S.execute` as the tab's callback answers it: (figure, summary, invalid)."""
-    return T.outputs(S.execute(*args, **kw))
+    return T.outputs(S.execute(*args, **kw))[:3]
 
 
 def test_clean_study_clamps_and_explains():
@@ -49,9 +49,14 @@ def test_eps_sweep_runs_with_progress_and_draws():
     s = r["series"][0]
     assert s["key"] == "smc" and len(s["x"]) == 8 and all(s["valid"])
     view = S.study_view(r)
-    assert view["summary"] == ["8 runs, 8 valid."] and view["invalid"] == []
-    fig, summary, invalid = T.outputs(view)
-    assert len(as_go(fig).data) == 2 and invalid == []
+    assert view["summary"][0] == "8 runs, 8 valid." and view["invalid"] == []
+    assert "Click a point" in view["summary"][1]
+    fig, summary, invalid, targets = T.outputs(view)
+    # attenuation, peak current, the current design's diamond, the best point's star
+    assert [t.name for t in as_go(fig).data] == ["attenuation", "peak phase current",
+                                                 "current design", "best point"]
+    assert invalid == [] and targets["traces"]["0"]["param"] == "smc-epsilon"
+    assert targets["traces"]["0"]["x"] == s["x"] and targets["traces"]["0"]["controller"] == "smc"
     assert "8 runs, 8 valid" in summary[0].children
     assert_finite_figure(fig)
     assert "eps" in as_go(fig).layout.xaxis2.title.text
@@ -61,21 +66,108 @@ def test_frequency_sweep_all_four_controllers_on_one_plot():
     r = S.run_study("road-freq", 2.0, 8.0, 4, "smc", FULL)
     assert [s["key"] for s in r["series"]] == list(P.CONTROLLER_KEYS)
     assert r["series"][0]["x"] == [2.0, 4.0, 6.0, 8.0]
-    fig, _, _ = T.outputs(S.study_view(r))
-    assert len(as_go(fig).data) == 4 and {t.name for t in as_go(fig).data} >= {"Sliding mode"}
+    fig, _, _, targets = T.outputs(S.study_view(r))
+    names = [t.name for t in as_go(fig).data]
+    assert names[:4] == [s["label"] for s in r["series"]]
+    assert len(names) == 8 and all(n.startswith("best, ") for n in names[4:])
+    assert targets["traces"]["3"] == {"controller": "smc", "param": "road-freq",
+                                      "x": [2.0, 4.0, 6.0, 8.0], "set": {"road": "cam"}}
     assert_finite_figure(fig)
 
 
 def test_autotune_respects_the_limit_and_links_the_design():
     r = S.run_study("autotune", 0.0, 0.0, 12, "leadlag", FULL)
-    assert r["evaluations"] <= 12 and set(r["changed"]) == {"ll-gain"}
+    grid = S.STUDIES["ll-gain"]
+    assert r["n_seeds"] == grid.points and r["evaluations"] <= 12 + grid.points + 1
+    assert set(r["changed"]) == {"ll-gain"} and r["feasible"]
     old, new = r["changed"]["ll-gain"]
-    assert old == P.DEFAULTS["ll-gain"] and old / 10 <= new <= old * 10
-    assert r["query"].startswith("?controller=leadlag")
-    fig, summary, invalid = T.outputs(S.study_view(r))
-    assert len(as_go(fig).data) == 2 and invalid == []
+    assert old == P.DEFAULTS["ll-gain"] and grid.low <= new <= old * 10
+    # no tab= in the link: the Tune tab, the default, is what a link without it selects
+    assert r["query"].startswith("?controller=leadlag") and "tab=" not in r["query"]
+    assert r["after"]["fraction_at_limit"] <= S.DEFAULT_MAX_AT_LIMIT_PCT / 100
+    assert "60 %" in r["constraint"] and "4 A" in r["constraint"]
+    fig, summary, invalid, _ = T.outputs(S.study_view(r))
+    assert list(as_go(fig).data[0].x) == ["current design", "best sweep point", "auto-tuned"]
+    assert invalid == []
+    text = " ".join(str(getattr(c, "children", "")) for c in summary)
+    assert "Constraint: stable linear loop" in text and "Best point of that sweep" in text
     assert any(getattr(c, "href", "").startswith("/?controller=leadlag") for c in summary)
     assert [c.id for c in summary if getattr(c, "href", None)] == ["study-apply"]
+
+
+def test_autotune_is_never_worse_than_the_gain_sweep():
+    """Issue 11: the auto-tune returned K = 3.77 at 31.7 % while the sweep's K = 6 gave
+    35.4 % (its constraint was the current an unlimited run would ask for).  Now it
+    constrains what the run draws and the time at the limit, and starts from the sweep."""
+    from qcar_web import sweeps
+
+    kw = P.scenario_from_params(P.DEFAULTS).kwargs()
+    base = P.controller_from_params("leadlag", P.DEFAULTS)
+    k6 = sweeps.evaluate(sweeps.with_param(base, "gain", 6.0), **kw)
+    assert k6.valid and k6.attenuation_pct == pytest.approx(35.44, abs=0.01)
+    st = S.STUDIES["ll-gain"]
+    sweep = S.run_study("ll-gain", st.low, st.high, st.points, "leadlag", FULL)["series"][0]
+    for pct in (100.0, 60.0, 30.0):
+        con = sweeps.Constraint(4.0, pct / 100)
+        ok = [a for a, i, f, v in zip(sweep["attenuation_pct"], sweep["peak_current_a"],
+                                      sweep["fraction_at_limit"], sweep["valid"], strict=True)
+              if con.admits(sweeps.Point(v, a, i, f))]
+        r = S.run_study("autotune", 0.0, 0.0, 20, "leadlag", FULL, pct)
+        assert r["feasible"] and r["after"]["attenuation_pct"] >= max(ok)
+        assert r["after"]["fraction_at_limit"] <= pct / 100
+        assert r["after"]["peak_current_a"] <= 4.0 + sweeps.CURRENT_TOL_A
+        assert r["seed_best"]["point"]["attenuation_pct"] == pytest.approx(max(ok))
+        if pct >= 60:
+            assert r["after"]["attenuation_pct"] >= k6.attenuation_pct
+
+
+def test_autotune_full_moves_the_zeros_and_poles():
+    r = S.run_study("autotune-full", 0.0, 0.0, 40, "leadlag", FULL)
+    assert set(r["changed"]) == set(S.AUTOTUNE_FULL_PARAMS["leadlag"])
+    assert any(old != new for pid, (old, new) in r["changed"].items() if pid != "ll-gain")
+    assert r["after"]["attenuation_pct"] >= r["seed_best"]["point"]["attenuation_pct"]
+
+
+def test_clicking_a_point_applies_it():
+    from qcar_web.ui import state
+
+    r = S.run_study("ll-gain", 1.0, 100.0, 5, "leadlag", FULL)
+    view = S.study_view(r)
+    data = {"controller": "smc", "params": dict(P.DEFAULTS, **{"smc-epsilon": 0.006})}
+    click = {"points": [{"curveNumber": 0, "pointIndex": 2, "pointNumber": 2,
+                         "x": float(np.float32(10.0)), "y": 31.9}]}
+    search, note = S.apply_click(click, view["targets"], data)
+    controller, params, notices = state.from_query(search)
+    assert controller == "leadlag" and params["ll-gain"] == r["series"][0]["x"][2] == 10.0
+    assert params["smc-epsilon"] == 0.006 and notices == [] and search.endswith("tab=studies")
+    assert "Gain K = 10" in note
+    # the frequency study sets the road to the cam at that frequency, for that controller
+    fr = S.study_view(S.run_study("road-freq", 2.0, 8.0, 4, "lq", FULL))
+    search, _ = S.apply_click({"points": [{"curveNumber": 1, "pointIndex": 3}]},
+                              fr["targets"], {"controller": "smc", "params": {"road": "iso"}})
+    assert "controller=lq" in search and "road-freq=8.0" in search and "road=" not in search
+    for bad in (None, {}, {"points": []}, {"points": [{"curveNumber": 2, "pointIndex": 0}]},
+                {"points": [{"curveNumber": 0, "pointIndex": 99}]},
+                {"points": [{"curveNumber": True, "pointIndex": 0}]},
+                {"points": [{"curveNumber": "0", "pointIndex": 0}]}):
+        assert S.apply_click(bad, view["targets"], data)[0] is None
+    assert S.apply_click(click, None, data)[0] is None
+    evil = {"traces": {"0": {"controller": "x", "param": "nope", "x": [1]}}}
+    assert S.apply_click(click, evil, data)[0] is None
+    evil = {"traces": {"0": {"controller": "leadlag", "param": "ll-gain", "x": [1e99] * 3}}}
+    search, note = S.apply_click(click, evil, data)
+    assert "ll-gain=1000.0" in search and "outside" in note
+
+
+def test_study_axis_never_turns_a_small_change_into_a_cliff():
+    r = S.run_study("smc-eps", 0.002, 0.009, 8, "smc", FULL)
+    att = r["series"][0]["attenuation_pct"]
+    fig = as_go(S.study_view(r)["figure"])
+    lo, hi = fig.layout.yaxis.range
+    assert hi - lo >= fg.MIN_SPAN_PCT and lo <= min(att) and hi >= max(att)
+    assert fg.span_range([30.0, 30.15]) == pytest.approx([25.075, 35.075])
+    assert fg.span_range([0.0, 50.0]) == pytest.approx([-4.0, 54.0])
+    assert fg.span_range([]) == [0.0, fg.MIN_SPAN_PCT]
 
 
 def test_invalid_points_are_omitted_and_listed():
@@ -101,6 +193,8 @@ def test_autotune_figure_missing_points():
     ok = {"valid": True, "attenuation_pct": 50.0, "peak_current_a": 3.0}
     bad = {"valid": False, "attenuation_pct": 0.0, "peak_current_a": float("nan")}
     assert len(as_go(fg.autotune_figure(ok, ok)).data) == 2
+    assert list(as_go(fg.autotune_figure(ok, ok, sweep_best=ok)).data[0].x) == [
+        "current design", "best sweep point", "auto-tuned"]
     fig = fg.autotune_figure(bad, ok)
     assert list(as_go(fig).data[0].x) == ["auto-tuned"]
     assert "current design" in as_go(fig).layout.title.text
@@ -113,7 +207,11 @@ def test_execute_never_raises_and_uses_the_store():
     fig, summary, _ = _run("smc-eps", 0.002, 0.004, 2,
                            {"controller": "bogus", "params": {"duration": "x"}})
     texts = " ".join(str(p.children) for p in summary)
-    assert len(as_go(fig).data) == 2 and "not a number" in texts and "Controller" in texts
+    assert len(as_go(fig).data) == 4 and "not a number" in texts and "Controller" in texts
+    _, summary, _ = _run("autotune", 0, 0, 2, {"controller": "leadlag",
+                                                "params": {"duration": 2.0}},
+                         max_at_limit="lots")
+    assert "Time at the limit: not a number; using 60 %." in str(summary[0].children)
 
 
 def test_execute_reports_a_failing_study_as_a_sentence(monkeypatch):
@@ -144,9 +242,9 @@ def test_execute_memoizes_the_study(tmp_path, monkeypatch):
 
 def test_form_values_per_kind():
     for kind in S.STUDIES:
-        low, high, n, hidden, hint = S.form_values(kind)
+        low, high, n, hidden, hint, tune_hidden = S.form_values(kind)
         assert isinstance(hint, str) and hint and n >= 1 and low <= high
-        assert hidden == (kind == "autotune")
+        assert hidden == (not tune_hidden) == kind.startswith("autotune")
     assert S.form_values("garbage") == S.form_values(S.DEFAULT_STUDY)
 
 
@@ -163,8 +261,9 @@ def test_a_job_that_raised_in_the_worker_shows_a_sentence(caplog):
     from dash.exceptions import BackgroundCallbackError
 
     out = T.job_failed(BackgroundCallbackError("An error occurred: boom\nTraceback ..."))
-    fig, summary, invalid = out
-    assert as_go(fig).data == () and "failed in the background worker" in summary[0].children
+    fig, summary, invalid, targets = out
+    assert targets is None and as_go(fig).data == ()
+    assert "failed in the background worker" in summary[0].children
     assert invalid == [] and "boom" in caplog.text and "Traceback" not in caplog.text
 
 
@@ -195,7 +294,8 @@ def test_without_a_manager_studies_run_inline(tmp_path, monkeypatch):
     assert B.manager_of(app) is None and B.celery_app_of(app) is None
     client = app.server.test_client()
     client.get("/")
-    outs = ("study-graph.figure", "study-summary.children", "study-invalid.children")
+    outs = ("study-graph.figure", "study-summary.children", "study-invalid.children",
+            "study-targets.data")
     body = {"output": ".." + "...".join(outs) + "..",
             "outputs": [dict(zip(("id", "property"), o.split("."), strict=True))
                         for o in outs],
@@ -204,10 +304,12 @@ def test_without_a_manager_studies_run_inline(tmp_path, monkeypatch):
                       {"id": "study-low", "property": "value", "value": 5},
                       {"id": "study-high", "property": "value", "value": 20},
                       {"id": "study-points", "property": "value", "value": 3},
-                      {"id": "design-store", "property": "data", "value": None}],
+                      {"id": "design-store", "property": "data", "value": None},
+                      {"id": "study-max-at-limit", "property": "value", "value": 60}],
             "changedPropIds": ["study-run.n_clicks"]}
     r = client.post("/_dash-update-component", json=body)
     assert r.status_code == 200
     resp = r.get_json()["response"]
-    assert len(resp["study-graph"]["figure"]["data"]) == 2
+    assert len(resp["study-graph"]["figure"]["data"]) == 4
+    assert resp["study-targets"]["data"]["traces"]["0"]["param"] == "ll-gain"
     assert "3 runs" in str(resp["study-summary"]["children"])

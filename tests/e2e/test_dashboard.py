@@ -228,3 +228,25 @@ def test_eps_either_acts_or_says_why_not(dash_duo, dash_app):
         "No visible effect" in note and "current limit" in note), (values, note)
     assert dash_duo.find_element("#smc-epsilon-note").is_displayed() or not note
     _no_console_errors(dash_duo)
+
+
+def test_assumption_set_changes_the_result(dash_duo, dash_app):
+    """Switching the ``assumptions`` control (issue 11 §2) changes the readout's attenuation
+    and lands in the link."""
+    dash_duo.start_server(dash_app)
+    until(lambda: "%" in _text(dash_duo, READOUT), timeout=30)
+    printed = _text(dash_duo, READOUT)
+    from selenium.common.exceptions import StaleElementReferenceException
+
+    def readout():
+        try:
+            return _text(dash_duo, READOUT)
+        except StaleElementReferenceException:   # the readout re-rendered under the read
+            return ""
+
+    dash_duo.find_element(param_selector("assumptions") + " input[value='as-run']").click()
+    until(lambda: "assumptions=as-run" in dash_duo.driver.current_url, timeout=20)
+    until(lambda: readout() not in ("", printed) and "%" in readout(), timeout=30)
+    as_run = readout()
+    assert abs(float(as_run.rstrip(" %")) - float(printed.rstrip(" %"))) >= 1.0, (printed, as_run)
+    _no_console_errors(dash_duo)

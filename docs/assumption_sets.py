@@ -1,0 +1,53 @@
+"""Print docs/REPRODUCTION.md §8: every controller under each assumption set, 3.5 Hz cam.
+
+Run: ``.venv/bin/python docs/assumption_sets.py`` (a table per set, then each set's eps sweep).
+"""
+import numpy as np
+
+from qcar_web import CONTROLLERS, CamRoad, QuarterCar, analysis, simulate
+from qcar_web import assumptions as A
+from qcar_web.report import eps_sweep
+
+ROAD = CamRoad(3.5, 0.03)
+#: Section IV, measured on the bed: on / off peak-to-peak velocity (m/s), attenuation (%).
+THESIS = {"leadlag": (0.24, 1.0, 76), "lq": (0.28, 0.89, 70), "fuzzy": (0.22, 1.0, 78),
+          "smc": (0.40, 0.88, 55)}
+MODES = (("bed", dict(ideal=False)), ("ideal+limit", dict(ideal=True, limit_in_ideal=True)))
+
+
+def row(key, act, kw):
+    """One table row and its (|attenuation diff|, |on-velocity diff|)."""
+    r = simulate(CONTROLLERS[key](), road=ROAD, actuator=act, **kw)
+    m, on = r.metrics(), r.controller_on
+    over = A.exceedance_fraction(r.phase_currents, on, 4.0)
+    peak = float(np.max(np.abs(r.phase_currents[on])))
+    v_on, v_off, pct = THESIS[key]
+    d, dv = m.attenuation_pct - pct, m.v_p2p_on_m_s - v_on
+    cells = (f"{m.attenuation_pct:.1f}", f"{m.v_p2p_on_m_s:.3f} / {m.v_p2p_off_m_s:.3f}",
+             f"{peak:.2f}", f"{100 * over:.1f} %", f"{pct}", f"{v_on:.2f} / {v_off:.2f}",
+             f"{d:+.1f}", f"{dv:+.3f}")
+    return "| " + " | ".join(cells) + " |", (abs(d), abs(dv))
+
+
+for name in A.NAMES:
+    act = A.get(name).actuator(4.0)
+    ceiling = analysis.attenuation_ceiling(ROAD, QuarterCar(), act)
+    print(f"\n### {name}: C = {act.c_inv_a_per_n:.5f} A/N, clamp {act.design_limit_a:g} A, "
+          f"ceiling {ceiling:.1f} %\n")
+    print("| controller | mode | atten % | on / off m/s | peak A (on) | > 4 A (on) | thesis % "
+          "| thesis on / off | diff pts | on diff m/s |")
+    print("|---|---|---|---|---|---|---|---|---|---|")
+    errs = {}
+    for mode, kw in MODES:
+        for key in CONTROLLERS:
+            text, err = row(key, act, kw)
+            print(f"| {key} | {mode} " + text)
+            errs.setdefault(mode, []).append(err)
+    for mode, e in errs.items():
+        e = np.array(e)
+        print(f"\n{name} {mode}: mean |diff| {e[:, 0].mean():.1f} points, "
+              f"mean |on diff| {e[:, 1].mean():.3f} m/s")
+    for mode, kw in MODES:
+        sweep = eps_sweep(actuator=act, **{k: v for k, v in kw.items() if v})
+        print(f"eps sweep {mode}: "
+              + ", ".join(f"{p['eps']:.3f}: {p['attenuation_pct']:.1f}" for p in sweep))

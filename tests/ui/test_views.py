@@ -76,3 +76,17 @@ def test_peak_current_covers_the_whole_run():
 def test_ideal_mode_has_no_ceiling():
     out = views.evaluate("leadlag", _params(mode="ideal"))
     assert out["ceiling"] == "none"
+
+
+def test_a_flagged_guideline_warns_and_a_clamp_does_not():
+    from qcar_web.ui import views as V
+    warn = "thermal guideline"
+    as_run = V.evaluate("leadlag", {"assumptions": "as-run"})
+    printed = V.evaluate("leadlag", {})
+    hits = [w for w in as_run["warnings"] if warn in w]
+    assert len(hits) == 1 and "4 A" in hits[0] and "not clamped at it" in hits[0]
+    assert not any(warn in w for w in printed["warnings"])
+    assert as_run["attenuation_pct"] > printed["attenuation_pct"] + 20.0
+    # the ceiling follows the set's hard limit and still bounds the design
+    assert as_run["attenuation_pct"] < float(as_run["ceiling"].rstrip(" %"))
+    assert float(printed["ceiling"].rstrip(" %")) < float(as_run["ceiling"].rstrip(" %"))

@@ -16,7 +16,10 @@ thesis's experiments; attenuation from the last 2 s of each half):
 """
 from __future__ import annotations
 
+import dataclasses
 import math
+from dataclasses import dataclass
+from typing import ClassVar
 
 import numpy as np
 
@@ -26,7 +29,15 @@ from .controllers import CONTROLLERS, THESIS_ATTENUATION_PCT
 from .controllers.smc import high_frequency_fraction, switching_rate_hz
 from .engine import discretize
 from .linearloop import closed_loop_poles
-from .loopform import MEAS_DEFLECTION, MEAS_SPRUNG_POS, MEAS_SPRUNG_VEL, N_MEAS, static_gain
+from .loopform import (
+    MEAS_DEFLECTION,
+    MEAS_SPRUNG_POS,
+    MEAS_SPRUNG_VEL,
+    N_MEAS,
+    N_OUT,
+    LoopForm,
+    static_gain,
+)
 from .plant import QuarterCar
 from .road import CamRoad
 from .sensors import Sensors
@@ -406,3 +417,225 @@ def format_eps_table(rows: list[dict]) -> str:
                      f"{_fmt(r['switching_rate_hz'], '.1f'):>11}"
                      f"{_fmt(r['hf_force_fraction'], '.3f'):>8}")
     return "\n".join(lines)
+
+
+# --- sliding mode: readings of eq. (29)'s guard (Figs. 20-22) ---------------------------------
+#: The accelerometer chain's volts per m/s^2 at a unity-gain conditioner: 10.28 mV/g (II.B.2).
+ACCEL_V_PER_M_S2 = 10.28e-3 / 9.80665
+
+#: Readings of eq. (29) and its guard, name -> (GuardReading keywords, what is assumed).
+SMC_GUARD_READINGS = {
+    "si": ({}, "s in m and m/s, no control while |s| <= eps (the package's default)"),
+    "boundary": ({"guard": "boundary"},
+                 "eq. (30) as the textbook limiter sat(s/eps) on the switching term"),
+    "volts": ({"surface_scale": ACCEL_V_PER_M_S2},
+              "s from the integrated accelerometer volts, 10.28 mV/g, unity conditioner"),
+    "volts_x100": ({"surface_scale": 100 * ACCEL_V_PER_M_S2},
+                   "as 'volts' through the model's x100 conditioner (Sensors.accel_amp_gain)"),
+    "dspace": ({"surface_scale": 0.1 * ACCEL_V_PER_M_S2},
+               "as 'volts' read by a DS1104 A/D block (volts / 10; dSPACE, not the thesis)"),
+    "volts_alpha": ({"surface_scale": ACCEL_V_PER_M_S2, "alpha_in_surface_units": True},
+                    "as 'volts' with alpha in volts too: switching force Ms alpha / (w2 c)"),
+    "position": ({"surface_scale": 1.0 / 300.0},
+                 "s / w1, the surface in metres of xs (w1 = 300)"),
+    "delay": ({"delay_eps_s": True},
+              "eps as a time delay, s, before the law is applied (eps / dt samples), no band"),
+}
+
+
+@dataclass(frozen=True)
+class GuardReading:
+    """The sliding mode of eq. (29) under one reading of its guard: a controller design.
+
+    Parameters
+    ----------
+    eps : float
+        The guard's parameter: band on the scaled ``s`` or, with ``delay_eps_s``, a delay, s.
+    guard : {"deadband", "boundary", "sign"}
+        As :class:`~qcar_web.controllers.SlidingMode`.
+    surface_scale : float
+        ``c``: the guard sees ``c (w1 xs + w2 xs')`` (``c`` = volts per SI unit, say).
+    alpha_in_surface_units : bool
+        ``alpha`` counted in the scaled units: the switching force is ``Ms alpha / (w2 c)``.
+    delay_eps_s : bool
+        ``eps`` is a transport delay of ``round(eps / dt)`` samples on the whole law (a shift
+        register of the measurements in the controller state); the band is then 0.
+    w1, w2, alpha : float
+        Eq. (29)'s gains (thesis defaults).
+    """
+
+    key: ClassVar[str] = "smc"
+    label: ClassVar[str] = "Sliding mode (guard reading)"
+
+    eps: float = 0.004
+    guard: str = "deadband"
+    surface_scale: float = 1.0
+    alpha_in_surface_units: bool = False
+    delay_eps_s: bool = False
+    w1: float = 300.0
+    w2: float = 0.1
+    alpha: float = 0.001
+
+    def __post_init__(self):
+        check_range("surface_scale", self.surface_scale, 0.0, 1e6, low_open=True)
+        self.design()                                     # validates eps, guard and the gains
+
+    def design(self):
+        """The :class:`~qcar_web.controllers.SlidingMode` with the band the guard applies."""
+        from .controllers import SlidingMode
+        return SlidingMode(w1=self.w1, w2=self.w2, alpha=self.alpha,
+                           eps=0.0 if self.delay_eps_s else self.eps, guard=self.guard)
+
+    def delay_samples(self, dt_s: float = 1e-3) -> int:
+        """Samples of transport delay: ``round(eps / dt)`` with ``delay_eps_s``, else 0."""
+        return round(self.eps / dt_s) if self.delay_eps_s else 0
+
+    def loop(self, plant: QuarterCar | None = None, dt_s: float = 1e-3) -> LoopForm:
+        """Eq. (29) as a ``STAGE_SWITCH`` LoopForm: row 1 of ``dc`` scaled, optional delay."""
+        plant = plant or QuarterCar()
+        lf = self.design().loop(plant, dt_s)
+        dc = np.array(lf.dc)
+        dc[1] *= self.surface_scale
+        gain = lf.switch_gain_n / (self.surface_scale if self.alpha_in_surface_units else 1.0)
+        n = self.delay_samples(dt_s)
+        if n == 0:
+            return dataclasses.replace(lf, dc=dc, switch_gain_n=gain)
+        nc = n * N_MEAS                                   # xc = [m(k-1), ..., m(k-n)]
+        ac = np.zeros((nc, nc))
+        ac[N_MEAS:, :-N_MEAS] = np.eye(nc - N_MEAS)
+        bc = np.zeros((nc, N_MEAS))
+        bc[:N_MEAS] = np.eye(N_MEAS)
+        cc = np.zeros((N_OUT, nc))
+        cc[:, -N_MEAS:] = dc
+        return dataclasses.replace(lf, ac=ac, bc=bc, bu=np.zeros(nc), cc=cc,
+                                   dc=np.zeros((N_OUT, N_MEAS)), switch_gain_n=gain)
+
+    def guard_signal(self, measurements, dt_s: float = 1e-3) -> np.ndarray:
+        """The (scaled, delayed) ``s`` the guard saw at each sample, from the measurements."""
+        m = np.asarray(measurements, float)
+        n = self.delay_samples(dt_s)
+        if n:
+            m = np.vstack([np.zeros((n, m.shape[1])), m[:-n]])
+        return self.surface_scale * (self.w1 * m[:, MEAS_SPRUNG_POS]
+                                     + self.w2 * m[:, MEAS_SPRUNG_VEL])
+
+
+def _guard_row(c: GuardReading, mode: str, road, duration_s: float) -> dict:
+    """One eps of one reading: attenuation, p2p on/off, time at the limit, fraction in band."""
+    res = simulate(c, road=road, duration_s=duration_s, **MODES[mode])
+    r = run_summary(res)
+    row = {"eps": c.eps, **{k: r[k] for k in ("attenuation_pct", "p2p_on_m_s", "p2p_off_m_s",
+                                              "fraction_at_limit", "diverged")}}
+    band = None
+    if not res.diverged:
+        w = metrics.steady_window(res.t, res.controller_on)
+        s = c.guard_signal(res.measurements, res.dt_s)[w]
+        band = _f(np.mean(np.abs(s) <= c.design().eps))
+    row["fraction_in_band"] = band
+    return row
+
+
+def smc_guard_readings(eps_values=DEFAULT_EPS, readings=None,
+                       modes=("bed", "ideal_with_limit"), road=None,
+                       duration_s: float = 10.0) -> dict:
+    """The eps sweep of Figs. 20-22 under each reading of eq. (29)'s guard.
+
+    Parameters
+    ----------
+    eps_values : sequence of float
+        Guard parameters (default 0.002 ... 0.009).
+    readings : dict name -> GuardReading keywords, optional
+        Default: every entry of :data:`SMC_GUARD_READINGS`.
+    modes : sequence of str
+        Keys of :data:`MODES`.
+    road, duration_s
+        As :func:`qcar_web.simulate` (road default: the 3.5 Hz cam).
+
+    Returns
+    -------
+    dict
+        ``{name: {"assumes": str, mode: {"rows": [...], "trend": thesis_trend(rows)}}}``; a
+        row holds ``eps``, ``attenuation_pct``, ``p2p_on_m_s``, ``p2p_off_m_s``,
+        ``fraction_at_limit``, ``fraction_in_band`` (steady on-window) and ``diverged``.
+    """
+    road = CamRoad(3.5) if road is None else road
+    eps_values = [check_range("eps", e, 0.0, 10.0) for e in eps_values]
+    if readings is None:
+        readings = {k: kw for k, (kw, _) in SMC_GUARD_READINGS.items()}
+    out = {}
+    for name, kw in readings.items():
+        entry = {"assumes": SMC_GUARD_READINGS.get(name, (None, repr(kw)))[1]}
+        for mode in modes:
+            rows = [_guard_row(GuardReading(eps=e, **kw), mode, road, duration_s)
+                    for e in eps_values]
+            entry[mode] = {"rows": rows, "trend": thesis_trend(rows)}
+        out[name] = entry
+    return out
+
+
+def thesis_trend(rows, flat_pts: float = 2.0, drop_pts: float = 5.0) -> dict:
+    """Whether an eps sweep shows Figs. 20-22's trend (Section III.D's words, made numbers).
+
+    "No significant difference ... from 0.002 to 0.006": attenuation spread over those eps
+    at most ``flat_pts``; "distinctively degraded from 0.007" and "significantly degraded"
+    at 0.009: A(0.007) below A(0.006), and A(0.009) at least ``drop_pts`` below A(0.006).
+
+    Returns ``{"flat_spread_pts", "drop_at_0.007_pts", "drop_at_0.009_pts", "reproduces"}``
+    (drops relative to A(0.006); None where a run diverged or an eps is missing).
+    """
+    a = {round(r["eps"], 6): r.get("attenuation_pct") for r in rows}
+    flat = [a.get(round(0.001 * i, 6)) for i in range(2, 7)]
+    a6, a7, a9 = a.get(0.006), a.get(0.007), a.get(0.009)
+    if any(v is None for v in (*flat, a7, a9)):
+        return {"flat_spread_pts": None, "drop_at_0.007_pts": None, "drop_at_0.009_pts": None,
+                "reproduces": False}
+    spread, d7, d9 = max(flat) - min(flat), a6 - a7, a6 - a9
+    return {"flat_spread_pts": spread, "drop_at_0.007_pts": d7, "drop_at_0.009_pts": d9,
+            "reproduces": bool(spread <= flat_pts and d7 > 0 and d9 >= drop_pts)}
+
+
+def smc_scale_scan(scales, eps_values=DEFAULT_EPS, mode: str = "bed", road=None,
+                   duration_s: float = 10.0) -> list[dict]:
+    """The dead-band reading at any surface scale ``c`` (not only the documented ones).
+
+    With the dead band, ``|c s| <= eps`` is ``|s| <= eps / c`` and nothing else depends on
+    ``c``, so one scan over ``c`` covers every unit ``s`` could have been computed in.
+    Returns one dict per scale: ``surface_scale``, ``attenuation_pct`` (list, per eps) and
+    the :func:`thesis_trend` keys.
+    """
+    road = CamRoad(3.5) if road is None else road
+    out = []
+    for c in scales:
+        rows = [_guard_row(GuardReading(eps=e, surface_scale=c), mode, road, duration_s)
+                for e in eps_values]
+        out.append({"surface_scale": float(c),
+                    "attenuation_pct": [r["attenuation_pct"] for r in rows],
+                    **thesis_trend(rows)})
+    return out
+
+
+def format_guard_readings(data: dict) -> str:
+    """:func:`smc_guard_readings` as text: one table per reading and mode, then the trend."""
+    hdr = (f"{'eps':>6}{'atten %':>9}{'on m/s':>8}{'off m/s':>9}{'at limit':>10}"
+           f"{'in band':>9}")
+    lines = []
+    for name, entry in data.items():
+        for mode, d in entry.items():
+            if mode == "assumes":
+                continue
+            lines += ["", f"{name} ({mode}): {entry['assumes']}", hdr, "-" * len(hdr)]
+            for r in d["rows"]:
+                if r.get("diverged"):
+                    lines.append(f"{r['eps']:>6.3f}  diverged")
+                    continue
+                lines.append(f"{r['eps']:>6.3f}{_fmt(r['attenuation_pct']):>9}"
+                             f"{_fmt(r['p2p_on_m_s'], '.3f'):>8}"
+                             f"{_fmt(r['p2p_off_m_s'], '.3f'):>9}"
+                             f"{_fmt(r['fraction_at_limit'], '.3f'):>10}"
+                             f"{_fmt(r['fraction_in_band'], '.3f'):>9}")
+            t = d["trend"]
+            lines.append(f"spread 0.002-0.006: {_fmt(t['flat_spread_pts'])} pts; drop at 0.007: "
+                         f"{_fmt(t['drop_at_0.007_pts'])}, at 0.009: "
+                         f"{_fmt(t['drop_at_0.009_pts'])} pts; thesis trend: "
+                         f"{'yes' if t['reproduces'] else 'no'}")
+    return "\n".join(lines[1:])

@@ -221,3 +221,77 @@ def test_lq_diagnosis_of_reproduction_section_5():
     rp = qw.simulate(lq_plant, plant=eq3, ideal=True)
     true_p, err_p = _tire_amplitudes_m(rp)
     assert err_p < true_p and rp.attenuation_pct > 3.0 * a3
+
+
+# --- sliding mode: readings of the guard (REPRODUCTION.md §8) --------------------------------
+def test_guard_reading_si_is_the_package_sliding_mode():
+    eps = [0.002, 0.009]
+    sweep = report.eps_sweep(eps, duration_s=6.0)
+    data = report.smc_guard_readings(eps, readings={"si": {}}, modes=("bed",), duration_s=6.0)
+    rows = data["si"]["bed"]["rows"]
+    assert [r["attenuation_pct"] for r in rows] == [r["attenuation_pct"] for r in sweep]
+    assert [r["fraction_in_band"] for r in rows] == [r["fraction_in_band"] for r in sweep]
+
+
+def test_guard_reading_scale_is_a_wider_band():
+    """|c s| <= eps is |s| <= eps / c: one scale scan covers every unit s could have."""
+    a = report.smc_guard_readings([0.1], readings={"c": {"surface_scale": 0.5}},
+                                  modes=("bed",), duration_s=4.0)["c"]["bed"]["rows"][0]
+    b = report.smc_guard_readings([0.2], readings={"si": {}}, modes=("bed",),
+                                  duration_s=4.0)["si"]["bed"]["rows"][0]
+    assert a["attenuation_pct"] == b["attenuation_pct"]
+    assert a["fraction_in_band"] == b["fraction_in_band"]
+
+
+def test_guard_reading_delay_is_a_shift_register():
+    g = report.GuardReading(eps=0.003, delay_eps_s=True)
+    lf = g.loop()
+    assert g.delay_samples() == 3 and lf.n_states == 12 and lf.eps == 0.0
+    m0 = np.array([0.1, -0.2, 0.01, 0.02])
+    xc = np.zeros(lf.n_states)
+    outs = []
+    for k in range(5):
+        m = m0 if k == 0 else np.zeros(4)
+        outs.append(lf.cc @ xc + lf.dc @ m)
+        xc = lf.ac @ xc + lf.bc @ m
+    direct = report.GuardReading(eps=0.0).loop().dc @ m0
+    np.testing.assert_allclose(outs[3], direct)
+    for k in (0, 1, 2, 4):
+        np.testing.assert_allclose(outs[k], 0.0)
+
+
+def test_guard_reading_alpha_in_surface_units_scales_the_switching_force():
+    c = report.ACCEL_V_PER_M_S2
+    plain = report.GuardReading(surface_scale=c).loop()
+    both = report.GuardReading(surface_scale=c, alpha_in_surface_units=True).loop()
+    assert both.switch_gain_n == pytest.approx(plain.switch_gain_n / c)
+    assert both.switch_gain_n == pytest.approx(21.9, abs=0.05)
+    with pytest.raises(ValueError):
+        report.GuardReading(surface_scale=0.0)
+    with pytest.raises(ValueError):
+        report.GuardReading(guard="relay")
+
+
+def test_thesis_trend_criterion():
+    atten = (55, 55, 54.5, 55, 54, 50, 45, 30)
+    flat_then_drop = [{"eps": 0.001 * i, "attenuation_pct": a}
+                      for i, a in zip(range(2, 10), atten, strict=True)]
+    assert report.thesis_trend(flat_then_drop)["reproduces"]
+    steady_decline = [{"eps": 0.001 * i, "attenuation_pct": 60 - 4 * i} for i in range(2, 10)]
+    assert not report.thesis_trend(steady_decline)["reproduces"]
+    assert not report.thesis_trend(flat_then_drop[:3])["reproduces"]
+
+
+def test_no_documented_reading_reproduces_figs_20_22():
+    data = report.smc_guard_readings()
+    assert set(data) == set(report.SMC_GUARD_READINGS)
+    for entry in data.values():
+        for mode in ("bed", "ideal_with_limit"):
+            assert not entry[mode]["trend"]["reproduces"]
+    text = report.format_guard_readings(data)
+    assert "volts (bed)" in text and "thesis trend: no" in text
+
+
+def test_no_surface_scale_reproduces_figs_20_22():
+    rows = report.smc_scale_scan(np.logspace(-4, 0, 9), duration_s=6.0)
+    assert len(rows) == 9 and not any(r["reproduces"] for r in rows)

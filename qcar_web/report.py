@@ -639,3 +639,20 @@ def format_guard_readings(data: dict) -> str:
                          f"{_fmt(t['drop_at_0.009_pts'])} pts; thesis trend: "
                          f"{'yes' if t['reproduces'] else 'no'}")
     return "\n".join(lines[1:])
+
+
+def format_guard_summary(data: dict, mode: str = "bed") -> str:
+    """:func:`smc_guard_readings` for one mode as one line per reading: attenuation per eps,
+    then the :func:`thesis_trend` figures (spread, drops at 0.007 and 0.009, verdict)."""
+    first = next(iter(data.values()))[mode]["rows"]
+    hdr = (f"{'reading':<12}" + "".join(f"{r['eps']:>7.3f}" for r in first)
+           + f"{'spread':>8}{'d.007':>7}{'d.009':>7}  trend")
+    lines = [f"attenuation %, {mode}", hdr, "-" * len(hdr)]
+    for name, entry in data.items():
+        d = entry[mode]
+        t = d["trend"]
+        lines.append(f"{name:<12}" + "".join(f"{_fmt(r['attenuation_pct'], '.1f', 'div'):>7}"
+                                             for r in d["rows"])
+                     + f"{_fmt(t['flat_spread_pts']):>8}{_fmt(t['drop_at_0.007_pts']):>7}"
+                     f"{_fmt(t['drop_at_0.009_pts']):>7}  {'yes' if t['reproduces'] else 'no'}")
+    return "\n".join(lines)

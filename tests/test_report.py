@@ -295,3 +295,12 @@ def test_no_documented_reading_reproduces_figs_20_22():
 def test_no_surface_scale_reproduces_figs_20_22():
     rows = report.smc_scale_scan(np.logspace(-4, 0, 9), duration_s=6.0)
     assert len(rows) == 9 and not any(r["reproduces"] for r in rows)
+
+
+def test_format_guard_summary():
+    data = report.smc_guard_readings([0.002, 0.009], readings={"si": {}, "position":
+                                     report.SMC_GUARD_READINGS["position"][0]},
+                                     modes=("bed",), duration_s=4.0)
+    text = report.format_guard_summary(data, "bed")
+    assert text.splitlines()[0] == "attenuation %, bed"
+    assert any(line.startswith("position") and line.endswith("no") for line in text.splitlines())

@@ -656,3 +656,18 @@ def format_guard_summary(data: dict, mode: str = "bed") -> str:
                      + f"{_fmt(t['flat_spread_pts']):>8}{_fmt(t['drop_at_0.007_pts']):>7}"
                      f"{_fmt(t['drop_at_0.009_pts']):>7}  {'yes' if t['reproduces'] else 'no'}")
     return "\n".join(lines)
+
+
+def format_scale_scan(rows: list[dict], mode: str = "bed") -> str:
+    """:func:`smc_scale_scan` in one line: how many scales pass, and the spread over
+    0.002-0.006 of those whose attenuation drops by 5 points or more at 0.009."""
+    big = [r for r in rows if r["drop_at_0.009_pts"] is not None
+           and r["drop_at_0.009_pts"] >= 5.0]
+    line = (f"{mode}: {sum(r['reproduces'] for r in rows)} of {len(rows)} scales reproduce; "
+            f"scales with a drop at 0.009 >= 5 pts: {len(big)}")
+    if big:
+        sp = [r["flat_spread_pts"] for r in big]
+        line += (f" (c = {min(r['surface_scale'] for r in big):.3g} ... "
+                 f"{max(r['surface_scale'] for r in big):.3g}), their spread over 0.002-0.006: "
+                 f"{min(sp):.1f} ... {max(sp):.1f} pts")
+    return line

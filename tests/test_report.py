@@ -295,6 +295,7 @@ def test_no_documented_reading_reproduces_figs_20_22():
 def test_no_surface_scale_reproduces_figs_20_22():
     rows = report.smc_scale_scan(np.logspace(-4, 0, 9), duration_s=6.0)
     assert len(rows) == 9 and not any(r["reproduces"] for r in rows)
+    assert report.format_scale_scan(rows).startswith("bed: 0 of 9 scales reproduce")
 
 
 def test_format_guard_summary():

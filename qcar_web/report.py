@@ -3,7 +3,8 @@
 Pure functions, no printing: :func:`reproduce` runs every controller at its thesis defaults on
 the 3.5 Hz cam in three modes and gathers the design figures into a JSON-ready ``dict``;
 :func:`format_table` renders it as text; :func:`eps_sweep` sweeps the sliding-mode guard width
-(Figs. 20-22).  ``python -m qcar_web report [--json] [--eps-sweep]`` prints them.
+(Figs. 20-22); :func:`smc_guard_readings` repeats it under each documented reading of eq. (29)'s
+guard (REPRODUCTION.md §9).  ``python -m qcar_web report [--json] [--eps-sweep]`` prints them.
 
 Modes of each run (10 s, controller on for the first half, off for the second, as in the
 thesis's experiments; attenuation from the last 2 s of each half):

@@ -351,15 +351,28 @@ class Ceiling:
     sinusoid_pct: float
 
 
-def force_bound_n(actuator) -> float:
-    """Largest force the design current limit allows at any commutation angle, N.
+def force_bound_n(actuator, hardware: bool = True) -> float:
+    """Largest force the actuator's limits allow at any commutation angle, N.
 
     Eq. (1): the largest phase current for force ``f`` at angle ``theta`` is
     ``C_inv |f| max_p |w_p(theta)|`` with ``max_p |w_p|`` between sqrt(3) and 2, so the
-    scaling to the design limit ``I`` keeps ``|f| <= I / (sqrt(3) C_inv)`` (16.7 N at 4 A);
-    the D/A and amplifier limits clip currents further and can only lower it.
+    scaling to the design limit ``I`` keeps ``|f| <= I / (sqrt(3) C_inv)`` (16.7 N at 4 A).
+    With ``hardware`` the D/A (``dac_limit_v`` times each amplifier's gain) and amplifier
+    limits then clip each phase on its own; the force of the clipped currents grows with the
+    command, so its largest value is taken at the design limit, maximized over the angle on a
+    fine grid.  Without ``hardware`` (ideal mode with the limit) only the scaling applies.
     """
-    return actuator.design_limit_a / (math.sqrt(3.0) * actuator.c_inv_a_per_n)
+    bound = actuator.design_limit_a / (math.sqrt(3.0) * actuator.c_inv_a_per_n)
+    if not hardware:
+        return bound
+    c = actuator.c_inv_a_per_n
+    caps = np.minimum(actuator.dac_limit_v * np.asarray(actuator.amp_gains_a_per_v),
+                      actuator.amp_limit_a)
+    theta = np.linspace(0.0, 2.0 * math.pi, 7201)
+    w = 2.0 * np.cos(theta[:, None] - np.array([0.0, 2.0, -2.0]) * math.pi / 3.0)
+    u = actuator.design_limit_a / (c * np.max(np.abs(w), axis=1))
+    cur = np.clip(c * w * u[:, None], -caps, caps)
+    return float(min(bound, np.max(np.sum(w * cur, axis=1)) / (6.0 * c)))
 
 
 def _response(plant: QuarterCar, column: np.ndarray, omega_rad_s: np.ndarray) -> np.ndarray:
@@ -370,22 +383,23 @@ def _response(plant: QuarterCar, column: np.ndarray, omega_rad_s: np.ndarray) ->
 
 
 def ceiling(road=None, plant: QuarterCar | None = None, actuator=None,
-            n_points: int = CEILING_POINTS) -> Ceiling:
+            n_points: int = CEILING_POINTS, hardware: bool = True) -> Ceiling:
     """The current limit's ceiling on the attenuation of a cam road (see :class:`Ceiling`).
 
-    The bound.  In steady state under the cam ``xr = a sin(w t)`` every signal of a run
-    that attenuates is periodic; the sprung velocity is ``v = v_off + G * F`` (the plant is
-    linear, ``G`` from force to ``xs'``), and whatever the controller, its force obeys
-    ``|F(t)| <= F_max`` (:func:`force_bound_n`).  The smallest peak-to-peak of ``v`` over all
-    such forces is a linear program (minimize ``hi - lo`` subject to ``lo <= v_k <= hi`` and
+    The bound.  In steady state under the cam ``xr = a sin(w t)`` every signal of a run that
+    attenuates is periodic; the sprung velocity is ``v = v_off + G * F`` (the plant is linear,
+    ``G`` from force to ``xs'``), and whatever the controller, its force obeys ``|F(t)| <=
+    F_max`` (:func:`force_bound_n`; ``hardware``: with the D/A and amplifier limits of the test
+    bed, else the design limit alone as in ideal mode).  The smallest peak-to-peak of ``v`` over
+    all such forces is a linear program (minimize ``hi - lo`` subject to ``lo <= v_k <= hi`` and
     ``|F_k| <= F_max``) over forces held constant on ``n_points`` steps of one period, the
     response exact at the steps (matrix exponential, periodic steady state).  The held forces
     approach any bounded waveform as the steps shrink (sinusoid, square wave, anything a
-    controller with any sensors could make, the kernel's own 1 ms steps), and the plant
-    smooths them, so the optimum converges (to 0.1 point at the default ``n_points``, a test
-    checks it) to the bound for every controller.  ``p2p_on`` is taken at the steps, which
-    can only overstate the attenuation, and ``p2p_off`` is the exact open-loop ``2 |V_off|``.
-    Not covered: the guide asymmetry (a nonlinear damping, ``asymmetry_n_s_per_m > 0``) and
+    controller with any sensors could make, the kernel's own 1 ms steps), and the plant smooths
+    them, so the optimum converges (to 0.1 point at the default ``n_points``, a test checks it)
+    to the bound for every controller.  ``p2p_on`` is taken at the steps, which can only
+    overstate the attenuation, and ``p2p_off`` is the exact open-loop ``2 |V_off|``. Not
+    covered: the guide asymmetry (a nonlinear damping, ``asymmetry_n_s_per_m > 0``) and
     transients (the metric's windows start after them).
 
     Raises ``ValueError`` for a road other than :class:`~qcar_web.road.CamRoad` (the
@@ -426,7 +440,7 @@ def ceiling(road=None, plant: QuarterCar | None = None, actuator=None,
         x = ad @ x
     lag = (np.arange(n)[:, None] - np.arange(n)[None, :] - 1) % n
     h = col[lag]
-    f_max = force_bound_n(actuator)
+    f_max = force_bound_n(actuator, hardware)
     # variables [F_0 .. F_n-1, lo, hi]; minimize hi - lo
     cost = np.zeros(n + 2)
     cost[-2], cost[-1] = -1.0, 1.0
@@ -449,14 +463,15 @@ def ceiling(road=None, plant: QuarterCar | None = None, actuator=None,
                    velocity_on_m_s=v_on, velocity_off_m_s=v_off, sinusoid_pct=float(sinusoid))
 
 
-def attenuation_ceiling(road=None, plant: QuarterCar | None = None, actuator=None) -> float:
+def attenuation_ceiling(road=None, plant: QuarterCar | None = None, actuator=None,
+                        hardware: bool = True) -> float:
     """The best attenuation (%) any controller can reach on the cam ``road`` (default 3.5 Hz,
-    30 mm) with the actuator's design current limit; :func:`ceiling` derives the bound."""
-    return limit_ceiling_cached(road, plant, actuator).attenuation_pct
+    30 mm) with the actuator's current limits; :func:`ceiling` derives the bound."""
+    return limit_ceiling_cached(road, plant, actuator, hardware).attenuation_pct
 
 
 @functools.lru_cache(maxsize=64)
-def limit_ceiling_cached(road, plant, actuator) -> Ceiling:
+def limit_ceiling_cached(road, plant, actuator, hardware: bool = True) -> Ceiling:
     """:func:`ceiling` memoized on the (frozen, hashable) road, plant and actuator: a pure
     function of them with a read-only result, so the per-process cache holds no user state."""
-    return ceiling(road, plant, actuator)
+    return ceiling(road, plant, actuator, hardware=hardware)

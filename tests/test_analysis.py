@@ -320,10 +320,30 @@ def test_ceiling_follows_the_current_limit_and_refuses_other_roads():
     low = an.attenuation_ceiling(qw.CamRoad(), actuator=qw.Actuator(design_limit_a=2.0))
     mid = an.attenuation_ceiling(qw.CamRoad())
     assert low < mid < 100.0
-    assert an.attenuation_ceiling(qw.CamRoad(), actuator=qw.Actuator(design_limit_a=100.0)) \
+    big = qw.Actuator(design_limit_a=100.0)
+    assert an.attenuation_ceiling(qw.CamRoad(), actuator=big, hardware=False) \
         == pytest.approx(100.0, abs=0.5)
+    assert mid < an.attenuation_ceiling(qw.CamRoad(), actuator=big) < 100.0   # D/A caps
     assert an.force_bound_n(qw.Actuator()) == pytest.approx(4.0 / (np.sqrt(3) * 0.1383))
     with pytest.raises(ValueError, match="periodic cam road only"):
         an.attenuation_ceiling(qw.BumpRoad())
     with pytest.raises(ValueError, match="non-zero amplitude"):
         an.attenuation_ceiling(qw.CamRoad(amplitude_m=0.0))
+
+
+def test_bed_force_bound_counts_the_d_a_caps():
+    """With 6 A allowed the D/A (10 V into 0.457-0.523 A/V) clips first: the bound drops."""
+    act = qw.Actuator(c_inv_a_per_n=0.10135, design_limit_a=6.0)
+    free = an.force_bound_n(act, hardware=False)
+    bed = an.force_bound_n(act)
+    assert free == pytest.approx(6.0 / (np.sqrt(3) * 0.10135))
+    assert bed < free
+    # brute force over angle and command: no clipped current set gives more than the bound
+    theta = np.random.default_rng(1).uniform(0, 2 * np.pi, 2000)
+    for th in theta:
+        *_, force = qw.drive(np.array([1e3, -1e3]), th / act.gamma_rad_per_m, act)
+        assert np.all(np.abs(force) <= bed * (1 + 1e-6))
+    ceiling = an.attenuation_ceiling(qw.CamRoad(), actuator=act)
+    for ctrl in (qw.LeadLag(), qw.SlidingMode()):
+        res = qw.simulate(ctrl, road=qw.CamRoad(), actuator=act)
+        assert res.attenuation_pct <= ceiling + 0.5

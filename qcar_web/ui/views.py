@@ -23,7 +23,7 @@ import math
 
 import numpy as np
 
-from .. import analysis
+from .. import analysis, assumptions
 from ..actuator import Actuator
 from ..assumptions import exceedance_fraction
 from ..controllers import CONTROLLERS, THESIS_ATTENUATION_PCT
@@ -219,14 +219,17 @@ def limit_ceiling(scen) -> tuple[str, list[str]]:
     if scen.ideal and not scen.limit_in_ideal:
         return "none", ["Ideal mode has no current limit, so nothing bounds the force."]
     try:
-        c = analysis.limit_ceiling_cached(scen.road, QuarterCar(), scen.actuator)
+        c = analysis.limit_ceiling_cached(scen.road, QuarterCar(), scen.actuator,
+                                          not scen.ideal)
     except ValueError as exc:
         return "—", [f"No ceiling: {exc}."]
     act = scen.actuator
+    limits = (f"the {act.design_limit_a:g} A current limit" if scen.ideal else
+              f"the {act.design_limit_a:g} A current limit, the D/A and the amplifiers")
     return f"{c.attenuation_pct:.1f} %", [
-        f"No controller can pass {c.attenuation_pct:.1f} % on this road: the "
-        f"{act.design_limit_a:g} A design limit allows at most {c.force_bound_n:.1f} N at any "
-        f"commutation angle (eq. 1), and the best force waveform that bound allows (a linear "
+        f"No controller can pass {c.attenuation_pct:.1f} % on this road: {limits} allow at "
+        f"most {c.force_bound_n:.1f} N at any commutation angle (eq. 1, C = "
+        f"{act.c_inv_a_per_n:.4g} A/N), and the best force waveform that bound allows (a linear "
         f"program over all waveforms) still leaves {np.ptp(c.velocity_on_m_s):.3f} m/s "
         f"peak-to-peak of the open loop's {np.ptp(c.velocity_off_m_s):.3f} m/s. A sinusoidal "
         f"force of {c.force_bound_n:.1f} N reaches {c.sinusoid_pct:.1f} %."]
@@ -272,6 +275,12 @@ def why_lines(ctrl, scen, att) -> list[str]:
         return []
     free = Actuator(**NO_LIMIT)
     lines = [f"This design here: {att:.1f} %."]
+    for other in assumptions.NAMES:
+        if other != scen.assumptions:
+            aset = assumptions.get(other)
+            limit = scen.guideline_a or scen.actuator.design_limit_a
+            lines.append(f"Under the '{other}' assumptions ({aset.label}): "
+                         f"{_attenuation_if(ctrl, scen, actuator=aset.actuator(limit))}.")
     if not scen.ideal:
         lines += [f"With the current limit removed: {_attenuation_if(ctrl, scen, actuator=free)}.",
                   f"With ideal sensors, the limit kept: "

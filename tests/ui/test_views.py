@@ -90,3 +90,11 @@ def test_a_flagged_guideline_warns_and_a_clamp_does_not():
     # the ceiling follows the set's hard limit and still bounds the design
     assert as_run["attenuation_pct"] < float(as_run["ceiling"].rstrip(" %"))
     assert float(printed["ceiling"].rstrip(" %")) < float(as_run["ceiling"].rstrip(" %"))
+
+
+def test_breakdown_names_the_other_assumption_set():
+    out = views.evaluate("leadlag", _params())
+    line = next(x for x in out["why"] if x.startswith("Under the 'as-run' assumptions"))
+    scen = scenario_from_params(_params(assumptions="as-run"))
+    res = qw.simulate(qw.LeadLag(), **scen.kwargs())
+    assert line.endswith(f": {res.attenuation_pct:.1f} %.")

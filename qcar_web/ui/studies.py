@@ -164,6 +164,14 @@ def clean_max_at_limit(value) -> tuple[float, list[str]]:
                                   f"using {c:g} %."])
 
 
+def current_limit(scen) -> float:
+    """The current a design may draw, A: the assumption set's flagged guideline where it has
+    one (``as-run``: the 4 A thermal guideline, the clamp being the amplifiers'), else the
+    clamp itself (``printed``: the design limit)."""
+    g = getattr(scen, "guideline_a", None)
+    return float(g) if g else float(scen.actuator.design_limit_a)
+
+
 def sweep_of(pid: str) -> StudySpec | None:
     """The one-parameter sweep study of parameter ``pid``, if the tab offers one."""
     return next((s for s in STUDIES.values() if s.kind == "sweep" and s.param_id == pid), None)
@@ -219,8 +227,8 @@ def run_study(kind: str, low: float, high: float, points: int, controller: str,
     params = dict(fkey)
     scen = scenario_from_params(params)
     report = _throttled(progress, points)
-    base = {"kind": st.kind, "study": kind, "title": st.label, "limit_a":
-            scen.actuator.design_limit_a, "x_label": st.x_label, "log_x": st.log}
+    base = {"kind": st.kind, "study": kind, "title": st.label, "limit_a": current_limit(scen),
+            "x_label": st.x_label, "log_x": st.log}
     if st.kind == "sweep":
         ctrl = controller_from_params(st.controller, params)
         sw = sweeps.sweep(ctrl, st.field, study_values(st, low, high, points), progress=report,
@@ -266,7 +274,7 @@ def _run_autotune(st, points, controller, params, scen, max_at_limit_pct, report
             seeds += [{spec.field: float(g)} for g in grid]
             seeded_by.append(sw_st)
         bounds[spec.field] = (lo, hi)
-    constraint = sweeps.Constraint(scen.actuator.design_limit_a, max_at_limit_pct / 100.0)
+    constraint = sweeps.Constraint(current_limit(scen), max_at_limit_pct / 100.0)
     kw = scen.kwargs()
     before = sweeps.evaluate(ctrl, **kw)
     res = sweeps.autotune(ctrl, bounds, constraint, max_evals=points, seeds=seeds,
@@ -282,7 +290,10 @@ def _run_autotune(st, points, controller, params, scen, max_at_limit_pct, report
                      "point": _point(res.seed_best[1])}
     return dict(base, controller=controller, label=CONTROLLERS[controller].label,
                 before=_point(before), after=_point(res.point), evaluations=res.evaluations,
-                constraint=constraint.describe(), feasible=res.feasible,
+                constraint=constraint.describe() + (
+                    f" (the {constraint.current_limit_a:g} A is this assumption set's thermal "
+                    f"guideline; the clamp is {scen.actuator.design_limit_a:g} A)"
+                    if getattr(scen, "guideline_a", None) else ""), feasible=res.feasible,
                 seeded_by=[s.label for s in seeded_by], n_seeds=len(seeds), seed_best=seed_best,
                 changed={pid: (float(params[pid]), after_params[pid]) for pid in tuned},
                 query=state.to_query(controller, after_params, tab="tune"))

@@ -95,29 +95,38 @@ def test_autotune_respects_the_limit_and_links_the_design():
     assert [c.id for c in summary if getattr(c, "href", None)] == ["study-apply"]
 
 
-def test_autotune_is_never_worse_than_the_gain_sweep():
+@pytest.mark.parametrize("aset", ["printed", "as-run"])
+def test_autotune_is_never_worse_than_the_gain_sweep(aset):
     """Issue 11: the auto-tune returned K = 3.77 at 31.7 % while the sweep's K = 6 gave
-    35.4 % (its constraint was the current an unlimited run would ask for).  Now it
-    constrains what the run draws and the time at the limit, and starts from the sweep."""
+    35.4 % (eq. 1 as printed, 4 A clamp; its constraint was the current an unlimited run
+    would ask for).  Now it constrains what the run draws (the clamp, or the as-run set's
+    4 A guideline) and the time at the limit, and starts from the sweep's grid."""
     from qcar_web import sweeps
 
-    kw = P.scenario_from_params(P.DEFAULTS).kwargs()
-    base = P.controller_from_params("leadlag", P.DEFAULTS)
+    params = dict(P.DEFAULTS, assumptions=aset)
+    full = V.full_key(params)
+    kw = P.scenario_from_params(params).kwargs()
+    base = P.controller_from_params("leadlag", params)
     k6 = sweeps.evaluate(sweeps.with_param(base, "gain", 6.0), **kw)
-    assert k6.valid and k6.attenuation_pct == pytest.approx(35.44, abs=0.01)
+    if aset == "printed":           # the issue's figures, as measured
+        k377 = sweeps.evaluate(sweeps.with_param(base, "gain", 3.77), **kw)
+        assert k377.attenuation_pct == pytest.approx(31.70, abs=0.01)
+        assert k6.valid and k6.attenuation_pct == pytest.approx(35.44, abs=0.01)
     st = S.STUDIES["ll-gain"]
-    sweep = S.run_study("ll-gain", st.low, st.high, st.points, "leadlag", FULL)["series"][0]
+    sweep = S.run_study("ll-gain", st.low, st.high, st.points, "leadlag", full)["series"][0]
     for pct in (100.0, 60.0, 30.0):
-        con = sweeps.Constraint(4.0, pct / 100)
+        con = sweeps.Constraint(S.current_limit(P.scenario_from_params(params)), pct / 100)
         ok = [a for a, i, f, v in zip(sweep["attenuation_pct"], sweep["peak_current_a"],
                                       sweep["fraction_at_limit"], sweep["valid"], strict=True)
               if con.admits(sweeps.Point(v, a, i, f))]
-        r = S.run_study("autotune", 0.0, 0.0, 20, "leadlag", FULL, pct)
+        r = S.run_study("autotune", 0.0, 0.0, 20, "leadlag", full, pct)
         assert r["feasible"] and r["after"]["attenuation_pct"] >= max(ok)
-        assert r["after"]["fraction_at_limit"] <= pct / 100
+        assert con.admits(sweeps.Point(True, r["after"]["attenuation_pct"],
+                                       r["after"]["peak_current_a"],
+                                       r["after"]["fraction_at_limit"]))
         assert r["after"]["peak_current_a"] <= 4.0 + sweeps.CURRENT_TOL_A
         assert r["seed_best"]["point"]["attenuation_pct"] == pytest.approx(max(ok))
-        if pct >= 60:
+        if con.admits(k6):
             assert r["after"]["attenuation_pct"] >= k6.attenuation_pct
 
 

@@ -99,6 +99,16 @@ class Actuator:
         ap[AP_AMP_LIMIT_A] = self.amp_limit_a
         return ap
 
+    def phase_limits_a(self, hardware: bool = True) -> np.ndarray:
+        """The current each phase can reach, A, shape (3,): the design limit, and on the test
+        bed (``hardware``) also the D/A swing through each amplifier's gain and the amplifiers'
+        own limit, whichever is lowest (phase C stops at 4.57 A with Table 2's gains)."""
+        lim = np.full(3, self.design_limit_a)
+        if hardware:
+            lim = np.minimum(lim, np.minimum(self.dac_limit_v * np.asarray(self.amp_gains_a_per_v),
+                                             self.amp_limit_a))
+        return lim
+
     def max_force_n(self, current_a: float | None = None) -> float:
         """Force guaranteed at every position with per-phase limit ``current_a``
         (default design limit).

@@ -201,7 +201,8 @@ class Results:
         return metrics.summarize(
             self.t, self.sprung_velocity, self.sprung_acceleration, self.deflection,
             self.tire_deflection, self.tire_deflection_rate, self.phase_currents,
-            self.controller_on, self.actuator.design_limit_a, kw=self.plant.kw, cw=self.plant.cw)
+            self.controller_on, self.actuator.phase_limits_a(hardware=not self.ideal),
+            kw=self.plant.kw, cw=self.plant.cw)
 
 
 def run(loop: LoopForm | None, road=None, plant: QuarterCar = QuarterCar(),

@@ -77,3 +77,22 @@ def test_ideal_drive_has_no_limits():
 def test_bad_parameters_raise(kw, value):
     with pytest.raises(ValueError, match=kw):
         Actuator(**{kw: value})
+
+
+def test_phase_limits_are_the_lowest_of_design_d_a_and_amplifier():
+    act = Actuator(design_limit_a=6.0)
+    np.testing.assert_allclose(act.phase_limits_a(), [5.12, 5.23, 4.57])
+    np.testing.assert_allclose(act.phase_limits_a(hardware=False), [6.0, 6.0, 6.0])
+    np.testing.assert_allclose(Actuator().phase_limits_a(), [4.0, 4.0, 4.0])
+
+
+def test_time_at_the_limit_counts_the_d_a_caps_on_the_bed():
+    """With 6 A allowed the D/A clips phase C at 4.57 A: those samples are at the limit."""
+    import qcar_web as qw
+    act = Actuator(design_limit_a=6.0)
+    res = qw.simulate(qw.SlidingMode(), actuator=act)
+    caps = act.phase_limits_a()
+    at = np.any(np.abs(res.phase_currents) >= caps - 1e-3, axis=1)
+    w = qw.metrics.steady_window(res.t, res.controller_on)
+    assert at[w].mean() > 0.5
+    assert res.metrics().fraction_at_limit == pytest.approx(at[w].mean())

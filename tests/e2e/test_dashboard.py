@@ -145,7 +145,13 @@ def test_export_and_reimport_design(dash_duo, dash_app):
     until(lambda: dash_duo.find_element("#panel-fuzzy").is_displayed(), timeout=20)
     until(lambda: "%" in _text(dash_duo, READOUT), timeout=20)
     dash_duo.find_element("#export-json").click()
-    target = Path(dash_duo.download_path) / "qcar-design-fuzzy.json"
+    from qcar_web.params import DEFAULTS
+    from qcar_web.ui.state import download_name
+
+    design = dict(DEFAULTS, **{"fz-psf-widening": 0.2})
+    target = Path(dash_duo.download_path) / download_name("fuzzy", design, "json")
+    assert target.name.startswith("qcar-fuzzy-") and target.name != download_name(
+        "fuzzy", DEFAULTS, "json")
     until(lambda: target.exists() and target.stat().st_size > 0, timeout=20)
     doc = json.loads(target.read_text())
     assert doc["controller"] == "fuzzy"

@@ -120,7 +120,8 @@ def test_eps_sweep_in_the_background_and_cancel(dash_duo, studies_app, gated_stu
     assert "150 runs" not in text_of(dash_duo, "#study-summary")
     (gates / "smc-eps").touch()
     until(lambda: "150 runs" in text_of(dash_duo, "#study-summary"), timeout=120)
-    until(lambda: _traces(dash_duo, "study-graph") == 2, timeout=10)
+    # attenuation, peak current, the current design's diamond, the best point's star
+    until(lambda: _traces(dash_duo, "study-graph") == 4, timeout=10)
     assert "eps" in _graph_title(dash_duo, "study-graph")
     until(lambda: not dash_duo.find_element("#study-run").get_attribute("disabled"), timeout=10)
     assert dash_duo.find_element("#study-progress-box").get_attribute("hidden")

@@ -175,7 +175,7 @@ AS_RUN = AssumptionSet(
 SETS: dict[str, AssumptionSet] = {s.name: s for s in (PRINTED, AS_RUN)}
 NAMES = tuple(SETS)
 #: The set the dashboard and the report start from (docs/REPRODUCTION.md §8: the evidence).
-DEFAULT = "printed"
+DEFAULT = "as-run"
 
 
 def get(name: str) -> AssumptionSet:

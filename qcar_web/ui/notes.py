@@ -3,7 +3,8 @@
 Rule of the dashboard: in the scenario on screen every control visibly changes what is shown,
 or the page says why not right beside it.  :func:`control_notes` measures it for the current
 design: each controller parameter is moved over a probe span (a factor of 3 either way for a
-log-scale one, a quarter of its range either way for a linear one, every option of a choice)
+log-scale one, a quarter of its range either way for a linear one, every option of a choice,
+or the span the thesis itself studies, :data:`PROBE_SPANS`)
 and the runs compared with the design's own.  A parameter whose probes move the attenuation by
 less than :data:`EFFECT_MIN_PCT` points and the controller-on velocity by less than
 :data:`RESPONSE_MIN_FRACTION` of its RMS gets a note naming the cause and the lever that would
@@ -22,18 +23,26 @@ from ..params import (
 )
 from ..simulation import simulate
 
-#: Attenuation change (points) below which a control reads as doing nothing.
-EFFECT_MIN_PCT = 0.5
-#: RMS change of the controller-on velocity, as a fraction of its RMS, below which likewise.
-RESPONSE_MIN_FRACTION = 0.02
+#: Attenuation change (points) below which a control reads as doing nothing (a point: what a
+#: reader of the readout's one decimal can tell from noise in the comparison of two runs).
+EFFECT_MIN_PCT = 1.0
+#: RMS change of the controller-on velocity, as a fraction of its RMS, below which likewise
+#: (about what the velocity graph shows at a glance).
+RESPONSE_MIN_FRACTION = 0.05
 #: Fraction of the controller-on window at the current limit from which the limit is the cause.
-AT_LIMIT_FRACTION = 0.9
+AT_LIMIT_FRACTION = 0.75
+
+
+#: Probe spans the thesis itself fixes: the guard widths Figs. 20-22 sweep.
+PROBE_SPANS = {"smc-epsilon": (0.002, 0.009)}
 
 
 def probe_values(spec, value) -> list:
     """The values a parameter is moved to (see module docstring), inside its range."""
     if spec.kind == "choice":
         return [c for c in spec.choices if c != value]
+    if spec.id in PROBE_SPANS:
+        return [v for v in PROBE_SPANS[spec.id] if v != value]
     if spec.log:
         lo, hi = value / 3.0, value * 3.0
     else:
@@ -65,9 +74,15 @@ def _cause(key, spec, params, met, scen) -> str:
         return (f"its weight {params[spec.id]:.3g} is negligible beside the largest Q weight "
                 f"({max(q):.3g}). Raise it by decades (the slider is logarithmic) to see it act.")
     if not scen.ideal and met.fraction_at_limit >= AT_LIMIT_FRACTION:
-        return (f"the force sits at the {scen.actuator.design_limit_a:g} A current limit "
-                f"{100 * met.fraction_at_limit:.0f} % of the time, so the control law hardly "
-                f"shapes it. Raise the current limit or choose the ideal mode to see it act.")
+        caps = scen.actuator.phase_limits_a()
+        lever = ("Raise the current limit or choose the ideal mode to see it act."
+                 if scen.guideline_a is None else
+                 "The limit here is the hardware's (the current-limit control only sets the "
+                 "flagged guideline under these assumptions): choose the ideal mode to see it "
+                 "act.")
+        return (f"the force sits at the current limit ({caps.min():.3g}-{caps.max():.3g} A "
+                f"per phase) {100 * met.fraction_at_limit:.0f} % of the time, so the control "
+                f"law hardly shapes it. {lever}")
     return "this scenario's response hardly depends on it."
 
 

@@ -239,10 +239,13 @@ def test_eps_either_acts_or_says_why_not(dash_duo, dash_app):
 def test_assumption_set_changes_the_result(dash_duo, dash_app):
     """Switching the ``assumptions`` control (issue 11 §2) changes the readout's attenuation
     and lands in the link."""
+    from selenium.common.exceptions import StaleElementReferenceException
+
+    from qcar_web import assumptions
+    other = next(n for n in assumptions.NAMES if n != assumptions.DEFAULT)
     dash_duo.start_server(dash_app)
     until(lambda: "%" in _text(dash_duo, READOUT), timeout=30)
-    printed = _text(dash_duo, READOUT)
-    from selenium.common.exceptions import StaleElementReferenceException
+    before = _text(dash_duo, READOUT)
 
     def readout():
         try:
@@ -250,9 +253,9 @@ def test_assumption_set_changes_the_result(dash_duo, dash_app):
         except StaleElementReferenceException:   # the readout re-rendered under the read
             return ""
 
-    dash_duo.find_element(param_selector("assumptions") + " input[value='as-run']").click()
-    until(lambda: "assumptions=as-run" in dash_duo.driver.current_url, timeout=20)
-    until(lambda: readout() not in ("", printed) and "%" in readout(), timeout=30)
-    as_run = readout()
-    assert abs(float(as_run.rstrip(" %")) - float(printed.rstrip(" %"))) >= 1.0, (printed, as_run)
+    dash_duo.find_element(param_selector("assumptions") + f" input[value='{other}']").click()
+    until(lambda: f"assumptions={other}" in dash_duo.driver.current_url, timeout=20)
+    until(lambda: readout() not in ("", before) and "%" in readout(), timeout=30)
+    after = readout()
+    assert abs(float(after.rstrip(" %")) - float(before.rstrip(" %"))) >= 1.0, (before, after)
     _no_console_errors(dash_duo)

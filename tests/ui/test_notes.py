@@ -14,7 +14,7 @@ def _params(**change):
 
 def test_probe_spans():
     eps = ALL_PARAMS["smc-epsilon"]
-    assert notes.probe_values(eps, 0.004) == pytest.approx([0.0, 0.009])
+    assert notes.probe_values(eps, 0.004) == pytest.approx([0.002, 0.009])   # Figs. 20-22
     gain = ALL_PARAMS["ll-gain"]
     lo, hi = notes.probe_values(gain, 12.0)
     assert lo == pytest.approx(4.0) and hi == pytest.approx(36.0)
@@ -25,10 +25,11 @@ def test_eps_at_the_limit_gets_a_note_naming_cause_and_lever():
     found = notes.control_notes("smc", _params())
     note = found["smc-epsilon"]
     assert "No visible effect here" in note and "current limit" in note
-    assert "Raise the current limit" in note
-    # the claim is measured: eps 0 vs 0.009 really moves the attenuation by < 0.5 points
+    assert "choose the ideal mode" in note
+    # the claim is measured: eps 0.002 vs 0.009 really moves the attenuation by < a point
     scen = scenario_from_params(_params())
-    a = [qw.simulate(qw.SlidingMode(eps=e), **scen.kwargs()).attenuation_pct for e in (0.0, 0.009)]
+    a = [qw.simulate(qw.SlidingMode(eps=e), **scen.kwargs()).attenuation_pct
+         for e in (0.002, 0.009)]
     assert abs(a[0] - a[1]) < notes.EFFECT_MIN_PCT
 
 

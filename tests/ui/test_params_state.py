@@ -123,7 +123,10 @@ def test_assumptions_round_trip_the_url_and_set_the_scenario():
     from qcar_web import assumptions
     p = dict(P.DEFAULTS, **{"assumptions": "as-run", "current-limit": 3.5})
     q = state.to_query("leadlag", p)
-    assert "assumptions=as-run" in q
+    # the default set is left out of the link; the other one is named
+    assert ("assumptions=as-run" in q) == (assumptions.DEFAULT != "as-run")
+    other = next(n for n in assumptions.NAMES if n != assumptions.DEFAULT)
+    assert f"assumptions={other}" in state.to_query("leadlag", dict(p, assumptions=other))
     controller, back, notices = state.from_query(q)
     assert controller == "leadlag" and back == p and not notices
     scen = P.scenario_from_params(back)

@@ -15,11 +15,14 @@ def _params(**change):
     return p
 
 
-def test_default_readout_carries_the_ceiling_and_the_breakdown():
-    out = views.evaluate("leadlag", _params())
+@pytest.mark.parametrize("aset", ["printed", "as-run"])
+def test_default_readout_carries_the_ceiling_and_the_breakdown(aset):
+    out = views.evaluate("leadlag", _params(assumptions=aset))
     assert re.fullmatch(r"\d+\.\d %", out["ceiling"])
     ceiling = float(out["ceiling"].rstrip(" %"))
-    assert ceiling == pytest.approx(qw.analysis.attenuation_ceiling(qw.CamRoad()), abs=0.05)
+    act = scenario_from_params(_params(assumptions=aset)).actuator
+    assert ceiling == pytest.approx(
+        qw.analysis.attenuation_ceiling(qw.CamRoad(), actuator=act), abs=0.05)
     assert out["attenuation_pct"] <= ceiling
     why = " ".join(out["why"])
     for phrase in ("No controller can pass", "current limit removed", "ideal sensors"):
@@ -82,7 +85,7 @@ def test_a_flagged_guideline_warns_and_a_clamp_does_not():
     from qcar_web.ui import views as V
     warn = "thermal guideline"
     as_run = V.evaluate("leadlag", {"assumptions": "as-run"})
-    printed = V.evaluate("leadlag", {})
+    printed = V.evaluate("leadlag", {"assumptions": "printed"})
     hits = [w for w in as_run["warnings"] if warn in w]
     assert len(hits) == 1 and "4 A" in hits[0] and "not clamped at it" in hits[0]
     assert not any(warn in w for w in printed["warnings"])
@@ -92,9 +95,10 @@ def test_a_flagged_guideline_warns_and_a_clamp_does_not():
     assert float(printed["ceiling"].rstrip(" %")) < float(as_run["ceiling"].rstrip(" %"))
 
 
-def test_breakdown_names_the_other_assumption_set():
-    out = views.evaluate("leadlag", _params())
-    line = next(x for x in out["why"] if x.startswith("Under the 'as-run' assumptions"))
-    scen = scenario_from_params(_params(assumptions="as-run"))
+@pytest.mark.parametrize("aset, other", [("printed", "as-run"), ("as-run", "printed")])
+def test_breakdown_names_the_other_assumption_set(aset, other):
+    out = views.evaluate("leadlag", _params(assumptions=aset))
+    line = next(x for x in out["why"] if x.startswith(f"Under the '{other}' assumptions"))
+    scen = scenario_from_params(_params(assumptions=other))
     res = qw.simulate(qw.LeadLag(), **scen.kwargs())
     assert line.endswith(f": {res.attenuation_pct:.1f} %.")

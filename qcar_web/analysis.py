@@ -322,8 +322,9 @@ def margins(loop, omega_max_rad_s: float | None = None) -> Margins:
 
 
 # --- the current limit's ceiling on attenuation -------------------------------------------------
-#: Points per cam period of the ceiling's force waveform (the bound moves < 0.1 point beyond).
-CEILING_POINTS = 256
+#: Steps per cam period of the ceiling's force waveform: 128 is within 0.02 point of 256 and
+#: 1024 on the thesis's cams and takes ~15 ms (256: ~60 ms) per new road or actuator.
+CEILING_POINTS = 128
 
 
 @dataclass(frozen=True, eq=False)

@@ -239,8 +239,7 @@ def _attenuation_if(ctrl, scen, **change) -> str:
     """This design's attenuation with some of the scenario's assumptions changed, as text."""
     kw = {**scen.kwargs(), **change}
     try:
-        res = simulate(ctrl, **kw)
-        att = None if res.diverged else res.metrics().attenuation_pct
+        att = simulate(ctrl, **kw).attenuation_pct   # raises if diverged or unmeasurable
     except (ValueError, ArithmeticError, np.linalg.LinAlgError):
         att = None
     return "diverges" if att is None else f"{att:.1f} %"

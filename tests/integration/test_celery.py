@@ -84,7 +84,8 @@ def test_sweep_runs_in_the_celery_worker(dash_duo, celery_worker, celery_env, re
     set_number(dash_duo, "#study-points", "40")
     dash_duo.find_element("#study-run").click()
     until(lambda: "40 runs, 40 valid" in text_of(dash_duo, "#study-summary"), timeout=120)
-    until(lambda: _traces(dash_duo) == 2, timeout=10)
+    # the two curves, the current design and the best point (as in tests/e2e/test_studies.py)
+    until(lambda: _traces(dash_duo) == 4, timeout=10)
     assert not dash_duo.find_element("#study-run").get_attribute("disabled")
     log = log_path.read_text()
     assert "background_callback_" in log and "succeeded" in log, log[-2000:]

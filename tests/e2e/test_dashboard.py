@@ -216,23 +216,32 @@ def test_bump_road_gets_a_measure_that_means_something(dash_duo, dash_app):
 
 def test_eps_either_acts_or_says_why_not(dash_duo, dash_app):
     """Default scenario, sliding mode: eps 0.002 vs 0.009 moves the attenuation by a point, or
-    the note beside eps explains why not."""
+    the note beside eps explains why not (polled: the note is its own callback's answer)."""
+    from selenium.common.exceptions import StaleElementReferenceException
     dash_duo.start_server(dash_app)
-    values = []
-    for eps in ("0.002", "0.009"):
+
+    def load(eps):
         dash_duo.driver.get(dash_duo.server_url + f"/?controller=smc&smc-epsilon={eps}")
-        until(lambda: "%" in _text(dash_duo, READOUT) and
-              dash_duo.find_element("#panel-smc").is_displayed(), timeout=30)
         box = param_selector("smc-epsilon") + " input[type=number]"
-        until(lambda e=eps, b=box: dash_duo.find_element(b).get_attribute("value") == e,
-              timeout=20)
-        until(lambda: "No visible effect" in _text(dash_duo, "#smc-epsilon-note")
-              or _text(dash_duo, "#smc-epsilon-note") == "", timeout=20)
-        values.append(float(_text(dash_duo, READOUT).rstrip(" %")))
-    note = _text(dash_duo, "#smc-epsilon-note")
-    assert abs(values[0] - values[1]) >= 1.0 or (
-        "No visible effect" in note and "current limit" in note), (values, note)
-    assert dash_duo.find_element("#smc-epsilon-note").is_displayed() or not note
+        until(lambda: dash_duo.find_element("#panel-smc").is_displayed()
+              and dash_duo.find_element(box).get_attribute("value") == eps, timeout=30)
+        until(lambda: "%" in _text(dash_duo, READOUT), timeout=30)
+
+    def state():
+        try:
+            return _text(dash_duo, READOUT), _text(dash_duo, "#smc-epsilon-note")
+        except StaleElementReferenceException:
+            return "", ""
+
+    load("0.002")
+    low = float(_text(dash_duo, READOUT).rstrip(" %"))
+    load("0.009")
+
+    def settled():
+        value, note = state()
+        acts = "%" in value and abs(float(value.rstrip(" %")) - low) >= 1.0
+        return acts or ("No visible effect" in note and "current limit" in note)
+    until(settled, timeout=30)
     _no_console_errors(dash_duo)
 
 

@@ -78,7 +78,8 @@ def test_tab_is_part_of_the_permalink(dash_duo, inline_app):
     # a bad value: a notice, the Tune tab, no error
     dash_duo.driver.get(dash_duo.server_url + "/?controller=lq&tab=bogus")
     until(lambda: "not a tab" in text_of(dash_duo, "#notice"), timeout=30)
-    assert _selected_tab(dash_duo) == "Tune" and "%" in text_of(dash_duo, READOUT)
+    until(lambda: "%" in text_of(dash_duo, READOUT), timeout=30)   # the readout follows
+    assert _selected_tab(dash_duo) == "Tune"
     logs = [e for e in dash_duo.get_logs() if e.get("level") == "SEVERE"]
     assert logs == [], logs
 

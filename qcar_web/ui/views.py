@@ -342,7 +342,10 @@ def evaluate(controller, params, extras=()) -> dict:
     met = res.metrics()
     att = met.attenuation_pct
     if met.fraction_at_limit > LIMIT_BINDS_FRACTION and not scen.ideal:
-        warnings.append(f"The {scen.actuator.design_limit_a:g} A current limit binds "
+        caps = scen.actuator.phase_limits_a()
+        shown = (f"{caps[0]:.3g} A" if np.ptp(caps) == 0 else
+                 f"{caps.min():.3g}-{caps.max():.3g} A per phase, D/A and amplifiers")
+        warnings.append(f"The current limit ({shown}) binds "
                         f"{100 * met.fraction_at_limit:.0f} % of the time with the controller on.")
     elif scen.limit_in_ideal and met.fraction_at_limit > LIMIT_BINDS_FRACTION:
         warnings.append(f"The {scen.actuator.design_limit_a:g} A limit binds "

@@ -102,3 +102,10 @@ def test_breakdown_names_the_other_assumption_set(aset, other):
     scen = scenario_from_params(_params(assumptions=other))
     res = qw.simulate(qw.LeadLag(), **scen.kwargs())
     assert line.endswith(f": {res.attenuation_pct:.1f} %.")
+
+
+@pytest.mark.parametrize("aset, shown", [("printed", "(4 A)"),
+                                         ("as-run", "(4.57-5.23 A per phase, D/A and amplifiers)")])
+def test_limit_warning_names_the_limit_that_binds(aset, shown):
+    warnings = views.evaluate("smc", _params(assumptions=aset))["warnings"]
+    assert any(w.startswith(f"The current limit {shown} binds") for w in warnings), warnings

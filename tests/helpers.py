@@ -66,12 +66,27 @@ def graph_title(duo, gid) -> str:
         "return g && g.layout && g.layout.title ? g.layout.title.text : '';", gid)
 
 
-def set_number(duo, sel, value) -> None:
-    """Type ``value`` into a React-controlled input the way a user's edit reaches React."""
-    box = duo.find_element(sel)
+def _react_input(duo, box, value) -> None:
+    """Set an input's value the way a user's edit reaches React (the native setter + input)."""
     duo.driver.execute_script(
         "const el = arguments[0];"
         "const set = Object.getOwnPropertyDescriptor(HTMLInputElement.prototype, 'value').set;"
         "set.call(el, arguments[1]);"
         "el.dispatchEvent(new Event('input', {bubbles: true}));", box, str(value))
+
+
+def set_number(duo, sel, value) -> None:
+    """Type ``value`` into a React-controlled input the way a user's edit reaches React."""
+    _react_input(duo, duo.find_element(sel), value)
     until(lambda: duo.find_element(sel).get_attribute("value") == str(value), timeout=10)
+
+
+def commit_number(duo, sel, value) -> None:
+    """Type ``value`` into a debounced number box and commit it (Enter, then leave the box)."""
+    from selenium.webdriver.common.keys import Keys
+
+    box = duo.find_element(sel)
+    box.click()
+    _react_input(duo, box, value)
+    box.send_keys(Keys.ENTER)
+    box.send_keys(Keys.TAB)

@@ -8,7 +8,6 @@ number of parameters.  Its ``ALL`` outputs are sized from what the request asked
 """
 from __future__ import annotations
 
-import numpy as np
 from dash import ALL, Input, Output, State, ctx, html, no_update
 
 from ..controllers import CONTROLLERS
@@ -161,7 +160,7 @@ def register(app, memo=None) -> None:
         controller, params, _ = views.design_from_store(data)
         try:
             text = views.traces_csv(controller, params)
-        except (ValueError, ArithmeticError, np.linalg.LinAlgError):
+        except views.DESIGN_ERRORS:
             return no_update
         return dict(content=text, filename=state.download_name(controller, params, "csv"),
                     type="text/csv")

@@ -21,7 +21,7 @@ from ..params import (
     controller_from_params,
     scenario_from_params,
 )
-from ..simulation import simulate
+from .views import DESIGN_ERRORS, measured_run
 
 #: Attenuation change (points) below which a control reads as doing nothing (a point: what a
 #: reader of the readout's one decimal can tell from noise in the comparison of two runs).
@@ -55,12 +55,11 @@ def probe_values(spec, value) -> list:
 def _run(key, params):
     """``(attenuation, controller-on velocity, run)`` of a design, or None if it fails."""
     try:
-        res = simulate(controller_from_params(key, params),
-                       **scenario_from_params(params).kwargs())
-        att = res.attenuation_pct          # raises when diverged or without on/off phases
-    except (ValueError, ArithmeticError, np.linalg.LinAlgError):
+        ctrl = controller_from_params(key, params)
+    except DESIGN_ERRORS:
         return None
-    return att, res.sprung_velocity[res.controller_on], res
+    att, res = measured_run(ctrl, **scenario_from_params(params).kwargs())
+    return None if res is None else (att, res.sprung_velocity[res.controller_on], res)
 
 
 def _cause(key, spec, params, met, scen) -> str:

@@ -45,6 +45,9 @@ from ..simulation import simulate
 from . import figures as fg
 from . import ids, state
 
+#: What building or running a design raises when the design cannot be built or measured;
+#: the views turn these into sentences, never a traceback.
+DESIGN_ERRORS = (ValueError, ArithmeticError, np.linalg.LinAlgError)
 #: Log-scale parameters (number box + log10 slider).
 LOG_PARAMS = tuple(pid for pid, p in ALL_PARAMS.items() if p.log)
 PARAM_IDS = tuple(ALL_PARAMS)
@@ -235,13 +238,19 @@ def limit_ceiling(scen) -> tuple[str, list[str]]:
         f"force of {c.force_bound_n:.1f} N reaches {c.sinusoid_pct:.1f} %."]
 
 
+def measured_run(ctrl, **sim_kwargs) -> tuple:
+    """``(attenuation %, run)`` of one simulation, or ``(None, None)`` when the design cannot
+    be run, the run diverges or it has no on/off phases to compare."""
+    try:
+        res = simulate(ctrl, **sim_kwargs)
+        return res.attenuation_pct, res             # raises if diverged or unmeasurable
+    except DESIGN_ERRORS:
+        return None, None
+
+
 def _attenuation_if(ctrl, scen, **change) -> str:
     """This design's attenuation with some of the scenario's assumptions changed, as text."""
-    kw = {**scen.kwargs(), **change}
-    try:
-        att = simulate(ctrl, **kw).attenuation_pct   # raises if diverged or unmeasurable
-    except (ValueError, ArithmeticError, np.linalg.LinAlgError):
-        att = None
+    att, _ = measured_run(ctrl, **{**scen.kwargs(), **change})
     return "diverges" if att is None else f"{att:.1f} %"
 
 
@@ -321,11 +330,11 @@ def evaluate(controller, params, extras=()) -> dict:
             if not design.feasible:
                 raise ValueError(" ".join(design.notes))
         res = simulate(ctrl, **scen.kwargs())
-    except (ValueError, ArithmeticError, np.linalg.LinAlgError) as exc:
+    except DESIGN_ERRORS as exc:
         return _failed(f"This design cannot be built or run: {exc}", notices)
     try:
         loop_fig, detail, margin_lines, warnings = loop_analysis(key, ctrl, scen)
-    except (ValueError, ArithmeticError, np.linalg.LinAlgError) as exc:
+    except DESIGN_ERRORS as exc:
         loop_fig, detail, margin_lines = fg.empty_figure(f"No loop analysis: {exc}"), None, []
         warnings = [f"The loop could not be analysed: {exc}"]
     if res.diverged:
@@ -486,7 +495,7 @@ def compare(params) -> tuple[list[dict], list]:
                        acc_rms=met.acc_rms_m_s2, travel_mm=1e3 * met.travel_p2p_m,
                        status="unstable loop" if res.unstable else "ok")
             runs.append((key, cls.label, res.t, res.sprung_velocity))
-        except (ValueError, ArithmeticError, np.linalg.LinAlgError) as exc:
+        except DESIGN_ERRORS as exc:
             row.update(attenuation_pct=None, peak_a=None, acc_rms=None, travel_mm=None,
                        status=f"failed: {exc}")
         rows.append(row)

@@ -15,8 +15,8 @@ from dash.testing.wait import until
 from selenium.webdriver.common.keys import Keys
 
 from qcar_web.params import CONTROLLER_KEYS
+from tests.helpers import commit_number, param_selector
 from tests.helpers import graph_title as _graph_title
-from tests.helpers import param_selector
 from tests.helpers import text_of as _text
 
 pytestmark = pytest.mark.browser
@@ -34,19 +34,6 @@ def _wait_change(duo, sel, old, timeout=20):
 def _no_console_errors(duo):
     logs = [entry for entry in duo.get_logs() if entry.get("level") == "SEVERE"]
     assert logs == [], logs
-
-
-def _type_into(duo, sel, text):
-    """Enter ``text`` in a number box the way a user's edit reaches React, then commit."""
-    box = duo.find_element(sel)
-    box.click()
-    duo.driver.execute_script(
-        "const el = arguments[0];"
-        "const set = Object.getOwnPropertyDescriptor(HTMLInputElement.prototype, 'value').set;"
-        "set.call(el, arguments[1]);"
-        "el.dispatchEvent(new Event('input', {bubbles: true}));", box, text)
-    box.send_keys(Keys.ENTER)
-    box.send_keys(Keys.TAB)
 
 
 def _png_size(path: Path) -> tuple[int, int]:
@@ -85,7 +72,7 @@ def test_switch_controllers_and_tune(dash_duo, dash_app, tmp_path):
     old_value = _text(dash_duo, READOUT)
     old_title = _graph_title(dash_duo, "response-graph")
     assert dash_duo.find_element("#smc-epsilon " + param_selector("smc-epsilon"))
-    _type_into(dash_duo, "#smc-epsilon input[type=number]", "0.012")
+    commit_number(dash_duo, "#smc-epsilon input[type=number]", "0.012")
     until(lambda: "smc-epsilon=0.012" in dash_duo.driver.current_url, timeout=20)
     new_value = _wait_change(dash_duo, READOUT, old_value)
     assert new_value != old_value

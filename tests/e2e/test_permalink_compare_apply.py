@@ -8,9 +8,8 @@ import pytest
 from dash.testing.wait import until
 from selenium.common.exceptions import StaleElementReferenceException
 from selenium.webdriver.common.action_chains import ActionChains
-from selenium.webdriver.common.keys import Keys
 
-from tests.helpers import param_selector, set_number, text_of
+from tests.helpers import commit_number, param_selector, set_number, text_of
 
 pytestmark = pytest.mark.browser
 READOUT = "#attenuation-value"
@@ -37,17 +36,15 @@ def _search(duo) -> str:
     return duo.driver.execute_script("return window.location.search;")
 
 
-def _commit_number(duo, sel, text):
-    """Type into a debounced number box and commit it (Enter, then leave the box)."""
-    box = duo.find_element(sel)
-    box.click()
-    duo.driver.execute_script(
-        "const el = arguments[0];"
-        "const set = Object.getOwnPropertyDescriptor(HTMLInputElement.prototype, 'value').set;"
-        "set.call(el, arguments[1]);"
-        "el.dispatchEvent(new Event('input', {bubbles: true}));", box, text)
-    box.send_keys(Keys.ENTER)
-    box.send_keys(Keys.TAB)
+def _choose_study(duo, label_part):
+    """Pick the study whose label contains ``label_part`` in the study dropdown."""
+    duo.find_element("#study-kind").click()
+    until(lambda: duo.driver.find_elements("css selector", "[role=option]"), timeout=10)
+    for o in duo.driver.find_elements("css selector", "[role=option]"):
+        if label_part in o.text:
+            o.click()
+            return
+    raise AssertionError(f"no study labelled like {label_part!r}")
 
 
 def _compare_row(duo, label) -> str:
@@ -91,7 +88,7 @@ def test_compare_follows_the_design(dash_duo, inline_app):
     before = _compare_row(dash_duo, "Modified lead-lag")
     assert "cam 3.5 Hz, 30 mm" in text_of(dash_duo, "#compare-caption")
     # the lead-lag panel is in the sidebar beside the Compare tab: change its gain there
-    _commit_number(dash_duo, param_selector("ll-gain"), "6")
+    commit_number(dash_duo, param_selector("ll-gain"), "6")
     until(lambda: _compare_row(dash_duo, "Modified lead-lag") not in ("", before), timeout=30)
     from qcar_web.params import DEFAULTS
     from qcar_web.ui import views
@@ -108,12 +105,7 @@ def test_clicking_a_study_point_applies_it(dash_duo, inline_app):
     dash_duo.start_server(inline_app)
     dash_duo.driver.get(dash_duo.server_url + "/?controller=smc&tab=studies")
     until(lambda: _selected_tab(dash_duo) == "Studies", timeout=30)
-    dash_duo.find_element("#study-kind").click()
-    until(lambda: dash_duo.driver.find_elements("css selector", "[role=option]"), timeout=10)
-    for o in dash_duo.driver.find_elements("css selector", "[role=option]"):
-        if "Lead-lag: gain K" in o.text:
-            o.click()
-            break
+    _choose_study(dash_duo, "Lead-lag: gain K")
     until(lambda: dash_duo.find_element("#study-low").get_attribute("value") == "1", timeout=10)
     set_number(dash_duo, "#study-points", "3")
     dash_duo.find_element("#study-run").click()
@@ -142,12 +134,7 @@ def test_the_tuned_design_link_opens_the_tune_tab(dash_duo, inline_app):
     dash_duo.start_server(inline_app)
     dash_duo.driver.get(dash_duo.server_url + "/?tab=studies&duration=4&switch-off=2")
     until(lambda: _selected_tab(dash_duo) == "Studies", timeout=30)
-    dash_duo.find_element("#study-kind").click()
-    until(lambda: dash_duo.driver.find_elements("css selector", "[role=option]"), timeout=10)
-    for o in dash_duo.driver.find_elements("css selector", "[role=option]"):
-        if "gain (current and time at the limit" in o.text:
-            o.click()
-            break
+    _choose_study(dash_duo, "gain (current and time at the limit")
     until(lambda: dash_duo.find_element("#study-tune-row").is_displayed(), timeout=10)
     set_number(dash_duo, "#study-points", "5")
     dash_duo.find_element("#study-run").click()

@@ -7,7 +7,7 @@ No Dash in here: parameters are frozen dataclasses, results are numpy arrays, SI
 >>> round(res.attenuation_pct) > 0
 True
 """
-from . import analysis, metrics
+from . import analysis, export, metrics
 from .actuator import Actuator, drive, forward_park, inverse_park
 from .controllers import CONTROLLERS, Fuzzy, LeadLag, LQServo, SlidingMode
 from .loopform import LoopForm
@@ -33,6 +33,7 @@ __all__ = [
            "StepRoad",
            "analysis",
            "drive",
+           "export",
            "forward_park",
            "inverse_park",
            "metrics",

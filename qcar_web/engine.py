@@ -506,3 +506,45 @@ def run_kernel(plant, ctrl, stage, ap, sp, run, ideal: bool, design_limit: bool,
     """
     loop = _LOOPS[bool(ideal), bool(design_limit), int(stage[0])]
     return loop(plant, ctrl, stage, ap, sp, run, out)
+
+
+@numba.njit(cache=True, fastmath=_FASTMATH, error_model='numpy')
+def _respond(ctrl, stage, meas, applied, use_applied, out_u):
+    """The controller stage alone over a measurement sequence: the loop's own stage
+    functions (:func:`_controller_outputs`, :func:`_output_stage`, :func:`_controller_step`)
+    with the force fed back taken from ``applied`` (``use_applied``) or the command itself."""
+    ac, bc, bu, cc, dc, table_y = ctrl
+    stage_kind, guard, table_x0, table_dx, switch_gain, eps = stage
+    inv_table_dx = 1.0 / table_dx
+    nc = ac.shape[0]
+    xc = np.zeros(nc)
+    xcn = np.zeros(nc)
+    m = np.zeros(N_MEAS)
+    v = np.zeros(N_OUT)
+    for k in range(meas.shape[0]):
+        for j in range(N_MEAS):
+            m[j] = meas[k, j]
+        _controller_outputs(xc, m, cc, dc, v)
+        u = _output_stage(v, stage_kind, guard, table_x0, inv_table_dx, table_y, switch_gain,
+                          eps)
+        out_u[k] = u
+        _controller_step(xc, m, applied[k] if use_applied else u, ac, bc, bu, xcn)
+        for r in range(nc):
+            xc[r] = xcn[r]
+
+
+def controller_response(ctrl, stage, measurements, applied_n=None) -> np.ndarray:
+    """Force command (N, before any current limit) of the controller stage alone.
+
+    ``ctrl``/``stage`` as for :func:`run_kernel`; ``measurements`` (n, ``N_MEAS``);
+    ``applied_n`` (n,) the force fed back into the controller state at each sample (the
+    kernel feeds the design-limited command), None: the command itself.  The controller
+    starts from rest, as in the kernel.  See :meth:`qcar_web.loopform.LoopForm.respond`.
+    """
+    meas = np.ascontiguousarray(measurements, dtype=np.float64)
+    n = meas.shape[0]
+    use = applied_n is not None
+    applied = (np.ascontiguousarray(applied_n, dtype=np.float64) if use else np.zeros(n))
+    out = np.empty(n)
+    _respond(ctrl, stage, meas, applied, use, out)
+    return out

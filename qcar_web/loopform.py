@@ -141,6 +141,34 @@ class LoopForm:
         return (int(self.stage), int(self.guard), float(self.table_x0), float(self.table_dx),
                 float(self.switch_gain_n), float(self.eps))
 
+    def respond(self, measurements, applied_n=None) -> np.ndarray:
+        """The controller stage alone, no plant: the force command (N, before any current
+        limit) for a sequence of measurements, the controller starting from rest.
+
+        Runs the compiled kernel's own controller stage (the same functions, the same
+        arithmetic) over ``measurements`` (n, ``N_MEAS``), columns as in the module
+        docstring, with the controller on at every sample.  ``applied_n`` (n,): the force
+        fed back into the controller state (``bu``, e.g. the LQ servo's Kalman filter) at
+        each sample; the kernel feeds the design-limited command, so passing a run's
+        ``force_command`` reproduces its controller exactly.  None: the command itself (no
+        limit), as the exported C controller's ``qcar_step`` does.
+        """
+        from .engine import controller_response
+
+        meas = np.asarray(measurements, dtype=np.float64)
+        if meas.ndim != 2 or meas.shape[1] != N_MEAS:
+            raise ValueError(f"measurements must have shape (n, {N_MEAS}), got {meas.shape}")
+        if not np.all(np.isfinite(meas)):
+            raise ValueError("measurements hold non-finite values")
+        if applied_n is not None:
+            applied_n = np.asarray(applied_n, dtype=np.float64)
+            if applied_n.shape != (meas.shape[0],):
+                raise ValueError(f"applied_n must have shape ({meas.shape[0]},), "
+                                 f"got {applied_n.shape}")
+            if not np.all(np.isfinite(applied_n)):
+                raise ValueError("applied_n holds non-finite values")
+        return controller_response(self.kernel_arrays(), self.kernel_stage(), meas, applied_n)
+
     @property
     def n_states(self) -> int:
         """Number of controller states ``nc``."""

@@ -3,6 +3,7 @@ import numpy as np
 import pytest
 
 import qcar_web as qw
+from qcar_web import Fuzzy, LeadLag, LQServo, SlidingMode, drive, simulate
 from qcar_web.loopform import (
     GUARD_DEADBAND,
     N_MEAS,
@@ -111,3 +112,50 @@ def test_kernel_views_match_the_fields():
     stage = qw.SlidingMode(eps=0.003).loop().kernel_stage()
     assert stage[:2] == (STAGE_SWITCH, GUARD_DEADBAND)
     assert all(isinstance(v, float) for v in stage[2:]) and stage[5] == 0.003
+
+
+# --- LoopForm.respond: the controller stage alone --------------------------------------------
+RESPOND_DESIGNS = [LeadLag(), LQServo(), Fuzzy(), SlidingMode(),
+                   SlidingMode(guard="boundary"), SlidingMode(guard="sign")]
+
+
+@pytest.mark.parametrize("design", RESPOND_DESIGNS, ids=lambda d: f"{d.key}-"
+                         f"{getattr(d, 'guard', '')}")
+def test_respond_reproduces_the_kernels_command_on_a_bed_run(design):
+    """Fed a bed-mode run's own measurements and the force the kernel fed back, respond's
+    command, put through the design limit (actuator.drive, the kernel's vectorized
+    reference), is the kernel's command at every sample the controller was on."""
+    res = simulate(design, duration_s=2.0, ideal=False)
+    assert not res.diverged
+    u = res.loop.respond(res.measurements, applied_n=res.force_command)
+    on = res.controller_on
+    assert on.sum() == 1000 and np.all(np.isfinite(u))
+    limited = drive(u, res.measurements[:, 2], res.actuator)[0]
+    scale = np.max(np.abs(res.force_command[on]))
+    assert scale > 1.0                       # the controller did act
+    np.testing.assert_allclose(limited[on], res.force_command[on], rtol=1e-12,
+                               atol=1e-12 * scale)
+
+
+def test_respond_without_applied_feeds_back_its_own_command():
+    loop = LQServo().loop()
+    rng = np.random.default_rng(1)
+    meas = rng.normal(scale=(0.05, 0.05, 0.005, 0.005), size=(300, N_MEAS))
+    u = loop.respond(meas)
+    np.testing.assert_array_equal(u, loop.respond(meas, applied_n=u))
+    # the feedback matters for the Kalman filter: another applied force, another command
+    assert not np.allclose(u, loop.respond(meas, applied_n=np.zeros(300)))
+    # a static controller is its gains: v0 = dc[0] @ m
+    smc = SlidingMode(guard="sign").loop()
+    v = meas @ smc.dc.T
+    np.testing.assert_allclose(smc.respond(meas),
+                               v[:, 0] - smc.switch_gain_n * np.sign(v[:, 1]), rtol=1e-12)
+
+
+@pytest.mark.parametrize("meas, applied, match", [
+    (np.zeros((5, 3)), None, "shape"), (np.zeros(4), None, "shape"),
+    (np.full((2, 4), np.nan), None, "non-finite"), (np.zeros((5, 4)), np.zeros(4), "applied_n"),
+    (np.zeros((2, 4)), [np.inf, 0.0], "non-finite")])
+def test_respond_refuses_bad_input(meas, applied, match):
+    with pytest.raises(ValueError, match=match):
+        LeadLag().loop().respond(meas, applied_n=applied)

@@ -23,6 +23,7 @@ from dataclasses import dataclass
 from . import assumptions
 from .actuator import Actuator
 from .controllers import CONTROLLERS, Fuzzy, LeadLag, LQServo, SlidingMode
+from .controllers.fuzzy import KNOB_DEFAULTS
 from .road import BumpRoad, CamRoad, IsoRoad, StepRoad
 from .validation import check_choice
 
@@ -40,7 +41,8 @@ class ParamSpec:
     name and its key in a flat design dict.  ``field`` is the controller attribute it sets
     (``"eps"``; ``"q[1]"`` for an item of a tuple attribute, the syntax of
     :func:`qcar_web.sweeps.with_param`), None for scenario and display-only parameters and
-    for the fuzzy set widths that scale several items at once.
+    for the fuzzy knobs that shape several sets at once (the set widths, the PSF widening:
+    arguments of :meth:`~qcar_web.controllers.Fuzzy.from_knobs`).
 
     ``kind``: ``"float"`` (clamped to ``[min, max]``), ``"int"`` (rounded too) or ``"choice"``
     (one of ``choices``; ``default`` is then a string; ``field_values``, when given, is the
@@ -144,7 +146,7 @@ def _c(id, label, choices, default, labels=(), tooltip="", field=None, field_val
 
 _LL = LeadLag()
 _LQ = LQServo()
-_FZ = Fuzzy()
+_FZ = KNOB_DEFAULTS
 _SM = SlidingMode()
 
 #: Per controller, in panel order.
@@ -188,19 +190,19 @@ CONTROLLER_PARAMS: dict[str, tuple[ParamSpec, ...]] = {
            field="noise_input"),
     ),
     "fuzzy": (
-        _f("fz-in-domain", "Error domain", "m/s", 0.1, 3.0, _FZ.in_domain_m_s, 0.01,
+        _f("fz-in-domain", "Error domain", "m/s", 0.1, 3.0, _FZ["in_domain_m_s"], 0.01,
            tooltip="Half-width of the input (error e = -xs') universe.", field="in_domain_m_s"),
-        _f("fz-out-domain", "Force domain", "N", 5.0, 100.0, _FZ.out_domain_n, 0.5,
+        _f("fz-out-domain", "Force domain", "N", 5.0, 100.0, _FZ["out_domain_n"], 0.5,
            tooltip="Half-width of the output (force) universe.", field="out_domain_n"),
-        _f("fz-in-width", "Input set width", "x", 0.25, 2.0, 1.0, 0.05,
-           tooltip="Scales every input set's half-width (1 = the thesis's sets)."),
-        _f("fz-out-width", "Output set width", "of domain", 0.02, 0.3, _FZ.out_half_widths[3],
+        _f("fz-in-width", "Input set width", "x", 0.7, 2.0, 1.0, 0.05,
+           tooltip="Scales every input set's half-width (1 = the thesis's sets; below 2/3 the "
+                   "sets leave gaps where no rule fires)."),
+        _f("fz-out-width", "Output set width", "of domain", 0.02, 0.3, _FZ["out_half_widths"][3],
            0.01,
            tooltip="Half-width of the five interior output sets, fraction of the force domain."),
-        _f("fz-psf-widening", "PSF widening", "of domain", 0.0, 0.6, _FZ.psf_widening, 0.01,
+        _f("fz-psf-widening", "PSF widening", "of domain", 0.0, 0.6, _FZ["psf_widening"], 0.01,
            tooltip="Extra right half-width of PSF (the thesis's asymmetry, Fig. 16); "
-                   "0 = symmetric.",
-           field="psf_widening"),
+                   "0 = symmetric."),
         _f("fz-error", "Error shown", "m/s", -1.0, 1.0, 0.1, 0.01,
            tooltip="The error at which the rule firing (Figs. 18-19) is drawn; display only."),
     ),
@@ -306,16 +308,18 @@ def params_key(key: str, flat: dict) -> tuple:
 
 
 #: Each controller with the thesis's defaults: the base every design starts from.
-_BASE = {"leadlag": _LL, "lq": _LQ, "fuzzy": _FZ, "smc": _SM}
+_BASE = {"leadlag": _LL, "lq": _LQ, "fuzzy": Fuzzy(), "smc": _SM}
 _INDEXED = re.compile(r"^(\w+)\[(\d+)\]$")
 
 
-def _fuzzy_widths(p: dict) -> dict:
-    """The two width parameters that scale several fuzzy sets at once (no single field)."""
+def _fuzzy_knobs(p: dict) -> dict:
+    """The fuzzy knobs that have no single field: the two widths that scale several sets at
+    once and the PSF widening (arguments of :meth:`Fuzzy.from_knobs`)."""
     ow = p["fz-out-width"]
-    return {"in_half_widths": tuple(w * p["fz-in-width"] for w in _FZ.in_half_widths),
-            "out_half_widths": (_FZ.out_half_widths[0], ow, ow, ow, ow, ow,
-                                _FZ.out_half_widths[-1])}
+    return {"in_half_widths": tuple(w * p["fz-in-width"] for w in _FZ["in_half_widths"]),
+            "out_half_widths": (_FZ["out_half_widths"][0], ow, ow, ow, ow, ow,
+                                _FZ["out_half_widths"][-1]),
+            "psf_widening": p["fz-psf-widening"]}
 
 
 def controller_kwargs(key: str, p: dict) -> dict:
@@ -334,7 +338,7 @@ def controller_kwargs(key: str, p: dict) -> dict:
             kwargs[spec.field] = value
     kwargs = {k: tuple(v) if isinstance(v, list) else v for k, v in kwargs.items()}
     if key == "fuzzy":
-        kwargs.update(_fuzzy_widths(p))
+        kwargs.update(_fuzzy_knobs(p))
     return kwargs
 
 
@@ -346,6 +350,8 @@ def controller_from_params(key: str, flat: dict):
     """
     check_choice("controller", key, CONTROLLER_KEYS)
     p, _ = clean_params(flat)
+    if key == "fuzzy":
+        return Fuzzy.from_knobs(**controller_kwargs(key, p))
     return CONTROLLERS[key](**controller_kwargs(key, p))
 
 

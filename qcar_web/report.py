@@ -270,8 +270,9 @@ def fit_fuzzy_defaults(base=None, xtol: float = 1e-12) -> dict:
 
     The thesis draws the sets (Fig. 15) and states two forces of eq. (20):
     F(-0.1 m/s) = -4.04 N with only NSE and NME firing, and F(+0.1 m/s) = +8.01 N.  With the
-    input sets, the domains and the output half-widths as drawn (``base``, default
-    :class:`~qcar_web.controllers.Fuzzy`), two parameters remain, one per force:
+    input sets, the domains and the output half-widths as drawn (``base``: the knobs of
+    :func:`~qcar_web.controllers.fuzzy.knob_sets`, default
+    :data:`~qcar_web.controllers.fuzzy.KNOB_DEFAULTS`), two parameters remain, one per force:
 
     1. the NMF/PMF peak ``c`` (``out_centers[1] = -c``, ``out_centers[5] = +c``): F(-0.1)
        involves only NSF and NMF, so it fixes ``c`` alone (``scipy.optimize.brentq`` on
@@ -284,19 +285,18 @@ def fit_fuzzy_defaults(base=None, xtol: float = 1e-12) -> dict:
     fractions of the domains), ``max_abs_difference``, ``forces_n`` (at the fit and at the
     defaults, by error), ``fired_at_-0.1`` (at the fit) and the thesis's forces.
     """
-    import dataclasses
-
     from scipy.optimize import brentq
 
     from .controllers import Fuzzy
-    base = Fuzzy() if base is None else base
+    from .controllers.fuzzy import KNOB_DEFAULTS
+    base = dict(KNOB_DEFAULTS, **(base or {}))
     f_neg, f_pos = THESIS_FUZZY_FORCE_N["-0.1"], THESIS_FUZZY_FORCE_N["0.1"]
-    oc = base.out_centers
-    ow = base.out_half_widths
+    oc = base["out_centers"]
+    ow = base["out_half_widths"]
 
-    def with_peak(c, w=base.psf_widening):
+    def with_peak(c, w=base["psf_widening"]):
         centers = (*oc[:1], -c, *oc[2:5], c, *oc[6:])
-        return dataclasses.replace(base, out_centers=centers, psf_widening=w)
+        return Fuzzy.from_knobs(**dict(base, out_centers=centers, psf_widening=w))
 
     # c between the NSF/PSF peak and the end set's peak, NMF/PMF feet inside the domain
     lo = oc[4] + 1e-6
@@ -306,7 +306,8 @@ def fit_fuzzy_defaults(base=None, xtol: float = 1e-12) -> dict:
     w = brentq(lambda x: with_peak(c, x).force(0.1) - f_pos, 0.0, w_hi, xtol=xtol)
     fit = with_peak(c, w)
     fitted = {"pmf_peak": float(c), "psf_widening": float(w)}
-    defaults = {"pmf_peak": float(base.out_centers[5]), "psf_widening": float(base.psf_widening)}
+    defaults = {"pmf_peak": float(oc[5]), "psf_widening": float(base["psf_widening"])}
+    base = Fuzzy.from_knobs(**base)
     return {"fitted": fitted, "defaults": defaults,
             "max_abs_difference": max(abs(fitted[k] - defaults[k]) for k in fitted),
             "forces_n": {"fit": {e: _f(fit.force(float(e))) for e in THESIS_FUZZY_FORCE_N},

@@ -25,7 +25,15 @@ _INDEXED = re.compile(r"^(\w+)\[(\d+)\]$")
 
 
 def with_param(controller, name: str, value):
-    """A copy of ``controller`` with one parameter changed; ``"q[1]"`` addresses a tuple item."""
+    """A copy of ``controller`` with one parameter changed; ``"q[1]"`` addresses a tuple item.
+
+    A controller whose fields depend on each other provides ``replaced(**changes)`` (the fuzzy
+    controller scales its sets with a domain); the others are copied by
+    ``dataclasses.replace``."""
+    replace = getattr(controller, "replaced", None)
+    if replace is None:
+        def replace(**kw):
+            return dataclasses.replace(controller, **kw)
     m = _INDEXED.match(name)
     if m:
         field, idx = m.group(1), int(m.group(2))
@@ -33,10 +41,10 @@ def with_param(controller, name: str, value):
         if not 0 <= idx < len(items):
             raise ValueError(f"{name}: index {idx} outside 0..{len(items) - 1}")
         items[idx] = value
-        return dataclasses.replace(controller, **{field: tuple(items)})
+        return replace(**{field: tuple(items)})
     if name not in {f.name for f in dataclasses.fields(controller)}:
         raise ValueError(f"{type(controller).__name__} has no parameter {name!r}")
-    return dataclasses.replace(controller, **{name: value})
+    return replace(**{name: value})
 
 
 @dataclass(frozen=True)

@@ -25,7 +25,7 @@ controllers = st.one_of(
     st.builds(qw.SlidingMode, w1=st.floats(1, 1000), w2=st.floats(0.01, 1),
               eps=st.floats(0, 0.05), guard=st.sampled_from(["deadband", "boundary", "sign"])),
     st.builds(qw.LQServo, r=st.floats(1e-4, 1.0), integrator=st.booleans()),
-    st.builds(qw.Fuzzy, psf_widening=st.floats(0, 0.4)),
+    st.builds(qw.Fuzzy.from_knobs, psf_widening=st.floats(0, 0.4)),
 )
 plants = st.builds(qw.QuarterCar, ms=st.floats(0.5, 10), mus=st.floats(0.5, 10),
                    k=st.floats(100, 5000), cw=st.floats(0, 200), kw=st.floats(50, 5000))

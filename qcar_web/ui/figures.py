@@ -347,15 +347,24 @@ def estimate_figure(t_s, estimate_m, truth_m,
                    yaxis=dict(_AXIS, title=dict(text="tire deflection (mm)")))
 
 
-def fuzzy_figure(fuzzy, error_m_s: float, reference=None,
+def symmetric_ghost(e, f):
+    """The odd extension of the negative half of ``F``: ``F(e)`` for ``e <= 0``, ``-F(-e)``
+    for ``e > 0`` (``e`` a grid symmetric about 0, ``f = F(e)``).  Drawn under F(e), it shows
+    what the positive side adds: for the thesis's sets, the PSF widening's hump."""
+    e, f = np.asarray(e, float), np.asarray(f, float)
+    return np.where(e > 0, -f[::-1], f)
+
+
+def fuzzy_figure(fuzzy, error_m_s: float,
                  title: str = "Fuzzy controller (Figs. 15, 16, 18, 19)") -> dict:
-    """Input and output sets, F(e) (and a reference F, e.g. the symmetric one), rule firing."""
+    """Input and output sets, F(e) with the mirrored negative side as a ghost
+    (:func:`symmetric_ghost`), and the rule firing at ``error_m_s``."""
     inf = fuzzy.inference(error_m_s)
     ex, em, names = fuzzy.input_sets(301)
     fy, fm, onames = fuzzy.output_sets(301)
     e = np.linspace(-fuzzy.in_domain_m_s, fuzzy.in_domain_m_s, 401)
     f = fuzzy.force(e)
-    f_ref = None if reference is None else reference.force(e)
+    f_ref = symmetric_ghost(e, f)
     if (not _finite(em, fm, f, inf.firing, inf.force_n)
             or (f_ref is not None and not _finite(f_ref))):
         return empty_figure("The fuzzy controller gives non-finite values here.", title)
@@ -369,7 +378,7 @@ def fuzzy_figure(fuzzy, error_m_s: float, reference=None,
                         hovertemplate=f"{onames[k]} %{{y:.2f}}<extra></extra>"))
     tr.append(_line(e, f, "F(e)", "#2ca02c", 2.5, xaxis="x3", yaxis="y3"))
     if f_ref is not None:
-        tr.append(_line(e, f_ref, "symmetric (no widening)", "#888", 1.5, "dash",
+        tr.append(_line(e, f_ref, "negative side mirrored", "#888", 1.5, "dash",
                         xaxis="x3", yaxis="y3"))
     tr.append(dict(type="scatter", mode="markers", x=[inf.error_m_s], y=[inf.force_n],
                    name="chosen e", marker=dict(color="#b71c1c", size=10), xaxis="x3",

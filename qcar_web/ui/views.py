@@ -16,7 +16,6 @@ module-level mutable state.
 """
 from __future__ import annotations
 
-import dataclasses
 import io
 import json
 import math
@@ -398,8 +397,7 @@ def evaluate(controller, params, extras=()) -> dict:
         detail = fg.estimate_figure(res.t, res.controller_states[:, TIRE_DEFLECTION_STATE],
                                     res.tire_deflection)
     elif key == "fuzzy":
-        detail = fg.fuzzy_figure(ctrl, params["fz-error"],
-                                 reference=dataclasses.replace(ctrl, psf_widening=0.0))
+        detail = fg.fuzzy_figure(ctrl, params["fz-error"])
     elif key == "smc":
         y, yd, lx, ly = ctrl.phase_plane(res.sprung_position, res.sprung_velocity)
         detail = fg.phase_plane_figure(y, yd, lx, ly, ctrl.eps, ctrl.w1, ctrl.w2,

@@ -73,7 +73,7 @@ def test_hump_from_widened_psf():
     e2 = np.linspace(0.1, 0.4, 301)
     assert np.any(np.diff(F.force(e2)) < -0.1 * (e2[1] - e2[0]))
     # ... and without the widening there is no excess at all.
-    sym = Fuzzy(psf_widening=0.0)
+    sym = Fuzzy.from_knobs(psf_widening=0.0)
     assert np.max(np.abs(sym.force(e) + sym.force(-e))) < 1e-12
 
 
@@ -88,7 +88,7 @@ def test_monotone_outside_hump_and_odd_when_symmetric():
     f = F.force(e)
     outside = (e[1:] <= 0.1) | (e[:-1] >= 0.4)
     assert np.all(np.diff(f)[outside] >= -1e-12)
-    sym = Fuzzy(psf_widening=0.0)
+    sym = Fuzzy.from_knobs(psf_widening=0.0)
     fs = sym.force(e)
     assert np.all(np.diff(fs) >= -1e-12)
     assert np.allclose(fs, -fs[::-1], atol=1e-12)
@@ -123,9 +123,10 @@ def test_clipped_areas_match_quad():
 @given(c=st.floats(0.15, 0.5), wm=st.floats(0.05, 0.3), ws=st.floats(0.03, 0.1),
        widen=st.floats(0.0, 0.4), e=st.floats(-1.0, 1.0))
 def test_random_designs_match_numeric(c, wm, ws, widen, e):
-    ctrl = Fuzzy(out_centers=(-1, -c, -0.1, 0, 0.1, c, 1),
-                 out_half_widths=(1 - c, min(wm, 1 - c), ws, ws, ws, min(wm, 1 - c), 1 - c),
-                 psf_widening=min(widen, 0.8 - ws))
+    ctrl = Fuzzy.from_knobs(out_centers=(-1, -c, -0.1, 0, 0.1, c, 1),
+                            out_half_widths=(1 - c, min(wm, 1 - c), ws, ws, ws, min(wm, 1 - c),
+                                             1 - c),
+                            psf_widening=min(widen, 0.8 - ws))
     f = ctrl.force(e)
     assert np.isfinite(f) and abs(f) <= ctrl.out_domain_n
     assert f == pytest.approx(_numeric_force(ctrl, e), abs=5e-4)
@@ -141,16 +142,12 @@ def test_force_defined_far_outside_domain():
     assert np.isscalar(F.force(0.3)) and F.force(np.zeros((2, 3))).shape == (2, 3)
 
 
-def test_no_rule_fires_gives_nearest_edge_limit():
-    # Narrow sets leave gaps: NSE ends at -0.12 m/s, ESE starts at -0.04 m/s.
-    g = Fuzzy(in_half_widths=(0.5, 0.2, 0.1, 0.05, 0.1, 0.2, 0.5))
-    assert np.all(g.memberships(np.array([-0.1, -0.06])) == 0)
-    e = np.array([-0.11, -0.05, 0.05, 0.11])
-    f = g.force(e)
-    assert np.all(np.isfinite(f))
-    near_edge = g.force(np.array([-0.12 - 1e-9, -0.04 + 1e-9, 0.04 - 1e-9, 0.12 + 1e-9]))
-    assert np.allclose(f, near_edge, atol=1e-6)
-    assert np.count_nonzero(np.abs(np.diff(g.force(np.linspace(-0.119, -0.081, 9)))) > 0) == 0
+def test_sets_that_leave_a_gap_are_refused_naming_the_sets():
+    # Narrow sets would leave gaps: NSE ends at -0.12 m/s, ESE starts at -0.04 m/s.  The old
+    # convention (the force's limit at the gap's edge) is gone: such a system is invalid.
+    with pytest.raises(ValueError, match=r"not covered between e = -0\.12 and -0\.04 m/s "
+                                         r"\(after NSE, before ESE\)"):
+        Fuzzy.from_knobs(in_half_widths=(0.5, 0.2, 0.1, 0.05, 0.1, 0.2, 0.5))
 
 
 # --- sets and table -----------------------------------------------------------------------
@@ -210,10 +207,10 @@ def test_loop_form():
 ])
 def test_bad_parameters_raise(kw, word):
     with pytest.raises(ValueError, match=re.escape(word)):
-        Fuzzy(**kw)
+        Fuzzy.from_knobs(**kw)
 
 
 def test_key_label_and_frozen():
     assert Fuzzy.key == "fuzzy" and "Mamdani" in Fuzzy.label
-    with pytest.raises(dataclasses.FrozenInstanceError, match="psf_widening"):
-        F.psf_widening = 0.0  # type: ignore[misc]
+    with pytest.raises(dataclasses.FrozenInstanceError, match="rules"):
+        F.rules = ()  # type: ignore[misc]

@@ -2,6 +2,7 @@
 import json
 import math
 
+import numpy as np
 import pytest
 
 from qcar_web import params as P
@@ -96,7 +97,8 @@ def test_each_parameter_names_its_controller_field_once():
 
     from qcar_web.sweeps import with_param
 
-    derived = {"fz-in-width", "fz-out-width", "fz-error"}   # no single field (see ParamSpec)
+    # no single field (see ParamSpec)
+    derived = {"fz-in-width", "fz-out-width", "fz-psf-widening", "fz-error"}
     for key, specs in P.CONTROLLER_PARAMS.items():
         base = P.controller_from_params(key, P.DEFAULTS)
         for spec in specs:
@@ -108,7 +110,11 @@ def test_each_parameter_names_its_controller_field_once():
             else:
                 new = spec.min if spec.default != spec.min else spec.max
             built = P.controller_from_params(key, dict(P.DEFAULTS, **{spec.id: new}))
-            assert built == with_param(base, spec.field, spec.field_value(new)), spec.id
+            swept = with_param(base, spec.field, spec.field_value(new))
+            if key == "fuzzy":       # a domain scales the sets: equal to rounding
+                assert np.allclose(built.table()[2], swept.table()[2], rtol=1e-12, atol=1e-9)
+            else:
+                assert built == swept, spec.id
             assert dataclasses.is_dataclass(built)
     assert all(s.field is None for s in P.SCENARIO_PARAMS)
 

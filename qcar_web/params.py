@@ -350,9 +350,15 @@ def controller_from_params(key: str, flat: dict):
     """
     check_choice("controller", key, CONTROLLER_KEYS)
     p, _ = clean_params(flat)
+    return build_controller(key, controller_kwargs(key, p))
+
+
+def build_controller(key: str, kwargs: dict):
+    """Controller ``key`` from :func:`controller_kwargs` (for the fuzzy controller these are
+    the knobs of :meth:`Fuzzy.from_knobs`)."""
     if key == "fuzzy":
-        return Fuzzy.from_knobs(**controller_kwargs(key, p))
-    return CONTROLLERS[key](**controller_kwargs(key, p))
+        return Fuzzy.from_knobs(**kwargs)
+    return CONTROLLERS[key](**kwargs)
 
 
 @dataclass(frozen=True)

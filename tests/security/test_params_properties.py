@@ -115,7 +115,7 @@ def test_controller_refusal_names_the_parameter(key, field, kwargs):
     """What the property above requires of a refusal, shown for every field of every
     controller: the ``ValueError`` names the field."""
     with pytest.raises(ValueError, match=re.escape(field)):
-        P.CONTROLLERS[key](**kwargs)
+        P.build_controller(key, kwargs)
 
 
 @SETTINGS

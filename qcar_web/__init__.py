@@ -9,9 +9,11 @@ True
 """
 from . import analysis, export, metrics
 from .actuator import Actuator, drive, forward_park, inverse_park
+from .batch import monte_carlo
 from .controllers import CONTROLLERS, Fuzzy, LeadLag, LQServo, SlidingMode
 from .loopform import LoopForm
 from .plant import QuarterCar
+from .record import Record
 from .road import BumpRoad, CamRoad, IsoRoad, StepRoad
 from .sensors import Sensors
 from .simulation import Results, run, simulate
@@ -27,6 +29,7 @@ __all__ = [
            "LeadLag",
            "LoopForm",
            "QuarterCar",
+           "Record",
            "Results",
            "Sensors",
            "SlidingMode",
@@ -37,6 +40,7 @@ __all__ = [
            "forward_park",
            "inverse_park",
            "metrics",
+           "monte_carlo",
            "run",
            "simulate",
 ]

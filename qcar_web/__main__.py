@@ -1,4 +1,5 @@
-"""Command line: ``python -m qcar_web report [--json] [--eps-sweep]``, ``bench`` and ``perf``.
+"""Command line: ``python -m qcar_web report [--json] [--eps-sweep]``, ``bench``, ``perf``
+and ``montecarlo`` (:mod:`qcar_web.montecarlo_bench`).
 
 ``report`` prints the reproduction table of :mod:`qcar_web.report` (``--json``: the data as
 JSON; ``--eps-sweep``: also the sliding-mode guard sweep of Figs. 20-22).  ``bench`` runs
@@ -58,8 +59,14 @@ def main(argv=None) -> int:
                          help="service benchmarks of issue 5 (latency, payload, load, startup)")
     prf.add_argument("args", nargs=argparse.REMAINDER, help="passed to qcar_web.perf.main")
     prf.set_defaults(func=lambda a: int(importlib.import_module("qcar_web.perf").main(a.args) or 0))
+    mcb = sub.add_parser("montecarlo", help="time the Monte Carlo batch (1000 samples x 10 s)")
+    mcb.add_argument("args", nargs=argparse.REMAINDER,
+                     help="passed to qcar_web.montecarlo_bench.main")
+    mcb.set_defaults(func=lambda a: int(importlib.import_module(
+        "qcar_web.montecarlo_bench").main(a.args) or 0))
     argv = sys.argv[1:] if argv is None else list(argv)
-    if argv and argv[0] in ("bench", "perf"):   # their options belong to their own parsers
+    # their options belong to their own parsers
+    if argv and argv[0] in ("bench", "perf", "montecarlo"):
         args = parser.parse_args(argv[:1])
         args.args = argv[1:]
     else:

@@ -410,3 +410,63 @@ def scenario_from_params(flat: dict) -> Scenario:
                     ideal=p["mode"] != "testbed", limit_in_ideal=p["mode"] == "ideal-limited",
                     actuator=aset.actuator(p["current-limit"]), assumptions=aset.name,
                     guideline_a=aset.guideline_a(p["current-limit"]))
+
+
+@dataclass(frozen=True)
+class PhysicalSpec:
+    """A physical parameter of the bed that calibration may fit and robustness may spread.
+
+    ``owner`` is the object holding it (``"plant"``: :class:`~qcar_web.plant.QuarterCar`,
+    ``"actuator"``, ``"sensors"``, ``"run"``: a keyword of :func:`qcar_web.simulate`);
+    ``field`` its attribute; ``[min, max]`` the physically credible range (the fit's bounds,
+    the clip of a Monte Carlo draw), wider than any bed of this size needs.
+    """
+
+    name: str
+    owner: str
+    field: str
+    unit: str
+    min: float
+    max: float
+    label: str
+
+
+#: The bed's physical parameters by name (fit bounds and Monte Carlo clips; SI units).
+PHYSICAL_PARAMS: dict[str, PhysicalSpec] = {s.name: s for s in (
+    PhysicalSpec("ms", "plant", "ms", "kg", 0.5, 20.0, "sprung mass"),
+    PhysicalSpec("mus", "plant", "mus", "kg", 0.5, 20.0, "unsprung mass"),
+    PhysicalSpec("k", "plant", "k", "N/m", 100.0, 1e5, "suspension spring"),
+    PhysicalSpec("cw", "plant", "cw", "N s/m", 0.0, 2000.0, "tire damping"),
+    PhysicalSpec("kw", "plant", "kw", "N/m", 1.0, 1e5, "tire stiffness"),
+    PhysicalSpec("c_inv_a_per_n", "actuator", "c_inv_a_per_n", "A/N", 0.03, 0.5,
+                 "inverse force constant C of eq. (1)"),
+    PhysicalSpec("design_limit_a", "actuator", "design_limit_a", "A", 0.5, 6.0,
+                 "per-phase current clamp"),
+    PhysicalSpec("amp_limit_a", "actuator", "amp_limit_a", "A", 0.5, 20.0,
+                 "amplifier current limit"),
+    PhysicalSpec("offset_m", "actuator", "offset_m", "m", -0.03, 0.03,
+                 "commutation mounting offset"),
+    PhysicalSpec("accel_highpass_hz", "sensors", "accel_highpass_hz", "Hz", 0.01, 5.0,
+                 "accelerometer low-frequency corner"),
+    PhysicalSpec("velocity_leak_hz", "sensors", "velocity_leak_hz", "Hz", 0.01, 5.0,
+                 "velocity integrator's leak corner"),
+    PhysicalSpec("position_leak_hz", "sensors", "position_leak_hz", "Hz", 0.01, 5.0,
+                 "position integrator's leak corner"),
+    PhysicalSpec("lvdt_antialias_hz", "sensors", "lvdt_antialias_hz", "Hz", 10.0, 2000.0,
+                 "LVDT anti-alias corner"),
+    PhysicalSpec("asymmetry_n_s_per_m", "run", "asymmetry_n_s_per_m", "N s/m", 0.0, 500.0,
+                 "guide asymmetry (extra damping downward)"),
+)}
+#: Short names accepted for physical parameters.
+PHYSICAL_ALIASES = {"c_inv": "c_inv_a_per_n", "current_limit_a": "design_limit_a",
+                    "asymmetry": "asymmetry_n_s_per_m"}
+
+
+def physical_spec(name: str) -> PhysicalSpec:
+    """The :class:`PhysicalSpec` called ``name`` (or an alias); ``ValueError`` listing the
+    names otherwise."""
+    spec = PHYSICAL_PARAMS.get(PHYSICAL_ALIASES.get(name, name))
+    if spec is None:
+        raise ValueError(f"{name!r} is not a physical parameter; known: "
+                         f"{', '.join((*PHYSICAL_PARAMS, *PHYSICAL_ALIASES))}")
+    return spec

@@ -1,0 +1,61 @@
+"""Benchmark of the Monte Carlo batch: ``python -m qcar_web montecarlo [--n N] [--json PATH]``.
+
+Times :func:`qcar_web.batch.monte_carlo` with 1000 samples (default) of a 10 s, 1 kHz
+test-bed run on the 3.5 Hz cam for every controller, spread ``ms`` 30 %, ``k`` 10 %, ``c_inv``
+10 %: the median and best of a few calls after a warm one (compilation is not measured), on
+all of numba's threads and on one (the ratio is the parallel speed-up on this machine).
+Figures go to stdout and to ``bench-results/montecarlo.json``; nothing here asserts a time.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+
+import numba
+
+from .batch import DEFAULT_SPREAD, monte_carlo
+from .bench import _times_ms
+from .controllers import CONTROLLERS
+
+
+def bench(n: int = 1000, repeat: int = 5) -> dict:
+    out = {"n": n, "duration_s": 10.0, "mode": "test bed", "spread": DEFAULT_SPREAD,
+           "repeat": repeat, "cpus": os.cpu_count(), "threads": numba.get_num_threads(),
+           "threading_layer": None, "machine": platform.machine(),
+           "python": platform.python_version(), "controllers": {}}
+    full = numba.get_num_threads()
+    for key, cls in CONTROLLERS.items():
+        ctrl = cls()
+        row = {}
+        for label, threads in (("parallel", full), ("one_thread", 1)):
+            numba.set_num_threads(threads)
+            med, best = _times_ms(lambda c=ctrl: monte_carlo(c, n=n, seed=0), repeat)
+            row[f"{label}_median_s"] = round(med / 1e3, 4)
+            row[f"{label}_best_s"] = round(best / 1e3, 4)
+        numba.set_num_threads(full)
+        row["speedup"] = round(row["one_thread_median_s"] / row["parallel_median_s"], 2)
+        out["controllers"][key] = row
+    try:
+        out["threading_layer"] = numba.threading_layer()
+    except ValueError:
+        pass
+    return out
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(prog="python -m qcar_web montecarlo")
+    ap.add_argument("--n", type=int, default=1000)
+    ap.add_argument("--repeat", type=int, default=5)
+    ap.add_argument("--json", default=os.path.join("bench-results", "montecarlo.json"))
+    args = ap.parse_args(argv)
+    res = bench(args.n, args.repeat)
+    for key, row in res["controllers"].items():
+        print(f"{key:8s} {args.n} samples x 10 s bed: median {row['parallel_median_s']:.3f} s "
+              f"(best {row['parallel_best_s']:.3f}) on {res['threads']} threads, "
+              f"{row['one_thread_median_s']:.3f} s on one ({row['speedup']:.2f}x)")
+    os.makedirs(os.path.dirname(args.json) or ".", exist_ok=True)
+    with open(args.json, "w") as f:
+        json.dump(res, f, indent=2)
+    return 0

@@ -10,6 +10,7 @@ True
 from . import analysis, export, metrics
 from .actuator import Actuator, drive, forward_park, inverse_park
 from .batch import monte_carlo
+from .calibration import fit
 from .controllers import CONTROLLERS, Fuzzy, LeadLag, LQServo, SlidingMode
 from .loopform import LoopForm
 from .plant import QuarterCar
@@ -37,6 +38,7 @@ __all__ = [
            "analysis",
            "drive",
            "export",
+           "fit",
            "forward_park",
            "inverse_park",
            "metrics",

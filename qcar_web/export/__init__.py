@@ -2,9 +2,11 @@
 
 - :func:`python_script`: a script that needs only numpy, scipy and python-control;
 - :func:`notebook_script`: the same with the qcar_web API;
-- :func:`matlab_script`: a ``.m`` file (Control System Toolbox or GNU Octave's control);
+- :func:`matlab_script`: a ``.m`` file (Control System Toolbox, or GNU Octave's control);
 - :func:`c_source`: the sampled controller as C99 for the bed's controller board.
 """
 from .csource import c_source
+from .matlab import matlab_script
+from .scripts import notebook_script, python_script
 
-__all__ = ["c_source"]
+__all__ = ["c_source", "matlab_script", "notebook_script", "python_script"]

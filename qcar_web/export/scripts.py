@@ -472,6 +472,26 @@ def _api_repr(obj) -> str:
     return f"qw.{type(obj).__name__}({args})"
 
 
+def _nested_imports(*objs) -> str:
+    """``from <module> import <Class>`` lines for the dataclasses nested in ``objs``' fields
+    (e.g. the fuzzy sets and rules), whose reprs name the bare class."""
+    found = set()
+
+    def walk(value, top):
+        if is_dataclass(value) and not isinstance(value, type):
+            if not top:
+                found.add((type(value).__module__, type(value).__name__))
+            for f in fields(value):
+                walk(getattr(value, f.name), False)
+        elif isinstance(value, (tuple, list)):
+            for item in value:
+                walk(item, False)
+
+    for obj in objs:
+        walk(obj, True)
+    return "".join(f"from {mod} import {name}\n" for mod, name in sorted(found))
+
+
 def notebook_script(controller, scenario: Scenario | None = None) -> str:
     """The same study with the qcar_web API (cells marked ``# %%``), the text of a ``.py``.
 
@@ -495,7 +515,7 @@ def notebook_script(controller, scenario: Scenario | None = None) -> str:
 # %%
 import qcar_web as qw
 from qcar_web import analysis
-
+{_nested_imports(controller, cam, scenario.actuator, scenario.road)}
 plant = qw.QuarterCar()
 ctrl = {_api_repr(controller)}
 cam = {_api_repr(cam)}

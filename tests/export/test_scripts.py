@@ -141,6 +141,18 @@ def test_notebook_script_prints_what_the_standalone_one_prints(name, script_runs
         assert ln in proc.stdout.splitlines(), (ln, proc.stdout)
 
 
+@pytest.mark.parametrize("design", [qw.Fuzzy(), qw.LQServo(), qw.SlidingMode(guard="sign")])
+def test_notebook_script_rebuilds_the_design(design):
+    """The notebook's set-up cell (imports and ``ctrl = ...``) rebuilds an equal design, also
+    where its repr names nested classes (the fuzzy sets and rules)."""
+    text = export.notebook_script(design)
+    setup = text.split("# %% Stability margins", 1)[0]
+    scope = {}
+    exec(compile(setup, "notebook.py", "exec"), scope)
+    assert scope["ctrl"] == design
+    assert scope["cam"] == qw.CamRoad()
+
+
 def test_scripts_refuse_a_foreign_controller():
     with pytest.raises(ValueError, match="no script export"):
         export.python_script(object())

@@ -16,7 +16,7 @@ def create_app(**dash_kwargs):
     """
     import dash
 
-    from . import background, cache, callbacks, layout, security, studies_tab
+    from . import background, cache, callbacks, classroom, layout, security, studies_tab
 
     if "background_callback_manager" in dash_kwargs:
         manager = dash_kwargs.pop("background_callback_manager")
@@ -25,10 +25,12 @@ def create_app(**dash_kwargs):
     app = dash.Dash(__name__, title="Quarter-car active suspension",
                     assets_folder=layout.ASSETS_FOLDER, background_callback_manager=manager,
                     **dash_kwargs)
+    app.index_string = app.index_string.replace("<html>", '<html lang="en">', 1)
     app.layout = layout.build_layout()
     memo = cache.install(app.server)
     background.install(app.server, manager)
     callbacks.register(app, memo)
+    classroom.register(app)
     studies_tab.register(app, memo, manager)
     security.install(app.server)
     return app

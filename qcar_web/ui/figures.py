@@ -11,30 +11,59 @@ design and the 10 s run together; ``go.Figure(decode(fig))`` gives one when want
 from __future__ import annotations
 
 import base64
+import math
 from itertools import pairwise
 
 import numpy as np
 
 MAX_POINTS = 2000
-#: plotly.js config of every graph of the dashboard.
-GRAPH_CONFIG = {"displaylogo": False, "responsive": True}
+#: The one palette of the dashboard: Okabe & Ito's eight colours, distinguishable with every
+#: common colour-vision deficiency (Okabe, Ito 2008, "Color Universal Design").
+OKABE_ITO = {"black": "#000000", "orange": "#E69F00", "sky": "#56B4E9", "green": "#009E73",
+             "yellow": "#F0E442", "blue": "#0072B2", "vermillion": "#D55E00",
+             "purple": "#CC79A7"}
+_C = OKABE_ITO
+#: plotly.js config of every graph of the dashboard: a short toolbar (picture, zoom, pan,
+#: reset), upright in the strip every figure keeps free at its right
+#: (:data:`TOOLBAR_STRIP_PX`, ``layout.modebar``), so it never covers text.
+GRAPH_CONFIG = {"displaylogo": False, "responsive": True,
+                "modeBarButtonsToRemove": ["select2d", "lasso2d", "autoScale2d", "zoomIn2d",
+                                           "zoomOut2d", "toggleSpikelines", "sendDataToCloud",
+                                           "hoverClosestCartesian", "hoverCompareCartesian"]}
+#: Width of the strip at a figure's right kept for the (vertical) toolbar, px.
+TOOLBAR_STRIP_PX = 36
+#: Type sizes (px): tick labels and legends, axis titles, figure titles (read on a projector).
+TICK_PX, AXIS_TITLE_PX, TITLE_PX = 16, 17, 22
 #: The thesis's design band for the velocity loop, rad/s (Fig. 8).
 DESIGN_BAND_RAD_S = (10.0, 80.0)
-PHASE_COLORS = ("#1f77b4", "#d62728", "#2ca02c")
-COLORWAY = ("#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd", "#8c564b", "#e377c2")
-CONTROLLER_COLORS = {"leadlag": "#1f77b4", "lq": "#ff7f0e", "fuzzy": "#2ca02c", "smc": "#9467bd"}
-ROAD_COLOR = "#8e24aa"
+PHASE_COLORS = (_C["blue"], _C["green"], _C["purple"])
+COLORWAY = (_C["blue"], _C["orange"], _C["green"], _C["vermillion"], _C["purple"], _C["sky"],
+            _C["black"])
+CONTROLLER_COLORS = {"leadlag": _C["blue"], "lq": _C["orange"], "fuzzy": _C["green"],
+                     "smc": _C["purple"]}
+ROAD_COLOR = _C["vermillion"]
+#: The current limits' lines: the design (thermal) limit and the amplifiers' limit.
+DESIGN_LIMIT_COLOR, AMP_LIMIT_COLOR = _C["orange"], _C["vermillion"]
+#: Text in the figures (titles, labels) and the marker of "the current design".
+TEXT_COLOR, MARK_COLOR = "#1d1d1f", _C["black"]
 _AXIS = dict(showgrid=True, gridcolor="#e5e5e5", zeroline=False, linecolor="#888",
-             ticks="outside", automargin=True)
+             ticks="outside", automargin=True, tickfont=dict(size=TICK_PX),
+             title=dict(font=dict(size=AXIS_TITLE_PX)))
 _BASE_LAYOUT = dict(
-    font=dict(family="system-ui, -apple-system, Segoe UI, Roboto, sans-serif", size=14,
-              color="#2a3f5f"),
+    font=dict(family="system-ui, -apple-system, Segoe UI, Roboto, sans-serif", size=TICK_PX,
+              color=TEXT_COLOR),
     paper_bgcolor="white", plot_bgcolor="white", colorway=list(COLORWAY),
-    margin=dict(l=60, r=20, t=95, b=50), hovermode="x unified",
-    legend=dict(orientation="h", yanchor="bottom", y=1.02, x=0),
+    margin=dict(l=60, r=TOOLBAR_STRIP_PX, t=88, b=50), hovermode="x unified",
+    modebar=dict(orientation="v", bgcolor="rgba(255,255,255,0.9)"),
+    legend=dict(orientation="h", yanchor="bottom", y=1.02, x=0, font=dict(size=TICK_PX)),
     # an empty template: the styling is all here, and Plotly's default template costs ~4 ms
     # per figure to build and ~10 KB per figure to send
     template={})
+
+
+def _axis_title(text: str, **kw) -> dict:
+    """An axis title in the dashboard's axis-title size."""
+    return dict(text=text, font=dict(size=AXIS_TITLE_PX), **kw)
 
 
 def _finite(*arrays) -> bool:
@@ -152,7 +181,9 @@ def decode(fig: dict) -> dict:
 
 def _figure(traces, title="", **layout) -> dict:
     lay = dict(_BASE_LAYOUT,
-               title=dict(text=title, x=0.01, y=0.98, yanchor="top") if title else None)
+               title=dict(text=title, x=0.01, xref="container", y=1, yref="container",
+                          yanchor="top", pad=dict(t=8), font=dict(size=TITLE_PX))
+               if title else None)
     lay.setdefault("xaxis", dict(_AXIS))
     lay.setdefault("yaxis", dict(_AXIS))
     lay.update(layout)
@@ -163,16 +194,16 @@ def empty_figure(message: str, title: str = "") -> dict:
     """A blank figure with ``message`` in the middle (no axes, no data)."""
     return _figure([], title, xaxis=dict(visible=False), yaxis=dict(visible=False),
                    annotations=[dict(text=message, showarrow=False, x=0.5, y=0.5, xref="paper",
-                                     yref="paper", font=dict(size=16, color="#a33"))])
+                                     yref="paper", font=dict(size=18, color=_C["vermillion"]))])
 
 
 def _two_rows(top=(0.5, 1.0), bottom=(0.0, 0.42), log_x=False, xtitle="", ytitles=("", "")):
     kind = "log" if log_x else "linear"
     return dict(
         xaxis=dict(_AXIS, type=kind, anchor="y", matches="x2", showticklabels=False),
-        yaxis=dict(_AXIS, domain=list(top), title=dict(text=ytitles[0])),
-        xaxis2=dict(_AXIS, type=kind, anchor="y2", title=dict(text=xtitle)),
-        yaxis2=dict(_AXIS, domain=list(bottom), title=dict(text=ytitles[1])))
+        yaxis=dict(_AXIS, domain=list(top), title=_axis_title(text=ytitles[0])),
+        xaxis2=dict(_AXIS, type=kind, anchor="y2", title=_axis_title(text=xtitle)),
+        yaxis2=dict(_AXIS, domain=list(bottom), title=_axis_title(text=ytitles[1])))
 
 
 # --- loop (Bode) -------------------------------------------------------------------------------
@@ -198,7 +229,7 @@ def bode_figure(curves, margins=(), band_rad_s=DESIGN_BAND_RAD_S, road_rad_s=Non
         traces.append(_line(w, p, name, c, 2, legendgroup=name, showlegend=False,
                             xaxis="x2", yaxis="y2"))
     if band_rad_s:
-        shapes += [_vrect(*band_rad_s, "#ffd54f", 0.25, xref=x) for x in ("x", "x2")]
+        shapes += [_vrect(*band_rad_s, _C["yellow"], 0.25, xref=x) for x in ("x", "x2")]
     if road_rad_s:
         shapes += [_vline(road_rad_s, xref=x) for x in ("x", "x2")]
         notes.append(dict(x=float(np.log10(road_rad_s)), y=1.0, xref="x", yref="paper",
@@ -240,7 +271,7 @@ def sensitivity_figure(omega_rad_s, s_db, band_rad_s=DESIGN_BAND_RAD_S, road_rad
         return empty_figure("The sensitivity is not finite.", title)
     shapes, notes = [_hline(0.0)], []
     if band_rad_s:
-        shapes.append(_vrect(*band_rad_s, "#ffd54f", 0.25))
+        shapes.append(_vrect(*band_rad_s, _C["yellow"], 0.25))
     if road_rad_s:
         shapes.append(_vline(road_rad_s))
         s_road = float(np.interp(np.log10(road_rad_s), np.log10(omega_rad_s), s_db))
@@ -248,13 +279,13 @@ def sensitivity_figure(omega_rad_s, s_db, band_rad_s=DESIGN_BAND_RAD_S, road_rad
                           f"the road", showarrow=True, arrowhead=2))
     return _figure([_line(omega_rad_s, s_db, "|S|", width=2)], title, shapes=shapes,
                    annotations=notes, hovermode="closest",
-                   xaxis=dict(_AXIS, type="log", title=dict(text="frequency (rad/s)")),
-                   yaxis=dict(_AXIS, title=dict(text="|S| (dB)")))
+                   xaxis=dict(_AXIS, type="log", title=_axis_title(text="frequency (rad/s)")),
+                   yaxis=dict(_AXIS, title=_axis_title(text="|S| (dB)")))
 
 
 # --- time responses ----------------------------------------------------------------------------
 def response_figure(t_s, v_m_s, controller_on, attenuation_pct=None, windows=None,
-                    title: str = "Sprung-mass velocity") -> dict:
+                    title: str = "Body velocity") -> dict:
     """xs' with the controller-on and -off phases shaded (Figs. 25-28).
 
     ``windows``: optional ``{"on": (t0, t1, vmin, vmax), "off": (...)}`` steady windows whose
@@ -266,17 +297,17 @@ def response_figure(t_s, v_m_s, controller_on, attenuation_pct=None, windows=Non
     if t.size < 2 or on.shape != t.shape or not _finite(t, v):
         return empty_figure("The run produced no finite response to draw.", title)
     x, y = downsample_minmax(t, v)
-    traces = [_line(x, y, "xs'", "#1f77b4", 1.5)]
+    traces = [_line(x, y, "xs'", _C["blue"], 1.5)]
     shapes, notes = [], []
     edges = np.flatnonzero(np.diff(on.astype(int))) + 1
     bounds = np.concatenate([[0], edges, [t.size - 1]])
     for a, b in pairwise(bounds):
         state = bool(on[a])
-        shapes.append(_vrect(float(t[a]), float(t[b]), "#a5d6a7" if state else "#e0e0e0", 0.35))
+        shapes.append(_vrect(float(t[a]), float(t[b]), "#b3e2d4" if state else "#e0e0e0", 0.35))
         notes.append(dict(x=float(t[a]), y=1.0, xref="x", yref="paper", xanchor="left",
                           yanchor="top", showarrow=False,
                           text="controller on" if state else "controller off"))
-    for name, color in (("on", "#2e7d32"), ("off", "#424242")):
+    for name, color in (("on", _C["green"]), ("off", _C["black"])):
         if windows and windows.get(name):
             t0, t1, lo, hi = windows[name]
             traces.append(dict(type="scatter", mode="lines", name=f"p2p {name}",
@@ -284,10 +315,19 @@ def response_figure(t_s, v_m_s, controller_on, attenuation_pct=None, windows=Non
                                line=dict(color=color, width=2.5, dash="dash"),
                                hoverinfo="skip"))
     if attenuation_pct is not None and np.isfinite(attenuation_pct):
-        title = f"{title}: attenuation {attenuation_pct:.1f} %"
+        title = f"{title}: {attenuation_pct:.1f} % attenuation"
     return _figure(traces, title, shapes=shapes, annotations=notes,
-                   xaxis=dict(_AXIS, title=dict(text="time (s)")),
-                   yaxis=dict(_AXIS, title=dict(text="xs' (m/s)")))
+                   xaxis=dict(_AXIS, title=_axis_title(text="time (s)")),
+                   yaxis=dict(_AXIS, title=_axis_title(text="xs' (m/s)")))
+
+
+def limit_bands(design_limit_a, amp_limit_a) -> list[tuple[float, str, str]]:
+    """``(level A, colour, label)`` of the current limits' lines: two, or one labelled for
+    both when the limits are equal (one line, one label, not two on top of each other)."""
+    if math.isclose(float(design_limit_a), float(amp_limit_a), rel_tol=1e-9):
+        return [(float(amp_limit_a), AMP_LIMIT_COLOR, "design and amplifier limit")]
+    return [(float(design_limit_a), DESIGN_LIMIT_COLOR, "design limit"),
+            (float(amp_limit_a), AMP_LIMIT_COLOR, "amplifier limit")]
 
 
 def current_figure(t_s, currents_a, design_limit_a=4.0, amp_limit_a=6.0, force_n=None,
@@ -307,16 +347,15 @@ def current_figure(t_s, currents_a, design_limit_a=4.0, amp_limit_a=6.0, force_n
         x, y = downsample_minmax(t, i[:, k])
         traces.append(_line(x, y, f"i{name}", PHASE_COLORS[k], 1.2))
     shapes, notes = [], []
-    for level, color, text in ((design_limit_a, "#e65100", "design limit"),
-                               (amp_limit_a, "#b71c1c", "amplifier limit")):
+    for level, color, text in limit_bands(design_limit_a, amp_limit_a):
         shapes += [_hline(s * level, color=color, width=1.5) for s in (1, -1)]
         notes.append(dict(x=1.0, xref="x domain", y=level, yref="y", xanchor="right",
                           yanchor="bottom", showarrow=False, font=dict(color=color),
                           text=f"{text} ±{level:g} A"))
     if not extras:
         return _figure(traces, title, shapes=shapes, annotations=notes,
-                       xaxis=dict(_AXIS, title=dict(text="time (s)")),
-                       yaxis=dict(_AXIS, title=dict(text="current (A)")))
+                       xaxis=dict(_AXIS, title=_axis_title(text="time (s)")),
+                       yaxis=dict(_AXIS, title=_axis_title(text="current (A)")))
     labels = " / ".join(lab for _, lab in extras)
     for data, lab in extras:
         for k in range(data.shape[1]):
@@ -340,11 +379,11 @@ def estimate_figure(t_s, estimate_m, truth_m,
         return empty_figure("No finite estimate to draw.", title)
     traces = []
     for data, name, color in ((truth_m, "truth xus - xr", "#333"),
-                              (estimate_m, "estimate", "#ff7f0e")):
+                              (estimate_m, "estimate", _C["orange"])):
         x, y = downsample_minmax(t, np.asarray(data, float) * 1e3)
         traces.append(_line(x, y, name, color, 1.3))
-    return _figure(traces, title, xaxis=dict(_AXIS, title=dict(text="time (s)")),
-                   yaxis=dict(_AXIS, title=dict(text="tire deflection (mm)")))
+    return _figure(traces, title, xaxis=dict(_AXIS, title=_axis_title(text="time (s)")),
+                   yaxis=dict(_AXIS, title=_axis_title(text="tire deflection (mm)")))
 
 
 def symmetric_ghost(e, f):
@@ -376,21 +415,21 @@ def fuzzy_figure(fuzzy, error_m_s: float,
         tr.append(_line(*simplify_polyline(fy, fm[k]), onames[k], c, 1.5, showlegend=False,
                         xaxis="x2", yaxis="y2",
                         hovertemplate=f"{onames[k]} %{{y:.2f}}<extra></extra>"))
-    tr.append(_line(e, f, "F(e)", "#2ca02c", 2.5, xaxis="x3", yaxis="y3"))
+    tr.append(_line(e, f, "F(e)", _C["green"], 2.5, xaxis="x3", yaxis="y3"))
     if f_ref is not None:
         tr.append(_line(e, f_ref, "negative side mirrored", "#888", 1.5, "dash",
                         xaxis="x3", yaxis="y3"))
     tr.append(dict(type="scatter", mode="markers", x=[inf.error_m_s], y=[inf.force_n],
-                   name="chosen e", marker=dict(color="#b71c1c", size=10), xaxis="x3",
+                   name="chosen e", marker=dict(color=_C["vermillion"], size=10), xaxis="x3",
                    yaxis="y3"))
     tr.append(dict(type="bar", x=list(inf.input_names), y=_f32(inf.firing), name="firing",
-                   marker=dict(color="#1f77b4"), showlegend=False, xaxis="x4", yaxis="y4",
+                   marker=dict(color=_C["blue"]), showlegend=False, xaxis="x4", yaxis="y4",
                    hovertemplate="%{x}: %{y:.3f}<extra></extra>"))
-    shapes = [_vline(inf.error_m_s, "x", "#b71c1c", yref="y domain"),
-              _vline(inf.force_n, "x2", "#b71c1c", yref="y2 domain")]
+    shapes = [_vline(inf.error_m_s, "x", _C["vermillion"], yref="y domain"),
+              _vline(inf.force_n, "x2", _C["vermillion"], yref="y2 domain")]
 
     def ax(dom, anchor, text=""):
-        return dict(_AXIS, domain=dom, anchor=anchor, title=dict(text=text))
+        return dict(_AXIS, domain=dom, anchor=anchor, title=_axis_title(text=text))
     sub = [("input sets", 0.0, 1.0), ("output sets", 0.55, 1.0),
            ("F(e), eq. (20)", 0.0, 0.40), (f"firing at e = {inf.error_m_s:g} m/s", 0.55, 0.40)]
     notes = [dict(text=s, x=x0 + 0.225, y=y0 + 0.02 if y0 < 1 else 1.02, xref="paper",
@@ -417,21 +456,22 @@ def phase_plane_figure(position_m, velocity_m_s, line_x, line_y, eps: float, w1:
         return empty_figure("No finite trajectory to draw.", title)
     on = np.ones(y.size, bool) if controller_on is None else np.asarray(controller_on, bool)
     traces = []
-    for mask, name, color in ((on, "controller on", "#9467bd"), (~on, "controller off", "#aaa")):
+    for mask, name, color in ((on, "controller on", _C["purple"]),
+                              (~on, "controller off", "#999")):
         idx = np.flatnonzero(mask)
         if idx.size:
             idx = idx[:: max(1, -(-idx.size // max_points))]
             traces.append(_line(y[idx] * 1e3, yd[idx], name, color, 1.0))
     lx = np.asarray(line_x, float)
-    traces.append(_line(lx * 1e3, line_y, "s = 0", "#b71c1c", 2.5))
+    traces.append(_line(lx * 1e3, line_y, "s = 0", _C["vermillion"], 2.5))
     for sgn in (1.0, -1.0):
-        traces.append(_line(lx * 1e3, (sgn * eps - w1 * lx) / w2, "s = ±eps", "#b71c1c", 1.0,
+        traces.append(_line(lx * 1e3, (sgn * eps - w1 * lx) / w2, "s = ±eps", _C["vermillion"], 1.0,
                             "dot", showlegend=sgn > 0, legendgroup="eps"))
     span = max(float(np.max(np.abs(y))), 1e-6) * 1e3 * 1.1
     vspan = max(float(np.max(np.abs(yd))), 1e-6) * 1.1
     return _figure(traces, title, hovermode="closest",
-                   xaxis=dict(_AXIS, title=dict(text="xs (mm)"), range=[-span, span]),
-                   yaxis=dict(_AXIS, title=dict(text="xs' (m/s)"), range=[-vspan, vspan]))
+                   xaxis=dict(_AXIS, title=_axis_title(text="xs (mm)"), range=[-span, span]),
+                   yaxis=dict(_AXIS, title=_axis_title(text="xs' (m/s)"), range=[-vspan, vspan]))
 
 
 def compare_figure(runs, title: str = "All four controllers, same scenario") -> dict:
@@ -444,8 +484,8 @@ def compare_figure(runs, title: str = "All four controllers, same scenario") -> 
         traces.append(_line(x, y, label, CONTROLLER_COLORS.get(key), 1.3))
     if not traces:
         return empty_figure("No controller produced a finite run.", title)
-    return _figure(traces, title, xaxis=dict(_AXIS, title=dict(text="time (s)")),
-                   yaxis=dict(_AXIS, title=dict(text="xs' (m/s)")))
+    return _figure(traces, title, xaxis=dict(_AXIS, title=_axis_title(text="time (s)")),
+                   yaxis=dict(_AXIS, title=_axis_title(text="xs' (m/s)")))
 
 
 # --- studies -----------------------------------------------------------------------------------
@@ -530,10 +570,10 @@ def sweep_figure(series, x_label: str, title: str, log_x: bool = False,
         return empty_figure("No valid point in this study.", title)
     hover = "%{x:.4g}: %{y:.1f} %<extra></extra>"
     traces = [dict(type="scatter", mode="lines+markers", x=_f32(x), y=_f32(att),
-                   name="attenuation", line=dict(color="#1f77b4", width=2),
+                   name="attenuation", line=dict(color=_C["blue"], width=2),
                    hovertemplate=hover),
               dict(type="scatter", mode="lines+markers", x=_f32(x), y=_f32(peak),
-                   name="peak phase current", line=dict(color="#d62728", width=2),
+                   name="peak phase current", line=dict(color=_C["vermillion"], width=2),
                    customdata=_f32(100.0 * frac), xaxis="x2", yaxis="y2",
                    hovertemplate="%{x:.4g}: %{y:.2f} A, at the limit %{customdata:.0f} % "
                                  "of the time<extra></extra>")]
@@ -542,22 +582,22 @@ def sweep_figure(series, x_label: str, title: str, log_x: bool = False,
     if cur is not None and cur.get("valid") and all(
             np.isfinite(float(cur.get(k, np.nan))) for k in ("x", "attenuation_pct")):
         traces.append(_marker(cur["x"], cur["attenuation_pct"], "current design", "diamond",
-                              "#ffd600", 13, f"current design: {float(cur['x']):.4g}: "
+                              _C["yellow"], 13, f"current design: {float(cur['x']):.4g}: "
                               f"{float(cur['attenuation_pct']):.1f} %"))
         shown.append(float(cur["attenuation_pct"]))
     else:
         traces.append(dict(type="scatter", mode="markers", x=[], y=[], name="current design",
                            showlegend=False))
     ib = int(np.argmax(att))
-    traces.append(_marker(x[ib], att[ib], "best point", "star", "#2e7d32", 16,
+    traces.append(_marker(x[ib], att[ib], "best point", "star", _C["green"], 16,
                           f"best: {x[ib]:.4g}: {att[ib]:.1f} %"))
     shapes, notes = [], []
     if cur is not None and np.isfinite(float(cur.get("x", np.nan))):
-        shapes.append(_vline(float(cur["x"]), color="#9e9d24", dash="dash", width=1.0))
+        shapes.append(_vline(float(cur["x"]), color=MARK_COLOR, dash="dash", width=1.0))
     if limit_a:
-        shapes.append(_hline(limit_a, "y2", "#e65100", xref="x2 domain", width=1.5))
+        shapes.append(_hline(limit_a, "y2", DESIGN_LIMIT_COLOR, xref="x2 domain", width=1.5))
         notes.append(dict(x=1.0, xref="x2 domain", y=limit_a, yref="y2", xanchor="right",
-                          yanchor="bottom", showarrow=False, font=dict(color="#e65100"),
+                          yanchor="bottom", showarrow=False, font=dict(color=DESIGN_LIMIT_COLOR),
                           text=f"design limit {limit_a:g} A"))
     layout = _two_rows(log_x=log_x, xtitle=x_label,
                        ytitles=("attenuation (%)", "peak current (A)"))
@@ -586,7 +626,7 @@ def frequency_figure(series_list, title: str = "Attenuation against road frequen
         ib = int(np.argmax(att))
         shown += list(att)
         stars.append(_marker(x[ib], att[ib], f"best, {s['label']}", "star",
-                             CONTROLLER_COLORS.get(s.get("key"), "#2e7d32"), 15,
+                             CONTROLLER_COLORS.get(s.get("key"), _C["green"]), 15,
                              f"best for {s['label']}: {att[ib]:.1f} % at {x[ib]:.2f} Hz"))
     if n_bad:
         title = f"{title} ({n_bad} invalid point{'s' if n_bad > 1 else ''} omitted)"
@@ -594,10 +634,10 @@ def frequency_figure(series_list, title: str = "Attenuation against road frequen
         return empty_figure("No valid point in this study.", title)
     shapes = []
     if current_x is not None and np.isfinite(float(current_x)):
-        shapes.append(_vline(float(current_x), color="#9e9d24", dash="dash", width=1.0))
+        shapes.append(_vline(float(current_x), color=MARK_COLOR, dash="dash", width=1.0))
     return _figure(traces + stars, title, hovermode="closest", shapes=shapes,
-                   xaxis=dict(_AXIS, title=dict(text="road (cam) frequency (Hz)")),
-                   yaxis=dict(_AXIS, title=dict(text="attenuation (%)"),
+                   xaxis=dict(_AXIS, title=_axis_title(text="road (cam) frequency (Hz)")),
+                   yaxis=dict(_AXIS, title=_axis_title(text="attenuation (%)"),
                               range=span_range(shown)))
 
 
@@ -628,14 +668,15 @@ def autotune_figure(before: dict, after: dict, limit_a: float = 4.0,
     if not names:
         return empty_figure("Neither design gives a valid, stable run.", title)
     traces = [dict(type="bar", x=names, y=_f32(att), name="attenuation (%)",
-                   marker=dict(color="#1f77b4"), hovertemplate="%{y:.1f} %<extra></extra>"),
+                   marker=dict(color=_C["blue"]), hovertemplate="%{y:.1f} %<extra></extra>"),
               dict(type="bar", x=names, y=_f32(peak), name="peak current (A)",
-                   marker=dict(color="#d62728"), xaxis="x2", yaxis="y2",
+                   marker=dict(color=_C["vermillion"]), xaxis="x2", yaxis="y2",
                    hovertemplate="%{y:.2f} A<extra></extra>")]
-    shapes = [_hline(limit_a, "y2", "#e65100", xref="x2 domain", width=1.5)] if limit_a else []
+    shapes = ([_hline(limit_a, "y2", DESIGN_LIMIT_COLOR, xref="x2 domain", width=1.5)]
+              if limit_a else [])
 
     def ax(dom, anchor, text=""):
-        return dict(_AXIS, domain=dom, anchor=anchor, title=dict(text=text))
+        return dict(_AXIS, domain=dom, anchor=anchor, title=_axis_title(text=text))
     return _figure(traces, title, shapes=shapes, hovermode="closest", barmode="group",
                    xaxis=ax([0.0, 0.45], "y"), yaxis=ax([0.0, 1.0], "x", "attenuation (%)"),
                    xaxis2=ax([0.55, 1.0], "y2"), yaxis2=ax([0.0, 1.0], "x2", "peak current (A)"))

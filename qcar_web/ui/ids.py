@@ -71,6 +71,13 @@ STUDY_TARGETS = "study-targets"
 #: The Compare tab's line naming the scenario it compared.
 COMPARE_CAPTION = "compare-caption"
 
+#: The classroom (:mod:`.classroom`): the page's root, the controls' sidebar (a drawer in
+#: presentation mode) and its toggle, the presentation-mode switch (``view=present``).
+APP = "app"
+SIDEBAR = "sidebar"
+DRAWER_TOGGLE = "drawer-toggle"
+PRESENT_TOGGLE = "present-toggle"
+
 #: The scenario rows shown only for some roads.
 ROW_CAM, ROW_BUMP, ROW_ISO = "row-cam", "row-bump", "row-iso"
 
@@ -95,6 +102,11 @@ def note_id(pid) -> dict:
 def note_box_id(pid: str) -> str:
     """Id of the element around that text: ``<param id>-note`` (``smc-epsilon-note``)."""
     return f"{pid}-note"
+
+
+def tip_id(pid: str) -> str:
+    """Id of the explanation of parameter ``pid`` (its "?" toggletip): ``<param id>-tip``."""
+    return f"{pid}-tip"
 
 
 def log_slider_id(pid) -> dict:

@@ -15,8 +15,8 @@ from dash import dcc, html
 
 from ..controllers import CONTROLLERS
 from ..params import CONTROLLER_PARAMS, DEFAULT_CONTROLLER, SCENARIO_PARAMS, ParamSpec
+from . import classroom, ids, studies_tab
 from . import figures as fg
-from . import ids, studies_tab
 
 ASSETS_FOLDER = os.path.join(os.path.dirname(os.path.dirname(os.path.dirname(
     os.path.abspath(__file__)))), "assets")
@@ -26,16 +26,32 @@ ROAD_ROWS = {ids.ROW_CAM: (("cam",), ("road-freq", "road-amplitude")),
              ids.ROW_ISO: (("iso",), ("iso-class", "iso-speed"))}
 
 
-def _label(spec: ParamSpec, html_for: str) -> html.Label:
+def _label(spec: ParamSpec, html_for: str) -> html.Div:
+    """The parameter's label (with its unit) and its "?" toggletip: a real button that
+    shows the explanation on focus, hover or tap (``assets/a11y.js``) and names it to
+    assistive technology through ``aria-describedby``."""
     unit = f" ({spec.unit})" if spec.unit else ""
-    tip = html.Span("?", className="tip", **{"aria-hidden": "true"})
-    return html.Label([spec.label + unit, tip], title=spec.tooltip, htmlFor=html_for,
-                      className="param-label")
+    tip = ids.tip_id(spec.id)
+    return html.Div([
+        html.Label(spec.label + unit, htmlFor=html_for, className="param-label"),
+        html.Button("?", type="button", className="tip", **{
+            "aria-describedby": tip, "aria-label": f"About {spec.label}",
+            "aria-expanded": "false"}),
+        html.Span(spec.tooltip, id=tip, role="tooltip", className="tip-text")],
+        className="param-head")
 
 
 def _log_marks(spec: ParamSpec) -> dict:
     lo, hi = math.ceil(math.log10(spec.min)), math.floor(math.log10(spec.max))
-    return {k: f"{10.0 ** k:g}" for k in range(lo, hi + 1)}
+    decades = list(range(lo, hi + 1))
+    # at most four labelled decades, so the marks never run together ("0.00010.0010.01")
+    every = max(1, math.ceil(len(decades) / 4))
+    return {k: _decade(k) for k in decades[::every] + ([] if (hi - lo) % every == 0 else [hi])}
+
+
+def _decade(k: int) -> str:
+    """A decade as a short mark: 0.01, 0.1, 1, 10, 100, 1000, then 1e4, 1e-4..."""
+    return f"{10.0 ** k:g}" if -2 <= k <= 3 else f"1e{k}"
 
 
 def control(spec: ParamSpec) -> html.Div:
@@ -66,8 +82,7 @@ def control(spec: ParamSpec) -> html.Div:
         kids = [_label(spec, ids.dom_id(cid)), slider]
     note = html.Div(html.Span(id=ids.note_id(spec.id)), id=ids.note_box_id(spec.id),
                     className="param-note", **{"aria-live": "polite"})
-    return html.Div([*kids, note], id=ids.param_box_id(spec.id), className="param",
-                    title=spec.tooltip)
+    return html.Div([*kids, note], id=ids.param_box_id(spec.id), className="param")
 
 
 def controller_panels() -> list:
@@ -104,6 +119,7 @@ def build_layout() -> html.Div:
             dcc.Upload(html.Button("Import design (JSON)", tabIndex="-1"), id=ids.UPLOAD,
                        accept="application/json,.json", max_size=64_000, multiple=False),
             html.A("Permalink", id=ids.PERMALINK, href="/", className="permalink"),
+            *classroom.header_controls(),
         ], className="toolbar"),
     ])
     selector = html.Div([
@@ -113,17 +129,26 @@ def build_layout() -> html.Div:
                        options=[{"label": cls.label, "value": key}
                                 for key, cls in CONTROLLERS.items()]),
     ], className="selector")
-    sidebar = html.Aside([selector, *controller_panels(), scenario_panel()], className="sidebar")
+    sidebar = html.Aside([selector, *controller_panels(), scenario_panel()], className="sidebar",
+                         id=ids.SIDEBAR, **{"aria-label": "Controls"})
     tune = html.Div([
         html.Div(id=ids.ATTENUATION, className="readout", **{"aria-live": "polite"}),
         html.Ul(id=ids.NOTICE, className="notice"),
-        html.Div([_graph(ids.RESPONSE_GRAPH), _graph(ids.LOOP_GRAPH, "520px")], className="grid"),
+        # the run's two graphs side by side (on screen with the readout at 1280x720),
+        # then the loop and the controller's own view
         html.Div([
-            html.Div([dcc.Checklist(id=ids.EXTRA_TRACES, value=[], inline=True,
+            html.Div(_graph(ids.RESPONSE_GRAPH, "360px"), className="cell"),
+            html.Div([_graph(ids.CURRENT_GRAPH, "360px"),
+                      dcc.Checklist(id=ids.EXTRA_TRACES, value=[], inline=True,
+                                    className="extras",
                                     options=[{"label": "force", "value": "force"},
-                                             {"label": "D/A voltages", "value": "dac"}]),
-                      _graph(ids.CURRENT_GRAPH)]),
-            html.Div(_graph(ids.DETAIL_GRAPH, "520px"), id=ids.DETAIL_BOX),
+                                             {"label": "D/A voltages", "value": "dac"}])],
+                     className="cell"),
+        ], className="grid grid-run"),
+        *classroom.tune_blocks(),
+        html.Div([
+            html.Div(_graph(ids.LOOP_GRAPH, "520px"), className="cell"),
+            html.Div(_graph(ids.DETAIL_GRAPH, "520px"), id=ids.DETAIL_BOX, className="cell"),
         ], className="grid"),
     ])
     compare = html.Div([
@@ -134,7 +159,7 @@ def build_layout() -> html.Div:
         dcc.Loading(html.Div(id=ids.COMPARE_TABLE), type="dot"),
         _graph(ids.COMPARE_GRAPH),
     ])
-    main = html.Main(dcc.Tabs(id=ids.TABS, value=ids.TAB_TUNE, children=[
+    main = html.Main(dcc.Tabs(id=ids.TABS, value=ids.TAB_TUNE, mobile_breakpoint=0, children=[
         dcc.Tab(tune, label="Tune", value=ids.TAB_TUNE),
         dcc.Tab(compare, label="Compare", value=ids.TAB_COMPARE),
         dcc.Tab(studies_tab.layout(), label="Studies", value=ids.TAB_STUDIES)]),
@@ -143,5 +168,6 @@ def build_layout() -> html.Div:
         dcc.Location(id=ids.URL, refresh=False),
         dcc.Store(id=ids.DESIGN_STORE),
         dcc.Download(id=ids.DOWNLOAD_JSON), dcc.Download(id=ids.DOWNLOAD_CSV),
+        *classroom.stores(),
         header, html.Div([sidebar, main], className="body"),
-    ], className="app")
+    ], className="app", id=ids.APP)

@@ -11,6 +11,7 @@ import binascii
 import hashlib
 import json
 import math
+import re
 from urllib.parse import parse_qsl, urlencode
 
 from ..params import ALL_PARAMS, DEFAULTS, clean_controller, clean_params
@@ -25,6 +26,10 @@ VERSION = 1
 TAB_PARAM = "tab"
 TABS = ("tune", "compare", "studies")
 DEFAULT_TAB = "tune"
+#: Query keys of the classroom (:mod:`.classroom`: presentation view, lesson and step, room)
+#: that are no design parameters: the design's link carries them through as they are.
+CLASSROOM_KEYS = ("view", "lesson", "step", "room")
+_CLASSROOM_VALUE = re.compile(r"[A-Za-z0-9_-]{1,24}")
 #: Hex digits of the design hash in download file names.
 HASH_DIGITS = 8
 
@@ -40,15 +45,27 @@ def _equal(a, b) -> bool:
     return a == b
 
 
-def to_query(controller: str, params: dict, tab: str | None = None) -> str:
+def classroom_query(search) -> list[tuple[str, str]]:
+    """The :data:`CLASSROOM_KEYS` of a query string, in that order, each value a short word
+    of letters, digits, ``-`` and ``_`` (anything else is dropped); never raises."""
+    if not isinstance(search, str) or len(search) > MAX_QUERY_LEN:
+        return []
+    pairs = dict(parse_qsl(search.lstrip("?"), keep_blank_values=False))
+    return [(k, pairs[k]) for k in CLASSROOM_KEYS
+            if k in pairs and _CLASSROOM_VALUE.fullmatch(pairs[k])]
+
+
+def to_query(controller: str, params: dict, tab: str | None = None,
+             keep: list[tuple[str, str]] = ()) -> str:
     """``?controller=...&<id>=<value>...[&tab=...]`` with only the non-default parameters
-    (and the tab only when it is one of :data:`TABS` other than :data:`DEFAULT_TAB`)."""
+    (and the tab only when it is one of :data:`TABS` other than :data:`DEFAULT_TAB`);
+    ``keep``: the :func:`classroom_query` pairs to carry along at the end."""
     items = [("controller", controller)]
     items += [(pid, _fmt(params[pid])) for pid in ALL_PARAMS
               if pid in params and not _equal(params[pid], DEFAULTS[pid])]
     if tab in TABS and tab != DEFAULT_TAB:
         items.append((TAB_PARAM, tab))
-    return "?" + urlencode(items)
+    return "?" + urlencode(items + list(keep))
 
 
 def tab_from_query(search) -> tuple[str, list[str]]:
@@ -94,6 +111,8 @@ def from_query(search) -> tuple[str, dict, list[str]]:
     controller, note = clean_controller(pairs.pop("controller", "leadlag"))
     notices += [note] if note else []
     pairs.pop(TAB_PARAM, None)          # the tab is read by tab_from_query
+    for key in CLASSROOM_KEYS:          # read by the classroom
+        pairs.pop(key, None)
     unknown = sorted(k for k in pairs if k not in ALL_PARAMS)
     if unknown:
         notices.append("Ignored unknown link parameter(s): "

@@ -119,7 +119,7 @@ def sync_state(trigger, search, upload, controller, values: dict, sliders: dict,
         if pid in LOG_PARAMS and (set_all or pid in changed):
             slider_changes[pid] = state.to_slider(pid, params[pid])
     slider_changes.pop(_dragged_slider(trigger), None)  # do not fight the handle being dragged
-    search_out = state.to_query(controller, params, tab=tab)
+    search_out = state.to_query(controller, params, tab=tab, keep=state.classroom_query(search))
     return {"controller": controller, "values": changed, "sliders": slider_changes, "tab": tab,
             "search": None if search_out == search else search_out,
             "store": {"controller": controller, "params": params}, "notices": notices}

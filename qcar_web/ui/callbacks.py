@@ -12,8 +12,8 @@ from dash import ALL, Input, Output, State, ctx, html, no_update
 
 from ..controllers import CONTROLLERS
 from ..params import ALL_PARAMS, clean_controller
+from . import downloads, ids, notes, qr, state, views
 from . import figures as fg
-from . import ids, notes, state, views
 from .layout import ROAD_ROWS
 
 
@@ -164,6 +164,32 @@ def register(app, memo=None) -> None:
             return no_update
         return dict(content=text, filename=state.download_name(controller, params, "csv"),
                     type="text/csv")
+
+    @app.callback(Output(ids.DOWNLOAD_EXPORT, "data"), Output(ids.EXPORT_STATUS, "children"),
+                  *[Input(bid, "n_clicks") for bid in downloads.EXPORTS],
+                  State(ids.DESIGN_STORE, "data"), prevent_initial_call=True)
+    def _export_file(*args):
+        entry = downloads.EXPORTS.get(ctx.triggered_id) if isinstance(ctx.triggered_id,
+                                                                       str) else None
+        if entry is None:
+            return no_update, no_update
+        controller, params, _ = views.design_from_store(args[-1])
+        try:
+            return downloads.export_download(entry[0], controller, params), ""
+        except views.DESIGN_ERRORS as exc:
+            return no_update, f"No {entry[1]} for this design: {exc}"
+
+    @app.callback(Output(ids.QR_IMAGE, "src"), Output(ids.QR_BOX, "hidden"),
+                  Input(ids.QR_TOGGLE, "n_clicks"), Input(ids.PERMALINK, "href"),
+                  State(ids.URL, "href"))
+    def _qr(clicks, link, page):
+        # drawn only while shown: a slider change costs nothing while the QR code is hidden
+        if not (isinstance(clicks, int) and not isinstance(clicks, bool) and clicks % 2 == 1):
+            return no_update, True
+        try:
+            return qr.link_qr_src(page, link), False
+        except ValueError:
+            return "", False
 
     @app.callback(Output(ids.COMPARE_TABLE, "children"), Output(ids.COMPARE_GRAPH, "figure"),
                   Output(ids.COMPARE_CAPTION, "children"),

@@ -42,6 +42,20 @@ DOWNLOAD_JSON = "download-json"
 DOWNLOAD_CSV = "download-csv"
 UPLOAD = "upload-design"
 PERMALINK = "permalink"
+#: The Export menu (an html.Details), its buttons (one per file of ui/downloads.EXPORTS), the
+#: one download they share and the line saying why an export could not be made.
+EXPORT_MENU = "export-menu"
+EXPORT_PYTHON = "export-python"
+EXPORT_NOTEBOOK = "export-notebook"
+EXPORT_MATLAB = "export-matlab"
+EXPORT_C = "export-c"
+DOWNLOAD_EXPORT = "download-export"
+EXPORT_STATUS = "export-status"
+#: The permalink's QR code: the button that shows and hides it, the box holding it and the
+#: image (drawn only while shown).
+QR_TOGGLE = "qr-toggle"
+QR_BOX = "qr-box"
+QR_IMAGE = "qr-image"
 TABS = "tabs"
 TAB_TUNE, TAB_COMPARE, TAB_STUDIES = "tune", "compare", "studies"
 COMPARE_RUN = "compare-run"

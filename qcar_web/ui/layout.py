@@ -15,7 +15,7 @@ from dash import dcc, html
 
 from ..controllers import CONTROLLERS
 from ..params import CONTROLLER_PARAMS, DEFAULT_CONTROLLER, SCENARIO_PARAMS, ParamSpec
-from . import classroom, ids, studies_tab
+from . import classroom, downloads, ids, studies_tab
 from . import figures as fg
 
 ASSETS_FOLDER = os.path.join(os.path.dirname(os.path.dirname(os.path.dirname(
@@ -109,16 +109,37 @@ def _graph(gid: str, height: str = "420px") -> dcc.Loading:
                        delay_show=400, type="dot")
 
 
+def export_menu() -> html.Details:
+    """The Export menu: the design (JSON), the run (CSV), and the design as scripts and C
+    (:data:`qcar_web.ui.downloads.EXPORTS`); each file is named for the design."""
+    items = [html.Button("Design (JSON)", id=ids.EXPORT_JSON, n_clicks=0,
+                         title="every parameter; Import design reads it back"),
+             html.Button("Traces of the run (CSV)", id=ids.EXPORT_CSV, n_clicks=0,
+                         title="every signal of the run at 1 kHz, SI units")]
+    items += [html.Button(label, id=bid, n_clicks=0, title=what)
+              for bid, (_, label, what) in downloads.EXPORTS.items()]
+    return html.Details([html.Summary("Export"),
+                         html.Div([*items, html.P(id=ids.EXPORT_STATUS, className="export-status",
+                                                  **{"aria-live": "polite"})],
+                                  className="export-items")],
+                        id=ids.EXPORT_MENU, className="export-menu")
+
+
 def build_layout() -> html.Div:
     header = html.Header([
         html.H1("Quarter-car active suspension: tuning dashboard"),
         html.Div([
             html.Button("Reset to thesis defaults", id=ids.RESET, n_clicks=0),
-            html.Button("Export design (JSON)", id=ids.EXPORT_JSON, n_clicks=0),
-            html.Button("Export traces (CSV)", id=ids.EXPORT_CSV, n_clicks=0),
+            export_menu(),
             dcc.Upload(html.Button("Import design (JSON)", tabIndex="-1"), id=ids.UPLOAD,
                        accept="application/json,.json", max_size=64_000, multiple=False),
             html.A("Permalink", id=ids.PERMALINK, href="/", className="permalink"),
+            html.Div([html.Button("QR code", id=ids.QR_TOGGLE, n_clicks=0,
+                                  title="Show or hide the permalink as a QR code (projector)"),
+                      html.Div(html.Img(id=ids.QR_IMAGE, className="qr-image",
+                                        alt="QR code of the permalink to this design"),
+                               id=ids.QR_BOX, className="qr-pop", hidden=True)],
+                     className="qr-anchor"),
             *classroom.header_controls(),
         ], className="toolbar"),
     ])
@@ -169,5 +190,6 @@ def build_layout() -> html.Div:
         dcc.Store(id=ids.DESIGN_STORE),
         dcc.Download(id=ids.DOWNLOAD_JSON), dcc.Download(id=ids.DOWNLOAD_CSV),
         *classroom.stores(),
+        dcc.Download(id=ids.DOWNLOAD_EXPORT),
         header, html.Div([sidebar, main], className="body"),
     ], className="app", id=ids.APP)

@@ -7,7 +7,7 @@ CSS sizes it (crisp at any size on a projector).
 from __future__ import annotations
 
 import io
-from urllib.parse import quote
+from urllib.parse import quote, urljoin, urlsplit
 
 import segno
 
@@ -44,3 +44,19 @@ def qr_svg(text: str) -> str:
 def svg_data_uri(svg: str) -> str:
     """``data:image/svg+xml`` URI of an SVG document (percent-encoded UTF-8, no base64)."""
     return "data:image/svg+xml;charset=utf-8," + quote(svg, safe="/:=,;'")
+
+
+def link_qr_src(page_href, link) -> str:
+    """``data:`` URI of the QR code of ``link`` made absolute against ``page_href``.
+
+    ``page_href`` is the page's own address (``dcc.Location.href``: the scheme and host the
+    students' phones must reach), ``link`` the permalink (``/?controller=...``, relative).
+    ``ValueError`` unless ``page_href`` is an http(s) URL and ``link`` a path on that host.
+    """
+    if not isinstance(page_href, str) or not isinstance(link, str) or not link.startswith("/") \
+            or link.startswith("//"):
+        raise ValueError("the QR code needs the page's address and a permalink path")
+    page = urlsplit(page_href)
+    if page.scheme not in ("http", "https") or not page.netloc:
+        raise ValueError("the page's address is not an http(s) URL")
+    return svg_data_uri(qr_svg(urljoin(f"{page.scheme}://{page.netloc}/", link)))

@@ -131,6 +131,8 @@ def test_export_and_reimport_design(dash_duo, dash_app):
     dash_duo.driver.get(dash_duo.server_url + "/?controller=fuzzy&fz-psf-widening=0.2")
     until(lambda: dash_duo.find_element("#panel-fuzzy").is_displayed(), timeout=20)
     until(lambda: "%" in _text(dash_duo, READOUT), timeout=20)
+    dash_duo.find_element("#export-menu summary").click()       # the Export menu
+    until(lambda: dash_duo.find_element("#export-json").is_displayed(), timeout=10)
     dash_duo.find_element("#export-json").click()
     from qcar_web.params import DEFAULTS
     from qcar_web.ui.state import download_name

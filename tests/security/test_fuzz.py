@@ -81,6 +81,9 @@ COMPOSITES = _composites()
 #: Layout values that make a callback do its real work instead of returning no_update.
 BASE = {"tabs.value": "compare", "study-run.n_clicks": 1, "compare-run.n_clicks": 1,
         "export-json.n_clicks": 1, "export-csv.n_clicks": 1, "reset.n_clicks": 1,
+        "export-python.n_clicks": 1, "export-notebook.n_clicks": 1,
+        "export-matlab.n_clicks": 1, "export-c.n_clicks": 1,
+        "qr-toggle.n_clicks": 1, "url.href": "http://127.0.0.1:8050/", "permalink.href": "/?a=1",
         # a short run keeps the suite fast where the store is not the fuzzed value
         "design-store.data": {"controller": "smc", "params": {"duration": 2.0,
                                                               "switch-off": 1.0}}}

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 import segno
 
-from qcar_web.ui.qr import BORDER_MODULES, MAX_QR_TEXT, qr_svg, svg_data_uri
+from qcar_web.ui.qr import BORDER_MODULES, MAX_QR_TEXT, link_qr_src, qr_svg, svg_data_uri
 
 SVG_NS = "{http://www.w3.org/2000/svg}"
 LINK = "http://127.0.0.1:8050/?controller=smc&smc-epsilon=0.006&road=cam"
@@ -79,3 +79,20 @@ def test_long_link_still_fits():
     text = "http://example.org/?" + "a" * (MAX_QR_TEXT - 20)
     assert len(text) == MAX_QR_TEXT
     assert _modules(qr_svg(text)).shape[0] <= 177 + 2 * BORDER_MODULES
+
+
+def test_link_qr_encodes_the_absolute_permalink():
+    page = "https://bed.example.org:8443/?controller=lq&tab=compare"
+    src = link_qr_src(page, "/?controller=smc&smc-epsilon=0.006")
+    svg = unquote(src.split(",", 1)[1])
+    want = "https://bed.example.org:8443/?controller=smc&smc-epsilon=0.006"
+    assert ET.fromstring(svg).find(f"{SVG_NS}title").text == want
+    assert svg == qr_svg(want)
+
+
+@pytest.mark.parametrize("page, link", [
+    (None, "/?a=1"), ("http://h/", None), ("ftp://h/", "/x"), ("http://h/", "x"),
+    ("http://h/", "//evil.example/x"), ("not a url", "/x"), ("http://h/", 5)])
+def test_link_qr_refuses_what_is_not_a_page_and_a_path(page, link):
+    with pytest.raises(ValueError):
+        link_qr_src(page, link)

@@ -21,6 +21,7 @@ from dataclasses import dataclass
 
 import control
 import numpy as np
+import scipy.linalg
 from scipy.linalg import expm
 from scipy.optimize import brentq
 
@@ -47,28 +48,141 @@ def _siso(sys):
     return sys
 
 
+#: Largest condition number of a state space's eigenvector matrix for which its response is
+#: evaluated from the modal form (poles and residues); beyond it, by a linear solve per point.
+MODAL_MAX_COND = 1e6
+
+
+class Response:
+    """A SISO system's frequency response as arrays, built once and evaluated many times.
+
+    A transfer function is held as its two polynomials (Horner evaluation); a continuous
+    state space in modal form ``d + sum_i r_i / (x - p_i)`` (eigen-decomposition, used when
+    the eigenvectors are well conditioned, :data:`MODAL_MAX_COND`) and otherwise, like every
+    discrete one (its poles crowd near z = 1), as its matrices, solving ``(xI - A) v = B``
+    per point.  ``x = j w`` (continuous) or
+    ``exp(j w dt)`` (discrete).  Built by :func:`response` (memoized per system object);
+    python-control is used only to read the system.  Call it with frequencies in rad/s.
+    """
+
+    def __init__(self, sys):
+        sys = _siso(sys)
+        self.dt = _dt(sys)
+        self.sys = sys
+        self.is_tf = isinstance(sys, control.TransferFunction)
+        if self.is_tf:
+            self.num = np.trim_zeros(np.asarray(sys.num[0][0], float), "f")
+            self.den = np.trim_zeros(np.asarray(sys.den[0][0], float), "f")
+            if self.num.size == 0:
+                self.num = np.zeros(1)
+            self.modal = False
+            return
+        a, b, c, d = (np.asarray(m, float) for m in (sys.A, sys.B, sys.C, sys.D))
+        self.a, self.b, self.c, self.d = a, b, c, float(d[0, 0])
+        self.modal = False
+        if a.shape[0] and not self.dt:
+            lam, vec = np.linalg.eig(a)
+            if np.linalg.cond(vec) < MODAL_MAX_COND:
+                self.poles_modal = lam
+                self.residues = (c @ vec)[0] * np.linalg.solve(vec, b)[:, 0]
+                self.modal = True
+
+    def x_of(self, omega_rad_s):
+        """The complex frequency variable at ``omega_rad_s``: ``j w`` or ``exp(j w dt)``."""
+        w = np.asarray(omega_rad_s, dtype=float)
+        return np.exp(1j * w * self.dt) if self.dt else 1j * w
+
+    def __call__(self, omega_rad_s):
+        x = self.x_of(omega_rad_s)
+        if self.is_tf:
+            return np.polyval(self.num, x) / np.polyval(self.den, x)
+        if self.modal:
+            xf = np.reshape(x, (-1, 1))
+            return (np.sum(self.residues / (xf - self.poles_modal), axis=1)
+                    + self.d).reshape(x.shape)
+        n = self.a.shape[0]
+        if n == 0:
+            return np.full(x.shape, self.d, dtype=complex)
+        xf = x.reshape(-1)
+        m = xf[:, None, None] * np.eye(n) - self.a
+        v = np.linalg.solve(m, np.broadcast_to(self.b, (xf.size, n, 1)))
+        return ((self.c @ v)[:, 0, 0] + self.d).reshape(x.shape)
+
+    def at(self, omega: float) -> complex:
+        """The response at one frequency (the scalar the crossing search refines): the array
+        path's very number, a continuous transfer function's without numpy's overhead."""
+        if self.is_tf and not self.dt:
+            x = 1j * omega
+            num = den = 0j
+            for p in self.num:
+                num = num * x + p
+            for p in self.den:
+                den = den * x + p
+            return _divide(num, den)
+        return complex(self(omega))
+
+    def poles(self) -> np.ndarray:
+        """Poles (s- or z-plane); a transfer function's as python-control finds them (its
+        common-denominator form: the margin search's grid then is the one it always was)."""
+        if self.is_tf:
+            return np.asarray(self.sys.poles(), dtype=complex)
+        return self.poles_modal if self.modal else np.linalg.eigvals(self.a)
+
+    def zeros(self) -> np.ndarray:
+        """Finite transmission zeros (s- or z-plane): the numerator's roots, or the finite
+        generalized eigenvalues of the Rosenbrock pencil of a state space."""
+        if self.is_tf:
+            return np.roots(self.num) if self.num.size > 1 else np.zeros(0, complex)
+        n = self.a.shape[0]
+        if n == 0:
+            return np.zeros(0, complex)
+        big = np.block([[self.a, self.b], [self.c, np.full((1, 1), self.d)]])
+        eye = np.zeros((n + 1, n + 1))
+        eye[:n, :n] = np.eye(n)
+        with np.errstate(all="ignore"):
+            z = scipy.linalg.eigvals(big, eye)
+        return z[np.isfinite(z)]
+
+    def closed_loop_poles(self) -> np.ndarray:
+        """Poles of the unity negative-feedback loop ``L/(1 + L)``."""
+        if self.is_tf:
+            k = max(self.num.size, self.den.size)
+            char = np.pad(self.den, (k - self.den.size, 0)) + np.pad(self.num,
+                                                                    (k - self.num.size, 0))
+            return np.roots(np.trim_zeros(char, "f"))
+        if 1.0 + self.d == 0.0:
+            raise ValueError("the closed loop L/(1 + L) is improper (D = -1)")
+        return np.linalg.eigvals(self.a - np.outer(self.b[:, 0], self.c[0]) / (1.0 + self.d))
+
+
+def _divide(a: complex, b: complex) -> complex:
+    """``a / b`` by Smith's algorithm, as numpy divides complex numbers (Python's own ``/``
+    can differ in the last bit): the scalar path then gives the array path's very numbers."""
+    ar, ai, br, bi = a.real, a.imag, b.real, b.imag
+    if abs(br) >= abs(bi):
+        if br == 0.0 and bi == 0.0:
+            return complex(ar / abs(br), ai / abs(bi))
+        rat = bi / br
+        scl = 1.0 / (br + bi * rat)
+        return complex((ar + ai * rat) * scl, (ai - ar * rat) * scl)
+    rat = br / bi
+    scl = 1.0 / (bi + br * rat)
+    return complex((ar * rat + ai) * scl, (ai * rat - ar) * scl)
+
+
+def response(sys) -> Response:
+    """The :class:`Response` of ``sys``."""
+    return sys if isinstance(sys, Response) else Response(sys)
+
+
 def freq_resp(sys, omega_rad_s) -> np.ndarray:
     """Complex frequency response of a SISO system at ``omega_rad_s``.
 
     Continuous: at ``s = j w``; discrete: at ``z = exp(j w dt)``.  A transfer function is
-    evaluated from its polynomials, a state space by solving ``(xI - A) v = B``.
+    evaluated from its polynomials, a state space from its modal form or by solving
+    ``(xI - A) v = B`` (:class:`Response`).
     """
-    sys = _siso(sys)
-    w = np.asarray(omega_rad_s, dtype=float)
-    dt = _dt(sys)
-    x = np.exp(1j * w * dt) if dt else 1j * w
-    if isinstance(sys, control.TransferFunction):
-        num = np.asarray(sys.num[0][0], float)
-        den = np.asarray(sys.den[0][0], float)
-        return np.polyval(num, x) / np.polyval(den, x)
-    a, b, c, d = (np.asarray(m, float) for m in (sys.A, sys.B, sys.C, sys.D))
-    n = a.shape[0]
-    if n == 0:
-        return np.full(x.shape, d[0, 0], dtype=complex)
-    xf = x.reshape(-1)
-    m = xf[:, None, None] * np.eye(n) - a
-    v = np.linalg.solve(m, np.broadcast_to(b, (xf.size, n, 1)))
-    return ((c @ v)[:, 0, 0] + d[0, 0]).reshape(x.shape)
+    return response(sys)(omega_rad_s)
 
 
 def default_omega(dt_s: float | None = None, n: int = 1000) -> np.ndarray:
@@ -108,14 +222,16 @@ def sensitivity(loop, omega_rad_s):
 
 # --- closed loop -------------------------------------------------------------------------------
 def closed_loop_poles(loop) -> np.ndarray:
-    """Poles of the unity negative-feedback loop ``L/(1 + L)`` (s-plane or z-plane)."""
-    return np.asarray(control.feedback(_siso(loop), 1, sign=-1).poles())
+    """Poles of the unity negative-feedback loop ``L/(1 + L)`` (s-plane or z-plane): the roots
+    of ``den + num``, or the eigenvalues of ``A - B C / (1 + D)`` (:class:`Response`)."""
+    return np.asarray(response(loop).closed_loop_poles())
 
 
 def closed_loop_stable(loop) -> bool:
     """True when every closed-loop pole is in the open left half-plane (inside the unit circle)."""
-    p = closed_loop_poles(loop)
-    return bool(np.all(np.abs(p) < 1.0)) if _dt(loop) else bool(np.all(p.real < 0.0))
+    r = response(loop)
+    p = r.closed_loop_poles()
+    return bool(np.all(np.abs(p) < 1.0)) if r.dt else bool(np.all(p.real < 0.0))
 
 
 # --- loops -------------------------------------------------------------------------------------
@@ -207,10 +323,11 @@ class Margins:
 
 def _root_freqs(loop, dt: float) -> tuple[np.ndarray, np.ndarray]:
     """Natural frequencies (rad/s) and damping ratios of the loop's poles and zeros."""
+    loop = response(loop)
     roots = [np.asarray(loop.poles())]
     try:
         roots.append(np.asarray(loop.zeros()))
-    except Exception:  # zeros of a state space may need optional packages
+    except (np.linalg.LinAlgError, ValueError):  # a degenerate pencil: grid without them
         pass
     r = np.concatenate(roots) if roots else np.zeros(0)
     if dt:
@@ -226,7 +343,7 @@ def _root_freqs(loop, dt: float) -> tuple[np.ndarray, np.ndarray]:
 def margin_grid(loop, n_per_decade: int = _PTS_PER_DECADE) -> np.ndarray:
     """Dense log grid for the margin search: three decades beyond the loop's corners either
     side (to Nyquist for a discrete loop), refined around lightly damped roots."""
-    dt = _dt(loop)
+    dt = response(loop).dt
     wn, zeta = _root_freqs(loop, dt)
     lo = 1e-3 * (wn.min() if wn.size else 1.0)
     hi = math.pi / dt if dt else 1e3 * (wn.max() if wn.size else 1.0)
@@ -245,10 +362,6 @@ def margin_grid(loop, n_per_decade: int = _PTS_PER_DECADE) -> np.ndarray:
 def _brackets(f: np.ndarray) -> np.ndarray:
     """Indices i with a sign change of f between grid points i and i+1."""
     return np.nonzero(np.signbit(f[:-1]) != np.signbit(f[1:]))[0]
-
-
-def _at(sys, x: float) -> complex:
-    return complex(freq_resp(sys, x))
 
 
 def _refine(f, w: np.ndarray, fw: np.ndarray) -> list:
@@ -279,31 +392,31 @@ def margins(loop, omega_max_rad_s: float | None = None) -> Margins:
     sign changes across poles.  Pass a discrete loop as the state space of
     :func:`discrete_loop`: its transfer-function form loses digits near z = 1.
     """
-    loop = _siso(loop)
-    dt = _dt(loop)
+    loop = response(loop)
+    at = loop.at
+    dt = loop.dt
     w = margin_grid(loop)
     if omega_max_rad_s is not None:
         w = w[w <= omega_max_rad_s]
     with np.errstate(all="ignore"):
-        h = freq_resp(loop, w)
+        h = loop(w)
         ok = np.isfinite(h) & (h != 0)     # drop grid points that hit a pole or zero exactly
         w, h = w[ok], h[ok]
-        gc = _refine(lambda x: math.log(abs(_at(loop, x))), w, np.log(np.abs(h)))
-        gc = [x for x in gc if abs(math.log(abs(_at(loop, x)))) < 1e-3]   # not across a pole
-        pc = _refine(lambda x: _at(loop, x).imag / abs(_at(loop, x)), w, h.imag / np.abs(h))
-        pc = [x for x in pc if _at(loop, x).real < 0
-              and abs(np.degrees(np.angle(-_at(loop, x)))) < 0.1]
+        gc = _refine(lambda x: math.log(abs(at(x))), w, np.log(np.abs(h)))
+        gc = [x for x in gc if abs(math.log(abs(at(x)))) < 1e-3]   # not across a pole
+        pc = _refine(lambda x: at(x).imag / abs(at(x)), w, h.imag / np.abs(h))
+        pc = [x for x in pc if at(x).real < 0 and abs(np.degrees(np.angle(-at(x)))) < 0.1]
     w_max = float(w[-1]) if w.size else 0.0
     if dt and omega_max_rad_s is None:
         w_max = math.pi / dt
-        v = complex(freq_resp(loop, w_max))
+        v = complex(loop(w_max))
         if np.isfinite(v) and v.real < 0:
             pc.append(w_max)
     gc, pc = _unique(gc), _unique(pc)
 
-    phase = [float(np.degrees(np.angle(freq_resp(loop, x)))) for x in gc]
+    phase = [float(np.degrees(np.angle(loop(x)))) for x in gc]
     pms = [180.0 - abs(p) for p in phase]
-    gms = [float(-20.0 * np.log10(abs(freq_resp(loop, x)))) for x in pc]
+    gms = [float(-20.0 * np.log10(abs(loop(x)))) for x in pc]
     i_pm = int(np.argmin(pms)) if pms else None
     i_gm = int(np.argmin(np.abs(gms))) if gms else None
     return Margins(

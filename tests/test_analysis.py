@@ -347,3 +347,48 @@ def test_bed_force_bound_counts_the_d_a_caps():
     for ctrl in (qw.LeadLag(), qw.SlidingMode()):
         res = qw.simulate(ctrl, road=qw.CamRoad(), actuator=act)
         assert res.attenuation_pct <= ceiling + 0.5
+
+
+# --- the arrays behind the Bode view: Response -------------------------------------------
+def _lq_loops():
+    lq = qw.LQServo()
+    return [lq.loop_tf(QuarterCar(), model=m) for m in ("a", "b")]
+
+
+def test_response_matches_python_control_frequency_response(loops):
+    """Polynomial (transfer function), modal (continuous state space) and solved (discrete
+    state space) evaluation all match python-control's own frequency response."""
+    w = np.logspace(-2, math.log10(0.99 * math.pi / DT), 700)
+    for sys in (*loops, *_lq_loops(), QuarterCar().g(), LeadLag().discrete(DT)):
+        r = an.response(sys)
+        ref = control.frequency_response(sys, w)
+        h = np.asarray(ref.magnitude) * np.exp(1j * np.asarray(ref.phase))
+        assert np.allclose(r(w), np.squeeze(h), rtol=1e-9, atol=0.0)
+        assert r.modal == (isinstance(sys, control.StateSpace) and not sys.dt)
+        assert all(r.at(x) == pytest.approx(complex(r(x)), rel=1e-15) for x in w[::97])
+
+
+def test_response_poles_zeros_and_closed_loop_match_python_control(loops):
+    for sys in (*loops, *_lq_loops()):
+        r = an.response(sys)
+        for mine, theirs in ((r.poles(), sys.poles()), (r.zeros(), sys.zeros()),
+                             (r.closed_loop_poles(), control.feedback(sys, 1).poles())):
+            theirs = np.asarray(theirs)
+            theirs = theirs[np.isfinite(theirs)]
+            assert mine.size == theirs.size
+            for p in theirs:         # each of python-control's roots is one of ours
+                assert np.min(np.abs(mine - p)) <= 1e-6 * max(1.0, abs(p))
+
+
+def test_lq_margins_check_out_on_python_control(loops):
+    """The LQ loops' crossovers (modal evaluation) satisfy their definitions when python-control
+    evaluates the loop there, and python-control's dense sweep finds no other gain crossing."""
+    for sys in _lq_loops():
+        m = an.margins(sys)
+        assert m.stable and m.gain_crossovers_rad_s
+        for wc, ph in zip(m.gain_crossovers_rad_s, m.phase_at_gain_crossovers_deg, strict=True):
+            h = complex(np.squeeze(control.evalfr(sys, 1j * wc)))
+            assert abs(abs(h) - 1.0) < 1e-9 and math.degrees(np.angle(h)) == pytest.approx(ph)
+        w = np.logspace(-3, 6, 20000)
+        mag = np.abs(np.squeeze(control.frequency_response(sys, w).magnitude))
+        assert np.count_nonzero(np.diff(np.sign(mag - 1.0))) == len(m.gain_crossovers_rad_s)

@@ -51,6 +51,8 @@ _SCALARS = (str, int, float, bool, type(None))
 
 #: A full FileSystemCache is pruned down to this fraction of its threshold in one go.
 PRUNE_TO = 0.8
+#: The file cache counts its entries once every this many writes of a process.
+COUNT_EVERY = 20
 #: ``CACHE_TYPE`` of the file cache (flask-caching imports it by this path).
 FILE_CACHE_TYPE = "qcar_web.ui.cache.BulkPruningFileSystemCache"
 
@@ -62,8 +64,28 @@ class BulkPruningFileSystemCache(FileSystemCache):
     deletes a single file, on *every* write: a full cache of 500 entries turned a 30 ms
     answer into 1-2 s under a classroom's load.  This one deletes the oldest files by
     modification time (no file opened) down to ``PRUNE_TO`` of the threshold, so a scan
-    happens once per ``(1 - PRUNE_TO) * threshold`` writes.
+    happens once per ``(1 - PRUNE_TO) * threshold`` writes.  Nor does it keep the stock
+    count file (read before and rewritten after every write: two more file operations per
+    write, and racy between workers anyway): it counts the folder's entries itself, once
+    every :data:`COUNT_EVERY` writes of this process, so the folder holds at most the
+    threshold plus that many entries per worker.
     """
+
+    def __init__(self, *args, **kwargs):
+        super().__init__(*args, **kwargs)
+        self._writes = 0            # this process's writes since its last count (no user data)
+
+    def _update_count(self, delta=None, value=None) -> None:
+        return None
+
+    def _over_threshold(self) -> bool:
+        if self._threshold == 0:
+            return False
+        self._writes += 1
+        if self._writes < COUNT_EVERY:
+            return False
+        self._writes = 0
+        return sum(1 for _ in self._list_dir()) > self._threshold
 
     def _prune(self) -> None:
         if not self._over_threshold():
@@ -81,7 +103,6 @@ class BulkPruningFileSystemCache(FileSystemCache):
                 os.remove(fname)
             except FileNotFoundError:
                 pass
-        self._update_count(value=len(entries) - excess)
 
 
 def per_user_dir(env_var: str, stem: str) -> str:

@@ -25,10 +25,6 @@ def readout_children(out: dict) -> list:
             html.Span(" ceiling at the current limit ", className="readout-label"),
             html.Span(out.get("ceiling", "—"), className="readout-ceiling", id=ids.CEILING),
             html.Ul([html.Li(x) for x in out["lines"]], className="readout-lines")]
-    if out.get("why"):
-        kids.append(html.Details([html.Summary("Why this figure? What each assumption costs"),
-                                  html.Ul([html.Li(x) for x in out["why"]])],
-                                 id=ids.WHY, className="readout-why"))
     if out["warnings"]:
         kids.append(html.Ul([html.Li(w) for w in out["warnings"]], className="readout-warn"))
     return kids
@@ -89,6 +85,7 @@ def register(app, memo=None) -> None:
     evaluate_cached = memo.wrap("evaluate", views.evaluate_view)
     compare_cached = memo.wrap("compare", views.compare_view)
     notes_cached = memo.wrap("notes", notes.notes_view)
+    why_cached = memo.wrap("why", views.breakdown_view)
 
     @app.callback(
         Output(ids.CONTROLLER, "value"), Output(ids.param_id(ALL), "value"),
@@ -137,6 +134,19 @@ def register(app, memo=None) -> None:
         return (out["loop"], out["response"], out["current"],
                 detail if detail is not None else fg.empty_figure(""), detail is None,
                 readout_children(out))
+
+    @app.callback(Output(ids.WHY_LIST, "children"), Output(ids.WHY, "hidden"),
+                  Input(ids.WHY_SUMMARY, "n_clicks"), Input(ids.DESIGN_STORE, "data"))
+    def _why(n_clicks, data):
+        # the box's lines (the ceiling's, then the breakdown's four more runs) only while it
+        # is open: an odd number of clicks on its summary (click, Enter or Space toggles it)
+        controller, params, _ = views.design_from_store(data)
+        dkey = views.design_key(controller, params)
+        shown = views.why_applies(params)
+        if not shown or not isinstance(n_clicks, int) or isinstance(n_clicks, bool) \
+                or n_clicks % 2 == 0:
+            return [], not shown
+        return [html.Li(x) for x in why_cached(dkey)], False
 
     @app.callback(Output(ids.note_id(ALL), "children"), Input(ids.DESIGN_STORE, "data"))
     def _notes(data):

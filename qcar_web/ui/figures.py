@@ -2,7 +2,11 @@
 
 A figure is the plain ``{"data": [...], "layout": {...}}`` dict that Dash sends and plotly.js
 draws; numeric arrays go as plotly.js typed arrays (``{"dtype": "f4", "bdata": base64}``),
-float32, long traces min-max downsampled to about :data:`MAX_POINTS` points (peaks kept).
+float32.  What travels is what a graph can show: a time trace keeps the min and max of each
+of :data:`COLUMNS` columns (:func:`minmax_columns`, peaks kept) and, being sampled at a fixed
+rate, carries no x array (``x0`` and ``dx``); a frequency curve keeps only the vertices a
+polyline needs to stay within :data:`BODE_TOL_DB` / :data:`BODE_TOL_DEG` of every computed
+point (:func:`simplify_within`).
 No figure ever carries NaN or inf: a builder given non-finite data returns
 :func:`empty_figure` with the reason.  Building ``plotly.graph_objects.Figure`` objects
 instead costs ~10 ms per figure (property objects, deep copies, re-encoding), more than the
@@ -14,9 +18,19 @@ import base64
 import math
 from itertools import pairwise
 
+import numba
 import numpy as np
 
 MAX_POINTS = 2000
+#: Columns of a time trace's min/max decimation: one per pixel column of a graph up to 800
+#: px wide (the dashboard's graphs are 460-760 px on a 1920 px screen), two points each.
+COLUMNS = 800
+#: Largest vertical error of a drawn frequency curve against the computed one: a tenth of a
+#: pixel or less on the Bode plots' axes (about 0.4 dB and 2 deg per pixel).
+BODE_TOL_DB = 0.02
+BODE_TOL_DEG = 0.1
+#: The same for the fuzzy controller's F(e), as a fraction of its largest force.
+FORCE_TOL_FRACTION = 2e-4
 #: The one palette of the dashboard: Okabe & Ito's eight colours, distinguishable with every
 #: common colour-vision deficiency (Okabe, Ito 2008, "Color Universal Design").
 OKABE_ITO = {"black": "#000000", "orange": "#E69F00", "sky": "#56B4E9", "green": "#009E73",
@@ -100,6 +114,104 @@ def downsample_minmax(x, y, max_points: int = MAX_POINTS) -> tuple[np.ndarray, n
     np.maximum.at(first_max, bucket[is_max], idx_all[is_max])
     idx = np.unique(np.concatenate([first_min, first_max]))
     return x[idx], y[idx]
+
+
+def minmax_columns(y, columns: int = COLUMNS) -> tuple[np.ndarray, int]:
+    """Min/max decimation of a fixed-rate trace: ``(values, samples per value)``.
+
+    The trace is cut into ``columns`` equal runs of ``w`` samples (the last one padded with
+    its own last value); each run gives its min and its max, in the order they occur, drawn
+    at the run's start and middle: value ``k`` stands at sample ``k * w / 2``, so the x
+    positions are ``t0 + k * dt * w / 2`` and need not be sent.  Every peak survives and no
+    point moves by more than one run (one pixel column).  A trace of at most
+    ``2 * columns`` samples passes through (``w / 2 = 1``).  Returns ``(y, 1)`` then, else
+    ``(values, w // 2)`` with ``w`` even, or ``(values, w / 2)`` as a float.
+    """
+    y = np.asarray(y, dtype=float)
+    n = y.size
+    if n <= 2 * columns:
+        return y, 1
+    w = -(-n // columns)
+    b = -(-n // w)
+    if b * w > n:
+        y = np.concatenate([y, np.full(b * w - n, y[-1])])
+    runs = y.reshape(b, w)
+    i_min, i_max = runs.argmin(axis=1), runs.argmax(axis=1)
+    rows = np.arange(b)
+    lo, hi = runs[rows, i_min], runs[rows, i_max]
+    min_first = i_min <= i_max
+    out = np.empty(2 * b)
+    out[0::2] = np.where(min_first, lo, hi)
+    out[1::2] = np.where(min_first, hi, lo)
+    return out, (w // 2 if w % 2 == 0 else w / 2)
+
+
+def _fixed_rate(t: np.ndarray) -> float | None:
+    """The sample period of ``t`` if it is a fixed-rate time vector, else None."""
+    if t.size < 2:
+        return None
+    dt = (t[-1] - t[0]) / (t.size - 1)
+    if not dt > 0 or np.max(np.abs(np.diff(t) - dt)) > 1e-6 * dt:
+        return None
+    return float(dt)
+
+
+def _tline(t, y, name, color=None, width=1.5, dash=None, columns: int = COLUMNS, **kw) -> dict:
+    """A time trace: min/max decimated (:func:`minmax_columns`) and placed by ``x0``/``dx``
+    when ``t`` is fixed-rate, else min/max downsampled with its x array."""
+    t = np.asarray(t, dtype=float)
+    dt = _fixed_rate(t)
+    if dt is None:
+        return _line(*downsample_minmax(t, y, 2 * columns), name, color, width, dash, **kw)
+    vals, per = minmax_columns(y, columns)
+    tr = _line(t[:2], vals, name, color, width, dash, **kw)
+    del tr["x"]
+    tr.update(x0=float(t[0]), dx=float(dt * per))
+    return tr
+
+
+@numba.njit(cache=True)
+def _keep_within(x, y, tol):
+    """Ramer-Douglas-Peucker on vertical distance: the vertices to keep so that the polyline
+    through them is within ``tol`` of every point (x increasing)."""
+    n = x.size
+    keep = np.zeros(n, np.bool_)
+    keep[0] = True
+    keep[n - 1] = True
+    stack = np.empty((n, 2), np.int64)
+    stack[0, 0], stack[0, 1] = 0, n - 1
+    top = 1
+    while top > 0:
+        top -= 1
+        a, b = stack[top, 0], stack[top, 1]
+        if b - a < 2:
+            continue
+        slope = (y[b] - y[a]) / (x[b] - x[a])
+        worst, at = -1.0, a
+        for i in range(a + 1, b):
+            err = abs(y[i] - (y[a] + slope * (x[i] - x[a])))
+            if err > worst:
+                worst, at = err, i
+        if worst > tol:
+            keep[at] = True
+            stack[top, 0], stack[top, 1] = a, at
+            stack[top + 1, 0], stack[top + 1, 1] = at, b
+            top += 2
+    return keep
+
+
+def simplify_within(x, y, tol: float, log_x: bool = False) -> tuple[np.ndarray, np.ndarray]:
+    """The vertices of the curve ``(x, y)`` a polyline needs to stay within ``tol`` of every
+    point vertically (interpolating in ``log10 x`` when ``log_x``, as a log axis draws).
+
+    Peaks and corners are kept; straight stretches shrink to their ends.
+    """
+    x = np.asarray(x, dtype=float)
+    y = np.asarray(y, dtype=float)
+    if x.size <= 2:
+        return x, y
+    keep = _keep_within(np.log10(x) if log_x else x, y, float(tol))
+    return x[keep], y[keep]
 
 
 def simplify_polyline(x, y, rtol: float = 1e-9) -> tuple[np.ndarray, np.ndarray]:
@@ -225,9 +337,10 @@ def bode_figure(curves, margins=(), band_rad_s=DESIGN_BAND_RAD_S, road_rad_s=Non
     traces, shapes, notes = [], [_hline(0.0), _hline(-180.0, "y2", xref="x2 domain")], []
     for k, (name, w, m, p) in enumerate(curves):
         c = COLORWAY[k % len(COLORWAY)]
-        traces.append(_line(w, m, name, c, 2, legendgroup=name))
-        traces.append(_line(w, p, name, c, 2, legendgroup=name, showlegend=False,
-                            xaxis="x2", yaxis="y2"))
+        traces.append(_line(*simplify_within(w, m, BODE_TOL_DB, log_x=True), name, c, 2,
+                            legendgroup=name))
+        traces.append(_line(*simplify_within(w, p, BODE_TOL_DEG, log_x=True), name, c, 2,
+                            legendgroup=name, showlegend=False, xaxis="x2", yaxis="y2"))
     if band_rad_s:
         shapes += [_vrect(*band_rad_s, _C["yellow"], 0.25, xref=x) for x in ("x", "x2")]
     if road_rad_s:
@@ -277,7 +390,8 @@ def sensitivity_figure(omega_rad_s, s_db, band_rad_s=DESIGN_BAND_RAD_S, road_rad
         s_road = float(np.interp(np.log10(road_rad_s), np.log10(omega_rad_s), s_db))
         notes.append(dict(x=float(np.log10(road_rad_s)), y=s_road, text=f"{s_road:.1f} dB at "
                           f"the road", showarrow=True, arrowhead=2))
-    return _figure([_line(omega_rad_s, s_db, "|S|", width=2)], title, shapes=shapes,
+    curve = simplify_within(omega_rad_s, s_db, BODE_TOL_DB, log_x=True)
+    return _figure([_line(*curve, "|S|", width=2)], title, shapes=shapes,
                    annotations=notes, hovermode="closest",
                    xaxis=dict(_AXIS, type="log", title=_axis_title(text="frequency (rad/s)")),
                    yaxis=dict(_AXIS, title=_axis_title(text="|S| (dB)")))
@@ -296,8 +410,7 @@ def response_figure(t_s, v_m_s, controller_on, attenuation_pct=None, windows=Non
     on = np.asarray(controller_on, bool)
     if t.size < 2 or on.shape != t.shape or not _finite(t, v):
         return empty_figure("The run produced no finite response to draw.", title)
-    x, y = downsample_minmax(t, v)
-    traces = [_line(x, y, "xs'", _C["blue"], 1.5)]
+    traces = [_tline(t, v, "xs'", _C["blue"], 1.5)]
     shapes, notes = [], []
     edges = np.flatnonzero(np.diff(on.astype(int))) + 1
     bounds = np.concatenate([[0], edges, [t.size - 1]])
@@ -344,8 +457,7 @@ def current_figure(t_s, currents_a, design_limit_a=4.0, amp_limit_a=6.0, force_n
         return empty_figure("The run produced no finite currents to draw.", title)
     traces = []
     for k, name in enumerate("abc"):
-        x, y = downsample_minmax(t, i[:, k])
-        traces.append(_line(x, y, f"i{name}", PHASE_COLORS[k], 1.2))
+        traces.append(_tline(t, i[:, k], f"i{name}", PHASE_COLORS[k], 1.2))
     shapes, notes = [], []
     for level, color, text in limit_bands(design_limit_a, amp_limit_a):
         shapes += [_hline(s * level, color=color, width=1.5) for s in (1, -1)]
@@ -359,9 +471,9 @@ def current_figure(t_s, currents_a, design_limit_a=4.0, amp_limit_a=6.0, force_n
     labels = " / ".join(lab for _, lab in extras)
     for data, lab in extras:
         for k in range(data.shape[1]):
-            x, y = downsample_minmax(t, data[:, k])
             name = lab.split()[0] + (f" {'abc'[k]}" if data.shape[1] > 1 else "")
-            traces.append(_line(x, y, name, PHASE_COLORS[k] if data.shape[1] > 1 else "#333",
+            traces.append(_tline(t, data[:, k], name,
+                                 PHASE_COLORS[k] if data.shape[1] > 1 else "#333",
                                 1.0, xaxis="x2", yaxis="y2",
                                 **({"line": dict(width=1.0, dash="dot",
                                                  color=PHASE_COLORS[k])} if data.shape[1] > 1
@@ -380,8 +492,7 @@ def estimate_figure(t_s, estimate_m, truth_m,
     traces = []
     for data, name, color in ((truth_m, "truth xus - xr", "#333"),
                               (estimate_m, "estimate", _C["orange"])):
-        x, y = downsample_minmax(t, np.asarray(data, float) * 1e3)
-        traces.append(_line(x, y, name, color, 1.3))
+        traces.append(_tline(t, np.asarray(data, float) * 1e3, name, color, 1.3))
     return _figure(traces, title, xaxis=dict(_AXIS, title=_axis_title(text="time (s)")),
                    yaxis=dict(_AXIS, title=_axis_title(text="tire deflection (mm)")))
 
@@ -415,10 +526,12 @@ def fuzzy_figure(fuzzy, error_m_s: float,
         tr.append(_line(*simplify_polyline(fy, fm[k]), onames[k], c, 1.5, showlegend=False,
                         xaxis="x2", yaxis="y2",
                         hovertemplate=f"{onames[k]} %{{y:.2f}}<extra></extra>"))
-    tr.append(_line(e, f, "F(e)", _C["green"], 2.5, xaxis="x3", yaxis="y3"))
+    tol = FORCE_TOL_FRACTION * max(float(np.max(np.abs(f))), 1e-9)
+    tr.append(_line(*simplify_within(e, f, tol), "F(e)", _C["green"], 2.5, xaxis="x3",
+                    yaxis="y3"))
     if f_ref is not None:
-        tr.append(_line(e, f_ref, "negative side mirrored", "#888", 1.5, "dash",
-                        xaxis="x3", yaxis="y3"))
+        tr.append(_line(*simplify_within(e, f_ref, tol), "negative side mirrored", "#888", 1.5,
+                        "dash", xaxis="x3", yaxis="y3"))
     tr.append(dict(type="scatter", mode="markers", x=[inf.error_m_s], y=[inf.force_n],
                    name="chosen e", marker=dict(color=_C["vermillion"], size=10), xaxis="x3",
                    yaxis="y3"))
@@ -480,8 +593,8 @@ def compare_figure(runs, title: str = "All four controllers, same scenario") -> 
     for key, label, t, v in runs:
         if t is None or len(t) < 2 or not _finite(t, v):
             continue
-        x, y = downsample_minmax(t, v, MAX_POINTS // 2)
-        traces.append(_line(x, y, label, CONTROLLER_COLORS.get(key), 1.3))
+        traces.append(_tline(t, v, label, CONTROLLER_COLORS.get(key), 1.3,
+                             columns=COLUMNS // 2))
     if not traces:
         return empty_figure("No controller produced a finite run.", title)
     return _figure(traces, title, xaxis=dict(_AXIS, title=_axis_title(text="time (s)")),

@@ -29,6 +29,10 @@ ATTENUATION_VALUE = "attenuation-value"
 #: The current limit's ceiling on attenuation ("NN.N %") and its live explanation.
 CEILING = "ceiling"
 WHY = "why"
+#: The *why* box's summary (its clicks open and close it) and its lines, computed only
+#: while it is open.
+WHY_SUMMARY = "why-summary"
+WHY_LIST = "why-list"
 LOOP_GRAPH = "loop-graph"
 RESPONSE_GRAPH = "response-graph"
 CURRENT_GRAPH = "current-graph"

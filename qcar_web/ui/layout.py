@@ -154,6 +154,10 @@ def build_layout() -> html.Div:
                          id=ids.SIDEBAR, **{"aria-label": "Controls"})
     tune = html.Div([
         html.Div(id=ids.ATTENUATION, className="readout", **{"aria-live": "polite"}),
+        html.Details([html.Summary("Why this figure? What each assumption costs",
+                                   id=ids.WHY_SUMMARY, n_clicks=0),
+                      html.Ul(id=ids.WHY_LIST, **{"aria-live": "polite"})],
+                     id=ids.WHY, className="readout-why", hidden=True),
         html.Ul(id=ids.NOTICE, className="notice"),
         # the run's two graphs side by side (on screen with the readout at 1280x720),
         # then the loop and the controller's own view

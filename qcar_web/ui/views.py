@@ -16,6 +16,7 @@ module-level mutable state.
 """
 from __future__ import annotations
 
+import functools
 import io
 import json
 import math
@@ -143,17 +144,42 @@ def _fmt_margins(name: str, mg) -> str:
 
 
 def loop_analysis(key: str, ctrl, scen) -> tuple[object, object, list[str], list[str]]:
-    """``(loop figure, detail figure or None, margin lines, warnings)`` for the design."""
-    plant = QuarterCar()
-    road = scen.road_freq_rad_s
-    omega = analysis.default_omega(n=BODE_POINTS)
+    """``(loop figure, detail figure or None, margin lines, warnings)`` for the design.
+
+    A pure function of the controller design and the road's frequency (:func:`_loop_analysis`,
+    memoized per process on them: dragging a scenario slider reuses it).
+    """
+    fig, detail, lines, warnings = _loop_analysis(key, ctrl, scen.road_freq_rad_s)
+    return fig, detail, list(lines), list(warnings)
+
+
+@functools.lru_cache(maxsize=1)
+def _plant_bode(plant: QuarterCar, n: int) -> tuple:
+    """``(omega, |G| dB, arg G deg)`` of the plant on the Bode grid (read-only arrays)."""
+    omega = analysis.default_omega(n=n)
     gm, gp = analysis.bode(plant.g(), omega)
+    for a in (omega, gm, gp):
+        a.setflags(write=False)
+    return omega, gm, gp
+
+
+def _loop_curves(loop, omega) -> tuple:
+    """``(Response, |L| dB, arg L deg, margins)`` of one loop, its response built once."""
+    r = analysis.response(loop)
+    m, p = analysis.bode(r, omega)
+    return r, m, p, analysis.margins(r)
+
+
+@functools.lru_cache(maxsize=256)
+def _loop_analysis(key: str, ctrl, road: float | None) -> tuple:
+    """:func:`loop_analysis` of a (frozen, hashable) controller design: the figure dicts are
+    shared by every caller of this process, so nobody mutates them."""
+    plant = QuarterCar()
+    omega, gm, gp = _plant_bode(plant, BODE_POINTS)
     lines, warnings = [], []
     if key == "leadlag":
-        loop = analysis.continuous_loop(plant, ctrl)
+        r, lm, lp, mg = _loop_curves(analysis.continuous_loop(plant, ctrl), omega)
         cm, cp = analysis.bode(ctrl.tf(), omega)
-        lm, lp = analysis.bode(loop, omega)
-        mg = analysis.margins(loop)
         lines.append(_fmt_margins("L = CG", mg))
         if not mg.stable:
             warnings.append("The continuous loop C G is unstable (closed-loop poles in the "
@@ -161,26 +187,23 @@ def loop_analysis(key: str, ctrl, scen) -> tuple[object, object, list[str], list
         fig = fg.bode_figure([("G", omega, gm, gp), ("C", omega, cm, cp),
                               ("L = CG", omega, lm, lp)], [("L = CG", mg)],
                              road_rad_s=road, title="Loop: G, C and L = CG (Fig. 8)")
-        detail = fg.sensitivity_figure(omega, analysis.sensitivity(loop, omega),
-                                       road_rad_s=road)
-        return fig, detail, lines, warnings
+        detail = fg.sensitivity_figure(omega, analysis.sensitivity(r, omega), road_rad_s=road)
+        return fig, detail, tuple(lines), tuple(warnings)
     if key == "lq":
         curves, mgs = [], []
         for model, name in (("a", "L model a"), ("b", "L model b")):
-            loop = ctrl.loop_tf(plant, model=model)
-            m, p = analysis.bode(loop, omega)
-            mg = analysis.margins(loop)
+            _, m, p, mg = _loop_curves(ctrl.loop_tf(plant, model=model), omega)
             curves.append((name, omega, m, p))
             mgs.append((name, mg))
             lines.append(_fmt_margins(name, mg))
         fig = fg.bode_figure(curves, mgs, road_rad_s=road,
                              title="LQ loops broken at the plant input, models a and b (Fig. 12)")
-        return fig, None, lines, warnings
+        return fig, None, tuple(lines), tuple(warnings)
     label = "fuzzy" if key == "fuzzy" else "sliding-mode"
     fig = fg.bode_figure([("G", omega, gm, gp)], road_rad_s=road,
                          title=f"Plant G(s); the {label} controller is nonlinear: no loop "
                                f"transfer function")
-    return fig, None, lines, warnings
+    return fig, None, tuple(lines), tuple(warnings)
 
 
 def _windows(res) -> dict:
@@ -405,7 +428,7 @@ def evaluate(controller, params, extras=()) -> dict:
     return {"loop": loop_fig, "response": response, "current": current, "detail": detail,
             "attenuation_pct": att, "headline": headline, "headline_label": label,
             "lines": lines, "warnings": warnings, "notices": notices, "ceiling": ceiling,
-            "why": why + why_lines(ctrl, scen, att)}
+            "why": why}
 
 
 # --- the memoized units: pure functions of tuples of scalars, compact results ---------------------
@@ -425,6 +448,40 @@ def full_key(params) -> tuple:
 def extras_key(extras) -> tuple:
     """The valid extra traces, sorted, as a tuple."""
     return tuple(sorted({e for e in (extras or ()) if isinstance(e, str) and e in EXTRA_CHOICES}))
+
+
+def why_applies(params) -> bool:
+    """Whether the readout's *why* box has anything to say: on the cam road only."""
+    params, _ = clean_params(params)
+    return params["road"] == "cam"
+
+
+def breakdown(controller, params) -> list[str]:
+    """The *why* box's breakdown: what each assumption costs this design (:func:`why_lines`,
+    four more runs).  Computed only while the box is open; [] when the design cannot be run
+    or the road is not the cam."""
+    key, _ = clean_controller(controller)
+    params, _ = clean_params(params)
+    try:
+        ctrl = controller_from_params(key, params)
+        scen = scenario_from_params(params)
+    except DESIGN_ERRORS:
+        return []
+    if not isinstance(scen.road, CamRoad):
+        return []
+    att, _ = measured_run(ctrl, **scen.kwargs())
+    return why_lines(ctrl, scen, att)
+
+
+def breakdown_view(dkey: tuple) -> list[str]:
+    """The *why* box of a :func:`design_key` (what is cached): the ceiling's lines
+    (:func:`limit_ceiling`), then :func:`breakdown`."""
+    params = dict(dkey[1:])
+    try:
+        _, ceiling_why = limit_ceiling(scenario_from_params(params))
+    except DESIGN_ERRORS:
+        ceiling_why = []
+    return [*ceiling_why, *breakdown(dkey[0], params)]
 
 
 def evaluate_view(dkey: tuple, extras: tuple = ()) -> dict:

@@ -216,7 +216,7 @@ def test_full_file_cache_prunes_oldest_in_bulk(tmp_path):
                                   "CACHE_THRESHOLD": 20, "CACHE_DEFAULT_TIMEOUT": 3600})
     backend = cache.cache
     counts, t0 = [], 1_000_000_000.0
-    for i in range(40):
+    for i in range(60):
         cache.set(f"k{i}", i)
         # each entry its own modification time, one second apart: quick writes would tie on
         # st_mtime (its resolution is coarse on some file systems), and the prune sorts by it
@@ -224,6 +224,7 @@ def test_full_file_cache_prunes_oldest_in_bulk(tmp_path):
         counts.append(sum(1 for _ in tmp_path.iterdir()))
     drops = [a - b for a, b in itertools.pairwise(counts) if b < a]
     assert drops and min(drops) >= 3           # one prune removes many files, not one per write
-    assert max(counts) <= 20 + 2               # threshold (+ the count file, + the new entry)
-    kept = [i for i in range(40) if cache.get(f"k{i}") == i]
-    assert kept == list(range(40 - len(kept), 40)) and 0 < len(kept) < 40   # oldest go first
+    # the folder is counted once every COUNT_EVERY writes (no count file rewritten per write)
+    assert max(counts) <= 20 + C.COUNT_EVERY and counts[-1] <= 20
+    kept = [i for i in range(60) if cache.get(f"k{i}") == i]
+    assert kept == list(range(60 - len(kept), 60)) and 0 < len(kept) < 60   # oldest go first

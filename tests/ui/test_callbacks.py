@@ -97,3 +97,21 @@ def test_outputs_follow_the_request_not_the_registry(client):
     body["inputs"][4] = body["inputs"][4][:2]
     out = _post(client, body)
     assert sum(1 for k in out if k.startswith('{"name"') and '"param"' in k) == 3
+
+
+def test_the_breakdown_is_computed_only_while_its_box_is_open(client):
+    """The *why* box's lines (four extra runs) are computed only while it is open (odd
+    summary clicks); closed, the answer is an empty list; off the cam the box is hidden."""
+    why = next(cb for cb in discover(client) if cb.output.startswith(f"..{ids.WHY_LIST}."))
+    store = {"controller": "leadlag", "params": dict(P.DEFAULTS)}
+    for clicks, shown in ((0, False), (1, True), (2, False), (None, False), (True, False)):
+        out = _post(client, why.body({f"{ids.WHY_SUMMARY}.n_clicks": clicks,
+                                      f"{ids.DESIGN_STORE}.data": store}))
+        items = out[ids.WHY_LIST]["children"]
+        text = json.dumps(items)
+        assert ("current limit removed" in text) is shown and (len(items) > 0) is shown
+        assert ("No controller can pass" in text) is shown and out[ids.WHY]["hidden"] is False
+    bump = {"controller": "leadlag", "params": dict(P.DEFAULTS, road="bump")}
+    out = _post(client, why.body({f"{ids.WHY_SUMMARY}.n_clicks": 1,
+                                  f"{ids.DESIGN_STORE}.data": bump}))
+    assert out[ids.WHY_LIST]["children"] == [] and out[ids.WHY]["hidden"] is True

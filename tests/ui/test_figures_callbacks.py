@@ -20,6 +20,49 @@ def test_downsample_keeps_peaks_and_bounds_size():
     assert np.all(np.diff(x2) > 0)
 
 
+@pytest.mark.parametrize("n", [10_000, 10_001, 12_345, 120_000, 1_600, 999])
+def test_minmax_columns_keeps_every_peak_in_its_column(n):
+    rng = np.random.default_rng(n)
+    y = np.sin(np.linspace(0, 70, n)) + 0.1 * rng.standard_normal(n)
+    y[n // 3] = 9.0
+    vals, per = fg.minmax_columns(y, 800)
+    if n <= 1600:
+        assert per == 1 and np.array_equal(vals, y)
+        return
+    assert vals.size <= 1600 and vals.max() == 9.0 and vals.min() == y.min()
+    w = round(2 * per)
+    for k in range(0, vals.size, 2):            # each pair is its run's min and max, in order
+        run = y[(k // 2) * w:(k // 2 + 1) * w]
+        assert {vals[k], vals[k + 1]} == {run.min(), run.max()}
+        assert (vals[k] == run.max()) == (np.argmax(run) < np.argmin(run))
+
+
+def test_time_traces_carry_no_x_array_and_stand_where_their_samples_are():
+    t = np.arange(10_000) * 1e-3
+    v = np.sin(2 * np.pi * 3.5 * t)
+    tr = fg.decode(fg.response_figure(t, v, t < 5.0))["data"][0]
+    w = -(-t.size // fg.COLUMNS)                    # samples per column: 13
+    assert "x" not in tr and tr["x0"] == 0.0 and tr["dx"] == pytest.approx(w / 2 * 1e-3)
+    y = tr["y"].astype(float)
+    assert y.size == 2 * -(-t.size // w) <= 2 * fg.COLUMNS
+    assert np.max(y) == pytest.approx(v.max(), abs=1e-6)
+    # value k stands within one column (13 ms) of a sample holding it
+    for k in (0, 1, 401, y.size - 1):
+        near = np.abs(t - (tr["x0"] + k * tr["dx"])) <= w * 1e-3
+        assert np.min(np.abs(v[near] - y[k])) < 1e-6
+
+
+@pytest.mark.parametrize("log_x", [False, True])
+def test_simplify_within_stays_within_its_tolerance(log_x):
+    x = np.logspace(-1, 4, 500)
+    y = 20 * np.log10(np.abs(1 / (1 - (x / 60) ** 2 + 0.05j * x / 60)))
+    xs, ys = fg.simplify_within(x, y, 0.02, log_x=log_x)
+    u, us = (np.log10(x), np.log10(xs)) if log_x else (x, xs)
+    assert xs.size < x.size / 2 and xs[0] == x[0] and xs[-1] == x[-1]
+    assert np.max(np.abs(np.interp(u, us, ys) - y)) <= 0.02
+    assert ys.max() == y.max()                      # the resonance peak is a vertex
+
+
 def test_builders_refuse_non_finite_data():
     t = np.linspace(0, 1, 100)
     v = np.sin(t)

@@ -24,16 +24,19 @@ def test_default_readout_carries_the_ceiling_and_the_breakdown(aset):
     assert ceiling == pytest.approx(
         qw.analysis.attenuation_ceiling(qw.CamRoad(), actuator=act), abs=0.05)
     assert out["attenuation_pct"] <= ceiling
-    why = " ".join(out["why"])
-    for phrase in ("No controller can pass", "current limit removed", "ideal sensors"):
-        assert phrase in why
+    assert "No controller can pass" in " ".join(out["why"])
+    # the breakdown (computed only while its box is open) is its own view
+    parts = views.breakdown("leadlag", _params(assumptions=aset))
+    for phrase in ("current limit removed", "ideal sensors"):
+        assert phrase in " ".join(parts)
     # the breakdown's own figure for this design is the headline
-    assert f"This design here: {out['headline']}." in out["why"]
+    assert f"This design here: {out['headline']}." in parts
+    assert not any("current limit removed" in x for x in out["why"])
 
 
 def test_breakdown_numbers_are_the_runs_they_name():
-    out = views.evaluate("smc", _params())
-    line = next(x for x in out["why"] if x.startswith("With the current limit removed"))
+    line = next(x for x in views.breakdown("smc", _params())
+                if x.startswith("With the current limit removed"))
     scen = scenario_from_params(_params())
     free = qw.Actuator(**views.NO_LIMIT)
     res = qw.simulate(qw.SlidingMode(), **{**scen.kwargs(), "actuator": free})
@@ -97,8 +100,8 @@ def test_a_flagged_guideline_warns_and_a_clamp_does_not():
 
 @pytest.mark.parametrize("aset, other", [("printed", "as-run"), ("as-run", "printed")])
 def test_breakdown_names_the_other_assumption_set(aset, other):
-    out = views.evaluate("leadlag", _params(assumptions=aset))
-    line = next(x for x in out["why"] if x.startswith(f"Under the '{other}' assumptions"))
+    line = next(x for x in views.breakdown("leadlag", _params(assumptions=aset))
+                if x.startswith(f"Under the '{other}' assumptions"))
     scen = scenario_from_params(_params(assumptions=other))
     res = qw.simulate(qw.LeadLag(), **scen.kwargs())
     assert line.endswith(f": {res.attenuation_pct:.1f} %.")

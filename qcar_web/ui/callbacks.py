@@ -195,7 +195,8 @@ def register(app, memo=None) -> None:
     def _qr(clicks, link, page):
         # drawn only while shown: a slider change costs nothing while the QR code is hidden
         if not (isinstance(clicks, int) and not isinstance(clicks, bool) and clicks % 2 == 1):
-            return no_update, True
+            # hidden: a permalink change sends nothing back (an empty answer)
+            return no_update, (True if ctx.triggered_id == ids.QR_TOGGLE else no_update)
         try:
             return qr.link_qr_src(page, link), False
         except ValueError:

@@ -11,8 +11,8 @@
   let queued = false;
 
   function label(el) {
-    const box = el.closest(".param");
-    const lab = box ? box.querySelector(".param-label") : null;
+    const box = el.closest(".param, .anim-row");
+    const lab = box ? box.querySelector(".param-label, .anim-label") : null;
     return lab ? lab.textContent.trim() : null;
   }
 
@@ -85,7 +85,7 @@
   /* inputs Dash renders without a name: a slider's entry box, the upload's file input,
      the dropdown's keyboard focus target (which Dash also hides from assistive technology) */
   function fixInputs() {
-    document.querySelectorAll(".param input:not([aria-label]):not([type=radio]):not([type=checkbox])").forEach(function (inp) {
+    document.querySelectorAll(":is(.param, .anim-row) input:not([aria-label]):not([type=radio]):not([type=checkbox])").forEach(function (inp) {
       if (inp.id && document.querySelector("label[for='" + CSS.escape(inp.id) + "']")) { return; }
       const name = label(inp);
       if (name) { inp.setAttribute("aria-label", name); }

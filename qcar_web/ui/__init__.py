@@ -30,7 +30,7 @@ def create_app(**dash_kwargs):
     memo = cache.install(app.server)
     background.install(app.server, manager)
     callbacks.register(app, memo)
-    classroom.register(app)
+    classroom.register(app, memo)
     studies_tab.register(app, memo, manager)
     security.install(app.server)
     return app

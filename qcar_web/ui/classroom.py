@@ -1,4 +1,5 @@
-"""The classroom's views: presentation mode and the controls' drawer.
+"""The classroom's views: presentation mode, the controls' drawer, the car in motion and the
+buttons that step a parameter through its range.
 
 Presentation mode (the ``present-toggle`` switch, ``view=present`` in the link) is a class on
 the page's root: the stylesheet (``assets/style.css``) sets the large type and puts the
@@ -9,9 +10,9 @@ controls in a drawer; the figures already use projector-sized type
 """
 from __future__ import annotations
 
-from dash import ClientsideFunction, Input, Output, dcc, html
+from dash import ClientsideFunction, Input, Output, State, dcc, html, no_update
 
-from . import ids
+from . import ids, views
 
 #: The URL value of ``view`` that turns presentation mode on.
 PRESENT = "present"
@@ -27,21 +28,87 @@ def header_controls() -> list:
     ]
 
 
+def param_play(spec) -> html.Button:
+    """The button beside a parameter's slider that steps it through its range (9 steps,
+    evenly on the slider's scale), the next step only once the figures of the last one have
+    arrived (``assets/animation.js``); a second press stops it."""
+    return html.Button("▶", id=ids.param_play_id(spec.id), type="button", className="param-play",
+                       n_clicks=0, title=f"Step {spec.label} through its range",
+                       **{"aria-label": f"Step {spec.label} through its range",
+                          "aria-pressed": "false", "data-param": spec.id,
+                          "data-min": repr(float(spec.min)), "data-max": repr(float(spec.max)),
+                          "data-step": repr(float(spec.step or 0.0)),
+                          "data-log": "1" if spec.log else "0"})
+
+
+def animation_panel() -> html.Section:
+    """The car in motion: the drawing (``car-animation``, drawn by ``assets/animation.js``)
+    and its play/pause, speed (0.05x-1x) and time controls."""
+    return html.Section([
+        html.H2("The car in motion", className="anim-title"),
+        html.Div(id=ids.CAR_ANIMATION, className="car", **{"aria-live": "off"}),
+        html.Div([
+            html.Button("Play", id=ids.ANIM_PLAY, type="button", n_clicks=0,
+                        className="anim-play", **{"aria-pressed": "false"}),
+            html.Div([html.Label("speed", htmlFor=ids.ANIM_SPEED, className="anim-label"),
+                      dcc.Slider(id=ids.ANIM_SPEED, min=0.05, max=1.0, step=0.05, value=0.25,
+                                 marks={0.05: "0.05x", 0.25: "0.25x", 0.5: "0.5x", 1.0: "1x"},
+                                 className="slider anim-speed")], className="anim-row"),
+            html.Div([html.Label("time (s)", htmlFor=ids.ANIM_TIME, className="anim-label"),
+                      dcc.Slider(id=ids.ANIM_TIME, min=0.0, max=10.0, step=0.01, value=0.0,
+                                 marks=None, updatemode="drag", className="slider anim-time",
+                                 tooltip={"placement": "bottom", "always_visible": False})],
+                     className="anim-row"),
+        ], className="anim-controls"),
+        html.P("Drawn to scale (1.5 px per mm) from the run on screen, 60 samples per second "
+               "of simulated time; the arrow is the motor force on the body; the cursor on the "
+               "velocity and current graphs marks the same instant.", className="anim-note"),
+    ], className="anim cell", id="anim-panel")
+
+
 def tune_blocks() -> list:
     """The classroom's blocks of the Tune tab, below the run's graphs."""
-    return []
+    return [animation_panel()]
 
 
 def stores() -> list:
-    """The classroom's client-side stores."""
-    return []
+    """The classroom's client-side stores: the run for the animation."""
+    return [dcc.Store(id=ids.ANIM_STORE)]
 
 
-def register(app) -> None:
-    """Attach the classroom's callbacks (presentation mode: in the browser only)."""
+def register(app, memo=None) -> None:
+    """Attach the classroom's callbacks.
+
+    Presentation mode and playback run in the browser.  The run for the animation comes
+    after the figures: the evaluate callback's answer (its ``detail-box`` output) triggers
+    one small request that reads the same memoized evaluation (``memo``, a
+    :class:`.cache.Memo`: a cache hit, no second simulation) and sends only its
+    ``animation`` part, and only while the Tune tab is shown.
+    """
+    from .cache import Memo
+
+    memo = memo if memo is not None else Memo(None)
+    evaluate_cached = memo.wrap("evaluate", views.evaluate_view)
+
+    @app.callback(Output(ids.ANIM_STORE, "data"), Input(ids.DETAIL_BOX, "hidden"),
+                  Input(ids.TABS, "value"), State(ids.DESIGN_STORE, "data"),
+                  State(ids.EXTRA_TRACES, "value"), prevent_initial_call=True)
+    def _animation(_hidden, tab, data, extras):
+        if tab not in (None, ids.TAB_TUNE):
+            return no_update
+        controller, params, _ = views.design_from_store(data)
+        extras = extras if isinstance(extras, list) else []
+        out = evaluate_cached(views.design_key(controller, params), views.extras_key(extras))
+        return out.get("animation")
+
     app.clientside_callback(
         ClientsideFunction("classroom", "present"),
         Output(ids.PRESENT_TOGGLE, "value"), Output(ids.URL, "search", allow_duplicate=True),
         Output(ids.APP, "className"),
         Input(ids.PRESENT_TOGGLE, "value"), Input(ids.URL, "search"),
         prevent_initial_call="initial_duplicate")
+    app.clientside_callback(
+        ClientsideFunction("classroom", "animation"),
+        Output(ids.ANIM_TIME, "max"),
+        Input(ids.ANIM_STORE, "data"), Input(ids.ANIM_SPEED, "value"),
+        Input(ids.ANIM_TIME, "drag_value"), Input(ids.ANIM_TIME, "value"))

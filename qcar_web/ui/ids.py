@@ -95,6 +95,13 @@ APP = "app"
 SIDEBAR = "sidebar"
 DRAWER_TOGGLE = "drawer-toggle"
 PRESENT_TOGGLE = "present-toggle"
+#: The car in motion (:mod:`.animation`, ``assets/animation.js``): the drawing, play/pause,
+#: playback speed, the scrub slider, and the store holding the run for the browser.
+CAR_ANIMATION = "car-animation"
+ANIM_PLAY = "anim-play"
+ANIM_SPEED = "anim-speed"
+ANIM_TIME = "anim-time"
+ANIM_STORE = "anim-store"
 
 #: The scenario rows shown only for some roads.
 ROW_CAM, ROW_BUMP, ROW_ISO = "row-cam", "row-bump", "row-iso"
@@ -125,6 +132,11 @@ def note_box_id(pid: str) -> str:
 def tip_id(pid: str) -> str:
     """Id of the explanation of parameter ``pid`` (its "?" toggletip): ``<param id>-tip``."""
     return f"{pid}-tip"
+
+
+def param_play_id(pid: str) -> str:
+    """Id of the button that steps parameter ``pid`` through its range: ``<param id>-play``."""
+    return f"{pid}-play"
 
 
 def log_slider_id(pid) -> dict:

@@ -26,7 +26,7 @@ ROAD_ROWS = {ids.ROW_CAM: (("cam",), ("road-freq", "road-amplitude")),
              ids.ROW_ISO: (("iso",), ("iso-class", "iso-speed"))}
 
 
-def _label(spec: ParamSpec, html_for: str) -> html.Div:
+def _label(spec: ParamSpec, html_for: str, play: bool = False) -> html.Div:
     """The parameter's label (with its unit) and its "?" toggletip: a real button that
     shows the explanation on focus, hover or tap (``assets/a11y.js``) and names it to
     assistive technology through ``aria-describedby``."""
@@ -37,7 +37,8 @@ def _label(spec: ParamSpec, html_for: str) -> html.Div:
         html.Button("?", type="button", className="tip", **{
             "aria-describedby": tip, "aria-label": f"About {spec.label}",
             "aria-expanded": "false"}),
-        html.Span(spec.tooltip, id=tip, role="tooltip", className="tip-text")],
+        html.Span(spec.tooltip, id=tip, role="tooltip", className="tip-text"),
+        *([classroom.param_play(spec)] if play else [])],
         className="param-head")
 
 
@@ -71,15 +72,16 @@ def control(spec: ParamSpec) -> html.Div:
         box = dcc.Input(id=cid, type="number", value=spec.default, min=spec.min,
                         max=spec.max, step="any", debounce=True, className="num",
                         inputMode="decimal")
-        kids = [_label(spec, ids.dom_id(cid)), html.Div([slider, box], className="log-row")]
+        kids = [_label(spec, ids.dom_id(cid), play=True),
+                html.Div([slider, box], className="log-row")]
     else:
         marks = {spec.min: f"{spec.min:g}", spec.max: f"{spec.max:g}"}
         if spec.id == "road-freq":
-            marks.update({3.5: "3.5", 4.0: "4", 5.0: "5"})
+            marks.update({3.5: "3.5", 5.0: "5"})
         slider = dcc.Slider(id=cid, min=spec.min, max=spec.max, step=spec.step,
                             value=spec.default, marks=marks, updatemode="drag",
                             className="slider")
-        kids = [_label(spec, ids.dom_id(cid)), slider]
+        kids = [_label(spec, ids.dom_id(cid), play=True), slider]
     note = html.Div(html.Span(id=ids.note_id(spec.id)), id=ids.note_box_id(spec.id),
                     className="param-note", **{"aria-live": "polite"})
     return html.Div([*kids, note], id=ids.param_box_id(spec.id), className="param")

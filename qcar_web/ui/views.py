@@ -42,8 +42,8 @@ from ..params import (
 from ..plant import QuarterCar
 from ..road import CamRoad
 from ..simulation import simulate
+from . import animation, ids, state
 from . import figures as fg
-from . import ids, state
 
 #: What building or running a design raises when the design cannot be built or measured;
 #: the views turn these into sentences, never a traceback.
@@ -222,7 +222,8 @@ def _failed(message: str, notices, title_lines=()) -> dict:
     empty = fg.empty_figure(message)
     return {"loop": empty, "response": empty, "current": empty, "detail": empty,
             "attenuation_pct": None, "headline": "—", "lines": list(title_lines),
-            "warnings": [message], "notices": list(notices), "ceiling": "—", "why": []}
+            "warnings": [message], "notices": list(notices), "ceiling": "—", "why": [],
+            "animation": None}
 
 
 #: The thesis's cam (Section IV): its measured attenuations belong to this road only.
@@ -428,7 +429,8 @@ def evaluate(controller, params, extras=()) -> dict:
     return {"loop": loop_fig, "response": response, "current": current, "detail": detail,
             "attenuation_pct": att, "headline": headline, "headline_label": label,
             "lines": lines, "warnings": warnings, "notices": notices, "ceiling": ceiling,
-            "why": why}
+            "why": why,
+            "animation": animation.animation_data(res, scen.road.freq_hz if cam else None)}
 
 
 # --- the memoized units: pure functions of tuples of scalars, compact results ---------------------

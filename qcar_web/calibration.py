@@ -138,8 +138,16 @@ def _build(objs: dict, frees: list[_Free], theta) -> dict:
             changes[f.owner][f.field] = float(v)
     for owner, ch in changes.items():
         if ch:
-            new[owner] = dataclasses.replace(objs[owner], **ch)
+            new[owner] = _replaced(objs[owner], ch)
     return new
+
+
+def _replaced(obj, changes: dict):
+    """``obj`` with fields changed: a controller's own ``replaced`` when it has one (the fuzzy
+    controller scales its sets with its domains), else ``dataclasses.replace``."""
+    if hasattr(obj, "replaced"):
+        return obj.replaced(**changes)
+    return dataclasses.replace(obj, **changes)
 
 
 def least_squares_ci(residuals, frees: list[_Free], diff_step: float = DIFF_STEP,
@@ -332,8 +340,8 @@ def thesis_velocities(values: dict, base: str = "as-run", duration_s: float = 10
     for key, cls in CONTROLLERS.items():
         ctrl = cls()
         if key == "fuzzy" and FUZZY_OUTPUT_SCALE in values:
-            ctrl = dataclasses.replace(ctrl, out_domain_n=ctrl.out_domain_n
-                                       * values[FUZZY_OUTPUT_SCALE])
+            ctrl = _replaced(ctrl, {"out_domain_n": ctrl.out_domain_n
+                                    * values[FUZZY_OUTPUT_SCALE]})
         res = simulate(ctrl, road=CamRoad(3.5, 0.03), duration_s=duration_s, actuator=act,
                        sensors=sen)
         m = res.metrics()

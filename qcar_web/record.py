@@ -159,9 +159,9 @@ def _split_unit(col: str) -> tuple[str, str | None]:
             return base, suf
     # a channel's name with a suffix the reader does not know: the unit is refused later
     # (a unit-like tail only: ``force_command_n`` is another signal, not a unit)
-    for base in sorted((*_DIMENSION, *ALIASES), key=len, reverse=True):
+    for base in sorted(CHANNELS, key=len, reverse=True):
         rest = col[len(base) + 1:]
-        if col.startswith(base + "_") and base != "t" and _UNIT_LIKE.match(rest):
+        if col.startswith(base + "_") and _UNIT_LIKE.match(rest):
             return base, rest
     return col, None
 

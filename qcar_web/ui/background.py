@@ -4,7 +4,9 @@
   (default ``<tmp>/qcar-web-jobs-<uid>``): each job runs in a child process of the web worker;
 - ``REDIS_URL`` set: ``dash.CeleryManager`` over a Celery app whose broker and result
   backend are that Redis; jobs run in Celery workers started with
-  ``celery -A app:celery_app worker`` (``app.celery_app`` is :func:`celery_app_of` the app).
+  ``celery -A app:celery_app worker`` (``app.celery_app`` is :func:`celery_app_of` the app);
+  the same workers run the chunks of a large Monte Carlo study
+  (:func:`qcar_web.batch.monte_carlo_celery`, task ``qcar_web.monte_carlo_chunk``).
 """
 from __future__ import annotations
 
@@ -39,6 +41,10 @@ def make_celery(redis_url: str):
         redis_socket_connect_timeout=2.0, redis_socket_timeout=5.0,
         result_backend_transport_options={"retry_policy": {"timeout": 2.0}},
         worker_hijack_root_logger=False)
+    # the chunks of a large Monte Carlo study (qcar_web.batch.monte_carlo_celery)
+    from ..batch import CELERY_TASK, monte_carlo_chunk
+
+    app.task(name=CELERY_TASK)(monte_carlo_chunk)
     return app
 
 

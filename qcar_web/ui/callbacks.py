@@ -12,7 +12,8 @@ from dash import ALL, Input, Output, State, ctx, html, no_update
 
 from ..controllers import CONTROLLERS
 from ..params import ALL_PARAMS, clean_controller
-from . import downloads, ids, notes, qr, state, views
+from ..record import RecordError
+from . import dataview, downloads, ids, notes, qr, state, views
 from . import figures as fg
 from .layout import ROAD_ROWS
 
@@ -47,6 +48,18 @@ def compare_table(rows, measure: str = "model attenuation") -> html.Table:
                      html.Td(f(r["acc_rms"], ".3f") + " m/s²"),
                      html.Td(f(r["travel_mm"], ".1f") + " mm"), html.Td(r["status"])])
             for r in rows]
+    return html.Table([html.Thead(head), html.Tbody(body)], className="compare-table")
+
+
+def data_table(rows) -> html.Table | None:
+    """The Data tab's RMS error per channel (:func:`dataview.overlay_view` rows)."""
+    if not rows:
+        return None
+    head = html.Tr([html.Th(h) for h in ("channel", "RMS error", "RMS of the record",
+                                         "relative")])
+    body = [html.Tr([html.Td(r["channel"]), html.Td(f"{r['rms_error']:.4g} {r['unit']}"),
+                     html.Td(f"{r['rms_record']:.4g} {r['unit']}"),
+                     html.Td(f"{100 * r['relative']:.1f} %")]) for r in rows]
     return html.Table([html.Thead(head), html.Tbody(body)], className="compare-table")
 
 
@@ -214,3 +227,31 @@ def register(app, memo=None) -> None:
         view = compare_cached(views.full_key(params))
         return (compare_table(view["rows"], view.get("measure", "model attenuation")),
                 view["figure"], view.get("caption", ""))
+
+    @app.callback(Output(ids.DATA_DESIGN, "data"), Input(ids.TABS, "value"),
+                  Input(ids.DESIGN_STORE, "data"))
+    def _data_design(tab, data):
+        # the Data tab follows the design only while it is on screen: elsewhere a slider
+        # change does not send the record back to the server
+        return data if tab == ids.TAB_DATA else no_update
+
+    @app.callback(Output(ids.DATA_GRAPH, "figure"), Output(ids.DATA_TABLE, "children"),
+                  Output(ids.DATA_CAPTION, "children"),
+                  Input(ids.DATA_DESIGN, "data"), Input(ids.DATA_UPLOAD, "contents"),
+                  Input(ids.DATA_ALIGN, "value"), State(ids.DATA_UPLOAD, "filename"),
+                  prevent_initial_call=True)
+    def _data(data, contents, align, filename):
+        if not contents:
+            return (fg.empty_figure("No record loaded yet."), None,
+                    "Load a CSV record to compare it with the simulated run.")
+        try:
+            record = dataview.decode_upload(contents, filename)
+        except RecordError as exc:
+            return fg.empty_figure("The record was not loaded."), None, str(exc)
+        controller, params, _ = views.design_from_store(data)
+        aligned = isinstance(align, list) and "align" in align
+        try:
+            view = dataview.overlay_view(record, controller, params, aligned)
+        except views.DESIGN_ERRORS as exc:
+            return fg.empty_figure(f"No simulated run: {exc}"), None, str(exc)
+        return view["figure"], data_table(view["rows"]), view["caption"]

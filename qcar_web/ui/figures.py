@@ -793,3 +793,98 @@ def autotune_figure(before: dict, after: dict, limit_a: float = 4.0,
     return _figure(traces, title, shapes=shapes, hovermode="closest", barmode="group",
                    xaxis=ax([0.0, 0.45], "y"), yaxis=ax([0.0, 1.0], "x", "attenuation (%)"),
                    xaxis2=ax([0.55, 1.0], "y2"), yaxis2=ax([0.0, 1.0], "x2", "peak current (A)"))
+
+
+def record_figure(panels, title: str = "Measured record beside the simulated run") -> dict:
+    """One row per channel: the simulated run (``simulated``) and the record (``measured``).
+
+    ``panels``: dicts ``{"label", "unit", "t_sim", "y_sim", "t_rec", "y_rec", "rms"}`` (the
+    record's time already aligned); the RMS error goes into each row's axis title.
+    """
+    panels = [p for p in panels if _finite(p["t_sim"], p["y_sim"], p["t_rec"], p["y_rec"])]
+    if not panels:
+        return empty_figure("No channel of the record could be drawn.", title)
+    n = len(panels)
+    gap = 0.06
+    h = (1.0 - gap * (n - 1)) / n
+    traces, layout = [], {}
+    for i, p in enumerate(panels):
+        ax = "" if i == 0 else str(i + 1)
+        top = 1.0 - i * (h + gap)
+        xs, ys = downsample_minmax(np.asarray(p["t_sim"], float), np.asarray(p["y_sim"], float))
+        xr, yr = downsample_minmax(np.asarray(p["t_rec"], float), np.asarray(p["y_rec"], float))
+        first = i == 0
+        traces.append(_line(xs, ys, "simulated", "#1f77b4", 1.5, xaxis=f"x{ax}",
+                            yaxis=f"y{ax}", legendgroup="simulated", showlegend=first))
+        traces.append(_line(xr, yr, "measured", "#d62728", 1.2, xaxis=f"x{ax}",
+                            yaxis=f"y{ax}", legendgroup="measured", showlegend=first,
+                            opacity=0.8))
+        layout[f"xaxis{ax}"] = dict(_AXIS, anchor=f"y{ax}", showticklabels=i == n - 1,
+                                    title=dict(text="time (s)" if i == n - 1 else ""),
+                                    **({} if first else {"matches": "x"}))
+        layout[f"yaxis{ax}"] = dict(_AXIS, domain=[max(0.0, top - h), top],
+                                    title=dict(text=f"{p['label']} ({p['unit']})<br>"
+                                                    f"RMS err {p['rms']:.3g}"))
+    return _figure(traces, title, **layout)
+
+
+def _histogram_bars(values, bins: int = 40) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Bin centres, counts and widths of the finite ``values`` (the bars travel, not the
+    samples)."""
+    v = np.asarray(values, float)
+    v = v[np.isfinite(v)]
+    if v.size == 0:
+        return np.zeros(0), np.zeros(0), np.zeros(0)
+    lo, hi = float(v.min()), float(v.max())
+    if hi - lo < 1e-9 * max(1.0, abs(hi)):
+        lo, hi = lo - 0.5, hi + 0.5
+    counts, edges = np.histogram(v, bins=bins, range=(lo, hi))
+    return 0.5 * (edges[:-1] + edges[1:]), counts.astype(float), np.diff(edges)
+
+
+def robustness_figure(attenuation_pct, peak_current_a, envelope, current_limit_a: float,
+                      min_attenuation_pct: float,
+                      title: str = "Robustness over the drawn beds") -> dict:
+    """Histograms of the attenuation and the whole-run peak current with the requirement
+    lines (top row), and the loop's Bode envelope over the samples (bottom row: min-max band,
+    median, the nominal loop), or a note for a nonlinear design."""
+    traces, shapes, notes = [], [], []
+    for k, (vals, label, req, color) in enumerate((
+            (attenuation_pct, "attenuation (%)", min_attenuation_pct, "#1f77b4"),
+            (peak_current_a, "whole-run peak current (A)", current_limit_a, "#d62728"))):
+        ax = "" if k == 0 else "2"
+        x, c, w = _histogram_bars(vals)
+        traces.append(dict(type="bar", x=_f32(x), y=_f32(c), width=_f32(w), name=label,
+                           marker=dict(color=color), xaxis=f"x{ax}", yaxis=f"y{ax}",
+                           showlegend=False))
+        if np.isfinite(req):
+            shapes.append(_vline(float(req), xref=f"x{ax}", color="#333", dash="dash",
+                                 yref=f"y{ax} domain"))
+    layout = dict(
+        xaxis=dict(_AXIS, domain=[0.0, 0.45], anchor="y", title=dict(text="attenuation (%)")),
+        yaxis=dict(_AXIS, domain=[0.6, 1.0], title=dict(text="samples")),
+        xaxis2=dict(_AXIS, domain=[0.55, 1.0], anchor="y2",
+                    title=dict(text="whole-run peak current (A)")),
+        yaxis2=dict(_AXIS, domain=[0.6, 1.0], anchor="x2"),
+        xaxis3=dict(_AXIS, type="log", domain=[0.0, 1.0], anchor="y3",
+                    title=dict(text="frequency (rad/s)")),
+        yaxis3=dict(_AXIS, domain=[0.0, 0.42], title=dict(text="|L| (dB)")),
+        bargap=0.05)
+    if envelope is not None:
+        w = np.asarray(envelope["omega"], float)
+        mag = np.asarray(envelope["mag_db"], float)
+        nominal = np.asarray(envelope["nominal_mag_db"], float)
+        if _finite(w, mag, nominal):
+            traces.append(_line(w, mag[0], "min over samples", "#90caf9", 1.0, xaxis="x3",
+                                yaxis="y3", hoverinfo="skip"))
+            traces.append(_line(w, mag[2], "min-max over samples", "#90caf9", 1.0, xaxis="x3",
+                                yaxis="y3", fill="tonexty", fillcolor="rgba(144,202,249,0.4)"))
+            traces.append(_line(w, mag[1], "median", "#1565c0", 1.5, xaxis="x3", yaxis="y3"))
+            traces.append(_line(w, nominal, "nominal bed", "#000", 1.5, dash="dash",
+                                xaxis="x3", yaxis="y3"))
+            shapes.append(_hline(0.0, yref="y3", xref="x3 domain"))
+    else:
+        notes.append(dict(text="Nonlinear design: no loop transfer function to draw.",
+                          showarrow=False, x=0.5, y=0.2, xref="paper", yref="paper",
+                          font=dict(color="#a33")))
+    return _figure(traces, title, shapes=shapes, annotations=notes, **layout)

@@ -62,6 +62,15 @@ QR_BOX = "qr-box"
 QR_IMAGE = "qr-image"
 TABS = "tabs"
 TAB_TUNE, TAB_COMPARE, TAB_STUDIES = "tune", "compare", "studies"
+#: The Data tab: a measured record beside the simulated run (``ui/dataview.py``).
+TAB_DATA = "data"
+DATA_UPLOAD = "data-upload"
+DATA_ALIGN = "data-align"
+DATA_CAPTION = "data-caption"
+DATA_GRAPH = "data-graph"
+DATA_TABLE = "data-table"
+#: The design the Data tab last showed (set only while the tab is on screen).
+DATA_DESIGN = "data-design"
 COMPARE_RUN = "compare-run"
 COMPARE_TABLE = "compare-table"
 COMPARE_GRAPH = "compare-graph"
@@ -84,6 +93,10 @@ STUDY_APPLY = "study-apply"
 #: The auto-tune's bound on the time at the current limit (%) and the row holding it.
 STUDY_MAX_AT_LIMIT = "study-max-at-limit"
 STUDY_TUNE_ROW = "study-tune-row"
+#: The robustness study's requirements: a current limit (A), an attenuation (%), their row.
+STUDY_REQ_CURRENT = "study-req-current"
+STUDY_REQ_ATTENUATION = "study-req-attenuation"
+STUDY_REQ_ROW = "study-req-row"
 #: What a click on a study point applies (the view's ``targets``).
 STUDY_TARGETS = "study-targets"
 #: The Compare tab's line naming the scenario it compared.

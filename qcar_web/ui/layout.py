@@ -15,7 +15,7 @@ from dash import dcc, html
 
 from ..controllers import CONTROLLERS
 from ..params import CONTROLLER_PARAMS, DEFAULT_CONTROLLER, SCENARIO_PARAMS, ParamSpec
-from . import classroom, downloads, ids, studies_tab
+from . import classroom, dataview, downloads, ids, studies_tab
 from . import figures as fg
 
 ASSETS_FOLDER = os.path.join(os.path.dirname(os.path.dirname(os.path.dirname(
@@ -186,10 +186,31 @@ def build_layout() -> html.Div:
         dcc.Loading(html.Div(id=ids.COMPARE_TABLE), type="dot"),
         _graph(ids.COMPARE_GRAPH),
     ])
+    data = html.Div([
+        html.P("Load a run the test bed recorded (CSV: a time column t in s and any of "
+               "sprung_velocity, sprung_acceleration, deflection, force, ia, ib, ic, "
+               "road_position; units by suffix such as _m_s, _mm, _g, or a '# units:' line; "
+               "the dashboard's own traces CSV loads too). It is drawn over the current "
+               "design's simulated run of the same scenario, with the RMS error per channel."),
+        dcc.Upload(html.Div(["Drop a CSV record here or ", html.A("choose a file")]),
+                   id=ids.DATA_UPLOAD, accept=".csv,text/csv,text/plain",
+                   max_size=dataview.MAX_UPLOAD_BYTES, multiple=False, className="data-upload"),
+        html.P(f"At most {dataview.MAX_UPLOAD_BYTES / 1e6:.1f} MB: the browser refuses a larger "
+               f"file and sends nothing (qw.Record.from_csv reads up to 20 MB in a notebook).",
+               className="data-hint"),
+        dcc.Checklist(id=ids.DATA_ALIGN, value=["align"], inline=True,
+                      options=[{"label": "align time (lag estimate by cross-correlation)",
+                                "value": "align"}]),
+        html.P(id=ids.DATA_CAPTION, className="data-caption", **{"aria-live": "polite"}),
+        html.Div(id=ids.DATA_TABLE),
+        _graph(ids.DATA_GRAPH, "640px"),
+        dcc.Store(id=ids.DATA_DESIGN),
+    ])
     main = html.Main(dcc.Tabs(id=ids.TABS, value=ids.TAB_TUNE, mobile_breakpoint=0, children=[
         dcc.Tab(tune, label="Tune", value=ids.TAB_TUNE),
         dcc.Tab(compare, label="Compare", value=ids.TAB_COMPARE),
-        dcc.Tab(studies_tab.layout(), label="Studies", value=ids.TAB_STUDIES)]),
+        dcc.Tab(studies_tab.layout(), label="Studies", value=ids.TAB_STUDIES),
+        dcc.Tab(data, label="Data", value=ids.TAB_DATA)]),
         className="main")
     return html.Div([
         dcc.Location(id=ids.URL, refresh=False),

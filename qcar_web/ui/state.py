@@ -24,7 +24,7 @@ FORMAT = "qcar-web-design"
 VERSION = 1
 #: The URL parameter naming the selected tab, its values, and the one left out of links.
 TAB_PARAM = "tab"
-TABS = ("tune", "compare", "studies")
+TABS = ("tune", "compare", "studies", "data")
 DEFAULT_TAB = "tune"
 #: Query keys of the classroom (:mod:`.classroom`: presentation view, lesson and step, room)
 #: that are no design parameters: the design's link carries them through as they are.

@@ -95,7 +95,15 @@ STUDIES: dict[str, StudySpec] = {s.key: s for s in (
               "the limit, stable loop)", "autotune", points=30, max_points=60),
     StudySpec("autotune-full", "Auto-tune the gain with the lead-lag zeros and poles (or every "
               "weight of the other controllers)", "autotune", points=80, max_points=200),
+    StudySpec("robustness", "Robustness: the selected design on 1000 beds (load 30 %, spring "
+              "10 %, force constant 10 %)", "robustness", points=1000, max_points=20000),
 )}
+#: The robustness study's spread (relative standard deviations, :func:`qcar_web.monte_carlo`).
+ROBUSTNESS_SPREAD = {"ms": 0.3, "k": 0.1, "c_inv": 0.1}
+#: Its Bode envelope and margins use at most this many samples.
+ROBUSTNESS_ENVELOPE_SAMPLES = 200
+#: Default requirement of the robustness study: attenuation at least this, %.
+DEFAULT_MIN_ATTENUATION_PCT = 30.0
 DEFAULT_STUDY = "smc-eps"
 #: Auto-tuned parameters per controller (each sets its spec's ``field``).
 AUTOTUNE_PARAMS = {"leadlag": ("ll-gain",), "lq": ("lq-r",), "fuzzy": ("fz-out-domain",),
@@ -131,7 +139,7 @@ def clean_study(kind, low, high, points) -> tuple[StudySpec, float, float, int, 
     n_clean = int(min(max(round(n), 1), st.max_points))
     if n_clean != n:
         notices.append(f"Points: {n:g} is outside [1, {st.max_points}]; using {n_clean}.")
-    if st.kind == "autotune":
+    if st.kind in ("autotune", "robustness"):
         return st, 0.0, 0.0, n_clean, notices
     spec = st.spec
     lo_hi = []
@@ -254,8 +262,90 @@ def run_study(kind: str, low: float, high: float, points: int, controller: str,
         return dict(base, x_label="road frequency (Hz)", notes=notes, param_id="road-freq",
                     current={"x": float(params["road-freq"])} if cam else None,
                     series=[_series(k, CONTROLLERS[k].label, sw) for k, sw in out.items()])
+    if st.kind == "robustness":
+        return _run_robustness(st, points, controller, params, scen, progress, base)
     # auto-tune
     return _run_autotune(st, points, controller, params, scen, max_at_limit_pct, report, base)
+
+
+def _run_robustness(st, points, controller, params, scen, progress, base):
+    """The Monte Carlo branch of :func:`run_study`: per-sample figures as lists, their
+    percentiles, and for a linear design the loop's Bode envelope and grid margins."""
+    from .. import batch
+
+    ctrl = controller_from_params(controller, params)
+    kw = scen.kwargs()
+    chunk = max(50, points // 20)
+    res = batch.monte_carlo(ctrl, n=points, spread=ROBUSTNESS_SPREAD, seed=0, chunk_size=chunk,
+                            progress=progress, **kw)
+    env = None
+    try:
+        study = batch.make_study(ctrl, points, ROBUSTNESS_SPREAD, 0, **kw)
+        e = batch.bode_envelope(study, max_samples=ROBUSTNESS_ENVELOPE_SAMPLES)
+        env = {"omega": e.omega.tolist(), "mag_db": e.mag_db.tolist(),
+               "phase_deg": e.phase_deg.tolist(), "nominal_mag_db": e.nominal_mag_db.tolist(),
+               "nominal_phase_deg": e.nominal_phase_deg.tolist(),
+               "gain_margin_db": e.gain_margin_db.tolist(),
+               "phase_margin_deg": e.phase_margin_deg.tolist()}
+    except ValueError:
+        pass    # a nonlinear design has no loop transfer function
+    return dict(base, controller=controller, label=CONTROLLERS[controller].label, n=res.n,
+                spread=ROBUSTNESS_SPREAD, attenuation_pct=res.attenuation_pct.tolist(),
+                peak_current_a=res.peak_current_a.tolist(),
+                fraction_at_limit=res.fraction_at_limit.tolist(), stable=res.stable.tolist(),
+                percentiles=res.percentiles(), envelope=env,
+                cam=params["road"] == "cam")
+
+
+def robustness_view(result: dict, current_limit_a=None, min_attenuation_pct=None) -> dict:
+    """The view of a robustness result for the requirements (a current limit, A, and an
+    attenuation threshold, %; defaults: the scenario's limit and
+    :data:`DEFAULT_MIN_ATTENUATION_PCT`)."""
+    from ..batch import MonteCarloResult
+
+    lim = result["limit_a"] if current_limit_a is None else current_limit_a
+    att_min = DEFAULT_MIN_ATTENUATION_PCT if min_attenuation_pct is None else min_attenuation_pct
+    arr = {k: np.asarray(result[k], dtype=bool if k == "stable" else float)
+           for k in ("attenuation_pct", "peak_current_a", "fraction_at_limit", "stable")}
+    mc = MonteCarloResult(**arr, max_pole_abs=np.zeros(result["n"]), samples={}, seed=0,
+                          spread=result["spread"])
+    share = mc.share_meeting(lim, att_min)
+    p = result["percentiles"]
+    spread = ", ".join(f"{k} {100 * v:g} %" for k, v in result["spread"].items())
+
+    def pct3(d, fmt):
+        return " / ".join(format(d[q], fmt) for q in ("5.0", "50.0", "95.0") if q in d) \
+            or " / ".join(format(v, fmt) for v in d.values())
+    measure = "attenuation" if result.get("cam") else "attenuation (thesis metric, off the cam)"
+    summary = [f"{result['label']}: {result['n']} beds drawn around the nominal one (relative "
+               f"std dev: {spread}; c_inv: the motor's force constant against the drive's), "
+               f"{int(arr['stable'].sum())} stable; the controller is the one designed for "
+               f"the nominal bed.",
+               f"{measure} 5 / 50 / 95th percentile: "
+               f"{pct3({str(k): v for k, v in p['attenuation_pct'].items()}, '.1f')} %; "
+               f"whole-run peak current: "
+               f"{pct3({str(k): v for k, v in p['peak_current_a'].items()}, '.2f')} A; "
+               f"time at the limit (controller on): "
+               f"{pct3({str(k): 100 * v for k, v in p['fraction_at_limit'].items()}, '.0f')} %.",
+               f"Meeting the requirements (stable, peak current <= {lim:g} A, attenuation >= "
+               f"{att_min:g} %): {100 * share:.1f} % of the samples."]
+    env = result.get("envelope")
+    if env is not None:
+        gm = np.asarray(env["gain_margin_db"], float)
+        pm = np.asarray(env["phase_margin_deg"], float)
+        gm_f, pm_f = gm[np.isfinite(gm)], pm[np.isfinite(pm)]
+        summary.append(
+            f"Worst case over the first {gm.size} samples (sampled ideal loop, margins on a "
+            f"{len(env['omega'])}-point grid): gain margin "
+            + (f"{gm_f[np.argmin(np.abs(gm_f))]:.1f} dB" if gm_f.size else "none (no phase "
+               "crossover)")
+            + ", phase margin " + (f"{pm_f.min():.1f} deg" if pm_f.size else "none") + ".")
+    else:
+        summary.append("The design is nonlinear: no loop transfer function, so no Bode "
+                       "envelope or margins.")
+    fig = fg.robustness_figure(arr["attenuation_pct"], arr["peak_current_a"], env, lim, att_min,
+                               title=result["title"])
+    return _view(fig, summary=summary)
 
 
 def _run_autotune(st, points, controller, params, scen, max_at_limit_pct, report, base):
@@ -311,6 +401,8 @@ def study_view(result: dict) -> dict:
     limit = result.get("limit_a")
     if result["kind"] == "autotune":
         return _autotune_view(result, limit)
+    if result["kind"] == "robustness":
+        return robustness_view(result)
     series = result["series"]
     current = result.get("current")
     if result["kind"] == "frequency":
@@ -419,12 +511,13 @@ def error_view(message: str) -> dict:
 
 
 def execute(kind, low, high, points, data, memo=None, progress=None,
-            max_at_limit=DEFAULT_MAX_AT_LIMIT_PCT) -> dict:
+            max_at_limit=DEFAULT_MAX_AT_LIMIT_PCT, requirements=(None, None)) -> dict:
     """Validate, run (memoized through ``memo``) and view one study; never raises.
 
     ``data``: the design store; ``memo``: a :class:`.cache.Memo` or None; ``progress(done,
     total)``: as for :func:`run_study`; ``max_at_limit``: the form's bound on the time at the
-    limit (auto-tune only), %.  Returns a :func:`study_view` dict, with the
+    limit (auto-tune only), %; ``requirements``: the robustness study's ``(current limit A,
+    attenuation %)`` from the form (cleaned here).  Returns a :func:`study_view` dict, with the
     validation notices of the form and the store in ``notices``.
     """
     try:
@@ -437,7 +530,12 @@ def execute(kind, low, high, points, data, memo=None, progress=None,
         args = (st.key, lo, hi, n, controller, views.full_key(params), frac)
         compute = lambda: run_study(*args, progress=progress)  # noqa: E731
         result = compute() if memo is None else memo.cached("study", args, compute)
-        view = study_view(result)
+        if st.kind == "robustness":
+            lim, att, extra = clean_requirements(requirements, result["limit_a"])
+            notices += extra
+            view = robustness_view(result, lim, att)
+        else:
+            view = study_view(result)
     except ValueError as exc:
         return error_view(f"The study could not run: {exc}.")
     except Exception as exc:
@@ -445,6 +543,29 @@ def execute(kind, low, high, points, data, memo=None, progress=None,
         return error_view(f"The study failed: {type(exc).__name__}: {exc}.")
     view["notices"] = notices + more
     return view
+
+
+def clean_requirements(requirements, default_limit_a: float) -> tuple[float, float, list]:
+    """The robustness study's ``(current limit A, attenuation %, notices)`` from the form
+    (a current limit in (0, 100] A, an attenuation in [-100, 100] %)."""
+    try:
+        lim_v, att_v = requirements
+    except (TypeError, ValueError):
+        lim_v = att_v = None
+    notices = []
+    lim = parse_number(lim_v)
+    if lim is None or not 0.0 < lim <= 100.0:
+        if lim_v not in (None, ""):
+            notices.append(f"Required current limit: not a current in (0, 100] A; using "
+                           f"{default_limit_a:g} A.")
+        lim = float(default_limit_a)
+    att = parse_number(att_v)
+    if att is None or not -100.0 <= att <= 100.0:
+        if att_v not in (None, ""):
+            notices.append(f"Required attenuation: not a percentage in [-100, 100]; using "
+                           f"{DEFAULT_MIN_ATTENUATION_PCT:g} %.")
+        att = DEFAULT_MIN_ATTENUATION_PCT
+    return lim, att, notices
 
 
 def form_values(kind) -> tuple:
@@ -464,6 +585,13 @@ def form_values(kind) -> tuple:
                   f"the design limit, the time at the limit within the bound below, the loop "
                   f"stable.")
         return st.low, st.high, st.points, True, hint, False
+    if st.kind == "robustness":
+        hint = (f"Points = samples (at most {st.max_points}): the design, as designed for the "
+                f"nominal bed, runs on beds whose sprung mass, spring and motor force constant "
+                f"are drawn (relative std dev "
+                + ", ".join(f"{k} {100 * v:g} %" for k, v in ROBUSTNESS_SPREAD.items())
+                + ") in the scenario of the sidebar; set the requirements below.")
+        return st.low, st.high, st.points, True, hint, True
     spec = st.spec
     hint = (f"{st.x_label}: from {spec.min:g} to {spec.max:g}"
             + (" (log spacing)" if st.log else "") + f"; at most {st.max_points} points"

@@ -46,6 +46,11 @@ def job_failed(exc) -> list:
                                            "the server log); nothing was computed.")))
 
 
+def _robust(kind) -> bool:
+    st = studies.STUDIES.get(kind) if isinstance(kind, str) else None
+    return st is not None and st.kind == "robustness"
+
+
 def layout() -> html.Div:
     """The Studies tab's content."""
     low, high, n, hidden, hint, tune_hidden = studies.form_values(studies.DEFAULT_STUDY)
@@ -70,6 +75,16 @@ def layout() -> html.Div:
                                        className="num"),
                              " % of the steady controller-on window"]),
                  id=ids.STUDY_TUNE_ROW, hidden=tune_hidden, className="study-row"),
+        html.Div([html.Label(["Requirements: peak phase current at most ",
+                              dcc.Input(id=ids.STUDY_REQ_CURRENT, type="number", min=0.1,
+                                        max=100, step="any", value=4.0, className="num"),
+                              " A, attenuation at least "]),
+                  html.Label([dcc.Input(id=ids.STUDY_REQ_ATTENUATION, type="number", min=-100,
+                                        max=100, step="any",
+                                        value=studies.DEFAULT_MIN_ATTENUATION_PCT,
+                                        className="num"), " %"])],
+                 id=ids.STUDY_REQ_ROW, hidden=not _robust(studies.DEFAULT_STUDY),
+                 className="study-row"),
         html.Label(["Points ", dcc.Input(id=ids.STUDY_POINTS, type="number", value=n, min=1,
                                          step=1, className="num")]),
         html.P(hint, id=ids.STUDY_HINT, className="study-hint"),
@@ -100,7 +115,8 @@ def register(app, memo=None, manager=None) -> None:
     ins = (Input(ids.STUDY_RUN, "n_clicks"), State(ids.STUDY_KIND, "value"),
            State(ids.STUDY_LOW, "value"), State(ids.STUDY_HIGH, "value"),
            State(ids.STUDY_POINTS, "value"), State(ids.DESIGN_STORE, "data"),
-           State(ids.STUDY_MAX_AT_LIMIT, "value"))
+           State(ids.STUDY_MAX_AT_LIMIT, "value"), State(ids.STUDY_REQ_CURRENT, "value"),
+           State(ids.STUDY_REQ_ATTENUATION, "value"))
 
     if manager is not None:
         @app.callback(
@@ -113,16 +129,18 @@ def register(app, memo=None, manager=None) -> None:
                       Output(ids.STUDY_PROGRESS_TEXT, "children")],
             progress_default=[0, 1, ""],
             cancel=[Input(ids.STUDY_CANCEL, "n_clicks")])
-        def _study(set_progress, _n, kind, low, high, points, data, at_limit):
+        def _study(set_progress, _n, kind, low, high, points, data, at_limit, req_i, req_att):
             def progress(done, total):
                 set_progress((done, total, f"{done} / {total} runs"))
             return outputs(studies.execute(kind, low, high, points, data, memo, progress,
-                                           max_at_limit=at_limit))
+                                           max_at_limit=at_limit,
+                                           requirements=(req_i, req_att)))
     else:
         @app.callback(*outs, *ins, prevent_initial_call=True)
-        def _study(_n, kind, low, high, points, data, at_limit):
+        def _study(_n, kind, low, high, points, data, at_limit, req_i, req_att):
             return outputs(studies.execute(kind, low, high, points, data, memo,
-                                           max_at_limit=at_limit))
+                                           max_at_limit=at_limit,
+                                           requirements=(req_i, req_att)))
 
     @app.callback(Output(ids.STUDY_NOTE, "children"), Input(ids.STUDY_RUN, "n_clicks"),
                   Input(ids.STUDY_CANCEL, "n_clicks"), prevent_initial_call=True)
@@ -137,6 +155,11 @@ def register(app, memo=None, manager=None) -> None:
         if not isinstance(kind, str) or kind not in studies.STUDIES:
             return (no_update,) * 6
         return studies.form_values(kind)
+
+    @app.callback(Output(ids.STUDY_REQ_ROW, "hidden"), Input(ids.STUDY_KIND, "value"),
+                  prevent_initial_call=True)
+    def _req_row(kind):
+        return not _robust(kind)
 
     @app.callback(Output(ids.URL, "search", allow_duplicate=True),
                   Output(ids.STUDY_NOTE, "children", allow_duplicate=True),

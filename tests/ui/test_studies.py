@@ -253,7 +253,8 @@ def test_form_values_per_kind():
     for kind in S.STUDIES:
         low, high, n, hidden, hint, tune_hidden = S.form_values(kind)
         assert isinstance(hint, str) and hint and n >= 1 and low <= high
-        assert hidden == (not tune_hidden) == kind.startswith("autotune")
+        assert (not tune_hidden) == kind.startswith("autotune")
+        assert hidden == (kind.startswith("autotune") or S.STUDIES[kind].kind == "robustness")
     assert S.form_values("garbage") == S.form_values(S.DEFAULT_STUDY)
 
 
@@ -314,7 +315,9 @@ def test_without_a_manager_studies_run_inline(tmp_path, monkeypatch):
                       {"id": "study-high", "property": "value", "value": 20},
                       {"id": "study-points", "property": "value", "value": 3},
                       {"id": "design-store", "property": "data", "value": None},
-                      {"id": "study-max-at-limit", "property": "value", "value": 60}],
+                      {"id": "study-max-at-limit", "property": "value", "value": 60},
+                      {"id": "study-req-current", "property": "value", "value": 4},
+                      {"id": "study-req-attenuation", "property": "value", "value": 30}],
             "changedPropIds": ["study-run.n_clicks"]}
     r = client.post("/_dash-update-component", json=body)
     assert r.status_code == 200

@@ -814,9 +814,9 @@ def record_figure(panels, title: str = "Measured record beside the simulated run
         xs, ys = downsample_minmax(np.asarray(p["t_sim"], float), np.asarray(p["y_sim"], float))
         xr, yr = downsample_minmax(np.asarray(p["t_rec"], float), np.asarray(p["y_rec"], float))
         first = i == 0
-        traces.append(_line(xs, ys, "simulated", "#1f77b4", 1.5, xaxis=f"x{ax}",
+        traces.append(_line(xs, ys, "simulated", _C["blue"], 1.5, xaxis=f"x{ax}",
                             yaxis=f"y{ax}", legendgroup="simulated", showlegend=first))
-        traces.append(_line(xr, yr, "measured", "#d62728", 1.2, xaxis=f"x{ax}",
+        traces.append(_line(xr, yr, "measured", _C["vermillion"], 1.2, xaxis=f"x{ax}",
                             yaxis=f"y{ax}", legendgroup="measured", showlegend=first,
                             opacity=0.8))
         layout[f"xaxis{ax}"] = dict(_AXIS, anchor=f"y{ax}", showticklabels=i == n - 1,
@@ -850,8 +850,8 @@ def robustness_figure(attenuation_pct, peak_current_a, envelope, current_limit_a
     median, the nominal loop), or a note for a nonlinear design."""
     traces, shapes, notes = [], [], []
     for k, (vals, label, req, color) in enumerate((
-            (attenuation_pct, "attenuation (%)", min_attenuation_pct, "#1f77b4"),
-            (peak_current_a, "whole-run peak current (A)", current_limit_a, "#d62728"))):
+            (attenuation_pct, "attenuation (%)", min_attenuation_pct, _C["blue"]),
+            (peak_current_a, "whole-run peak current (A)", current_limit_a, _C["vermillion"]))):
         ax = "" if k == 0 else "2"
         x, c, w = _histogram_bars(vals)
         traces.append(dict(type="bar", x=_f32(x), y=_f32(c), width=_f32(w), name=label,
@@ -875,16 +875,16 @@ def robustness_figure(attenuation_pct, peak_current_a, envelope, current_limit_a
         mag = np.asarray(envelope["mag_db"], float)
         nominal = np.asarray(envelope["nominal_mag_db"], float)
         if _finite(w, mag, nominal):
-            traces.append(_line(w, mag[0], "min over samples", "#90caf9", 1.0, xaxis="x3",
+            traces.append(_line(w, mag[0], "min over samples", _C["sky"], 1.0, xaxis="x3",
                                 yaxis="y3", hoverinfo="skip"))
-            traces.append(_line(w, mag[2], "min-max over samples", "#90caf9", 1.0, xaxis="x3",
-                                yaxis="y3", fill="tonexty", fillcolor="rgba(144,202,249,0.4)"))
-            traces.append(_line(w, mag[1], "median", "#1565c0", 1.5, xaxis="x3", yaxis="y3"))
+            traces.append(_line(w, mag[2], "min-max over samples", _C["sky"], 1.0, xaxis="x3",
+                                yaxis="y3", fill="tonexty", fillcolor="rgba(86,180,233,0.35)"))
+            traces.append(_line(w, mag[1], "median", _C["blue"], 1.5, xaxis="x3", yaxis="y3"))
             traces.append(_line(w, nominal, "nominal bed", "#000", 1.5, dash="dash",
                                 xaxis="x3", yaxis="y3"))
             shapes.append(_hline(0.0, yref="y3", xref="x3 domain"))
     else:
         notes.append(dict(text="Nonlinear design: no loop transfer function to draw.",
                           showarrow=False, x=0.5, y=0.2, xref="paper", yref="paper",
-                          font=dict(color="#a33")))
+                          font=dict(color=_C["vermillion"])))
     return _figure(traces, title, shapes=shapes, annotations=notes, **layout)

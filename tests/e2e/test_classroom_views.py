@@ -114,7 +114,7 @@ def test_phone_390x844(dash_duo, dash_app):
     viewport(dash_duo, 390, 844)
     _start(dash_duo, dash_app)
     drv = dash_duo.driver
-    for k in range(3):                       # every tab: no horizontal scrolling
+    for k in range(4):                       # every tab: no horizontal scrolling
         drv.execute_script("document.querySelectorAll('#tabs [role=tab]')[arguments[0]]"
                            ".click()", k)
         until(lambda k=k: drv.execute_script(
@@ -128,7 +128,7 @@ def test_phone_390x844(dash_duo, dash_app):
     assert main_top < side_top
     tops = drv.execute_script("return [...document.querySelectorAll('#tabs [role=tab]')]"
                               ".map(t => Math.round(t.getBoundingClientRect().top));")
-    assert len(tops) == 3 and len(set(tops)) == 1, tops
+    assert len(tops) == 4 and len(set(tops)) == 1, tops
     # a "?" tip opens by tap (click) and shows its text; Escape closes it
     tip = dash_duo.find_element("#ll-gain .tip")
     drv.execute_script("arguments[0].scrollIntoView({block: 'center'})", tip)
@@ -147,15 +147,16 @@ def test_keyboard_tabs_tips_sliders_and_toolbars(dash_duo, dash_app):
     _start(dash_duo, dash_app)
     drv = dash_duo.driver
     tabs = drv.find_elements("css selector", "#tabs [role=tab]")
-    assert [t.get_attribute("aria-selected") for t in tabs] == ["true", "false", "false"]
+    assert [t.get_attribute("aria-selected") for t in tabs] == ["true", "false", "false",
+                                                                 "false"]
     assert drv.find_element("id", "tabs").get_attribute("role") == "tablist"
     tabs[0].send_keys(Keys.ARROW_RIGHT)      # roving focus: arrows move and select
     until(lambda: tabs[1].get_attribute("aria-selected") == "true", timeout=10)
     assert drv.switch_to.active_element == tabs[1]
     assert tabs[1].get_attribute("tabindex") == "0" and tabs[0].get_attribute("tabindex") == "-1"
     tabs[1].send_keys(Keys.END)
-    until(lambda: tabs[2].get_attribute("aria-selected") == "true", timeout=10)
-    tabs[2].send_keys(Keys.HOME)
+    until(lambda: tabs[3].get_attribute("aria-selected") == "true", timeout=10)
+    tabs[3].send_keys(Keys.HOME)
     until(lambda: tabs[0].get_attribute("aria-selected") == "true", timeout=10)
     # a tip is a focusable button described by its text, shown on keyboard focus
     tip = dash_duo.find_element("#ll-gain .tip")
@@ -212,7 +213,7 @@ def test_axe_every_tab_normal_and_presentation(dash_duo, dash_app):
     found = {}
     for present in (False, True):
         _set_present(dash_duo, present)
-        for k, name in enumerate(("tune", "compare", "studies")):
+        for k, name in enumerate(("tune", "compare", "studies", "data")):
             drv.execute_script("document.querySelectorAll('#tabs [role=tab]')[arguments[0]]"
                                ".click()", k)
             until(lambda k=k: drv.execute_script(

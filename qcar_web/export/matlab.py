@@ -64,6 +64,8 @@ linear_ctrl = true;
 """
     if key == "lq":
         d = controller.design(plant)
+        if not d.feasible:
+            raise ValueError("LQ servo cannot be designed: " + " ".join(d.notes))
         g, h = d.gains, d.kalman_gain
         return f"""
 %% Controller: LQ servo with (leaky) integrator and Kalman filter, eqs. (7)-(19)

@@ -153,6 +153,15 @@ def test_notebook_script_rebuilds_the_design(design):
     assert scope["cam"] == qw.CamRoad()
 
 
+def test_a_road_that_is_not_a_cam_is_measured_on_the_thesis_cam():
+    scen = scenario_from_params({**DEFAULTS, "road": "bump"})
+    for text in (export.python_script(qw.LeadLag(), scen),
+                 export.notebook_script(qw.LeadLag(), scen),
+                 export.matlab_script(qw.LeadLag(), scen)):
+        assert "is not a cam; the attenuation is measured on the thesis's cam" in text
+    assert "CAM_FREQ_HZ = 3.5\n" in export.python_script(qw.LeadLag(), scen)
+
+
 def test_scripts_refuse_a_foreign_controller():
     with pytest.raises(ValueError, match="no script export"):
         export.python_script(object())

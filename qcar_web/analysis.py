@@ -60,10 +60,25 @@ class Response:
     state space in modal form ``d + sum_i r_i / (x - p_i)`` (eigen-decomposition, used when
     the eigenvectors are well conditioned, :data:`MODAL_MAX_COND`) and otherwise, like every
     discrete one (its poles crowd near z = 1), as its matrices, solving ``(xI - A) v = B``
-    per point.  ``x = j w`` (continuous) or
-    ``exp(j w dt)`` (discrete).  Built by :func:`response` (memoized per system object);
-    python-control is used only to read the system.  Call it with frequencies in rad/s.
+    per point.  ``x = j w`` (continuous) or ``exp(j w dt)`` (discrete).  Built by
+    :func:`response` from a python-control system (read once), or by :meth:`from_polys`
+    straight from two polynomials.  Call it with frequencies in rad/s.
     """
+
+    @classmethod
+    def from_polys(cls, num, den, dt_s: float = 0.0) -> "Response":
+        """A transfer function ``num / den`` (coefficients, highest power first) without a
+        python-control object: its poles are then ``numpy.roots`` of ``den`` (python-control's
+        common-denominator roots differ from them in the last digits only)."""
+        self = cls.__new__(cls)
+        self.dt, self.sys, self.is_tf, self.modal = float(dt_s), None, True, False
+        self.num = np.trim_zeros(np.asarray(num, float), "f")
+        self.den = np.trim_zeros(np.asarray(den, float), "f")
+        if self.den.size == 0:
+            raise ValueError("a transfer function needs a non-zero denominator")
+        if self.num.size == 0:
+            self.num = np.zeros(1)
+        return self
 
     def __init__(self, sys):
         sys = _siso(sys)
@@ -125,6 +140,8 @@ class Response:
         """Poles (s- or z-plane); a transfer function's as python-control finds them (its
         common-denominator form: the margin search's grid then is the one it always was)."""
         if self.is_tf:
+            if self.sys is None:
+                return np.roots(self.den).astype(complex)
             return np.asarray(self.sys.poles(), dtype=complex)
         return self.poles_modal if self.modal else np.linalg.eigvals(self.a)
 

@@ -364,6 +364,51 @@ def _window_or_none(t: np.ndarray, mask: np.ndarray, window_s: float) -> slice |
     return steady_window(t, mask, window_s) if end - start >= 4 else None
 
 
+@dataclass(frozen=True)
+class SteadyFigures:
+    """The part of :class:`Metrics` the dashboard's readout shows, from the same windows:
+    ``attenuation_pct`` (None as there), ``current_peak_a`` and ``fraction_at_limit``."""
+
+    attenuation_pct: float | None
+    current_peak_a: float
+    fraction_at_limit: float
+
+
+def _steady_windows(t, on, window_s):
+    """``(w_on, w_off, which, w)``: the on and off windows (or None) and the one the
+    per-window figures use (see :class:`Metrics`)."""
+    w_on = _window_or_none(t, on, window_s)
+    w_off = _window_or_none(t, ~on, window_s)
+    which, w = (("on", w_on) if w_on is not None else ("off", w_off) if w_off is not None
+                else ("all", slice(0, t.size)))
+    return w_on, w_off, which, w
+
+
+def _attenuation(v, w_on, w_off):
+    """``(p2p on, p2p off, attenuation %)`` over the windows (None where a window is)."""
+    p_on = peak_to_peak(v[w_on]) if w_on is not None else None
+    p_off = peak_to_peak(v[w_off]) if w_off is not None else None
+    att = float((1.0 - p_on / p_off) * 100.0) if (p_on is not None and p_off) else None
+    return p_on, p_off, att
+
+
+def steady_figures(t_s, xs_dot_m_s, i_abc_a, controller_on, limit_a, *,
+                   window_s: float = 2.0, tol_a: float = 1e-3) -> SteadyFigures:
+    """:class:`SteadyFigures`: what :func:`summarize` gives for these three figures, without
+    the comfort, handling and Wk figures (the readout's share of a slider change)."""
+    t = _vec("t_s", t_s)
+    v = _vec("xs_dot_m_s", xs_dot_m_s)
+    on = np.asarray(controller_on, dtype=bool)
+    if v.shape != t.shape or on.shape != t.shape:
+        raise ValueError("t_s, xs_dot_m_s and controller_on must have the same length")
+    _fs_hz(t)
+    window_s = check_range("window_s (s)", window_s, 0.0, math.inf, low_open=True)
+    w_on, w_off, _, w = _steady_windows(t, on, window_s)
+    cur = phase_current_stats(np.asarray(i_abc_a, dtype=float)[w], limit_a, tol_a)
+    return SteadyFigures(attenuation_pct=_attenuation(v, w_on, w_off)[2],
+                         current_peak_a=cur.peak_a, fraction_at_limit=cur.fraction_at_limit)
+
+
 def summarize(t_s, xs_dot_m_s, xs_ddot_m_s2, susp_deflection_m, tire_deflection_m,
               tire_deflection_rate_m_s, i_abc_a, controller_on, limit_a, *, kw: float,
               cw: float, window_s: float = 2.0, tol_a: float = 1e-3) -> Metrics:
@@ -394,14 +439,8 @@ def summarize(t_s, xs_dot_m_s, xs_ddot_m_s2, susp_deflection_m, tire_deflection_
     window_s = check_range("window_s (s)", window_s, 0.0, math.inf, low_open=True)
 
     v = arr["xs_dot_m_s"]
-    w_on = _window_or_none(t, on, window_s)
-    w_off = _window_or_none(t, ~on, window_s)
-    p_on = peak_to_peak(v[w_on]) if w_on is not None else None
-    p_off = peak_to_peak(v[w_off]) if w_off is not None else None
-    att = float((1.0 - p_on / p_off) * 100.0) if (p_on is not None and p_off) else None
-
-    which, w = (("on", w_on) if w_on is not None else ("off", w_off) if w_off is not None
-                else ("all", slice(0, n)))
+    w_on, w_off, which, w = _steady_windows(t, on, window_s)
+    p_on, p_off, att = _attenuation(v, w_on, w_off)
     wk_problem = wk_rate_problem(fs)
     acc_wk = (rms(wk_weighted(arr["xs_ddot_m_s2"], fs)[w]) if wk_problem is None else None)
     load = dynamic_tire_load_n(arr["tire_deflection_m"], arr["tire_deflection_rate_m_s"], kw, cw)

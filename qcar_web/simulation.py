@@ -190,6 +190,13 @@ class Results:
                              "no attenuation can be measured")
         return metrics.attenuation_pct(self.t, self.sprung_velocity, self.controller_on)
 
+    def steady_figures(self) -> "metrics.SteadyFigures":
+        """The readout's three figures of :meth:`metrics` (attenuation, steady-window peak
+        current, fraction at the limit), from the same windows, without the rest."""
+        return metrics.steady_figures(
+            self.t, self.sprung_velocity, self.phase_currents, self.controller_on,
+            self.actuator.phase_limits_a(hardware=not self.ideal))
+
     def metrics(self) -> "metrics.Metrics":
         """Every comfort, handling and effort figure of the run (see :mod:`qcar_web.metrics`).
 

@@ -304,3 +304,14 @@ def test_summarize_without_off_or_on_segment():
     assert m.window == "off" and m.attenuation_pct is None and m.v_p2p_on_m_s is None
     assert m.v_p2p_m_s == pytest.approx(1.0, rel=1e-3)
     assert m.current_peak_a == 0.0
+
+
+def test_steady_figures_are_summarize_s_own():
+    """The readout's subset gives exactly what the full summary gives, on and off the cam."""
+    import qcar_web as qw
+    for kw in ({}, {"road": qw.BumpRoad()}, {"switch_off_s": 10.0}):
+        res = qw.simulate(qw.LeadLag(), duration_s=10.0, **kw)
+        full, part = res.metrics(), res.steady_figures()
+        assert part.attenuation_pct == full.attenuation_pct
+        assert part.current_peak_a == full.current_peak_a
+        assert part.fraction_at_limit == full.fraction_at_limit

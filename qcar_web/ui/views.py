@@ -39,7 +39,7 @@ from ..params import (
     params_key,
     scenario_from_params,
 )
-from ..plant import QuarterCar
+from ..plant import QuarterCar, g_coefficients
 from ..road import CamRoad
 from ..simulation import simulate
 from . import animation, ids, state
@@ -178,8 +178,14 @@ def _loop_analysis(key: str, ctrl, road: float | None) -> tuple:
     omega, gm, gp = _plant_bode(plant, BODE_POINTS)
     lines, warnings = [], []
     if key == "leadlag":
-        r, lm, lp, mg = _loop_curves(analysis.continuous_loop(plant, ctrl), omega)
-        cm, cp = analysis.bode(ctrl.tf(), omega)
+        # C(s) = gain prod(s + z) / prod(s + p) and L = C G as polynomials: no python-control
+        # objects on the slider's path (the coefficients ``continuous_loop`` multiplies)
+        cn = ctrl.gain * np.poly(-np.asarray(ctrl.zeros_rad_s))
+        cd = np.poly(-np.asarray(ctrl.poles_rad_s))
+        gn, gd = g_coefficients(plant)
+        r, lm, lp, mg = _loop_curves(
+            analysis.Response.from_polys(np.polymul(cn, gn), np.polymul(cd, gd)), omega)
+        cm, cp = analysis.bode(analysis.Response.from_polys(cn, cd), omega)
         lines.append(_fmt_margins("L = CG", mg))
         if not mg.stable:
             warnings.append("The continuous loop C G is unstable (closed-loop poles in the "
@@ -371,7 +377,7 @@ def evaluate(controller, params, extras=()) -> dict:
         poles = ", ".join(f"{abs(p):.4f}" for p in res.unstable_poles[:3])
         warnings.append(f"The linear closed loop is unstable (|z| = {poles} > 1); only the "
                         f"limits keep this run bounded.")
-    met = res.metrics()
+    met = res.steady_figures()
     att = met.attenuation_pct
     if met.fraction_at_limit > LIMIT_BINDS_FRACTION and not scen.ideal:
         caps = scen.actuator.phase_limits_a()

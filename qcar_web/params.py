@@ -22,7 +22,7 @@ from dataclasses import dataclass
 
 from . import assumptions
 from .actuator import Actuator
-from .controllers import CONTROLLERS, Fuzzy, LeadLag, LQServo, SlidingMode
+from .controllers import CONTROLLERS, Fuzzy, LeadLag, LQServo, SlidingMode, fuzzytext
 from .controllers.fuzzy import KNOB_DEFAULTS
 from .road import BumpRoad, CamRoad, IsoRoad, StepRoad
 from .validation import check_choice
@@ -31,6 +31,8 @@ from .validation import check_choice
 MAX_DASHBOARD_DURATION_S = 30.0
 #: Longest string accepted for a choice value or a URL value (characters).
 MAX_STRING_LEN = 64
+MAX_TEXT_LEN = fuzzytext.MAX_TEXT_LEN
+TEXT_RE = fuzzytext.ALLOWED
 
 
 @dataclass(frozen=True)
@@ -44,9 +46,12 @@ class ParamSpec:
     for the fuzzy knobs that shape several sets at once (the set widths, the PSF widening:
     arguments of :meth:`~qcar_web.controllers.Fuzzy.from_knobs`).
 
-    ``kind``: ``"float"`` (clamped to ``[min, max]``), ``"int"`` (rounded too) or ``"choice"``
+    ``kind``: ``"float"`` (clamped to ``[min, max]``), ``"int"`` (rounded too), ``"choice"``
     (one of ``choices``; ``default`` is then a string; ``field_values``, when given, is the
-    attribute's value for each choice).  ``log``: the slider moves in log10 (for ranges
+    attribute's value for each choice) or ``"text"`` (a short URL-safe string, at most
+    :data:`MAX_TEXT_LEN` characters of letters, digits and ``_.-~``: the fuzzy design's sets and
+    rules, :mod:`qcar_web.controllers.fuzzytext`; its syntax and sense are checked when the
+    controller is built).  ``log``: the slider moves in log10 (for ranges
     spanning decades).  ``step``: slider/entry resolution (linear scale only).
     """
 
@@ -64,9 +69,23 @@ class ParamSpec:
     choice_labels: tuple = ()
     field: str | None = None
     field_values: tuple = ()
+    #: For a ``"text"`` parameter: raises ``ValueError`` when a value makes no valid design.
+    check: object = None
 
     def clean(self, value) -> tuple[object, str | None]:
         """``(valid value, notice or None)`` for anything a client may send."""
+        if self.kind == "text":
+            if not (isinstance(value, str) and len(value) <= MAX_TEXT_LEN
+                    and TEXT_RE.match(value)):
+                return self.default, (f"{self.label}: {_shown(value)} is not a design text "
+                                      f"(letters, digits and _ . - ~, at most {MAX_TEXT_LEN}); "
+                                      f"using {self.default!r}.")
+            if value and self.check is not None:
+                try:
+                    self.check(value)
+                except ValueError as exc:
+                    return self.default, f"{self.label}: {str(exc)[:200]}; not used."
+            return value, None
         if self.kind == "choice":
             if isinstance(value, str) and len(value) <= MAX_STRING_LEN and value in self.choices:
                 return value, None
@@ -205,6 +224,11 @@ CONTROLLER_PARAMS: dict[str, tuple[ParamSpec, ...]] = {
                    "0 = symmetric."),
         _f("fz-error", "Error shown", "m/s", -1.0, 1.0, 0.1, 0.01,
            tooltip="The error at which the rule firing (Figs. 18-19) is drawn; display only."),
+        ParamSpec("fz-sets", "Edited sets and rules", "", 0, 0, "", kind="text",
+                  check=fuzzytext.check,
+                  tooltip="The fuzzy designer's sets (fractions of the domains) and rules as "
+                          "one text; empty = the knobs' sets. Moving a width or the PSF "
+                          "widening replaces it with the knobs' sets; the domains scale it."),
     ),
     "smc": (
         _f("smc-w1", "w1", "1/s", 1.0, 1e4, _SM.w1, log=True,
@@ -350,13 +374,16 @@ def controller_from_params(key: str, flat: dict):
     """
     check_choice("controller", key, CONTROLLER_KEYS)
     p, _ = clean_params(flat)
-    return build_controller(key, controller_kwargs(key, p))
+    return build_controller(key, controller_kwargs(key, p), p["fz-sets"])
 
 
-def build_controller(key: str, kwargs: dict):
+def build_controller(key: str, kwargs: dict, fuzzy_sets: str = ""):
     """Controller ``key`` from :func:`controller_kwargs` (for the fuzzy controller these are
-    the knobs of :meth:`Fuzzy.from_knobs`)."""
+    the knobs of :meth:`Fuzzy.from_knobs`, or, when ``fuzzy_sets`` is a design text, only the
+    domains that text's fractions are of)."""
     if key == "fuzzy":
+        if fuzzy_sets:
+            return fuzzytext.decode(fuzzy_sets, kwargs["in_domain_m_s"], kwargs["out_domain_n"])
         return Fuzzy.from_knobs(**kwargs)
     return CONTROLLERS[key](**kwargs)
 

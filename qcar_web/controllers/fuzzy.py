@@ -370,7 +370,8 @@ class Fuzzy:
         e = self._clip_input(e)
         return np.stack([_mu(e, *s.trapezoid) for s in self.inputs])
 
-    def _output_membership(self, y) -> np.ndarray:
+    def output_memberships(self, y) -> np.ndarray:
+        """Output set memberships ``(n_outputs, ...)`` at force(s) ``y``, N (0 outside a set)."""
         y = np.asarray(y, dtype=float)
         return np.stack([np.where((y >= s.trapezoid[0]) & (y <= s.trapezoid[3]),
                                   _mu(y, *s.trapezoid), 0.0) for s in self.outputs])
@@ -449,7 +450,7 @@ class Fuzzy:
         """``(force grid over the output range (N), (n_outputs, n) memberships, names)``."""
         n = int(check_range("n", n, 2, 1e6))
         y = np.linspace(-self.out_domain_n, self.out_domain_n, n)
-        return y, self._output_membership(y), self.output_names
+        return y, self.output_memberships(y), self.output_names
 
     def table(self, n_points: int = DEFAULT_TABLE_POINTS):
         """Uniform lookup table of :meth:`force` over the input range: ``(x0, dx, y_n)``."""

@@ -16,7 +16,16 @@ def create_app(**dash_kwargs):
     """
     import dash
 
-    from . import background, cache, callbacks, classroom, layout, security, studies_tab
+    from . import (
+        background,
+        cache,
+        callbacks,
+        classroom,
+        fuzzy_panel,
+        layout,
+        security,
+        studies_tab,
+    )
 
     if "background_callback_manager" in dash_kwargs:
         manager = dash_kwargs.pop("background_callback_manager")
@@ -31,6 +40,7 @@ def create_app(**dash_kwargs):
     background.install(app.server, manager)
     callbacks.register(app, memo)
     classroom.register(app, memo)
+    fuzzy_panel.register(app, memo)
     studies_tab.register(app, memo, manager)
     security.install(app.server)
     return app

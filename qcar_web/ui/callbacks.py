@@ -107,12 +107,13 @@ def register(app, memo=None) -> None:
         Output(ids.NOTICE, "children"), Output(ids.PERMALINK, "href"), Output(ids.TABS, "value"),
         Input(ids.URL, "search"), Input(ids.RESET, "n_clicks"), Input(ids.UPLOAD, "contents"),
         Input(ids.CONTROLLER, "value"), Input(ids.param_id(ALL), "value"),
-        Input(ids.log_slider_id(ALL), "value"), Input(ids.TABS, "value"))
-    def _sync(search, _reset, upload, controller, _values, _sliders, tab):
+        Input(ids.log_slider_id(ALL), "value"), Input(ids.TABS, "value"),
+        Input(ids.FUZZY_EDIT, "data"))
+    def _sync(search, _reset, upload, controller, _values, _sliders, tab, edit):
         values = _by_name(_slot(ctx.inputs_list, 4))
         sliders = _by_name(_slot(ctx.inputs_list, 5))
         trig = ctx.triggered_id if isinstance(ctx.triggered_id, (str, dict)) else None
-        r = views.sync_state(trig, search, upload, controller, values, sliders, tab)
+        r = views.sync_state(trig, search, upload, controller, values, sliders, tab, edit)
         ctrl_out = r["controller"] if r["controller"] != controller else no_update
         search_out = no_update if r["search"] is None else r["search"]
         notice = [html.Li(n) for n in r["notices"]] or None

@@ -116,6 +116,27 @@ ANIM_SPEED = "anim-speed"
 ANIM_TIME = "anim-time"
 ANIM_STORE = "anim-store"
 
+#: The fuzzy designer (Tune tab, fuzzy controller): its box, the sets graph with draggable
+#: breakpoints, the F(e) map, the sets and rules grids, the rule viewer and its time cursor,
+#: the .fis download/upload, its message line, and the store of its edits ({param: value}).
+FUZZY_BOX = "fuzzy-designer"
+FUZZY_SETS_GRAPH = "fuzzy-sets-graph"
+FUZZY_MAP_GRAPH = "fuzzy-map-graph"
+FUZZY_SETS_GRID = "fuzzy-sets-grid"
+FUZZY_RULES_GRID = "fuzzy-rules-grid"
+FUZZY_RULE_VIEW = "fuzzy-rule-view"
+TIME_CURSOR = "time-cursor"
+TIME_CURSOR_BOX = "time-cursor-box"
+FUZZY_EXPORT_FIS = "fuzzy-export-fis"
+FUZZY_DOWNLOAD_FIS = "fuzzy-download-fis"
+FUZZY_UPLOAD_FIS = "fuzzy-upload-fis"
+FUZZY_MESSAGE = "fuzzy-message"
+FUZZY_EDIT = "fuzzy-edit"
+FUZZY_ADD_RULE = "fuzzy-add-rule"
+FUZZY_REMOVE_RULE = "fuzzy-remove-rule"
+#: The rule viewer's lines: e at the cursor's instant and each fired rule with its strength.
+FUZZY_FIRED = "fuzzy-fired"
+
 #: The scenario rows shown only for some roads.
 ROW_CAM, ROW_BUMP, ROW_ISO = "row-cam", "row-bump", "row-iso"
 

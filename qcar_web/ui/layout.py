@@ -14,8 +14,14 @@ import os
 from dash import dcc, html
 
 from ..controllers import CONTROLLERS
-from ..params import CONTROLLER_PARAMS, DEFAULT_CONTROLLER, SCENARIO_PARAMS, ParamSpec
-from . import classroom, dataview, downloads, ids, studies_tab
+from ..params import (
+    CONTROLLER_PARAMS,
+    DEFAULT_CONTROLLER,
+    MAX_TEXT_LEN,
+    SCENARIO_PARAMS,
+    ParamSpec,
+)
+from . import classroom, dataview, downloads, fuzzy_panel, ids, studies_tab
 from . import figures as fg
 
 ASSETS_FOLDER = os.path.join(os.path.dirname(os.path.dirname(os.path.dirname(
@@ -63,6 +69,11 @@ def control(spec: ParamSpec) -> html.Div:
                                 options=[{"label": lab, "value": v}
                                          for v, lab in zip(spec.choices, spec.choice_labels,
                                                            strict=True)])
+        kids = [_label(spec, ids.dom_id(cid)), widget]
+    elif spec.kind == "text":
+        widget = dcc.Input(id=cid, type="text", value=spec.default, debounce=True,
+                           className="text-param", maxLength=MAX_TEXT_LEN, spellCheck=False,
+                           placeholder="(the knobs' sets)")
         kids = [_label(spec, ids.dom_id(cid)), widget]
     elif spec.log:
         slider = dcc.Slider(id=ids.log_slider_id(spec.id), min=math.log10(spec.min),
@@ -177,6 +188,7 @@ def build_layout() -> html.Div:
             html.Div(_graph(ids.LOOP_GRAPH, "520px"), className="cell"),
             html.Div(_graph(ids.DETAIL_GRAPH, "520px"), id=ids.DETAIL_BOX, className="cell"),
         ], className="grid"),
+        fuzzy_panel.layout(),
     ])
     compare = html.Div([
         html.P("All four controllers with their current settings on the same scenario; the "
@@ -214,7 +226,7 @@ def build_layout() -> html.Div:
         className="main")
     return html.Div([
         dcc.Location(id=ids.URL, refresh=False),
-        dcc.Store(id=ids.DESIGN_STORE),
+        dcc.Store(id=ids.DESIGN_STORE), dcc.Store(id=ids.FUZZY_EDIT),
         dcc.Download(id=ids.DOWNLOAD_JSON), dcc.Download(id=ids.DOWNLOAD_CSV),
         *classroom.stores(),
         dcc.Download(id=ids.DOWNLOAD_EXPORT),

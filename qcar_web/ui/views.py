@@ -48,6 +48,8 @@ from . import figures as fg
 #: What building or running a design raises when the design cannot be built or measured;
 #: the views turn these into sentences, never a traceback.
 DESIGN_ERRORS = (ValueError, ArithmeticError, np.linalg.LinAlgError)
+#: The parameters the fuzzy designer writes (its sets and rules, the domains of a .fis).
+FUZZY_EDITED = ("fz-sets", "fz-in-domain", "fz-out-domain")
 #: Log-scale parameters (number box + log10 slider).
 LOG_PARAMS = tuple(pid for pid, p in ALL_PARAMS.items() if p.log)
 PARAM_IDS = tuple(ALL_PARAMS)
@@ -67,13 +69,20 @@ def _dragged_slider(trigger) -> str | None:
     return None
 
 
+#: The fuzzy knobs that rebuild the sets from scratch: moving one replaces an edited design.
+FUZZY_SHAPE_KNOBS = ("fz-in-width", "fz-out-width", "fz-psf-widening")
+
+
 def sync_state(trigger, search, upload, controller, values: dict, sliders: dict,
-               tab=None) -> dict:
+               tab=None, edit=None) -> dict:
     """Resolve one state change into the controls to update, the URL and the store.
 
     ``trigger``: the id that fired (None on page load; a dict for a parameter's control or
     log slider, :mod:`.ids`).  ``values``: ``{pid: control value}``; ``sliders``: ``{pid:
     log10 slider position}``; ``tab``: the selected tab (part of the link as ``tab=``).
+    ``edit``: ``{pid: value}`` an editor (the fuzzy designer) changed, applied when
+    ``trigger`` is :data:`ids.FUZZY_EDIT`.  Moving one of :data:`FUZZY_SHAPE_KNOBS` while an
+    edited fuzzy design is in force replaces it by the knobs' sets (said in a notice).
     An imported design file is merged onto the current design.  Returns ``{"controller":
     ..., "values": {pid: v} (only controls to change), "sliders": {pid: pos}, "tab": the
     tab to select, "search": str or None (unchanged), "store": {...}, "notices": [...]}``.
@@ -105,6 +114,8 @@ def sync_state(trigger, search, upload, controller, values: dict, sliders: dict,
             notices = [f"Import failed: {exc}."]
     else:
         raw = dict(values) if isinstance(values, dict) else {}
+        if trigger == ids.FUZZY_EDIT and isinstance(edit, dict):
+            raw.update({k: v for k, v in edit.items() if k in FUZZY_EDITED})
         dragged = _dragged_slider(trigger)
         if dragged is not None:
             sliders = sliders if isinstance(sliders, dict) else {}
@@ -112,6 +123,11 @@ def sync_state(trigger, search, upload, controller, values: dict, sliders: dict,
         controller, note = clean_controller(controller)
         params, notices = clean_params(raw)
         notices = ([note] if note else []) + notices
+        knob = trigger.get("name") if isinstance(trigger, dict) else None
+        if knob in FUZZY_SHAPE_KNOBS and params["fz-sets"]:
+            params["fz-sets"] = ""
+            notices.append(f"{ALL_PARAMS[knob].label} rebuilds the fuzzy sets: the edited sets "
+                           "and rules were replaced by the knobs' sets.")
     changed = {}
     slider_changes = {}
     for pid in PARAM_IDS:

@@ -40,6 +40,8 @@ def _valid(out: dict):
         v = out[pid]
         if spec.kind == "choice":
             assert isinstance(v, str) and v in spec.choices, (pid, v)
+        elif spec.kind == "text":
+            assert isinstance(v, str) and len(v) <= P.MAX_TEXT_LEN and P.TEXT_RE.match(v), pid
         else:
             assert isinstance(v, (int, float)) and not isinstance(v, bool), (pid, v)
             assert math.isfinite(v) and spec.min <= v <= spec.max, (pid, v)
@@ -72,6 +74,8 @@ def test_every_spec_cleans_any_value(value):
         assert note is None or (isinstance(note, str) and len(note) < 400)
         if spec.kind == "choice":
             assert v in spec.choices
+        elif spec.kind == "text":
+            assert isinstance(v, str) and P.TEXT_RE.match(v)
         else:
             assert math.isfinite(v) and spec.min <= v <= spec.max
 

@@ -38,7 +38,8 @@ def test_no_callback_has_more_than_twenty_outputs(client):
     counts = {d["output"][:50]: len(parse_outputs(d["output"])) for d in deps}
     assert max(counts.values()) <= MAX_OUTPUTS, counts
     sync = next(d for d in deps if d["output"].startswith("..controller.value"))
-    assert len(parse_outputs(sync["output"])) == 8 and len(sync["inputs"]) == 7  # + the tab
+    # + the tab and the fuzzy designer's edits
+    assert len(parse_outputs(sync["output"])) == 8 and len(sync["inputs"]) == 8
 
 
 def test_dom_ids_are_dash_s_and_unique():

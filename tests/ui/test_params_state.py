@@ -26,6 +26,8 @@ def test_clean_params_never_raises_and_stays_in_range(bad):
     for pid, spec in P.ALL_PARAMS.items():
         if spec.kind == "choice":
             assert out[pid] in spec.choices
+        elif spec.kind == "text":
+            assert out[pid] == spec.default         # none of them is a valid design text
         else:
             assert spec.min <= out[pid] <= spec.max and math.isfinite(out[pid])
     if bad is not None:
@@ -98,7 +100,7 @@ def test_each_parameter_names_its_controller_field_once():
     from qcar_web.sweeps import with_param
 
     # no single field (see ParamSpec)
-    derived = {"fz-in-width", "fz-out-width", "fz-psf-widening", "fz-error"}
+    derived = {"fz-in-width", "fz-out-width", "fz-psf-widening", "fz-error", "fz-sets"}
     for key, specs in P.CONTROLLER_PARAMS.items():
         base = P.controller_from_params(key, P.DEFAULTS)
         for spec in specs:

@@ -1,0 +1,158 @@
+"""The fuzzy designer in Dash: its layout fragment (Tune tab, shown for the fuzzy controller)
+and its callbacks.  Everything it computes comes from :mod:`.fuzzy_designer` (pure).
+
+Edits (a dragged breakpoint, a table cell, a rule added or removed, an uploaded ``.fis``)
+become ``{param: value}`` in the :data:`ids.FUZZY_EDIT` store, which the state callback
+applies like any control change (:func:`views.sync_state`): the design, the URL and every view
+follow from the design store as for the sliders.
+"""
+from __future__ import annotations
+
+import dash_ag_grid as dag
+from dash import Input, Output, State, ctx, dcc, html, no_update
+
+from ..controllers.fuzzy import SHAPES
+from . import fuzzy_designer as fd
+from . import ids, state, views
+from .figures import GRAPH_CONFIG
+
+#: The sets graph lets its breakpoint handles be dragged (Plotly shape editing).
+SETS_GRAPH_CONFIG = dict(GRAPH_CONFIG, edits={"shapePosition": True})
+#: Where the time cursor starts, s (inside the controller-on phase of the default run).
+DEFAULT_CURSOR_S = 2.0
+
+
+def _grid(gid, columns, height):
+    return dag.AgGrid(id=gid, columnDefs=columns, rowData=[], columnSize="sizeToFit",
+                      defaultColDef={"editable": True, "resizable": True},
+                      dashGridOptions={"singleClickEdit": True, "stopEditingWhenCellsLoseFocus":
+                                       True, "domLayout": "normal"},
+                      style={"height": height})
+
+
+def layout() -> html.Div:
+    """The designer: sets with handles, F(e), the tables, the rule viewer, .fis in and out."""
+    num = {"type": "numericColumn", "cellEditor": "agNumberCellEditor", "minWidth": 70,
+           "valueFormatter": {"function": "params.value == null ? '' : "
+                                          "d3.format('.5~g')(params.value)"}}
+    set_cols = [{"field": "variable", "editable": False, "minWidth": 80},
+                {"field": "name", "minWidth": 70},
+                {"field": "shape", "cellEditor": "agSelectCellEditor",
+                 "cellEditorParams": {"values": list(SHAPES)}, "minWidth": 70},
+                *({"field": c, **num} for c in "abcd")]
+    rule_cols = [{"field": "input"}, {"field": "output"}, {"field": "weight", **num}]
+    return html.Div([
+        html.H2("Fuzzy designer"),
+        html.P("Drag a breakpoint (a circle at membership 0, a diamond at 1) or edit the "
+               "tables; every edit is checked, reruns the loop and goes into the link. The "
+               "input (m/s) and output (N) sets move independently on each side; the dashed "
+               "curve mirrors the negative side of F(e), so what the positive side adds shows "
+               "against it."),
+        html.Div([dcc.Graph(id=ids.FUZZY_SETS_GRAPH, config=SETS_GRAPH_CONFIG,
+                            style={"height": "460px"}),
+                  dcc.Graph(id=ids.FUZZY_MAP_GRAPH, config=GRAPH_CONFIG,
+                            style={"height": "460px"})], className="grid"),
+        html.P(id=ids.FUZZY_MESSAGE, className="fuzzy-message", **{"aria-live": "polite"}),
+        html.Div([
+            html.Div([html.H3("Sets"), _grid(ids.FUZZY_SETS_GRID, set_cols, "420px")]),
+            html.Div([html.H3("Rules (input set → output set)"),
+                      _grid(ids.FUZZY_RULES_GRID, rule_cols, "330px"),
+                      html.Div([html.Button("Add rule", id=ids.FUZZY_ADD_RULE, n_clicks=0),
+                                html.Button("Remove last rule", id=ids.FUZZY_REMOVE_RULE,
+                                            n_clicks=0),
+                                html.Button("Download .fis", id=ids.FUZZY_EXPORT_FIS,
+                                            n_clicks=0),
+                                dcc.Upload(html.Button("Load .fis", tabIndex="-1"),
+                                           id=ids.FUZZY_UPLOAD_FIS, accept=".fis,text/plain",
+                                           max_size=20_000, multiple=False)],
+                               className="toolbar")]),
+        ], className="grid"),
+        html.H3("Rule viewer"),
+        html.Label("Time cursor (s): the instant of the run the viewer shows",
+                   htmlFor=ids.TIME_CURSOR, className="param-label"),
+        html.Div(dcc.Slider(id=ids.TIME_CURSOR, min=0.0, max=10.0, step=0.001,
+                            value=DEFAULT_CURSOR_S, marks=None, updatemode="mouseup"),
+                 id=ids.TIME_CURSOR_BOX),
+        html.Div([dcc.Graph(id=ids.FUZZY_RULE_VIEW, config=GRAPH_CONFIG,
+                            style={"height": "380px"}),
+                  html.Ul(id=ids.FUZZY_FIRED, className="fuzzy-fired",
+                          **{"aria-live": "polite"})], className="grid"),
+        dcc.Download(id=ids.FUZZY_DOWNLOAD_FIS),
+    ], id=ids.FUZZY_BOX, className="fuzzy-designer", hidden=True)
+
+
+def register(app, memo=None) -> None:
+    """Attach the designer's callbacks; ``memo`` (:class:`.cache.Memo`) caches its view."""
+    from .cache import Memo
+
+    memo = memo if memo is not None else Memo(None)
+    view_cached = memo.wrap("fuzzy-designer", fd.designer_view)
+
+    def _view(data):
+        controller, params, _ = views.design_from_store(data)
+        return controller, params, view_cached(views.design_key("fuzzy", params))
+
+    @app.callback(Output(ids.FUZZY_BOX, "hidden"), Output(ids.FUZZY_SETS_GRAPH, "figure"),
+                  Output(ids.FUZZY_MAP_GRAPH, "figure"), Output(ids.FUZZY_SETS_GRID, "rowData"),
+                  Output(ids.FUZZY_RULES_GRID, "rowData"), Output(ids.TIME_CURSOR, "max"),
+                  Input(ids.DESIGN_STORE, "data"))
+    def _designer(data):
+        controller, params, view = _view(data)
+        if controller != "fuzzy":           # computed only while it is on screen
+            return True, no_update, no_update, no_update, no_update, no_update
+        return (False, view["sets"], view["map"], view["set_rows"], view["rule_rows"],
+                float(params["duration"]))
+
+    @app.callback(Output(ids.FUZZY_RULE_VIEW, "figure"), Output(ids.FUZZY_FIRED, "children"),
+                  Input(ids.TIME_CURSOR, "value"), Input(ids.DESIGN_STORE, "data"))
+    def _rule_viewer(time_s, data):
+        controller, params, view = _view(data)
+        if controller != "fuzzy":
+            return no_update, no_update
+        fig, lines = fd.viewer(view, params, time_s)
+        return fig, [html.Li(x) for x in lines]
+
+    @app.callback(Output(ids.FUZZY_EDIT, "data"), Output(ids.FUZZY_MESSAGE, "children"),
+                  Input(ids.FUZZY_SETS_GRAPH, "relayoutData"),
+                  Input(ids.FUZZY_SETS_GRID, "cellValueChanged"),
+                  Input(ids.FUZZY_RULES_GRID, "cellValueChanged"),
+                  Input(ids.FUZZY_ADD_RULE, "n_clicks"), Input(ids.FUZZY_REMOVE_RULE, "n_clicks"),
+                  Input(ids.FUZZY_UPLOAD_FIS, "contents"),
+                  State(ids.FUZZY_SETS_GRAPH, "figure"), State(ids.FUZZY_SETS_GRID, "rowData"),
+                  State(ids.FUZZY_RULES_GRID, "rowData"), State(ids.DESIGN_STORE, "data"),
+                  prevent_initial_call=True)
+    def _edit(relayout, set_change, rule_change, _add, _remove, upload, fig, set_rows,
+              rule_rows, data):
+        _, params, _ = views.design_from_store(data)
+        trig = ctx.triggered_id
+        if trig == ids.FUZZY_SETS_GRAPH:
+            layout = fig.get("layout", {}) if isinstance(fig, dict) else {}
+            kind, payload = "drag", (relayout, layout.get("shapes", []))
+        elif trig == ids.FUZZY_SETS_GRID:
+            kind, payload = "sets", fd.edited_rows(set_rows, set_change)
+        elif trig == ids.FUZZY_RULES_GRID:
+            kind, payload = "rules", fd.edited_rows(rule_rows, rule_change)
+        elif trig == ids.FUZZY_ADD_RULE:
+            kind, payload = "add-rule", None
+        elif trig == ids.FUZZY_REMOVE_RULE:
+            kind, payload = "remove-rule", None
+        elif trig == ids.FUZZY_UPLOAD_FIS:
+            try:
+                kind, payload = "fis", state.decode_upload(upload)
+            except ValueError as exc:
+                return no_update, f"The .fis file was not loaded: {exc}."
+        else:
+            return no_update, no_update
+        edit, message = fd.apply_edit(params, kind, payload)
+        return (edit if edit is not None else no_update), message
+
+    @app.callback(Output(ids.FUZZY_DOWNLOAD_FIS, "data"), Input(ids.FUZZY_EXPORT_FIS, "n_clicks"),
+                  State(ids.DESIGN_STORE, "data"), prevent_initial_call=True)
+    def _export_fis(_n, data):
+        _, params, _ = views.design_from_store(data)
+        try:
+            text = fd.fis_text(params)
+        except views.DESIGN_ERRORS:
+            return no_update
+        return dict(content=text, filename=state.download_name("fuzzy", params, "fis"),
+                    type="text/plain")

@@ -1,0 +1,153 @@
+"""The fuzzy designer's pure part: tables, drags, the design text in the link, the viewer."""
+import numpy as np
+import pytest
+
+from qcar_web import params as P
+from qcar_web.controllers import Fuzzy, fuzzytext
+from qcar_web.ui import fuzzy_designer as D
+from qcar_web.ui import ids, state, views
+
+F = Fuzzy()
+
+
+def _shapes():
+    return D.sets_figure(F)["layout"]["shapes"]
+
+
+def _drag(name, x):
+    shapes = _shapes()
+    i = next(k for k, s in enumerate(shapes) if s["name"] == name)
+    return {f"shapes[{i}].xanchor": x, f"shapes[{i}].yanchor": 0.5}, shapes
+
+
+def test_tables_round_trip():
+    assert D.fuzzy_from_rows(D.set_rows(F), D.rule_rows(F), 0.8, 30.0) == F
+    rows = D.set_rows(F)
+    assert rows[0] == dict(variable="input", name="NLE", shape="trap", a=-0.8, b=-0.8, c=-0.8,
+                           d=-0.4)
+    assert rows[2]["d"] is None and len(rows) == 14
+
+
+def test_table_errors_name_the_row_or_set():
+    rows = D.set_rows(F)
+    rows[2] = dict(rows[2], b="abc")
+    with pytest.raises(ValueError, match=r"sets table row 3 \(NSE\): breakpoint b"):
+        D.fuzzy_from_rows(rows, D.rule_rows(F), 0.8, 30.0)
+    rules = D.rule_rows(F)
+    rules[1]["output"] = "XXF"
+    with pytest.raises(ValueError, match=r"rule 2 .*no output set named 'XXF'"):
+        D.fuzzy_from_rows(D.set_rows(F), rules, 0.8, 30.0)
+
+
+def test_every_breakpoint_has_a_named_handle():
+    names = [s["name"] for s in _shapes()]
+    assert len(names) == sum(len(s.points) for s in (*F.inputs, *F.outputs))
+    assert "input:PSE:1" in names and "output:PLF:3" in names
+    assert all(s["editable"] for s in _shapes())
+
+
+def test_a_drag_moves_one_side_only_and_stays_in_order():
+    params = dict(P.DEFAULTS)
+    edit, note = D.apply_edit(params, "drag", _drag("output:PSF:2", 25.0))
+    assert note == "Moved output:PSF:2."
+    new = fuzzytext.decode(edit["fz-sets"], edit["fz-in-domain"], edit["fz-out-domain"])
+    assert new.outputs[4].points == pytest.approx((0.0, 3.0, 25.0), abs=1e-4)
+    assert new.outputs[2] == F.outputs[2]               # NSF, the mirror, untouched
+    e = np.linspace(-0.8, 0.0, 81)
+    assert np.allclose(new.force(e), F.force(e), rtol=0, atol=1e-9)   # negative side as it was
+    assert new.force(0.1) > F.force(0.1)
+    # a peak dragged past its foot stops at the foot; an output past the range at its edge
+    moved = D.apply_moves(F, {"input:PSE:1": (0.9, 1.0), "output:PMF:2": (99.0, 0.0)})
+    assert moved.inputs[4].points == (0.0, 0.4, 0.4)
+    assert moved.outputs[5].points[2] == 30.0
+
+
+def test_a_drag_that_opens_a_gap_is_refused_naming_it():
+    edit, note = D.apply_edit(dict(P.DEFAULTS), "drag", _drag("input:NLE:3", -0.78))
+    assert edit is None
+    assert note == ("Edit not applied: the input range is not covered between e = -0.78 and "
+                    "-0.75 m/s (after NLE, before NME): no rule fires there; widen or move a "
+                    "set.")
+
+
+def test_edits_add_and_remove_rules_and_read_a_fis():
+    params = dict(P.DEFAULTS)
+    edit, _ = D.apply_edit(params, "add-rule", None)
+    assert len(fuzzytext.decode(edit["fz-sets"], 0.8, 30.0).rules) == 8
+    edit, _ = D.apply_edit(params, "remove-rule", None)
+    assert edit is None or len(fuzzytext.decode(edit["fz-sets"], 0.8, 30.0).rules) == 6
+    g = Fuzzy.from_knobs(in_domain_m_s=0.5, out_domain_n=40.0, psf_widening=0.2)
+    edit, note = D.apply_edit(params, "fis", g.to_fis())
+    assert note.startswith("Loaded the .fis system") and edit["fz-in-domain"] == 0.5
+    back = fuzzytext.decode(edit["fz-sets"], edit["fz-in-domain"], edit["fz-out-domain"])
+    assert np.allclose(back.table()[2], g.table()[2], atol=1e-4)
+    edit, note = D.apply_edit(params, "fis", Fuzzy.from_knobs(in_domain_m_s=5.0).to_fis())
+    assert edit is None and "outside the error domain" in note
+    for junk in (None, 3, "", "[System]"):
+        assert D.apply_edit(params, "fis", junk)[0] is None
+    assert D.apply_edit(params, "drag", ({"xaxis.range[0]": 1}, _shapes())) == (None, "")
+
+
+def test_edited_rows_survive_junk():
+    rows = D.rule_rows(F)
+    out = D.edited_rows(rows, [{"rowIndex": 1, "data": {"input": "NME", "output": "NSF",
+                                                        "weight": 0.5}},
+                               {"rowIndex": 99, "data": {}}, {"rowIndex": True}, "x", None])
+    assert out[1]["output"] == "NSF" and out[0] == rows[0] and len(out) == 7
+    assert D.edited_rows("junk", [{"rowIndex": 0}]) == []
+
+
+def test_design_text_travels_in_the_link_and_the_json():
+    edit, _ = D.apply_edit(dict(P.DEFAULTS), "drag", _drag("output:NSF:0", -12.0))
+    r = views.sync_state(ids.FUZZY_EDIT, "", None, "fuzzy", dict(P.DEFAULTS), {}, "tune", edit)
+    params = r["store"]["params"]
+    assert params["fz-sets"] == edit["fz-sets"] and r["values"]["fz-sets"] == edit["fz-sets"]
+    query = state.to_query("fuzzy", params)
+    assert "fz-sets=NLE_-1_" in query and len(query) < 400 and "%" not in query
+    ctrl, back, notes = state.from_query(query)
+    assert (ctrl, back["fz-sets"], notes) == ("fuzzy", params["fz-sets"], [])
+    _, again, _ = state.import_design(state.export_design("fuzzy", params))
+    assert again["fz-sets"] == params["fz-sets"]
+    assert P.controller_from_params("fuzzy", params).outputs[2].points[0] == pytest.approx(-12.0)
+    # the domain slider scales the edited design; a width knob replaces it, saying so
+    wide = P.controller_from_params("fuzzy", dict(params, **{"fz-out-domain": 60.0}))
+    assert wide.outputs[2].points[0] == pytest.approx(-24.0)
+    knob = ids.param_id("fz-psf-widening")
+    r2 = views.sync_state(knob, "", None, "fuzzy", dict(params, **{"fz-psf-widening": 0.3}),
+                          {}, "tune")
+    assert r2["store"]["params"]["fz-sets"] == "" and "replaced" in r2["notices"][-1]
+
+
+def test_a_bad_design_text_is_refused_with_a_notice():
+    out, notices = P.clean_params({"fz-sets": "NLE_0_1~~NLF_0_1_2~~NLE_NLF"})
+    assert out["fz-sets"] == "" and "Edited sets and rules" in notices[0]
+    out, notices = P.clean_params({"fz-sets": "a b"})
+    assert out["fz-sets"] == "" and notices
+
+
+def test_viewer_names_the_fired_rules_at_the_instant():
+    view = D.designer_view(views.design_key("fuzzy", P.DEFAULTS))
+    assert view["error"] is None and view["trace"]["t"].size == 10000
+    fig, lines = D.viewer(view, dict(P.DEFAULTS), 2.0)
+    k = D.cursor_index(view["trace"], 2.0)
+    e = view["trace"]["e"][k]
+    assert lines[0].startswith("t = 2.000 s: e = ")
+    fired = [x.split(":")[0] for x in lines[1:]]
+    assert fired == [f"{a} → {b}" for a, b, h in D.rule_view(F, e)[1]]
+    assert fired == [f"{r.input} → {r.output}" for r, h in
+                     zip(F.rules, F.inference(e).firing, strict=True) if h > 0]
+    assert D.cursor_index(view["trace"], "junk") == 0
+    assert D.cursor_index(view["trace"], 1e9) == 9999
+    assert fig["layout"]["title"]["text"].startswith("Rule viewer: t = 2.000 s")
+
+
+def test_map_shows_the_ghost_and_the_run():
+    view = D.designer_view(views.design_key("fuzzy", P.DEFAULTS))
+    from qcar_web.ui import figures as fg
+    data = fg.decode(view["map"])["data"]
+    names = [d["name"] for d in data]
+    assert names[:3] == ["negative side mirrored", "F(e)", "run (controller on)"]
+    ghost, f = np.asarray(data[0]["y"], float), np.asarray(data[1]["y"], float)
+    e = np.asarray(data[1]["x"], float)
+    assert np.array_equal(ghost[e <= 0], f[e <= 0])
+    assert np.max(f[e > 0] - ghost[e > 0]) > 1.0        # the PSF widening's hump

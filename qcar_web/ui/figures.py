@@ -558,10 +558,15 @@ def fuzzy_figure(fuzzy, error_m_s: float,
 
 def phase_plane_figure(position_m, velocity_m_s, line_x, line_y, eps: float, w1: float,
                        w2: float, controller_on=None, max_points: int = 1500,
-                       title: str = "Sliding-mode phase plane (Fig. 23)") -> dict:
+                       title: str = "Sliding-mode phase plane (Fig. 23)", phases=None,
+                       at_limit=None) -> dict:
     """The (xs, xs') trajectory, the sliding line s = 0 and the guard band s = ±eps.
 
-    Each phase (controller on / off) is decimated to at most ``max_points`` points.
+    Pass the *measured* position and velocity to draw the band where the guard acts (it acts
+    on the measurements).  With ``phases`` (:func:`qcar_web.sliding.phase_labels`) the
+    controller-on samples are coloured by phase: reaching, sliding, leaving; ``at_limit``
+    (bool per sample) marks the samples with a phase current at its cap.  Each group is
+    decimated to at most ``max_points`` points (drawn as markers when coloured by phase).
     """
     y = np.asarray(position_m, float)
     yd = np.asarray(velocity_m_s, float)
@@ -569,12 +574,32 @@ def phase_plane_figure(position_m, velocity_m_s, line_x, line_y, eps: float, w1:
         return empty_figure("No finite trajectory to draw.", title)
     on = np.ones(y.size, bool) if controller_on is None else np.asarray(controller_on, bool)
     traces = []
-    for mask, name, color in ((on, "controller on", _C["purple"]),
-                              (~on, "controller off", "#999")):
+    if phases is None:
+        groups = ((on, "controller on", _C["purple"]), (~on, "controller off", "#999"))
+    else:
+        from ..sliding import LEAVING, OFF, PHASE_NAMES, REACHING, SLIDING
+        ph = np.asarray(phases)
+        groups = ((ph == OFF, "controller off", "#bbb"),
+                  *((ph == k, PHASE_NAMES[k], c) for k, c in
+                    ((REACHING, _C["blue"]), (SLIDING, _C["green"]), (LEAVING, _C["orange"]))))
+    for mask, name, color in groups:
         idx = np.flatnonzero(mask)
         if idx.size:
             idx = idx[:: max(1, -(-idx.size // max_points))]
-            traces.append(_line(y[idx] * 1e3, yd[idx], name, color, 1.0))
+            if phases is None:
+                traces.append(_line(y[idx] * 1e3, yd[idx], name, color, 1.0))
+            else:
+                traces.append(dict(type="scatter", mode="markers", name=name,
+                                   x=_f32(y[idx] * 1e3), y=_f32(yd[idx]),
+                                   marker=dict(size=3, color=color)))
+    if at_limit is not None:
+        idx = np.flatnonzero(np.asarray(at_limit, bool) & on)
+        if idx.size:
+            idx = idx[:: max(1, -(-idx.size // max_points))]
+            traces.append(dict(type="scatter", mode="markers", name="force at the limit",
+                               x=_f32(y[idx] * 1e3), y=_f32(yd[idx]),
+                               marker=dict(size=7, color="rgba(0,0,0,0)",
+                                           line=dict(color=_C["vermillion"], width=1))))
     lx = np.asarray(line_x, float)
     traces.append(_line(lx * 1e3, line_y, "s = 0", _C["vermillion"], 2.5))
     for sgn in (1.0, -1.0):

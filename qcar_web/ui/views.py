@@ -23,11 +23,12 @@ import math
 
 import numpy as np
 
-from .. import analysis, assumptions
+from .. import analysis, assumptions, sliding
 from ..actuator import Actuator
 from ..assumptions import exceedance_fraction
 from ..controllers import CONTROLLERS, THESIS_ATTENUATION_PCT
 from ..controllers.lq import TIRE_DEFLECTION_STATE
+from ..loopform import MEAS_SPRUNG_POS, MEAS_SPRUNG_VEL
 from ..metrics import steady_window
 from ..params import (
     ALL_PARAMS,
@@ -352,6 +353,19 @@ def why_lines(ctrl, scen, att) -> list[str]:
     return lines
 
 
+def sliding_line(fig: dict) -> str:
+    """The readout's sentence of :func:`qcar_web.sliding.run_figures`."""
+    reach = fig["reaching_time_s"]
+    reached = ("never reached the surface |s| <= eps" if reach is None else
+               "started on the surface |s| <= eps (the run begins at rest)" if reach == 0 else
+               f"reached the surface |s| <= eps {1e3 * reach:.0f} ms after switch-on")
+    return (f"sliding mode: {reached}; in the steady window on the surface "
+            f"{100 * fig['fraction_on_surface']:.0f} % of the time, switching "
+            f"{fig['switching_rate_hz']:.0f} times/s, {100 * fig['hf_force_fraction']:.0f} % of "
+            f"the force power above 50 Hz, a phase at its current cap "
+            f"{100 * fig['fraction_at_limit']:.0f} % of the time")
+
+
 def evaluate(controller, params, extras=()) -> dict:
     """Design, simulate, analyse and draw one design; never raises.
 
@@ -445,9 +459,16 @@ def evaluate(controller, params, extras=()) -> dict:
     elif key == "fuzzy":
         detail = fg.fuzzy_figure(ctrl, params["fz-error"])
     elif key == "smc":
-        y, yd, lx, ly = ctrl.phase_plane(res.sprung_position, res.sprung_velocity)
-        detail = fg.phase_plane_figure(y, yd, lx, ly, ctrl.eps, ctrl.w1, ctrl.w2,
-                                       res.controller_on)
+        meas = res.measurements
+        y, yd, lx, ly = ctrl.phase_plane(meas[:, MEAS_SPRUNG_POS], meas[:, MEAS_SPRUNG_VEL])
+        surf = sliding.surface_signal(ctrl, meas)
+        caps = res.actuator.phase_limits_a(hardware=not res.ideal)
+        detail = fg.phase_plane_figure(
+            y, yd, lx, ly, ctrl.eps, ctrl.w1, ctrl.w2, res.controller_on,
+            title="Sliding-mode phase plane (Fig. 23), as the guard sees it (measured)",
+            phases=sliding.phase_labels(surf, ctrl.eps, res.dt_s, res.controller_on),
+            at_limit=sliding.at_limit_mask(res.phase_currents, caps))
+        lines.append(sliding_line(sliding.run_figures(ctrl, res)))
     return {"loop": loop_fig, "response": response, "current": current, "detail": detail,
             "attenuation_pct": att, "headline": headline, "headline_label": label,
             "lines": lines, "warnings": warnings, "notices": notices, "ceiling": ceiling,

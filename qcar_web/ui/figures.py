@@ -913,3 +913,48 @@ def robustness_figure(attenuation_pct, peak_current_a, envelope, current_limit_a
                           showarrow=False, x=0.5, y=0.2, xref="paper", yref="paper",
                           font=dict(color=_C["vermillion"])))
     return _figure(traces, title, shapes=shapes, annotations=notes, **layout)
+
+
+def eps_study_figure(rows, title: str = "Sliding mode: the eps study (Figs. 20-22)",
+                     current_eps=None) -> dict:
+    """The eps study as one view: the velocity responses of every eps overlaid (top) and,
+    against eps (bottom), the attenuation, the share on the surface, the time at the limit,
+    the share of force power above 50 Hz (%, left) and the switching rate (1/s, right).
+    ``rows``: dicts with ``eps``, ``valid``, ``t``, ``v`` and the figures of
+    :func:`qcar_web.sliding.run_figures` (invalid rows are left out)."""
+    good = [r for r in rows if r.get("valid") and _finite(r["t"], r["v"])]
+    if not good:
+        return empty_figure("No eps gave a finite run.", title)
+    eps = np.array([r["eps"] for r in good])
+    lo, hi = float(eps.min()), float(eps.max())
+    traces = []
+    for r in good:
+        frac = 0.0 if hi == lo else (r["eps"] - lo) / (hi - lo)
+        color = f"rgb({int(40 + 200 * frac)},{int(90 + 60 * (1 - frac))},{int(200 - 150 * frac)})"
+        traces.append(_line(np.asarray(r["t"]), np.asarray(r["v"]), f"eps {r['eps']:g}", color,
+                            1.0, legendgroup="resp"))
+
+    def series(key, scale=100.0):
+        return np.array([np.nan if r.get(key) is None else scale * r[key] for r in good])
+    for key, name, color, scale, axis in (
+            ("attenuation_pct", "attenuation (%)", _C["black"], 1.0, "y2"),
+            ("fraction_on_surface", "on the surface (%)", _C["green"], 100.0, "y2"),
+            ("fraction_at_limit", "at the current cap (%)", _C["vermillion"], 100.0, "y2"),
+            ("hf_force_fraction", "force power > 50 Hz (%)", _C["orange"], 100.0, "y2"),
+            ("switching_rate_hz", "switching rate (1/s, right)", _C["blue"], 1.0, "y3")):
+        traces.append(dict(type="scatter", mode="lines+markers", name=name, x=_f32(eps),
+                           y=_f32(series(key, scale)), line=dict(color=color, width=1.5,
+                                                                  dash="dot" if axis == "y3"
+                                                                  else None),
+                           xaxis="x2", yaxis=axis))
+    shapes = [] if current_eps is None else [_vline(current_eps, "x2", "#555", yref="y2 domain")]
+    return _figure(traces, title, shapes=shapes, hovermode="closest",
+                   xaxis=dict(_AXIS, domain=[0, 1], anchor="y", title=_axis_title(text="time (s)")),
+                   yaxis=dict(_AXIS, domain=[0.58, 1.0], anchor="x",
+                              title=_axis_title(text="xs' (m/s)")),
+                   xaxis2=dict(_AXIS, domain=[0, 0.92], anchor="y2",
+                               title=_axis_title(text="eps")),
+                   yaxis2=dict(_AXIS, domain=[0.0, 0.42], anchor="x2",
+                               title=_axis_title(text="%")),
+                   yaxis3=dict(_AXIS, overlaying="y2", side="right", anchor="x2",
+                               title=_axis_title(text="1/s"), showgrid=False))

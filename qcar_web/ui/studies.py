@@ -83,6 +83,9 @@ def _q_studies():
 STUDIES: dict[str, StudySpec] = {s.key: s for s in (
     StudySpec("smc-eps", "Sliding mode: guard width eps (Figs. 20-22)", "sweep", "smc",
               "smc-epsilon", 0.002, 0.009, 8, 200),
+    StudySpec("smc-eps-view", "Sliding mode: the eps study of Figs. 20-22 as one view "
+              "(responses overlaid, sliding figures against eps)", "eps", "smc", "smc-epsilon",
+              0.002, 0.009, 8, 20),
     StudySpec("lq-r", "LQ servo: control weight R", "sweep", "lq", "lq-r", 1e-4, 1e-1,
               13, 100),
     *_q_studies(),
@@ -262,10 +265,65 @@ def run_study(kind: str, low: float, high: float, points: int, controller: str,
         return dict(base, x_label="road frequency (Hz)", notes=notes, param_id="road-freq",
                     current={"x": float(params["road-freq"])} if cam else None,
                     series=[_series(k, CONTROLLERS[k].label, sw) for k, sw in out.items()])
+    if st.kind == "eps":
+        ctrl = controller_from_params("smc", params)
+        sw = sweeps.sweep(ctrl, "eps", study_values(st, low, high, points), progress=report,
+                          reduce=_eps_row, **scen.kwargs())
+        rows = [r if isinstance(r, dict) else
+                {"eps": float(v), "valid": False, "reason": r.reason}
+                for v, r in zip(sw.values, sw.points, strict=True)]
+        return dict(base, rows=rows, current_eps=float(params["smc-epsilon"]))
     if st.kind == "robustness":
         return _run_robustness(st, points, controller, params, scen, progress, base)
     # auto-tune
     return _run_autotune(st, points, controller, params, scen, max_at_limit_pct, report, base)
+
+
+#: Points of each response the eps view keeps (min/max decimated).
+EPS_RESPONSE_POINTS = 1200
+
+
+def _eps_row(ctrl, **sim_kwargs) -> dict:
+    """One eps of the eps view: the run's attenuation, :func:`qcar_web.sliding.run_figures`
+    and its velocity response (decimated), as plain data."""
+    from .. import sliding
+    from ..simulation import simulate
+    res = simulate(ctrl, **sim_kwargs)
+    if res.diverged:
+        return {"eps": float(ctrl.eps), "valid": False, "reason": "the run diverged"}
+    att = res.metrics().attenuation_pct
+    t, v = fg.downsample_minmax(res.t, res.sprung_velocity, EPS_RESPONSE_POINTS)
+    return {"eps": float(ctrl.eps), "valid": True, "reason": "",
+            "attenuation_pct": None if att is None else float(att),
+            **{k: (None if x is None else float(x))
+               for k, x in sliding.run_figures(ctrl, res).items()},
+            "t": t.tolist(), "v": v.tolist()}
+
+
+def _eps_view(result: dict) -> dict:
+    """The eps view: the figure and sentences, with the thesis's trend
+    (:func:`qcar_web.report.thesis_trend`) when the sweep holds its eps values."""
+    from ..report import thesis_trend
+    rows = result["rows"]
+    good = [r for r in rows if r["valid"] and r.get("attenuation_pct") is not None]
+    summary = [f"{len(rows)} runs, {len(good)} valid (the design's other parameters and the "
+               "scenario as on the Tune tab)."]
+    if good:
+        a = [r["attenuation_pct"] for r in good]
+        summary.append(f"Attenuation {min(a):.1f} to {max(a):.1f} % over eps "
+                       f"{good[0]['eps']:g} to {good[-1]['eps']:g}; a phase at its current cap "
+                       f"{100 * min(r['fraction_at_limit'] for r in good):.0f} to "
+                       f"{100 * max(r['fraction_at_limit'] for r in good):.0f} % of the time.")
+        tr = thesis_trend(good)
+        if tr["flat_spread_pts"] is not None:
+            summary.append(
+                "Figs. 20-22's trend (flat from 0.002 to 0.006, degraded from 0.007): "
+                + ("reproduced" if tr["reproduces"] else "not reproduced")
+                + f" (spread {tr['flat_spread_pts']:.1f} points over 0.002-0.006, drop "
+                  f"{tr['drop_at_0.009_pts']:+.1f} points from 0.006 to 0.009).")
+    bad = [f"eps = {r['eps']:g}: {r['reason']}" for r in rows if not r["valid"]]
+    fig = fg.eps_study_figure(rows, title=result["title"], current_eps=result.get("current_eps"))
+    return _view(fig, summary=summary, invalid=bad[:MAX_INVALID_LISTED])
 
 
 def _run_robustness(st, points, controller, params, scen, progress, base):
@@ -403,6 +461,8 @@ def study_view(result: dict) -> dict:
         return _autotune_view(result, limit)
     if result["kind"] == "robustness":
         return robustness_view(result)
+    if result["kind"] == "eps":
+        return _eps_view(result)
     series = result["series"]
     current = result.get("current")
     if result["kind"] == "frequency":

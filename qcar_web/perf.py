@@ -1,23 +1,30 @@
-"""Service-level benchmarks of issue 5, in one run: ``python -m qcar_web perf [--json PATH]``.
+"""Service-level benchmarks, in one run: ``python -m qcar_web perf [--json PATH]``.
 
-Rows measured (printed and written as JSON; nothing here asserts a time):
+Rows measured (printed beside their targets and written as JSON; nothing here asserts a time):
 
 1. one 10 s, 1 kHz run, every controller, full actuator and sensor model (median, ms);
-2. a slider change -> server answer: the two Dash requests a change causes (state sync, then
-   design + run + figures), with a new value each time, against ``python app.py``-equivalent
-   serving (gunicorn, 1 worker) over loopback: p50/p95 ms;
-3. the bytes of that answer;
-4. load: ``users`` simulated users each changing a slider once a second, gunicorn with 2
-   workers, loopback, for ``load_s`` seconds: p50/p95 ms, errors;
+2. a slider change: the two Dash requests a change causes (the state callback, then the
+   figures' callback with the new store: design + run + loop analysis + figures), with a new
+   value each time, against gunicorn with 1 worker over loopback: the server time of the
+   chain (the sum of both requests' times in gunicorn's access log, ``%(D)s``) and the
+   client's wall time, p50/p95 ms;
+3. the bytes of that answer (both requests);
+4. load: ``users`` locust users each changing a slider once a second against gunicorn with 2
+   workers, locust on the same machine, for ``load_s`` seconds after all users started:
+   locust's own p50/p95 of the chain, and its failures (:func:`measure_load`,
+   ``bench/locustfile.py``, run from ``.venv-load``: ``bin/setup --load``);
 5. ``python app.py`` to the first full page (page, layout, dependencies, first figures) with
    warm compiled caches, and the first-ever start (empty numba cache).
 
-The client speaks Dash's own protocol: it reads ``/_dash-layout`` and ``/_dash-dependencies``
-and posts ``/_dash-update-component`` bodies as the renderer does (:mod:`qcar_web.ui.dashreq`,
-which imports no Dash).
+The clients speak Dash's own protocol: they read ``/_dash-layout`` and ``/_dash-dependencies``
+and post ``/_dash-update-component`` bodies as the renderer does (:mod:`qcar_web.ui.dashreq`,
+which imports no Dash).  Only the state and figures callbacks are driven, the chain the
+issue's targets name; the browser also asks for the parameter notes (:mod:`.ui.notes`, up to
+~12 more runs) and the hidden Compare tab's no-op, which these figures leave out.
 """
 from __future__ import annotations
 
+import csv
 import http.client
 import json
 import os
@@ -28,7 +35,6 @@ import socket
 import subprocess
 import sys
 import tempfile
-import threading
 import time
 from pathlib import Path
 
@@ -124,14 +130,34 @@ def wait_http(port: int, timeout_s: float = 120.0):
     raise TimeoutError(f"no HTTP answer on port {port} within {timeout_s} s")
 
 
-def start_gunicorn(port: int, workers: int, env_extra=None) -> subprocess.Popen:
+#: gunicorn access-log line of :func:`start_gunicorn`'s ``access_log``: method, path, status,
+#: response bytes, request time in microseconds.
+ACCESS_FORMAT = "%(m)s %(U)s %(s)s %(B)s %(D)s"
+
+
+def start_gunicorn(port: int, workers: int, env_extra=None,
+                   access_log: str | None = None) -> subprocess.Popen:
     env = dict(os.environ, PORT=str(port), WEB_CONCURRENCY=str(workers))
     env.setdefault("GUNICORN_THREADS", "1")
     env.update(env_extra or {})
+    log = ["--access-logfile", access_log, "--access-logformat", ACCESS_FORMAT] \
+        if access_log else []
     return subprocess.Popen([sys.executable, "-m", "gunicorn", "-c", "gunicorn.conf.py",
-                             "--bind", f"127.0.0.1:{port}", "app:server"], cwd=ROOT, env=env,
-                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                             "--bind", f"127.0.0.1:{port}", *log, "app:server"], cwd=ROOT,
+                            env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
                             start_new_session=True)
+
+
+def update_times_ms(access_log: str) -> list[float]:
+    """Server times (ms) of the ``/_dash-update-component`` requests in an access log of
+    :data:`ACCESS_FORMAT`, in order."""
+    out = []
+    with open(access_log, encoding="utf-8") as fh:
+        for line in fh:
+            parts = line.split()
+            if len(parts) == 5 and parts[0] == "POST" and parts[1] == dashreq.UPDATE:
+                out.append(int(parts[4]) / 1e3)
+    return out
 
 
 def stop(proc: subprocess.Popen):
@@ -145,63 +171,110 @@ def stop(proc: subprocess.Popen):
             pass
 
 
-def measure_changes(port: int, n: int = 60, seed: int = 1) -> dict:
+#: The slider every benchmark moves, and the range of its new values.
+SLIDER, SLIDER_RANGE = "ll-gain", (1.0, 30.0)
+
+
+def _stats(values) -> dict:
+    return {"p50_ms": float(np.percentile(values, 50)), "p95_ms": float(np.percentile(values, 95)),
+            "max_ms": float(np.max(values))}
+
+
+def measure_changes(port: int, access_log: str, n: int = 100, seed: int = 1) -> dict:
+    """``n`` changes of the lead-lag gain, one after the other: the chain's server time (both
+    requests' times from ``access_log``), the client's wall time and the answer's bytes."""
     client = DashClient("127.0.0.1", port)
     client.load()
     client.change("controller", "value", "leadlag")
     rng = random.Random(seed)
     times, sizes = [], []
+    time.sleep(0.5)                                   # a log line follows its answer
+    before = len(update_times_ms(access_log))
     for _ in range(n):
-        dt, nbytes = client.change(param_dom_id("ll-gain"), "value",
-                                   round(rng.uniform(1.0, 30.0), 5))
+        dt, nbytes = client.change(param_dom_id(SLIDER), "value",
+                                   round(rng.uniform(*SLIDER_RANGE), 5))
         times.append(dt * 1e3)
         sizes.append(nbytes)
-    return {"n": n, "p50_ms": float(np.percentile(times, 50)),
-            "p95_ms": float(np.percentile(times, 95)), "max_ms": float(np.max(times)),
+    time.sleep(0.5)
+    server = update_times_ms(access_log)[before:]
+    if len(server) != 2 * n:
+        raise RuntimeError(f"{len(server)} update requests logged for {n} changes of 2")
+    chain = np.add(server[0::2], server[1::2])
+    return {"n": n, "server": _stats(chain), "sync_server_p50_ms": float(np.median(server[0::2])),
+            "figures_server_p50_ms": float(np.median(server[1::2])), "client": _stats(times),
             "payload_bytes_median": int(np.median(sizes)), "payload_bytes_max": int(np.max(sizes))}
 
 
-def measure_load(port: int, users: int = 30, load_s: float = 30.0, seed: int = 2) -> dict:
-    lat, errors, lock = [], [], threading.Lock()
-    t_end = time.time() + load_s
+LOAD_VENV = ROOT / ".venv-load"
+LOCUSTFILE = ROOT / "bench" / "locustfile.py"
 
-    def user(k):
-        rng = random.Random(seed * 1000 + k)
-        try:
-            client = DashClient("127.0.0.1", port)
-            client.load()
-        except Exception as exc:
-            with lock:
-                errors.append(f"load: {exc}")
-            return
-        time.sleep(rng.random())
-        while time.time() < t_end:
-            t0 = time.time()
-            try:
-                dt, _ = client.change(param_dom_id("ll-gain"), "value",
-                                      round(rng.uniform(1.0, 30.0), 5))
-                with lock:
-                    lat.append(dt * 1e3)
-            except Exception as exc:
-                with lock:
-                    errors.append(str(exc)[:200])
-                client = DashClient("127.0.0.1", port)
-                try:
-                    client.load()
-                except Exception:
-                    pass
-            time.sleep(max(0.0, 1.0 - (time.time() - t0)))
 
-    threads = [threading.Thread(target=user, args=(k,), daemon=True) for k in range(users)]
-    for t in threads:
-        t.start()
-    for t in threads:
-        t.join(load_s + 60)
-    return {"users": users, "duration_s": load_s, "changes": len(lat),
-            "p50_ms": float(np.percentile(lat, 50)) if lat else None,
-            "p95_ms": float(np.percentile(lat, 95)) if lat else None,
-            "max_ms": float(np.max(lat)) if lat else None,
-            "errors": len(errors), "error_samples": errors[:5]}
+def load_plan(port: int) -> dict:
+    """The request bodies ``bench/locustfile.py`` replays (see its docstring), from the served
+    app's own layout and dependencies, the lead-lag controller selected."""
+    client = DashClient("127.0.0.1", port)
+    client.load()
+    client.change("controller", "value", "leadlag")
+    cid = param_dom_id(SLIDER)
+    sync = next(cb for cb in client.callbacks if cb.listens_to(cid, "value"))
+    figures = next(cb for cb in client.callbacks if cb.listens_to(ids.DESIGN_STORE, "data")
+                   and "attenuation" in cb.output)
+    sbody = sync.body(changed=f"{cid}.value", values=client.values)
+    slot = next((i, j) for i, group in enumerate(sbody["inputs"]) if isinstance(group, list)
+                for j, e in enumerate(group) if ids.dom_id(e["id"]) == cid)
+    fbody = figures.body(changed=f"{ids.DESIGN_STORE}.data", values=client.values)
+    fslot = next(i for i, e in enumerate(fbody["inputs"]) if e["id"] == ids.DESIGN_STORE)
+    return {"update_path": dashreq.UPDATE, "sync": sbody, "slot": list(slot),
+            "figures": fbody, "figures_slot": fslot, "store_id": ids.DESIGN_STORE,
+            "values": list(SLIDER_RANGE)}
+
+
+def _locust_row(prefix: str, name: str) -> dict:
+    with open(f"{prefix}_stats.csv", encoding="utf-8") as fh:
+        for row in csv.DictReader(fh):
+            if row["Name"] == name:
+                return row
+    raise RuntimeError(f"locust wrote no '{name}' row")
+
+
+def measure_load(port: int, users: int = 100, load_s: float = 60.0, spawn_rate: float = 20.0,
+                 workdir: str | None = None) -> dict:
+    """``users`` locust users (headless, from ``.venv-load``), each changing the slider once a
+    second for ``load_s`` s after the last one started (statistics reset then): locust's own
+    percentiles of the chain, its failures and the requests' counts."""
+    locust = LOAD_VENV / "bin" / "locust"
+    if not locust.exists():
+        raise RuntimeError("the load generator's venv is missing: run bin/setup --load")
+    work = Path(workdir or tempfile.mkdtemp(prefix="qcar-load-"))
+    plan = work / "plan.json"
+    plan.write_text(json.dumps(load_plan(port)), encoding="utf-8")
+    prefix = str(work / "locust")
+    ramp_s = users / spawn_rate
+    cmd = [str(locust), "-f", str(LOCUSTFILE), "--headless", "-u", str(users), "-r",
+           str(spawn_rate), "-t", f"{round(ramp_s + load_s)}s", "--reset-stats",
+           "--host", f"http://127.0.0.1:{port}", "--csv", prefix, "--only-summary",
+           "--stop-timeout", "10", "--loglevel", "WARNING"]
+    env = dict(os.environ, QCAR_LOAD_PLAN=str(plan))
+    env.pop("PYTHONPATH", None)
+    done = subprocess.run(cmd, env=env, cwd=work, capture_output=True, text=True,
+                          timeout=ramp_s + load_s + 120)
+    chain = _locust_row(prefix, "slider change")
+    sync, figs = _locust_row(prefix, "sync"), _locust_row(prefix, "figures")
+    failures = []
+    if os.path.exists(f"{prefix}_failures.csv"):
+        with open(f"{prefix}_failures.csv", encoding="utf-8") as fh:
+            failures = [f"{r['Name']}: {r['Error']} x{r['Occurrences']}"
+                        for r in csv.DictReader(fh)]
+    n = int(chain["Request Count"])
+    return {"tool": "locust " + LOCUSTFILE.name, "users": users, "duration_s": load_s,
+            "spawn_rate_per_s": spawn_rate, "changes": n,
+            "changes_per_s": float(chain["Requests/s"]),
+            "p50_ms": float(chain["50%"]), "p95_ms": float(chain["95%"]),
+            "p99_ms": float(chain["99%"]), "max_ms": float(chain["Max Response Time"]),
+            "errors": int(chain["Failure Count"]) + int(sync["Failure Count"])
+            + int(figs["Failure Count"]),
+            "sync_p95_ms": float(sync["95%"]), "figures_p95_ms": float(figs["95%"]),
+            "error_samples": failures[:5], "locust_exit_code": done.returncode}
 
 
 def measure_startup(numba_cache: str | None) -> dict:
@@ -226,18 +299,19 @@ def measure_startup(numba_cache: str | None) -> dict:
     return {"page_s": t_page, "first_full_page_s": t_full}
 
 
-def perf(users: int = 30, load_s: float = 30.0) -> dict:
-    out = {"backend": bench(repeat=20)}
+def perf(users: int = 100, load_s: float = 60.0) -> dict:
+    out = {"backend": bench(repeat=60)}
     runs = out["backend"]["controllers"]
     out["run_10s_testbed_median_ms_worst_controller"] = max(
         r["simulate_testbed_ms"] for r in runs.values())
     cache_dir = tempfile.mkdtemp(prefix="qcar-perf-cache-")
     env = {"QCAR_CACHE_DIR": cache_dir}
     port = free_port()
-    proc = start_gunicorn(port, 1, env)
+    access_log = os.path.join(cache_dir, "access.log")
+    proc = start_gunicorn(port, 1, env, access_log=access_log)
     try:
         wait_http(port)
-        out["slider_change"] = measure_changes(port)
+        out["slider_change"] = measure_changes(port, access_log)
     finally:
         stop(proc)
     port = free_port()
@@ -257,10 +331,12 @@ def perf(users: int = 30, load_s: float = 30.0) -> dict:
 
 TARGETS = [
     ("one 10 s run, worst controller, test bed (median)",
-     "run_10s_testbed_median_ms_worst_controller", 2.0, "ms"),
-    ("slider change -> answer p95", ("slider_change", "p95_ms"), 80.0, "ms"),
-    ("answer payload (max)", ("slider_change", "payload_bytes_max"), 250_000, "B"),
-    ("load p95 (users x 1/s, 2 workers)", ("load", "p95_ms"), 300.0, "ms"),
+     "run_10s_testbed_median_ms_worst_controller", 0.5, "ms"),
+    ("slider change: server time of the chain, p95", ("slider_change", "server", "p95_ms"),
+     10.0, "ms"),
+    ("slider change: client wall time, p95", ("slider_change", "client", "p95_ms"), None, "ms"),
+    ("answer payload (max)", ("slider_change", "payload_bytes_max"), 60_000, "B"),
+    ("load p95 (users x 1/s, 2 workers, locust)", ("load", "p95_ms"), 300.0, "ms"),
     ("load errors", ("load", "errors"), 0, ""),
     ("python app.py -> first full page (warm)", ("startup_warm", "first_full_page_s"), 5.0, "s"),
     ("python app.py -> first full page (first ever)", ("startup_first_ever", "first_full_page_s"),
@@ -268,10 +344,27 @@ TARGETS = [
 ]
 
 
+def _value(res: dict, key):
+    v = res
+    for k in ((key,) if isinstance(key, str) else key):
+        v = v[k]
+    return v
+
+
+def targets(res: dict) -> list[dict]:
+    """Each row of :data:`TARGETS` with its measurement and whether it is met (JSON)."""
+    out = []
+    for label, key, target, unit in TARGETS:
+        v = _value(res, key)
+        out.append({"what": label, "measured": v, "target": target, "unit": unit,
+                    "met": None if target is None or v is None else bool(v <= target)})
+    return out
+
+
 def format_perf(res: dict) -> str:
     lines = [f"{'what':52s} {'measured':>12s} {'target':>10s}  met"]
     for label, key, target, unit in TARGETS:
-        v = res[key] if isinstance(key, str) else res[key[0]][key[1]]
+        v = _value(res, key)
         met = "-" if target is None or v is None else ("yes" if v <= target else "NO")
         vs = "n/a" if v is None else f"{v:.1f} {unit}" if isinstance(v, float) else f"{v} {unit}"
         ts = "-" if target is None else f"<= {target:g} {unit}"
@@ -284,10 +377,11 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="python -m qcar_web perf", description=__doc__,
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--json", default="bench-results/perf.json")
-    ap.add_argument("--users", type=int, default=30)
-    ap.add_argument("--load-s", type=float, default=30.0)
+    ap.add_argument("--users", type=int, default=100)
+    ap.add_argument("--load-s", type=float, default=60.0)
     args = ap.parse_args(argv)
     res = perf(users=args.users, load_s=args.load_s)
+    res["targets"] = targets(res)
     write_figures(args.json, res, format_perf(res))
     return 0
 

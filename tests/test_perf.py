@@ -1,0 +1,56 @@
+"""The service benchmark's bookkeeping (no server, no timing): access-log parsing, the
+locust plan's slots and the targets table."""
+from qcar_web import perf
+from qcar_web.ui import dashreq, ids
+
+
+def test_update_times_come_from_the_update_requests_only(tmp_path):
+    log = tmp_path / "access.log"
+    log.write_text(f"GET / 200 1234 5000\nPOST {dashreq.UPDATE} 200 900 2500\n"
+                   f"POST {dashreq.UPDATE} 200 54000 7250\nPOST /other 200 1 99\ngarbage\n")
+    assert perf.update_times_ms(str(log)) == [2.5, 7.25]
+
+
+def test_targets_sit_beside_their_measurements():
+    res = {"run_10s_testbed_median_ms_worst_controller": 0.4,
+           "slider_change": {"server": {"p95_ms": 12.0}, "client": {"p95_ms": 15.0},
+                             "payload_bytes_max": 55_000},
+           "load": {"p95_ms": 200.0, "errors": 0},
+           "startup_warm": {"first_full_page_s": 3.0},
+           "startup_first_ever": {"first_full_page_s": 20.0}}
+    rows = {r["what"]: r for r in perf.targets(res)}
+    assert rows["answer payload (max)"]["met"] is True
+    assert rows["slider change: server time of the chain, p95"]["met"] is False
+    assert rows["slider change: client wall time, p95"]["met"] is None
+    text = perf.format_perf(res)
+    assert "12.0 ms" in text and "<= 10 ms" in text and "NO" in text
+
+
+def test_the_load_plan_names_the_slider_and_the_store(monkeypatch, isolated_env):
+    """The plan's slots point at the lead-lag gain in the state callback's body and at the
+    design store in the figures' callback's body (built from the app's own JSON)."""
+    from qcar_web.ui import create_app
+
+    app = create_app(background_callback_manager=None)
+    client = app.server.test_client()
+
+    class Local(perf.DashClient):
+        def __init__(self, *_):
+            self.values, self.callbacks = {}, []
+
+        def get(self, path):
+            return client.get(path).data
+
+        def fire(self, cb, changed):
+            body = cb.body(changed=changed[0], values=self.values)
+            r = client.post(dashreq.UPDATE, json=body)
+            answer = r.get_json() if r.status_code == 200 else {}
+            dashreq.apply(self.values, answer)
+            return answer.get("response", {}), len(r.data)
+
+    monkeypatch.setattr(perf, "DashClient", Local)
+    plan = perf.load_plan(0)
+    i, j = plan["slot"]
+    assert ids.dom_id(plan["sync"]["inputs"][i][j]["id"]) == perf.param_dom_id(perf.SLIDER)
+    entry = plan["figures"]["inputs"][plan["figures_slot"]]
+    assert entry["id"] == ids.DESIGN_STORE and entry["value"]["controller"] == "leadlag"

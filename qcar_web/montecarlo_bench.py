@@ -3,7 +3,9 @@
 Times :func:`qcar_web.batch.monte_carlo` with 1000 samples (default) of a 10 s, 1 kHz
 test-bed run on the 3.5 Hz cam for every controller, spread ``ms`` 30 %, ``k`` 10 %, ``c_inv``
 10 %: the median and best of a few calls after a warm one (compilation is not measured), on
-all of numba's threads and on one (the ratio is the parallel speed-up on this machine).
+all of numba's threads and on one (the ratio is the parallel speed-up on this machine), with
+the CPU seconds each call took over all threads and the machine's load average at the start
+(a shared machine inflates the wall times, not the CPU seconds).
 Figures go to stdout and to ``bench-results/montecarlo.json``; nothing here asserts a time.
 """
 from __future__ import annotations
@@ -12,6 +14,7 @@ import argparse
 import json
 import os
 import platform
+import time
 
 import numba
 
@@ -24,16 +27,20 @@ def bench(n: int = 1000, repeat: int = 5) -> dict:
     out = {"n": n, "duration_s": 10.0, "mode": "test bed", "spread": DEFAULT_SPREAD,
            "repeat": repeat, "cpus": os.cpu_count(), "threads": numba.get_num_threads(),
            "threading_layer": None, "machine": platform.machine(),
-           "python": platform.python_version(), "controllers": {}}
+           "python": platform.python_version(), "load_average_at_start": os.getloadavg(),
+           "controllers": {}}
     full = numba.get_num_threads()
     for key, cls in CONTROLLERS.items():
         ctrl = cls()
         row = {}
         for label, threads in (("parallel", full), ("one_thread", 1)):
             numba.set_num_threads(threads)
+            c0 = time.process_time()
             med, best = _times_ms(lambda c=ctrl: monte_carlo(c, n=n, seed=0), repeat)
             row[f"{label}_median_s"] = round(med / 1e3, 4)
             row[f"{label}_best_s"] = round(best / 1e3, 4)
+            # CPU seconds of all threads per call: the work, whatever else the machine runs
+            row[f"{label}_cpu_s"] = round((time.process_time() - c0) / (repeat + 1), 4)
         numba.set_num_threads(full)
         row["speedup"] = round(row["one_thread_median_s"] / row["parallel_median_s"], 2)
         out["controllers"][key] = row
@@ -54,7 +61,9 @@ def main(argv=None) -> int:
     for key, row in res["controllers"].items():
         print(f"{key:8s} {args.n} samples x 10 s bed: median {row['parallel_median_s']:.3f} s "
               f"(best {row['parallel_best_s']:.3f}) on {res['threads']} threads, "
-              f"{row['one_thread_median_s']:.3f} s on one ({row['speedup']:.2f}x)")
+              f"{row['one_thread_median_s']:.3f} s on one ({row['speedup']:.2f}x); "
+              f"{row['parallel_cpu_s']:.3f} CPU s per call")
+    print(f"load average at start: {res['load_average_at_start']}")
     os.makedirs(os.path.dirname(args.json) or ".", exist_ok=True)
     with open(args.json, "w") as f:
         json.dump(res, f, indent=2)

@@ -312,12 +312,10 @@ def _loop_poles_max(loop: LoopForm, phi_b, gam_b) -> np.ndarray:
     a[:, :npl, npl:] = gam[:, :, None] * k_c[None, None, :]
     a[:, npl:, :npl] = loop.bc @ cm + np.outer(loop.bu, k_x)
     a[:, npl:, npl:] = loop.ac + np.outer(loop.bu, k_c)
-    ev = np.abs(np.linalg.eigvals(a))
     # the sprung-position integrator (z = 1) is a pole of the loop only if the controller reads it
     if not (np.any(loop.bc[:, 3]) or np.any(loop.dc[0, 3])):
-        a4 = np.delete(np.delete(a, 4, axis=1), 4, axis=2)
-        ev = np.abs(np.linalg.eigvals(a4))
-    return ev.max(axis=1)
+        a = np.delete(np.delete(a, 4, axis=1), 4, axis=2)
+    return np.abs(np.linalg.eigvals(a)).max(axis=1)
 
 
 @dataclass(frozen=True)

@@ -59,6 +59,9 @@ from ..validation import check_choice, check_range
 STATE_NAMES = ("integrator", "xs'_hat", "xus'_hat", "defl_hat", "tire_defl_hat")
 INTEGRATOR_STATE = 0
 TIRE_DEFLECTION_STATE = 4
+#: The controller states holding the Kalman estimates of the plant states xs', xus', xs - xus,
+#: xus - xr (the plant's own state order, ``Results.state[:, :4]``).
+ESTIMATE_STATES = (1, 2, 3, 4)
 #: Process-noise input of the Kalman filter, eq. (16): the road enters the tire deflection.
 KALMAN_L = np.array([0.0, 0.0, 0.0, -1.0])
 #: Leak (rad/s) used for the *design* when ``leak_rad_s = 0`` and the pure integrator is

@@ -497,6 +497,50 @@ def estimate_figure(t_s, estimate_m, truth_m,
                    yaxis=dict(_AXIS, title=_axis_title(text="tire deflection (mm)")))
 
 
+#: The four plant states the LQ servo's Kalman filter estimates: (name, unit, scale to unit).
+ESTIMATED_STATES = (("xs'", "m/s", 1.0), ("xus'", "m/s", 1.0), ("xs - xus", "mm", 1e3),
+                    ("xus - xr", "mm", 1e3))
+
+
+def estimates_figure(t_s, estimates, truth, observer_poles, controller_on=None,
+                     title: str = "Kalman estimates vs truth, all four plant states") -> dict:
+    """The LQ servo's Kalman estimates of xs', xus', xs - xus and xus - xr (``estimates``,
+    (n, 4)) against the plant's truth (``truth``, (n, 4)), one panel each, with the RMS error
+    over the controller-on samples as a share of the truth's RMS; the title names the
+    estimator's poles (``observer_poles``, continuous, rad/s)."""
+    t = np.asarray(t_s, float)
+    est = np.asarray(estimates, float)
+    tru = np.asarray(truth, float)
+    if t.size < 2 or est.shape != tru.shape or est.shape[1:] != (4,) or not _finite(t, est, tru):
+        return empty_figure("No finite estimate to draw.", title)
+    on = np.ones(t.size, bool) if controller_on is None else np.asarray(controller_on, bool)
+    traces, ann, axes = [], [], {}
+    for k, (name, unit, scale) in enumerate(ESTIMATED_STATES):
+        xa, ya = ("x", "y") if k == 0 else (f"x{k + 1}", f"y{k + 1}")
+        for data, label, color in ((tru[:, k], "truth", "#333"),
+                                   (est[:, k], "estimate", _C["orange"])):
+            traces.append(dict(_tline(t, data * scale, label, color, 1.2), xaxis=xa, yaxis=ya,
+                               showlegend=k == 0, legendgroup=label))
+        err = est[on, k] - tru[on, k]
+        ref = float(np.sqrt(np.mean(tru[on, k] ** 2))) if on.any() else 0.0
+        share = (f"RMS error {100 * float(np.sqrt(np.mean(err ** 2))) / ref:.0f} % of the "
+                 "truth's" if ref > 0 else "truth is zero")
+        ann.append(dict(text=f"{name}: {share}", xref=f"{xa} domain", yref=f"{ya} domain",
+                        x=0.0, y=1.0, xanchor="left", yanchor="bottom", showarrow=False,
+                        font=dict(size=12)))
+        top = 1.0 - k * 0.25
+        axes[f"xaxis{k + 1 if k else ''}"] = dict(
+            _AXIS, anchor=ya, matches="x" if k else None,
+            showticklabels=k == 3, title=_axis_title(text="time (s)") if k == 3 else None)
+        axes[f"yaxis{k + 1 if k else ''}"] = dict(_AXIS, domain=[top - 0.19, top], anchor=xa,
+                                                 title=_axis_title(text=unit))
+    poles = np.asarray(observer_poles, complex)
+    shown = ", ".join(f"{p.real:.3g}" + (f"±{abs(p.imag):.3g}j" if abs(p.imag) > 1e-9 else "")
+                      for p in poles if p.imag >= -1e-9)
+    return _figure(traces, f"{title}<br><sup>estimator poles (Ap - H C): {shown} rad/s</sup>",
+                   annotations=ann, hovermode="x unified", **axes)
+
+
 def symmetric_ghost(e, f):
     """The odd extension of the negative half of ``F``: ``F(e)`` for ``e <= 0``, ``-F(-e)``
     for ``e > 0`` (``e`` a grid symmetric about 0, ``f = F(e)``).  Drawn under F(e), it shows

@@ -27,7 +27,7 @@ from .. import analysis, assumptions, sliding
 from ..actuator import Actuator
 from ..assumptions import exceedance_fraction
 from ..controllers import CONTROLLERS, THESIS_ATTENUATION_PCT
-from ..controllers.lq import TIRE_DEFLECTION_STATE
+from ..controllers.lq import ESTIMATE_STATES
 from ..loopform import MEAS_SPRUNG_POS, MEAS_SPRUNG_VEL
 from ..metrics import steady_window
 from ..params import (
@@ -454,8 +454,9 @@ def evaluate(controller, params, extras=()) -> dict:
                                 force_n=res.force if "force" in extras else None,
                                 dac_v=res.dac_voltages if "dac" in extras else None)
     if key == "lq":
-        detail = fg.estimate_figure(res.t, res.controller_states[:, TIRE_DEFLECTION_STATE],
-                                    res.tire_deflection)
+        detail = fg.estimates_figure(res.t, res.controller_states[:, list(ESTIMATE_STATES)],
+                                     res.state[:, :4], design.observer_poles,
+                                     res.controller_on)
     elif key == "fuzzy":
         detail = fg.fuzzy_figure(ctrl, params["fz-error"])
     elif key == "smc":

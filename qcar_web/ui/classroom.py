@@ -12,7 +12,7 @@ from __future__ import annotations
 
 from dash import ClientsideFunction, Input, Output, State, dcc, html, no_update
 
-from . import ids, views
+from . import ids, roomview, views
 
 #: The URL value of ``view`` that turns presentation mode on.
 PRESENT = "present"
@@ -67,13 +67,19 @@ def animation_panel() -> html.Section:
 
 
 def tune_blocks() -> list:
-    """The classroom's blocks of the Tune tab, below the run's graphs."""
-    return [animation_panel()]
+    """The classroom's blocks of the Tune tab, below the run's graphs: the class room's bar
+    (in a room only) and the car in motion."""
+    return [roomview.bar_block(), animation_panel()]
+
+
+def sidebar_blocks() -> list:
+    """The classroom's blocks at the top of the controls: the class room's way in."""
+    return [roomview.entry_block()]
 
 
 def stores() -> list:
-    """The classroom's client-side stores: the run for the animation."""
-    return [dcc.Store(id=ids.ANIM_STORE)]
+    """The classroom's stores: the run for the animation, the session's room, its poll."""
+    return [dcc.Store(id=ids.ANIM_STORE), *roomview.stores()]
 
 
 def register(app, memo=None) -> None:
@@ -88,6 +94,7 @@ def register(app, memo=None) -> None:
     from .cache import Memo
 
     memo = memo if memo is not None else Memo(None)
+    roomview.register(app)
     evaluate_cached = memo.wrap("evaluate", views.evaluate_view)
 
     @app.callback(Output(ids.ANIM_STORE, "data"), Input(ids.DETAIL_BOX, "hidden"),

@@ -115,6 +115,31 @@ ANIM_PLAY = "anim-play"
 ANIM_SPEED = "anim-speed"
 ANIM_TIME = "anim-time"
 ANIM_STORE = "anim-store"
+#: The class room (:mod:`.rooms`): opening, joining and leaving, the room's bar (its code,
+#: join link and QR code), the teacher's push and board, the student's name and submit, the
+#: poll, the session's room store and the status line.
+ROOM_ENTRY = "room-entry"
+ROOM_CREATE = "room-create"
+ROOM_CODE = "room-code"
+ROOM_JOIN = "room-join"
+ROOM_LEAVE = "room-leave"
+ROOM_BAR = "room-bar"
+ROOM_TITLE = "room-title"
+ROOM_INFO = "room-info"
+ROOM_LINK = "room-link"
+ROOM_QR = "room-qr"
+ROOM_TEACHER = "room-teacher"
+ROOM_PUSH = "room-push"
+ROOM_BOARD = "room-board"
+ROOM_STUDENT = "room-student"
+ROOM_NAME = "room-name"
+ROOM_SUBMIT = "room-submit"
+ROOM_POLL = "room-poll"
+ROOM_STORE = "room-store"
+ROOM_STATUS = "room-status"
+#: The teacher's pick of a submission and the button that loads it.
+ROOM_PICK = "room-pick"
+ROOM_LOAD = "room-load"
 
 #: The fuzzy designer (Tune tab, fuzzy controller): its box, the sets graph with draggable
 #: breakpoints, the F(e) map, the sets and rules grids, the rule viewer and its time cursor,

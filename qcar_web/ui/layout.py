@@ -163,7 +163,8 @@ def build_layout() -> html.Div:
                        options=[{"label": cls.label, "value": key}
                                 for key, cls in CONTROLLERS.items()]),
     ], className="selector")
-    sidebar = html.Aside([selector, *controller_panels(), scenario_panel()], className="sidebar",
+    sidebar = html.Aside([*classroom.sidebar_blocks(), selector, *controller_panels(),
+                          scenario_panel()], className="sidebar",
                          id=ids.SIDEBAR, **{"aria-label": "Controls"})
     tune = html.Div([
         html.Div(id=ids.ATTENUATION, className="readout", **{"aria-live": "polite"}),

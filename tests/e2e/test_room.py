@@ -1,0 +1,100 @@
+"""A teacher and a student in two browsers against gunicorn with 2 workers (the rooms live in
+the host's shared store, so it does not matter which worker answers): the teacher opens a
+room, the student joins by the link, the teacher's push reaches the student within 3 s, the
+student's submission appears on the teacher's board, and the teacher loads it."""
+import time
+
+import pytest
+from dash.testing.wait import until
+from selenium import webdriver
+
+from tests.conftest import pytest_setup_options
+from tests.helpers import text_of
+
+pytestmark = [pytest.mark.browser, pytest.mark.gunicorn]
+READOUT = "#attenuation-value"
+
+
+@pytest.fixture
+def server(tmp_path, monkeypatch):
+    from tests.security.test_gunicorn import Gunicorn
+
+    monkeypatch.setenv("QCAR_ROOMS_DIR", str(tmp_path / "rooms"))
+    g = Gunicorn(tmp_path)
+    try:
+        g.wait_ready()
+        yield g
+    finally:
+        g.stop()
+
+
+@pytest.fixture
+def second_browser():
+    drv = webdriver.Chrome(options=pytest_setup_options())
+    try:
+        yield drv
+    finally:
+        drv.quit()
+
+
+def _text(drv, sel) -> str:
+    found = drv.find_elements("css selector", sel)
+    return found[0].text if found else ""
+
+
+def _shown(drv, sel) -> bool:
+    found = drv.find_elements("css selector", sel)
+    return bool(found) and found[0].is_displayed()
+
+
+def test_teacher_and_student(dash_duo, server, second_browser):
+    teacher, student = dash_duo.driver, second_browser
+    teacher.get(server.url + "/")
+    until(lambda: "%" in text_of(dash_duo, READOUT), timeout=60)
+    teacher.find_element("css selector", "#room-entry summary").click()
+    teacher.find_element("id", "room-create").click()
+    until(lambda: _shown(teacher, "#room-link"), timeout=20)
+    href = teacher.find_element("id", "room-link").get_attribute("href")
+    assert "room=" in href and href.startswith(server.url)
+    code = href.split("room=")[1]
+    assert len(code) == 8
+    assert teacher.find_element("id", "room-qr").get_attribute("src").startswith(
+        "data:image/svg+xml")
+    assert _shown(teacher, "#room-push") and not _shown(teacher, "#room-submit")
+
+    student.get(href)
+    until(lambda: "%" in _text(student, READOUT), timeout=60)
+    until(lambda: _shown(student, "#room-submit"), timeout=20)
+    assert not _shown(student, "#room-push")        # a student cannot push
+    assert code.upper()[:4] in _text(student, "#room-title")
+
+    # the teacher picks the sliding mode and pushes it
+    teacher.find_element("css selector", "#controller input[value=smc]").click()
+    until(lambda: "controller=smc" in teacher.current_url, timeout=20)
+    teacher.find_element("id", "room-push").click()
+    until(lambda: "Pushed" in _text(teacher, "#room-status"), timeout=10)
+    t_pushed = time.monotonic()
+    until(lambda: "controller=smc" in student.current_url, timeout=3, poll=0.05,
+          msg="the push did not reach the student within 3 s")
+    print(f"push reached the student after {time.monotonic() - t_pushed:.2f} s")
+    until(lambda: student.find_element(
+        "css selector", "#controller input[value=smc]").is_selected(), timeout=20)
+
+    # the student submits under a name; it appears on the teacher's board
+    box = student.find_element("id", "room-name")
+    box.send_keys("Ada <b>L</b>")
+    student.find_element("id", "room-submit").click()
+    until(lambda: "Submitted as Ada <b>L</b>" in _text(student, "#room-status"), timeout=20)
+    until(lambda: "Ada <b>L</b>" in _text(teacher, "#room-board"), timeout=10)
+    row = _text(teacher, "#room-board tbody tr")
+    assert "smc" in row and "%" in row and " A" in row
+    assert ("pass" in row) or ("not yet" in row)
+    assert not teacher.find_elements("css selector", "#room-board b")  # text, not markup
+
+    # the teacher goes back to the lead-lag, then loads the submission
+    teacher.find_element("css selector", "#controller input[value=leadlag]").click()
+    until(lambda: "controller=leadlag" in teacher.current_url, timeout=20)
+    teacher.find_element("css selector", "#room-pick input[type=radio]").click()
+    teacher.find_element("id", "room-load").click()
+    until(lambda: "controller=smc" in teacher.current_url, timeout=20)
+    assert "Loaded" in _text(teacher, "#room-status")

@@ -642,8 +642,8 @@ def phase_plane_figure(position_m, velocity_m_s, line_x, line_y, eps: float, w1:
             idx = idx[:: max(1, -(-idx.size // max_points))]
             traces.append(dict(type="scatter", mode="markers", name="force at the limit",
                                x=_f32(y[idx] * 1e3), y=_f32(yd[idx]),
-                               marker=dict(size=7, color="rgba(0,0,0,0)",
-                                           line=dict(color=_C["vermillion"], width=1))))
+                               marker=dict(size=5, color="rgba(0,0,0,0)", opacity=0.5,
+                                           line=dict(color=_C["vermillion"], width=0.7))))
     lx = np.asarray(line_x, float)
     traces.append(_line(lx * 1e3, line_y, "s = 0", _C["vermillion"], 2.5))
     for sgn in (1.0, -1.0):
@@ -651,9 +651,13 @@ def phase_plane_figure(position_m, velocity_m_s, line_x, line_y, eps: float, w1:
                             "dot", showlegend=sgn > 0, legendgroup="eps"))
     span = max(float(np.max(np.abs(y))), 1e-6) * 1e3 * 1.1
     vspan = max(float(np.max(np.abs(yd))), 1e-6) * 1.1
+    extra = {} if phases is None else dict(
+        legend=dict(orientation="h", yanchor="top", y=-0.22, x=0),
+        margin=dict(l=60, r=20, t=60, b=140))
     return _figure(traces, title, hovermode="closest",
                    xaxis=dict(_AXIS, title=_axis_title(text="xs (mm)"), range=[-span, span]),
-                   yaxis=dict(_AXIS, title=_axis_title(text="xs' (m/s)"), range=[-vspan, vspan]))
+                   yaxis=dict(_AXIS, title=_axis_title(text="xs' (m/s)"), range=[-vspan, vspan]),
+                   **extra)
 
 
 def compare_figure(runs, title: str = "All four controllers, same scenario") -> dict:
@@ -963,7 +967,8 @@ def eps_study_figure(rows, title: str = "Sliding mode: the eps study (Figs. 20-2
                      current_eps=None) -> dict:
     """The eps study as one view: the velocity responses of every eps overlaid (top) and,
     against eps (bottom), the attenuation, the share on the surface, the time at the limit,
-    the share of force power above 50 Hz (%, left) and the switching rate (1/s, right).
+    the share of force power above 50 Hz (%, left) and the switching rate (1/s, right).  The
+    responses go from blue (smallest eps) to red (largest); the legend names those two.
     ``rows``: dicts with ``eps``, ``valid``, ``t``, ``v`` and the figures of
     :func:`qcar_web.sliding.run_figures` (invalid rows are left out)."""
     good = [r for r in rows if r.get("valid") and _finite(r["t"], r["v"])]
@@ -972,11 +977,11 @@ def eps_study_figure(rows, title: str = "Sliding mode: the eps study (Figs. 20-2
     eps = np.array([r["eps"] for r in good])
     lo, hi = float(eps.min()), float(eps.max())
     traces = []
-    for r in good:
+    for k, r in enumerate(good):
         frac = 0.0 if hi == lo else (r["eps"] - lo) / (hi - lo)
         color = f"rgb({int(40 + 200 * frac)},{int(90 + 60 * (1 - frac))},{int(200 - 150 * frac)})"
         traces.append(_line(np.asarray(r["t"]), np.asarray(r["v"]), f"eps {r['eps']:g}", color,
-                            1.0, legendgroup="resp"))
+                            1.0, showlegend=k in (0, len(good) - 1)))
 
     def series(key, scale=100.0):
         return np.array([np.nan if r.get(key) is None else scale * r[key] for r in good])
@@ -993,12 +998,14 @@ def eps_study_figure(rows, title: str = "Sliding mode: the eps study (Figs. 20-2
                            xaxis="x2", yaxis=axis))
     shapes = [] if current_eps is None else [_vline(current_eps, "x2", "#555", yref="y2 domain")]
     return _figure(traces, title, shapes=shapes, hovermode="closest",
+                   legend=dict(orientation="h", yanchor="top", y=-0.2, x=0),
+                   margin=dict(l=60, r=60, t=60, b=120),
                    xaxis=dict(_AXIS, domain=[0, 1], anchor="y", title=_axis_title(text="time (s)")),
-                   yaxis=dict(_AXIS, domain=[0.58, 1.0], anchor="x",
+                   yaxis=dict(_AXIS, domain=[0.64, 1.0], anchor="x",
                               title=_axis_title(text="xs' (m/s)")),
                    xaxis2=dict(_AXIS, domain=[0, 0.92], anchor="y2",
                                title=_axis_title(text="eps")),
-                   yaxis2=dict(_AXIS, domain=[0.0, 0.42], anchor="x2",
+                   yaxis2=dict(_AXIS, domain=[0.0, 0.4], anchor="x2",
                                title=_axis_title(text="%")),
                    yaxis3=dict(_AXIS, overlaying="y2", side="right", anchor="x2",
                                title=_axis_title(text="1/s"), showgrid=False))

@@ -282,11 +282,31 @@ SCENARIO_PARAMS: tuple[ParamSpec, ...] = (
                "limit. The current-limit slider sets the limit's value in both."),
 )
 
+#: The design requirements the scorecard checks and the views shade (qcar_web.requirements):
+#: each a bound on one measure of the design; they change no run.
+REQUIREMENT_PARAMS: tuple[ParamSpec, ...] = (
+    _f("req-pm-min", "Phase margin at least", "deg", 0.0, 90.0, 30.0, 1.0,
+       tooltip="Smallest phase margin of the continuous loop (shaded on the Bode phase and "
+               "the Nichols chart)."),
+    _f("req-gm-min", "Gain margin at least", "dB", 0.0, 40.0, 6.0, 0.5,
+       tooltip="Smallest gain margin of the continuous loop (infinite passes)."),
+    _f("req-att-min", "Attenuation at least", "%", 0.0, 100.0, 0.0, 0.5,
+       tooltip="Smallest model attenuation on the cam (the forbidden band is shaded on the "
+               "response)."),
+    _f("req-current-max", "Peak current at most", "A", 0.1, 10.0, 6.0, 0.1,
+       tooltip="Largest phase current over the run (shaded on the current graph)."),
+    _f("req-travel-max", "Travel at most", "mm", 1.0, 200.0, 60.0, 1.0,
+       tooltip="Largest peak-to-peak suspension travel in the controller-on steady window."),
+    _f("req-s-peak-max", "Peak |S| at most", "dB", 0.0, 40.0, 6.0, 0.5,
+       tooltip="Largest sensitivity magnitude |1/(1+L)| (shaded on the sensitivity plot)."),
+)
+
 CONTROLLER_KEYS = tuple(CONTROLLERS)
 DEFAULT_CONTROLLER = "leadlag"
 #: Every parameter by id.
 ALL_PARAMS: dict[str, ParamSpec] = {p.id: p for group in (*CONTROLLER_PARAMS.values(),
-                                                           SCENARIO_PARAMS) for p in group}
+                                                           SCENARIO_PARAMS, REQUIREMENT_PARAMS)
+                                     for p in group}
 #: The thesis's design, as a flat dict.
 DEFAULTS: dict[str, object] = {pid: p.default for pid, p in ALL_PARAMS.items()}
 

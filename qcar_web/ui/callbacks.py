@@ -13,7 +13,7 @@ from dash import ALL, Input, Output, State, ctx, html, no_update
 from ..controllers import CONTROLLERS
 from ..params import ALL_PARAMS, clean_controller
 from ..record import RecordError
-from . import dataview, downloads, ids, notes, qr, state, views
+from . import dataview, design_panel, designtools, downloads, ids, notes, qr, state, views
 from . import figures as fg
 from .layout import ROAD_ROWS
 
@@ -99,6 +99,8 @@ def register(app, memo=None) -> None:
     compare_cached = memo.wrap("compare", views.compare_view)
     notes_cached = memo.wrap("notes", notes.notes_view)
     why_cached = memo.wrap("why", views.breakdown_view)
+    loop_view_cached = memo.wrap("loopview", designtools.loop_view)
+    design_panel.register(app)
 
     @app.callback(
         Output(ids.CONTROLLER, "value"), Output(ids.param_id(ALL), "value"),
@@ -139,15 +141,22 @@ def register(app, memo=None) -> None:
         Output(ids.LOOP_GRAPH, "figure"), Output(ids.RESPONSE_GRAPH, "figure"),
         Output(ids.CURRENT_GRAPH, "figure"), Output(ids.DETAIL_GRAPH, "figure"),
         Output(ids.DETAIL_BOX, "hidden"), Output(ids.ATTENUATION, "children"),
-        Input(ids.DESIGN_STORE, "data"), Input(ids.EXTRA_TRACES, "value"))
-    def _evaluate(data, extras):
+        Output(ids.SCORECARD, "children"), Output(ids.PIN_DELTAS, "children"),
+        Output(ids.LOOP_TOOLS, "data"),
+        Input(ids.DESIGN_STORE, "data"), Input(ids.EXTRA_TRACES, "value"),
+        Input(ids.LOOP_VIEW, "value"), Input(ids.PINS_STORE, "data"))
+    def _evaluate(data, extras, view, pins):
         controller, params, _ = views.design_from_store(data)
         extras = extras if isinstance(extras, list) else []
         out = evaluate_cached(views.design_key(controller, params), views.extras_key(extras))
-        detail = out["detail"]
-        return (out["loop"], out["response"], out["current"],
+        t = design_panel.tune_outputs(out, controller, params, view, pins, evaluate_cached,
+                                      loop_view_cached, views.design_key)
+        if ctx.triggered_id == ids.LOOP_VIEW:      # a new view: only the loop graph changes
+            return (t["loop"], *[no_update] * 7, t["tools"])
+        detail = t["detail"]
+        return (t["loop"], t["response"], t["current"],
                 detail if detail is not None else fg.empty_figure(""), detail is None,
-                readout_children(out))
+                readout_children(out), t["scorecard"], t["pins"], t["tools"])
 
     @app.callback(Output(ids.WHY_LIST, "children"), Output(ids.WHY, "hidden"),
                   Input(ids.WHY_SUMMARY, "n_clicks"), Input(ids.DESIGN_STORE, "data"))

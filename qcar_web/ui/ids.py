@@ -162,6 +162,37 @@ FUZZY_REMOVE_RULE = "fuzzy-remove-rule"
 #: The rule viewer's lines: e at the cursor's instant and each fired rule with its strength.
 FUZZY_FIRED = "fuzzy-fired"
 
+#: Designing on the plots (issue 13): the loop view selector, the handle shapes drawn and
+#: the click targets of the loop graph, a handle move filtered in the page, the linked
+#: cursor's sink, the requirements' panel and scorecard, undo/redo, pinned designs.
+LOOP_VIEW = "loop-view"
+LOOP_TOOLS = "loop-tools"
+HANDLE_MOVE = "handle-move"
+CURSOR_SINK = "cursor-sink"
+REQUIREMENTS_PANEL = "panel-requirements"
+SCORECARD = "scorecard"
+UNDO = "undo"
+REDO = "redo"
+HISTORY_STORE = "history-store"
+PIN_DESIGN = "pin-design"
+PINS = "pins"
+PINS_STORE = "pins-store"
+PINS_LINK = "pins-link"
+PIN_NOTICE = "pin-notice"
+DOWNLOAD_PIN = "download-pin"
+#: ``type`` of the pattern-matching ids of one pin's name box and buttons; their ``name`` is
+#: the pin's slot (0 to 5), the key every pattern id of the page has.
+PIN_NAME, PIN_LOAD, PIN_EXPORT, PIN_REMOVE = "pin-name", "pin-load", "pin-export", "pin-remove"
+PIN_ROW = "pin-row"
+#: Each pin's readout against the live design (redrawn with the design).
+PIN_DELTAS = "pin-deltas"
+
+
+def pin_id(kind: str, index) -> dict:
+    """Id of pin ``index``'s control of ``kind`` (:data:`PIN_NAME`...; ``dash.ALL``)."""
+    return {"type": kind, "name": index}
+
+
 #: The scenario rows shown only for some roads.
 ROW_CAM, ROW_BUMP, ROW_ISO = "row-cam", "row-bump", "row-iso"
 

@@ -21,7 +21,7 @@ from ..params import (
     SCENARIO_PARAMS,
     ParamSpec,
 )
-from . import classroom, dataview, downloads, fuzzy_panel, ids, studies_tab
+from . import classroom, dataview, design_panel, downloads, fuzzy_panel, ids, studies_tab
 from . import figures as fg
 
 ASSETS_FOLDER = os.path.join(os.path.dirname(os.path.dirname(os.path.dirname(
@@ -117,8 +117,9 @@ def scenario_panel() -> html.Fieldset:
     return html.Fieldset(kids, id=ids.panel_id("scenario"), className="panel")
 
 
-def _graph(gid: str, height: str = "420px") -> dcc.Loading:
-    return dcc.Loading(dcc.Graph(id=gid, config=fg.GRAPH_CONFIG, style={"height": height}),
+def _graph(gid: str, height: str = "420px", config=None) -> dcc.Loading:
+    return dcc.Loading(dcc.Graph(id=gid, config=config or fg.GRAPH_CONFIG,
+                                 style={"height": height}),
                        delay_show=400, type="dot")
 
 
@@ -164,7 +165,8 @@ def build_layout() -> html.Div:
                                 for key, cls in CONTROLLERS.items()]),
     ], className="selector")
     sidebar = html.Aside([*classroom.sidebar_blocks(), selector, *controller_panels(),
-                          scenario_panel()], className="sidebar",
+                          scenario_panel(), design_panel.requirements_panel()],
+                         className="sidebar",
                          id=ids.SIDEBAR, **{"aria-label": "Controls"})
     tune = html.Div([
         html.Div(id=ids.ATTENUATION, className="readout", **{"aria-live": "polite"}),
@@ -184,9 +186,14 @@ def build_layout() -> html.Div:
                                              {"label": "D/A voltages", "value": "dac"}])],
                      className="cell"),
         ], className="grid grid-run"),
+        # the requirements' scorecard, undo/redo and the pinned designs (issue 13)
+        html.Div(id=ids.SCORECARD, className="scorecard"),
+        design_panel.tools_bar(),
         *classroom.tune_blocks(),
         html.Div([
-            html.Div(_graph(ids.LOOP_GRAPH, "520px"), className="cell"),
+            html.Div([design_panel.loop_view_selector(),
+                      _graph(ids.LOOP_GRAPH, "520px", design_panel.LOOP_GRAPH_CONFIG)],
+                     className="cell"),
             html.Div(_graph(ids.DETAIL_GRAPH, "520px"), id=ids.DETAIL_BOX, className="cell"),
         ], className="grid"),
         fuzzy_panel.layout(),
@@ -231,5 +238,6 @@ def build_layout() -> html.Div:
         dcc.Download(id=ids.DOWNLOAD_JSON), dcc.Download(id=ids.DOWNLOAD_CSV),
         *classroom.stores(),
         dcc.Download(id=ids.DOWNLOAD_EXPORT),
+        *design_panel.stores(),
         header, html.Div([sidebar, main], className="body"),
     ], className="app", id=ids.APP)

@@ -24,6 +24,8 @@ FORMAT = "qcar-web-design"
 VERSION = 1
 #: The URL parameter naming the selected tab, its values, and the one left out of links.
 TAB_PARAM = "tab"
+#: The link parameter carrying pinned designs (read by :mod:`.designtools`).
+PINS_PARAM = "pins"
 TABS = ("tune", "compare", "studies", "data")
 DEFAULT_TAB = "tune"
 #: Query keys of the classroom (:mod:`.classroom`: presentation view, lesson and step, room)
@@ -113,6 +115,7 @@ def from_query(search) -> tuple[str, dict, list[str]]:
     pairs.pop(TAB_PARAM, None)          # the tab is read by tab_from_query
     for key in CLASSROOM_KEYS:          # read by the classroom
         pairs.pop(key, None)
+    pairs.pop(PINS_PARAM, None)         # the pins, by designtools.pins_from_query
     unknown = sorted(k for k in pairs if k not in ALL_PARAMS)
     if unknown:
         notices.append("Ignored unknown link parameter(s): "

@@ -23,7 +23,7 @@ import math
 
 import numpy as np
 
-from .. import analysis, assumptions, sliding
+from .. import analysis, assumptions, requirements, sliding
 from ..actuator import Actuator
 from ..assumptions import exceedance_fraction
 from ..controllers import CONTROLLERS, THESIS_ATTENUATION_PCT
@@ -59,6 +59,8 @@ EXTRA_CHOICES = ("force", "dac")
 LIMIT_BINDS_FRACTION = 0.01
 #: Points of the Bode plots' frequency grid (:func:`qcar_web.analysis.default_omega`).
 BODE_POINTS = 500
+#: Where the lead-lag's gain handle sits on |L| when the loop has no gain crossover, rad/s.
+GAIN_HANDLE_RAD_S = 30.0
 
 
 # --- state: URL, reset, import, controls ------------------------------------------------------
@@ -160,13 +162,18 @@ def _fmt_margins(name: str, mg) -> str:
     return f"{name}: phase margin {pm}, gain margin {gm}" + ("" if mg.stable else " (UNSTABLE)")
 
 
-def loop_analysis(key: str, ctrl, scen) -> tuple[object, object, list[str], list[str]]:
+def loop_analysis(key: str, ctrl, scen, measures: dict | None = None
+                  ) -> tuple[object, object, list[str], list[str]]:
     """``(loop figure, detail figure or None, margin lines, warnings)`` for the design.
 
     A pure function of the controller design and the road's frequency (:func:`_loop_analysis`,
-    memoized per process on them: dragging a scenario slider reuses it).
+    memoized per process on them: dragging a scenario slider reuses it).  ``measures``, when
+    given, receives the loop's figures the requirements check
+    (:func:`qcar_web.requirements.loop_measures`: phase and gain margin, peak |S|).
     """
-    fig, detail, lines, warnings = _loop_analysis(key, ctrl, scen.road_freq_rad_s)
+    fig, detail, lines, warnings, loop_m = _loop_analysis(key, ctrl, scen.road_freq_rad_s)
+    if measures is not None:
+        measures.update(loop_m)
     return fig, detail, list(lines), list(warnings)
 
 
@@ -210,23 +217,31 @@ def _loop_analysis(key: str, ctrl, road: float | None) -> tuple:
         fig = fg.bode_figure([("G", omega, gm, gp), ("C", omega, cm, cp),
                               ("L = CG", omega, lm, lp)], [("L = CG", mg)],
                              road_rad_s=road, title="Loop: G, C and L = CG (Fig. 8)")
-        detail = fg.sensitivity_figure(omega, analysis.sensitivity(r, omega), road_rad_s=road)
-        return fig, detail, tuple(lines), tuple(warnings)
+        s_db = analysis.sensitivity(r, omega)
+        detail = fg.sensitivity_figure(omega, s_db, road_rad_s=road)
+        # where the Bode view's gain handle sits: on |L| at the first gain crossover
+        w_h = mg.gain_crossovers_rad_s[0] if mg.gain_crossovers_rad_s else GAIN_HANDLE_RAD_S
+        y_h = 0.0 if mg.gain_crossovers_rad_s else float(
+            np.interp(np.log10(w_h), np.log10(omega), lm))
+        return (fig, detail, tuple(lines), tuple(warnings),
+                {**requirements.loop_measures(mg, s_db), "gain_handle": (float(w_h), y_h)})
     if key == "lq":
-        curves, mgs = [], []
+        curves, mgs, loop_m = [], [], {}
         for model, name in (("a", "L model a"), ("b", "L model b")):
-            _, m, p, mg = _loop_curves(ctrl.loop_tf(plant, model=model), omega)
+            r, m, p, mg = _loop_curves(ctrl.loop_tf(plant, model=model), omega)
             curves.append((name, omega, m, p))
             mgs.append((name, mg))
+            if (model == "b") == bool(ctrl.integrator):     # the loop this design runs
+                loop_m = requirements.loop_measures(mg, analysis.sensitivity(r, omega))
             lines.append(_fmt_margins(name, mg))
         fig = fg.bode_figure(curves, mgs, road_rad_s=road,
                              title="LQ loops broken at the plant input, models a and b (Fig. 12)")
-        return fig, None, tuple(lines), tuple(warnings)
+        return fig, None, tuple(lines), tuple(warnings), loop_m
     label = "fuzzy" if key == "fuzzy" else "sliding-mode"
     fig = fg.bode_figure([("G", omega, gm, gp)], road_rad_s=road,
                          title=f"Plant G(s); the {label} controller is nonlinear: no loop "
                                f"transfer function")
-    return fig, None, tuple(lines), tuple(warnings)
+    return fig, None, tuple(lines), tuple(warnings), {}
 
 
 def _windows(res) -> dict:
@@ -239,6 +254,15 @@ def _windows(res) -> dict:
         v = res.sprung_velocity[sl]
         out[name] = (float(res.t[sl][0]), float(res.t[sl][-1]), float(v.min()), float(v.max()))
     return out
+
+
+def _travel_on_m(res) -> float | None:
+    """Peak-to-peak suspension travel in the controller-on steady window, m (None without)."""
+    try:
+        sl = steady_window(res.t, res.controller_on)
+    except ValueError:
+        return None
+    return float(np.ptp(res.deflection[sl]))
 
 
 def _failed(message: str, notices, title_lines=()) -> dict:
@@ -392,9 +416,11 @@ def evaluate(controller, params, extras=()) -> dict:
     except DESIGN_ERRORS as exc:
         return _failed(f"This design cannot be built or run: {exc}", notices)
     try:
-        loop_fig, detail, margin_lines, warnings = loop_analysis(key, ctrl, scen)
+        measures: dict = {}
+        loop_fig, detail, margin_lines, warnings = loop_analysis(key, ctrl, scen, measures)
     except DESIGN_ERRORS as exc:
         loop_fig, detail, margin_lines = fg.empty_figure(f"No loop analysis: {exc}"), None, []
+        measures = {}
         warnings = [f"The loop could not be analysed: {exc}"]
     if res.diverged:
         t_end = float(res.t[-1]) if res.t.size else 0.0
@@ -470,8 +496,10 @@ def evaluate(controller, params, extras=()) -> dict:
             phases=sliding.phase_labels(surf, ctrl.eps, res.dt_s, res.controller_on),
             at_limit=sliding.at_limit_mask(res.phase_currents, caps))
         lines.append(sliding_line(sliding.run_figures(ctrl, res)))
+    measures.update(requirements.run_measures(att, peak_a, _travel_on_m(res), windows))
     return {"loop": loop_fig, "response": response, "current": current, "detail": detail,
-            "attenuation_pct": att, "headline": headline, "headline_label": label,
+            "measures": measures, "attenuation_pct": att, "headline": headline,
+            "headline_label": label,
             "lines": lines, "warnings": warnings, "notices": notices, "ceiling": ceiling,
             "why": why,
             "animation": animation.animation_data(res, scen.road.freq_hz if cam else None)}

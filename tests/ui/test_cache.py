@@ -16,7 +16,8 @@ from tests.servers import free_port
 #: exact whatever the machine's speed (``cache.Memo``'s ``retry_after_s``/``warn_every_s``).
 LONG_S = 24 * 3600.0
 OUTPUTS = ("loop-graph.figure", "response-graph.figure", "current-graph.figure",
-           "detail-graph.figure", "detail-box.hidden", "attenuation.children")
+           "detail-graph.figure", "detail-box.hidden", "attenuation.children",
+           "scorecard.children", "pin-deltas.children", "loop-tools.data")
 
 
 def _fs_memo(directory, namespace="test"):
@@ -106,7 +107,9 @@ def _post(client, controller, params, extras=()):
                         for o in OUTPUTS],
             "inputs": [{"id": "design-store", "property": "data",
                         "value": {"controller": controller, "params": params}},
-                       {"id": "extra-traces", "property": "value", "value": list(extras)}],
+                       {"id": "extra-traces", "property": "value", "value": list(extras)},
+                       {"id": "loop-view", "property": "value", "value": "bode"},
+                       {"id": "pins-store", "property": "data", "value": None}],
             "changedPropIds": ["design-store.data"], "state": []}
     r = client.post("/_dash-update-component", json=body)
     assert r.status_code == 200, r.get_data(as_text=True)[:300]

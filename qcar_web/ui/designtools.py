@@ -1,0 +1,306 @@
+"""Designing on the plots: the loop views, handle drags and clicks as parameter changes,
+undo/redo history and pinned candidate designs.  Pure (no Dash): plain dicts and strings.
+
+Every change made here goes back through the dashboard's one state path: the callbacks
+turn the new design into a link (:func:`query_for`) and set the page's URL, whose callback
+(:func:`.views.sync_state`) cleans it (clamping with a notice), moves the controls and
+updates the design store.  So a drag, a click, an undo or a pin load changes the control,
+the URL and every view exactly as typing the value would.
+
+History and pins hold designs as links without the tab (``?controller=...&ll-z2=...``):
+short, validated on the way back in, and already the form a design travels in.
+"""
+from __future__ import annotations
+
+import json
+import math
+from urllib.parse import parse_qsl, urlencode
+
+from .. import analysis
+from ..params import ALL_PARAMS, clean_controller, clean_params, controller_from_params
+from ..plant import QuarterCar
+from . import figures as fg
+from . import loopviews as lv
+from . import state
+from .handles import moved_handles
+
+#: Undo steps kept.
+HISTORY_LIMIT = 50
+#: Pinned designs kept.
+MAX_PINS = 6
+#: Longest pin name, characters.
+MAX_PIN_NAME = 40
+#: The link parameter carrying the pins of a shared link.
+PINS_PARAM = state.PINS_PARAM
+DESIGN_ERRORS = (ValueError, ArithmeticError, ZeroDivisionError)
+
+
+def clean_view(view) -> str:
+    """A valid ``loop-view`` value (the default for anything else)."""
+    return view if isinstance(view, str) and view in lv.LOOP_VIEWS else lv.DEFAULT_VIEW
+
+
+def query_for(controller, params) -> str:
+    """The design as a link query (no tab): what history and pins store."""
+    key, _ = clean_controller(controller)
+    p, _ = clean_params(params)
+    return state.to_query(key, p)
+
+
+def with_tab(query: str, tab) -> str:
+    """``query`` with the tab parameter of ``tab`` (left out for the default tab)."""
+    key, params, _ = state.from_query(query)
+    return state.to_query(key, params, tab=tab if tab in state.TABS else None)
+
+
+# --- the loop views -----------------------------------------------------------------------------
+def loop_view(view: str, dkey: tuple, reqs: tuple = ()) -> dict:
+    """The figure of a non-Bode loop view for the design ``dkey`` (:func:`views.design_key`).
+
+    ``reqs``: ``(pm_min_deg, gm_min_db)`` for the Nichols chart's forbidden region.  Returns
+    ``{"figure", "handles", "clicks"}`` (:mod:`.loopviews`); never raises: a design that
+    cannot be analysed gives an empty figure with the reason.
+    """
+    view = clean_view(view)
+    key, params = dkey[0], dict(dkey[1:])
+    pm, gm = [*(_num(v) for v in tuple(reqs)[:2]), None, None][:2]
+    pm = ALL_PARAMS["req-pm-min"].default if pm is None else pm
+    gm = ALL_PARAMS["req-gm-min"].default if gm is None else gm
+    try:
+        ctrl = controller_from_params(key, params)
+        plant = QuarterCar()
+        if key == "leadlag":
+            if view == "pz":
+                return lv.pz_view(ctrl, plant)
+            if view == "rlocus":
+                return lv.rlocus_view(ctrl, plant)
+            loop = analysis.continuous_loop(plant, ctrl)
+            loop_d = analysis.discrete_loop(plant, ctrl)
+        elif key == "lq":
+            if view in ("pz", "rlocus"):
+                return lv.lq_pole_map(ctrl, plant)
+            loop = ctrl.loop_tf(plant, model="b" if ctrl.integrator else "a")
+            loop_d = None
+        else:
+            return lv._no_loop(key)
+        if view == "nyquist":
+            out = lv.nyquist_view(loop, loop_d)
+            out.pop("nyquist", None)
+            return out
+        return lv.nichols_view(loop, loop_d, pm, gm)
+    except (*DESIGN_ERRORS, TypeError) as exc:
+        return {"figure": fg.empty_figure(f"No {view} view for this design: {exc}"),
+                "handles": [], "clicks": {}}
+
+
+# --- drags and clicks -> a new design -----------------------------------------------------------
+def _raw_float(spec, value: float):
+    """The value as the link will carry it: a float rounded to 5 significant digits."""
+    return float(f"{value:.5g}") if spec.kind == "float" else value
+
+
+def moves_to_params(relayout, handles, controller, params) -> dict:
+    """``{param id: new (unclamped) value}`` of a relayout that moved handles, else ``{}``.
+
+    ``handles``: the handle shapes drawn (first in the figure's shapes).  A handle named for
+    a float parameter takes the new x (a root's corner frequency on the log -Re axis); the
+    lead-lag gain handle (``ll-gain``) takes the gain that makes |L| pass through the new
+    point.  Out-of-range values are left for the state path to clamp (with its notice).
+    """
+    moved = moved_handles(relayout, handles if isinstance(handles, list) else [],
+                          log_axes={"x"})
+    key, _ = clean_controller(controller)
+    p, _ = clean_params(params)
+    out = {}
+    for name, (x, y) in moved.items():
+        spec = ALL_PARAMS.get(name)
+        if spec is None or spec.kind != "float" or not (spec.field or "").strip():
+            continue
+        if name == "ll-gain":
+            if key != "leadlag":
+                continue
+            try:
+                value = lv.gain_from_bode_move(controller_from_params(key, p), x, y)
+            except DESIGN_ERRORS:
+                continue
+        else:
+            value = x
+        if math.isfinite(value) and value > 0:
+            out[name] = _raw_float(spec, value)
+    return out
+
+
+def click_to_params(click, clicks: dict, controller, params) -> dict:
+    """``{param id: value}`` a click on a locus sets (``clickData`` of the loop graph).
+
+    ``clicks``: trace index -> ``"gain"`` (the lead-lag root locus: the gain that puts a
+    closed-loop pole at the clicked point, :func:`qcar_web.loci.gain_at_point`) or a
+    parameter id whose value is the point's ``customdata`` (the LQ pole map).
+    """
+    pts = click.get("points") if isinstance(click, dict) else None
+    pt = pts[0] if isinstance(pts, list) and pts and isinstance(pts[0], dict) else None
+    if pt is None or not isinstance(clicks, dict):
+        return {}
+    curve = pt.get("curveNumber")
+    what = clicks.get(curve, clicks.get(str(curve))) if isinstance(curve, int) else None
+    x, y = _num(pt.get("x")), _num(pt.get("y"))
+    if what == "gain":
+        key, _ = clean_controller(controller)
+        if key != "leadlag" or x is None or y is None or x <= 0:
+            return {}
+        from .. import loci
+        p, _ = clean_params(params)
+        try:
+            loop1 = loci.unit_gain_loop(QuarterCar(), controller_from_params(key, p))
+            k = loci.gain_at_point(loop1, complex(-x, y))
+        except DESIGN_ERRORS:
+            return {}
+        return {"ll-gain": _raw_float(ALL_PARAMS["ll-gain"], k)}
+    if isinstance(what, str) and what in ALL_PARAMS:
+        v = _num(pt.get("customdata"))
+        return {} if v is None or v <= 0 else {what: _raw_float(ALL_PARAMS[what], v)}
+    return {}
+
+
+def _num(v) -> float | None:
+    if isinstance(v, bool) or not isinstance(v, (int, float)):
+        return None
+    return float(v) if math.isfinite(v) else None
+
+
+def changed_query(controller, params, changes: dict) -> str | None:
+    """The link of the design with ``changes`` applied (values as given: the state path
+    clamps them), or None when there are none."""
+    if not changes:
+        return None
+    key, _ = clean_controller(controller)
+    p, _ = clean_params(params)
+    items = [("controller", key)] + [(pid, repr(float(v)) if isinstance(v, float) else str(v))
+                                     for pid, v in {**_non_default(p), **changes}.items()]
+    return "?" + urlencode(items)
+
+
+def _non_default(p: dict) -> dict:
+    key_vals = dict(parse_qsl(state.to_query("leadlag", p).lstrip("?")))
+    key_vals.pop("controller", None)
+    return key_vals
+
+
+# --- undo / redo --------------------------------------------------------------------------------
+def _clean_history(h) -> dict:
+    h = h if isinstance(h, dict) else {}
+
+    def qs(v):
+        return [q for q in v if isinstance(q, str) and len(q) <= state.MAX_QUERY_LEN][
+            -HISTORY_LIMIT:] if isinstance(v, list) else []
+    now = h.get("now")
+    return {"past": qs(h.get("past")), "future": qs(h.get("future"))[:HISTORY_LIMIT],
+            "now": now if isinstance(now, str) and len(now) <= state.MAX_QUERY_LEN else None}
+
+
+def history_record(history, query: str) -> dict:
+    """The history after the design became ``query`` (a new step unless it is the current
+    one, e.g. the design an undo just restored); a new step clears the redo list."""
+    h = _clean_history(history)
+    if h["now"] == query:
+        return h
+    past = h["past"] + ([h["now"]] if h["now"] is not None else [])
+    return {"past": past[-HISTORY_LIMIT:], "future": [], "now": query}
+
+
+def history_step(history, direction: str) -> tuple[dict, str | None]:
+    """``(history, query to load or None)`` for ``"undo"`` or ``"redo"``."""
+    h = _clean_history(history)
+    if direction == "undo" and h["past"] and h["now"] is not None:
+        return {"past": h["past"][:-1], "future": [h["now"], *h["future"]][:HISTORY_LIMIT],
+                "now": h["past"][-1]}, h["past"][-1]
+    if direction == "redo" and h["future"] and h["now"] is not None:
+        return {"past": [*h["past"], h["now"]][-HISTORY_LIMIT:], "future": h["future"][1:],
+                "now": h["future"][0]}, h["future"][0]
+    return h, None
+
+
+# --- pins ----------------------------------------------------------------------------------------
+def clean_pins(pins) -> list[dict]:
+    """Valid pins ``[{"name": str, "query": str}]``, at most :data:`MAX_PINS`."""
+    out = []
+    for p in pins if isinstance(pins, list) else []:
+        if not isinstance(p, dict):
+            continue
+        q, name = p.get("query"), p.get("name")
+        if not isinstance(q, str) or len(q) > state.MAX_QUERY_LEN or not q.startswith("?"):
+            continue
+        name = name.strip()[:MAX_PIN_NAME] if isinstance(name, str) and name.strip() else \
+            f"pin {len(out) + 1}"
+        out.append({"name": name, "query": q})
+        if len(out) == MAX_PINS:
+            break
+    return out
+
+
+def add_pin(pins, controller, params) -> tuple[list[dict], str | None]:
+    """``(pins, notice)`` with the design pinned (refused with a notice when full)."""
+    pins = clean_pins(pins)
+    if len(pins) >= MAX_PINS:
+        return pins, f"Up to {MAX_PINS} designs can be pinned; remove one first."
+    used = {p["name"] for p in pins}
+    n = next(k for k in range(1, MAX_PINS + 2) if f"pin {k}" not in used)
+    return [*pins, {"name": f"pin {n}", "query": query_for(controller, params)}], None
+
+
+def pin_design(pin: dict) -> tuple[str, dict]:
+    """``(controller, cleaned params)`` of a pin."""
+    key, params, _ = state.from_query(pin.get("query", ""))
+    return key, params
+
+
+def pins_link(controller, params, pins, tab=None) -> str:
+    """One link holding the design and every pin (``&pins=`` JSON), or the design alone
+    when the pins do not fit :data:`state.MAX_QUERY_LEN`."""
+    base = state.to_query(*_cd(controller, params), tab=tab if tab in state.TABS else None)
+    pins = clean_pins(pins)
+    if not pins:
+        return base
+    blob = json.dumps([[p["name"], p["query"]] for p in pins], separators=(",", ":"))
+    link = base + "&" + urlencode({PINS_PARAM: blob})
+    return link if len(link) <= state.MAX_QUERY_LEN else base
+
+
+def _cd(controller, params):
+    key, _ = clean_controller(controller)
+    p, _ = clean_params(params)
+    return key, p
+
+
+def pins_from_query(search) -> list[dict] | None:
+    """The pins a link carries (None when it carries none or they cannot be read)."""
+    if not isinstance(search, str) or len(search) > state.MAX_QUERY_LEN:
+        return None
+    blob = dict(parse_qsl(search.lstrip("?"))).get(PINS_PARAM)
+    if blob is None:
+        return None
+    try:
+        items = json.loads(blob)
+    except (ValueError, RecursionError):
+        return None
+    if not isinstance(items, list):
+        return None
+    return clean_pins([{"name": it[0], "query": it[1]} for it in items
+                       if isinstance(it, list) and len(it) == 2])
+
+
+def pin_deltas(pin_measures, live_measures) -> list[str]:
+    """The pin's readout against the live design: ``"attenuation 61.2 % (-3.4)"`` ..."""
+    a = pin_measures if isinstance(pin_measures, dict) else {}
+    b = live_measures if isinstance(live_measures, dict) else {}
+    out = []
+    for key, name, fmt, unit in (("att_pct", "attenuation", ".1f", " %"),
+                                 ("current_peak_a", "peak current", ".2f", " A"),
+                                 ("pm_deg", "PM", ".1f", "°"),
+                                 ("travel_mm", "travel", ".1f", " mm")):
+        x, y = _num(a.get(key)), _num(b.get(key))
+        if x is None:
+            continue
+        d = "" if y is None else f" ({x - y:+{fmt}})"
+        out.append(f"{name} {x:{fmt}}{unit}{d}")
+    return out

@@ -1,0 +1,414 @@
+"""Figures of the loop views (``loop-view``: pz, rlocus, nyquist, nichols; bode's additions),
+the requirements' forbidden regions and the pinned designs' ghost traces.
+
+Pure (no Dash): figure dicts as in :mod:`.figures`.  On the loop graph every shape but a
+handle is drawn ``layer="below"`` or as a trace, because that graph lets the user drag its
+shapes (``edits.shapePosition``): only the handles (:mod:`.handles`) sit above the plot's
+drag surface.  Each builder returns ``{"figure", "handles", "clicks"}``: the handle shapes
+(first in ``layout.shapes``, so ``shapes[i]`` of a relayout is ``handles[i]``) and, per
+trace index, the parameter a click on that trace sets (``"gain"`` for the root locus).
+"""
+from __future__ import annotations
+
+import copy
+import math
+
+import numpy as np
+
+from .. import analysis, loci
+from ..controllers import LeadLag
+from ..plant import QuarterCar
+from . import figures as fg
+from .handles import handle_shape
+
+LOOP_VIEWS = ("bode", "pz", "rlocus", "nyquist", "nichols")
+VIEW_LABELS = ("Bode", "pole-zero (drag C)", "root locus (click)", "Nyquist", "Nichols")
+DEFAULT_VIEW = "bode"
+#: The -Re(s) axis of the s-plane views, rad/s (log scale).
+S_AXIS_RANGE = (0.1, 1e4)
+GHOST = "rgba(90,90,90,0.55)"
+FORBIDDEN = "rgba(211,47,47,0.13)"
+CL_COLOR = "#d62728"
+C_COLOR = "#1f77b4"
+
+
+def _axis(**kw) -> dict:
+    return dict(fg._AXIS, **kw)
+
+
+def _markers(points, name, symbol, color, size=11, text="", **kw) -> dict:
+    p = np.asarray(points, complex)
+    return dict(type="scatter", mode="markers", x=fg._f32(-p.real), y=fg._f32(p.imag), name=name,
+                marker=dict(symbol=symbol, color=color, size=size, line=dict(width=2, color=color)),
+                hovertemplate=f"{text}s = -%{{x:.4g}} %{{y:+.4g}}j<extra>{name}</extra>", **kw)
+
+
+def _lhp(points) -> np.ndarray:
+    """The points of the open left half-plane drawable on the log -Re axis."""
+    p = np.asarray(points, complex).ravel()
+    return p[(-p.real >= S_AXIS_RANGE[0] * 1e-3) & np.isfinite(p)]
+
+
+def _rhp_note(points) -> str:
+    p = np.asarray(points, complex).ravel()
+    n = int(np.sum(p.real >= 0))
+    return f" ({n} closed-loop pole{'s' if n != 1 else ''} in the right half-plane, not drawn)" \
+        if n else ""
+
+
+def _s_plane_layout() -> dict:
+    lo, hi = S_AXIS_RANGE
+    return dict(xaxis=_axis(type="log", range=[math.log10(lo), math.log10(hi)],
+                            title=dict(text="−Re s (rad/s, log): the left half-plane")),
+                yaxis=_axis(title=dict(text="Im s (rad/s)"), zeroline=True,
+                            zerolinecolor="#bbb"),
+                hovermode="closest")
+
+
+def _no_loop(key: str) -> dict:
+    label = "fuzzy" if key == "fuzzy" else "sliding-mode"
+    return {"figure": fg.empty_figure(f"The {label} controller is nonlinear: no poles, zeros or "
+                                      f"loop transfer function to draw."),
+            "handles": [], "clicks": {}}
+
+
+# --- pole-zero map with C's roots as handles ---------------------------------------------------
+def leadlag_handles(ctrl: LeadLag) -> list[dict]:
+    """C's zeros (circles) and poles (crosses) as handles on the log -Re axis, named by param."""
+    hs = [handle_shape(f"ll-z{i + 1}", z, 0.0, symbol="circle", color=C_COLOR, label=f"z{i + 1}")
+          for i, z in enumerate(ctrl.zeros_rad_s)]
+    hs += [handle_shape(f"ll-p{i + 1}", p, 0.0, symbol="x", color=C_COLOR, label=f"p{i + 1}")
+           for i, p in enumerate(ctrl.poles_rad_s)]
+    return hs
+
+
+def pz_view(ctrl: LeadLag, plant: QuarterCar | None = None) -> dict:
+    """The lead-lag loop's s-plane: G's poles and zeros, C's roots (draggable), the
+    closed-loop poles."""
+    plant = plant or QuarterCar()
+    g = plant.g()
+    cl = analysis.closed_loop_poles(analysis.continuous_loop(plant, ctrl))
+    traces = [
+        _markers(_lhp(g.poles()), "G poles", "x-thin", "#555", 12),
+        _markers(_lhp(g.zeros()), "G zeros (one more at s = 0)", "circle-open", "#555", 11),
+        _markers(_lhp(cl), "closed-loop poles", "diamond", CL_COLOR, 10),
+        # C's roots as traces too (hover and legend); the handles drawn over them drag
+        _markers(-np.asarray(ctrl.zeros_rad_s), "C zeros (drag)", "circle-open", C_COLOR, 1),
+        _markers(-np.asarray(ctrl.poles_rad_s), "C poles (drag)", "x-thin", C_COLOR, 1),
+    ]
+    handles = leadlag_handles(ctrl)
+    fig = fg._figure(traces, "Pole-zero map: drag C's zeros (○) and poles (×) along the real "
+                             "axis" + _rhp_note(cl),
+                     shapes=handles, uirevision="pz", **_s_plane_layout())
+    return {"figure": fig, "handles": handles, "clicks": {}}
+
+
+def _segments(branch, gains):
+    """Contiguous runs of a locus branch inside the drawable left half-plane."""
+    ok = (-branch.real >= S_AXIS_RANGE[0] * 1e-2) & np.isfinite(branch)
+    runs, start = [], None
+    for i, flag in enumerate(ok):
+        if flag and start is None:
+            start = i
+        if (not flag or i == ok.size - 1) and start is not None:
+            stop = i + 1 if flag else i
+            if stop - start >= 2:
+                runs.append((branch[start:stop], gains[start:stop]))
+            start = None
+    return runs
+
+
+def rlocus_view(ctrl: LeadLag, plant: QuarterCar | None = None) -> dict:
+    """Root locus of ``1 + K C1 G`` with the design's closed-loop poles; a click sets K."""
+    plant = plant or QuarterCar()
+    loop1 = loci.unit_gain_loop(plant, ctrl)
+    lc = loci.root_locus(loop1)
+    traces, clicks = [], {}
+    for j in range(lc.loci.shape[1]):
+        for seg, gains in _segments(lc.loci[:, j], lc.gains):
+            clicks[len(traces)] = "gain"
+            traces.append(dict(type="scatter", mode="lines", x=fg._f32(-seg.real),
+                               y=fg._f32(seg.imag), customdata=fg._f32(gains),
+                               name="root locus", legendgroup="locus",
+                               showlegend=not any(t.get("legendgroup") == "locus"
+                                                  for t in traces),
+                               line=dict(color="#607d8b", width=2),
+                               hovertemplate="K = %{customdata:.4g}: s = -%{x:.4g} "
+                                             "%{y:+.4g}j<extra>click to set K</extra>"))
+    cl = analysis.closed_loop_poles(analysis.continuous_loop(plant, ctrl))
+    traces += [_markers(_lhp(lc.open_poles), "open-loop poles", "x-thin", "#333", 12),
+               _markers(_lhp(lc.open_zeros), "open-loop zeros (one more at s = 0)",
+                        "circle-open", "#333", 11)]
+    clicks[len(traces)] = "gain"
+    traces.append(_markers(_lhp(cl), f"closed-loop poles at K = {ctrl.gain:.4g}", "diamond",
+                           CL_COLOR, 11))
+    fig = fg._figure(traces, f"Root locus in K (now {ctrl.gain:.4g} N s/m): click the locus "
+                             f"to move a closed-loop pole there" + _rhp_note(cl),
+                     uirevision="rlocus", **_s_plane_layout())
+    return {"figure": fig, "handles": [], "clicks": clicks}
+
+
+def lq_pole_map(servo, plant: QuarterCar | None = None) -> dict:
+    """The LQ servo's state-feedback poles against R and estimator poles against Xi; a click
+    on a path sets that weight."""
+    paths = loci.lq_pole_paths(servo, plant)
+    traces, clicks = [], {}
+    for label, pid, vals, rows, color in (
+            ("state feedback vs R", "lq-r", paths.r_values, paths.feedback, "#ff7f0e"),
+            ("estimator vs Xi", "lq-xi", paths.xi_values, paths.estimator, "#2ca02c")):
+        if rows.size == 0:
+            continue
+        for j in range(rows.shape[1]):
+            p = rows[:, j]
+            ok = (-p.real > 0) & np.isfinite(p)
+            if ok.sum() < 2:
+                continue
+            clicks[len(traces)] = pid
+            traces.append(dict(type="scatter", mode="lines+markers", x=fg._f32(-p.real[ok]),
+                               y=fg._f32(p.imag[ok]), customdata=fg._f32(vals[ok]),
+                               name=label, legendgroup=label, showlegend=j == 0,
+                               line=dict(color=color, width=1.5), marker=dict(size=4),
+                               hovertemplate=f"{pid[3:]} = %{{customdata:.3g}}<extra>click to "
+                                             f"set {pid}</extra>"))
+    traces += [_markers(_lhp(paths.feedback_now), "state-feedback poles now", "diamond",
+                        "#e65100", 11),
+               _markers(_lhp(paths.estimator_now), "estimator poles now", "square", "#1b5e20",
+                        10)]
+    fig = fg._figure(traces, "LQ servo: closed-loop (state feedback) poles as R moves, "
+                             "estimator poles as Xi moves (Q, Theta fixed); click a path",
+                     uirevision="lqmap", **_s_plane_layout())
+    return {"figure": fig, "handles": [], "clicks": clicks}
+
+
+# --- Nyquist and Nichols ---------------------------------------------------------------------
+def _circle(cx, cy, r, n=181):
+    t = np.linspace(0.0, 2.0 * np.pi, n)
+    return cx + r * np.cos(t), cy + r * np.sin(t)
+
+
+def nyquist_view(loop, loop_d, title_name: str = "L") -> dict:
+    """Nyquist plot of the continuous loop and the sampled 1 kHz loop, -1, the unit circle,
+    the modulus-margin circle and the encirclement count (Nyquist criterion Z = N + P)."""
+    ny = loci.nyquist_data(loop, loop_d)
+    mg = analysis.margins(loop)
+    traces = []
+    for h, w, name, color in ((ny.h, ny.omega_rad_s, f"{title_name}(jω), continuous", C_COLOR),
+                              (ny.h_d, ny.omega_d_rad_s, f"{title_name}(e^jωT), sampled 1 kHz",
+                               "#ff7f0e")):
+        if h.size == 0:
+            continue
+        keep = np.flatnonzero(np.abs(h) < 1e3)      # the curve's far excursions are off view
+        keep = keep[np.unique(np.linspace(0, keep.size - 1, min(keep.size, 700)).astype(int))] \
+            if keep.size else keep
+        traces.append(dict(type="scatter", mode="lines", x=fg._f32(h.real[keep]),
+                           y=fg._f32(h.imag[keep]), customdata=fg._f32(w[keep]), name=name,
+                           line=dict(color=color, width=2), meta="freq",
+                           hovertemplate="ω = %{customdata:.4g} rad/s<extra></extra>"))
+        traces.append(dict(type="scatter", mode="lines", x=fg._f32(h.real[keep]),
+                           y=fg._f32(-h.imag[keep]), name=f"{name}, ω < 0",
+                           line=dict(color=color, width=1, dash="dot"), hoverinfo="skip",
+                           showlegend=False))
+    ux, uy = _circle(0.0, 0.0, 1.0)
+    traces.append(fg._line(ux, uy, "|L| = 1 (phase margin read here)", "#9e9e9e", 1, "dot",
+                           hoverinfo="skip"))
+    mx, my = _circle(-1.0, 0.0, ny.modulus_margin)
+    traces.append(fg._line(mx, my, f"modulus margin 1/max|S| = {ny.modulus_margin:.3g}",
+                           "#8e24aa", 1.5, "dash", hoverinfo="skip"))
+    gm_pts = [-10 ** (-g / 20.0) for g in mg.gain_margins_db]
+    if gm_pts:
+        traces.append(dict(type="scatter", mode="markers", x=gm_pts, y=[0.0] * len(gm_pts),
+                           name="phase crossovers (gain margin)",
+                           marker=dict(symbol="line-ns-open", size=14, color="#8e24aa",
+                                       line=dict(width=3))))
+    traces.append(dict(type="scatter", mode="markers", x=[-1.0], y=[0.0], name="−1",
+                       marker=dict(symbol="x", size=12, color=CL_COLOR)))
+    words = (f"N = {ny.encirclements} clockwise encirclement(s) of −1, P = {ny.open_unstable} "
+             f"open-loop unstable pole(s): Z = {ny.closed_unstable} unstable closed-loop "
+             f"pole(s); sampled loop Z = {ny.closed_unstable_d}")
+    fig = fg._figure(traces, f"Nyquist: {words}", hovermode="closest", uirevision="nyquist",
+                     xaxis=_axis(range=[-3.0, 1.5], title=dict(text="Re L"), zeroline=True,
+                                 zerolinecolor="#bbb"),
+                     yaxis=_axis(range=[-2.5, 2.5], title=dict(text="Im L"), zeroline=True,
+                                 zerolinecolor="#bbb", scaleanchor="x", scaleratio=1))
+    return {"figure": fig, "handles": [], "clicks": {}, "nyquist": ny}
+
+
+def nichols_view(loop, loop_d, pm_min_deg: float, gm_min_db: float) -> dict:
+    """Nichols chart (phase, magnitude) of the continuous and sampled loops with the
+    forbidden region of the margin requirements around (−180°, 0 dB)."""
+    traces = []
+    for sysl, name, color, omega in ((loop, "L continuous", C_COLOR, None),
+                                     (loop_d, "L sampled 1 kHz", "#ff7f0e",
+                                      analysis.default_omega(dt_s=1e-3, n=600))):
+        if sysl is None:
+            continue
+        w, ph, mag = loci.nichols_data(sysl, omega)
+        ok = np.isfinite(ph) & np.isfinite(mag)
+        traces.append(dict(type="scatter", mode="lines", x=fg._f32(ph[ok]), y=fg._f32(mag[ok]),
+                           customdata=fg._f32(w[ok]), name=name, meta="freq",
+                           line=dict(color=color, width=2),
+                           hovertemplate="ω = %{customdata:.4g} rad/s: %{y:.1f} dB, "
+                                         "%{x:.1f}°<extra></extra>"))
+    pm, gm = max(float(pm_min_deg), 0.0), max(float(gm_min_db), 0.0)
+    x0, x1, y0, y1 = -180.0 - pm, -180.0 + pm, -gm, gm
+    traces.insert(0, dict(type="scatter", mode="lines", fill="toself", fillcolor=FORBIDDEN,
+                          x=[x0, x1, x1, x0, x0], y=[y0, y0, y1, y1, y0],
+                          line=dict(color="rgba(211,47,47,0.5)", width=1),
+                          name=f"forbidden: PM < {pm:g}°, GM < {gm:g} dB", hoverinfo="skip"))
+    traces.append(dict(type="scatter", mode="markers", x=[-180.0], y=[0.0], name="(−180°, 0 dB)",
+                       marker=dict(symbol="x", size=12, color=CL_COLOR)))
+    fig = fg._figure(traces, "Nichols chart: the loop must pass outside the shaded region",
+                     hovermode="closest", uirevision="nichols",
+                     xaxis=_axis(title=dict(text="phase (deg)")),
+                     yaxis=_axis(title=dict(text="magnitude (dB)")))
+    return {"figure": fig, "handles": [], "clicks": {}}
+
+
+# --- the Bode view's additions: the gain handle, the PM band, the ghosts ------------------------
+GAIN_HANDLE_DEFAULT_RAD_S = 30.0
+
+
+def gain_handle(ctrl: LeadLag | None = None, plant: QuarterCar | None = None,
+                point: tuple | None = None) -> dict:
+    """The ``ll-gain`` handle on |L|: at ``point`` ``(rad/s, dB)`` when given (the design's
+    cached one, :func:`qcar_web.ui.views.loop_analysis`), else at the first gain crossover
+    of ``ctrl``'s loop (else 30 rad/s)."""
+    if point is None:
+        plant = plant or QuarterCar()
+        loop = analysis.continuous_loop(plant, ctrl)
+        mg = analysis.margins(loop)
+        w = mg.gain_crossovers_rad_s[0] if mg.gain_crossovers_rad_s else \
+            GAIN_HANDLE_DEFAULT_RAD_S
+        point = (w, analysis.loop_gain_at(loop, w))
+    return handle_shape("ll-gain", float(point[0]), float(point[1]), symbol="square",
+                        color="#2e7d32", label="K: drag |L| up/down")
+
+
+def _below(shapes) -> list[dict]:
+    return [dict(s, layer="below") for s in shapes or ()]
+
+
+def bode_tools(loop_fig: dict, key: str, ctrl, pm_min_deg: float, point=None) -> dict:
+    """The cached Bode figure with the PM requirement's band on the phase row and, for the
+    lead-lag, the gain handle first among its shapes (the others moved below the drag
+    surface); ``point``: the handle's ``(rad/s, dB)`` if known (else computed from ``ctrl``)."""
+    fig = {"data": list(loop_fig.get("data", [])), "layout": dict(loop_fig.get("layout", {}))}
+    lay = fig["layout"]
+    if "xaxis2" not in lay:                       # an empty figure: nothing to add
+        return {"figure": fig, "handles": [], "clicks": {}}
+    pm = max(float(pm_min_deg), 0.0)
+    band = [dict(type="rect", xref="x2 domain", x0=0, x1=1, yref="y2", y0=-180.0 - pm,
+                 y1=-180.0 + pm, fillcolor=FORBIDDEN, line=dict(width=0), layer="below",
+                 name="req-pm")] if pm > 0 else []
+    handles = [gain_handle(ctrl, point=point)] if key == "leadlag" else []
+    lay["shapes"] = handles + _below(lay.get("shapes")) + band
+    if pm > 0:
+        notes = list(lay.get("annotations") or [])
+        notes.append(dict(x=0.0, xref="x2 domain", y=-180.0 + pm, yref="y2", xanchor="left",
+                          yanchor="bottom", showarrow=False, font=dict(color="#c62828", size=11),
+                          text=f"phase margin below {pm:g}° at a crossover fails"))
+        lay["annotations"] = notes
+    return {"figure": fig, "handles": handles, "clicks": {}}
+
+
+def gain_from_bode_move(ctrl: LeadLag, x_rad_s: float, y_db: float,
+                        plant: QuarterCar | None = None) -> float:
+    """The gain that makes |L| pass through the dragged point ``(x_rad_s, y_db)``."""
+    plant = plant or QuarterCar()
+    if not (x_rad_s > 0 and math.isfinite(x_rad_s) and math.isfinite(y_db)):
+        raise ValueError("the gain handle left the plot")
+    now = analysis.loop_gain_at(analysis.continuous_loop(plant, ctrl), x_rad_s)
+    return float(ctrl.gain * 10.0 ** ((y_db - now) / 20.0))
+
+
+# --- requirements drawn where they live ---------------------------------------------------------
+def _rect(x0, x1, y0, y1, xref="x", yref="y", name="") -> dict:
+    return dict(type="rect", xref=xref, x0=x0, x1=x1, yref=yref, y0=y0, y1=y1,
+                fillcolor=FORBIDDEN, line=dict(width=0), layer="below", name=name)
+
+
+def _with(fig: dict, shapes=(), traces=(), notes=()) -> dict:
+    """A shallow copy of ``fig`` with shapes, traces and annotations appended."""
+    if not isinstance(fig, dict) or "xaxis" not in fig.get("layout", {}) or \
+            fig["layout"].get("xaxis", {}).get("visible") is False:
+        return fig
+    lay = dict(fig["layout"])
+    lay["shapes"] = list(lay.get("shapes") or []) + list(shapes)
+    lay["annotations"] = list(lay.get("annotations") or []) + list(notes)
+    return {"data": list(fig.get("data", [])) + fg._encode(list(traces)), "layout": lay}
+
+
+def _note(text, x, xref, y, yref, anchor="bottom") -> dict:
+    return dict(text=text, x=x, xref=xref, y=y, yref=yref, showarrow=False, xanchor="left",
+                yanchor=anchor, font=dict(color="#c62828", size=11))
+
+
+def sensitivity_requirement(fig: dict, s_max_db: float, s_peak_db) -> dict:
+    """|S| above the allowed peak shaded on the sensitivity plot."""
+    top = max(float(s_max_db), float(s_peak_db or s_max_db)) + 6.0
+    return _with(fig, [_rect(0, 1, float(s_max_db), top, xref="x domain", name="req-s-peak")],
+                 notes=[_note(f"|S| above {s_max_db:g} dB fails", 0.01, "x domain",
+                              float(s_max_db), "y")])
+
+
+def current_requirement(fig: dict, i_max_a: float, peak_a) -> dict:
+    """Phase currents beyond the allowed peak shaded above and below."""
+    i_max = float(i_max_a)
+    top = max(i_max, float(peak_a or i_max)) * 1.15 + 0.2
+    return _with(fig, [_rect(0, 1, i_max, top, xref="x domain", name="req-current"),
+                       _rect(0, 1, -top, -i_max, xref="x domain", name="req-current")],
+                 notes=[_note(f"|i| above {i_max:g} A fails", 0.01, "x domain", i_max, "y")])
+
+
+def attenuation_requirement(fig: dict, att_min_pct: float, windows) -> dict:
+    """In the controller-on steady window, the velocity band a design meeting the
+    attenuation bound stays inside: outside it shaded (p2p on <= (1 - A) p2p off)."""
+    windows = windows if isinstance(windows, dict) else {}
+    on, off = windows.get("on"), windows.get("off")
+    if not on or not off:
+        return fig
+    t0, t1, lo, hi = (float(v) for v in on)
+    _, _, off_lo, off_hi = (float(v) for v in off)
+    half = 0.5 * (1.0 - float(att_min_pct) / 100.0) * (off_hi - off_lo)
+    mid = 0.5 * (lo + hi)
+    span = max(off_hi - off_lo, hi - lo) * 0.6
+    return _with(fig, [_rect(t0, t1, mid + half, mid + half + span, name="req-att"),
+                       _rect(t0, t1, mid - half - span, mid - half, name="req-att")],
+                 notes=[_note(f"attenuation ≥ {att_min_pct:g} % keeps xs' inside", t0, "x",
+                              mid + half + span, "y", "top")])
+
+
+# --- pinned designs as ghost traces --------------------------------------------------------------
+def ghost(trace: dict, name: str, first: bool = True) -> dict:
+    """A pinned design's copy of a trace: grey, thin, dashed, in its own legend group."""
+    g = copy.copy(trace)
+    g.update(name=name, legendgroup=name, showlegend=first, opacity=0.8,
+             line=dict(color=GHOST, width=1.2, dash="dash"), hoverinfo="skip")
+    g.pop("hovertemplate", None)
+    g.pop("customdata", None)
+    return g
+
+
+def _loop_traces(fig: dict) -> list[dict]:
+    """The loop curves L (magnitude and phase) of a cached Bode figure."""
+    return [t for t in fig.get("data", []) if isinstance(t, dict)
+            and str(t.get("name", "")).startswith("L") and t.get("mode") == "lines"]
+
+
+def with_ghosts(figs: dict, pins_out: list[tuple[str, dict]]) -> dict:
+    """``figs`` (response, current, loop) with each pin's xs', ia and L drawn as ``pin k``."""
+    out = dict(figs)
+    for which, pick in (("response", lambda f: f.get("data", [])[:1]),
+                        ("current", lambda f: f.get("data", [])[:1]),
+                        ("loop", _loop_traces)):
+        fig = out.get(which)
+        if not isinstance(fig, dict) or not fig.get("data"):
+            continue
+        extra = []
+        for name, pin_out in pins_out:
+            src = pin_out.get(which) if isinstance(pin_out, dict) else None
+            if isinstance(src, dict):
+                extra += [ghost(t, name, k == 0) for k, t in enumerate(pick(src))]
+        if extra:
+            out[which] = {"data": list(fig["data"]) + extra, "layout": fig["layout"]}
+    return out

@@ -1,0 +1,143 @@
+"""Real-browser tests of designing on the plots: handle drags, root-locus clicks, the loop
+views, the scorecard, pins and undo (issue 13).  Every wait is a bounded poll for a state."""
+import pytest
+from dash.testing.wait import until
+from selenium.common.exceptions import StaleElementReferenceException
+
+from qcar_web.ui.loopviews import LOOP_VIEWS
+from tests.helpers import commit_number, param_selector, text_of
+from tests.helpers import graph_title as _graph_title
+
+
+def _text(duo, sel) -> str:
+    """Text of ``sel``, "" while it is being re-rendered (a stale element is not a failure)."""
+    try:
+        return text_of(duo, sel)
+    except StaleElementReferenceException:
+        return ""
+
+pytestmark = pytest.mark.browser
+READOUT = "#attenuation-value"
+GD = "document.getElementById('loop-graph').querySelector('.js-plotly-plot')"
+
+
+def _start(duo, app):
+    duo.start_server(app)
+    until(lambda: "%" in _text(duo, READOUT), timeout=40)
+    until(lambda: _graph_title(duo, "loop-graph") != "", timeout=20)
+
+
+def _view(duo, view, title_start):
+    duo.find_element(f"#loop-view input[value='{view}']").click()
+    until(lambda: _graph_title(duo, "loop-graph").startswith(title_start), timeout=30)
+
+
+def _value(duo, pid) -> float:
+    try:
+        return float(duo.find_element(param_selector(pid)).get_attribute("value"))
+    except (StaleElementReferenceException, TypeError, ValueError):
+        return float("nan")
+
+
+def _shape_index(duo, name) -> int:
+    return duo.driver.execute_script(
+        f"const gd = {GD};"
+        "return (gd.layout.shapes || []).findIndex(s => s.name === arguments[0]);", name)
+
+
+def _trace_names(duo, gid):
+    return duo.driver.execute_script(
+        "const g = document.getElementById(arguments[0]).querySelector('.js-plotly-plot');"
+        "return g && g.data ? g.data.map(t => t.name) : [];", gid)
+
+
+def test_drag_a_pole_zero_handle_clamp_and_undo(dash_duo, dash_app):
+    _start(dash_duo, dash_app)
+    att_before = _text(dash_duo, READOUT)
+    _view(dash_duo, "pz", "Pole-zero")
+    i = _shape_index(dash_duo, "ll-z2")
+    assert i >= 0
+    # what a drag of the shape does: plotly relayouts the shape's anchor (data units, log x)
+    dash_duo.driver.execute_script(
+        f"Plotly.relayout({GD}, {{['shapes[' + arguments[0] + '].xanchor']: 30.0}});", i)
+    until(lambda: "ll-z2=30.0" in dash_duo.driver.current_url, timeout=30)
+    until(lambda: _value(dash_duo, "ll-z2") == 30.0, timeout=20)
+    until(lambda: _text(dash_duo, READOUT) not in ("", att_before), timeout=30)
+    # the view follows: the handle is redrawn at the new corner
+    until(lambda: dash_duo.driver.execute_script(
+        f"const gd = {GD}; const s = gd.layout.shapes.find(s => s.name === 'll-z2');"
+        "return s && Math.abs(s.xanchor - 30.0) < 1e-6;"), timeout=20)
+    # beyond the parameter's range: clamped, with the state path's notice
+    i = _shape_index(dash_duo, "ll-z2")
+    dash_duo.driver.execute_script(
+        f"Plotly.relayout({GD}, {{['shapes[' + arguments[0] + '].xanchor']: 5e5}});", i)
+    until(lambda: _value(dash_duo, "ll-z2") == 10000.0, timeout=30)
+    until(lambda: "clamped" in _text(dash_duo, "#notice"), timeout=20)
+    # undo twice: back to 30, then to the thesis's value
+    until(lambda: dash_duo.find_element("#undo").is_enabled(), timeout=20)
+    dash_duo.find_element("#undo").click()
+    until(lambda: _value(dash_duo, "ll-z2") == 30.0, timeout=30)
+    dash_duo.find_element("#undo").click()
+    until(lambda: _value(dash_duo, "ll-z2") == 51.31, timeout=30)
+    until(lambda: "ll-z2" not in dash_duo.driver.current_url, timeout=20)
+    dash_duo.find_element("#redo").click()
+    until(lambda: _value(dash_duo, "ll-z2") == 30.0, timeout=30)
+
+
+def test_root_locus_click_sets_the_gain_and_every_view_draws(dash_duo, dash_app):
+    _start(dash_duo, dash_app)
+    _view(dash_duo, "rlocus", "Root locus")
+    # a point of the locus (trace 0 is a branch), clicked as plotly reports a click
+    x, _ = dash_duo.driver.execute_script(
+        f"const gd = {GD}; const t = gd._fullData[0]; const k = Math.floor(t.x.length * 0.7);"
+        "gd.emit('plotly_click', {points: [{curveNumber: 0, pointNumber: k, x: t.x[k], "
+        "y: t.y[k], customdata: t.customdata[k]}]}); return [t.x[k], t.y[k]];")
+    assert x > 0
+    until(lambda: "ll-gain=" in dash_duo.driver.current_url, timeout=30)
+    until(lambda: _value(dash_duo, "ll-gain") != 12.0, timeout=20)
+    gain = _value(dash_duo, "ll-gain")
+    until(lambda: f"now {gain:.4g} N s/m" in _graph_title(dash_duo, "loop-graph"), timeout=30)
+    titles = {"bode": "Loop", "pz": "Pole-zero", "rlocus": "Root locus", "nyquist": "Nyquist",
+              "nichols": "Nichols"}
+    assert set(titles) == set(LOOP_VIEWS)
+    for view in ("nyquist", "nichols", "pz", "bode"):
+        _view(dash_duo, view, titles[view])
+        until(lambda: dash_duo.driver.execute_script(
+            f"const gd = {GD}; return gd.data.length > 0 && "
+            "document.querySelectorAll('#loop-graph .main-svg .trace').length > 0;"), timeout=20)
+    # on the Bode view the gain is a handle on |L|: drag it up 6 dB, the gain doubles
+    i = _shape_index(dash_duo, "ll-gain")
+    assert i >= 0
+    dash_duo.driver.execute_script(
+        f"const gd = {GD}; const s = gd.layout.shapes[arguments[0]];"
+        "Plotly.relayout(gd, {['shapes[' + arguments[0] + '].yanchor']: s.yanchor + 6.0206});",
+        i)
+    until(lambda: abs(_value(dash_duo, "ll-gain") / gain - 2.0) < 0.01, timeout=30)
+    logs = [e for e in dash_duo.get_logs() if e.get("level") == "SEVERE"]
+    assert logs == [], logs
+
+
+def test_scorecard_flips_and_a_pin_survives_a_reload(dash_duo, dash_app):
+    _start(dash_duo, dash_app)
+    row = "#score-req-att-min"
+    until(lambda: len(dash_duo.driver.find_elements("css selector",
+                                                    "#scorecard tr[data-pass]")) == 6, timeout=20)
+    until(lambda: dash_duo.find_element(row).get_attribute("data-pass") == "true", timeout=20)
+    att = float(_text(dash_duo, READOUT).rstrip(" %"))
+    commit_number(dash_duo, "#req-att-min input", f"{att + 5:.1f}")
+    until(lambda: dash_duo.find_element(row).get_attribute("data-pass") == "false", timeout=30)
+    until(lambda: "req-att-min=" in dash_duo.driver.current_url, timeout=20)
+    commit_number(dash_duo, "#req-att-min input", f"{att - 5:.1f}")
+    until(lambda: dash_duo.find_element(row).get_attribute("data-pass") == "true", timeout=30)
+    # pin the design: a ghost trace 'pin 1' on the response graph, kept across a reload
+    dash_duo.find_element("#pin-design").click()
+    until(lambda: "pin 1" in _trace_names(dash_duo, "response-graph"), timeout=30)
+    until(lambda: "pin 1" in _trace_names(dash_duo, "current-graph"), timeout=20)
+    until(lambda: dash_duo.find_element("#pins input").get_attribute("value") == "pin 1",
+          timeout=20)
+    dash_duo.driver.refresh()
+    until(lambda: "%" in _text(dash_duo, READOUT), timeout=40)
+    until(lambda: "pin 1" in _trace_names(dash_duo, "response-graph"), timeout=30)
+    # the link with the pins carries them
+    href = dash_duo.find_element("#pins-link").get_attribute("href")
+    assert "pins=" in href

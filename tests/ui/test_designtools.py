@@ -1,0 +1,181 @@
+"""Designing on the plots, without a browser: loop views, handle moves and clicks as
+parameter changes, history, pins and the decorated Tune figures (ui.designtools,
+ui.loopviews, ui.design_panel.tune_outputs)."""
+import math
+from urllib.parse import parse_qsl
+
+import numpy as np
+import pytest
+
+from qcar_web import analysis, loci
+from qcar_web.controllers import LeadLag
+from qcar_web.params import DEFAULTS
+from qcar_web.plant import QuarterCar
+from qcar_web.ui import design_panel, state, views
+from qcar_web.ui import designtools as dt
+from qcar_web.ui import loopviews as lv
+from tests.helpers import as_go, assert_finite_figure
+
+KEY = views.design_key("leadlag", DEFAULTS)
+
+
+def _q(query: str) -> dict:
+    return dict(parse_qsl(query.lstrip("?")))
+
+
+@pytest.mark.parametrize("controller", ["leadlag", "lq", "fuzzy"])
+@pytest.mark.parametrize("view", [v for v in lv.LOOP_VIEWS if v != "bode"])
+def test_every_loop_view_draws_a_valid_finite_figure(view, controller):
+    out = dt.loop_view(view, views.design_key(controller, DEFAULTS), (30.0, 6.0))
+    fig = as_go(out["figure"])                          # plotly validates every key
+    assert_finite_figure(out["figure"])
+    if controller == "fuzzy":
+        assert "nonlinear" in fig.layout.annotations[0].text
+        return
+    assert len(fig.data) >= 2
+    shapes = out["figure"]["layout"].get("shapes") or []
+    assert shapes[:len(out["handles"])] == out["handles"]     # handles first: shapes[i]
+    if (view, controller) == ("pz", "leadlag"):
+        assert [h["name"] for h in out["handles"]] == [f"ll-{r}{i}" for r in "zp"
+                                                        for i in (1, 2, 3)]
+    if view == "rlocus" and controller == "leadlag":
+        assert set(out["clicks"].values()) == {"gain"}
+    if view in ("pz", "rlocus") and controller == "lq":
+        assert set(out["clicks"].values()) == {"lq-r", "lq-xi"}
+
+
+def test_a_moved_pz_handle_sets_its_corner_and_others_stay():
+    handles = dt.loop_view("pz", KEY)["handles"]
+    i = [h["name"] for h in handles].index("ll-z2")
+    changes = dt.moves_to_params({f"shapes[{i}].xanchor": 80.0, f"shapes[{i}].yanchor": 3.0},
+                                 handles, "leadlag", DEFAULTS)
+    assert changes == {"ll-z2": 80.0}
+    q = dt.changed_query("leadlag", DEFAULTS, changes)
+    controller, params, notes = state.from_query(q)
+    assert (controller, params["ll-z2"], notes) == ("leadlag", 80.0, [])
+    # beyond the range: the link carries the value, the state path clamps it with a notice
+    far = dt.changed_query("leadlag", DEFAULTS, dt.moves_to_params(
+        {f"shapes[{i}].xanchor": 5e5}, handles, "leadlag", DEFAULTS))
+    _, params, notes = state.from_query(far)
+    assert params["ll-z2"] == 1e4 and any("clamped" in n for n in notes)
+    # zooms, other shapes, junk: nothing
+    for junk in ({"xaxis.range[0]": 1}, {"shapes[40].xanchor": 3.0}, None, "x",
+                 {f"shapes[{i}].xanchor": -5.0}):
+        assert dt.moves_to_params(junk, handles, "leadlag", DEFAULTS) == {}
+    assert dt.changed_query("leadlag", DEFAULTS, {}) is None
+
+
+def test_dragging_the_gain_handle_up_6_db_doubles_the_gain():
+    bode = views.evaluate("leadlag", DEFAULTS)["loop"]
+    out = lv.bode_tools(bode, "leadlag", LeadLag(), 30.0)
+    (h,) = out["handles"]
+    assert h["name"] == "ll-gain" and out["figure"]["layout"]["shapes"][0] == h
+    # the handle sits on |L| at the gain crossover
+    assert h["yanchor"] == pytest.approx(0.0, abs=1e-3)
+    changes = dt.moves_to_params({"shapes[0].yanchor": h["yanchor"] + 20 * math.log10(2)},
+                                 out["handles"], "leadlag", DEFAULTS)
+    assert changes["ll-gain"] == pytest.approx(24.0, rel=1e-4)
+    # moved sideways onto another frequency: |L| passes through the new point
+    changes = dt.moves_to_params({"shapes[0].xanchor": 5.0, "shapes[0].yanchor": 0.0},
+                                 out["handles"], "leadlag", DEFAULTS)
+    loop = analysis.continuous_loop(QuarterCar(), LeadLag(gain=changes["ll-gain"]))
+    assert analysis.loop_gain_at(loop, 5.0) == pytest.approx(0.0, abs=1e-3)
+    # every other shape of the Bode view is below the drag surface
+    assert all(s.get("layer") == "below" for s in out["figure"]["layout"]["shapes"][1:])
+
+
+def test_a_root_locus_click_sets_the_gain_of_the_clicked_point():
+    out = dt.loop_view("rlocus", KEY)
+    fig = as_go(out["figure"])
+    curve = next(int(k) for k, v in out["clicks"].items() if v == "gain")
+    tr = fig.data[curve]
+    k = len(tr.x) // 2
+    click = {"points": [{"curveNumber": curve, "pointNumber": k, "x": float(tr.x[k]),
+                         "y": float(tr.y[k])}]}
+    changes = dt.click_to_params(click, out["clicks"], "leadlag", DEFAULTS)
+    # float32 on the wire: the gain of the drawn point to the precision drawn
+    assert changes["ll-gain"] == pytest.approx(float(tr.customdata[k]), rel=1e-3)
+    loop1 = loci.unit_gain_loop(QuarterCar(), LeadLag())
+    assert loci.gain_at_point(loop1, complex(-tr.x[k], tr.y[k])) == pytest.approx(
+        changes["ll-gain"], rel=1e-4)
+    for junk in (None, {}, {"points": []}, {"points": [{"curveNumber": curve, "x": "a"}]},
+                 {"points": [{"curveNumber": 99, "x": 1.0, "y": 0.0}]}):
+        assert dt.click_to_params(junk, out["clicks"], "leadlag", DEFAULTS) == {}
+
+
+def test_lq_pole_map_click_sets_the_weight_of_the_path():
+    out = dt.loop_view("rlocus", views.design_key("lq", DEFAULTS))
+    curve, pid = next((int(k), v) for k, v in out["clicks"].items() if v == "lq-xi")
+    tr = as_go(out["figure"]).data[curve]
+    click = {"points": [{"curveNumber": curve, "x": float(tr.x[0]), "y": float(tr.y[0]),
+                         "customdata": float(tr.customdata[0])}]}
+    assert dt.click_to_params(click, out["clicks"], "lq", DEFAULTS) == {
+        pid: pytest.approx(float(tr.customdata[0]), rel=1e-4)}
+
+
+def test_history_undo_redo_bounded():
+    h = None
+    for g in range(60):
+        h = dt.history_record(h, f"?controller=leadlag&ll-gain={g}")
+    assert len(h["past"]) == dt.HISTORY_LIMIT and h["now"].endswith("=59")
+    assert dt.history_record(h, h["now"]) == h              # the same design: no new step
+    h, q = dt.history_step(h, "undo")
+    assert q.endswith("=58") and h["future"][0].endswith("=59")
+    h, q = dt.history_step(h, "redo")
+    assert q.endswith("=59") and not h["future"]
+    h2 = dt.history_record(dt.history_step(h, "undo")[0], "?controller=smc")
+    assert h2["future"] == []                               # a new step clears redo
+    assert dt.history_step("junk", "undo") == ({"past": [], "future": [], "now": None}, None)
+
+
+def test_pins_up_to_six_and_one_link_carries_them():
+    pins = []
+    for g in range(7):
+        pins, note = dt.add_pin(pins, "leadlag", dict(DEFAULTS, **{"ll-gain": 10.0 + g}))
+    assert len(pins) == dt.MAX_PINS and "remove one" in note
+    assert [p["name"] for p in pins] == [f"pin {k}" for k in range(1, 7)]
+    link = dt.pins_link("smc", DEFAULTS, pins)
+    assert dt.pins_from_query(link) == pins
+    controller, _, notes = state.from_query(link)
+    assert controller == "smc" and notes == []               # pins= is not an unknown param
+    assert dt.pin_design(pins[2])[1]["ll-gain"] == 12.0
+    assert dt.pins_from_query("?pins=[[1,2],{}]") == [] and dt.pins_from_query("?x=1") is None
+    assert dt.clean_pins([{"name": " ", "query": "?controller=lq"}, 5, {"query": "x"}]) == [
+        {"name": "pin 1", "query": "?controller=lq"}]
+
+
+def test_tune_outputs_draw_requirements_pins_and_the_scorecard():
+    out = views.evaluate_view(KEY, ())
+    pin_params = dict(DEFAULTS, **{"ll-gain": 20.0})
+    pins = [{"name": "pin 1", "query": dt.query_for("leadlag", pin_params)}]
+    t = design_panel.tune_outputs(out, "leadlag", DEFAULTS, "bode", pins, views.evaluate_view,
+                                  dt.loop_view, views.design_key)
+    for which in ("response", "current", "loop"):
+        names = [tr.get("name") for tr in t[which]["data"]]
+        assert "pin 1" in names, which
+        assert_finite_figure(t[which])
+        as_go(t[which])
+    shapes = {s.get("name") for s in t["response"]["layout"]["shapes"]}
+    assert "req-att" in shapes
+    assert "req-current" in {s.get("name") for s in t["current"]["layout"]["shapes"]}
+    assert "req-s-peak" in {s.get("name") for s in t["detail"]["layout"]["shapes"]}
+    assert "req-pm" in {s.get("name") for s in t["loop"]["layout"]["shapes"]}
+    assert t["tools"]["handles"][0]["name"] == "ll-gain"
+    rows = t["scorecard"].children[1].children
+    assert len(rows) == 6 and all(getattr(r, "data-pass") in ("true", "false") for r in rows)
+    # the other views: no Bode ghosts on them, the cached figure is not modified
+    n_shapes = len(out["loop"]["layout"]["shapes"])
+    t = design_panel.tune_outputs(out, "leadlag", DEFAULTS, "nyquist", pins,
+                                  views.evaluate_view, dt.loop_view, views.design_key)
+    assert "pin 1" not in [tr.get("name") for tr in t["loop"]["data"]]
+    assert len(out["loop"]["layout"]["shapes"]) == n_shapes
+
+
+def test_the_attenuation_band_is_what_the_bound_allows():
+    out = views.evaluate_view(KEY, ())
+    w = out["measures"]["windows"]
+    fig = lv.attenuation_requirement(out["response"], 50.0, w)
+    upper, lower = [s for s in fig["layout"]["shapes"] if s.get("name") == "req-att"]
+    allowed = upper["y0"] - lower["y1"]
+    assert allowed == pytest.approx(0.5 * (w["off"][3] - w["off"][2]))
+    assert np.isclose(upper["x0"], w["on"][0]) and np.isclose(upper["x1"], w["on"][1])

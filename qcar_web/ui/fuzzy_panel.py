@@ -89,7 +89,11 @@ def register(app, memo=None) -> None:
     view_cached = memo.wrap("fuzzy-designer", fd.designer_view)
 
     def _view(data):
+        """``(controller, params, designer view)``; the view only for the fuzzy controller
+        (None otherwise: nothing is computed for a designer that is not on screen)."""
         controller, params, _ = views.design_from_store(data)
+        if controller != "fuzzy":
+            return controller, params, None
         return controller, params, view_cached(views.design_key("fuzzy", params))
 
     @app.callback(Output(ids.FUZZY_BOX, "hidden"), Output(ids.FUZZY_SETS_GRAPH, "figure"),

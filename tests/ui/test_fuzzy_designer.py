@@ -151,3 +151,31 @@ def test_map_shows_the_ghost_and_the_run():
     e = np.asarray(data[1]["x"], float)
     assert np.array_equal(ghost[e <= 0], f[e <= 0])
     assert np.max(f[e > 0] - ghost[e > 0]) > 1.0        # the PSF widening's hump
+
+
+def test_designer_is_computed_only_for_the_fuzzy_controller(monkeypatch):
+    from qcar_web.ui import create_app
+
+    calls = []
+    real = D.designer_view
+    monkeypatch.setattr(D, "designer_view", lambda key: calls.append(key) or real(key))
+    client = create_app().server.test_client()
+    outs = ["fuzzy-designer.hidden", "fuzzy-sets-graph.figure", "fuzzy-map-graph.figure",
+            "fuzzy-sets-grid.rowData", "fuzzy-rules-grid.rowData", "time-cursor.max"]
+
+    def post(controller):
+        body = {"output": ".." + "...".join(outs) + "..",
+                "outputs": [dict(zip(("id", "property"), o.split("."), strict=True))
+                            for o in outs],
+                "inputs": [{"id": "design-store", "property": "data",
+                            "value": {"controller": controller, "params": dict(P.DEFAULTS)}}],
+                "changedPropIds": ["design-store.data"], "state": []}
+        r = client.post("/_dash-update-component", json=body)
+        assert r.status_code in (200, 204), r.get_data(as_text=True)[:300]
+        return r.get_json()["response"] if r.status_code == 200 else {}
+
+    out = post("smc")
+    assert calls == [] and out["fuzzy-designer"]["hidden"] is True
+    out = post("fuzzy")
+    assert len(calls) == 1 and out["fuzzy-designer"]["hidden"] is False
+    assert len(out["fuzzy-sets-grid"]["rowData"]) == 14

@@ -35,7 +35,7 @@ VARIABLES = ("input", "output")
 #: Breakpoints written back from a drag are rounded to this fraction of their domain.
 DRAG_RESOLUTION = 1e-4
 #: Most trajectory points drawn on the F(e) map.
-MAX_TRAJECTORY_POINTS = 1500
+MAX_TRAJECTORY_POINTS = 600
 #: A command this far from F(e), N, was cut by the current limit (the kernel's table itself is
 #: within 0.01 N of eq. (20), ``Fuzzy.table_max_error_n``).
 LIMIT_CUT_N = 0.05
@@ -139,7 +139,7 @@ def sets_figure(fuzzy: Fuzzy, title: str = "Membership functions (drag a breakpo
             for j, (px, py) in enumerate(zip(s.points, _heights(s), strict=True)):
                 shapes.append(handles.handle_shape(
                     handle_name(var, s.name, j), float(np.clip(px, -1.05 * dom, 1.05 * dom)),
-                    py, xref=xa, yref=ya, symbol="diamond" if py else "circle", color=color,
+                    py, xref=xa, yref=ya, symbol="diamond" if py else "square", color=color,
                     size_px=6.0))
     ann = [dict(text=s.name, x=float(np.clip(s.points[len(s.points) // 2], -dom, dom)),
                 y=1.08, xref=xa, yref=ya, showarrow=False, font=dict(size=11))
@@ -189,10 +189,17 @@ def apply_moves(fuzzy: Fuzzy, moved: dict) -> Fuzzy:
 # --- the run through the controller -------------------------------------------------------------
 def run_trace(res, fuzzy: Fuzzy) -> dict:
     """Per sample: ``t`` (s), ``e`` (the error the controller saw, ``-xs'`` measured, m/s),
-    ``force_n`` (F(e), eq. (20)), ``command_n`` (after the design current limit, N) and
-    ``on`` (controller on)."""
+    ``force_n`` (F(e) as the kernel computed it: the run's table, within
+    ``Fuzzy.table_max_error_n`` (< 0.01 N) of eq. (20); eq. (20) itself if the run carries no
+    table), ``command_n`` (after the design current limit, N) and ``on`` (controller on)."""
     e = -np.asarray(res.measurements[:, MEAS_SPRUNG_VEL], float)
-    return dict(t=np.asarray(res.t, float), e=e, force_n=fuzzy.force(e),
+    lf = res.loop
+    if lf is not None and np.size(getattr(lf, "table_y_n", ())) >= 2:
+        grid = lf.table_x0 + lf.table_dx * np.arange(lf.table_y_n.size)
+        f = np.interp(e, grid, lf.table_y_n)
+    else:
+        f = fuzzy.force(e)
+    return dict(t=np.asarray(res.t, float), e=e, force_n=f,
                 command_n=np.asarray(res.force_command, float),
                 on=np.asarray(res.controller_on, bool))
 
@@ -212,7 +219,7 @@ def map_figure(fuzzy: Fuzzy, trace: dict | None = None, time_s=None,
     side mirrored as a ghost (:func:`figures.symmetric_ghost`), and the run's (e, F) points
     with the controller on, those the current limit cut shown at the command actually sent."""
     d = fuzzy.in_domain_m_s
-    e = np.linspace(-d, d, 801)
+    e = np.linspace(-d, d, 401)
     f = fuzzy.force(e)
     ghost = symmetric_ghost(e, f)
     if not _finite(f, ghost):

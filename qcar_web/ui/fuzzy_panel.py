@@ -43,7 +43,7 @@ def layout() -> html.Div:
     rule_cols = [{"field": "input"}, {"field": "output"}, {"field": "weight", **num}]
     return html.Div([
         html.H2("Fuzzy designer"),
-        html.P("Drag a breakpoint (a circle at membership 0, a diamond at 1) or edit the "
+        html.P("Drag a breakpoint (a square at membership 0, a diamond at 1) or edit the "
                "tables; every edit is checked, reruns the loop and goes into the link. The "
                "input (m/s) and output (N) sets move independently on each side; the dashed "
                "curve mirrors the negative side of F(e), so what the positive side adds shows "

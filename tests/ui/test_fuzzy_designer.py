@@ -153,7 +153,7 @@ def test_map_shows_the_ghost_and_the_run():
     assert np.max(f[e > 0] - ghost[e > 0]) > 1.0        # the PSF widening's hump
 
 
-def test_designer_is_computed_only_for_the_fuzzy_controller(monkeypatch):
+def test_designer_is_computed_only_for_the_fuzzy_controller(isolated_env, monkeypatch):
     from qcar_web.ui import create_app
 
     calls = []

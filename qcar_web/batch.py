@@ -26,6 +26,7 @@ from __future__ import annotations
 import dataclasses
 import math
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numba
 import numpy as np
@@ -289,15 +290,11 @@ def _compile_batch(ideal: bool, design_limit: bool, stage_kind: int):
     return batch
 
 
-_BATCHES: dict = {}
-
-
+@lru_cache(maxsize=None)
 def _batch_for(ideal: bool, design_limit: bool, stage_kind: int):
-    """The compiled batch of one mode, compiled on first use (compiled code only)."""
-    key = (bool(ideal), bool(design_limit), int(stage_kind))
-    if key not in _BATCHES:
-        _BATCHES[key] = _compile_batch(*key)
-    return _BATCHES[key]
+    """The compiled batch of one mode, compiled (or loaded from numba's disk cache) on first
+    use: compiled code only, nothing per user."""
+    return _compile_batch(bool(ideal), bool(design_limit), int(stage_kind))
 
 
 def _loop_poles_max(loop: LoopForm, phi_b, gam_b) -> np.ndarray:
@@ -415,7 +412,7 @@ def run_study(study: Study, start: int = 0, stop: int | None = None) -> MonteCar
             wins.append(np.array([0, 0], dtype=np.int64))
     summary = np.zeros((ns, _N_SUMMARY))
     if ns:
-        batch = _batch_for(study.ideal, (not study.ideal) or study.limit_in_ideal,
+        batch = _batch_for(bool(study.ideal), bool((not study.ideal) or study.limit_in_ideal),
                            int(loop.kernel_stage()[0]))
         batch(phi_b, gam_b, a_b, bc_b, loop.kernel_arrays(), loop.kernel_stage(), ap_b, sp_b,
               dt, xr_dot, on.astype(np.uint8), seeds.astype(np.int64), asym_b, lim_b,

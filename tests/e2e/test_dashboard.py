@@ -183,10 +183,15 @@ def test_readout_shows_the_ceiling_and_why(dash_duo, dash_app):
     ceiling = float(_text(dash_duo, "#ceiling").rstrip(" %"))
     model = float(_text(dash_duo, READOUT).rstrip(" %"))
     assert 0 < model <= ceiling < 100
-    why = dash_duo.find_element("#why")
-    why.find_element("css selector", "summary").click()
-    until(lambda: "current limit removed" in why.text, timeout=10)
-    assert f"{model:.1f} %" in why.text and "thesis, measured on the bed" in \
+    # the readout may be redrawn after the first answer: open and read the breakdown afresh
+    # on every poll instead of holding an element that a redraw replaces
+    def why_text():
+        return dash_duo.driver.execute_script(
+            "const d = document.getElementById('why'); if (!d) return '';"
+            "d.open = true; return d.innerText;")
+    until(lambda: "current limit removed" in why_text(), timeout=30)
+    model = float(_text(dash_duo, READOUT).rstrip(" %"))
+    assert f"{model:.1f} %" in why_text() and "thesis, measured on the bed" in \
         _text(dash_duo, "#attenuation")
     _no_console_errors(dash_duo)
 

@@ -141,3 +141,36 @@ def test_scorecard_flips_and_a_pin_survives_a_reload(dash_duo, dash_app):
     # the link with the pins carries them
     href = dash_duo.find_element("#pins-link").get_attribute("href")
     assert "pins=" in href
+
+
+def test_a_mouse_drag_moves_a_handle_and_a_hover_links_the_cursor(dash_duo, dash_app):
+    from selenium.webdriver.common.action_chains import ActionChains
+
+    _start(dash_duo, dash_app)
+    _view(dash_duo, "pz", "Pole-zero")
+    i = _shape_index(dash_duo, "ll-z2")
+    path = next(e for e in dash_duo.driver.find_elements("css selector",
+                                                         "#loop-graph .shapelayer path")
+                if e.get_attribute("data-index") == str(i))
+    # a real drag to the right on the log -Re axis: a larger corner frequency
+    ActionChains(dash_duo.driver).move_to_element(path).click_and_hold() \
+        .move_by_offset(40, 0).release().perform()
+    until(lambda: "ll-z2=" in dash_duo.driver.current_url, timeout=30)
+    until(lambda: _value(dash_duo, "ll-z2") > 51.31, timeout=20)
+    # hovering 25 rad/s on the Bode view marks 25 rad/s on the sensitivity plot
+    _view(dash_duo, "bode", "Loop")
+    dash_duo.driver.execute_script(
+        f"{GD}.emit('plotly_hover', {{points: [{{curveNumber: 0, pointNumber: 5, x: 25.0, "
+        "y: 0}]});")
+    until(lambda: dash_duo.driver.execute_script(
+        "const g = document.getElementById('detail-graph').querySelector('.js-plotly-plot');"
+        "return (g.layout.shapes || []).some(s => s.name === 'cursor' "
+        "&& Math.abs(s.x0 - 25.0) < 1e-9);"), timeout=20)
+    # and back: 25 rad/s hovered on the sensitivity plot marks L(j25) on the Nyquist curve
+    _view(dash_duo, "nyquist", "Nyquist")
+    dash_duo.driver.execute_script(
+        "document.getElementById('detail-graph').querySelector('.js-plotly-plot')"
+        ".emit('plotly_hover', {points: [{curveNumber: 0, pointNumber: 5, x: 25.0, y: 0}]});")
+    until(lambda: dash_duo.driver.execute_script(
+        f"return ({GD}.layout.shapes || []).some(s => s.name === 'cursor' "
+        "&& isFinite(s.xanchor) && isFinite(s.yanchor));"), timeout=20)

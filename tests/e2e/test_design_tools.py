@@ -174,3 +174,26 @@ def test_a_mouse_drag_moves_a_handle_and_a_hover_links_the_cursor(dash_duo, dash
     until(lambda: dash_duo.driver.execute_script(
         f"return ({GD}.layout.shapes || []).some(s => s.name === 'cursor' "
         "&& isFinite(s.xanchor) && isFinite(s.yanchor));"), timeout=20)
+
+
+def test_rename_load_and_remove_a_pin(dash_duo, dash_app):
+    from selenium.webdriver.common.keys import Keys
+
+    _start(dash_duo, dash_app)
+    dash_duo.find_element("#pin-design").click()
+    until(lambda: "pin 1" in _trace_names(dash_duo, "response-graph"), timeout=30)
+    box = dash_duo.find_element("#pins input")
+    box.send_keys(Keys.CONTROL, "a")
+    box.send_keys("thesis", Keys.ENTER)
+    until(lambda: "thesis" in _trace_names(dash_duo, "response-graph"), timeout=30)
+    # change the live design, then load the pin back
+    commit_number(dash_duo, param_selector("ll-gain"), "20")
+    until(lambda: "ll-gain=20" in dash_duo.driver.current_url, timeout=30)
+    until(lambda: "thesis (leadlag): attenuation" in _text(dash_duo, "#pin-deltas"), timeout=30)
+    dash_duo.find_element("#pins button").click()            # the first button: Load
+    until(lambda: "ll-gain" not in dash_duo.driver.current_url, timeout=30)
+    until(lambda: _value(dash_duo, "ll-gain") == 12.0, timeout=20)
+    remove = dash_duo.driver.find_elements("css selector", "#pins li:first-child button")[-1]
+    remove.click()
+    until(lambda: "thesis" not in _trace_names(dash_duo, "response-graph"), timeout=30)
+    until(lambda: not dash_duo.find_element("#pins li").is_displayed(), timeout=20)

@@ -183,15 +183,12 @@ def test_readout_shows_the_ceiling_and_why(dash_duo, dash_app):
     ceiling = float(_text(dash_duo, "#ceiling").rstrip(" %"))
     model = float(_text(dash_duo, READOUT).rstrip(" %"))
     assert 0 < model <= ceiling < 100
-    # the readout may be redrawn after the first answer: open and read the breakdown afresh
-    # on every poll instead of holding an element that a redraw replaces
-    def why_text():
-        return dash_duo.driver.execute_script(
-            "const d = document.getElementById('why'); if (!d) return '';"
-            "d.open = true; return d.innerText;")
-    until(lambda: "current limit removed" in why_text(), timeout=30)
+    # the breakdown is computed when the box opens (one click on its summary); read it afresh
+    # on every poll instead of holding an element that a redraw of the readout replaces
+    dash_duo.find_element("#why-summary").click()
+    until(lambda: "current limit removed" in _text(dash_duo, "#why"), timeout=30)
     model = float(_text(dash_duo, READOUT).rstrip(" %"))
-    assert f"{model:.1f} %" in why_text() and "thesis, measured on the bed" in \
+    assert f"{model:.1f} %" in _text(dash_duo, "#why") and "thesis, measured on the bed" in \
         _text(dash_duo, "#attenuation")
     _no_console_errors(dash_duo)
 

@@ -10,9 +10,9 @@ controls in a drawer; the figures already use projector-sized type
 """
 from __future__ import annotations
 
-from dash import ClientsideFunction, Input, Output, State, dcc, html, no_update
+from dash import ClientsideFunction, Input, Output, State, ctx, dcc, html, no_update
 
-from . import ids, roomview, views
+from . import ids, lessons, roomview, state, views
 
 #: The URL value of ``view`` that turns presentation mode on.
 PRESENT = "present"
@@ -72,6 +72,54 @@ def tune_blocks() -> list:
     return [roomview.bar_block(), animation_panel()]
 
 
+def lesson_bar() -> html.Section:
+    """The guided lesson's bar above the tabs (hidden without ``lesson=N`` in the link)."""
+    return html.Section([
+        html.Div([html.Strong(id=ids.LESSON_TITLE), html.Span(id=ids.LESSON_STEP,
+                                                              className="lesson-step")],
+                 className="lesson-head"),
+        html.P(id=ids.LESSON_TEXT, className="lesson-text", **{"aria-live": "polite"}),
+        html.Div([html.Button("◀ Back", id=ids.LESSON_PREV, n_clicks=0, type="button"),
+                  html.Button("Next ▶", id=ids.LESSON_NEXT, n_clicks=0, type="button")],
+                 className="lesson-nav"),
+    ], id=ids.LESSON_BAR, className="lesson-bar", hidden=True)
+
+
+def main_blocks() -> list:
+    """The classroom's blocks above the tabs: the guided lesson."""
+    return [lesson_bar()]
+
+
+def lesson_state(search, applied, move: int = 0) -> dict:
+    """What the lesson bar shows for the link ``search``: ``{"hidden", "title", "step",
+    "text", "search" (the link to go to, or None), "applied", "first", "last"}``.
+
+    ``applied``: the ``(lesson, step)`` whose state was last put into the page; a step's
+    state is applied once (when the link names a new step, or on back/next), so changing a
+    slider during a step keeps the change.  ``move``: -1 back, +1 next.
+    """
+    keys = dict(state.classroom_query(search))
+    hide = {"hidden": True, "title": "", "step": "", "text": "", "search": None,
+            "applied": None, "first": True, "last": True}
+    if "lesson" not in keys:
+        return hide
+    try:
+        les = lessons.load_lesson(keys["lesson"])
+    except lessons.LessonError as exc:
+        return {**hide, "hidden": False, "title": "Lesson", "text": str(exc)}
+    k = min(max(lessons.step_of(les, keys.get("step")) + move, 1), len(les.steps))
+    step = les.steps[k - 1]
+    now = [les.number, k]
+    go = None
+    if move or applied != now or "step" not in keys:
+        keep = [(a, b) for a, b in state.classroom_query(search) if a not in ("lesson", "step")]
+        go = state.to_query(step.controller, step.params,
+                            keep=[*keep, ("lesson", str(les.number)), ("step", str(k))])
+    return {"hidden": False, "title": les.title, "step": f"step {k} of {len(les.steps)}: "
+            f"{step.title}", "text": step.text, "search": go, "applied": now,
+            "first": k == 1, "last": k == len(les.steps)}
+
+
 def sidebar_blocks() -> list:
     """The classroom's blocks at the top of the controls: the class room's way in."""
     return [roomview.entry_block()]
@@ -79,7 +127,8 @@ def sidebar_blocks() -> list:
 
 def stores() -> list:
     """The classroom's stores: the run for the animation, the session's room, its poll."""
-    return [dcc.Store(id=ids.ANIM_STORE), *roomview.stores()]
+    return [dcc.Store(id=ids.ANIM_STORE), dcc.Store(id=ids.LESSON_STORE),
+            *roomview.stores()]
 
 
 def register(app, memo=None) -> None:
@@ -95,6 +144,23 @@ def register(app, memo=None) -> None:
 
     memo = memo if memo is not None else Memo(None)
     roomview.register(app)
+
+    @app.callback(Output(ids.LESSON_BAR, "hidden"), Output(ids.LESSON_TITLE, "children"),
+                  Output(ids.LESSON_STEP, "children"), Output(ids.LESSON_TEXT, "children"),
+                  Output(ids.URL, "search", allow_duplicate=True),
+                  Output(ids.LESSON_STORE, "data"), Output(ids.LESSON_PREV, "disabled"),
+                  Output(ids.LESSON_NEXT, "disabled"),
+                  Input(ids.URL, "search"), Input(ids.LESSON_PREV, "n_clicks"),
+                  Input(ids.LESSON_NEXT, "n_clicks"), State(ids.LESSON_STORE, "data"),
+                  prevent_initial_call="initial_duplicate")
+    def _lesson(search, _p, _n, applied):
+        trig = ctx.triggered_id if isinstance(ctx.triggered_id, str) else None
+        move = {ids.LESSON_PREV: -1, ids.LESSON_NEXT: 1}.get(trig, 0)
+        applied = applied if isinstance(applied, list) else None
+        r = lesson_state(search if isinstance(search, str) else "", applied, move)
+        return (r["hidden"], r["title"], r["step"], r["text"],
+                no_update if r["search"] is None or r["search"] == search else r["search"],
+                r["applied"], r["first"], r["last"])
     evaluate_cached = memo.wrap("evaluate", views.evaluate_view)
 
     @app.callback(Output(ids.ANIM_STORE, "data"), Input(ids.DETAIL_BOX, "hidden"),

@@ -137,6 +137,15 @@ ROOM_SUBMIT = "room-submit"
 ROOM_POLL = "room-poll"
 ROOM_STORE = "room-store"
 ROOM_STATUS = "room-status"
+#: Guided lessons (:mod:`.lessons`, ``lesson=N&step=K`` in the link): the lesson's bar, its
+#: title, the step's place and text, back / next, and the step last applied.
+LESSON_BAR = "lesson-bar"
+LESSON_TITLE = "lesson-title"
+LESSON_STEP = "lesson-step"
+LESSON_TEXT = "lesson-text"
+LESSON_PREV = "lesson-prev"
+LESSON_NEXT = "lesson-next"
+LESSON_STORE = "lesson-store"
 #: The teacher's pick of a submission and the button that loads it.
 ROOM_PICK = "room-pick"
 ROOM_LOAD = "room-load"

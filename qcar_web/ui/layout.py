@@ -226,11 +226,12 @@ def build_layout() -> html.Div:
         _graph(ids.DATA_GRAPH, "640px"),
         dcc.Store(id=ids.DATA_DESIGN),
     ])
-    main = html.Main(dcc.Tabs(id=ids.TABS, value=ids.TAB_TUNE, mobile_breakpoint=0, children=[
+    main = html.Main([*classroom.main_blocks(), dcc.Tabs(
+        id=ids.TABS, value=ids.TAB_TUNE, mobile_breakpoint=0, children=[
         dcc.Tab(tune, label="Tune", value=ids.TAB_TUNE),
         dcc.Tab(compare, label="Compare", value=ids.TAB_COMPARE),
         dcc.Tab(studies_tab.layout(), label="Studies", value=ids.TAB_STUDIES),
-        dcc.Tab(data, label="Data", value=ids.TAB_DATA)]),
+        dcc.Tab(data, label="Data", value=ids.TAB_DATA)])],
         className="main")
     return html.Div([
         dcc.Location(id=ids.URL, refresh=False),

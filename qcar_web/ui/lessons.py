@@ -1,0 +1,156 @@
+"""Guided lessons: the thesis's experiments step by step (no Dash).
+
+A lesson is a plain JSON file a teacher can write (``qcar_web/lessons/<n>-<name>.json``,
+shipped with the package)::
+
+    {"format": "qcar-web-lesson", "version": 1, "title": "...",
+     "steps": [{"title": "...", "controller": "leadlag", "params": {"ll-gain": 3.0},
+                "text": "one or two sentences: what to look at"}, ...]}
+
+``params`` changes the thesis's defaults (the ids of :mod:`qcar_web.params`); a step may also
+carry ``expect`` (what its text claims, checked by the tests against the model).
+:func:`parse_lesson` validates a file and refuses, with one sentence naming the step and the
+parameter, an unknown parameter id, a value out of its range or of the wrong kind, an unknown
+controller, a missing title or text.  ``lesson=N`` (and ``step=K``) in the link opens it.
+"""
+from __future__ import annotations
+
+import json
+import os
+import re
+from dataclasses import dataclass
+
+from ..controllers import CONTROLLERS
+from ..params import ALL_PARAMS, DEFAULTS
+
+FORMAT, VERSION = "qcar-web-lesson", 1
+LESSONS_DIR = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))),
+                           "lessons")
+MAX_LESSON_BYTES = 64_000
+MAX_STEPS = 30
+MAX_TEXT_CHARS = 600
+
+
+class LessonError(ValueError):
+    """A lesson file that cannot be used; ``str(exc)`` says where and why."""
+
+
+@dataclass(frozen=True)
+class Step:
+    title: str
+    controller: str
+    params: dict            # every parameter (defaults + the step's changes)
+    changes: dict           # only what the step sets
+    text: str
+    expect: dict
+
+
+@dataclass(frozen=True)
+class Lesson:
+    number: int
+    title: str
+    steps: tuple
+
+
+def _check_value(where: str, pid, value):
+    if not isinstance(pid, str) or pid not in ALL_PARAMS:
+        raise LessonError(f"{where}: {str(pid)[:40]!r} is not a parameter id "
+                          f"(the ids of the dashboard's controls, e.g. ll-gain, smc-epsilon).")
+    spec = ALL_PARAMS[pid]
+    if spec.kind == "choice":
+        if value not in spec.choices:
+            raise LessonError(f"{where}: {pid} = {str(value)[:40]!r} is not one of "
+                              f"{', '.join(map(str, spec.choices))}.")
+        return value
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        if spec.kind == "text" and isinstance(value, str):
+            cleaned, note = spec.clean(value)
+            if note:
+                raise LessonError(f"{where}: {note}")
+            return cleaned
+        raise LessonError(f"{where}: {pid} must be a number, not {str(value)[:40]!r}.")
+    if not spec.min <= value <= spec.max:
+        raise LessonError(f"{where}: {pid} = {value:g} is outside its range "
+                          f"{spec.min:g} to {spec.max:g}{' ' + spec.unit if spec.unit else ''}.")
+    return float(value) if isinstance(spec.default, float) else value
+
+
+def parse_lesson(text, number: int = 0) -> Lesson:
+    """A lesson from its JSON text; :class:`LessonError` with a clear sentence if invalid."""
+    if isinstance(text, bytes):
+        text = text.decode("utf-8", errors="replace")
+    if not isinstance(text, str) or len(text) > MAX_LESSON_BYTES:
+        raise LessonError("The lesson file is not text or is larger than 64 KB.")
+    try:
+        doc = json.loads(text)
+    except (json.JSONDecodeError, RecursionError) as exc:
+        raise LessonError(f"The lesson file is not valid JSON ({exc.msg} at line "
+                          f"{getattr(exc, 'lineno', '?')}).") from None
+    if not isinstance(doc, dict) or doc.get("format") != FORMAT:
+        raise LessonError(f'A lesson file starts with "format": "{FORMAT}".')
+    if doc.get("version") != VERSION:
+        raise LessonError(f"This dashboard reads lesson version {VERSION}.")
+    title = doc.get("title")
+    if not isinstance(title, str) or not title.strip():
+        raise LessonError("The lesson has no title.")
+    steps = doc.get("steps")
+    if not isinstance(steps, list) or not 1 <= len(steps) <= MAX_STEPS:
+        raise LessonError(f"A lesson has 1 to {MAX_STEPS} steps.")
+    out = []
+    for k, st in enumerate(steps, 1):
+        where = f"Step {k}"
+        if not isinstance(st, dict):
+            raise LessonError(f"{where} is not an object.")
+        for field in ("title", "text"):
+            v = st.get(field)
+            if not isinstance(v, str) or not v.strip() or len(v) > MAX_TEXT_CHARS:
+                raise LessonError(f"{where} needs a {field} (text of at most "
+                                  f"{MAX_TEXT_CHARS} characters).")
+        controller = st.get("controller", "leadlag")
+        if controller not in CONTROLLERS:
+            raise LessonError(f"{where}: controller {str(controller)[:40]!r} is not one of "
+                              f"{', '.join(CONTROLLERS)}.")
+        changes = st.get("params", {})
+        if not isinstance(changes, dict):
+            raise LessonError(f"{where}: params must be an object of parameter ids and values.")
+        changes = {pid: _check_value(where, pid, v) for pid, v in changes.items()}
+        expect = st.get("expect", {})
+        out.append(Step(st["title"].strip(), controller, {**DEFAULTS, **changes}, changes,
+                        st["text"].strip(), expect if isinstance(expect, dict) else {}))
+    return Lesson(number, title.strip(), tuple(out))
+
+
+def lesson_files() -> dict[int, str]:
+    """``{number: path}`` of the shipped lessons (``<n>-<name>.json``)."""
+    found = {}
+    for name in sorted(os.listdir(LESSONS_DIR)) if os.path.isdir(LESSONS_DIR) else ():
+        m = re.fullmatch(r"(\d{1,3})-[a-z0-9-]+\.json", name)
+        if m:
+            found[int(m.group(1))] = os.path.join(LESSONS_DIR, name)
+    return found
+
+
+def load_lesson(number) -> Lesson:
+    """Shipped lesson ``number`` (an int or its text); LessonError if none or invalid."""
+    try:
+        n = int(str(number))
+    except ValueError:
+        raise LessonError(f"lesson={str(number)[:20]} is not a lesson number.") from None
+    files = lesson_files()
+    if n not in files:
+        raise LessonError(f"There is no lesson {n}; the lessons are "
+                          f"{', '.join(map(str, sorted(files)))}.")
+    with open(files[n], encoding="utf-8") as fh:
+        try:
+            return parse_lesson(fh.read(), n)
+        except LessonError as exc:
+            raise LessonError(f"Lesson {n} ({os.path.basename(files[n])}): {exc}") from None
+
+
+def step_of(lesson: Lesson, step) -> int:
+    """A 1-based step number of ``lesson`` from the link's ``step`` (clamped; 1 if unreadable)."""
+    try:
+        k = int(str(step))
+    except (TypeError, ValueError):
+        return 1
+    return min(max(k, 1), len(lesson.steps))

@@ -1,0 +1,121 @@
+"""Guided lessons: every shipped lesson loads, and every number its text states is what the
+model shows in that step's state (checked through the dashboard's own evaluation); bad lesson
+files are refused with a sentence naming the step and the parameter."""
+import json
+
+import numpy as np
+import pytest
+
+from qcar_web.params import DEFAULTS, controller_from_params, scenario_from_params
+from qcar_web.simulation import simulate
+from qcar_web.ui import lessons as L
+from qcar_web.ui import views
+
+SHIPPED = L.lesson_files()
+
+
+def test_the_five_lessons_ship():
+    assert sorted(SHIPPED) == [1, 2, 3, 4, 5]
+    titles = [L.load_lesson(n).title for n in sorted(SHIPPED)]
+    for word, title in zip(("open loop", "lead-lag", "current limit", "fuzzy", "eps"), titles,
+                           strict=True):
+        assert word in title.lower(), title
+
+
+def _readout(controller, params) -> str:
+    out = views.evaluate(controller, params)
+    return " ".join([out["headline"], str(out.get("ceiling")), *out["lines"], *out["warnings"]])
+
+
+def _p2p(controller, params, on: bool) -> float:
+    res = simulate(controller_from_params(controller, params),
+                   **scenario_from_params(params).kwargs())
+    t_off = params["switch-off"]
+    sel = (res.t > t_off - 2.0) & (res.t < t_off) if on else (res.t > t_off + 2.0)
+    return float(np.ptp(res.sprung_velocity[sel]))
+
+
+@pytest.mark.parametrize("number", sorted(SHIPPED))
+def test_every_sentence_is_true_of_the_model(number):
+    lesson = L.load_lesson(number)
+    for step in lesson.steps:
+        ex = step.expect
+        assert ex, f"lesson {number} step {step.title!r} states nothing checkable"
+        if "readout" in ex:
+            text = _readout(step.controller, step.params)
+            for claim in ex["readout"]:
+                assert claim in text, (number, step.title, claim, text)
+                assert claim in step.text or claim.split()[-2] in step.text, (claim, step.text)
+        if "readout_default" in ex:
+            base = {**step.params}
+            for pid in step.changes:
+                if pid != "fz-error":
+                    base[pid] = DEFAULTS[pid]
+            text = _readout(step.controller, base)
+            for claim in ex["readout_default"]:
+                assert claim in text and claim in step.text
+        for key, on in (("p2p_on_m_s", True), ("p2p_off_m_s", False)):
+            if key in ex:
+                lo, hi = ex[key]
+                assert lo <= _p2p(step.controller, step.params, on) <= hi, (number, key)
+        if "fuzzy_force_n" in ex:
+            e, f = ex["fuzzy_force_n"]
+            got = controller_from_params("fuzzy", step.params).force(e)
+            assert got == pytest.approx(f, abs=0.005)
+            assert f"{f:+.2f} N".lstrip("+") in step.text or f"{f:+.2f} N" in step.text
+
+
+def _doc(**step):
+    base = {"title": "t", "controller": "leadlag", "params": {}, "text": "x"}
+    return json.dumps({"format": L.FORMAT, "version": 1, "title": "T",
+                       "steps": [{**base, **step}]})
+
+
+@pytest.mark.parametrize("step, words", [
+    ({"params": {"ll-gian": 3}}, ["Step 1", "ll-gian", "not a parameter id"]),
+    ({"params": {"ll-gain": 5000.0}}, ["Step 1", "ll-gain", "outside its range"]),
+    ({"params": {"ll-gain": "big"}}, ["ll-gain must be a number"]),
+    ({"params": {"road": "moon"}}, ["road", "not one of"]),
+    ({"controller": "pid"}, ["controller", "pid"]),
+    ({"text": ""}, ["needs a text"]),
+    ({"params": [1, 2]}, ["params must be an object"]),
+])
+def test_bad_lessons_are_refused_with_a_sentence(step, words):
+    with pytest.raises(L.LessonError) as err:
+        L.parse_lesson(_doc(**step))
+    for w in words:
+        assert w in str(err.value), str(err.value)
+
+
+@pytest.mark.parametrize("text", ["", "{", "[]", json.dumps({"format": "x"}), b"\xff",
+                                  json.dumps({"format": L.FORMAT, "version": 1, "title": "T",
+                                              "steps": []})])
+def test_not_a_lesson(text):
+    with pytest.raises(L.LessonError):
+        L.parse_lesson(text)
+
+
+def test_lesson_numbers_and_steps():
+    with pytest.raises(L.LessonError, match="no lesson 99"):
+        L.load_lesson(99)
+    with pytest.raises(L.LessonError, match="not a lesson number"):
+        L.load_lesson("x")
+    les = L.load_lesson(2)
+    assert L.step_of(les, "2") == 2 and L.step_of(les, "99") == len(les.steps)
+    assert L.step_of(les, None) == 1 and L.step_of(les, "-3") == 1
+
+
+def test_a_step_is_applied_once_so_a_slider_change_during_it_is_kept():
+    from qcar_web.ui.classroom import lesson_state
+
+    first = lesson_state("?lesson=2", None)
+    assert first["search"].endswith("lesson=2&step=1") and first["applied"] == [2, 1]
+    # the link now names the step (and a student moved the gain): nothing is re-applied
+    moved = lesson_state("?controller=leadlag&ll-gain=5.0&lesson=2&step=1", [2, 1])
+    assert moved["search"] is None and "80.8 rad/s" in moved["text"]
+    nxt = lesson_state("?controller=leadlag&ll-gain=5.0&lesson=2&step=1", [2, 1], move=1)
+    assert "ll-gain=3.0" in nxt["search"] and nxt["search"].endswith("lesson=2&step=2")
+    assert lesson_state("?lesson=2&step=3", [2, 3], move=1)["applied"] == [2, 3]
+    assert lesson_state("?view=present", None)["hidden"] is True
+    bad = lesson_state("?lesson=9", None)
+    assert bad["hidden"] is False and "no lesson 9" in bad["text"] and bad["search"] is None

@@ -12,7 +12,12 @@
 
   function label(el) {
     const box = el.closest(".param, .anim-row");
-    const lab = box ? box.querySelector(".param-label, .anim-label") : null;
+    let lab = box ? box.querySelector(".param-label, .anim-label") : null;
+    // else the <label for=...> of the component around it (a dcc.Slider's id is on its
+    // container, which the label names)
+    for (let up = el.parentElement; !lab && up; up = up.parentElement) {
+      if (up.id) { lab = document.querySelector("label[for='" + CSS.escape(up.id) + "']"); }
+    }
     return lab ? lab.textContent.trim() : null;
   }
 

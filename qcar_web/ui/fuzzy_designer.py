@@ -213,6 +213,18 @@ def cursor_index(trace: dict, time_s) -> int:
     return int(np.clip(np.searchsorted(t, x), 0, t.size - 1))
 
 
+def cursor_from_click(click, duration_s) -> float | None:
+    """The time a click on the velocity graph picks (``clickData``), clamped to the run;
+    None when the click holds no time."""
+    pts = click.get("points") if isinstance(click, dict) else None
+    x = parse_number(pts[0].get("x")) if isinstance(pts, list) and pts and isinstance(
+        pts[0], dict) else None
+    dur = parse_number(duration_s)
+    if x is None or dur is None:
+        return None
+    return float(min(max(x, 0.0), dur))
+
+
 def map_figure(fuzzy: Fuzzy, trace: dict | None = None, time_s=None,
                title: str = "F(e), eq. (20), and the run on it") -> dict:
     """F(e) over the input range (and 10 % beyond, where the input is clipped), the negative

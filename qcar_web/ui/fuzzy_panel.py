@@ -68,7 +68,8 @@ def layout() -> html.Div:
                                className="toolbar")]),
         ], className="grid"),
         html.H3("Rule viewer"),
-        html.Label("Time cursor (s): the instant of the run the viewer shows",
+        html.Label("Time cursor (s): the instant of the run the viewer shows (or click the "
+                   "velocity graph)",
                    htmlFor=ids.TIME_CURSOR, className="param-label"),
         html.Div(dcc.Slider(id=ids.TIME_CURSOR, min=0.0, max=10.0, step=0.001,
                             value=DEFAULT_CURSOR_S, marks=None, updatemode="mouseup"),
@@ -115,6 +116,13 @@ def register(app, memo=None) -> None:
             return no_update, no_update
         fig, lines = fd.viewer(view, params, time_s)
         return fig, [html.Li(x) for x in lines]
+
+    @app.callback(Output(ids.TIME_CURSOR, "value"), Input(ids.RESPONSE_GRAPH, "clickData"),
+                  State(ids.DESIGN_STORE, "data"), prevent_initial_call=True)
+    def _click_to_cursor(click, data):
+        controller, params, _ = views.design_from_store(data)
+        t = fd.cursor_from_click(click, params["duration"]) if controller == "fuzzy" else None
+        return no_update if t is None else t
 
     @app.callback(Output(ids.FUZZY_EDIT, "data"), Output(ids.FUZZY_MESSAGE, "children"),
                   Input(ids.FUZZY_SETS_GRAPH, "relayoutData"),

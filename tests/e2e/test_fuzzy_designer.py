@@ -72,6 +72,11 @@ def test_time_cursor_moves_the_rule_viewer(dash_duo, dash_app):
     after = _text(dash_duo, "#fuzzy-fired")
     fired = [line.split(":")[0] for line in after.splitlines()[1:]]
     assert fired and fired != [line.split(":")[0] for line in before.splitlines()[1:]]
+    # a click on the velocity graph moves the cursor there (Plotly's click event, as a click)
+    dash_duo.driver.execute_script(
+        "const g = document.querySelector('#response-graph .js-plotly-plot');"
+        "g.emit('plotly_click', {points: [{x: 3.0, y: 0.0, curveNumber: 0, pointNumber: 0}]});")
+    until(lambda: _text(dash_duo, "#fuzzy-fired").startswith("t = 3.000 s"), timeout=20)
 
 
 def test_fis_export_reimports_to_the_same_design(dash_duo, dash_app):

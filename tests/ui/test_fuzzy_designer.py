@@ -179,3 +179,11 @@ def test_designer_is_computed_only_for_the_fuzzy_controller(isolated_env, monkey
     out = post("fuzzy")
     assert len(calls) == 1 and out["fuzzy-designer"]["hidden"] is False
     assert len(out["fuzzy-sets-grid"]["rowData"]) == 14
+
+
+def test_a_click_on_the_velocity_graph_picks_the_cursor_time():
+    assert D.cursor_from_click({"points": [{"x": 2.5, "y": 0.1}]}, 10.0) == 2.5
+    assert D.cursor_from_click({"points": [{"x": 99}]}, 10.0) == 10.0
+    assert D.cursor_from_click({"points": [{"x": -1}]}, 10.0) == 0.0
+    for junk in (None, {}, {"points": []}, {"points": ["x"]}, {"points": [{"x": "abc"}]}, 3):
+        assert D.cursor_from_click(junk, 10.0) is None

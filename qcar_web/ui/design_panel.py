@@ -11,6 +11,7 @@ frequency cursor from one frequency view's hover on the others.
 """
 from __future__ import annotations
 
+import time
 from urllib.parse import urlencode
 
 from dash import ALL, ClientsideFunction, Input, Output, State, ctx, dcc, html, no_update
@@ -214,7 +215,8 @@ def register(app) -> None:
             url = no_update if q is None else _tabbed(q, tab, search)
         else:
             controller, params = _design(data)
-            h, url = dt.history_record(history, dt.query_for(controller, params)), no_update
+            h = dt.history_record(history, dt.query_for(controller, params), time.time())
+            url = no_update
         return h, url, not h["past"], not h["future"]
 
     @app.callback(Output(ids.PINS_STORE, "data"), Output(ids.PIN_NOTICE, "children"),

@@ -26,6 +26,9 @@ from .handles import moved_handles
 
 #: Undo steps kept.
 HISTORY_LIMIT = 50
+#: Changes of one and the same parameter closer together than this (s) are one undo step:
+#: a slider dragged through twenty values is undone in one click, as in any editor.
+COALESCE_S = 1.0
 #: Pinned designs kept.
 MAX_PINS = 6
 #: Longest pin name, characters.
@@ -194,18 +197,40 @@ def _clean_history(h) -> dict:
         return [q for q in v if isinstance(q, str) and len(q) <= state.MAX_QUERY_LEN][
             -HISTORY_LIMIT:] if isinstance(v, list) else []
     now = h.get("now")
-    return {"past": qs(h.get("past")), "future": qs(h.get("future"))[:HISTORY_LIMIT],
-            "now": now if isinstance(now, str) and len(now) <= state.MAX_QUERY_LEN else None}
+    out = {"past": qs(h.get("past")), "future": qs(h.get("future"))[:HISTORY_LIMIT],
+           "now": now if isinstance(now, str) and len(now) <= state.MAX_QUERY_LEN else None}
+    key, t = h.get("key"), h.get("t")
+    if isinstance(key, str) and len(key) <= 64 and isinstance(t, (int, float)) \
+            and not isinstance(t, bool) and math.isfinite(t):
+        out.update(key=key, t=float(t))
+    return out
 
 
-def history_record(history, query: str) -> dict:
+def _changed_key(before: str | None, after: str) -> str | None:
+    """The one link parameter ``after`` changes against ``before``, or None (none or several)."""
+    if before is None:
+        return None
+    a, b = dict(parse_qsl(before.lstrip("?"))), dict(parse_qsl(after.lstrip("?")))
+    diff = [k for k in a.keys() | b.keys() if a.get(k) != b.get(k)]
+    return diff[0] if len(diff) == 1 else None
+
+
+def history_record(history, query: str, at_s: float | None = None) -> dict:
     """The history after the design became ``query`` (a new step unless it is the current
-    one, e.g. the design an undo just restored); a new step clears the redo list."""
+    one, e.g. the design an undo just restored); a new step clears the redo list.
+
+    With ``at_s`` (the time of the change, s), a change of the same single parameter as the
+    step before it, within :data:`COALESCE_S`, replaces that step instead of adding one.
+    """
     h = _clean_history(history)
     if h["now"] == query:
         return h
+    key = _changed_key(h["now"], query)
+    stamp = {"key": key, "t": float(at_s)} if key is not None and at_s is not None else {}
+    if stamp and h.get("key") == key and 0.0 <= at_s - h.get("t", -math.inf) <= COALESCE_S:
+        return {"past": h["past"], "future": [], "now": query, **stamp}
     past = h["past"] + ([h["now"]] if h["now"] is not None else [])
-    return {"past": past[-HISTORY_LIMIT:], "future": [], "now": query}
+    return {"past": past[-HISTORY_LIMIT:], "future": [], "now": query, **stamp}
 
 
 def history_step(history, direction: str) -> tuple[dict, str | None]:

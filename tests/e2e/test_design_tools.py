@@ -1,9 +1,12 @@
 """Real-browser tests of designing on the plots: handle drags, root-locus clicks, the loop
 views, the scorecard, pins and undo (issue 13).  Every wait is a bounded poll for a state."""
+import time
+
 import pytest
 from dash.testing.wait import until
 from selenium.common.exceptions import StaleElementReferenceException
 
+from qcar_web.ui.designtools import COALESCE_S
 from qcar_web.ui.loopviews import LOOP_VIEWS
 from tests.helpers import commit_number, param_selector, text_of
 from tests.helpers import graph_title as _graph_title
@@ -67,7 +70,9 @@ def test_drag_a_pole_zero_handle_clamp_and_undo(dash_duo, dash_app):
     until(lambda: dash_duo.driver.execute_script(
         f"const gd = {GD}; const s = gd.layout.shapes.find(s => s.name === 'll-z2');"
         "return s && Math.abs(s.xanchor - 30.0) < 1e-6;"), timeout=20)
-    # beyond the parameter's range: clamped, with the state path's notice
+    # beyond the parameter's range: clamped, with the state path's notice (a second drag, later
+    # than the history's coalescing window, so it is an undo step of its own)
+    time.sleep(COALESCE_S)
     i = _shape_index(dash_duo, "ll-z2")
     dash_duo.driver.execute_script(
         f"Plotly.relayout({GD}, {{['shapes[' + arguments[0] + '].xanchor']: 5e5}});", i)

@@ -128,6 +128,31 @@ def test_history_undo_redo_bounded():
     assert dt.history_step("junk", "undo") == ({"past": [], "future": [], "now": None}, None)
 
 
+def test_history_coalesces_one_parameter_dragged_quickly():
+    """A slider dragged through many values is one undo step; another parameter, or the same
+    one after a pause, is a step of its own."""
+    h = dt.history_record(None, "?controller=leadlag", at_s=0.0)
+    for i, g in enumerate((11, 12, 13, 14)):       # a drag: 0.1 s apart
+        h = dt.history_record(h, f"?controller=leadlag&ll-gain={g}", at_s=1.0 + 0.1 * i)
+    assert h["past"] == ["?controller=leadlag"] and h["now"].endswith("=14")
+    later = 1.3 + dt.COALESCE_S + 0.5
+    h = dt.history_record(h, "?controller=leadlag&ll-gain=15", at_s=later)
+    assert len(h["past"]) == 2                      # the same parameter after a pause
+    h = dt.history_record(h, "?controller=leadlag&ll-gain=15&ll-z2=40", at_s=later + 0.1)
+    assert len(h["past"]) == 3                      # another parameter at once
+    h, q = dt.history_step(h, "undo")
+    h, q = dt.history_step(h, "undo")
+    assert q == "?controller=leadlag&ll-gain=14"
+    h = dt.history_record(h, "?controller=leadlag&ll-gain=16", at_s=later + 0.2)
+    assert h["past"][-1].endswith("=14") and not h["future"]  # after an undo: a new step
+    # without times (the library call), every change is a step
+    h = dt.history_record(None, "?a=1")
+    h = dt.history_record(dt.history_record(h, "?a=2"), "?a=3")
+    assert h["past"] == ["?a=1", "?a=2"]
+    # a forged time or key from the browser store is dropped, not trusted
+    assert "t" not in dt.history_record({"now": "?a=1", "key": "a", "t": "x"}, "?a=1")
+
+
 def test_pins_up_to_six_and_one_link_carries_them():
     pins = []
     for g in range(7):

@@ -80,7 +80,8 @@ def room_bench(students: int = 60, seconds: float = 40.0) -> dict:
     os.environ.pop("REDIS_URL", None)
     port = perf.free_port()
     proc = perf.start_gunicorn(port, 2, env)
-    out = {"students": students, "workers": 2, "poll_period_s": 1.0}
+    out = {"students": students, "workers": 2, "poll_period_s": 1.0, "cpus": os.cpu_count(),
+           "load_average_1min_at_start": os.getloadavg()[0]}
     try:
         perf.wait_http(port)
         measure_chain(port, n=30, seed=4)              # warm both workers first
@@ -112,7 +113,7 @@ def room_bench(students: int = 60, seconds: float = 40.0) -> dict:
         t0 = time.monotonic()
         with lock:
             n_before = len(lat)
-        out["with_students"] = measure_chain(port)
+        out["with_students"] = measure_chain(port, seed=5)   # new values: no cache hits
         remaining = seconds - (time.monotonic() - t0)
         if remaining > 0:
             time.sleep(remaining)
@@ -132,6 +133,7 @@ def room_bench(students: int = 60, seconds: float = 40.0) -> dict:
         if env_saved is not None:
             os.environ["REDIS_URL"] = env_saved
         shutil.rmtree(work, ignore_errors=True)
+    out["load_average_1min_at_end"] = os.getloadavg()[0]
     out["target"] = "slider change p95 <= 100 ms with the room polling"
     return out
 

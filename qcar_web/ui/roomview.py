@@ -59,8 +59,8 @@ def bar_block() -> html.Section:
             html.Button("Submit my design", id=ids.ROOM_SUBMIT, n_clicks=0, type="button"),
         ], id=ids.ROOM_STUDENT, hidden=True, className="room-student"),
         html.P(id=ids.ROOM_STATUS, className="room-status", **{"aria-live": "polite"}),
-        html.Button("Leave the room", id=ids.ROOM_LEAVE, n_clicks=0, type="button",
-                    className="room-leave"),
+        html.Button("Leave the room (the teacher's leaving closes it)", id=ids.ROOM_LEAVE,
+                    n_clicks=0, type="button", className="room-leave"),
     ], id=ids.ROOM_BAR, className="room-bar cell", hidden=True)
 
 
@@ -147,6 +147,9 @@ def register(app, rooms: R.Rooms | None = None) -> R.Rooms:
                 return ({"code": code, "role": "student", "student": secrets.token_urlsafe(16),
                          "seen": 0}, f"You joined room {R.show_code(code)}.")
             if trig == ids.ROOM_LEAVE:
+                if me is not None and me["role"] == "teacher":
+                    rooms.close(me["code"], me["key"])   # the teacher's leaving closes it
+                    return None, f"Room {R.show_code(me['code'])} is closed."
                 return None, "You left the room."
             wanted = dict(state.classroom_query(search)).get("room")
             if not wanted:

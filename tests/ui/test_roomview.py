@@ -68,3 +68,21 @@ def test_joining_a_bad_code_is_a_sentence(app_client, code):
                 {"room-join.n_clicks": 1, "room-code.value": code}, "room-join.n_clicks")
     msg = out["room-status"]["children"]
     assert msg.endswith(".") and ("code" in msg or "room" in msg)
+
+
+def test_the_teacher_closes_the_room_and_students_are_told(app_client):
+    client, cbs = app_client
+    teacher = _call(client, cbs, "room-store.data", {"room-create.n_clicks": 1},
+                    "room-create.n_clicks")["room-store"]["data"]
+    student = {"code": teacher["code"], "role": "student", "student": "y" * 20, "seen": 0}
+    out = _call(client, cbs, "room-store.data",
+                {"room-leave.n_clicks": 1, "room-store.data": student}, "room-leave.n_clicks")
+    assert out["room-status"]["children"] == "You left the room."   # a student cannot close it
+    out = _call(client, cbs, "room-store.data",
+                {"room-leave.n_clicks": 1, "room-store.data": teacher}, "room-leave.n_clicks")
+    assert out["room-status"]["children"].endswith("is closed.")
+    out = _call(client, cbs, "room-board.children",
+                {"room-poll.n_intervals": 1, "room-store.data": student, "url.search": ""},
+                "room-poll.n_intervals")
+    assert "no open room" in out["room-status"]["children"]
+    assert out["room-store"]["data"] is None

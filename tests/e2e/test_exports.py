@@ -80,3 +80,16 @@ def test_qr_code_shows_the_permalink_and_follows_it(dash_duo, dash_app):
     assert qr_text() == link
     dash_duo.find_element("#qr-toggle").click()         # hidden again
     until(lambda: not img.is_displayed(), timeout=10)
+
+
+def test_qr_code_is_on_the_projector_view(dash_duo, dash_app):
+    """Presentation mode keeps the QR code's button: the room has to scan the link."""
+    dash_duo.start_server(dash_app)
+    dash_duo.driver.get(dash_duo.server_url + "/?view=present")
+    until(lambda: "%" in _text(dash_duo, READOUT), timeout=30)
+    until(lambda: "present" in (dash_duo.find_element(".app").get_attribute("class") or ""),
+          timeout=20)
+    toggle = dash_duo.find_element("#qr-toggle")
+    assert toggle.is_displayed()
+    toggle.click()
+    until(lambda: dash_duo.find_element("#qr-image").is_displayed(), timeout=20)

@@ -17,6 +17,7 @@
   const A = {data: null, t: 0, speed: 0.25, playing: false, last: null, pushed: null,
              pushAt: 0, svg: null, parts: null};
   window.qcarAnim = A;                  // for tests and the console
+  A.overlay = function (t, cls) { overlay(t, cls); };
 
   function unpack(b64, step) {
     const bin = atob(b64);
@@ -158,16 +159,22 @@
     cursors(t);
   }
 
-  function cursors(t) {
+  function cursors(t) { overlay(t, "anim-cursor"); }
+
+  /* A vertical cursor at time t (s) on the velocity and current graphs, drawn as an element
+     over each graph from its own axes; cls names the cursor (the animation's, the rule
+     viewer's); t = null hides it. */
+  function overlay(t, cls) {
     ["response-graph", "current-graph"].forEach(function (gid) {
       const box = document.getElementById(gid);
       const gd = box && box.querySelector(".js-plotly-plot");
       const fl = gd && gd._fullLayout;
-      if (!fl || !fl.xaxis || !fl.xaxis.l2p) { return; }
-      let c = box.querySelector(":scope .anim-cursor");
+      let c = box && box.querySelector(":scope ." + cls);
+      if (c && (t === null || t === undefined)) { c.style.display = "none"; return; }
+      if (!fl || !fl.xaxis || !fl.xaxis.l2p || t === null || t === undefined) { return; }
       if (!c) {
         c = document.createElement("div");
-        c.className = "anim-cursor";
+        c.className = cls;
         c.setAttribute("aria-hidden", "true");
         box.style.position = "relative";
         box.appendChild(c);

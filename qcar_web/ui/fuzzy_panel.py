@@ -9,7 +9,7 @@ follow from the design store as for the sliders.
 from __future__ import annotations
 
 import dash_ag_grid as dag
-from dash import Input, Output, State, ctx, dcc, html, no_update
+from dash import ClientsideFunction, Input, Output, State, ctx, dcc, html, no_update
 
 from ..controllers.fuzzy import SHAPES
 from . import fuzzy_designer as fd
@@ -78,7 +78,7 @@ def layout() -> html.Div:
                             style={"height": "380px"}),
                   html.Ul(id=ids.FUZZY_FIRED, className="fuzzy-fired",
                           **{"aria-live": "polite"})], className="grid"),
-        dcc.Download(id=ids.FUZZY_DOWNLOAD_FIS),
+        dcc.Download(id=ids.FUZZY_DOWNLOAD_FIS), dcc.Store(id=ids.TIME_CURSOR_SINK),
     ], id=ids.FUZZY_BOX, className="fuzzy-designer", hidden=True)
 
 
@@ -116,6 +116,12 @@ def register(app, memo=None) -> None:
             return no_update, no_update
         fig, lines = fd.viewer(view, params, time_s)
         return fig, [html.Li(x) for x in lines]
+
+    # the cursor's line on the velocity and current graphs, drawn in the page
+    app.clientside_callback(ClientsideFunction("fuzzy", "ruleCursor"),
+                            Output(ids.TIME_CURSOR_SINK, "data"),
+                            Input(ids.TIME_CURSOR, "value"), Input(ids.RESPONSE_GRAPH, "figure"),
+                            Input(ids.FUZZY_BOX, "hidden"))
 
     @app.callback(Output(ids.TIME_CURSOR, "value"), Input(ids.RESPONSE_GRAPH, "clickData"),
                   State(ids.DESIGN_STORE, "data"), prevent_initial_call=True)

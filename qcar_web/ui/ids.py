@@ -161,6 +161,8 @@ FUZZY_RULES_GRID = "fuzzy-rules-grid"
 FUZZY_RULE_VIEW = "fuzzy-rule-view"
 TIME_CURSOR = "time-cursor"
 TIME_CURSOR_BOX = "time-cursor-box"
+#: Sink of the clientside callback that draws the time cursor on the run's graphs.
+TIME_CURSOR_SINK = "time-cursor-sink"
 FUZZY_EXPORT_FIS = "fuzzy-export-fis"
 FUZZY_DOWNLOAD_FIS = "fuzzy-download-fis"
 FUZZY_UPLOAD_FIS = "fuzzy-upload-fis"

@@ -77,6 +77,18 @@ def test_time_cursor_moves_the_rule_viewer(dash_duo, dash_app):
         "const g = document.querySelector('#response-graph .js-plotly-plot');"
         "g.emit('plotly_click', {points: [{x: 3.0, y: 0.0, curveNumber: 0, pointNumber: 0}]});")
     until(lambda: _text(dash_duo, "#fuzzy-fired").startswith("t = 3.000 s"), timeout=20)
+    # the cursor is drawn on the velocity graph, where the graph's own axis puts t = 3 s
+    until(lambda: dash_duo.driver.execute_script(
+        "const box = document.getElementById('response-graph');"
+        "const c = box.querySelector('.rule-cursor');"
+        "const ax = box.querySelector('.js-plotly-plot')._fullLayout.xaxis;"
+        "return !!c && c.style.display !== 'none' &&"
+        " Math.abs(parseFloat(c.style.left) - (ax._offset + ax.l2p(3.0))) < 1.5;"), timeout=20)
+    # another controller: the designer is hidden and so is its cursor
+    dash_duo.find_element("#controller input[value=leadlag]").click()
+    until(lambda: dash_duo.driver.execute_script(
+        "const c = document.querySelector('#response-graph .rule-cursor');"
+        "return !c || c.style.display === 'none';"), timeout=20)
 
 
 def test_fis_export_reimports_to_the_same_design(dash_duo, dash_app):

@@ -88,3 +88,15 @@ def test_lq_pole_paths_pass_through_the_design():
     at = dataclasses.replace(servo, r=float(paths.r_values[2])).design(PLANT)
     np.testing.assert_allclose(paths.feedback[2], np.sort_complex(at.state_feedback_poles))
     assert np.all(paths.feedback.real < 0) and np.all(paths.estimator.real < 0)
+
+
+def test_lq_poles_depend_on_the_weight_ratios_only():
+    """What the LQ pole map's title says: scaling Q with R, or Theta with Xi, moves no pole."""
+    s, p = LQServo(), QuarterCar()
+    d0 = s.design(p)
+    d1 = dataclasses.replace(s, q=tuple(3.0 * x for x in s.q), r=3.0 * s.r,
+                             xi=5.0 * s.xi, theta=5.0 * s.theta).design(p)
+    np.testing.assert_allclose(np.sort_complex(d1.state_feedback_poles),
+                               np.sort_complex(d0.state_feedback_poles), rtol=1e-6)
+    np.testing.assert_allclose(np.sort_complex(d1.observer_poles),
+                               np.sort_complex(d0.observer_poles), rtol=1e-6)

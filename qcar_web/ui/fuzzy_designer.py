@@ -25,7 +25,17 @@ from ..loopform import MEAS_SPRUNG_VEL
 from ..params import ALL_PARAMS, controller_from_params, parse_number, scenario_from_params
 from ..simulation import simulate
 from . import handles
-from .figures import _AXIS, COLORWAY, _f32, _figure, _finite, _line, empty_figure, symmetric_ghost
+from .figures import (
+    _AXIS,
+    COLORWAY,
+    OKABE_ITO,
+    _f32,
+    _figure,
+    _finite,
+    _line,
+    empty_figure,
+    symmetric_ghost,
+)
 from .views import DESIGN_ERRORS
 
 #: Columns of the sets table (``d`` is empty for a triangle) and of the rules table.
@@ -237,7 +247,7 @@ def map_figure(fuzzy: Fuzzy, trace: dict | None = None, time_s=None,
     if not _finite(f, ghost):
         return empty_figure("The fuzzy controller gives non-finite values here.", title)
     tr = [_line(e, ghost, "negative side mirrored", "#999", 1.5, "dash"),
-          _line(e, f, "F(e)", "#2ca02c", 2.5)]
+          _line(e, f, "F(e)", OKABE_ITO["green"], 2.5)]
     if trace is not None and trace["t"].size:
         idx = np.flatnonzero(trace["on"])
         idx = idx[:: max(1, -(-idx.size // MAX_TRAJECTORY_POINTS))]
@@ -254,7 +264,7 @@ def map_figure(fuzzy: Fuzzy, trace: dict | None = None, time_s=None,
             k = cursor_index(trace, time_s)
             tr.append(dict(type="scatter", mode="markers", name=f"t = {trace['t'][k]:.3f} s",
                            x=[float(trace["e"][k])], y=[float(trace["force_n"][k])],
-                           marker=dict(size=11, color="#b71c1c", symbol="x")))
+                           marker=dict(size=11, color=OKABE_ITO["vermillion"], symbol="x")))
     return _figure(tr, title, hovermode="closest",
                    xaxis=dict(_AXIS, title=dict(text="e = -xs' (m/s)")),
                    yaxis=dict(_AXIS, title=dict(text="F (N)")))
@@ -277,7 +287,7 @@ def rule_view(fuzzy: Fuzzy, error_m_s: float, time_s: float | None = None) -> tu
     mu = {s.name: m for s, m in zip(fuzzy.outputs, fuzzy.output_memberships(y), strict=True)}
     labels = [f"{r.input}→{r.output}" for r in fuzzy.rules]
     tr = [dict(type="bar", x=labels, y=_f32(inf.firing), name="strength", showlegend=False,
-               marker=dict(color=["#1f77b4" if h > 0 else "#ccc" for h in inf.firing]),
+               marker=dict(color=[OKABE_ITO["blue"] if h > 0 else "#ccc" for h in inf.firing]),
                hovertemplate="%{x}: %{y:.3f}<extra></extra>")]
     total = np.zeros_like(y)
     fired = []
@@ -291,7 +301,7 @@ def rule_view(fuzzy: Fuzzy, error_m_s: float, time_s: float | None = None) -> tu
                         yaxis="y2", fill="tozeroy"))
     tr.append(_line(y, total, "sum (eq. 20)", "#333", 2.0, "dot", xaxis="x2", yaxis="y2"))
     shapes = [dict(type="line", x0=inf.force_n, x1=inf.force_n, y0=0, y1=1, xref="x2",
-                   yref="y2 domain", line=dict(color="#b71c1c", width=2))]
+                   yref="y2 domain", line=dict(color=OKABE_ITO["vermillion"], width=2))]
     when = f"t = {time_s:.3f} s, " if time_s is not None else ""
     fig = _figure(tr, f"Rule viewer: {when}e = {error_m_s:+.4f} m/s → F = {inf.force_n:+.2f} N",
                   shapes=shapes, hovermode="closest",

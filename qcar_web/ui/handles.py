@@ -54,7 +54,7 @@ _NUM = re.compile(r"-?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?")
 
 
 def handle_shape(name: str, x: float, y: float, *, xref: str = "x", yref: str = "y",
-                 symbol: str = "circle", size_px: float = 7.0, color: str = "#d62728",
+                 symbol: str = "circle", size_px: float = 7.0, color: str = "#D55E00",
                  width_px: float = 2.5, label: str | None = None) -> dict:
     """A draggable handle at data point ``(x, y)`` as a Plotly layout shape dict.
 

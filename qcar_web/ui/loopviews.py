@@ -28,8 +28,8 @@ DEFAULT_VIEW = "bode"
 S_AXIS_RANGE = (0.1, 1e4)
 GHOST = "rgba(90,90,90,0.55)"
 FORBIDDEN = "rgba(211,47,47,0.13)"
-CL_COLOR = "#d62728"
-C_COLOR = "#1f77b4"
+CL_COLOR = fg.OKABE_ITO["vermillion"]
+C_COLOR = fg.OKABE_ITO["blue"]
 
 
 def _axis(**kw) -> dict:
@@ -150,12 +150,14 @@ def rlocus_view(ctrl: LeadLag, plant: QuarterCar | None = None) -> dict:
 
 def lq_pole_map(servo, plant: QuarterCar | None = None) -> dict:
     """The LQ servo's state-feedback poles against R and estimator poles against Xi; a click
-    on a path sets that weight."""
+    on a path sets that weight.  The gains depend on Q/R and Xi/Theta only (scaling both of a
+    pair leaves the poles where they are), so the R path is also the path of Q scaled as a
+    whole and the Xi path that of Theta inversely."""
     paths = loci.lq_pole_paths(servo, plant)
     traces, clicks = [], {}
     for label, pid, vals, rows, color in (
-            ("state feedback vs R", "lq-r", paths.r_values, paths.feedback, "#ff7f0e"),
-            ("estimator vs Xi", "lq-xi", paths.xi_values, paths.estimator, "#2ca02c")):
+            ("state feedback vs R", "lq-r", paths.r_values, paths.feedback, fg.OKABE_ITO["orange"]),
+            ("estimator vs Xi", "lq-xi", paths.xi_values, paths.estimator, fg.OKABE_ITO["green"])):
         if rows.size == 0:
             continue
         for j in range(rows.shape[1]):
@@ -171,11 +173,11 @@ def lq_pole_map(servo, plant: QuarterCar | None = None) -> dict:
                                hovertemplate=f"{pid[3:]} = %{{customdata:.3g}}<extra>click to "
                                              f"set {pid}</extra>"))
     traces += [_markers(_lhp(paths.feedback_now), "state-feedback poles now", "diamond",
-                        "#e65100", 11),
-               _markers(_lhp(paths.estimator_now), "estimator poles now", "square", "#1b5e20",
-                        10)]
-    fig = fg._figure(traces, "LQ servo: closed-loop (state feedback) poles as R moves, "
-                             "estimator poles as Xi moves (Q, Theta fixed); click a path",
+                        fg.OKABE_ITO["vermillion"], 11),
+               _markers(_lhp(paths.estimator_now), "estimator poles now", "square",
+                        fg.OKABE_ITO["black"], 10)]
+    fig = fg._figure(traces, "LQ poles: state feedback vs R (= all of Q scaled), estimator vs "
+                             "Xi (= Theta inversely); click a path",
                      uirevision="lqmap", **_s_plane_layout())
     return {"figure": fig, "handles": [], "clicks": clicks}
 
@@ -194,7 +196,7 @@ def nyquist_view(loop, loop_d, title_name: str = "L") -> dict:
     traces = []
     for h, w, name, color in ((ny.h, ny.omega_rad_s, f"{title_name}(jω), continuous", C_COLOR),
                               (ny.h_d, ny.omega_d_rad_s, f"{title_name}(e^jωT), sampled 1 kHz",
-                               "#ff7f0e")):
+                               fg.OKABE_ITO["orange"])):
         if h.size == 0:
             continue
         keep = np.flatnonzero(np.abs(h) < 1e3)      # the curve's far excursions are off view
@@ -213,12 +215,12 @@ def nyquist_view(loop, loop_d, title_name: str = "L") -> dict:
                            hoverinfo="skip"))
     mx, my = _circle(-1.0, 0.0, ny.modulus_margin)
     traces.append(fg._line(mx, my, f"modulus margin 1/max|S| = {ny.modulus_margin:.3g}",
-                           "#8e24aa", 1.5, "dash", hoverinfo="skip"))
+                           fg.OKABE_ITO["purple"], 1.5, "dash", hoverinfo="skip"))
     gm_pts = [-10 ** (-g / 20.0) for g in mg.gain_margins_db]
     if gm_pts:
         traces.append(dict(type="scatter", mode="markers", x=gm_pts, y=[0.0] * len(gm_pts),
                            name="phase crossovers (gain margin)",
-                           marker=dict(symbol="line-ns-open", size=14, color="#8e24aa",
+                           marker=dict(symbol="line-ns-open", size=14, color=fg.OKABE_ITO["purple"],
                                        line=dict(width=3))))
     traces.append(dict(type="scatter", mode="markers", x=[-1.0], y=[0.0], name="−1",
                        marker=dict(symbol="x", size=12, color=CL_COLOR)))
@@ -238,7 +240,7 @@ def nichols_view(loop, loop_d, pm_min_deg: float, gm_min_db: float) -> dict:
     forbidden region of the margin requirements around (−180°, 0 dB)."""
     traces = []
     for sysl, name, color, omega in ((loop, "L continuous", C_COLOR, None),
-                                     (loop_d, "L sampled 1 kHz", "#ff7f0e",
+                                     (loop_d, "L sampled 1 kHz", fg.OKABE_ITO["orange"],
                                       analysis.default_omega(dt_s=1e-3, n=600))):
         if sysl is None:
             continue
@@ -281,7 +283,7 @@ def gain_handle(ctrl: LeadLag | None = None, plant: QuarterCar | None = None,
             GAIN_HANDLE_DEFAULT_RAD_S
         point = (w, analysis.loop_gain_at(loop, w))
     return handle_shape("ll-gain", float(point[0]), float(point[1]), symbol="square",
-                        color="#2e7d32", label="K: drag |L| up/down")
+                        color=fg.OKABE_ITO["green"], label="K: drag |L| up/down")
 
 
 def _below(shapes) -> list[dict]:
@@ -305,7 +307,8 @@ def bode_tools(loop_fig: dict, key: str, ctrl, pm_min_deg: float, point=None) ->
     if pm > 0:
         notes = list(lay.get("annotations") or [])
         notes.append(dict(x=0.0, xref="x2 domain", y=-180.0 + pm, yref="y2", xanchor="left",
-                          yanchor="bottom", showarrow=False, font=dict(color="#c62828", size=11),
+                          yanchor="bottom", showarrow=False,
+                          font=dict(color=fg.OKABE_ITO["vermillion"], size=11),
                           text=f"phase margin below {pm:g}° at a crossover fails"))
         lay["annotations"] = notes
     return {"figure": fig, "handles": handles, "clicks": {}}
@@ -340,7 +343,7 @@ def _with(fig: dict, shapes=(), traces=(), notes=()) -> dict:
 
 def _note(text, x, xref, y, yref, anchor="bottom") -> dict:
     return dict(text=text, x=x, xref=xref, y=y, yref=yref, showarrow=False, xanchor="left",
-                yanchor=anchor, font=dict(color="#c62828", size=11))
+                yanchor=anchor, font=dict(color=fg.OKABE_ITO["vermillion"], size=11))
 
 
 def sensitivity_requirement(fig: dict, s_max_db: float, s_peak_db) -> dict:

@@ -25,6 +25,7 @@ def create_app(**dash_kwargs):
         layout,
         security,
         studies_tab,
+        throttle,
     )
 
     if "background_callback_manager" in dash_kwargs:
@@ -39,6 +40,7 @@ def create_app(**dash_kwargs):
     memo = cache.install(app.server)
     background.install(app.server, manager)
     callbacks.register(app, memo)
+    throttle.register(app)
     classroom.register(app, memo)
     fuzzy_panel.register(app, memo)
     studies_tab.register(app, memo, manager)

@@ -23,6 +23,8 @@ import json
 CONTROLLER = "controller"
 URL = "url"
 DESIGN_STORE = "design-store"
+#: The browser's gate of slider drags (:mod:`.throttle`): whether an answer is outstanding.
+DRAG_GATE = "drag-gate"
 NOTICE = "notice"
 ATTENUATION = "attenuation"
 ATTENUATION_VALUE = "attenuation-value"

@@ -79,7 +79,7 @@ def control(spec: ParamSpec) -> html.Div:
         slider = dcc.Slider(id=ids.log_slider_id(spec.id), min=math.log10(spec.min),
                             max=math.log10(spec.max), step=0.01,
                             value=math.log10(spec.default), marks=_log_marks(spec),
-                            updatemode="drag", allow_direct_input=False, className="slider")
+                            allow_direct_input=False, className="slider")
         box = dcc.Input(id=cid, type="number", value=spec.default, min=spec.min,
                         max=spec.max, step="any", debounce=True, className="num",
                         inputMode="decimal")
@@ -90,8 +90,7 @@ def control(spec: ParamSpec) -> html.Div:
         if spec.id == "road-freq":
             marks.update({3.5: "3.5", 5.0: "5"})
         slider = dcc.Slider(id=cid, min=spec.min, max=spec.max, step=spec.step,
-                            value=spec.default, marks=marks, updatemode="drag",
-                            className="slider")
+                            value=spec.default, marks=marks, className="slider")
         kids = [_label(spec, ids.dom_id(cid), play=True), slider]
     note = html.Div(html.Span(id=ids.note_id(spec.id)), id=ids.note_box_id(spec.id),
                     className="param-note", **{"aria-live": "polite"})
@@ -236,6 +235,7 @@ def build_layout() -> html.Div:
     return html.Div([
         dcc.Location(id=ids.URL, refresh=False),
         dcc.Store(id=ids.DESIGN_STORE), dcc.Store(id=ids.FUZZY_EDIT),
+        dcc.Store(id=ids.DRAG_GATE),
         dcc.Download(id=ids.DOWNLOAD_JSON), dcc.Download(id=ids.DOWNLOAD_CSV),
         *classroom.stores(),
         dcc.Download(id=ids.DOWNLOAD_EXPORT),

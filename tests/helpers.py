@@ -53,10 +53,21 @@ def param_selector(pid: str, log: bool = False) -> str:
     return "[id='" + param_dom_id(pid, log) + "']"
 
 
+def driver_text(driver, sel) -> str:
+    """Text of the first element matching ``sel`` in ``driver``'s page, or "" if there is none
+    yet (or it was redrawn between finding and reading it: the caller's poll reads again)."""
+    from selenium.common.exceptions import StaleElementReferenceException
+
+    found = driver.find_elements("css selector", sel)
+    try:
+        return found[0].text if found else ""
+    except StaleElementReferenceException:
+        return ""
+
+
 def text_of(duo, sel) -> str:
-    """Text of the first element matching ``sel``, or "" if there is none yet."""
-    found = duo.driver.find_elements("css selector", sel)
-    return found[0].text if found else ""
+    """:func:`driver_text` of a dash_duo's page."""
+    return driver_text(duo.driver, sel)
 
 
 def graph_title(duo, gid) -> str:

@@ -8,16 +8,9 @@ from selenium.common.exceptions import StaleElementReferenceException
 
 from qcar_web.ui.designtools import COALESCE_S
 from qcar_web.ui.loopviews import LOOP_VIEWS
-from tests.helpers import commit_number, param_selector, text_of
+from tests.helpers import commit_number, param_selector
 from tests.helpers import graph_title as _graph_title
-
-
-def _text(duo, sel) -> str:
-    """Text of ``sel``, "" while it is being re-rendered (a stale element is not a failure)."""
-    try:
-        return text_of(duo, sel)
-    except StaleElementReferenceException:
-        return ""
+from tests.helpers import text_of as _text
 
 pytestmark = pytest.mark.browser
 READOUT = "#attenuation-value"

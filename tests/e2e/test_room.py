@@ -9,6 +9,7 @@ from dash.testing.wait import until
 from selenium import webdriver
 
 from tests.conftest import pytest_setup_options
+from tests.helpers import driver_text as _text
 from tests.helpers import text_of
 
 pytestmark = [pytest.mark.browser, pytest.mark.gunicorn]
@@ -35,11 +36,6 @@ def second_browser():
         yield drv
     finally:
         drv.quit()
-
-
-def _text(drv, sel) -> str:
-    found = drv.find_elements("css selector", sel)
-    return found[0].text if found else ""
 
 
 def _shown(drv, sel) -> bool:

@@ -22,9 +22,10 @@ import numba
 import numpy as np
 
 MAX_POINTS = 2000
-#: Columns of a time trace's min/max decimation: one per pixel column of a graph up to 800
-#: px wide (the dashboard's graphs are 460-760 px on a 1920 px screen), two points each.
-COLUMNS = 800
+#: Columns of a time trace's min/max decimation: one per pixel column of a plot area up to
+#: 640 px wide (the run's two graphs share a row: about 480-620 px each on a 1280-1920 px
+#: screen), two points each.
+COLUMNS = 640
 #: Largest vertical error of a drawn frequency curve against the computed one: a tenth of a
 #: pixel or less on the Bode plots' axes (about 0.4 dB and 2 deg per pixel).
 BODE_TOL_DB = 0.02

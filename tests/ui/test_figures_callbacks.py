@@ -41,12 +41,12 @@ def test_time_traces_carry_no_x_array_and_stand_where_their_samples_are():
     t = np.arange(10_000) * 1e-3
     v = np.sin(2 * np.pi * 3.5 * t)
     tr = fg.decode(fg.response_figure(t, v, t < 5.0))["data"][0]
-    w = -(-t.size // fg.COLUMNS)                    # samples per column: 13
+    w = -(-t.size // fg.COLUMNS)                    # samples per column
     assert "x" not in tr and tr["x0"] == 0.0 and tr["dx"] == pytest.approx(w / 2 * 1e-3)
     y = tr["y"].astype(float)
     assert y.size == 2 * -(-t.size // w) <= 2 * fg.COLUMNS
     assert np.max(y) == pytest.approx(v.max(), abs=1e-6)
-    # value k stands within one column (13 ms) of a sample holding it
+    # value k stands within one column (w samples) of a sample holding it
     for k in (0, 1, 401, y.size - 1):
         near = np.abs(t - (tr["x0"] + k * tr["dx"])) <= w * 1e-3
         assert np.min(np.abs(v[near] - y[k])) < 1e-6

@@ -53,12 +53,14 @@
       if (busy(gate)) { return {busy: true, since: gate.since, waiting: id}; }
       return send(id, entry.value);
     },
-    /* The figures answered: send the waiting slider's newest position, or open the gate. */
+    /* The figures answered: send the waiting slider's newest position, or open the gate
+       and hand the settled design to the parameter notes. */
     release: function () {
       const ctx = ns.callback_context;
-      const gate = arguments[1];
+      const gate = arguments[1], store = arguments[2];
       const waiting = gate && gate.waiting;
-      if (!waiting) { return {busy: false, since: 0, waiting: null}; }
+      const settled = [{busy: false, since: 0, waiting: null}, store];
+      if (!waiting) { return settled; }
       const states = flat(ctx.states_list);
       const find = function (prop) {
         return states.filter(function (e) {
@@ -67,9 +69,9 @@
       };
       const drag = find("drag_value"), value = find("value");
       if (!drag || typeof drag.value !== "number" || (value && value.value === drag.value)) {
-        return {busy: false, since: 0, waiting: null};
+        return settled;
       }
-      return send(waiting, drag.value);
+      return [send(waiting, drag.value), ns.no_update];
     }
   });
 })();

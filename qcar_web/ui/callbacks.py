@@ -171,7 +171,9 @@ def register(app, memo=None) -> None:
             return [], not shown
         return [html.Li(x) for x in why_cached(dkey)], False
 
-    @app.callback(Output(ids.note_id(ALL), "children"), Input(ids.DESIGN_STORE, "data"))
+    # the notes (up to a dozen runs) follow the design once it has settled: the drag gate
+    # (:mod:`.throttle`) copies the store here when an answer arrives with no drag waiting
+    @app.callback(Output(ids.note_id(ALL), "children"), Input(ids.NOTES_TRIGGER, "data"))
     def _notes(data):
         controller, params, _ = views.design_from_store(data)
         found = notes_cached(views.design_key(controller, params))

@@ -25,6 +25,8 @@ URL = "url"
 DESIGN_STORE = "design-store"
 #: The browser's gate of slider drags (:mod:`.throttle`): whether an answer is outstanding.
 DRAG_GATE = "drag-gate"
+#: The design the parameter notes follow: the store once a drag has settled (:mod:`.throttle`).
+NOTES_TRIGGER = "notes-trigger"
 NOTICE = "notice"
 ATTENUATION = "attenuation"
 ATTENUATION_VALUE = "attenuation-value"

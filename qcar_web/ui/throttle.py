@@ -8,7 +8,9 @@ clientside callback turns a drag position into the slider's ``value`` (what the 
 callback listens to) only while no answer is outstanding, and the figures' answer (the
 readout redrawn) sends the newest position of the slider that moved meanwhile: one change
 on its way at a time, each position in between dropped.  The gate (:data:`ids.DRAG_GATE`) is
-a store of the page, no server state.
+a store of the page, no server state.  The parameter notes (:mod:`.notes`, up to a dozen
+runs per design) follow the design only once it has settled: an answer that arrives with no
+drag position waiting copies the store to :data:`ids.NOTES_TRIGGER`, their input.
 """
 from __future__ import annotations
 
@@ -37,7 +39,8 @@ def register(app) -> None:
         prevent_initial_call=True)
     app.clientside_callback(
         ClientsideFunction("throttle", "release"),
-        Output(ids.DRAG_GATE, "data", allow_duplicate=True),
+        Output(ids.DRAG_GATE, "data", allow_duplicate=True), Output(ids.NOTES_TRIGGER, "data"),
         Input(ids.ATTENUATION, "children"), State(ids.DRAG_GATE, "data"),
+        State(ids.DESIGN_STORE, "data"),
         *_sliders("drag_value", State), *_sliders("value", State),
         prevent_initial_call=True)

@@ -71,6 +71,7 @@ def test_a_drag_redraws_before_release_one_figures_request_at_a_time(dash_duo, d
     _mouse(dash_duo, "mouseReleased", x, y)
     figures = [(a, b) for a, b, out in log if out.startswith("..loop-graph.figure")]
     syncs = [(a, b) for a, b, out in log if out.startswith("..controller.value")]
+    notes = [(a, b) for a, b, out in log if '"param-note"' in out]
     assert figures and held != before
     # never two figures requests of this page on the server at once (stale ones dropped)
     figures.sort()
@@ -79,3 +80,5 @@ def test_a_drag_redraws_before_release_one_figures_request_at_a_time(dash_duo, d
     # a state request per pointer move: 25 of them against 6 figures answers when measured);
     # + 2: the released value, and one the gate lets through after HOLD_MS
     assert len(syncs) <= len(figures) + 2 and len(syncs) < MOVES
+    # the notes (a dozen runs each) follow only answers that found no drag waiting
+    assert len(notes) <= len(figures)

@@ -1,6 +1,7 @@
 """One place for parameter checks: every out-of-range value raises the same clear ValueError."""
 from __future__ import annotations
 
+import json
 import math
 
 import numpy as np
@@ -42,3 +43,34 @@ def check_choice(name: str, value, choices) -> object:
     if value not in tuple(choices):
         raise ValueError(f"{name} = {_shown(value)} is not one of {', '.join(map(repr, choices))}")
     return value
+
+
+def check_json_object(name: str, text, max_bytes: int) -> dict:
+    """The JSON object a user's file holds, or ``ValueError`` with one sentence saying why not.
+
+    ``text``: the file as ``bytes`` (must be UTF-8) or ``str``; ``name`` opens the sentence
+    (``"the design file"``).  Refused: anything larger than ``max_bytes`` (as UTF-8), not
+    text, not UTF-8, not JSON (the parser's reason and line) or JSON that is no object.  The
+    sentence has no final stop, so callers can wrap it (``f"Import failed: {exc}."``).
+    """
+    size_kb = f"{max_bytes / 1000:g} KB"
+    if isinstance(text, (bytes, bytearray)):
+        if len(text) > max_bytes:
+            raise ValueError(f"{name} is larger than {size_kb}")
+        try:
+            text = bytes(text).decode("utf-8")
+        except UnicodeDecodeError:
+            raise ValueError(f"{name} is not UTF-8 text") from None
+    if not isinstance(text, str):
+        raise ValueError(f"{name} is not text")
+    if len(text) > max_bytes or len(text.encode("utf-8", "surrogatepass")) > max_bytes:
+        raise ValueError(f"{name} is larger than {size_kb}")
+    try:
+        doc = json.loads(text)
+    except json.JSONDecodeError as exc:
+        raise ValueError(f"{name} is not valid JSON ({exc.msg} at line {exc.lineno})") from None
+    except RecursionError:
+        raise ValueError(f"{name} is not usable JSON (nested too deeply)") from None
+    if not isinstance(doc, dict):
+        raise ValueError(f"{name} is not a JSON object")
+    return doc

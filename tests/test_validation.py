@@ -7,7 +7,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from qcar_web.validation import check_choice, check_range
+from qcar_web.validation import check_choice, check_json_object, check_range
 
 
 # --- check_range ------------------------------------------------------------------------------
@@ -91,3 +91,31 @@ def test_choice_accepts_any_iterable_of_choices():
 def test_numpy_scalars_are_shown_as_plain_numbers():
     with pytest.raises(ValueError, match=r"^limit_a = 0\.0 is outside"):
         check_range("limit_a", np.float64(0.0), 0.0, 10.0, low_open=True)
+
+
+@pytest.mark.parametrize("text", ['{"a": 1}', b'{"a": 1}', bytearray(b'{"a": 1}')])
+def test_json_object_from_text_or_utf8_bytes(text):
+    assert check_json_object("the file", text, 100) == {"a": 1}
+
+
+@pytest.mark.parametrize(("text", "says"), [
+    ("x" * 101, "the file is larger than 0.1 KB"),
+    (b" " * 101, "the file is larger than 0.1 KB"),
+    ('{"k": "' + "\u00e9" * 46 + '"}', "the file is larger than 0.1 KB"),  # 55 chars, 101 B
+    (b"\xff{}", "the file is not UTF-8 text"),
+    (42, "the file is not text"),
+    (None, "the file is not text"),
+    ("{", "the file is not valid JSON (Expecting property name enclosed in double quotes "
+          "at line 1)"),
+    ("\n\n[1,", "at line 3"),
+    ("[]", "the file is not a JSON object"),
+    ('"text"', "the file is not a JSON object"),
+    ("[" * 200_000 + "]" * 200_000, "the file is not"),
+])
+def test_json_object_refusals_are_one_sentence(text, says):
+    limit = 10**6 if isinstance(text, str) and len(text) > 1000 else 100
+    with pytest.raises(ValueError) as err:
+        check_json_object("the file", text, limit)
+    msg = str(err.value)
+    assert says in msg
+    assert msg.startswith("the file ") and "\n" not in msg and not msg.endswith(".")

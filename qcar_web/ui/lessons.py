@@ -15,13 +15,13 @@ controller, a missing title or text.  ``lesson=N`` (and ``step=K``) in the link 
 """
 from __future__ import annotations
 
-import json
 import os
 import re
 from dataclasses import dataclass
 
 from ..controllers import CONTROLLERS
 from ..params import ALL_PARAMS, DEFAULTS
+from ..validation import check_json_object
 
 FORMAT, VERSION = "qcar-web-lesson", 1
 LESSONS_DIR = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))),
@@ -77,16 +77,11 @@ def _check_value(where: str, pid, value):
 
 def parse_lesson(text, number: int = 0) -> Lesson:
     """A lesson from its JSON text; :class:`LessonError` with a clear sentence if invalid."""
-    if isinstance(text, bytes):
-        text = text.decode("utf-8", errors="replace")
-    if not isinstance(text, str) or len(text) > MAX_LESSON_BYTES:
-        raise LessonError("The lesson file is not text or is larger than 64 KB.")
     try:
-        doc = json.loads(text)
-    except (json.JSONDecodeError, RecursionError) as exc:
-        raise LessonError(f"The lesson file is not valid JSON ({exc.msg} at line "
-                          f"{getattr(exc, 'lineno', '?')}).") from None
-    if not isinstance(doc, dict) or doc.get("format") != FORMAT:
+        doc = check_json_object("The lesson file", text, MAX_LESSON_BYTES)
+    except ValueError as exc:
+        raise LessonError(f"{exc}.") from None
+    if doc.get("format") != FORMAT:
         raise LessonError(f'A lesson file starts with "format": "{FORMAT}".')
     if doc.get("version") != VERSION:
         raise LessonError(f"This dashboard reads lesson version {VERSION}.")
@@ -140,9 +135,9 @@ def load_lesson(number) -> Lesson:
     if n not in files:
         raise LessonError(f"There is no lesson {n}; the lessons are "
                           f"{', '.join(map(str, sorted(files)))}.")
-    with open(files[n], encoding="utf-8") as fh:
+    with open(files[n], "rb") as fh:
         try:
-            return parse_lesson(fh.read(), n)
+            return parse_lesson(fh.read(MAX_LESSON_BYTES + 1), n)
         except LessonError as exc:
             raise LessonError(f"Lesson {n} ({os.path.basename(files[n])}): {exc}") from None
 

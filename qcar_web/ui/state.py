@@ -15,6 +15,7 @@ import re
 from urllib.parse import parse_qsl, urlencode
 
 from ..params import ALL_PARAMS, DEFAULTS, clean_controller, clean_params
+from ..validation import check_json_object
 
 #: Longest query string parsed, characters (longer ones are refused).
 MAX_QUERY_LEN = 4000
@@ -139,16 +140,8 @@ def import_design(text, base: tuple | None = None) -> tuple[str, dict, list[str]
     parameter or the controller the file leaves out keeps its value there.  Without
     ``base``, onto the thesis's defaults.  The notices start with what the file set.
     """
-    if isinstance(text, bytes):
-        text = text.decode("utf-8", errors="replace")
-    if not isinstance(text, str) or len(text) > MAX_UPLOAD_BYTES:
-        raise ValueError("the design file is not text or is too large")
-    try:
-        doc = json.loads(text)
-    except (json.JSONDecodeError, RecursionError):
-        raise ValueError("the design file is not valid JSON") from None
-    if not isinstance(doc, dict) or doc.get("format") != FORMAT or not isinstance(
-            doc.get("params"), dict):
+    doc = check_json_object("the design file", text, MAX_UPLOAD_BYTES)
+    if doc.get("format") != FORMAT or not isinstance(doc.get("params"), dict):
         raise ValueError(f"the file is not a {FORMAT} JSON document")
     base_ctrl, base_params = base if base is not None else (None, DEFAULTS)
     base_ctrl, _ = clean_controller(base_ctrl if base_ctrl is not None else "leadlag")
@@ -175,8 +168,9 @@ def import_design(text, base: tuple | None = None) -> tuple[str, dict, list[str]
     return controller, params, [summary, *notes, *notices]
 
 
-def decode_upload(contents) -> str:
-    """Text of a ``dcc.Upload`` data URL (``data:<type>;base64,<data>``); ``ValueError`` if bad."""
+def decode_upload(contents) -> bytes:
+    """The bytes of a ``dcc.Upload`` data URL (``data:<type>;base64,<data>``); ``ValueError``
+    if bad.  The reader decodes them (:func:`import_design` refuses what is not UTF-8)."""
     if not isinstance(contents, str) or "," not in contents:
         raise ValueError("no file content received")
     if len(contents) > MAX_UPLOAD_BYTES * 4 // 3 + 200:
@@ -186,7 +180,7 @@ def decode_upload(contents) -> str:
         raw = base64.b64decode(data, validate=False)
     except (binascii.Error, ValueError):
         raise ValueError("the file could not be decoded") from None
-    return raw.decode("utf-8", errors="replace")
+    return raw
 
 
 def to_slider(param_id: str, value) -> float:

@@ -95,6 +95,19 @@ def test_not_a_lesson(text):
         L.parse_lesson(text)
 
 
+@pytest.mark.parametrize(("text", "sentence"), [
+    ("{", "The lesson file is not valid JSON (Expecting property name enclosed in double "
+          "quotes at line 1)."),
+    (b"\xff", "The lesson file is not UTF-8 text."),
+    ("[]", "The lesson file is not a JSON object."),
+    (" " * (L.MAX_LESSON_BYTES + 1), "The lesson file is larger than 64 KB."),
+])
+def test_unreadable_lesson_files_say_why_in_one_sentence(text, sentence):
+    with pytest.raises(L.LessonError) as err:
+        L.parse_lesson(text)
+    assert str(err.value) == sentence
+
+
 def test_lesson_numbers_and_steps():
     with pytest.raises(L.LessonError, match="no lesson 99"):
         L.load_lesson(99)

@@ -70,9 +70,15 @@ def test_json_export_import_round_trip():
     import base64
     url = "data:application/json;base64," + base64.b64encode(text.encode()).decode()
     assert state.import_design(state.decode_upload(url))[1] == params
-    for bad in ("not json", "[]", json.dumps({"format": "other"}), 42):
-        with pytest.raises(ValueError):
+    for bad, why in (("not json", "the design file is not valid JSON (Expecting value at "
+                                  "line 1)"),
+                     ("[]", "the design file is not a JSON object"),
+                     (b"\xff{}", "the design file is not UTF-8 text"),
+                     (json.dumps({"format": "other"}), "the file is not a qcar-web-design JSON"),
+                     (42, "the design file is not text")):
+        with pytest.raises(ValueError) as err:
             state.import_design(bad)
+        assert str(err.value).startswith(why), str(err.value)
 
 
 def test_log_slider_mapping():

@@ -1,5 +1,6 @@
-"""Helpers shared by the test modules: figure inspection, parameter ids, browser input,
-where a test's benchmark figures go."""
+"""Helpers shared by the test modules: figure inspection, parameter ids, the app's callbacks
+over HTTP, browser input, where a test's benchmark figures go."""
+import json
 import os
 from pathlib import Path
 
@@ -9,6 +10,7 @@ from dash.testing.wait import until
 
 from qcar_web.ui import figures as fg
 from qcar_web.ui import ids
+from qcar_web.ui.dashreq import UPDATE
 
 ROOT = Path(__file__).resolve().parents[1]
 #: Set to 1 to have the fuzz and soak tests write their figures to ``bench-results/``.
@@ -42,6 +44,25 @@ def assert_finite_figure(fig) -> None:
 def param_dom_id(pid: str, log: bool = False) -> str:
     """Page id of parameter ``pid``'s control (``log``: of its log10 slider)."""
     return ids.dom_id(ids.log_slider_id(pid) if log else ids.param_id(pid))
+
+
+def dash_test_client():
+    """A Flask test client of a fresh app (no background manager: every callback runs in
+    the request), its page already loaded once, as a browser would."""
+    from qcar_web.ui import create_app
+
+    client = create_app(background_callback_manager=None).server.test_client()
+    client.get("/")
+    return client
+
+
+def post_update(client, body) -> dict:
+    """POST a callback request (``CallbackInfo.body``, as the renderer builds it) and return
+    the answer's ``response`` (``{}`` for a 204, nothing to update); any other status fails
+    with the start of the server's text."""
+    r = client.post(UPDATE, data=json.dumps(body), content_type="application/json")
+    assert r.status_code in (200, 204), r.get_data(as_text=True)[:300]
+    return r.get_json()["response"] if r.status_code == 200 else {}
 
 
 def param_selector(pid: str, log: bool = False) -> str:

@@ -6,9 +6,9 @@ import pytest
 from dash._utils import stringify_id
 
 from qcar_web import params as P
-from qcar_web.ui import create_app, ids, layout
-from qcar_web.ui.dashreq import UPDATE, discover, parse_outputs
-from tests.helpers import param_dom_id
+from qcar_web.ui import ids, layout
+from qcar_web.ui.dashreq import discover, parse_outputs
+from tests.helpers import dash_test_client, param_dom_id, post_update
 
 #: The issue-10 bound: no callback has more outputs (a pattern-matching ALL output counts one).
 MAX_OUTPUTS = 20
@@ -16,10 +16,7 @@ MAX_OUTPUTS = 20
 
 @pytest.fixture(scope="module")
 def client(isolated_env):
-    app = create_app(background_callback_manager=None)
-    c = app.server.test_client()
-    c.get("/")
-    return c
+    return dash_test_client()
 
 
 def _page_ids(node, out):
@@ -63,16 +60,10 @@ def _sync(client):
     return next(cb for cb in discover(client) if cb.output.startswith("..controller.value"))
 
 
-def _post(client, body):
-    r = client.post(UPDATE, data=json.dumps(body), content_type="application/json")
-    assert r.status_code == 200, r.get_data(as_text=True)[:300]
-    return r.get_json()["response"]
-
-
 def test_a_log_slider_sets_its_box_and_the_link(client):
     sync = _sync(client)
     key = f"{param_dom_id('lq-r', log=True)}.value"
-    out = _post(client, sync.body({"controller.value": "lq", key: -1.0}, changed=key))
+    out = post_update(client, sync.body({"controller.value": "lq", key: -1.0}, changed=key))
     assert out[param_dom_id("lq-r")] == {"value": 0.1}
     assert param_dom_id("lq-r", log=True) not in out     # the dragged handle is left alone
     assert "lq-r=0.1" in out["url"]["search"]
@@ -81,7 +72,7 @@ def test_a_log_slider_sets_its_box_and_the_link(client):
 
 def test_a_link_sets_every_control_and_clamps_with_a_notice(client):
     sync = _sync(client)
-    out = _post(client, sync.body({"url.search": "?controller=smc&smc-epsilon=9"},
+    out = post_update(client, sync.body({"url.search": "?controller=smc&smc-epsilon=9"},
                                   changed="url.search"))
     assert out["controller"]["value"] == "smc"
     assert out[param_dom_id("smc-epsilon")]["value"] == P.ALL_PARAMS["smc-epsilon"].max
@@ -96,7 +87,7 @@ def test_outputs_follow_the_request_not_the_registry(client):
     body = sync.body({"url.search": "?controller=smc"}, changed="url.search")
     body["outputs"][1] = body["outputs"][1][:3]
     body["inputs"][4] = body["inputs"][4][:2]
-    out = _post(client, body)
+    out = post_update(client, body)
     assert sum(1 for k in out if k.startswith('{"name"') and '"param"' in k) == 3
 
 
@@ -106,13 +97,13 @@ def test_the_breakdown_is_computed_only_while_its_box_is_open(client):
     why = next(cb for cb in discover(client) if cb.output.startswith(f"..{ids.WHY_LIST}."))
     store = {"controller": "leadlag", "params": dict(P.DEFAULTS)}
     for clicks, shown in ((0, False), (1, True), (2, False), (None, False), (True, False)):
-        out = _post(client, why.body({f"{ids.WHY_SUMMARY}.n_clicks": clicks,
+        out = post_update(client, why.body({f"{ids.WHY_SUMMARY}.n_clicks": clicks,
                                       f"{ids.DESIGN_STORE}.data": store}))
         items = out[ids.WHY_LIST]["children"]
         text = json.dumps(items)
         assert ("current limit removed" in text) is shown and (len(items) > 0) is shown
         assert ("No controller can pass" in text) is shown and out[ids.WHY]["hidden"] is False
     bump = {"controller": "leadlag", "params": dict(P.DEFAULTS, road="bump")}
-    out = _post(client, why.body({f"{ids.WHY_SUMMARY}.n_clicks": 1,
+    out = post_update(client, why.body({f"{ids.WHY_SUMMARY}.n_clicks": 1,
                                   f"{ids.DESIGN_STORE}.data": bump}))
     assert out[ids.WHY_LIST]["children"] == [] and out[ids.WHY]["hidden"] is True

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import base64
 import io
-import json
 import re
 import zipfile
 
@@ -12,8 +11,9 @@ import pytest
 
 from qcar_web import export
 from qcar_web.params import DEFAULTS, controller_from_params, scenario_from_params
-from qcar_web.ui import create_app, downloads, ids, state
-from qcar_web.ui.dashreq import UPDATE, discover
+from qcar_web.ui import downloads, ids, state
+from qcar_web.ui.dashreq import discover
+from tests.helpers import dash_test_client, post_update
 
 LINK_PARAMS = {**DEFAULTS, "ll-gain": 9.5, "road-freq": 4.0}
 
@@ -59,20 +59,11 @@ def test_refusals_are_sentences():
 
 @pytest.fixture(scope="module")
 def client(isolated_env):
-    app = create_app(background_callback_manager=None)
-    c = app.server.test_client()
-    c.get("/")
-    return c
+    return dash_test_client()
 
 
 def _export_cb(client):
     return next(cb for cb in discover(client) if ids.DOWNLOAD_EXPORT in cb.output)
-
-
-def _post(client, body):
-    r = client.post(UPDATE, data=json.dumps(body), content_type="application/json")
-    assert r.status_code in (200, 204), r.get_data(as_text=True)[:300]
-    return r.get_json()["response"] if r.status_code == 200 else {}
 
 
 @pytest.mark.parametrize("button, kind", [(b, k) for b, (k, _, _) in downloads.EXPORTS.items()])
@@ -80,7 +71,7 @@ def test_the_callback_downloads_the_clicked_file(client, button, kind):
     store = {"controller": "smc", "params": {**DEFAULTS, "smc-w1": 250.0}}
     body = _export_cb(client).body({f"{button}.n_clicks": 1, "design-store.data": store},
                                    changed=f"{button}.n_clicks")
-    out = _post(client, body)
+    out = post_update(client, body)
     assert out[ids.DOWNLOAD_EXPORT]["data"] == downloads.export_download(kind, "smc",
                                                                          store["params"])
     assert out[ids.EXPORT_STATUS]["children"] == ""
@@ -94,7 +85,7 @@ def test_the_callback_says_why_a_design_cannot_be_exported(client, monkeypatch):
     body = _export_cb(client).body({f"{ids.EXPORT_C}.n_clicks": 1,
                                     "design-store.data": {"controller": "lq", "params": {}}},
                                    changed=f"{ids.EXPORT_C}.n_clicks")
-    out = _post(client, body)
+    out = post_update(client, body)
     assert ids.DOWNLOAD_EXPORT not in out
     assert out[ids.EXPORT_STATUS]["children"] == (
         "No C controller (.zip) for this design: the Riccati equation has no stabilizing "

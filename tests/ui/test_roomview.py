@@ -1,12 +1,12 @@
 """The class room's callbacks over HTTP (the Dash test client, the app's own rooms in a temp
 SQLite file): only the teacher's key pushes, reads the board and loads; a student's forged
 store gets a sentence; junk gets a sentence, never a 5xx."""
-import json
 
 import pytest
 
 from qcar_web.params import DEFAULTS
-from qcar_web.ui.dashreq import UPDATE, discover
+from qcar_web.ui.dashreq import discover
+from tests.helpers import post_update
 
 
 @pytest.fixture
@@ -23,10 +23,7 @@ def _call(client, callbacks, output_part, overrides, changed):
     cid, prop = changed.split(".")
     cb = next(c for c in callbacks.values()
               if output_part in c.output and c.listens_to(cid, prop))
-    r = client.post(UPDATE, data=json.dumps(cb.body(overrides, changed=changed)),
-                    content_type="application/json")
-    assert r.status_code in (200, 204), r.get_data(as_text=True)[:300]
-    return r.get_json()["response"] if r.status_code == 200 else {}
+    return post_update(client, cb.body(overrides, changed=changed))
 
 
 def test_only_the_teachers_key_pushes(app_client):

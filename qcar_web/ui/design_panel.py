@@ -104,7 +104,7 @@ def pin_deltas(pins, deltas) -> list:
     """Each pin's readout against the live design, one line per pin."""
     if not pins:
         return [html.P("No pinned designs: 'Pin this design' keeps the current one for "
-                       "comparison (ghost traces on the response, current and Bode views).",
+                       "comparison (ghost traces on the response, current and loop views).",
                        className="pins-empty")]
     return [html.Ul([html.Li(f"{p['name']} ({dt.pin_design(p)[0]}): "
                              + ("; ".join(d) or "cannot be run"))
@@ -152,6 +152,9 @@ def tune_outputs(out: dict, controller: str, params: dict, view, pins, evaluate_
         deltas.append(dt.pin_deltas(po.get("measures"), measures))
     figs = lv.with_ghosts({"response": response, "current": current,
                            "loop": loop if view == "bode" else None}, pin_outs)
+    if view != "bode" and loop.get("data"):     # the pins' ghosts, memoized as the views
+        loop = lv.add_ghosts(loop, [(pin["name"], loop_view_cached(
+            view, design_key(*dt.pin_design(pin)), (), "ghost")["traces"]) for pin in pins])
     return {"loop": figs["loop"] if view == "bode" else loop, "response": figs["response"],
             "current": figs["current"], "detail": detail,
             "scorecard": scorecard_table(requirements.scorecard(measures, params)),

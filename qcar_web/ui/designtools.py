@@ -16,6 +16,8 @@ import json
 import math
 from urllib.parse import parse_qsl, urlencode
 
+import numpy as np
+
 from .. import analysis
 from ..params import ALL_PARAMS, clean_controller, clean_params, controller_from_params
 from ..plant import QuarterCar
@@ -57,15 +59,19 @@ def with_tab(query: str, tab) -> str:
 
 
 # --- the loop views -----------------------------------------------------------------------------
-def loop_view(view: str, dkey: tuple, reqs: tuple = ()) -> dict:
+def loop_view(view: str, dkey: tuple, reqs: tuple = (), part: str = "view") -> dict:
     """The figure of a non-Bode loop view for the design ``dkey`` (:func:`views.design_key`).
 
     ``reqs``: ``(pm_min_deg, gm_min_db)`` for the Nichols chart's forbidden region.  Returns
     ``{"figure", "handles", "clicks"}`` (:mod:`.loopviews`); never raises: a design that
-    cannot be analysed gives an empty figure with the reason.
+    cannot be analysed gives an empty figure with the reason.  ``part="ghost"``: only what
+    the design adds to that view as a pinned design, ``{"traces": [...]}``
+    (:func:`pin_ghost`), memoized by the same wrapper as the views.
     """
     view = clean_view(view)
     key, params = dkey[0], dict(dkey[1:])
+    if part == "ghost":
+        return {"traces": pin_ghost(view, key, params)}
     pm, gm = [*(_num(v) for v in tuple(reqs)[:2]), None, None][:2]
     pm = ALL_PARAMS["req-pm-min"].default if pm is None else pm
     gm = ALL_PARAMS["req-gm-min"].default if gm is None else gm
@@ -77,15 +83,14 @@ def loop_view(view: str, dkey: tuple, reqs: tuple = ()) -> dict:
                 return lv.pz_view(ctrl, plant)
             if view == "rlocus":
                 return lv.rlocus_view(ctrl, plant)
-            loop = analysis.continuous_loop(plant, ctrl)
             loop_d = analysis.discrete_loop(plant, ctrl)
         elif key == "lq":
             if view in ("pz", "rlocus"):
                 return lv.lq_pole_map(ctrl, plant)
-            loop = ctrl.loop_tf(plant, model="b" if ctrl.integrator else "a")
             loop_d = None
         else:
             return lv._no_loop(key)
+        loop = _continuous_loop(key, ctrl, plant)
         if view == "nyquist":
             out = lv.nyquist_view(loop, loop_d)
             out.pop("nyquist", None)
@@ -94,6 +99,36 @@ def loop_view(view: str, dkey: tuple, reqs: tuple = ()) -> dict:
     except (*DESIGN_ERRORS, TypeError) as exc:
         return {"figure": fg.empty_figure(f"No {view} view for this design: {exc}"),
                 "handles": [], "clicks": {}}
+
+
+def _continuous_loop(key: str, ctrl, plant: QuarterCar):
+    """The linear controller's continuous loop (the LQ servo's as its model, a or b)."""
+    if key == "leadlag":
+        return analysis.continuous_loop(plant, ctrl)
+    return ctrl.loop_tf(plant, model="b" if ctrl.integrator else "a")
+
+
+def pin_ghost(view: str, key: str, params: dict) -> list[dict]:
+    """The traces a pinned design adds to the loop view ``view`` (unnamed: the caller names
+    them for the pin): its closed-loop poles on the s-plane views (``pz``, ``rlocus``; for the
+    LQ servo its state-feedback and estimator poles, the closed loop's by separation), its
+    continuous loop's curve on ``nyquist`` and ``nichols``.  ``[]`` for ``bode`` (its ghosts
+    come with the evaluation), a nonlinear controller or a design that cannot be analysed."""
+    if view == "bode" or key not in ("leadlag", "lq"):
+        return []
+    try:
+        ctrl = controller_from_params(key, params)
+        plant = QuarterCar()
+        if key == "lq" and view in ("pz", "rlocus"):
+            d = ctrl.design(plant)
+            return lv.pole_ghost(np.concatenate([d.state_feedback_poles, d.observer_poles])) \
+                if d.feasible else []
+        loop = _continuous_loop(key, ctrl, plant)
+        if view in ("pz", "rlocus"):
+            return lv.pole_ghost(analysis.closed_loop_poles(loop))
+        return lv.nyquist_ghost(loop) if view == "nyquist" else lv.nichols_ghost(loop)
+    except (*DESIGN_ERRORS, TypeError):
+        return []
 
 
 # --- drags and clicks -> a new design -----------------------------------------------------------

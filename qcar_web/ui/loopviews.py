@@ -1,5 +1,6 @@
 """Figures of the loop views (``loop-view``: pz, rlocus, nyquist, nichols; bode's additions),
-the requirements' forbidden regions and the pinned designs' ghost traces.
+the requirements' forbidden regions and the pinned designs' ghost traces (on the response,
+current and every loop view).
 
 Pure (no Dash): figure dicts as in :mod:`.figures`.  On the loop graph every shape but a
 handle is drawn ``layer="below"`` or as a trace, because that graph lets the user drag its
@@ -27,6 +28,10 @@ DEFAULT_VIEW = "bode"
 #: The -Re(s) axis of the s-plane views, rad/s (log scale).
 S_AXIS_RANGE = (0.1, 1e4)
 GHOST = "rgba(90,90,90,0.55)"
+#: Points of each Nyquist curve drawn, and of a pinned design's ghost curves (dimmed, for
+#: comparison: fewer points keep what travels small, ~3 KB a pin).
+NYQUIST_POINTS = 700
+GHOST_POINTS = 300
 FORBIDDEN = "rgba(211,47,47,0.13)"
 CL_COLOR = fg.OKABE_ITO["vermillion"]
 C_COLOR = fg.OKABE_ITO["blue"]
@@ -188,6 +193,14 @@ def _circle(cx, cy, r, n=181):
     return cx + r * np.cos(t), cy + r * np.sin(t)
 
 
+def _on_view(h, n: int = NYQUIST_POINTS) -> np.ndarray:
+    """Indices of at most ``n`` points of a Nyquist curve, evenly spread, leaving out its far
+    excursions (``|L| >= 1000``, off the view)."""
+    keep = np.flatnonzero(np.abs(h) < 1e3)
+    return keep[np.unique(np.linspace(0, keep.size - 1, min(keep.size, n)).astype(int))] \
+        if keep.size else keep
+
+
 def nyquist_view(loop, loop_d, title_name: str = "L") -> dict:
     """Nyquist plot of the continuous loop and the sampled 1 kHz loop, -1, the unit circle,
     the modulus-margin circle and the encirclement count (Nyquist criterion Z = N + P)."""
@@ -199,9 +212,7 @@ def nyquist_view(loop, loop_d, title_name: str = "L") -> dict:
                                fg.OKABE_ITO["orange"])):
         if h.size == 0:
             continue
-        keep = np.flatnonzero(np.abs(h) < 1e3)      # the curve's far excursions are off view
-        keep = keep[np.unique(np.linspace(0, keep.size - 1, min(keep.size, 700)).astype(int))] \
-            if keep.size else keep
+        keep = _on_view(h)
         traces.append(dict(type="scatter", mode="lines", x=fg._f32(h.real[keep]),
                            y=fg._f32(h.imag[keep]), customdata=fg._f32(w[keep]), name=name,
                            line=dict(color=color, width=2), meta="freq",
@@ -392,6 +403,47 @@ def ghost(trace: dict, name: str, first: bool = True) -> dict:
     return g
 
 
+def pole_ghost(poles) -> list[dict]:
+    """A pinned design's closed-loop poles for the s-plane views (pz, root locus, the LQ
+    pole map): hollow grey diamonds (the live design's are filled), none if none is drawable."""
+    p = _lhp(poles)
+    if not p.size:
+        return []
+    tr = _markers(p, "closed-loop poles", "diamond-open", GHOST, 11)
+    return fg._encode([tr])
+
+
+def nyquist_ghost(loop) -> list[dict]:
+    """A pinned design's continuous Nyquist curve ``L(jω)``, ω > 0, on the live view's grid."""
+    w = np.asarray(loci.NYQUIST_OMEGA, float)
+    h = analysis.freq_resp(loop, w)
+    keep = _on_view(h, GHOST_POINTS)
+    if not keep.size:
+        return []
+    return fg._encode([fg._line(h.real[keep], h.imag[keep], "L(jω), continuous")])
+
+
+def nichols_ghost(loop) -> list[dict]:
+    """A pinned design's continuous loop on the Nichols chart (phase, magnitude)."""
+    _, ph, mag = loci.nichols_data(loop, analysis.default_omega(n=GHOST_POINTS))
+    ok = np.isfinite(ph) & np.isfinite(mag)
+    return fg._encode([fg._line(ph[ok], mag[ok], "L continuous")]) if ok.any() else []
+
+
+def add_ghosts(fig, named_traces) -> dict:
+    """``fig`` with each ``(pin name, traces)`` drawn as that pin's ghosts, after the
+    figure's own traces (a loop view's click map, trace index -> parameter, still holds).
+
+    A new dict (``fig`` itself, cached, is left alone); a figure with no data (an empty
+    one: a nonlinear controller's loop view) stays as it is.
+    """
+    if not isinstance(fig, dict) or not fig.get("data"):
+        return fig
+    extra = [ghost(t, name, k == 0) for name, traces in named_traces
+             for k, t in enumerate(traces)]
+    return {"data": list(fig["data"]) + extra, "layout": fig["layout"]} if extra else fig
+
+
 def _loop_traces(fig: dict) -> list[dict]:
     """The loop curves L (magnitude and phase) of a cached Bode figure."""
     return [t for t in fig.get("data", []) if isinstance(t, dict)
@@ -404,14 +456,7 @@ def with_ghosts(figs: dict, pins_out: list[tuple[str, dict]]) -> dict:
     for which, pick in (("response", lambda f: f.get("data", [])[:1]),
                         ("current", lambda f: f.get("data", [])[:1]),
                         ("loop", _loop_traces)):
-        fig = out.get(which)
-        if not isinstance(fig, dict) or not fig.get("data"):
-            continue
-        extra = []
-        for name, pin_out in pins_out:
-            src = pin_out.get(which) if isinstance(pin_out, dict) else None
-            if isinstance(src, dict):
-                extra += [ghost(t, name, k == 0) for k, t in enumerate(pick(src))]
-        if extra:
-            out[which] = {"data": list(fig["data"]) + extra, "layout": fig["layout"]}
+        srcs = [(name, po.get(which)) for name, po in pins_out if isinstance(po, dict)]
+        out[which] = add_ghosts(out.get(which), [(name, pick(src)) for name, src in srcs
+                                                 if isinstance(src, dict)])
     return out

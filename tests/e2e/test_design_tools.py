@@ -139,6 +139,12 @@ def test_scorecard_flips_and_a_pin_survives_a_reload(dash_duo, dash_app):
     # the link with the pins carries them
     href = dash_duo.find_element("#pins-link").get_attribute("href")
     assert "pins=" in href
+    # the loop views draw the pin too: its closed-loop poles on the pole-zero map, its curve
+    # on the Nyquist plot
+    _view(dash_duo, "pz", "Pole-zero")
+    until(lambda: "pin 1" in _trace_names(dash_duo, "loop-graph"), timeout=30)
+    _view(dash_duo, "nyquist", "Nyquist")
+    until(lambda: "pin 1" in _trace_names(dash_duo, "loop-graph"), timeout=30)
 
 
 def test_a_mouse_drag_moves_a_handle_and_a_hover_links_the_cursor(dash_duo, dash_app):

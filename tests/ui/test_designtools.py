@@ -4,15 +4,18 @@ ui.loopviews, ui.design_panel.tune_outputs)."""
 import math
 from urllib.parse import parse_qsl
 
+import flask
 import numpy as np
 import pytest
 
 from qcar_web import analysis, loci
 from qcar_web.controllers import LeadLag
-from qcar_web.params import DEFAULTS
+from qcar_web.params import DEFAULTS, controller_from_params
 from qcar_web.plant import QuarterCar
+from qcar_web.ui import cache as C
 from qcar_web.ui import design_panel, state, views
 from qcar_web.ui import designtools as dt
+from qcar_web.ui import figures as fg
 from qcar_web.ui import loopviews as lv
 from tests.helpers import as_go, assert_finite_figure
 
@@ -188,12 +191,129 @@ def test_tune_outputs_draw_requirements_pins_and_the_scorecard():
     assert t["tools"]["handles"][0]["name"] == "ll-gain"
     rows = t["scorecard"].children[1].children
     assert len(rows) == 6 and all(getattr(r, "data-pass") in ("true", "false") for r in rows)
-    # the other views: no Bode ghosts on them, the cached figure is not modified
-    n_shapes = len(out["loop"]["layout"]["shapes"])
+    # another view: its own ghosts (below), not the Bode ones; the cached figure is left alone
+    n_shapes, n_traces = len(out["loop"]["layout"]["shapes"]), len(out["loop"]["data"])
     t = design_panel.tune_outputs(out, "leadlag", DEFAULTS, "nyquist", pins,
                                   views.evaluate_view, dt.loop_view, views.design_key)
-    assert "pin 1" not in [tr.get("name") for tr in t["loop"]["data"]]
+    assert [tr.get("name") for tr in t["loop"]["data"]].count("pin 1") == 1
     assert len(out["loop"]["layout"]["shapes"]) == n_shapes
+    assert len(out["loop"]["data"]) == n_traces
+
+
+# --- pinned designs on the pz, root-locus, Nyquist and Nichols views ---------------------------
+PIN_LL = dict(DEFAULTS, **{"ll-gain": 20.0})
+LOOP_PINS = [{"name": "pin 1", "query": dt.query_for("leadlag", PIN_LL)},
+             {"name": "stiff LQ", "query": dt.query_for("lq", dict(DEFAULTS, **{"lq-r": 0.01}))},
+             {"name": "pin 3", "query": dt.query_for("fuzzy", DEFAULTS)}]
+S_VIEWS = ("pz", "rlocus")
+
+
+def _tune(controller, view, pins, loop_view=dt.loop_view, params=DEFAULTS):
+    out = views.evaluate_view(views.design_key(controller, params), ())
+    return design_panel.tune_outputs(out, controller, params, view, pins, views.evaluate_view,
+                                     loop_view, views.design_key)
+
+
+def _trace(fig, name):
+    return next(tr for tr in fg.decode(fig)["data"] if tr.get("name") == name)
+
+
+def _points(tr) -> np.ndarray:
+    """A trace's s-plane points (x = -Re s, y = Im s) as complex s, sorted."""
+    return np.sort_complex(-np.asarray(tr["x"], float) + 1j * np.asarray(tr["y"], float))
+
+
+@pytest.mark.parametrize("controller", ["leadlag", "lq"])
+@pytest.mark.parametrize("view", [v for v in lv.LOOP_VIEWS if v != "bode"])
+def test_pins_are_ghosts_on_every_loop_view_after_its_own_traces(view, controller):
+    own = dt.loop_view(view, views.design_key(controller, DEFAULTS), (30.0, 6.0))["figure"]
+    t = _tune(controller, view, LOOP_PINS)
+    data = t["loop"]["data"]
+    assert data[:len(own["data"])] == own["data"]        # the click map's indices still hold
+    ghosts = data[len(own["data"]):]
+    assert {g["legendgroup"] for g in ghosts} == {"pin 1", "stiff LQ"}   # fuzzy: no loop
+    assert [g["name"] for g in ghosts if g["showlegend"]] == ["pin 1", "stiff LQ"]
+    assert all(g["hoverinfo"] == "skip" and "customdata" not in g for g in ghosts)
+    assert_finite_figure(t["loop"])
+    as_go(t["loop"])                                     # plotly validates every key
+    if view in S_VIEWS:
+        assert {g["marker"]["symbol"] for g in ghosts} == {"diamond-open"}   # hollow
+    else:
+        assert {g["mode"] for g in ghosts} == {"lines"}
+        assert all(g["line"]["color"] == lv.GHOST for g in ghosts)           # dimmed
+
+
+@pytest.mark.parametrize("view", [v for v in lv.LOOP_VIEWS if v != "bode"])
+def test_no_pins_no_ghosts(view):
+    own = dt.loop_view(view, KEY, (30.0, 6.0))["figure"]
+    for pins in ([], None, "junk", [{"name": "pin 1", "query": "?controller=smc"}]):
+        assert _tune("leadlag", view, pins)["loop"]["data"] == own["data"], pins
+
+
+@pytest.mark.parametrize("view", S_VIEWS)
+def test_a_pinned_lead_lag_ghosts_its_closed_loop_poles(view):
+    ghost = _trace(_tune("lq", view, LOOP_PINS[:1])["loop"], "pin 1")
+    # the pin's own view marks the same poles as the live design's closed-loop poles
+    pin_view = dt.loop_view(view, views.design_key("leadlag", PIN_LL))["figure"]
+    live = next(tr for tr in fg.decode(pin_view)["data"]
+                if str(tr.get("name", "")).startswith("closed-loop poles"))
+    np.testing.assert_allclose(_points(ghost), _points(live), rtol=1e-6)
+    # and they are the poles of 1 + L for the pinned gain, not the live design's
+    loop = analysis.continuous_loop(QuarterCar(), controller_from_params("leadlag", PIN_LL))
+    cl = np.sort_complex(analysis.closed_loop_poles(loop))
+    cl = cl[-cl.real >= lv.S_AXIS_RANGE[0] * 1e-3]
+    np.testing.assert_allclose(_points(ghost), cl, rtol=1e-5)
+    assert not np.allclose(_points(ghost), _points(_trace(
+        dt.loop_view("pz", KEY)["figure"], "closed-loop poles")), rtol=1e-3)
+
+
+def test_a_pinned_lq_servo_ghosts_its_feedback_and_estimator_poles():
+    ghost = _trace(_tune("leadlag", "pz", LOOP_PINS[1:2])["loop"], "stiff LQ")
+    pin_map = fg.decode(dt.loop_view("pz", views.design_key("lq", dict(DEFAULTS, **{
+        "lq-r": 0.01})))["figure"])["data"]
+    now = np.concatenate([_points(tr) for tr in pin_map
+                          if str(tr.get("name", "")).endswith("poles now")])
+    np.testing.assert_allclose(_points(ghost), np.sort_complex(now), rtol=1e-6)
+
+
+def test_a_pinned_loop_ghosts_its_own_nyquist_and_nichols_curves():
+    """The pin doubles the gain: its Nyquist curve is the live one scaled by 2 (every point
+    on the live curve's grid), its Nichols curve the live one 6.02 dB higher."""
+    pins = [{"name": "pin 1", "query": dt.query_for("leadlag", dict(DEFAULTS, **{
+        "ll-gain": 2 * DEFAULTS["ll-gain"]}))}]
+    loop = analysis.continuous_loop(QuarterCar(), controller_from_params("leadlag", DEFAULTS))
+    ny = _trace(_tune("leadlag", "nyquist", pins)["loop"], "pin 1")
+    g = np.asarray(ny["x"], float) + 1j * np.asarray(ny["y"], float)
+    live = 2.0 * analysis.freq_resp(loop, loci.NYQUIST_OMEGA)
+    near = np.min(np.abs(g[:, None] - live[None, :]), axis=1)
+    assert 50 <= g.size <= lv.GHOST_POINTS and np.all(near <= 1e-5 * (1 + np.abs(g)))
+    ni = _trace(_tune("leadlag", "nichols", pins)["loop"], "pin 1")
+    _, ph, mag = loci.nichols_data(loop, analysis.default_omega(n=lv.GHOST_POINTS))
+    np.testing.assert_allclose(np.asarray(ni["y"], float), mag + 20 * math.log10(2.0),
+                               atol=1e-4)
+    np.testing.assert_allclose(np.asarray(ni["x"], float), ph, atol=1e-3)
+
+
+def test_loop_ghosts_only_while_their_view_is_on_and_memoized(tmp_path):
+    """Bode draws no loop-view ghost; each other view asks the memoized loop-view unit for
+    each pin's ghost (scalar arguments), so a second change is served from the cache."""
+    memo = C.Memo(C.init_cache(flask.Flask("ghosts"), {"CACHE_TYPE": "FileSystemCache",
+                                                      "CACHE_DIR": str(tmp_path)}))
+    calls = []
+
+    def counted(*args):
+        calls.append(args)
+        return dt.loop_view(*args)
+    cached = memo.wrap("loopview", counted)
+    _tune("leadlag", "bode", LOOP_PINS, cached)
+    assert calls == []
+    for view in ("pz", "nyquist"):
+        calls.clear()
+        first = _tune("leadlag", view, LOOP_PINS, cached)
+        assert sorted(a[-1] for a in calls if len(a) == 4) == ["ghost"] * 3   # three pins
+        calls.clear()
+        assert _tune("leadlag", view, LOOP_PINS, cached)["loop"] == first["loop"]
+        assert calls == []
 
 
 def test_the_attenuation_band_is_what_the_bound_allows():

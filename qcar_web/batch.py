@@ -40,7 +40,7 @@ from .metrics import steady_window
 from .params import PHYSICAL_PARAMS, physical_spec
 from .plant import QuarterCar
 from .road import CamRoad
-from .sensors import N_SENSOR_PARAMS, Sensors
+from .sensors import N_SENSOR_PARAMS, SP_ACCEL_NOISE_M_S2, SP_LVDT_NOISE_M, Sensors
 from .simulation import MAX_DURATION_S, default_schedule, design_loop, road_samples, schedule_mask
 from .validation import check_range
 
@@ -256,16 +256,13 @@ def _compile_batch(ideal: bool, design_limit: bool, stage_kind: int):
         nc = ctrl[0].shape[0]
         x0 = np.zeros(N_PLANT)
         for s in numba.prange(ns):
-            out_x = np.empty((n, N_PLANT))
-            out_f = np.empty(n)
-            out_u = np.empty(n)
-            out_i = np.empty((n, 3))
-            out_v = np.empty((n, 3))
-            out_m = np.empty((n, N_MEAS))
-            out_xc = np.empty((n, nc))
+            out = engine.new_outputs(n, nc)
+            out_x, _, _, out_i, _, _, _ = out
+            noise = np.empty((0 if ideal else n, engine.N_NOISE))
+            engine.fill_noise(seeds[s], sp_b[s][SP_ACCEL_NOISE_M_S2], sp_b[s][SP_LVDT_NOISE_M],
+                              noise)
             n_done, _ = loop((phi_b[s], gam_b[s], a_b[s], bc_b[s]), ctrl, stage, ap_b[s],
-                             sp_b[s], (dt, r_dot, x0, enabled, seeds[s], asym_b[s]),
-                             (out_x, out_f, out_u, out_i, out_v, out_m, out_xc))
+                             sp_b[s], (dt, r_dot, x0, enabled, noise, asym_b[s]), out)
             peak = 0.0
             at = 0
             n_on = 0

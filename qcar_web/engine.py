@@ -48,12 +48,10 @@ from .loopform import (
 from .plant import QuarterCar
 from .sensors import (
     SP_ACCEL_HIGHPASS_ALPHA,
-    SP_ACCEL_NOISE_M_S2,
     SP_ACCEL_V_PER_M_S2,
     SP_ADC_LIMIT_V,
     SP_ADC_LSB_V,
     SP_LVDT_LOWPASS_ALPHA,
-    SP_LVDT_NOISE_M,
     SP_LVDT_RANGE_M,
     SP_LVDT_V_PER_M,
     SP_POSITION_LEAK_FACTOR,
@@ -202,6 +200,40 @@ def _noise(st, sigma):
     return sigma * (acc - 2.0) * 1.7320508075688772
 
 
+#: Columns of the sensor-noise array (:func:`sensor_noise`): accelerometers, LVDT.
+NOISE_ACC_S, NOISE_ACC_US, NOISE_LVDT = range(3)
+N_NOISE = 3
+
+
+@numba.njit(cache=True)
+def fill_noise(seed, sigma_acc, sigma_lvdt, out):
+    """Row k of ``out`` (n, ``N_NOISE``): sample k's sensor noise, in the order the chain
+    draws it (sprung and unsprung accelerometer, m/s^2, then the LVDT, m) from the xorshift
+    stream seeded by ``seed``.  Independent of the loop's state, so it is drawn beforehand,
+    off the loop's critical path."""
+    st = np.empty(1, dtype=np.uint64)
+    st[0] = _U64(seed) * _U64(6364136223846793005) + _U64(1442695040888963407)
+    if st[0] == _U64(0):
+        st[0] = _U64(1)
+    for k in range(out.shape[0]):
+        out[k, NOISE_ACC_S] = _noise(st, sigma_acc)
+        out[k, NOISE_ACC_US] = _noise(st, sigma_acc)
+        out[k, NOISE_LVDT] = _noise(st, sigma_lvdt)
+
+
+@lru_cache(maxsize=16)
+def sensor_noise(seed: int, n: int, sigma_acc_m_s2: float, sigma_lvdt_m: float) -> np.ndarray:
+    """The bed's sensor noise for ``n`` samples (read-only, layout ``NOISE_*``).
+
+    Memoized on its scalars: a slider move keeps the seed, so every run of a tuning session
+    reuses one draw (240 KB for 10 s).
+    """
+    out = np.empty((int(n), N_NOISE))
+    fill_noise(int(seed), float(sigma_acc_m_s2), float(sigma_lvdt_m), out)
+    out.setflags(write=False)
+    return out
+
+
 @numba.njit(cache=True, inline='always')
 def _sign(s):
     return 1.0 if s > 0 else (-1.0 if s < 0 else 0.0)
@@ -222,12 +254,13 @@ def _constants(sp, ap):
 
 
 @numba.njit(cache=True, fastmath=_FASTMATH, error_model='numpy', inline='always')
-def _sense(k, x, f_prev, fs_prev, r_k, a_c, b_c, sp, kc, dt, ss, rng, m):
+def _sense(k, x, f_prev, fs_prev, r_k, a_c, b_c, sp, kc, dt, ss, noise, m):
     """The bed's sensor chain for sample k: accelerometers (high-pass, noise, A/D) integrated
     to velocities and the sprung position, the LVDT (range, anti-alias, noise, A/D); into ``m``.
 
     The accelerations are eq. (2)'s at the start of the sample, with the force held over the
-    previous one.  ``ss`` is the chain's state (layout ``_SS_*``), ``rng`` the noise state.
+    previous one.  ``ss`` is the chain's state (layout ``_SS_*``), ``noise`` the noise
+    array of :func:`sensor_noise`.
     """
     acc_s = b_c[B_FORCE, 0] * f_prev + b_c[B_SPRUNG, 0] * fs_prev + b_c[B_ROAD, 0] * r_k
     acc_us = b_c[B_FORCE, 1] * f_prev + b_c[B_ROAD, 1] * r_k
@@ -243,9 +276,9 @@ def _sense(k, x, f_prev, fs_prev, r_k, a_c, b_c, sp, kc, dt, ss, rng, m):
         ss[_SS_HP_US] = alpha * (ss[_SS_HP_US] + acc_us - ss[_SS_ACC_PREV_US])
     ss[_SS_ACC_PREV_S] = acc_s
     ss[_SS_ACC_PREV_US] = acc_us
-    n_s = _noise(rng, sp[SP_ACCEL_NOISE_M_S2])
-    n_us = _noise(rng, sp[SP_ACCEL_NOISE_M_S2])
-    n_z = _noise(rng, sp[SP_LVDT_NOISE_M])
+    n_s = noise[k, NOISE_ACC_S]
+    n_us = noise[k, NOISE_ACC_US]
+    n_z = noise[k, NOISE_LVDT]
     lsb, inv_lsb, lim = sp[SP_ADC_LSB_V], kc[_K_INV_ADC_LSB], sp[SP_ADC_LIMIT_V]
     g_acc, inv_g_acc = sp[SP_ACCEL_V_PER_M_S2], kc[_K_INV_ACC_GAIN]
     am_s = _quantize((ss[_SS_HP_S] + n_s) * g_acc, lsb, inv_lsb, lim) * inv_g_acc
@@ -406,6 +439,15 @@ def _plant_step(x, f, fs, r_k, dr, phi, gam, xn):
         x[r] = xn[r]
     return ok
 
+@numba.njit(cache=True)
+def new_outputs(n, nc):
+    """The kernel's ``out`` tuple for ``n`` samples and ``nc`` controller states, uninitialized
+    (the kernel writes every row it reaches; the rest is cut off): ``(x, f, u, i, v, m, xc)``
+    as :func:`run_kernel` describes.  Compiled, so a batch's threads call it as well."""
+    return (np.empty((n, N_PLANT)), np.empty(n), np.empty(n), np.empty((n, 3)),
+            np.empty((n, 3)), np.empty((n, N_MEAS)), np.empty((n, nc)))
+
+
 def _compile_loop(ideal: bool, design_limit: bool, stage_kind: int):
     """The closed loop compiled for one mode.
 
@@ -420,14 +462,10 @@ def _compile_loop(ideal: bool, design_limit: bool, stage_kind: int):
         phi, gam, a_c, b_c = plant
         ac, bc, bu, cc, dc, table_y = ctrl
         _, guard, table_x0, table_dx, switch_gain, eps = stage
-        dt, r_dot, x0, enabled, seed, asym_c = run
+        dt, r_dot, x0, enabled, noise, asym_c = run
         out_x, out_f, out_u, out_i, out_v, out_m, out_xc = out
         n = enabled.shape[0]
         nc = ac.shape[0]
-        rng = np.empty(1, dtype=np.uint64)
-        rng[0] = _U64(seed) * _U64(6364136223846793005) + _U64(1442695040888963407)
-        if rng[0] == _U64(0):
-            rng[0] = _U64(1)
         kc = _constants(sp, ap)
         inv_table_dx = 1.0 / table_dx
         x = x0.copy()
@@ -446,7 +484,7 @@ def _compile_loop(ideal: bool, design_limit: bool, stage_kind: int):
                 for j in range(N_MEAS):
                     m[j] = x[_IDEAL_MEASURED_STATE[j]]
             else:
-                _sense(k, x, f_prev, fs_prev, r_dot[k], a_c, b_c, sp, kc, dt, ss, rng, m)
+                _sense(k, x, f_prev, fs_prev, r_dot[k], a_c, b_c, sp, kc, dt, ss, noise, m)
             for j in range(N_PLANT):
                 out_x[k, j] = x[j]
             for j in range(N_MEAS):
@@ -495,9 +533,10 @@ def run_kernel(plant, ctrl, stage, ap, sp, run, ideal: bool, design_limit: bool,
     stage : ``(stage, guard, table_x0, table_dx, switch_gain, eps)`` of
         :meth:`LoopForm.kernel_stage`.
     ap, sp : actuator and sensor parameter vectors (``Actuator``/``Sensors.kernel_params``).
-    run : ``(dt, r_dot, x0, enabled, seed, asym_c)``: period (s), road velocity at every
-        sample boundary (n + 1), initial state, controller-on mask (n), noise seed, guide
-        asymmetry (N s/m on the sprung mass's downward motion).
+    run : ``(dt, r_dot, x0, enabled, noise, asym_c)``: period (s), road velocity at every
+        sample boundary (n + 1), initial state, controller-on mask (n), the sensor noise of
+        :func:`sensor_noise` ((n, ``N_NOISE``); not read in ideal mode, may be empty there),
+        guide asymmetry (N s/m on the sprung mass's downward motion).
     ideal : perfect measurement, and neither D/A nor amplifier (the test bed otherwise).
     design_limit : scale the command so no phase exceeds the design current.
     out : ``(x, f, u, i, v, m, xc)`` preallocated, row k = sample k: plant state, force

@@ -10,18 +10,21 @@ from . import metrics
 from .actuator import Actuator
 from .controllers.base import Controller
 from .engine import (
+    N_NOISE,
     N_PLANT,
     STATUS_DIVERGED,
     DiscretePlant,
     discretize,
+    new_outputs,
     plant_kernel_arrays,
     run_kernel,
+    sensor_noise,
 )
 from .linearloop import closed_loop_poles
 from .loopform import N_MEAS, LoopForm, static_gain
 from .plant import QuarterCar
 from .road import CamRoad
-from .sensors import Sensors
+from .sensors import SP_ACCEL_NOISE_M_S2, SP_LVDT_NOISE_M, Sensors
 from .validation import check_range
 
 MAX_DURATION_S = 120.0
@@ -232,20 +235,16 @@ def run(loop: LoopForm | None, road=None, plant: QuarterCar = QuarterCar(),
     on = schedule_mask(t, schedule)
     disc = discretize(plant, dt)
     nc = loop.n_states
-    # the kernel writes every row it reaches and the rest is cut off: no need to zero
-    out_x = np.empty((n, N_PLANT))
-    out_f = np.empty(n)
-    out_u = np.empty(n)
-    out_i = np.empty((n, 3))
-    out_v = np.empty((n, 3))
-    out_m = np.empty((n, N_MEAS))
-    out_xc = np.empty((n, nc))
+    out = new_outputs(n, nc)
+    out_x, out_f, out_u, out_i, out_v, out_m, out_xc = out
+    sp = sensors.kernel_params(dt)
+    noise = (np.empty((0, N_NOISE)) if ideal else
+             sensor_noise(int(seed), n, sp[SP_ACCEL_NOISE_M_S2], sp[SP_LVDT_NOISE_M]))
     n_done, status = run_kernel(
         plant_kernel_arrays(disc), loop.kernel_arrays(), loop.kernel_stage(),
-        actuator.kernel_params(), sensors.kernel_params(dt),
-        (dt, xr_dot, np.zeros(N_PLANT), on.astype(np.uint8), int(seed), asymmetry_n_s_per_m),
-        bool(ideal), (not ideal) or limit_in_ideal,
-        (out_x, out_f, out_u, out_i, out_v, out_m, out_xc))
+        actuator.kernel_params(), sp,
+        (dt, xr_dot, np.zeros(N_PLANT), on.astype(np.uint8), noise, asymmetry_n_s_per_m),
+        bool(ideal), (not ideal) or limit_in_ideal, out)
     cut = slice(0, n_done)
     return Results(t=t[cut], state=out_x[cut], force=out_f[cut], force_command=out_u[cut],
                    phase_currents=out_i[cut], dac_voltages=out_v[cut], measurements=out_m[cut],

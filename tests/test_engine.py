@@ -177,3 +177,27 @@ def test_actuate_ideal_follows_inverse_park_and_the_design_limit():
         np.testing.assert_allclose(volt[0], cur[0] / np.asarray(act.amp_gains_a_per_v),
                                    rtol=1e-12)
         assert abs(cur[0].sum()) < 1e-12 * max(1.0, np.abs(cur[0]).max())   # balanced phases
+
+
+def test_sensor_noise_is_seeded_bounded_and_of_its_rms():
+    a = engine.sensor_noise(3, 20_000, 0.02, 2e-5)
+    assert a.shape == (20_000, engine.N_NOISE) and not a.flags.writeable
+    assert np.array_equal(a, engine.sensor_noise(3, 20_000, 0.02, 2e-5))
+    assert not np.array_equal(a, engine.sensor_noise(4, 20_000, 0.02, 2e-5))
+    sigma = np.array([0.02, 0.02, 2e-5])
+    rms = np.sqrt(np.mean(a ** 2, axis=0))
+    assert np.allclose(rms, sigma, rtol=0.03)
+    assert np.all(np.abs(a) <= np.sqrt(12.0) * sigma)        # Irwin-Hall of 4: +-2 sqrt 3
+    # the two accelerometers' noises are independent draws
+    assert abs(np.corrcoef(a[:, 0], a[:, 1])[0, 1]) < 0.03
+
+
+def test_sensor_noise_of_a_longer_run_starts_with_the_shorter_one():
+    # one stream, drawn sample by sample: a run's noise does not depend on its length
+    short, long_ = engine.sensor_noise(1, 500, 0.02, 2e-5), engine.sensor_noise(1, 900, 0.02, 2e-5)
+    assert np.array_equal(short, long_[:500])
+
+
+def test_zero_sigma_gives_zero_noise_in_its_column_only():
+    a = engine.sensor_noise(2, 1000, 0.0, 2e-5)
+    assert np.all(a[:, :2] == 0.0) and np.any(a[:, 2] != 0.0)

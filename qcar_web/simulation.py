@@ -74,6 +74,25 @@ def schedule_mask(t_s: np.ndarray, schedule) -> np.ndarray:
     return on
 
 
+@lru_cache(maxsize=64)
+def sample_times(n: int, dt_s: float) -> np.ndarray:
+    """``k dt_s``, ``k = 0..n-1`` (s; read-only, memoized: every run of a session shares it)."""
+    t = np.arange(n) * dt_s
+    t.setflags(write=False)
+    return t
+
+
+@lru_cache(maxsize=64)
+def _run_mask(n: int, dt_s: float, schedule: tuple) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`schedule_mask` on :func:`sample_times`, as bool and as the kernel's uint8
+    (read-only, memoized on the normalized schedule)."""
+    on = schedule_mask(sample_times(n, dt_s), schedule)
+    on8 = on.astype(np.uint8)
+    on.setflags(write=False)
+    on8.setflags(write=False)
+    return on, on8
+
+
 def default_schedule(duration_s: float, switch_off_s: float | None = None,
                      switch_on_s: float = 0.0) -> tuple:
     """The thesis's experiment: on from ``switch_on_s``, off at ``switch_off_s``
@@ -229,10 +248,10 @@ def run(loop: LoopForm | None, road=None, plant: QuarterCar = QuarterCar(),
         schedule = ((0.0, False),) if schedule is None else schedule
     dt = loop.dt_s
     n = round(duration_s / dt)
-    t = np.arange(n) * dt
+    t = sample_times(n, dt)
     xr, xr_dot = road_samples(road, n, dt)
     schedule = default_schedule(duration_s) if schedule is None else schedule
-    on = schedule_mask(t, schedule)
+    on, on8 = _run_mask(n, dt, tuple((float(time_s), bool(state)) for time_s, state in schedule))
     disc = discretize(plant, dt)
     nc = loop.n_states
     out = new_outputs(n, nc)
@@ -243,7 +262,7 @@ def run(loop: LoopForm | None, road=None, plant: QuarterCar = QuarterCar(),
     n_done, status = run_kernel(
         plant_kernel_arrays(disc), loop.kernel_arrays(), loop.kernel_stage(),
         actuator.kernel_params(), sp,
-        (dt, xr_dot, np.zeros(N_PLANT), on.astype(np.uint8), noise, asymmetry_n_s_per_m),
+        (dt, xr_dot, np.zeros(N_PLANT), on8, noise, asymmetry_n_s_per_m),
         bool(ideal), (not ideal) or limit_in_ideal, out)
     cut = slice(0, n_done)
     return Results(t=t[cut], state=out_x[cut], force=out_f[cut], force_command=out_u[cut],

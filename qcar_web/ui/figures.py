@@ -564,13 +564,12 @@ def fuzzy_figure(fuzzy, error_m_s: float,
             or (f_ref is not None and not _finite(f_ref))):
         return empty_figure("The fuzzy controller gives non-finite values here.", title)
     tr = []
-    for k in range(len(names)):
-        c = COLORWAY[k % len(COLORWAY)]
-        tr.append(_line(*simplify_polyline(ex, em[k]), names[k], c, 1.5, showlegend=False,
-                        hovertemplate=f"{names[k]} %{{y:.2f}}<extra></extra>"))
-        tr.append(_line(*simplify_polyline(fy, fm[k]), onames[k], c, 1.5, showlegend=False,
-                        xaxis="x2", yaxis="y2",
-                        hovertemplate=f"{onames[k]} %{{y:.2f}}<extra></extra>"))
+    for x, mu, labels, axes in ((ex, em, names, {}), (fy, fm, onames, dict(xaxis="x2",
+                                                                           yaxis="y2"))):
+        for k, name in enumerate(labels):      # as many input as output sets, or not
+            tr.append(_line(*simplify_polyline(x, mu[k]), name, COLORWAY[k % len(COLORWAY)],
+                            1.5, showlegend=False, **axes,
+                            hovertemplate=f"{name} %{{y:.2f}}<extra></extra>"))
     tol = FORCE_TOL_FRACTION * max(float(np.max(np.abs(f))), 1e-9)
     tr.append(_line(*simplify_within(e, f, tol), "F(e)", _C["green"], 2.5, xaxis="x3",
                     yaxis="y3"))

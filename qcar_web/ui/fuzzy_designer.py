@@ -2,7 +2,8 @@
 run seen through the controller, and the designer's figures.  No Dash here.
 
 - :func:`set_rows` / :func:`rule_rows` and back, :func:`fuzzy_from_rows`: the editable tables
-  (SI units: m/s for the input sets, N for the output sets);
+  (SI units: m/s for the input sets, N for the output sets); :func:`add_set` /
+  :func:`remove_set`: a set added beside or removed, the rules following;
 - :func:`sets_figure`: the input and output sets with one draggable handle per breakpoint
   (:func:`qcar_web.ui.handles.handle_shape`, named :func:`handle_name`), and
   :func:`apply_moves`: a drag (``handles.moved_handles``) -> the edited system;
@@ -20,7 +21,7 @@ import numpy as np
 
 from ..controllers import fuzzytext
 from ..controllers.fis import read_fis
-from ..controllers.fuzzy import SHAPES, Fuzzy, FuzzyRule, FuzzySet
+from ..controllers.fuzzy import MAX_RULES, MAX_SETS, SHAPES, Fuzzy, FuzzyRule, FuzzySet
 from ..loopform import MEAS_SPRUNG_VEL
 from ..params import ALL_PARAMS, controller_from_params, parse_number, scenario_from_params
 from ..simulation import simulate
@@ -120,6 +121,133 @@ def edited_rows(rows, changes) -> list:
     return rows
 
 
+# --- adding, removing and renaming sets: the rules follow ---------------------------------------
+#: Prefix of a new set's name (``E1``, ``E2``, ... for the input, ``F1``, ... for the output).
+NEW_SET_PREFIX = {"input": "E", "output": "F"}
+
+
+def _sets_of(fuzzy: Fuzzy, variable: str) -> tuple:
+    return fuzzy.inputs if variable == "input" else fuzzy.outputs
+
+
+def selected_set(fuzzy: Fuzzy, selected) -> tuple[str, str]:
+    """``(variable, name)`` of the sets table's selected row (AG Grid's ``selectedRows``);
+    ``ValueError`` if none is selected or it names no set of the design."""
+    row = selected[0] if isinstance(selected, list) and selected else None
+    if not isinstance(row, dict):
+        raise ValueError("select a set first (click its row in the sets table)")
+    var, name = row.get("variable"), row.get("name")
+    if var not in VARIABLES or name not in [x.name for x in _sets_of(fuzzy, var)]:
+        what = f"{var} set" if var in VARIABLES else "set"
+        raise ValueError(f"the design has no {what} named {str(name)[:12]!r}")
+    return var, name
+
+
+def _centre(s: FuzzySet) -> float:
+    _, b, c, _ = s.trapezoid
+    return 0.5 * (b + c)
+
+
+def _arrow(r: FuzzyRule) -> str:
+    return f"{r.input} → {r.output}"
+
+
+def _with_sets(fuzzy: Fuzzy, variable: str, sets, rules) -> Fuzzy:
+    """``fuzzy`` with ``variable``'s sets and the rules replaced (validated by :class:`Fuzzy`)."""
+    ins, outs = (sets, fuzzy.outputs) if variable == "input" else (fuzzy.inputs, sets)
+    return Fuzzy(fuzzy.in_domain_m_s, fuzzy.out_domain_n, tuple(ins), tuple(outs), tuple(rules))
+
+
+def add_set(fuzzy: Fuzzy, variable: str, name: str) -> tuple[Fuzzy, str]:
+    """A new triangular set beside set ``name`` of ``variable`` (after it in the table): its
+    feet on the peak of ``name`` and of the next set to the right (or the range's edge; for a
+    set whose peak is the right edge, the next set to the left), its peak half-way.
+
+    A new input set gets a rule to the output set of ``name``'s first rule (a copy of it, so
+    the new set fires something); a new output set gets none (a rule names it when the user
+    picks it).  ``(system, sentence)``; ``ValueError`` naming why not: the variable already
+    holds :data:`~qcar_web.controllers.fuzzy.MAX_SETS` sets (as a ``.fis`` import may), no
+    room beside ``name``, or the rule table would pass its limit."""
+    sets = list(_sets_of(fuzzy, variable))
+    if len(sets) >= MAX_SETS:
+        raise ValueError(f"the {variable} already has {MAX_SETS} sets, the most a design "
+                         f"holds; remove one first")
+    k = next(i for i, x in enumerate(sets) if x.name == name)
+    dom = fuzzy.in_domain_m_s if variable == "input" else fuzzy.out_domain_n
+    c = _centre(sets[k])
+    right = [_centre(x) for x in sets if _centre(x) > c]
+    lo, hi = (c, min(right)) if right else (c, dom)
+    if hi - lo <= 1e-6 * dom:                   # the rightmost set at the edge: its left side
+        left = [_centre(x) for x in sets if _centre(x) < c]
+        lo, hi = (max(left) if left else -dom), c
+    pts = (_rounded(lo, dom), _rounded(0.5 * (lo + hi), dom), _rounded(hi, dom))
+    if not pts[0] < pts[1] < pts[2]:
+        raise ValueError(f"there is no room beside {variable} set {name} for a new set; "
+                         "move a set apart first")
+    used = {x.name for x in sets}
+    new_name = next(f"{NEW_SET_PREFIX[variable]}{n}" for n in range(1, MAX_SETS + 2)
+                    if f"{NEW_SET_PREFIX[variable]}{n}" not in used)
+    sets.insert(k + 1, FuzzySet(new_name, "tri", pts))
+    rules, note = list(fuzzy.rules), ""
+    if variable == "input":
+        j = next((i for i, r in enumerate(rules) if r.input == name), None)
+        if j is not None:
+            rule = FuzzyRule(new_name, rules[j].output, rules[j].weight)
+            if len(rules) >= MAX_RULES:
+                raise ValueError(f"the rule table already has {MAX_RULES} rules, the most a "
+                                 "design holds, so the new set could have no rule; remove "
+                                 "one first")
+            rules.insert(j + 1, rule)
+            note = f", with the rule {_arrow(rule)} (a copy of {name}'s)"
+        else:
+            note = "; no rule names it yet"
+    else:
+        note = "; no rule names it yet: pick it as a rule's output"
+    unit = "m/s" if variable == "input" else "N"
+    return (_with_sets(fuzzy, variable, sets, rules),
+            f"Added {variable} set {new_name} ({', '.join(f'{p:g}' for p in pts)} {unit}) "
+            f"beside {name}{note}.")
+
+
+def remove_set(fuzzy: Fuzzy, variable: str, name: str) -> tuple[Fuzzy, str]:
+    """The system without set ``name`` of ``variable`` and without the rules that name it.
+
+    ``(system, sentence)``; ``ValueError`` when the rest is no valid system, in the words of
+    :class:`Fuzzy`'s own checks (the stretch of the input range no rule covers any more, an
+    empty rule table), or when it is the variable's only set."""
+    sets = [x for x in _sets_of(fuzzy, variable) if x.name != name]
+    if not sets:
+        raise ValueError(f"{name} is the only {variable} set; a design needs at least one")
+    field = "input" if variable == "input" else "output"
+    gone = [r for r in fuzzy.rules if getattr(r, field) == name]
+    rules = [r for r in fuzzy.rules if getattr(r, field) != name]
+    also = (f" and {'its rule' if len(gone) == 1 else 'the rules'} "
+            f"{', '.join(_arrow(r) for r in gone)}") if gone else ""
+    try:
+        new = _with_sets(fuzzy, variable, sets, rules)
+    except ValueError as exc:
+        raise ValueError(f"without {variable} set {name}{also}, {exc}") from None
+    return new, f"Removed {variable} set {name}{also}."
+
+
+def renamed_rules(fuzzy: Fuzzy, rows) -> list[dict]:
+    """The rules table after the sets table's ``rows`` renamed sets: a rule naming a set by its
+    old name takes the new one (the row at the same place, same variable, another name)."""
+    rules = rule_rows(fuzzy)
+    old = set_rows(fuzzy)
+    if not isinstance(rows, list) or len(rows) != len(old):
+        return rules
+    new_names = {"input": {}, "output": {}}
+    for was, now in zip(old, rows, strict=True):
+        if isinstance(now, dict) and now.get("variable") == was["variable"] \
+                and isinstance(now.get("name"), str) and now["name"] != was["name"]:
+            new_names[was["variable"]][was["name"]] = now["name"]
+    for r in rules:
+        r["input"] = new_names["input"].get(r["input"], r["input"])
+        r["output"] = new_names["output"].get(r["output"], r["output"])
+    return rules
+
+
 # --- the sets with draggable breakpoints --------------------------------------------------------
 def handle_name(variable: str, set_name: str, index: int) -> str:
     """The shape name of breakpoint ``index`` (0-based) of a set: ``input:NSE:2``."""
@@ -166,6 +294,12 @@ def sets_figure(fuzzy: Fuzzy, title: str = "Membership functions (drag a breakpo
                                fixedrange=True))
 
 
+def _rounded(x: float, dom: float) -> float:
+    """``x`` on a decimal step of at most :data:`DRAG_RESOLUTION` of the domain ``dom``."""
+    step = 10.0 ** np.floor(np.log10(DRAG_RESOLUTION * dom))
+    return round(round(x / step) * step, 12)
+
+
 def apply_moves(fuzzy: Fuzzy, moved: dict) -> Fuzzy:
     """The system after breakpoint handles moved (``{handle name: (x, y)}``): each moved
     breakpoint takes the new x, kept between its set's neighbouring breakpoints (so the order
@@ -189,8 +323,7 @@ def apply_moves(fuzzy: Fuzzy, moved: dict) -> Fuzzy:
         hi = pts[j + 1] if j + 1 < len(pts) else np.inf
         if var == "output":
             lo, hi = max(lo, -dom), min(hi, dom)
-        step = 10.0 ** np.floor(np.log10(DRAG_RESOLUTION * dom))
-        pts[j] = float(np.clip(round(round(float(x) / step) * step, 12), lo, hi))
+        pts[j] = float(np.clip(_rounded(float(x), dom), lo, hi))
         sets[var][idx] = FuzzySet(s.name, s.shape, tuple(pts))
     return Fuzzy(fuzzy.in_domain_m_s, fuzzy.out_domain_n, tuple(sets["input"]),
                  tuple(sets["output"]), fuzzy.rules)
@@ -363,8 +496,11 @@ def apply_edit(params: dict, kind: str, payload) -> tuple[dict | None, str]:
     """One edit of the designer -> ``(the parameters it sets, or None, a sentence)``.
 
     ``kind``: ``"drag"`` (``payload = (relayoutData, the figure's shapes)``), ``"sets"`` /
-    ``"rules"`` (the edited table's rows), ``"add-rule"`` / ``"remove-rule"``, ``"fis"`` (the
-    uploaded text).  A bad edit gives None and the reason (the design stays as it was)."""
+    ``"rules"`` (the edited table's rows; a set renamed in the sets table is renamed in the
+    rules too), ``"add-rule"`` / ``"remove-rule"``, ``"add-set"`` / ``"remove-set"``
+    (``payload``: the sets table's selected rows, :func:`add_set` / :func:`remove_set`),
+    ``"fis"`` (the uploaded text).  A bad edit gives None and the reason (the design stays as
+    it was)."""
     try:
         fz = _design(params)
         note = ""
@@ -376,13 +512,17 @@ def apply_edit(params: dict, kind: str, payload) -> tuple[dict | None, str]:
             new = apply_moves(fz, moved)
             note = "Moved " + ", ".join(sorted(moved)) + "."
         elif kind == "sets":
-            new = fuzzy_from_rows(payload, rule_rows(fz), fz.in_domain_m_s, fz.out_domain_n)
+            new = fuzzy_from_rows(payload, renamed_rules(fz, payload), fz.in_domain_m_s,
+                                  fz.out_domain_n)
         elif kind == "rules":
             new = fuzzy_from_rows(set_rows(fz), payload, fz.in_domain_m_s, fz.out_domain_n)
         elif kind == "add-rule":
             new = Fuzzy(fz.in_domain_m_s, fz.out_domain_n, fz.inputs, fz.outputs,
                         (*fz.rules, fz.rules[-1]))
             note = "Added a rule (a copy of the last one): edit it in the table."
+        elif kind in ("add-set", "remove-set"):
+            change = add_set if kind == "add-set" else remove_set
+            new, note = change(fz, *selected_set(fz, payload))
         elif kind == "remove-rule":
             new = Fuzzy(fz.in_domain_m_s, fz.out_domain_n, fz.inputs, fz.outputs,
                         fz.rules[:-1])

@@ -1,8 +1,8 @@
 """The fuzzy designer in Dash: its layout fragment (Tune tab, shown for the fuzzy controller)
 and its callbacks.  Everything it computes comes from :mod:`.fuzzy_designer` (pure).
 
-Edits (a dragged breakpoint, a table cell, a rule added or removed, an uploaded ``.fis``)
-become ``{param: value}`` in the :data:`ids.FUZZY_EDIT` store, which the state callback
+Edits (a dragged breakpoint, a table cell, a rule or a set added or removed, an uploaded
+``.fis``) become ``{param: value}`` in the :data:`ids.FUZZY_EDIT` store, which the state callback
 applies like any control change (:func:`views.sync_state`): the design, the URL and every view
 follow from the design store as for the sliders.
 """
@@ -11,7 +11,7 @@ from __future__ import annotations
 import dash_ag_grid as dag
 from dash import ClientsideFunction, Input, Output, State, ctx, dcc, html, no_update
 
-from ..controllers.fuzzy import SHAPES
+from ..controllers.fuzzy import MAX_SETS, SHAPES
 from . import fuzzy_designer as fd
 from . import ids, state, views
 from .figures import GRAPH_CONFIG
@@ -22,11 +22,11 @@ SETS_GRAPH_CONFIG = dict(GRAPH_CONFIG, edits={"shapePosition": True})
 DEFAULT_CURSOR_S = 2.0
 
 
-def _grid(gid, columns, height):
+def _grid(gid, columns, height, **options):
     return dag.AgGrid(id=gid, columnDefs=columns, rowData=[], columnSize="sizeToFit",
                       defaultColDef={"editable": True, "resizable": True},
                       dashGridOptions={"singleClickEdit": True, "stopEditingWhenCellsLoseFocus":
-                                       True, "domLayout": "normal"},
+                                       True, "domLayout": "normal", **options},
                       style={"height": height})
 
 
@@ -54,7 +54,17 @@ def layout() -> html.Div:
                             style={"height": "460px"})], className="grid"),
         html.P(id=ids.FUZZY_MESSAGE, className="fuzzy-message", **{"aria-live": "polite"}),
         html.Div([
-            html.Div([html.H3("Sets"), _grid(ids.FUZZY_SETS_GRID, set_cols, "420px")]),
+            html.Div([html.H3("Sets"),
+                      _grid(ids.FUZZY_SETS_GRID, set_cols, "420px",
+                            rowSelection={"mode": "singleRow", "enableClickSelection": True}),
+                      html.Div([html.Button("Add set beside the selected one",
+                                            id=ids.FUZZY_ADD_SET, n_clicks=0),
+                                html.Button("Remove the selected set", id=ids.FUZZY_REMOVE_SET,
+                                            n_clicks=0)], className="toolbar"),
+                      html.P(f"Select a set's row, then add a triangle beside it (an input "
+                             f"set gets a copy of its rule) or remove it with the rules that "
+                             f"name it; up to {MAX_SETS} sets each, and the input range must "
+                             f"stay covered.", className="fuzzy-hint")]),
             html.Div([html.H3("Rules (input set → output set)"),
                       _grid(ids.FUZZY_RULES_GRID, rule_cols, "330px"),
                       html.Div([html.Button("Add rule", id=ids.FUZZY_ADD_RULE, n_clicks=0),
@@ -135,12 +145,14 @@ def register(app, memo=None) -> None:
                   Input(ids.FUZZY_SETS_GRID, "cellValueChanged"),
                   Input(ids.FUZZY_RULES_GRID, "cellValueChanged"),
                   Input(ids.FUZZY_ADD_RULE, "n_clicks"), Input(ids.FUZZY_REMOVE_RULE, "n_clicks"),
+                  Input(ids.FUZZY_ADD_SET, "n_clicks"), Input(ids.FUZZY_REMOVE_SET, "n_clicks"),
                   Input(ids.FUZZY_UPLOAD_FIS, "contents"),
                   State(ids.FUZZY_SETS_GRAPH, "figure"), State(ids.FUZZY_SETS_GRID, "rowData"),
-                  State(ids.FUZZY_RULES_GRID, "rowData"), State(ids.DESIGN_STORE, "data"),
+                  State(ids.FUZZY_RULES_GRID, "rowData"),
+                  State(ids.FUZZY_SETS_GRID, "selectedRows"), State(ids.DESIGN_STORE, "data"),
                   prevent_initial_call=True)
-    def _edit(relayout, set_change, rule_change, _add, _remove, upload, fig, set_rows,
-              rule_rows, data):
+    def _edit(relayout, set_change, rule_change, _add, _remove, _add_set, _remove_set, upload,
+              fig, set_rows, rule_rows, selected, data):
         _, params, _ = views.design_from_store(data)
         trig = ctx.triggered_id
         if trig == ids.FUZZY_SETS_GRAPH:
@@ -154,6 +166,8 @@ def register(app, memo=None) -> None:
             kind, payload = "add-rule", None
         elif trig == ids.FUZZY_REMOVE_RULE:
             kind, payload = "remove-rule", None
+        elif trig in (ids.FUZZY_ADD_SET, ids.FUZZY_REMOVE_SET):
+            kind, payload = ("add-set" if trig == ids.FUZZY_ADD_SET else "remove-set"), selected
         elif trig == ids.FUZZY_UPLOAD_FIS:
             try:
                 kind, payload = "fis", state.decode_upload(upload)

@@ -174,6 +174,9 @@ FUZZY_MESSAGE = "fuzzy-message"
 FUZZY_EDIT = "fuzzy-edit"
 FUZZY_ADD_RULE = "fuzzy-add-rule"
 FUZZY_REMOVE_RULE = "fuzzy-remove-rule"
+#: Add a set beside the sets grid's selected row, remove the selected set.
+FUZZY_ADD_SET = "fuzzy-add-set"
+FUZZY_REMOVE_SET = "fuzzy-remove-set"
 #: The rule viewer's lines: e at the cursor's instant and each fired rule with its strength.
 FUZZY_FIRED = "fuzzy-fired"
 

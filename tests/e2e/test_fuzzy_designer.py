@@ -115,3 +115,34 @@ def test_fis_export_reimports_to_the_same_design(dash_duo, dash_app):
     dash_duo.find_element("#fuzzy-upload-fis input[type=file]").send_keys(str(fis))
     until(lambda: "Loaded the .fis" in _text(dash_duo, "#fuzzy-message"), timeout=20)
     until(lambda: dash_duo.driver.current_url == edited, timeout=20)
+
+
+SETS_ROW = "#fuzzy-sets-grid .ag-center-cols-container .ag-row[row-index='{}'] [col-id='variable']"
+RULE_COUNT = "return dash_ag_grid.getApi('fuzzy-rules-grid').getDisplayedRowCount();"
+
+
+def test_add_and_remove_a_set_on_screen(dash_duo, dash_app):
+    dash_duo.start_server(dash_app)
+    _open_fuzzy(dash_duo)
+    old_map, old = dash_duo.driver.execute_script(MAP_F), _text(dash_duo, READOUT)
+    # click NSE's row (the third), then add a set beside it: a new input set and its rule
+    dash_duo.find_element(SETS_ROW.format(2)).click()
+    dash_duo.find_element("#fuzzy-add-set").click()
+    until(lambda: "Added input set E1" in _text(dash_duo, "#fuzzy-message"), timeout=20)
+    _changed(dash_duo, old_map, old)
+    assert "E1_" in dash_duo.driver.current_url
+    until(lambda: dash_duo.driver.execute_script(RULE_COUNT) == 8, timeout=20)
+    # ESE (now the fifth row) alone covers e = 0: removing it is refused, the design kept
+    url = dash_duo.driver.current_url
+    until(lambda: "E1" in _text(dash_duo, SETS_ROW.format(3).replace("variable", "name")),
+          timeout=20)
+    dash_duo.find_element(SETS_ROW.format(4)).click()
+    dash_duo.find_element("#fuzzy-remove-set").click()
+    until(lambda: "without input set ESE" in _text(dash_duo, "#fuzzy-message"), timeout=20)
+    assert dash_duo.driver.current_url == url
+    # removing E1 takes its rule with it: the thesis's system again
+    dash_duo.find_element(SETS_ROW.format(3)).click()
+    dash_duo.find_element("#fuzzy-remove-set").click()
+    until(lambda: "Removed input set E1" in _text(dash_duo, "#fuzzy-message"), timeout=20)
+    until(lambda: dash_duo.driver.execute_script(MAP_F) == old_map, timeout=30)
+    until(lambda: dash_duo.driver.execute_script(RULE_COUNT) == 7, timeout=20)

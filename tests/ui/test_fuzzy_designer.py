@@ -4,6 +4,7 @@ import pytest
 
 from qcar_web import params as P
 from qcar_web.controllers import Fuzzy, fuzzytext
+from qcar_web.controllers.fuzzy import MAX_SETS, FuzzyRule, FuzzySet
 from qcar_web.ui import fuzzy_designer as D
 from qcar_web.ui import ids, state, views
 
@@ -86,6 +87,120 @@ def test_edits_add_and_remove_rules_and_read_a_fis():
     for junk in (None, 3, "", "[System]"):
         assert D.apply_edit(params, "fis", junk)[0] is None
     assert D.apply_edit(params, "drag", ({"xaxis.range[0]": 1}, _shapes())) == (None, "")
+
+
+def _row(variable, name):
+    return [{"variable": variable, "name": name, "shape": "tri"}]
+
+
+def _decoded(edit):
+    return fuzzytext.decode(edit["fz-sets"], edit["fz-in-domain"], edit["fz-out-domain"])
+
+
+def test_an_added_input_set_sits_between_peaks_with_a_copy_of_its_rule():
+    new, note = D.add_set(F, "input", "NSE")
+    assert new.input_names == ("NLE", "NME", "NSE", "E1", "ESE", "PSE", "PME", "PLE")
+    assert new.inputs[3] == FuzzySet("E1", "tri", (-0.2, -0.1, 0.0))   # NSE's peak to ESE's
+    assert [(r.input, r.output) for r in new.rules][2:4] == [("NSE", "NSF"), ("E1", "NSF")]
+    assert note == ("Added input set E1 (-0.2, -0.1, 0 m/s) beside NSE, with the rule "
+                    "E1 → NSF (a copy of NSE's).")
+    # the new rule fires where the set lies, and only there
+    e = np.linspace(-0.8, 0.8, 161)
+    inside = (e > -0.2) & (e < 0.0)
+    assert not np.allclose(new.force(e[inside]), F.force(e[inside]))
+    assert np.allclose(new.force(e[~inside]), F.force(e[~inside]), atol=1e-12)
+    # the right end set (peak on the edge): the new set goes to its left; names stay unique
+    again, _ = D.add_set(new, "input", "PLE")
+    assert again.inputs[-1] == FuzzySet("E2", "tri", (0.4, 0.6, 0.8))
+
+
+def test_an_added_output_set_has_no_rule_until_one_names_it():
+    new, note = D.add_set(F, "output", "PSF")
+    assert new.outputs[5] == FuzzySet("F1", "tri", (3.0, 4.995, 6.99))
+    assert new.rules == F.rules and note.endswith("no rule names it yet: pick it as a rule's "
+                                                  "output.")
+    e = np.linspace(-0.8, 0.8, 161)
+    assert np.array_equal(new.force(e), F.force(e))
+
+
+def test_sets_up_to_the_fis_limit_then_a_sentence():
+    fz = F
+    for _ in range(MAX_SETS - len(F.inputs)):
+        fz, _ = D.add_set(fz, "input", "NLE")
+    assert len(fz.inputs) == MAX_SETS
+    with pytest.raises(ValueError, match=rf"^the input already has {MAX_SETS} sets, the most a "
+                                         "design holds; remove one first$"):
+        D.add_set(fz, "input", "NLE")
+    # the same limit as a .fis import's: what the grid makes, a .fis carries back
+    assert Fuzzy.from_fis(fz.to_fis()) == fz
+
+
+def test_a_removed_set_takes_its_rules_and_a_gap_is_refused_naming_it():
+    new, note = D.remove_set(F, "input", "NSE")
+    assert "NSE" not in new.input_names and all(r.input != "NSE" for r in new.rules)
+    assert note == "Removed input set NSE and its rule NSE → NSF."
+    new, note = D.remove_set(F, "output", "PSF")
+    assert "PSF" not in new.output_names and len(new.rules) == 6
+    assert note == "Removed output set PSF and its rule PSE → PSF."
+    # ESE alone covers e = 0 (NSE and PSE end there): removing it opens a gap, in the words of
+    # the design's own check
+    with pytest.raises(ValueError) as err:
+        D.remove_set(F, "input", "ESE")
+    assert str(err.value) == ("without input set ESE and its rule ESE → ESF, the input range "
+                              "is not covered at e = 0 m/s (after NSE, before PSE): no rule "
+                              "fires there; widen or move a set")
+    one = Fuzzy(0.8, 30.0, (FuzzySet("ALL", "trap", (-0.8, -0.8, 0.8, 0.8)),), F.outputs,
+                (FuzzyRule("ALL", "ESF"),))
+    with pytest.raises(ValueError, match="ALL is the only input set"):
+        D.remove_set(one, "input", "ALL")
+    with pytest.raises(ValueError, match="the rule table needs 1 to"):
+        D.remove_set(one, "output", "ESF")
+
+
+def test_set_edits_through_the_designer_keep_the_design_or_say_why():
+    params = dict(P.DEFAULTS)
+    edit, note = D.apply_edit(params, "add-set", _row("output", "NMF"))
+    assert "F1" in _decoded(edit).output_names and note.startswith("Added output set F1")
+    edit, note = D.apply_edit(params, "remove-set", _row("input", "PSE"))
+    assert "PSE" not in _decoded(edit).input_names and note.startswith("Removed input set PSE")
+    assert D.apply_edit(params, "remove-set", _row("input", "ESE"))[1].startswith(
+        "Edit not applied: without input set ESE and its rule ESE → ESF, the input range is "
+        "not covered at e = 0 m/s")
+    for junk, why in ((None, "select a set first (click its row in the sets table)"),
+                      ([], "select a set first"), (["x"], "select a set first"),
+                      (_row("input", "XXE"), "the design has no input set named 'XXE'"),
+                      (_row("output", "NSE"), "the design has no output set named 'NSE'"),
+                      (_row("both", "NSE"), "the design has no set named 'NSE'")):
+        for kind in ("add-set", "remove-set"):
+            edit, note = D.apply_edit(params, kind, junk)
+            assert edit is None and note.startswith(f"Edit not applied: {why}"), note
+            assert note.endswith(".") and note.count(".") == 1, note      # one sentence
+
+
+def test_a_set_renamed_in_the_table_is_renamed_in_the_rules():
+    rows = D.set_rows(F)
+    rows[2] = dict(rows[2], name="NSMALL")
+    rows[7 + 4] = dict(rows[7 + 4], name="PSFW")
+    edit, _ = D.apply_edit(dict(P.DEFAULTS), "sets", rows)
+    new = _decoded(edit)
+    assert new.input_names[2] == "NSMALL" and new.output_names[4] == "PSFW"
+    assert (new.rules[2].input, new.rules[4].output) == ("NSMALL", "PSFW")
+    e = np.linspace(-0.8, 0.8, 81)
+    assert np.allclose(new.force(e), F.force(e), atol=1e-9)         # the same system renamed
+
+
+def test_a_design_with_more_input_than_output_sets_is_drawn_everywhere():
+    """Eight input sets, seven output sets: the Tune figures (the detail figure once paired
+    the two lists and failed on an added set) and the designer draw it."""
+    params = dict(P.DEFAULTS)
+    edit, _ = D.apply_edit(params, "add-set", _row("input", "NSE"))
+    key = views.design_key("fuzzy", dict(params, **edit))
+    out = views.evaluate_view(key, ())
+    names = [t.get("name") for t in out["detail"]["data"]]
+    assert "E1" in names and names.count("NSF") == 1
+    assert out["attenuation_pct"] is not None
+    view = D.designer_view(key)
+    assert view["error"] is None and len(view["set_rows"]) == 15
 
 
 def test_edited_rows_survive_junk():

@@ -174,7 +174,7 @@ def decode_upload(contents) -> bytes:
     if not isinstance(contents, str) or "," not in contents:
         raise ValueError("no file content received")
     if len(contents) > MAX_UPLOAD_BYTES * 4 // 3 + 200:
-        raise ValueError("the design file is too large")
+        raise ValueError(f"the file is larger than {MAX_UPLOAD_BYTES / 1000:g} KB")
     _header, data = contents.split(",", 1)
     try:
         raw = base64.b64decode(data, validate=False)

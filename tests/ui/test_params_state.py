@@ -81,6 +81,19 @@ def test_json_export_import_round_trip():
         assert str(err.value).startswith(why), str(err.value)
 
 
+def test_an_upload_is_decoded_to_bytes_or_refused_in_a_sentence():
+    import base64
+    raw = "ä".encode("latin-1")                       # not UTF-8: the reader says so
+    assert state.decode_upload("data:;base64," + base64.b64encode(raw).decode()) == raw
+    with pytest.raises(ValueError, match="the design file is not UTF-8 text"):
+        state.import_design(state.decode_upload("data:;base64," + base64.b64encode(raw).decode()))
+    big = "data:;base64," + "A" * (state.MAX_UPLOAD_BYTES * 4 // 3 + 400)
+    for bad, why in ((None, "no file content received"), ("nocomma", "no file content"),
+                     (big, "the file is larger than 64 KB")):
+        with pytest.raises(ValueError, match=why):
+            state.decode_upload(bad)
+
+
 def test_log_slider_mapping():
     assert state.from_slider("lq-r", state.to_slider("lq-r", 0.005)) == pytest.approx(0.005)
     assert state.from_slider("lq-r", 99) == P.ALL_PARAMS["lq-r"].max

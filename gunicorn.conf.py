@@ -1,6 +1,12 @@
 """gunicorn settings, all from the environment (documented in the README)."""
 import os
 
+# every matrix the app factors is tiny (a 5x5 Riccati equation at most): OpenBLAS's threads
+# only spin against the other worker on a 2-core box (measured in process, load average ~1.7:
+# an LQ weight change 72.6 -> 15.7 ms at p50, the lead-lag gain p95 23.0 -> 11.4 ms); set here,
+# before the app (and numpy) is loaded by the master
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+
 bind = f"0.0.0.0:{int(os.environ.get('PORT', '8050'))}"
 workers = int(os.environ.get("WEB_CONCURRENCY", "2"))
 # CPU-bound requests: one thread per worker process is fastest (measured: p95 63-91 ms at 30

@@ -205,6 +205,113 @@ def measure_changes(port: int, access_log: str, n: int = 100, seed: int = 1) -> 
             "payload_bytes_median": int(np.median(sizes)), "payload_bytes_max": int(np.max(sizes))}
 
 
+#: The slider each controller's answer row moves (a default design otherwise) and the range
+#: of its new values: the lead-lag gain, an LQ weight, a fuzzy width, the sliding-mode eps.
+ANSWER_SLIDERS = {"leadlag": ("ll-gain", (1.0, 30.0)), "lq": ("lq-q1", (50.0, 500.0)),
+                  "fuzzy": ("fz-in-width", (0.75, 1.9)), "smc": ("smc-epsilon", (0.002, 0.008))}
+#: The figures callback's parts timed by :func:`measure_answers` under cProfile
+#: (cumulative time per request): (label, module file suffix, function name).
+ANSWER_PARTS = (("design + run + figures (views.evaluate)", "ui/views.py", "evaluate"),
+                ("tune outputs (loop view, requirements, scorecard, pins)", "ui/design_panel.py",
+                 "tune_outputs"),
+                ("readout components", "ui/callbacks.py", "readout_children"),
+                ("the answer as JSON (dash to_json)", "dash/_utils.py", "to_json"))
+
+
+def _figures_request(app):
+    """``(post(store) -> (seconds, raw bytes), callback)``: the figures callback of ``app``
+    (the one writing the readout, fed by the design store) posted through Flask's test
+    client, the way the renderer posts it, with the other inputs at their layout values."""
+    client = app.server.test_client()
+    cbs = dashreq.discover(client)
+    figures = next(cb for cb in cbs if cb.listens_to(ids.DESIGN_STORE, "data")
+                   and "attenuation" in cb.output)
+    values = {cid: dict(props) for cid, props in dashreq.component_props(
+        client.get("/_dash-layout").get_json()).items()}
+
+    def post(store):
+        values[ids.DESIGN_STORE] = {"data": store}
+        body = json.dumps(figures.body(changed=f"{ids.DESIGN_STORE}.data", values=values))
+        t0 = time.perf_counter()
+        r = client.post(dashreq.UPDATE, data=body, content_type="application/json")
+        dt = time.perf_counter() - t0
+        if r.status_code != 200:
+            raise RuntimeError(f"figures callback: HTTP {r.status_code}")
+        dashreq.apply(values, r.get_json())
+        return dt, r.data
+    return post, figures
+
+
+def measure_answers(n: int = 40, seed: int = 2, profile_n: int = 10) -> dict:
+    """The figures callback's answer to a slider change of each controller, in process
+    (Flask's test client, no HTTP): a default design with the slider of
+    :data:`ANSWER_SLIDERS` at a new value each time (no cache hits).
+
+    Per controller: the answer's bytes (median, max, and per output), the request's time in
+    the process (p50/p95 ms: Dash's dispatch, the callback, the JSON; gunicorn and the
+    socket are not in it) and, from ``profile_n`` more changes under cProfile, the
+    cumulative time per request of each of :data:`ANSWER_PARTS` (cProfile's overhead
+    inflates these; they are for their proportions).
+    """
+    import cProfile
+    import pstats
+
+    from .params import DEFAULTS
+    from .ui import create_app
+    cache_dir = tempfile.mkdtemp(prefix="qcar-answers-")
+    saved = os.environ.get("QCAR_CACHE_DIR")
+    os.environ["QCAR_CACHE_DIR"] = cache_dir            # a fresh cache: no hits from before
+    try:
+        post, _ = _figures_request(create_app(background_callback_manager=None))
+    finally:
+        if saved is None:
+            os.environ.pop("QCAR_CACHE_DIR", None)
+        else:
+            os.environ["QCAR_CACHE_DIR"] = saved
+    rng = random.Random(seed)
+    out = {}
+    for controller, (pid, (lo, hi)) in ANSWER_SLIDERS.items():
+        def store(value, controller=controller, pid=pid):
+            return {"controller": controller, "params": {**DEFAULTS, pid: value}}
+        post(store(DEFAULTS[pid]))                       # the controller selected, warm
+        times, sizes, raw = [], [], b""
+        for _ in range(n):
+            dt, raw = post(store(round(rng.uniform(lo, hi), 7)))
+            times.append(dt * 1e3)
+            sizes.append(len(raw))
+        parts = {f"{cid}.{prop}": len(json.dumps(v, separators=(",", ":")))
+                 for cid, props in json.loads(raw)["response"].items()
+                 for prop, v in props.items()}
+        prof = cProfile.Profile()
+        for _ in range(profile_n):
+            v = round(rng.uniform(lo, hi), 7)
+            prof.enable()
+            post(store(v))
+            prof.disable()
+        stats = pstats.Stats(prof).stats
+        timed = {label: 1e3 * sum(st[3] for (file, _, fn), st in stats.items()
+                                  if file.endswith(suffix) and fn == name) / profile_n
+                 for label, suffix, name in ANSWER_PARTS}
+        out[controller] = {"slider": pid, "n": n, "bytes_median": int(np.median(sizes)),
+                           "bytes_max": int(np.max(sizes)), "bytes_per_output": parts,
+                           "request": _stats(times), "profiled_ms_per_request": timed}
+    out["bytes_max_any_controller"] = max(r["bytes_max"] for r in out.values())
+    shutil.rmtree(cache_dir, ignore_errors=True)
+    return out
+
+
+def format_answers(res: dict) -> str:
+    lines = [f"{'controller':10s} {'slider':12s} {'answer KB':>10s} {'p50 ms':>7s} "
+             f"{'p95 ms':>7s}  profiled ms/request: "
+             + ", ".join(lab.split(" (")[0] for lab, _, _ in ANSWER_PARTS)]
+    for key in ANSWER_SLIDERS:
+        r = res[key]
+        lines.append(f"{key:10s} {r['slider']:12s} {r['bytes_max'] / 1e3:10.1f} "
+                     f"{r['request']['p50_ms']:7.1f} {r['request']['p95_ms']:7.1f}  "
+                     + ", ".join(f"{v:.1f}" for v in r["profiled_ms_per_request"].values()))
+    return "\n".join(lines)
+
+
 LOAD_VENV = ROOT / ".venv-load"
 LOCUSTFILE = ROOT / "bench" / "locustfile.py"
 
@@ -300,7 +407,7 @@ def measure_startup(numba_cache: str | None) -> dict:
 
 
 def perf(users: int = 100, load_s: float = 60.0) -> dict:
-    out = {"backend": bench(repeat=60)}
+    out = {"backend": bench(repeat=60), "answers": measure_answers()}
     runs = out["backend"]["controllers"]
     out["run_10s_testbed_median_ms_worst_controller"] = max(
         r["simulate_testbed_ms"] for r in runs.values())
@@ -336,6 +443,10 @@ TARGETS = [
      10.0, "ms"),
     ("slider change: client wall time, p95", ("slider_change", "client", "p95_ms"), None, "ms"),
     ("answer payload (max)", ("slider_change", "payload_bytes_max"), 60_000, "B"),
+    *[(f"figures answer, {key}: {pid} change (max)", ("answers", key, "bytes_max"),
+       60_000, "B") for key, (pid, _) in ANSWER_SLIDERS.items()],
+    ("figures request in process: ll-gain, p95", ("answers", "leadlag", "request",
+                                                        "p95_ms"), 8.0, "ms"),
     ("load p95 (users x 1/s, 2 workers, locust)", ("load", "p95_ms"), 300.0, "ms"),
     ("load errors", ("load", "errors"), 0, ""),
     ("python app.py -> first full page (warm)", ("startup_warm", "first_full_page_s"), 5.0, "s"),
@@ -345,8 +456,11 @@ TARGETS = [
 
 
 def _value(res: dict, key):
+    """``res[key[0]][key[1]]...``, or None when a run did not measure it."""
     v = res
     for k in ((key,) if isinstance(key, str) else key):
+        if not isinstance(v, dict) or k not in v:
+            return None
         v = v[k]
     return v
 
@@ -379,7 +493,16 @@ def main(argv=None) -> int:
     ap.add_argument("--json", default="bench-results/perf.json")
     ap.add_argument("--users", type=int, default=100)
     ap.add_argument("--load-s", type=float, default=60.0)
+    ap.add_argument("--answers-only", action="store_true",
+                    help="only the figures answer per controller, in process "
+                         "(written to bench-results/answers.json unless --json says where)")
     args = ap.parse_args(argv)
+    if args.answers_only:
+        res = measure_answers()
+        path = args.json if args.json != ap.get_default("json") else \
+            "bench-results/answers.json"
+        write_figures(path, res, format_answers(res))
+        return 0
     res = perf(users=args.users, load_s=args.load_s)
     res["targets"] = targets(res)
     write_figures(args.json, res, format_perf(res))

@@ -54,3 +54,20 @@ def test_the_load_plan_names_the_slider_and_the_store(monkeypatch, isolated_env)
     assert ids.dom_id(plan["sync"]["inputs"][i][j]["id"]) == perf.param_dom_id(perf.SLIDER)
     entry = plan["figures"]["inputs"][plan["figures_slot"]]
     assert entry["id"] == ids.DESIGN_STORE and entry["value"]["controller"] == "leadlag"
+
+
+def test_the_answer_rows_measure_each_controllers_figures_answer(isolated_env):
+    """One row per controller of :data:`perf.ANSWER_SLIDERS`: bytes per output of the
+    figures callback, request percentiles and the profiled parts (values not asserted)."""
+    res = perf.measure_answers(n=2, profile_n=1)
+    for key, (pid, _) in perf.ANSWER_SLIDERS.items():
+        row = res[key]
+        assert row["slider"] == pid and row["n"] == 2
+        assert 0 < row["bytes_median"] <= row["bytes_max"] <= res["bytes_max_any_controller"]
+        assert f"{ids.DETAIL_GRAPH}.figure" in row["bytes_per_output"]
+        assert set(row["profiled_ms_per_request"]) == {lab for lab, _, _ in perf.ANSWER_PARTS}
+        assert row["request"]["p50_ms"] <= row["request"]["p95_ms"]
+    rows = {r["what"]: r for r in perf.targets({"answers": res})}
+    assert rows["figures answer, lq: lq-q1 change (max)"]["measured"] == res["lq"]["bytes_max"]
+    assert rows["answer payload (max)"]["measured"] is None
+    assert "lq-q1" in perf.format_answers(res)

@@ -9,6 +9,7 @@ number of parameters.  Its ``ALL`` outputs are sized from what the request asked
 from __future__ import annotations
 
 from dash import ALL, Input, Output, State, ctx, html, no_update
+from dash.development.base_component import Component
 
 from ..controllers import CONTROLLERS
 from ..params import ALL_PARAMS, clean_controller
@@ -29,6 +30,22 @@ def readout_children(out: dict) -> list:
     if out["warnings"]:
         kids.append(html.Ul([html.Li(w) for w in out["warnings"]], className="readout-warn"))
     return kids
+
+
+def plain(value):
+    """``value`` with every Dash component replaced by its JSON form (``to_plotly_json``,
+    recursively), the dicts the renderer receives anyway.
+
+    An answer made only of plain data goes straight through orjson; one component in it
+    makes plotly's encoder walk the whole answer first (every figure dict: ~1 ms of a slider
+    change's server time).
+    """
+    if isinstance(value, Component):
+        d = value.to_plotly_json()
+        return dict(d, props={k: plain(v) for k, v in d["props"].items()})
+    if isinstance(value, (list, tuple)):
+        return [plain(v) for v in value]
+    return value
 
 
 def compare_table(rows, measure: str = "model attenuation") -> html.Table:
@@ -156,7 +173,8 @@ def register(app, memo=None) -> None:
         detail = t["detail"]
         return (t["loop"], t["response"], t["current"],
                 detail if detail is not None else fg.empty_figure(""), detail is None,
-                readout_children(out), t["scorecard"], t["pins"], t["tools"])
+                plain(readout_children(out)), plain(t["scorecard"]), plain(t["pins"]),
+                t["tools"])
 
     @app.callback(Output(ids.WHY_LIST, "children"), Output(ids.WHY, "hidden"),
                   Input(ids.WHY_SUMMARY, "n_clicks"), Input(ids.DESIGN_STORE, "data"))

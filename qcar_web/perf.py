@@ -229,8 +229,10 @@ def _figures_request(app):
     values = {cid: dict(props) for cid, props in dashreq.component_props(
         client.get("/_dash-layout").get_json()).items()}
 
-    def post(store):
+    def post(store, signatures=True):
         values[ids.DESIGN_STORE] = {"data": store}
+        if not signatures:                           # a page that holds none: whole figures
+            values.pop(ids.FIGURE_SIGNATURES, None)
         body = json.dumps(figures.body(changed=f"{ids.DESIGN_STORE}.data", values=values))
         t0 = time.perf_counter()
         r = client.post(dashreq.UPDATE, data=body, content_type="application/json")
@@ -242,7 +244,8 @@ def _figures_request(app):
     return post, figures
 
 
-def measure_answers(n: int = 40, seed: int = 2, profile_n: int = 10) -> dict:
+def measure_answers(n: int = 40, seed: int = 2, profile_n: int = 10,
+                    signatures: bool = True) -> dict:
     """The figures callback's answer to a slider change of each controller, in process
     (Flask's test client, no HTTP): a default design with the slider of
     :data:`ANSWER_SLIDERS` at a new value each time (no cache hits).
@@ -251,7 +254,9 @@ def measure_answers(n: int = 40, seed: int = 2, profile_n: int = 10) -> dict:
     the process (p50/p95 ms: Dash's dispatch, the callback, the JSON; gunicorn and the
     socket are not in it) and, from ``profile_n`` more changes under cProfile, the
     cumulative time per request of each of :data:`ANSWER_PARTS` (cProfile's overhead
-    inflates these; they are for their proportions).
+    inflates these; they are for their proportions).  ``signatures``: the page sends back
+    the figures' signatures it got (:mod:`.ui.figpatch`, as the browser does: Patches where
+    a figure's shape is unchanged); False: it holds none (every figure whole).
     """
     import cProfile
     import pstats
@@ -276,7 +281,7 @@ def measure_answers(n: int = 40, seed: int = 2, profile_n: int = 10) -> dict:
         post(store(DEFAULTS[pid]))                       # the controller selected, warm
         times, sizes, raw = [], [], b""
         for _ in range(n):
-            dt, raw = post(store(round(rng.uniform(lo, hi), 7)))
+            dt, raw = post(store(round(rng.uniform(lo, hi), 7)), signatures)
             times.append(dt * 1e3)
             sizes.append(len(raw))
         parts = {f"{cid}.{prop}": len(json.dumps(v, separators=(",", ":")))
@@ -286,7 +291,7 @@ def measure_answers(n: int = 40, seed: int = 2, profile_n: int = 10) -> dict:
         for _ in range(profile_n):
             v = round(rng.uniform(lo, hi), 7)
             prof.enable()
-            post(store(v))
+            post(store(v), signatures)
             prof.disable()
         stats = pstats.Stats(prof).stats
         timed = {label: 1e3 * sum(st[3] for (file, _, fn), st in stats.items()
@@ -496,9 +501,11 @@ def main(argv=None) -> int:
     ap.add_argument("--answers-only", action="store_true",
                     help="only the figures answer per controller, in process "
                          "(written to bench-results/answers.json unless --json says where)")
+    ap.add_argument("--whole", action="store_true",
+                    help="with --answers-only: a page holding no figure signatures (no Patch)")
     args = ap.parse_args(argv)
     if args.answers_only:
-        res = measure_answers()
+        res = measure_answers(signatures=not args.whole)
         path = args.json if args.json != ap.get_default("json") else \
             "bench-results/answers.json"
         write_figures(path, res, format_answers(res))

@@ -8,13 +8,24 @@ number of parameters.  Its ``ALL`` outputs are sized from what the request asked
 """
 from __future__ import annotations
 
-from dash import ALL, Input, Output, State, ctx, html, no_update
+from dash import ALL, Input, Output, Patch, State, ctx, html, no_update
 from dash.development.base_component import Component
 
 from ..controllers import CONTROLLERS
 from ..params import ALL_PARAMS, clean_controller
 from ..record import RecordError
-from . import dataview, design_panel, designtools, downloads, ids, notes, qr, state, views
+from . import (
+    dataview,
+    design_panel,
+    designtools,
+    downloads,
+    figpatch,
+    ids,
+    notes,
+    qr,
+    state,
+    views,
+)
 from . import figures as fg
 from .layout import ROAD_ROWS
 
@@ -43,9 +54,34 @@ def plain(value):
     if isinstance(value, Component):
         d = value.to_plotly_json()
         return dict(d, props={k: plain(v) for k, v in d["props"].items()})
+    if isinstance(value, Patch):
+        return value.to_plotly_json()
     if isinstance(value, (list, tuple)):
         return [plain(v) for v in value]
     return value
+
+
+#: The Tune tab's graphs whose answers :func:`figure_answer` may patch, by their key in the
+#: signatures store (:data:`ids.FIGURE_SIGNATURES`).
+PATCHED_GRAPHS = ("loop", "response", "current", "detail")
+
+
+def figure_answer(fig: dict, sent) -> tuple[object, str | None]:
+    """``(what to send, its signature)`` for a graph that shows a figure of signature
+    ``sent`` (:func:`figpatch.decide`): ``no_update`` when nothing moved, a Dash ``Patch``
+    of the moves (as JSON) when the shape is the same, else ``fig`` whole."""
+    kind, sig, moves = figpatch.decide(fig, sent)
+    if kind == "same":
+        return no_update, sig
+    if kind == "full":
+        return fig, sig
+    p = Patch()
+    for path, value in moves:
+        target = p
+        for k in path[:-1]:
+            target = target[k]
+        target[path[-1]] = value
+    return plain(p), sig
 
 
 def compare_table(rows, measure: str = "model attenuation") -> html.Table:
@@ -159,22 +195,31 @@ def register(app, memo=None) -> None:
         Output(ids.CURRENT_GRAPH, "figure"), Output(ids.DETAIL_GRAPH, "figure"),
         Output(ids.DETAIL_BOX, "hidden"), Output(ids.ATTENUATION, "children"),
         Output(ids.SCORECARD, "children"), Output(ids.PIN_DELTAS, "children"),
-        Output(ids.LOOP_TOOLS, "data"),
+        Output(ids.LOOP_TOOLS, "data"), Output(ids.FIGURE_SIGNATURES, "data"),
         Input(ids.DESIGN_STORE, "data"), Input(ids.EXTRA_TRACES, "value"),
-        Input(ids.LOOP_VIEW, "value"), Input(ids.PINS_STORE, "data"))
-    def _evaluate(data, extras, view, pins):
+        Input(ids.LOOP_VIEW, "value"), Input(ids.PINS_STORE, "data"),
+        State(ids.FIGURE_SIGNATURES, "data"))
+    def _evaluate(data, extras, view, pins, sent):
         controller, params, _ = views.design_from_store(data)
         extras = extras if isinstance(extras, list) else []
         out = evaluate_cached(views.design_key(controller, params), views.extras_key(extras))
         t = design_panel.tune_outputs(out, controller, params, view, pins, evaluate_cached,
                                       loop_view_cached, views.design_key)
+        # each graph gets the moves of its figure (a Patch) when the page shows one of the
+        # same shape, per the signatures the page holds (the server keeps none)
+        sent = sent if isinstance(sent, dict) else {}
+        sigs = {k: sent.get(k) for k in PATCHED_GRAPHS if isinstance(sent.get(k), str)}
         if ctx.triggered_id == ids.LOOP_VIEW:      # a new view: only the loop graph changes
-            return (t["loop"], *[no_update] * 7, t["tools"])
-        detail = t["detail"]
-        return (t["loop"], t["response"], t["current"],
-                detail if detail is not None else fg.empty_figure(""), detail is None,
-                plain(readout_children(out)), plain(t["scorecard"]), plain(t["pins"]),
-                t["tools"])
+            loop, sigs["loop"] = figure_answer(t["loop"], sent.get("loop"))
+            return (loop, *[no_update] * 7, t["tools"], sigs)
+        detail = t["detail"] if t["detail"] is not None else fg.empty_figure("")
+        figs = {}
+        for key, fig in zip(PATCHED_GRAPHS, (t["loop"], t["response"], t["current"], detail),
+                            strict=True):
+            figs[key], sigs[key] = figure_answer(fig, sent.get(key))
+        return (figs["loop"], figs["response"], figs["current"], figs["detail"],
+                t["detail"] is None, plain(readout_children(out)), plain(t["scorecard"]),
+                plain(t["pins"]), t["tools"], sigs)
 
     @app.callback(Output(ids.WHY_LIST, "children"), Output(ids.WHY, "hidden"),
                   Input(ids.WHY_SUMMARY, "n_clicks"), Input(ids.DESIGN_STORE, "data"))

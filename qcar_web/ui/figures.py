@@ -600,6 +600,17 @@ def fuzzy_figure(fuzzy, error_m_s: float,
                    xaxis4=ax([0.55, 1.0], "y4"), yaxis4=dict(ax([0.0, 0.4], "x4"), range=[0, 1.05]))
 
 
+def stride_points(idx, max_points: int, *values) -> np.ndarray:
+    """Every k-th of the sample indices ``idx`` (at most about ``max_points``) plus, for each
+    array of ``values``, the samples of ``idx`` where it is largest and smallest: a decimated
+    scatter keeps the extent of its cloud."""
+    idx = np.asarray(idx)
+    if idx.size <= max_points:
+        return idx
+    ends = [idx[f(np.asarray(v)[idx])] for v in values for f in (np.argmin, np.argmax)]
+    return np.union1d(idx[:: -(-idx.size // max_points)], np.asarray(ends, dtype=idx.dtype))
+
+
 def phase_plane_figure(position_m, velocity_m_s, line_x, line_y, eps: float, w1: float,
                        w2: float, controller_on=None, max_points: int = 1500,
                        title: str = "Sliding-mode phase plane (Fig. 23)", phases=None,
@@ -610,7 +621,8 @@ def phase_plane_figure(position_m, velocity_m_s, line_x, line_y, eps: float, w1:
     on the measurements).  With ``phases`` (:func:`qcar_web.sliding.phase_labels`) the
     controller-on samples are coloured by phase: reaching, sliding, leaving; ``at_limit``
     (bool per sample) marks the samples with a phase current at its cap.  Each group is
-    decimated to at most ``max_points`` points (drawn as markers when coloured by phase).
+    decimated to about ``max_points`` points, its extreme samples kept
+    (:func:`stride_points`; drawn as markers when coloured by phase).
     """
     y = np.asarray(position_m, float)
     yd = np.asarray(velocity_m_s, float)
@@ -629,7 +641,7 @@ def phase_plane_figure(position_m, velocity_m_s, line_x, line_y, eps: float, w1:
     for mask, name, color in groups:
         idx = np.flatnonzero(mask)
         if idx.size:
-            idx = idx[:: max(1, -(-idx.size // max_points))]
+            idx = stride_points(idx, max_points, y, yd)
             if phases is None:
                 traces.append(_line(y[idx] * 1e3, yd[idx], name, color, 1.0))
             else:
@@ -639,7 +651,7 @@ def phase_plane_figure(position_m, velocity_m_s, line_x, line_y, eps: float, w1:
     if at_limit is not None:
         idx = np.flatnonzero(np.asarray(at_limit, bool) & on)
         if idx.size:
-            idx = idx[:: max(1, -(-idx.size // max_points))]
+            idx = stride_points(idx, max_points, y, yd)
             traces.append(dict(type="scatter", mode="markers", name="force at the limit",
                                x=_f32(y[idx] * 1e3), y=_f32(yd[idx]),
                                marker=dict(size=5, color="rgba(0,0,0,0)", opacity=0.5,

@@ -42,6 +42,9 @@ RESPONSE_GRAPH = "response-graph"
 CURRENT_GRAPH = "current-graph"
 DETAIL_GRAPH = "detail-graph"
 DETAIL_BOX = "detail-box"
+#: The signatures of the figures the Tune tab's graphs show (``{"loop": sig, ...}``,
+#: :mod:`.figpatch`): the figures callback reads them and sends Patches where it can.
+FIGURE_SIGNATURES = "figure-signatures"
 EXTRA_TRACES = "extra-traces"
 RESET = "reset"
 EXPORT_JSON = "export-json"

@@ -17,7 +17,8 @@ from tests.servers import free_port
 LONG_S = 24 * 3600.0
 OUTPUTS = ("loop-graph.figure", "response-graph.figure", "current-graph.figure",
            "detail-graph.figure", "detail-box.hidden", "attenuation.children",
-           "scorecard.children", "pin-deltas.children", "loop-tools.data")
+           "scorecard.children", "pin-deltas.children", "loop-tools.data",
+           "figure-signatures.data")
 
 
 def _fs_memo(directory, namespace="test"):
@@ -110,7 +111,8 @@ def _post(client, controller, params, extras=()):
                        {"id": "extra-traces", "property": "value", "value": list(extras)},
                        {"id": "loop-view", "property": "value", "value": "bode"},
                        {"id": "pins-store", "property": "data", "value": None}],
-            "changedPropIds": ["design-store.data"], "state": []}
+            "changedPropIds": ["design-store.data"],
+            "state": [{"id": "figure-signatures", "property": "data", "value": None}]}
     r = client.post("/_dash-update-component", json=body)
     assert r.status_code == 200, r.get_data(as_text=True)[:300]
     return r.get_json()["response"]

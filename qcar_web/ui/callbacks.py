@@ -9,7 +9,6 @@ number of parameters.  Its ``ALL`` outputs are sized from what the request asked
 from __future__ import annotations
 
 from dash import ALL, Input, Output, Patch, State, ctx, html, no_update
-from dash.development.base_component import Component
 
 from ..controllers import CONTROLLERS
 from ..params import ALL_PARAMS, clean_controller
@@ -27,38 +26,22 @@ from . import (
     views,
 )
 from . import figures as fg
+from .htmljson import el
 from .layout import ROAD_ROWS
 
 
 def readout_children(out: dict) -> list:
-    """The ``attenuation`` readout of an :func:`views.evaluate` result as Dash components."""
-    kids = [html.Span(out.get("headline_label", "model attenuation") + " ",
-                      className="readout-label"),
-            html.Span(out["headline"], className="readout-value", id=ids.ATTENUATION_VALUE),
-            html.Span(" ceiling at the current limit ", className="readout-label"),
-            html.Span(out.get("ceiling", "—"), className="readout-ceiling", id=ids.CEILING),
-            html.Ul([html.Li(x) for x in out["lines"]], className="readout-lines")]
+    """The ``attenuation`` readout of an :func:`views.evaluate` result, as the JSON of its
+    Dash components (:func:`htmljson.el`: redrawn on every slider change)."""
+    kids = [el("Span", out.get("headline_label", "model attenuation") + " ",
+               className="readout-label"),
+            el("Span", out["headline"], className="readout-value", id=ids.ATTENUATION_VALUE),
+            el("Span", " ceiling at the current limit ", className="readout-label"),
+            el("Span", out.get("ceiling", "—"), className="readout-ceiling", id=ids.CEILING),
+            el("Ul", [el("Li", x) for x in out["lines"]], className="readout-lines")]
     if out["warnings"]:
-        kids.append(html.Ul([html.Li(w) for w in out["warnings"]], className="readout-warn"))
+        kids.append(el("Ul", [el("Li", w) for w in out["warnings"]], className="readout-warn"))
     return kids
-
-
-def plain(value):
-    """``value`` with every Dash component replaced by its JSON form (``to_plotly_json``,
-    recursively), the dicts the renderer receives anyway.
-
-    An answer made only of plain data goes straight through orjson; one component in it
-    makes plotly's encoder walk the whole answer first (every figure dict: ~1 ms of a slider
-    change's server time).
-    """
-    if isinstance(value, Component):
-        d = value.to_plotly_json()
-        return dict(d, props={k: plain(v) for k, v in d["props"].items()})
-    if isinstance(value, Patch):
-        return value.to_plotly_json()
-    if isinstance(value, (list, tuple)):
-        return [plain(v) for v in value]
-    return value
 
 
 #: The Tune tab's graphs whose answers :func:`figure_answer` may patch, by their key in the
@@ -81,7 +64,7 @@ def figure_answer(fig: dict, sent) -> tuple[object, str | None]:
         for k in path[:-1]:
             target = target[k]
         target[path[-1]] = value
-    return plain(p), sig
+    return p.to_plotly_json(), sig
 
 
 def compare_table(rows, measure: str = "model attenuation") -> html.Table:
@@ -218,8 +201,8 @@ def register(app, memo=None) -> None:
                             strict=True):
             figs[key], sigs[key] = figure_answer(fig, sent.get(key))
         return (figs["loop"], figs["response"], figs["current"], figs["detail"],
-                t["detail"] is None, plain(readout_children(out)), plain(t["scorecard"]),
-                plain(t["pins"]), t["tools"], sigs)
+                t["detail"] is None, readout_children(out), t["scorecard"], t["pins"],
+                t["tools"], sigs)
 
     @app.callback(Output(ids.WHY_LIST, "children"), Output(ids.WHY, "hidden"),
                   Input(ids.WHY_SUMMARY, "n_clicks"), Input(ids.DESIGN_STORE, "data"))

@@ -22,6 +22,7 @@ from . import designtools as dt
 from . import figures as fg
 from . import ids, state
 from . import loopviews as lv
+from .htmljson import el
 
 #: The loop graph's plotly config: shapes can be dragged (only the handles sit above the
 #: plot's drag surface, :mod:`.loopviews`).
@@ -75,15 +76,16 @@ def stores() -> list:
             dcc.Download(id=ids.DOWNLOAD_PIN)]
 
 
-def scorecard_table(rows) -> html.Table:
-    """The scorecard: one row per requirement, ``data-pass="true"``/``"false"``."""
-    head = html.Tr([html.Th(h) for h in ("requirement", "bound", "this design", "")])
-    body = [html.Tr([html.Td(r["name"]), html.Td(r["bound_text"]), html.Td(r["text"]),
-                     html.Td("pass" if r["passed"] else "FAIL", className="verdict")],
-                    id=f"score-{r['pid']}", className="pass" if r["passed"] else "fail",
-                    **{"data-pass": "true" if r["passed"] else "false"})
+def scorecard_table(rows) -> dict:
+    """The scorecard: one row per requirement, ``data-pass="true"``/``"false"`` (the JSON of
+    its html components, :func:`htmljson.el`: redrawn on every slider change)."""
+    head = el("Tr", [el("Th", h) for h in ("requirement", "bound", "this design", "")])
+    body = [el("Tr", [el("Td", r["name"]), el("Td", r["bound_text"]), el("Td", r["text"]),
+                      el("Td", "pass" if r["passed"] else "FAIL", className="verdict")],
+               id=f"score-{r['pid']}", className="pass" if r["passed"] else "fail",
+               **{"data-pass": "true" if r["passed"] else "false"})
             for r in rows]
-    return html.Table([html.Thead(head), html.Tbody(body)], className="scorecard-table")
+    return el("Table", [el("Thead", head), el("Tbody", body)], className="scorecard-table")
 
 
 def pin_rows() -> html.Ul:
@@ -101,14 +103,15 @@ def pin_rows() -> html.Ul:
 
 
 def pin_deltas(pins, deltas) -> list:
-    """Each pin's readout against the live design, one line per pin."""
+    """Each pin's readout against the live design, one line per pin (as JSON,
+    :func:`htmljson.el`)."""
     if not pins:
-        return [html.P("No pinned designs: 'Pin this design' keeps the current one for "
-                       "comparison (ghost traces on the response, current and loop views).",
-                       className="pins-empty")]
-    return [html.Ul([html.Li(f"{p['name']} ({dt.pin_design(p)[0]}): "
-                             + ("; ".join(d) or "cannot be run"))
-                     for p, d in zip(pins, deltas, strict=True)])]
+        return [el("P", "No pinned designs: 'Pin this design' keeps the current one for "
+                        "comparison (ghost traces on the response, current and loop views).",
+                   className="pins-empty")]
+    return [el("Ul", [el("Li", f"{p['name']} ({dt.pin_design(p)[0]}): "
+                               + ("; ".join(d) or "cannot be run"))
+                      for p, d in zip(pins, deltas, strict=True)])]
 
 
 # --- what the evaluate callback draws ----------------------------------------------------------

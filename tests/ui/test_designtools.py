@@ -189,8 +189,8 @@ def test_tune_outputs_draw_requirements_pins_and_the_scorecard():
     assert "req-s-peak" in {s.get("name") for s in t["detail"]["layout"]["shapes"]}
     assert "req-pm" in {s.get("name") for s in t["loop"]["layout"]["shapes"]}
     assert t["tools"]["handles"][0]["name"] == "ll-gain"
-    rows = t["scorecard"].children[1].children
-    assert len(rows) == 6 and all(getattr(r, "data-pass") in ("true", "false") for r in rows)
+    rows = t["scorecard"]["props"]["children"][1]["props"]["children"]
+    assert len(rows) == 6 and all(r["props"]["data-pass"] in ("true", "false") for r in rows)
     # another view: its own ghosts (below), not the Bode ones; the cached figure is left alone
     n_shapes, n_traces = len(out["loop"]["layout"]["shapes"]), len(out["loop"]["data"])
     t = design_panel.tune_outputs(out, "leadlag", DEFAULTS, "nyquist", pins,

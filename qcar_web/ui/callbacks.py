@@ -28,6 +28,7 @@ from . import (
 from . import figures as fg
 from .htmljson import el
 from .layout import ROAD_ROWS
+from .tables import scroll_region
 
 
 def readout_children(out: dict) -> list:
@@ -67,9 +68,10 @@ def figure_answer(fig: dict, sent) -> tuple[object, str | None]:
     return p.to_plotly_json(), sig
 
 
-def compare_table(rows, measure: str = "model attenuation") -> html.Table:
-    """The comparison table of :func:`views.compare` rows; ``measure`` names the headline
-    column (the attenuation on the cam, the reduction against the passive run elsewhere)."""
+def compare_table(rows, measure: str = "model attenuation") -> html.Div:
+    """The comparison table of :func:`views.compare` rows, in its scroll region
+    (:func:`tables.scroll_region`); ``measure`` names the headline column (the attenuation on
+    the cam, the reduction against the passive run elsewhere)."""
     def f(x, spec):
         return "—" if x is None else format(x, spec)
 
@@ -84,11 +86,13 @@ def compare_table(rows, measure: str = "model attenuation") -> html.Table:
                      html.Td(f(r["acc_rms"], ".3f") + " m/s²"),
                      html.Td(f(r["travel_mm"], ".1f") + " mm"), html.Td(r["status"])])
             for r in rows]
-    return html.Table([html.Thead(head), html.Tbody(body)], className="compare-table")
+    return scroll_region(html.Table([html.Thead(head), html.Tbody(body)],
+                                    className="compare-table"), "Comparison of the controllers")
 
 
-def data_table(rows) -> html.Table | None:
-    """The Data tab's RMS error per channel (:func:`dataview.overlay_view` rows)."""
+def data_table(rows) -> html.Div | None:
+    """The Data tab's RMS error per channel (:func:`dataview.overlay_view` rows), in its
+    scroll region."""
     if not rows:
         return None
     head = html.Tr([html.Th(h) for h in ("channel", "RMS error", "RMS of the record",
@@ -96,7 +100,8 @@ def data_table(rows) -> html.Table | None:
     body = [html.Tr([html.Td(r["channel"]), html.Td(f"{r['rms_error']:.4g} {r['unit']}"),
                      html.Td(f"{r['rms_record']:.4g} {r['unit']}"),
                      html.Td(f"{100 * r['relative']:.1f} %")]) for r in rows]
-    return html.Table([html.Thead(head), html.Tbody(body)], className="compare-table")
+    return scroll_region(html.Table([html.Thead(head), html.Tbody(body)],
+                                    className="compare-table"), "RMS error per channel")
 
 
 def _slot(items, i: int):

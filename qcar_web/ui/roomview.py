@@ -16,6 +16,7 @@ from dash import Input, Output, State, ctx, dcc, html, no_update
 
 from . import ids, qr, state, views
 from . import rooms as R
+from .tables import scroll_region
 
 POLL_MS, POLL_MAX_MS, BACKOFF = 1000, 2000, 1.25
 
@@ -109,9 +110,9 @@ def board_table(entries: list[dict], challenge: dict) -> list:
                      html.Td("pass" if e["passed"] else e["status"],
                              className="pass" if e["passed"] else "fail")])
             for e in entries]
-    return [head, html.Table([html.Thead(html.Tr([html.Th(h) for h in (
+    return [head, scroll_region(html.Table([html.Thead(html.Tr([html.Th(h) for h in (
         "name", "controller", "attenuation", "peak current (whole run)", "challenge")])),
-        html.Tbody(rows)], className="compare-table room-table")]
+        html.Tbody(rows)], className="compare-table room-table"), "Submissions")]
 
 
 def _client() -> str:

@@ -1,6 +1,6 @@
 """Real-browser tests of the views that fit the room: the first screen at 1280x720 (normal
 and presentation mode), the phone at 390x844, keyboard and screen-reader access, and an
-axe-core 4.x audit of every tab in both modes (no serious or critical violation).
+axe-core 4.x audit of every tab in both modes at both sizes (no serious or critical violation).
 
 axe-core comes from the npm registry: ``bin/setup --dev`` packs it into ``.cache/axe-core/``
 (git-ignored); the audit fails with that instruction when it is missing.
@@ -207,20 +207,33 @@ def _axe(duo) -> list:
 
 
 def test_axe_every_tab_normal_and_presentation(dash_duo, dash_app):
+    """One page, audited on every tab in both modes at the projector's 1280x720 and again,
+    after a resize, at the phone's 390x844 (where the layout is a single column, the drawer
+    covers most of the screen and the tips, tabs and slider rows are laid out anew)."""
     viewport(dash_duo, 1280, 720)
     _start(dash_duo, dash_app)
     drv = dash_duo.driver
     found = {}
-    for present in (False, True):
-        _set_present(dash_duo, present)
-        for k, name in enumerate(("tune", "compare", "studies", "data")):
-            drv.execute_script("document.querySelectorAll('#tabs [role=tab]')[arguments[0]]"
-                               ".click()", k)
-            until(lambda k=k: drv.execute_script(
-                "return document.querySelectorAll('#tabs [role=tab]')[arguments[0]]"
-                ".getAttribute('aria-selected')", k) == "true", timeout=10)
-            if name == "compare":
-                until(lambda: drv.find_elements("css selector", "#compare-table table"),
-                      timeout=30)
-            found[(present, name)] = _axe(dash_duo)
-    assert all(v == [] for v in found.values()), found
+    for size in ((1280, 720), (390, 844)):
+        viewport(dash_duo, *size)
+        for present in (False, True):
+            _set_present(dash_duo, present)
+            for k, name in enumerate(("tune", "compare", "studies", "data")):
+                drv.execute_script("document.querySelectorAll('#tabs [role=tab]')[arguments[0]]"
+                                   ".click()", k)
+                until(lambda k=k: drv.execute_script(
+                    "return document.querySelectorAll('#tabs [role=tab]')[arguments[0]]"
+                    ".getAttribute('aria-selected')", k) == "true", timeout=10)
+                if name == "compare":
+                    until(lambda: drv.find_elements("css selector", "#compare-table table"),
+                          timeout=30)
+                found[(size, present, name)] = _axe(dash_duo)
+                if name == "compare" and size[0] < 500:
+                    # on the phone the table is wider than the screen: its own box scrolls,
+                    # and that box is a named region the keyboard reaches
+                    assert drv.execute_script(
+                        "const r = document.querySelector('#compare-table .table-scroll');"
+                        "return [r.scrollWidth > r.clientWidth, r.tabIndex,"
+                        " r.getAttribute('role')];") == [True, 0, "region"]
+    bad = {k: v for k, v in found.items() if v}
+    assert len(found) == 16 and not bad, bad

@@ -8,7 +8,7 @@ number of parameters.  Its ``ALL`` outputs are sized from what the request asked
 """
 from __future__ import annotations
 
-from dash import ALL, Input, Output, Patch, State, ctx, html, no_update
+from dash import ALL, Input, Output, State, ctx, html, no_update
 
 from ..controllers import CONTROLLERS
 from ..params import ALL_PARAMS, clean_controller
@@ -50,22 +50,26 @@ def readout_children(out: dict) -> list:
 PATCHED_GRAPHS = ("loop", "response", "current", "detail")
 
 
+def patch_json(moves) -> dict:
+    """The JSON of a Dash ``Patch`` assigning each ``(path, value)`` of ``moves``: what
+    ``p = Patch(); p[k1][k2] = value; p.to_plotly_json()`` gives (a test holds it to Dash's),
+    built directly: ~30 Patch proxies per slider change cost ~0.5 ms."""
+    return {"__dash_patch_update": "__dash_patch_update",
+            "operations": [{"operation": "Assign", "location": list(path),
+                            "params": {"value": value}} for path, value in moves]}
+
+
 def figure_answer(fig: dict, sent) -> tuple[object, str | None]:
     """``(what to send, its signature)`` for a graph that shows a figure of signature
     ``sent`` (:func:`figpatch.decide`): ``no_update`` when nothing moved, a Dash ``Patch``
-    of the moves (as JSON) when the shape is the same, else ``fig`` whole."""
+    of the moves that differ (its JSON, :func:`patch_json`) when the shape is the same,
+    else ``fig`` whole."""
     kind, sig, moves = figpatch.decide(fig, sent)
     if kind == "same":
         return no_update, sig
     if kind == "full":
         return fig, sig
-    p = Patch()
-    for path, value in moves:
-        target = p
-        for k in path[:-1]:
-            target = target[k]
-        target[path[-1]] = value
-    return p.to_plotly_json(), sig
+    return patch_json(moves), sig
 
 
 def compare_table(rows, measure: str = "model attenuation") -> html.Div:

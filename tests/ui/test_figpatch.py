@@ -79,6 +79,20 @@ def test_the_moves_that_did_not_change_stay_home(pairs):
     assert 0 < len(moves) < len(all_moves)
 
 
+def test_the_patch_json_is_dashs_own():
+    from dash import Patch
+    moves = [(("data", 0, "y"), {"dtype": "f4", "bdata": "AAAA"}), (("layout", "title"),
+                                                                     {"text": "t"}),
+             (("layout", "xaxis", "range"), [0, 1])]
+    p = Patch()
+    for path, value in moves:
+        target = p
+        for k in path[:-1]:
+            target = target[k]
+        target[path[-1]] = value
+    assert callbacks.patch_json(moves) == json.loads(json.dumps(p.to_plotly_json()))
+
+
 def test_the_same_figure_sends_nothing(pairs):
     _, new = pairs["lq"]["detail"]
     sig, _ = figpatch.split(new)

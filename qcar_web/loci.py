@@ -166,17 +166,28 @@ class PolePaths:
     estimator: np.ndarray
 
 
+def _sweep(rng, now: float, n: int) -> np.ndarray:
+    """``n`` log-spaced values over ``rng`` with ``now`` added when it is inside."""
+    v = np.logspace(math.log10(rng[0]), math.log10(rng[1]), n)
+    return np.union1d(v, [now]) if rng[0] < now < rng[1] and not np.any(np.isclose(v, now)) \
+        else v
+
+
 def lq_pole_paths(servo, plant: QuarterCar | None = None, r_range=(1e-5, 1.0),
                   xi_range=(1e-5, 10.0), n: int = 12) -> PolePaths:
-    """State-feedback poles against R and estimator poles against Xi for ``servo``."""
+    """State-feedback poles against R and estimator poles against Xi for ``servo``.
+
+    ``n`` log-spaced weights over each range, and the design's own weight among them (when
+    inside the range), so each path passes through the design's poles: a pole-map handle
+    dropped where it stands maps back to the weight it has.
+    """
     import dataclasses
 
     plant = plant or QuarterCar()
     d = servo.design(plant)
     if not d.feasible:
         raise ValueError("LQ servo cannot be designed: " + " ".join(d.notes))
-    rs = np.logspace(math.log10(r_range[0]), math.log10(r_range[1]), n)
-    xis = np.logspace(math.log10(xi_range[0]), math.log10(xi_range[1]), n)
+    rs, xis = (_sweep(rng, now, n) for rng, now in ((r_range, servo.r), (xi_range, servo.xi)))
     fb, r_ok, est, xi_ok = [], [], [], []
     for r in rs:
         dd = dataclasses.replace(servo, r=float(r)).design(plant)

@@ -18,7 +18,7 @@ from urllib.parse import parse_qsl, urlencode
 
 import numpy as np
 
-from .. import analysis
+from .. import analysis, loci
 from ..params import ALL_PARAMS, clean_controller, clean_params, controller_from_params
 from ..plant import QuarterCar
 from . import figures as fg
@@ -143,7 +143,9 @@ def moves_to_params(relayout, handles, controller, params) -> dict:
     ``handles``: the handle shapes drawn (first in the figure's shapes).  A handle named for
     a float parameter takes the new x (a root's corner frequency on the log -Re axis); the
     lead-lag gain handle (``ll-gain``) takes the gain that makes |L| pass through the new
-    point.  Out-of-range values are left for the state path to clamp (with its notice).
+    point; an LQ pole-map handle (``lq-r``, ``lq-xi``) the weight whose path passes nearest
+    the drop (:func:`lq_weight_at`, as a click there).  Out-of-range values are left for the
+    state path to clamp (with its notice).
     """
     moved = moved_handles(relayout, handles if isinstance(handles, list) else [],
                           log_axes={"x"})
@@ -161,6 +163,10 @@ def moves_to_params(relayout, handles, controller, params) -> dict:
                 value = lv.gain_from_bode_move(controller_from_params(key, p), x, y)
             except DESIGN_ERRORS:
                 continue
+        elif name in lv.LQ_WEIGHTS:
+            value = lq_weight_at(key, p, name, x, y)
+            if value is None:
+                continue
         else:
             value = x
         if math.isfinite(value) and value > 0:
@@ -172,8 +178,9 @@ def click_to_params(click, clicks: dict, controller, params) -> dict:
     """``{param id: value}`` a click on a locus sets (``clickData`` of the loop graph).
 
     ``clicks``: trace index -> ``"gain"`` (the lead-lag root locus: the gain that puts a
-    closed-loop pole at the clicked point, :func:`qcar_web.loci.gain_at_point`) or a
-    parameter id whose value is the point's ``customdata`` (the LQ pole map).
+    closed-loop pole at the clicked point, :func:`qcar_web.loci.gain_at_point`), an LQ weight
+    (the pole map: the weight of its path at the clicked point, :func:`lq_weight_at`) or
+    another parameter id whose value is the point's ``customdata``.
     """
     pts = click.get("points") if isinstance(click, dict) else None
     pt = pts[0] if isinstance(pts, list) and pts and isinstance(pts[0], dict) else None
@@ -186,7 +193,6 @@ def click_to_params(click, clicks: dict, controller, params) -> dict:
         key, _ = clean_controller(controller)
         if key != "leadlag" or x is None or y is None or x <= 0:
             return {}
-        from .. import loci
         p, _ = clean_params(params)
         try:
             loop1 = loci.unit_gain_loop(QuarterCar(), controller_from_params(key, p))
@@ -194,10 +200,31 @@ def click_to_params(click, clicks: dict, controller, params) -> dict:
         except DESIGN_ERRORS:
             return {}
         return {"ll-gain": _raw_float(ALL_PARAMS["ll-gain"], k)}
+    if isinstance(what, str) and what in lv.LQ_WEIGHTS:
+        v = None if x is None or y is None else lq_weight_at(controller, params, what, x, y)
+        return {} if v is None else {what: _raw_float(ALL_PARAMS[what], v)}
     if isinstance(what, str) and what in ALL_PARAMS:
         v = _num(pt.get("customdata"))
         return {} if v is None or v <= 0 else {what: _raw_float(ALL_PARAMS[what], v)}
     return {}
+
+
+def lq_weight_at(controller, params, pid: str, x: float, y: float) -> float | None:
+    """The LQ weight ``pid`` (``"lq-r"``, ``"lq-xi"``) that a click at, or a handle dropped
+    at, the pole-map point ``(x, y)`` sets (``x = -Re s``, ``y = Im s``): the weight whose
+    path passes nearest (:func:`.loopviews.lq_weight_at`; it may lie past the range, for the
+    state path to clamp with its notice).  None when the design is not an LQ servo that can
+    be designed, or the point is off the plane."""
+    key, _ = clean_controller(controller)
+    x, y = _num(x), _num(y)
+    if key != "lq" or pid not in lv.LQ_WEIGHTS or x is None or y is None:
+        return None
+    p, _ = clean_params(params)
+    try:
+        paths = loci.lq_pole_paths(controller_from_params(key, p), QuarterCar())
+    except DESIGN_ERRORS:
+        return None
+    return lv.lq_weight_at(paths, pid, x, y)
 
 
 def _num(v) -> float | None:

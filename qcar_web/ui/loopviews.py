@@ -153,38 +153,137 @@ def rlocus_view(ctrl: LeadLag, plant: QuarterCar | None = None) -> dict:
     return {"figure": fig, "handles": [], "clicks": clicks}
 
 
-def lq_pole_map(servo, plant: QuarterCar | None = None) -> dict:
-    """The LQ servo's state-feedback poles against R and estimator poles against Xi; a click
-    on a path sets that weight.  The gains depend on Q/R and Xi/Theta only (scaling both of a
-    pair leaves the poles where they are), so the R path is also the path of Q scaled as a
-    whole and the Xi path that of Theta inversely."""
-    paths = loci.lq_pole_paths(servo, plant)
-    traces, clicks = [], {}
-    for label, pid, vals, rows, color in (
-            ("state feedback vs R", "lq-r", paths.r_values, paths.feedback, fg.OKABE_ITO["orange"]),
-            ("estimator vs Xi", "lq-xi", paths.xi_values, paths.estimator, fg.OKABE_ITO["green"])):
+#: The LQ pole map's weights: parameter id, the sweep's label, its colour, the now-marker.
+LQ_WEIGHTS = {"lq-r": ("state feedback vs R", fg.OKABE_ITO["orange"], "diamond",
+                       fg.OKABE_ITO["vermillion"]),
+              "lq-xi": ("estimator vs Xi", fg.OKABE_ITO["green"], "square",
+                        fg.OKABE_ITO["black"])}
+#: A pole of the design "moves with its weight" when some design of the sweep has no pole
+#: within this distance of it in the log plane (:func:`_log_plane`; 0.05 is 5 %): the
+#: servo's integrator leak (-0.01 rad/s, the same for every R) is not a handle.
+LQ_MOVE_MIN = 0.05
+
+
+def _log_plane(x, y) -> np.ndarray:
+    """``ln(x + jy)`` of pole-map points (``x = -Re s > 0`` on the log axis, ``y = Im s``).
+
+    The distance the LQ handles measure in: scale-free like the log axis (poles a decade
+    apart are as far apart at 1 rad/s as at 100 rad/s), with the damping angle as the
+    other coordinate, so a drop near a slow pole is not outweighed by the fast ones.
+    """
+    return np.log(np.asarray(x, complex) + 1j * np.asarray(y, float))
+
+
+def lq_branches(paths):
+    """``(param id, weights, poles)`` of every drawn branch of the LQ pole map: a column of
+    :class:`qcar_web.loci.PolePaths`' feedback (``lq-r``) or estimator (``lq-xi``) rows,
+    its left-half-plane samples only (at least 2)."""
+    for pid, vals, rows in (("lq-r", paths.r_values, paths.feedback),
+                            ("lq-xi", paths.xi_values, paths.estimator)):
         if rows.size == 0:
             continue
         for j in range(rows.shape[1]):
             p = rows[:, j]
             ok = (-p.real > 0) & np.isfinite(p)
-            if ok.sum() < 2:
-                continue
-            clicks[len(traces)] = pid
-            traces.append(dict(type="scatter", mode="lines+markers", x=fg._f32(-p.real[ok]),
-                               y=fg._f32(p.imag[ok]), customdata=fg._f32(vals[ok]),
-                               name=label, legendgroup=label, showlegend=j == 0,
-                               line=dict(color=color, width=1.5), marker=dict(size=4),
-                               hovertemplate=f"{pid[3:]} = %{{customdata:.3g}}<extra>click to "
-                                             f"set {pid}</extra>"))
+            if ok.sum() >= 2:
+                yield pid, vals[ok], p[ok]
+
+
+def lq_weight_at(paths, pid: str, x: float, y: float) -> float | None:
+    """The weight ``pid`` (``"lq-r"`` or ``"lq-xi"``) whose pole path passes nearest the
+    pole-map point ``(x, y)``: what a click on a path and a dropped handle both set.
+
+    Every drawn branch of that weight is a polyline; the point is projected onto each
+    segment in the log plane (:func:`_log_plane`) and the weight interpolated along it,
+    log-linearly (the sweep is log-spaced), so a point on a sample gives that sample's weight
+    and a point between samples the weight between.  Past either end of a branch the
+    projection runs on along the end segment, up to one segment's length: a drop beyond
+    the path gives a weight beyond the sweep (= beyond the parameter's range), which the
+    state path clamps with its notice.  None for a point off the plane (``x <= 0``,
+    non-finite) or a weight with no drawn branch.
+    """
+    if not (isinstance(x, float) and isinstance(y, float) and math.isfinite(x)
+            and math.isfinite(y) and x > 0):
+        return None
+    z = complex(_log_plane(x, y))
+    best = None
+    for name, vals, poles in lq_branches(paths):
+        if name != pid:
+            continue
+        q = _log_plane(-poles.real, poles.imag)
+        lw = np.log(vals)
+        a, d = q[:-1], np.diff(q)
+        dd = np.abs(d) ** 2
+        t = np.divide(((z - a) * np.conj(d)).real, dd, out=np.zeros_like(dd), where=dd > 0)
+        lo = np.zeros_like(t)
+        hi = np.ones_like(t)
+        lo[0], hi[-1] = -1.0, 2.0                # on past the ends, one segment at most
+        t = np.clip(t, lo, hi)
+        dist = np.abs(z - (a + t * d))
+        k = int(np.argmin(dist))
+        if best is None or dist[k] < best[0]:
+            best = (dist[k], lw[k] + t[k] * (lw[k + 1] - lw[k]))
+    return None if best is None else float(np.exp(best[1]))
+
+
+def _dominant(now, rows) -> complex | None:
+    """The slowest pole of ``now`` (of a pair, the one above the axis) that the weight's
+    sweep ``rows`` moves (:data:`LQ_MOVE_MIN`), else None."""
+    cand = sorted((p for p in np.asarray(now, complex).ravel()
+                   if np.isfinite(p) and p.real < 0 and p.imag >= 0), key=lambda p: -p.real)
+    rows = np.asarray(rows, complex)
+    for p in cand:
+        z = _log_plane(-p.real, p.imag)
+        moved = max((np.min(np.abs(_log_plane(-r.real, r.imag) - z)) for r in rows
+                     if r.size and np.all(np.isfinite(r)) and np.all(r.real < 0)), default=0.0)
+        if moved > LQ_MOVE_MIN:
+            return complex(p)
+    return None
+
+
+def lq_handles(paths) -> list[dict]:
+    """The dominant state-feedback pole (``lq-r``, a diamond) and estimator pole (``lq-xi``,
+    a square) of the design as handles: dropped, each sets its weight by
+    :func:`lq_weight_at`."""
+    hs = []
+    for pid, now, rows, label in (("lq-r", paths.feedback_now, paths.feedback, "R"),
+                                  ("lq-xi", paths.estimator_now, paths.estimator, "Xi")):
+        p = _dominant(now, rows)
+        if p is not None:
+            _, _, symbol, color = LQ_WEIGHTS[pid]
+            hs.append(handle_shape(pid, -p.real, p.imag, symbol=symbol, color=color,
+                                   size_px=8.0, label=label))
+    return hs
+
+
+def lq_pole_map(servo, plant: QuarterCar | None = None) -> dict:
+    """The LQ servo's state-feedback poles against R and estimator poles against Xi; a click
+    on a path, or a drop of the dominant pole's handle (:func:`lq_handles`), sets that weight
+    (:func:`lq_weight_at`).  The gains depend on Q/R and Xi/Theta only (scaling both of a
+    pair leaves the poles where they are), so the R path is also the path of Q scaled as a
+    whole and the Xi path that of Theta inversely."""
+    paths = loci.lq_pole_paths(servo, plant)
+    traces, clicks, seen = [], {}, set()
+    for pid, vals, p in lq_branches(paths):
+        label, color, _, _ = LQ_WEIGHTS[pid]
+        clicks[len(traces)] = pid
+        traces.append(dict(type="scatter", mode="lines+markers", x=fg._f32(-p.real),
+                           y=fg._f32(p.imag), customdata=fg._f32(vals),
+                           name=label, legendgroup=label, showlegend=pid not in seen,
+                           line=dict(color=color, width=1.5), marker=dict(size=4),
+                           hovertemplate=f"{pid[3:]} = %{{customdata:.3g}}<extra>click to "
+                                         f"set {pid}</extra>"))
+        seen.add(pid)
     traces += [_markers(_lhp(paths.feedback_now), "state-feedback poles now", "diamond",
-                        fg.OKABE_ITO["vermillion"], 11),
+                        LQ_WEIGHTS["lq-r"][3], 11),
                _markers(_lhp(paths.estimator_now), "estimator poles now", "square",
-                        fg.OKABE_ITO["black"], 10)]
+                        LQ_WEIGHTS["lq-xi"][3], 10)]
+    handles = lq_handles(paths)
     fig = fg._figure(traces, "LQ poles: state feedback vs R (= all of Q scaled), estimator vs "
-                             "Xi (= Theta inversely); click a path",
-                     uirevision="lqmap", **_s_plane_layout())
-    return {"figure": fig, "handles": [], "clicks": clicks}
+                             "Xi (= Theta inversely); drag the slowest pole (R, Xi) or click "
+                             "a path",
+                     shapes=handles, uirevision="lqmap", **_s_plane_layout())
+    return {"figure": fig, "handles": handles, "clicks": clicks}
 
 
 # --- Nyquist and Nichols ---------------------------------------------------------------------

@@ -24,7 +24,13 @@ def _start(duo, app):
 
 
 def _view(duo, view, title_start):
-    duo.find_element(f"#loop-view input[value='{view}']").click()
+    def pick() -> bool:                  # the selector may be redrawn under the click: again
+        try:
+            duo.find_element(f"#loop-view input[value='{view}']").click()
+        except StaleElementReferenceException:
+            return False
+        return True
+    until(pick, timeout=10)
     until(lambda: _graph_title(duo, "loop-graph").startswith(title_start), timeout=30)
 
 
@@ -201,3 +207,41 @@ def test_rename_load_and_remove_a_pin(dash_duo, dash_app):
     remove.click()
     until(lambda: "thesis" not in _trace_names(dash_duo, "response-graph"), timeout=30)
     until(lambda: not dash_duo.find_element("#pins li").is_displayed(), timeout=20)
+
+
+def test_drop_the_lq_pole_map_handles_sets_the_weights_clamped(dash_duo, dash_app):
+    """The LQ pole map's handles: the slowest state-feedback pole (``lq-r``) dropped on the
+    map sets R to the weight of the nearest path (as the pure mapping computes it); the
+    estimator's (``lq-xi``) dropped past its path's end is clamped with the state's notice."""
+    from qcar_web.params import DEFAULTS
+    from qcar_web.ui import designtools as dt
+    from qcar_web.ui import views
+
+    dash_duo.start_server(dash_app)
+    dash_duo.driver.get(dash_duo.server_url + "/?controller=lq")
+    until(lambda: "%" in _text(dash_duo, READOUT), timeout=40)
+    until(lambda: _graph_title(dash_duo, "loop-graph") != "", timeout=20)
+    _view(dash_duo, "pz", "LQ poles")
+    handles = dt.loop_view("pz", views.design_key("lq", DEFAULTS))["handles"]
+    want = dt.moves_to_params({"shapes[0].xanchor": 3.0, "shapes[0].yanchor": 1.0}, handles,
+                              "lq", DEFAULTS)["lq-r"]
+    i = _shape_index(dash_duo, "lq-r")
+    assert i == 0
+    dash_duo.driver.execute_script(
+        f"Plotly.relayout({GD}, {{['shapes[' + arguments[0] + '].xanchor']: 3.0, "
+        "['shapes[' + arguments[0] + '].yanchor']: 1.0});", i)
+    until(lambda: f"lq-r={want!r}" in dash_duo.driver.current_url, timeout=30)
+    until(lambda: abs(_value(dash_duo, "lq-r") / want - 1.0) < 1e-6, timeout=20)
+    # the map follows: redrawn for the new R, its handle on a pole of that design
+    until(lambda: dash_duo.driver.execute_script(
+        f"const gd = {GD}; const s = (gd.layout.shapes || []).find(s => s.name === 'lq-r');"
+        f"return !!s && Math.abs(s.xanchor - {handles[0]['xanchor']}) > 1e-3;"), timeout=30)
+    time.sleep(COALESCE_S)
+    i = _shape_index(dash_duo, "lq-xi")
+    dash_duo.driver.execute_script(
+        f"Plotly.relayout({GD}, {{['shapes[' + arguments[0] + '].xanchor']: 2000.0, "
+        "['shapes[' + arguments[0] + '].yanchor']: 0.0});", i)
+    until(lambda: _value(dash_duo, "lq-xi") == 10.0, timeout=30)
+    until(lambda: "clamped" in _text(dash_duo, "#notice"), timeout=20)
+    logs = [e for e in dash_duo.get_logs() if e.get("level") == "SEVERE"]
+    assert logs == [], logs

@@ -116,6 +116,100 @@ def test_lq_pole_map_click_sets_the_weight_of_the_path():
         pid: pytest.approx(float(tr.customdata[0]), rel=1e-4)}
 
 
+def _line_paths(weights, xs):
+    """A synthetic R path: one branch of real poles at -xs with the given weights."""
+    poles = -np.asarray(xs, float)[:, None].astype(complex)
+    return loci.PolePaths(feedback_now=poles[1], estimator_now=np.zeros(0, complex),
+                          r_values=np.asarray(weights, float), feedback=poles,
+                          xi_values=np.zeros(0), estimator=np.zeros((0, 0), complex))
+
+
+def test_lq_weight_at_interpolates_on_the_path_and_runs_on_past_its_ends():
+    paths = _line_paths([1e-2, 1e-1, 1.0], [1.0, 10.0, 100.0])
+    at = lambda x, y=0.0: lv.lq_weight_at(paths, "lq-r", x, y)   # noqa: E731
+    assert at(10.0) == pytest.approx(0.1, rel=1e-12)                 # on a sample
+    assert at(math.sqrt(10.0)) == pytest.approx(math.sqrt(1e-3), rel=1e-12)   # between
+    # off the path: the nearest point of it in the log plane, ln(10 + 1j) -> ln|10 + 1j|
+    assert at(10.0, 1.0) == pytest.approx(0.1 * math.hypot(10.0, 1.0) / 10.0, rel=1e-12)
+    assert at(10.0, -1.0) == at(10.0, 1.0)
+    # past the ends: on along the end segment, one segment at most (then the state clamps)
+    assert at(1000.0) == pytest.approx(10.0, rel=1e-12)
+    assert at(1e6) == pytest.approx(10.0, rel=1e-12)
+    assert at(0.1) == pytest.approx(1e-3, rel=1e-12)
+    for junk in ((0.0, 0.0), (-3.0, 1.0), (math.nan, 0.0), (3.0, math.inf)):
+        assert at(*junk) is None
+    assert lv.lq_weight_at(paths, "lq-xi", 10.0, 0.0) is None        # no path of that weight
+
+
+def _lq_map():
+    out = dt.loop_view("pz", views.design_key("lq", DEFAULTS))
+    return out, loci.lq_pole_paths(controller_from_params("lq", DEFAULTS), QuarterCar())
+
+
+def test_lq_handles_are_the_slowest_poles_each_weight_moves():
+    out, paths = _lq_map()
+    hs = out["handles"]
+    assert [h["name"] for h in hs] == ["lq-r", "lq-xi"]
+    assert fg.decode(out["figure"])["layout"]["shapes"][:2] == hs
+    for h, now in zip(hs, (paths.feedback_now, paths.estimator_now), strict=True):
+        s = complex(-h["xanchor"], h["yanchor"])
+        assert np.min(np.abs(now - s)) < 1e-9 and s.imag >= 0       # one of the design's poles
+        # the slowest pole the sweep moves: any slower one is the integrator leak
+        # (-0.01 rad/s, the same for every R), which no weight moves
+        slower = [p for p in now if p.real > s.real + 1e-9]
+        assert all(abs(p + 0.01) < 1e-3 for p in slower), slower
+    assert abs(hs[0]["xanchor"] - 0.01) > 0.1
+
+
+def test_a_dropped_lq_handle_sets_the_weight_whose_path_passes_nearest():
+    out, paths = _lq_map()
+    hs = out["handles"]
+
+    def drop(i, x, y):
+        return dt.moves_to_params({f"shapes[{i}].xanchor": x, f"shapes[{i}].yanchor": y},
+                                  hs, "lq", DEFAULTS)
+    # dropped where it stands: the weight it has (the path passes through the design)
+    assert drop(0, hs[0]["xanchor"], hs[0]["yanchor"]) == {"lq-r": DEFAULTS["lq-r"]}
+    assert drop(1, hs[1]["xanchor"], hs[1]["yanchor"]) == {"lq-xi": DEFAULTS["lq-xi"]}
+    # dropped on another sample of a path: that sample's weight
+    k = 3
+    for i, (pid, vals, rows) in enumerate((("lq-r", paths.r_values, paths.feedback),
+                                           ("lq-xi", paths.xi_values, paths.estimator))):
+        p = rows[k][np.argmax(rows[k].imag)]
+        assert drop(i, float(-p.real), float(p.imag)) == {pid: pytest.approx(vals[k], rel=1e-4)}
+    # off every path: the weight of the nearest point of the drawn R paths (brute force over
+    # the segments, finely sampled, in the same log plane)
+    x, y = 6.0, 4.0
+    z = lv._log_plane(x, y)
+    best = (math.inf, None)
+    for pid, vals, poles in lv.lq_branches(paths):
+        if pid != "lq-r":
+            continue
+        q = lv._log_plane(-poles.real, poles.imag)
+        for j in range(q.size - 1):
+            t = np.linspace(0.0, 1.0, 2001)
+            d = np.abs(q[j] + t * (q[j + 1] - q[j]) - z)
+            m = int(np.argmin(d))
+            if d[m] < best[0]:
+                best = (d[m], vals[j] * (vals[j + 1] / vals[j]) ** t[m])
+    assert drop(0, x, y)["lq-r"] == pytest.approx(best[1], rel=1e-3)
+    # a click there sets the same (one mapping for both)
+    curve = next(int(c) for c, pid in out["clicks"].items() if pid == "lq-r")
+    assert dt.click_to_params({"points": [{"curveNumber": curve, "x": x, "y": y}]},
+                              out["clicks"], "lq", DEFAULTS) == drop(0, x, y)
+    # past the path's end: a weight past the range, clamped by the state path with its notice
+    for i, pid, far in ((0, "lq-r", 1e-3), (1, "lq-xi", 2e3)):
+        changes = drop(i, far, 0.0)
+        spec_lo, spec_hi = (1e-5, 1.0) if pid == "lq-r" else (1e-5, 10.0)
+        assert not spec_lo <= changes[pid] <= spec_hi
+        _, params, notes = state.from_query(dt.changed_query("lq", DEFAULTS, changes))
+        assert params[pid] in (spec_lo, spec_hi) and any("clamped" in n for n in notes)
+    # junk and other controllers: nothing
+    for junk in ({"shapes[0].xanchor": -1.0}, {"shapes[0].xanchor": "x"}, None):
+        assert dt.moves_to_params(junk, hs, "lq", DEFAULTS) == {}
+    assert dt.moves_to_params({"shapes[0].xanchor": 3.0}, hs, "leadlag", DEFAULTS) == {}
+
+
 def test_history_undo_redo_bounded():
     h = None
     for g in range(60):

@@ -306,12 +306,13 @@ def measure_answers(n: int = 40, seed: int = 2, profile_n: int = 10,
 
 
 def format_answers(res: dict) -> str:
-    lines = [f"{'controller':10s} {'slider':12s} {'answer KB':>10s} {'p50 ms':>7s} "
+    lines = [f"{'controller':10s} {'slider':12s} {'KB median/max':>14s} {'p50 ms':>7s} "
              f"{'p95 ms':>7s}  profiled ms/request: "
              + ", ".join(lab.split(" (")[0] for lab, _, _ in ANSWER_PARTS)]
     for key in ANSWER_SLIDERS:
         r = res[key]
-        lines.append(f"{key:10s} {r['slider']:12s} {r['bytes_max'] / 1e3:10.1f} "
+        kb = f"{r['bytes_median'] / 1e3:.1f}/{r['bytes_max'] / 1e3:.1f}"
+        lines.append(f"{key:10s} {r['slider']:12s} {kb:>14s} "
                      f"{r['request']['p50_ms']:7.1f} {r['request']['p95_ms']:7.1f}  "
                      + ", ".join(f"{v:.1f}" for v in r["profiled_ms_per_request"].values()))
     return "\n".join(lines)

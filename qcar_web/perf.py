@@ -305,6 +305,24 @@ def measure_answers(n: int = 40, seed: int = 2, profile_n: int = 10,
     return out
 
 
+#: The environment the workers run in (gunicorn.conf.py, app.py): one OpenBLAS thread, which
+#: must be set before numpy is loaded.
+SERVED_ENV = {"OPENBLAS_NUM_THREADS": "1"}
+
+
+def answers_as_served(signatures: bool = True) -> dict:
+    """:func:`measure_answers` in a fresh process with :data:`SERVED_ENV` (this one has
+    numpy loaded already)."""
+    with tempfile.TemporaryDirectory(prefix="qcar-answers-") as tmp:
+        path = os.path.join(tmp, "answers.json")
+        cmd = [sys.executable, "-m", "qcar_web", "perf", "--answers-only", "--json", path,
+               *([] if signatures else ["--whole"])]
+        subprocess.run(cmd, cwd=ROOT, env=dict(os.environ, **SERVED_ENV), check=True,
+                       stdout=subprocess.DEVNULL)
+        with open(path, encoding="utf-8") as fh:
+            return json.load(fh)
+
+
 def format_answers(res: dict) -> str:
     lines = [f"{'controller':10s} {'slider':12s} {'KB median/max':>14s} {'p50 ms':>7s} "
              f"{'p95 ms':>7s}  profiled ms/request: "
@@ -413,7 +431,7 @@ def measure_startup(numba_cache: str | None) -> dict:
 
 
 def perf(users: int = 100, load_s: float = 60.0) -> dict:
-    out = {"backend": bench(repeat=60), "answers": measure_answers()}
+    out = {"backend": bench(repeat=60), "answers": answers_as_served()}
     runs = out["backend"]["controllers"]
     out["run_10s_testbed_median_ms_worst_controller"] = max(
         r["simulate_testbed_ms"] for r in runs.values())
@@ -506,6 +524,13 @@ def main(argv=None) -> int:
                     help="with --answers-only: a page holding no figure signatures (no Patch)")
     args = ap.parse_args(argv)
     if args.answers_only:
+        if any(os.environ.get(k) != v for k, v in SERVED_ENV.items()):
+            # measured as the workers run: numpy's threads are fixed when it loads
+            args_out = ["--answers-only", "--json", args.json, *(["--whole"] if args.whole
+                                                                 else [])]
+            env = dict(os.environ, **SERVED_ENV)
+            os.execve(sys.executable, [sys.executable, "-m", "qcar_web", "perf", *args_out],
+                      env)
         res = measure_answers(signatures=not args.whole)
         path = args.json if args.json != ap.get_default("json") else \
             "bench-results/answers.json"

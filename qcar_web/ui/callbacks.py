@@ -145,7 +145,7 @@ def register(app, memo=None) -> None:
     notes_cached = memo.wrap("notes", notes.notes_view)
     why_cached = memo.wrap("why", views.breakdown_view)
     loop_view_cached = memo.wrap("loopview", designtools.loop_view)
-    design_panel.register(app)
+    design_panel.register(app, loop_view_cached)
 
     @app.callback(
         Output(ids.CONTROLLER, "value"), Output(ids.param_id(ALL), "value"),

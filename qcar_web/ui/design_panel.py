@@ -173,8 +173,10 @@ def _design(data):
     return controller, params
 
 
-def register(app) -> None:
-    """Attach the design tools' callbacks (the drawing is in the evaluate callback)."""
+def register(app, loop_view_cached=None) -> None:
+    """Attach the design tools' callbacks (the drawing is in the evaluate callback);
+    ``loop_view_cached``: the memoized :func:`designtools.loop_view`, where an LQ pole-map
+    drop or click reads its paths back."""
     app.clientside_callback(ClientsideFunction("qcar", "handleMove"),
                             Output(ids.HANDLE_MOVE, "data"),
                             Input(ids.LOOP_GRAPH, "relayoutData"), State(ids.LOOP_TOOLS, "data"),
@@ -192,7 +194,7 @@ def register(app) -> None:
         move = move if isinstance(move, dict) else {}
         controller, params = _design(data)
         changes = dt.moves_to_params(move.get("relayout"), move.get("handles"), controller,
-                                     params)
+                                     params, move.get("view"), loop_view_cached)
         q = dt.changed_query(controller, params, changes)
         return no_update if q is None else _tabbed(q, tab, search)
 
@@ -204,7 +206,8 @@ def register(app) -> None:
         tools = tools if isinstance(tools, dict) else {}
         controller, params = _design(data)
         clicks = tools.get("clicks") if isinstance(tools.get("clicks"), dict) else {}
-        changes = dt.click_to_params(click, clicks, controller, params)
+        changes = dt.click_to_params(click, clicks, controller, params, tools.get("view"),
+                                     loop_view_cached)
         q = dt.changed_query(controller, params, changes)
         return no_update if q is None else _tabbed(q, tab, search)
 

@@ -19,7 +19,13 @@ from urllib.parse import parse_qsl, urlencode
 import numpy as np
 
 from .. import analysis, loci
-from ..params import ALL_PARAMS, clean_controller, clean_params, controller_from_params
+from ..params import (
+    ALL_PARAMS,
+    clean_controller,
+    clean_params,
+    controller_from_params,
+    params_key,
+)
 from ..plant import QuarterCar
 from . import figures as fg
 from . import loopviews as lv
@@ -137,15 +143,16 @@ def _raw_float(spec, value: float):
     return float(f"{value:.5g}") if spec.kind == "float" else value
 
 
-def moves_to_params(relayout, handles, controller, params) -> dict:
+def moves_to_params(relayout, handles, controller, params, view: str = "pz",
+                    loop_view_fn=None) -> dict:
     """``{param id: new (unclamped) value}`` of a relayout that moved handles, else ``{}``.
 
     ``handles``: the handle shapes drawn (first in the figure's shapes).  A handle named for
     a float parameter takes the new x (a root's corner frequency on the log -Re axis); the
     lead-lag gain handle (``ll-gain``) takes the gain that makes |L| pass through the new
     point; an LQ pole-map handle (``lq-r``, ``lq-xi``) the weight whose path passes nearest
-    the drop (:func:`lq_weight_at`, as a click there).  Out-of-range values are left for the
-    state path to clamp (with its notice).
+    the drop (:func:`lq_weight_at`, as a click there; ``view`` and ``loop_view_fn`` as
+    there).  Out-of-range values are left for the state path to clamp (with its notice).
     """
     moved = moved_handles(relayout, handles if isinstance(handles, list) else [],
                           log_axes={"x"})
@@ -164,7 +171,7 @@ def moves_to_params(relayout, handles, controller, params) -> dict:
             except DESIGN_ERRORS:
                 continue
         elif name in lv.LQ_WEIGHTS:
-            value = lq_weight_at(key, p, name, x, y)
+            value = lq_weight_at(key, p, name, x, y, view, loop_view_fn)
             if value is None:
                 continue
         else:
@@ -174,13 +181,15 @@ def moves_to_params(relayout, handles, controller, params) -> dict:
     return out
 
 
-def click_to_params(click, clicks: dict, controller, params) -> dict:
+def click_to_params(click, clicks: dict, controller, params, view: str = "pz",
+                    loop_view_fn=None) -> dict:
     """``{param id: value}`` a click on a locus sets (``clickData`` of the loop graph).
 
     ``clicks``: trace index -> ``"gain"`` (the lead-lag root locus: the gain that puts a
     closed-loop pole at the clicked point, :func:`qcar_web.loci.gain_at_point`), an LQ weight
     (the pole map: the weight of its path at the clicked point, :func:`lq_weight_at`) or
-    another parameter id whose value is the point's ``customdata``.
+    another parameter id whose value is the point's ``customdata``.  ``view`` and
+    ``loop_view_fn``: as :func:`lq_weight_at`.
     """
     pts = click.get("points") if isinstance(click, dict) else None
     pt = pts[0] if isinstance(pts, list) and pts and isinstance(pts[0], dict) else None
@@ -201,7 +210,8 @@ def click_to_params(click, clicks: dict, controller, params) -> dict:
             return {}
         return {"ll-gain": _raw_float(ALL_PARAMS["ll-gain"], k)}
     if isinstance(what, str) and what in lv.LQ_WEIGHTS:
-        v = None if x is None or y is None else lq_weight_at(controller, params, what, x, y)
+        v = None if x is None or y is None else lq_weight_at(controller, params, what, x, y,
+                                                              view, loop_view_fn)
         return {} if v is None else {what: _raw_float(ALL_PARAMS[what], v)}
     if isinstance(what, str) and what in ALL_PARAMS:
         v = _num(pt.get("customdata"))
@@ -209,22 +219,27 @@ def click_to_params(click, clicks: dict, controller, params) -> dict:
     return {}
 
 
-def lq_weight_at(controller, params, pid: str, x: float, y: float) -> float | None:
+def lq_weight_at(controller, params, pid: str, x: float, y: float, view: str = "pz",
+                 loop_view_fn=None) -> float | None:
     """The LQ weight ``pid`` (``"lq-r"``, ``"lq-xi"``) that a click at, or a handle dropped
     at, the pole-map point ``(x, y)`` sets (``x = -Re s``, ``y = Im s``): the weight whose
-    path passes nearest (:func:`.loopviews.lq_weight_at`; it may lie past the range, for the
-    state path to clamp with its notice).  None when the design is not an LQ servo that can
-    be designed, or the point is off the plane."""
+    path, as drawn, passes nearest (:func:`.loopviews.lq_weight_at`; it may lie past the
+    range, for the state path to clamp with its notice).
+
+    The paths are read back from the pole map ``view`` (``"pz"`` or ``"rlocus"``, both draw
+    it) of ``loop_view_fn`` (the callbacks pass the memoized :func:`loop_view`, so a drop
+    costs no design on any worker; default: :func:`loop_view` itself).  None when the design
+    is not an LQ servo that can be designed, or the point is off the plane.
+    """
     key, _ = clean_controller(controller)
     x, y = _num(x), _num(y)
     if key != "lq" or pid not in lv.LQ_WEIGHTS or x is None or y is None:
         return None
     p, _ = clean_params(params)
-    try:
-        paths = loci.lq_pole_paths(controller_from_params(key, p), QuarterCar())
-    except DESIGN_ERRORS:
-        return None
-    return lv.lq_weight_at(paths, pid, x, y)
+    view = view if view in ("pz", "rlocus") else "pz"
+    out = (loop_view_fn or loop_view)(view, params_key(key, p),
+                                      (p["req-pm-min"], p["req-gm-min"]))
+    return lv.lq_weight_at(lv.view_branches(out), pid, x, y)
 
 
 def _num(v) -> float | None:

@@ -189,17 +189,39 @@ def lq_branches(paths):
                 yield pid, vals[ok], p[ok]
 
 
-def lq_weight_at(paths, pid: str, x: float, y: float) -> float | None:
+def view_branches(out) -> list:
+    """The LQ weights' branches as drawn in a loop view output (``{"figure", "clicks"}`` of
+    :func:`lq_pole_map`, memoized or not): ``[(param id, weights, poles)]`` read back from
+    the traces a click sets a weight on (their x, y and customdata)."""
+    fig = out.get("figure") if isinstance(out, dict) else None
+    clicks = out.get("clicks") if isinstance(out, dict) else None
+    if not isinstance(fig, dict) or not isinstance(clicks, dict):
+        return []
+    data = fg.decode(fig).get("data") or []
+    found = []
+    for k, pid in clicks.items():
+        i = int(k) if isinstance(k, (int, str)) and str(k).isdigit() else -1
+        if pid not in LQ_WEIGHTS or not 0 <= i < len(data):
+            continue
+        tr = data[i]
+        x, y, w = (np.asarray(tr.get(a, ()), float).ravel() for a in ("x", "y", "customdata"))
+        if x.size >= 2 and x.size == y.size == w.size:
+            found.append((pid, w, -x + 1j * y))
+    return found
+
+
+def lq_weight_at(branches, pid: str, x: float, y: float) -> float | None:
     """The weight ``pid`` (``"lq-r"`` or ``"lq-xi"``) whose pole path passes nearest the
     pole-map point ``(x, y)``: what a click on a path and a dropped handle both set.
 
-    Every drawn branch of that weight is a polyline; the point is projected onto each
-    segment in the log plane (:func:`_log_plane`) and the weight interpolated along it,
-    log-linearly (the sweep is log-spaced), so a point on a sample gives that sample's weight
-    and a point between samples the weight between.  Past either end of a branch the
-    projection runs on along the end segment, up to one segment's length: a drop beyond
-    the path gives a weight beyond the sweep (= beyond the parameter's range), which the
-    state path clamps with its notice.  None for a point off the plane (``x <= 0``,
+    ``branches``: ``(param id, weights, poles)`` of each drawn branch (:func:`lq_branches`,
+    :func:`view_branches`).  Each branch of ``pid`` is a polyline; the point is projected
+    onto each segment in the log plane (:func:`_log_plane`) and the weight interpolated
+    along it, log-linearly (the sweep is log-spaced), so a point on a sample gives that
+    sample's weight and a point between samples the weight between.  Past either end of a
+    branch the projection runs on along the end segment, up to one segment's length: a drop
+    beyond the path gives a weight beyond the sweep (= beyond the parameter's range), which
+    the state path clamps with its notice.  None for a point off the plane (``x <= 0``,
     non-finite) or a weight with no drawn branch.
     """
     if not (isinstance(x, float) and isinstance(y, float) and math.isfinite(x)
@@ -207,8 +229,9 @@ def lq_weight_at(paths, pid: str, x: float, y: float) -> float | None:
         return None
     z = complex(_log_plane(x, y))
     best = None
-    for name, vals, poles in lq_branches(paths):
-        if name != pid:
+    for name, vals, poles in branches:
+        vals, poles = np.asarray(vals, float), np.asarray(poles, complex)
+        if name != pid or vals.size < 2 or not np.all(vals > 0) or not np.all(poles.real < 0):
             continue
         q = _log_plane(-poles.real, poles.imag)
         lw = np.log(vals)

@@ -126,7 +126,7 @@ def _line_paths(weights, xs):
 
 def test_lq_weight_at_interpolates_on_the_path_and_runs_on_past_its_ends():
     paths = _line_paths([1e-2, 1e-1, 1.0], [1.0, 10.0, 100.0])
-    at = lambda x, y=0.0: lv.lq_weight_at(paths, "lq-r", x, y)   # noqa: E731
+    at = lambda x, y=0.0: lv.lq_weight_at(lv.lq_branches(paths), "lq-r", x, y)   # noqa: E731
     assert at(10.0) == pytest.approx(0.1, rel=1e-12)                 # on a sample
     assert at(math.sqrt(10.0)) == pytest.approx(math.sqrt(1e-3), rel=1e-12)   # between
     # off the path: the nearest point of it in the log plane, ln(10 + 1j) -> ln|10 + 1j|
@@ -138,7 +138,7 @@ def test_lq_weight_at_interpolates_on_the_path_and_runs_on_past_its_ends():
     assert at(0.1) == pytest.approx(1e-3, rel=1e-12)
     for junk in ((0.0, 0.0), (-3.0, 1.0), (math.nan, 0.0), (3.0, math.inf)):
         assert at(*junk) is None
-    assert lv.lq_weight_at(paths, "lq-xi", 10.0, 0.0) is None        # no path of that weight
+    assert lv.lq_weight_at(lv.lq_branches(paths), "lq-xi", 10.0, 0.0) is None   # no such path
 
 
 def _lq_map():
@@ -208,6 +208,30 @@ def test_a_dropped_lq_handle_sets_the_weight_whose_path_passes_nearest():
     for junk in ({"shapes[0].xanchor": -1.0}, {"shapes[0].xanchor": "x"}, None):
         assert dt.moves_to_params(junk, hs, "lq", DEFAULTS) == {}
     assert dt.moves_to_params({"shapes[0].xanchor": 3.0}, hs, "leadlag", DEFAULTS) == {}
+
+
+def test_lq_drops_read_the_paths_back_from_the_memoized_view_the_page_shows():
+    out, paths = _lq_map()
+    drawn = lv.view_branches(out)
+    computed = list(lv.lq_branches(paths))
+    assert [b[0] for b in drawn] == [b[0] for b in computed]
+    for (_, w1, p1), (_, w2, p2) in zip(drawn, computed, strict=True):
+        np.testing.assert_allclose(w1, w2, rtol=1e-6)
+        np.testing.assert_allclose(p1, p2, rtol=1e-6)
+    calls = []
+
+    def memoized(*args):
+        calls.append(args)
+        return dt.loop_view(*args)
+    hs = out["handles"]
+    move = {"shapes[0].xanchor": 3.0, "shapes[0].yanchor": 1.0}
+    assert dt.moves_to_params(move, hs, "lq", DEFAULTS, "rlocus", memoized) == \
+        dt.moves_to_params(move, hs, "lq", DEFAULTS)
+    # the very key the figures callback draws the view with (tune_outputs): a cache hit
+    assert calls == [("rlocus", views.design_key("lq", DEFAULTS),
+                      (DEFAULTS["req-pm-min"], DEFAULTS["req-gm-min"]))]
+    assert lv.view_branches({"figure": "junk", "clicks": {"0": "lq-r"}}) == []
+    assert lv.view_branches({"figure": out["figure"], "clicks": {"99": "lq-r", "x": 1}}) == []
 
 
 def test_history_undo_redo_bounded():

@@ -6,7 +6,8 @@ when ``QCAR_DEBUG=1``, and never in the container (``QCAR_CONTAINER=1``: refused
 import os
 import sys
 
-# one OpenBLAS thread: the app's matrices are tiny, and threads only spin (gunicorn.conf.py)
+# one OpenBLAS thread: the app's matrices are tiny, and threads only spin (gunicorn.conf.py:
+# an LQ weight change 72.6 -> 15.7 ms in this process)
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 from qcar_web.ui import background, create_app, security, warm_up

@@ -1,10 +1,11 @@
 """gunicorn settings, all from the environment (documented in the README)."""
 import os
 
-# every matrix the app factors is tiny (a 5x5 Riccati equation at most): OpenBLAS's threads
-# only spin against the other worker on a 2-core box (measured in process, load average ~1.7:
-# an LQ weight change 72.6 -> 15.7 ms at p50, the lead-lag gain p95 23.0 -> 11.4 ms); set here,
-# before the app (and numpy) is loaded by the master
+# every matrix the app factors is tiny (a 5x5 Riccati equation at most): in a process that
+# loads numpy itself, OpenBLAS's threads only spin against the rest on a 2-core box (measured in
+# process, load average ~1.7: an LQ weight change 72.6 -> 15.7 ms at p50). The forked workers
+# were seen with one thread either way (OpenBLAS's pool does not survive the fork); this keeps
+# it so if a worker re-creates it. Set before the master loads the app (and numpy).
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 bind = f"0.0.0.0:{int(os.environ.get('PORT', '8050'))}"

@@ -305,8 +305,8 @@ def measure_answers(n: int = 40, seed: int = 2, profile_n: int = 10,
     return out
 
 
-#: The environment the workers run in (gunicorn.conf.py, app.py): one OpenBLAS thread, which
-#: must be set before numpy is loaded.
+#: One OpenBLAS thread, as ``python app.py`` and gunicorn.conf.py ask for (gunicorn's forked
+#: workers run without OpenBLAS's threads anyway); it must be set before numpy is loaded.
 SERVED_ENV = {"OPENBLAS_NUM_THREADS": "1"}
 
 

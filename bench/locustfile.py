@@ -6,17 +6,19 @@ for Selenium), so this file imports nothing of the project: the requests come fr
 JSON written by :mod:`qcar_web.perf` with :mod:`qcar_web.ui.dashreq` (the path in
 ``QCAR_LOAD_PLAN``):
 
-- ``sync``: the state callback's body as the renderer posts it when a parameter's control
-  changes (every input with the page's values), the value at ``inputs[i][j]`` (``slot``)
-  replaced by each change's new one;
-- ``figures``: the figures' callback body; its design-store input replaced by the store the
-  sync answered (``store_id``);
+- ``figures``: the figures' callback body, with the design store the page holds for the
+  lead-lag controller (``figures_slot``: its place in ``inputs``);
+- ``param``: the parameter each change moves (the lead-lag gain, typed into its box);
 - ``values``: ``[low, high]`` of the new values (uniform, rounded to 5 digits).
 
-Each change is the chain the browser sends, one request after the other: ``sync``, then
-``figures``.  Locust records both requests and, as ``slider change``, the whole chain
-(time from the first byte sent to the last byte of the figures received, size of both
-answers); a non-200 answer or an answer without the store fails the change.
+Each change is what the browser sends for it since the state bookkeeping runs in the page
+(``assets/state_sync.js``): the page writes the new value into the design store (a value in
+range goes in as it is; :func:`qcar_web.perf.load_plan` checks that against the server's
+logic), the URL and the permalink, with no request; then one request, ``figures``.  Locust
+records it as ``figures`` and, as ``slider change``, the whole chain (the store update and
+the figures' round trip, from the first byte sent to the last byte received); a non-200
+answer fails the change.  Before, a change was two requests: a state callback, then the
+figures with the store it answered.
 """
 from __future__ import annotations
 
@@ -29,7 +31,6 @@ from locust import FastHttpUser, constant_pacing, events, task
 
 with open(os.environ["QCAR_LOAD_PLAN"], encoding="utf-8") as fh:
     PLAN = json.load(fh)
-SYNC = json.dumps(PLAN["sync"])
 FIGURES = json.dumps(PLAN["figures"])
 HEADERS = {"Content-Type": "application/json"}
 
@@ -54,23 +55,11 @@ class Student(FastHttpUser):
     @task
     def move_the_slider(self):
         t0 = time.perf_counter()
-        i, j = PLAN["slot"]
-        sync = json.loads(SYNC)
-        sync["inputs"][i][j]["value"] = round(self.rng.uniform(*PLAN["values"]), 5)
-        r, n1 = self._post(sync, "sync")
-        store = None
-        if r is not None:
-            try:
-                store = r.json()["response"][PLAN["store_id"]]["data"]
-            except (ValueError, KeyError, TypeError):
-                store = None
-        if store is None:
-            self._chain(t0, n1, "the state callback's answer carries no design store")
-            return
         figures = json.loads(FIGURES)
-        figures["inputs"][PLAN["figures_slot"]]["value"] = store
-        r, n2 = self._post(figures, "figures")
-        self._chain(t0, n1 + n2, None if r is not None else "the figures' callback failed")
+        store = figures["inputs"][PLAN["figures_slot"]]["value"]
+        store["params"][PLAN["param"]] = round(self.rng.uniform(*PLAN["values"]), 5)
+        r, n = self._post(figures, "figures")
+        self._chain(t0, n, None if r is not None else "the figures' callback failed")
 
     def _chain(self, t0: float, size: int, error: str | None):
         events.request.fire(request_type="CHAIN", name="slider change",

@@ -319,6 +319,11 @@ def clean_controller(value) -> tuple[str, str | None]:
                                 f"{', '.join(CONTROLLER_KEYS)}; using {DEFAULT_CONTROLLER}.")
 
 
+#: Where the controller's switch-off time may lie, as fractions of the run's duration
+#: (:func:`clean_params`; the browser's copy of the rule: :func:`qcar_web.ui.state.client_spec`).
+SWITCH_OFF_SPAN = (0.1, 0.9)
+
+
 def clean_params(flat) -> tuple[dict, list[str]]:
     """Validate a flat dict of parameters: every registered id present and valid.
 
@@ -336,7 +341,7 @@ def clean_params(flat) -> tuple[dict, list[str]]:
             notices.append(note)
     # the switch-off time must lie inside the run, with a little of both phases
     dur = out["duration"]
-    lo, hi = 0.1 * dur, 0.9 * dur
+    lo, hi = SWITCH_OFF_SPAN[0] * dur, SWITCH_OFF_SPAN[1] * dur
     if not lo <= out["switch-off"] <= hi:
         new = min(max(out["switch-off"], lo), hi)
         notices.append(f"Controller off at {out['switch-off']:g} s is outside the run "

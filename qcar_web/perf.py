@@ -3,12 +3,15 @@
 Rows measured (printed beside their targets and written as JSON; nothing here asserts a time):
 
 1. one 10 s, 1 kHz run, every controller, full actuator and sensor model (median, ms);
-2. a slider change: the two Dash requests a change causes (the state callback, then the
-   figures' callback with the new store: design + run + loop analysis + figures), with a new
-   value each time, against gunicorn with 1 worker over loopback: the server time of the
-   chain (the sum of both requests' times in gunicorn's access log, ``%(D)s``) and the
-   client's wall time, p50/p95 ms;
-3. the bytes of that answer (both requests);
+2. a slider change: what the browser sends for it, with a new value each time, against
+   gunicorn with 1 worker over loopback.  The page writes the design store, the URL and the
+   permalink itself (``assets/state_sync.js``; emulated here with
+   :func:`qcar_web.ui.views.sync_state`, the logic it copies): one request, the figures'
+   callback with the new store (design + run + loop analysis + figures).  Its server time
+   (gunicorn's access log, ``%(D)s``) and the client's wall time (the emulated store update
+   included), p50/p95 ms.  Until issue 16's clientside state a change cost two requests, a
+   state callback (p50 1.8 ms on the server) before the figures;
+3. the bytes of that answer;
 4. load: ``users`` locust users each changing a slider once a second against gunicorn with 2
    workers, locust on the same machine, for ``load_s`` seconds after all users started:
    locust's own p50/p95 of the chain, and its failures (:func:`measure_load`,
@@ -18,9 +21,11 @@ Rows measured (printed beside their targets and written as JSON; nothing here as
 
 The clients speak Dash's own protocol: they read ``/_dash-layout`` and ``/_dash-dependencies``
 and post ``/_dash-update-component`` bodies as the renderer does (:mod:`qcar_web.ui.dashreq`,
-which imports no Dash).  Only the state and figures callbacks are driven, the chain the
-issue's targets name; the browser also asks for the parameter notes (:mod:`.ui.notes`, up to
-~12 more runs) and the hidden Compare tab's no-op, which these figures leave out.
+which imports no Dash).  Only the figures' callback is driven, the chain the issue's targets
+name; the browser also asks for the parameter notes (:mod:`.ui.notes`, up to ~12 more runs,
+once a drag has settled) and for the small views that follow the store (undo history, pins
+link, the *why* box, the fuzzy designer, the hidden Compare tab's no-op, ...), which these
+figures leave out.
 """
 from __future__ import annotations
 
@@ -41,7 +46,8 @@ from pathlib import Path
 import numpy as np
 
 from .bench import bench, write_figures
-from .ui import dashreq, ids
+from .params import ALL_PARAMS
+from .ui import dashreq, ids, state, views
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -87,18 +93,60 @@ class DashClient:
         dashreq.apply(self.values, answer)
         return answer.get("response", {}), len(raw)
 
+    def _value(self, cid, prop="value"):
+        return self.values.get(cid, {}).get(prop)
+
+    def write_store(self, cid: str) -> bool:
+        """The page's own bookkeeping of a change of parameter control ``cid`` (page id):
+        what ``assets/state_sync.js`` writes (store, URL search, permalink, the control that
+        follows), computed with :func:`views.sync_state`, the server's logic it copies.  False
+        when the browser hands the change to the server instead (a value the server cleans
+        with a notice)."""
+        trig = json.loads(cid) if cid.startswith("{") else None
+        if not (isinstance(trig, dict) and trig.get("type") in (ids.PARAM, ids.PARAM_LOG)):
+            return False
+        values = {pid: self._value(ids.dom_id(ids.param_id(pid))) for pid in ALL_PARAMS}
+        sliders = {pid: self._value(ids.dom_id(ids.log_slider_id(pid)))
+                   for pid in views.LOG_PARAMS}
+        controller = self._value(ids.CONTROLLER)
+        r = views.sync_state(trig, self._value(ids.URL, "search"), None, controller, values,
+                             sliders, self._value(ids.TABS))
+        if r["notices"] or r["controller"] != controller:
+            return False
+        self.values.setdefault(ids.DESIGN_STORE, {})["data"] = r["store"]
+        if r["search"] is not None:
+            self.values.setdefault(ids.URL, {})["search"] = r["search"]
+        self.values.setdefault(ids.PERMALINK, {})["href"] = "/" + state.to_query(
+            r["controller"], r["store"]["params"], tab=r["tab"])
+        for pid, v in r["values"].items():
+            self.values[ids.dom_id(ids.param_id(pid))]["value"] = v
+        for pid, v in r["sliders"].items():
+            self.values[ids.dom_id(ids.log_slider_id(pid))]["value"] = v
+        return True
+
     def change(self, cid: str, prop: str, value) -> tuple[float, int]:
-        """A user's change of page id ``cid``'s ``prop``: the sync callback, then whatever its
-        outputs trigger that draws the figures.  Returns (seconds, bytes received)."""
+        """A user's change of page id ``cid``'s ``prop``, as the browser sends it: a parameter
+        control's new value is written to the store in the page (:meth:`write_store`) and
+        only the figures' callback is posted; any other change (the controller, a value the
+        browser hands over) posts the server's state callback first.  Returns (seconds,
+        bytes received)."""
         self.values.setdefault(cid, {})[prop] = value
         t0 = time.perf_counter()
-        sync = next(cb for cb in self.callbacks if cb.listens_to(cid, prop))
-        resp, n1 = self.fire(sync, [f"{cid}.{prop}"])
+        n1 = 0
+        if self.write_store(cid):
+            written = {ids.DESIGN_STORE: ["data"]}
+        else:
+            trig = f"{cid}.{prop}"
+            if cid.startswith("{"):          # the browser's hand-off of a control's value
+                self.values[ids.SYNC_HANDOFF] = {"data": {"trigger": json.loads(cid), "at": 1}}
+                trig = f"{ids.SYNC_HANDOFF}.data"
+            sync = next(cb for cb in self.callbacks if cb.listens_to(*trig.rsplit(".", 1)))
+            written, n1 = self.fire(sync, [trig])
         n2 = 0
-        for out_id, props in resp.items():
+        for out_id, props in written.items():
             for p in props:
                 for cb in self.callbacks:
-                    if cb is not sync and cb.listens_to(out_id, p) and "attenuation" in cb.output:
+                    if cb.listens_to(out_id, p) and "attenuation" in cb.output:
                         _, n = self.fire(cb, [f"{out_id}.{p}"])
                         n2 += n
         return time.perf_counter() - t0, n1 + n2
@@ -181,8 +229,10 @@ def _stats(values) -> dict:
 
 
 def measure_changes(port: int, access_log: str, n: int = 100, seed: int = 1) -> dict:
-    """``n`` changes of the lead-lag gain, one after the other: the chain's server time (both
-    requests' times from ``access_log``), the client's wall time and the answer's bytes."""
+    """``n`` changes of the lead-lag gain, one after the other, as the browser sends them
+    (:meth:`DashClient.change`: the store written in the page, one figures request): the
+    chain's server time (that request's time from ``access_log``), the client's wall time
+    and the answer's bytes."""
     client = DashClient("127.0.0.1", port)
     client.load()
     client.change("controller", "value", "leadlag")
@@ -197,11 +247,10 @@ def measure_changes(port: int, access_log: str, n: int = 100, seed: int = 1) -> 
         sizes.append(nbytes)
     time.sleep(0.5)
     server = update_times_ms(access_log)[before:]
-    if len(server) != 2 * n:
-        raise RuntimeError(f"{len(server)} update requests logged for {n} changes of 2")
-    chain = np.add(server[0::2], server[1::2])
-    return {"n": n, "server": _stats(chain), "sync_server_p50_ms": float(np.median(server[0::2])),
-            "figures_server_p50_ms": float(np.median(server[1::2])), "client": _stats(times),
+    if len(server) != n:
+        raise RuntimeError(f"{len(server)} update requests logged for {n} changes of 1")
+    return {"n": n, "requests_per_change": 1, "server": _stats(server),
+            "figures_server_p50_ms": float(np.median(server)), "client": _stats(times),
             "payload_bytes_median": int(np.median(sizes)), "payload_bytes_max": int(np.max(sizes))}
 
 
@@ -341,23 +390,26 @@ LOCUSTFILE = ROOT / "bench" / "locustfile.py"
 
 
 def load_plan(port: int) -> dict:
-    """The request bodies ``bench/locustfile.py`` replays (see its docstring), from the served
-    app's own layout and dependencies, the lead-lag controller selected."""
+    """The request body ``bench/locustfile.py`` replays (see its docstring), from the served
+    app's own layout and dependencies, the lead-lag controller selected: the figures'
+    callback with the design store the page writes for a new lead-lag gain.  Within
+    ``values`` the page writes the value into the store as it is (checked here against
+    :meth:`DashClient.write_store` at both ends and the middle)."""
     client = DashClient("127.0.0.1", port)
     client.load()
     client.change("controller", "value", "leadlag")
     cid = param_dom_id(SLIDER)
-    sync = next(cb for cb in client.callbacks if cb.listens_to(cid, "value"))
+    for v in (SLIDER_RANGE[0], sum(SLIDER_RANGE) / 2, SLIDER_RANGE[1]):
+        client.values[cid]["value"] = v
+        if not client.write_store(cid) or client.values[ids.DESIGN_STORE]["data"]["params"][
+                SLIDER] != v:
+            raise RuntimeError(f"the page would not write {SLIDER} = {v} into the store as is")
     figures = next(cb for cb in client.callbacks if cb.listens_to(ids.DESIGN_STORE, "data")
                    and "attenuation" in cb.output)
-    sbody = sync.body(changed=f"{cid}.value", values=client.values)
-    slot = next((i, j) for i, group in enumerate(sbody["inputs"]) if isinstance(group, list)
-                for j, e in enumerate(group) if ids.dom_id(e["id"]) == cid)
     fbody = figures.body(changed=f"{ids.DESIGN_STORE}.data", values=client.values)
     fslot = next(i for i, e in enumerate(fbody["inputs"]) if e["id"] == ids.DESIGN_STORE)
-    return {"update_path": dashreq.UPDATE, "sync": sbody, "slot": list(slot),
-            "figures": fbody, "figures_slot": fslot, "store_id": ids.DESIGN_STORE,
-            "values": list(SLIDER_RANGE)}
+    return {"update_path": dashreq.UPDATE, "figures": fbody, "figures_slot": fslot,
+            "param": SLIDER, "values": list(SLIDER_RANGE)}
 
 
 def _locust_row(prefix: str, name: str) -> dict:
@@ -390,7 +442,7 @@ def measure_load(port: int, users: int = 100, load_s: float = 60.0, spawn_rate: 
     done = subprocess.run(cmd, env=env, cwd=work, capture_output=True, text=True,
                           timeout=ramp_s + load_s + 120)
     chain = _locust_row(prefix, "slider change")
-    sync, figs = _locust_row(prefix, "sync"), _locust_row(prefix, "figures")
+    figs = _locust_row(prefix, "figures")
     failures = []
     if os.path.exists(f"{prefix}_failures.csv"):
         with open(f"{prefix}_failures.csv", encoding="utf-8") as fh:
@@ -402,9 +454,8 @@ def measure_load(port: int, users: int = 100, load_s: float = 60.0, spawn_rate: 
             "changes_per_s": float(chain["Requests/s"]),
             "p50_ms": float(chain["50%"]), "p95_ms": float(chain["95%"]),
             "p99_ms": float(chain["99%"]), "max_ms": float(chain["Max Response Time"]),
-            "errors": int(chain["Failure Count"]) + int(sync["Failure Count"])
-            + int(figs["Failure Count"]),
-            "sync_p95_ms": float(sync["95%"]), "figures_p95_ms": float(figs["95%"]),
+            "errors": int(chain["Failure Count"]) + int(figs["Failure Count"]),
+            "requests_per_change": 1, "figures_p95_ms": float(figs["95%"]),
             "error_samples": failures[:5], "locust_exit_code": done.returncode}
 
 

@@ -26,34 +26,72 @@ def test_targets_sit_beside_their_measurements():
     assert "12.0 ms" in text and "<= 10 ms" in text and "NO" in text
 
 
+class _Local:
+    """A :class:`perf.DashClient` over the Flask test client of a fresh app; it counts the
+    update requests it posts (by their output)."""
+
+    @staticmethod
+    def make(monkeypatch):
+        from qcar_web.ui import create_app
+
+        app = create_app(background_callback_manager=None)
+        client = app.server.test_client()
+
+        class Local(perf.DashClient):
+            def __init__(self, *_):
+                self.values, self.callbacks, self.posted = {}, [], []
+
+            def get(self, path):
+                return client.get(path).data
+
+            def fire(self, cb, changed):
+                body = cb.body(changed=changed[0], values=self.values)
+                self.posted.append(cb.output)
+                r = client.post(dashreq.UPDATE, json=body)
+                answer = r.get_json() if r.status_code == 200 else {}
+                dashreq.apply(self.values, answer)
+                return answer.get("response", {}), len(r.data)
+
+        monkeypatch.setattr(perf, "DashClient", Local)
+        return Local
+
+
 def test_the_load_plan_names_the_slider_and_the_store(monkeypatch, isolated_env):
-    """The plan's slots point at the lead-lag gain in the state callback's body and at the
-    design store in the figures' callback's body (built from the app's own JSON)."""
-    from qcar_web.ui import create_app
-
-    app = create_app(background_callback_manager=None)
-    client = app.server.test_client()
-
-    class Local(perf.DashClient):
-        def __init__(self, *_):
-            self.values, self.callbacks = {}, []
-
-        def get(self, path):
-            return client.get(path).data
-
-        def fire(self, cb, changed):
-            body = cb.body(changed=changed[0], values=self.values)
-            r = client.post(dashreq.UPDATE, json=body)
-            answer = r.get_json() if r.status_code == 200 else {}
-            dashreq.apply(self.values, answer)
-            return answer.get("response", {}), len(r.data)
-
-    monkeypatch.setattr(perf, "DashClient", Local)
+    """The plan carries the figures' callback body with the design store the page writes
+    (built from the app's own JSON), and the parameter the locust users move."""
+    _Local.make(monkeypatch)
     plan = perf.load_plan(0)
-    i, j = plan["slot"]
-    assert ids.dom_id(plan["sync"]["inputs"][i][j]["id"]) == perf.param_dom_id(perf.SLIDER)
+    assert plan["param"] == perf.SLIDER and "sync" not in plan
     entry = plan["figures"]["inputs"][plan["figures_slot"]]
     assert entry["id"] == ids.DESIGN_STORE and entry["value"]["controller"] == "leadlag"
+    assert perf.SLIDER in entry["value"]["params"]
+
+
+def test_a_change_posts_the_figures_only_and_the_page_writes_the_link(monkeypatch,
+                                                                      isolated_env):
+    """As the browser does (assets/state_sync.js): a parameter's new value goes into the
+    store, the URL and the permalink in the page; one request, the figures'.  The controller
+    and a value the server must clean still post the state callback first."""
+    from qcar_web.params import ALL_PARAMS, DEFAULTS
+    from qcar_web.ui import state
+
+    c = _Local.make(monkeypatch)(None, 0)
+    c.load()
+    c.change(ids.CONTROLLER, "value", "leadlag")
+    assert [o.startswith("..controller.value") for o in c.posted] == [True, False]
+    c.posted.clear()
+    cid = perf.param_dom_id(perf.SLIDER)
+    c.change(cid, "value", 17.5)
+    assert len(c.posted) == 1 and "attenuation" in c.posted[0]
+    design = dict(DEFAULTS, **{perf.SLIDER: 17.5})
+    assert c.values[ids.URL]["search"] == state.to_query("leadlag", design)
+    assert c.values[ids.PERMALINK]["href"] == "/" + state.to_query("leadlag", design)
+    assert c.values[ids.DESIGN_STORE]["data"]["params"][perf.SLIDER] == 17.5
+    c.posted.clear()
+    c.change(cid, "value", 1e9)                      # out of range: the server clamps it
+    assert [o.startswith("..controller.value") for o in c.posted] == [True, False]
+    assert c.values[ids.DESIGN_STORE]["data"]["params"][perf.SLIDER] == \
+        ALL_PARAMS[perf.SLIDER].max
 
 
 def test_the_answer_rows_measure_each_controllers_figures_answer(isolated_env):

@@ -24,6 +24,7 @@ def create_app(**dash_kwargs):
         fuzzy_panel,
         layout,
         security,
+        state_sync,
         studies_tab,
         throttle,
     )
@@ -41,6 +42,7 @@ def create_app(**dash_kwargs):
     background.install(app.server, manager)
     callbacks.register(app, memo)
     throttle.register(app)
+    state_sync.register(app)
     classroom.register(app, memo)
     fuzzy_panel.register(app, memo)
     studies_tab.register(app, memo, manager)

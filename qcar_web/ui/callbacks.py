@@ -1,10 +1,13 @@
 """Dashboard callbacks: registration only; each callback validates, calls :mod:`.views`, and
 hands figures and components to Dash.
 
-The state callback serves every parameter through pattern-matching ids (:func:`ids.param_id`
-and :func:`ids.log_slider_id` with ``ALL``): one input and one output per kind, whatever the
-number of parameters.  Its ``ALL`` outputs are sized from what the request asked for
-(``ctx.outputs_list``), so a malformed request cannot make the answer's shape wrong.
+The state callback reads every parameter through pattern-matching ids (:func:`ids.param_id`
+and :func:`ids.log_slider_id` with ``ALL``): one state and one output per kind, whatever the
+number of parameters.  A parameter's change reaches it only when the browser cannot check
+the value (:mod:`.state_sync` handles the common change with no request and hands the rest
+over through :data:`ids.SYNC_HANDOFF`); links reach it through :data:`ids.PAGE_SEARCH`.  Its
+``ALL`` outputs are sized from what the request asked for (``ctx.outputs_list``), so a
+malformed request cannot make the answer's shape wrong.
 """
 from __future__ import annotations
 
@@ -23,6 +26,7 @@ from . import (
     notes,
     qr,
     state,
+    state_sync,
     views,
 )
 from . import figures as fg
@@ -147,19 +151,27 @@ def register(app, memo=None) -> None:
     loop_view_cached = memo.wrap("loopview", designtools.loop_view)
     design_panel.register(app, loop_view_cached)
 
+    # the state callback: links, reset, import, the controller, the tab, the fuzzy designer's
+    # edits, and the parameter changes the browser hands over (:mod:`.state_sync` does the
+    # others with no request); the controls are read as they are
     @app.callback(
         Output(ids.CONTROLLER, "value"), Output(ids.param_id(ALL), "value"),
         Output(ids.log_slider_id(ALL), "value"),
         Output(ids.URL, "search"), Output(ids.DESIGN_STORE, "data"),
         Output(ids.NOTICE, "children"), Output(ids.PERMALINK, "href"), Output(ids.TABS, "value"),
-        Input(ids.URL, "search"), Input(ids.RESET, "n_clicks"), Input(ids.UPLOAD, "contents"),
-        Input(ids.CONTROLLER, "value"), Input(ids.param_id(ALL), "value"),
-        Input(ids.log_slider_id(ALL), "value"), Input(ids.TABS, "value"),
-        Input(ids.FUZZY_EDIT, "data"))
-    def _sync(search, _reset, upload, controller, _values, _sliders, tab, edit):
-        values = _by_name(_slot(ctx.inputs_list, 4))
-        sliders = _by_name(_slot(ctx.inputs_list, 5))
+        Input(ids.PAGE_SEARCH, "data"), Input(ids.RESET, "n_clicks"),
+        Input(ids.UPLOAD, "contents"), Input(ids.CONTROLLER, "value"),
+        Input(ids.TABS, "value"), Input(ids.FUZZY_EDIT, "data"), Input(ids.SYNC_HANDOFF, "data"),
+        State(ids.URL, "search"), State(ids.param_id(ALL), "value"),
+        State(ids.log_slider_id(ALL), "value"))
+    def _sync(_page, _reset, upload, controller, tab, edit, handoff, search, _values, _sliders):
+        values = _by_name(_slot(ctx.states_list, 1))
+        sliders = _by_name(_slot(ctx.states_list, 2))
         trig = ctx.triggered_id if isinstance(ctx.triggered_id, (str, dict)) else None
+        if trig == ids.PAGE_SEARCH:            # a link (not a search the browser wrote)
+            trig = ids.URL
+        elif trig == ids.SYNC_HANDOFF:         # a control's value only the server can judge
+            trig = state_sync.handed_trigger(handoff)
         r = views.sync_state(trig, search, upload, controller, values, sliders, tab, edit)
         ctrl_out = r["controller"] if r["controller"] != controller else no_update
         search_out = no_update if r["search"] is None else r["search"]

@@ -150,7 +150,7 @@ def register(app, memo=None) -> None:
                   Output(ids.URL, "search", allow_duplicate=True),
                   Output(ids.LESSON_STORE, "data"), Output(ids.LESSON_PREV, "disabled"),
                   Output(ids.LESSON_NEXT, "disabled"),
-                  Input(ids.URL, "search"), Input(ids.LESSON_PREV, "n_clicks"),
+                  Input(ids.PAGE_SEARCH, "data"), Input(ids.LESSON_PREV, "n_clicks"),
                   Input(ids.LESSON_NEXT, "n_clicks"), State(ids.LESSON_STORE, "data"),
                   prevent_initial_call="initial_duplicate")
     def _lesson(search, _p, _n, applied):

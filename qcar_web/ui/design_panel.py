@@ -229,7 +229,7 @@ def register(app, loop_view_cached=None) -> None:
         return h, url, not h["past"], not h["future"]
 
     @app.callback(Output(ids.PINS_STORE, "data"), Output(ids.PIN_NOTICE, "children"),
-                  Input(ids.PIN_DESIGN, "n_clicks"), Input(ids.URL, "search"),
+                  Input(ids.PIN_DESIGN, "n_clicks"), Input(ids.PAGE_SEARCH, "data"),
                   Input(ids.pin_id(ids.PIN_REMOVE, ALL), "n_clicks"),
                   Input(ids.pin_id(ids.PIN_NAME, ALL), "n_submit"),
                   Input(ids.pin_id(ids.PIN_NAME, ALL), "n_blur"),
@@ -238,7 +238,7 @@ def register(app, loop_view_cached=None) -> None:
     def _pins(_pin, search, _removes, _submits, _blurs, names, pins, data):
         trig = ctx.triggered_id
         pins = dt.clean_pins(pins)
-        if trig in (None, ids.URL):          # page load or a link: the pins it carries
+        if trig in (None, ids.PAGE_SEARCH):  # page load or a link: the pins it carries
             shared = dt.pins_from_query(search)
             return (shared, f"{len(shared)} pinned design(s) loaded from the link.") \
                 if shared else (no_update, no_update)

@@ -27,6 +27,14 @@ DESIGN_STORE = "design-store"
 DRAG_GATE = "drag-gate"
 #: The design the parameter notes follow: the store once a drag has settled (:mod:`.throttle`).
 NOTES_TRIGGER = "notes-trigger"
+#: The browser's state bookkeeping (:mod:`.state_sync`, ``assets/state_sync.js``): the
+#: parameters' table it validates with, a change it hands to the server's state callback,
+#: the URL search it wrote itself, and the URL searches it did not write (what the state
+#: callback, the pins, the room and the lesson read a link from).
+SYNC_SPEC = "sync-spec"
+SYNC_HANDOFF = "sync-handoff"
+SYNC_WRITTEN = "sync-written"
+PAGE_SEARCH = "page-search"
 NOTICE = "notice"
 ATTENUATION = "attenuation"
 ATTENUATION_VALUE = "attenuation-value"

@@ -21,7 +21,16 @@ from ..params import (
     SCENARIO_PARAMS,
     ParamSpec,
 )
-from . import classroom, dataview, design_panel, downloads, fuzzy_panel, ids, studies_tab
+from . import (
+    classroom,
+    dataview,
+    design_panel,
+    downloads,
+    fuzzy_panel,
+    ids,
+    state_sync,
+    studies_tab,
+)
 from . import figures as fg
 
 ASSETS_FOLDER = os.path.join(os.path.dirname(os.path.dirname(os.path.dirname(
@@ -236,7 +245,7 @@ def build_layout() -> html.Div:
         dcc.Location(id=ids.URL, refresh=False),
         dcc.Store(id=ids.DESIGN_STORE), dcc.Store(id=ids.FUZZY_EDIT),
         dcc.Store(id=ids.FIGURE_SIGNATURES),
-        dcc.Store(id=ids.DRAG_GATE), dcc.Store(id=ids.NOTES_TRIGGER),
+        dcc.Store(id=ids.DRAG_GATE), dcc.Store(id=ids.NOTES_TRIGGER), *state_sync.stores(),
         dcc.Download(id=ids.DOWNLOAD_JSON), dcc.Download(id=ids.DOWNLOAD_CSV),
         *classroom.stores(),
         dcc.Download(id=ids.DOWNLOAD_EXPORT),

@@ -132,7 +132,7 @@ def register(app, rooms: R.Rooms | None = None) -> R.Rooms:
     @app.callback(Output(ids.ROOM_STORE, "data"),
                   Output(ids.ROOM_STATUS, "children", allow_duplicate=True),
                   Input(ids.ROOM_CREATE, "n_clicks"), Input(ids.ROOM_JOIN, "n_clicks"),
-                  Input(ids.ROOM_LEAVE, "n_clicks"), Input(ids.URL, "search"),
+                  Input(ids.ROOM_LEAVE, "n_clicks"), Input(ids.PAGE_SEARCH, "data"),
                   State(ids.ROOM_CODE, "value"), State(ids.ROOM_STORE, "data"),
                   prevent_initial_call="initial_duplicate")
     def _enter(_c, _j, _l, search, typed, data):

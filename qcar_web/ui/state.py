@@ -32,7 +32,9 @@ DEFAULT_TAB = "tune"
 #: Query keys of the classroom (:mod:`.classroom`: presentation view, lesson and step, room)
 #: that are no design parameters: the design's link carries them through as they are.
 CLASSROOM_KEYS = ("view", "lesson", "step", "room")
-_CLASSROOM_VALUE = re.compile(r"[A-Za-z0-9_-]{1,24}")
+#: What a classroom key's value may be (a whole match; the browser's copy uses it too).
+CLASSROOM_VALUE_PATTERN = "[A-Za-z0-9_-]{1,24}"
+_CLASSROOM_VALUE = re.compile(CLASSROOM_VALUE_PATTERN)
 #: Hex digits of the design hash in download file names.
 HASH_DIGITS = 8
 

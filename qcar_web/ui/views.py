@@ -133,16 +133,46 @@ def sync_state(trigger, search, upload, controller, values: dict, sliders: dict,
                            "and rules were replaced by the knobs' sets.")
     changed = {}
     slider_changes = {}
+    # a log-scale parameter's number box typed in: its slider follows the value
+    typed = trigger.get("name") if isinstance(trigger, dict) and trigger.get(
+        "type") == ids.PARAM else None
     for pid in PARAM_IDS:
         if set_all or params[pid] != (values or {}).get(pid):  # exact, even for huge ints
             changed[pid] = params[pid]
-        if pid in LOG_PARAMS and (set_all or pid in changed):
+        if pid in LOG_PARAMS and (set_all or pid in changed or pid == typed):
             slider_changes[pid] = state.to_slider(pid, params[pid])
     slider_changes.pop(_dragged_slider(trigger), None)  # do not fight the handle being dragged
     search_out = state.to_query(controller, params, tab=tab, keep=state.classroom_query(search))
     return {"controller": controller, "values": changed, "sliders": slider_changes, "tab": tab,
             "search": None if search_out == search else search_out,
             "store": {"controller": controller, "params": params}, "notices": notices}
+
+
+def client_spec() -> dict:
+    """What the browser's copy of :func:`sync_state` (``assets/state_sync.js``,
+    :mod:`.state_sync`) needs to handle a parameter change without the server: every
+    parameter's kind, range, default and choices in :data:`~qcar_web.params.ALL_PARAMS` order,
+    the switch-off rule of :func:`~qcar_web.params.clean_params`, the fuzzy knobs that need
+    the server (:data:`FUZZY_SHAPE_KNOBS`), and the link's vocabulary of :mod:`.state`.
+    JSON; the same for every page (built once per layout)."""
+    from ..params import MAX_STRING_LEN, SWITCH_OFF_SPAN
+    table = {}
+    for pid, p in ALL_PARAMS.items():
+        row = {"kind": p.kind, "default": p.default, "log": bool(p.log)}
+        if p.kind in ("float", "int"):
+            row.update(min=float(p.min), max=float(p.max))
+        if p.kind == "choice":
+            row["choices"] = list(p.choices)
+        table[pid] = row
+    return {"order": list(ALL_PARAMS), "params": table, "controllers": list(CONTROLLERS),
+            "switch_off": ["switch-off", "duration", *SWITCH_OFF_SPAN],
+            "shape_knobs": list(FUZZY_SHAPE_KNOBS), "fuzzy_sets": "fz-sets",
+            "max_string_len": MAX_STRING_LEN, "tabs": list(state.TABS),
+            "default_tab": state.DEFAULT_TAB, "tab_param": state.TAB_PARAM,
+            "classroom_keys": list(state.CLASSROOM_KEYS),
+            "classroom_value": state.CLASSROOM_VALUE_PATTERN,
+            "max_query_len": state.MAX_QUERY_LEN,
+            "param_type": ids.PARAM, "log_type": ids.PARAM_LOG}
 
 
 def design_from_store(data) -> tuple[str, dict, list[str]]:

@@ -77,8 +77,9 @@ def test_a_drag_redraws_before_release_one_figures_request_at_a_time(dash_duo, d
     figures.sort()
     assert all(b0 <= a1 for (_, b0), (a1, _) in itertools.pairwise(figures))
     # each position sent waited for the figures' answer to the one before (Dash alone sends
-    # a state request per pointer move: 25 of them against 6 figures answers when measured);
-    # + 2: the released value, and one the gate lets through after HOLD_MS
-    assert len(syncs) <= len(figures) + 2 and len(syncs) < MOVES
+    # a request per pointer move: 25 of them against 6 figures answers when measured), and
+    # the positions are written to the store in the browser (assets/state_sync.js): no
+    # state request at all
+    assert syncs == [] and len(figures) < MOVES
     # the notes (a dozen runs each) follow only answers that found no drag waiting
     assert len(notes) <= len(figures)

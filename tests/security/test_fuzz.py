@@ -182,9 +182,9 @@ def test_fuzz_every_callback_input(env, tmp_path):
     assert not failures, "\n".join(failures[:30])
     # the pattern-matching state callback was fuzzed through every parameter's control
     sync = next(cb for cb in callbacks if cb.output.startswith("..controller.value"))
-    assert {(param_dom_id(p), "value") for p in ALL_PARAMS} <= set(sync.inputs)
+    assert {(param_dom_id(p), "value") for p in ALL_PARAMS} <= set(sync.state)
     assert {(param_dom_id(p, log=True), "value") for p, s in ALL_PARAMS.items() if s.log} \
-        <= set(sync.inputs)
+        <= set(sync.state)
     _normal_requests_work(client, callbacks)      # the app still works afterwards
     timings.sort(reverse=True)
     codes = {}

@@ -35,8 +35,10 @@ def test_no_callback_has_more_than_twenty_outputs(client):
     counts = {d["output"][:50]: len(parse_outputs(d["output"])) for d in deps}
     assert max(counts.values()) <= MAX_OUTPUTS, counts
     sync = next(d for d in deps if d["output"].startswith("..controller.value"))
-    # + the tab and the fuzzy designer's edits
-    assert len(parse_outputs(sync["output"])) == 8 and len(sync["inputs"]) == 8
+    # links, reset, import, controller, tab, the fuzzy designer's edits and the browser's
+    # hand-off; the controls are its state (assets/state_sync.js handles their changes)
+    assert len(parse_outputs(sync["output"])) == 8 and len(sync["inputs"]) == 7
+    assert len(sync["state"]) == 3
 
 
 def test_dom_ids_are_dash_s_and_unique():
@@ -60,10 +62,16 @@ def _sync(client):
     return next(cb for cb in discover(client) if cb.output.startswith("..controller.value"))
 
 
+def _handoff(trigger):
+    return {f"{ids.SYNC_HANDOFF}.data": {"trigger": trigger, "at": 1}}
+
+
 def test_a_log_slider_sets_its_box_and_the_link(client):
     sync = _sync(client)
     key = f"{param_dom_id('lq-r', log=True)}.value"
-    out = post_update(client, sync.body({"controller.value": "lq", key: -1.0}, changed=key))
+    out = post_update(client, sync.body({"controller.value": "lq", key: -1.0,
+                                         **_handoff(ids.log_slider_id("lq-r"))},
+                                        changed=f"{ids.SYNC_HANDOFF}.data"))
     assert out[param_dom_id("lq-r")] == {"value": 0.1}
     assert param_dom_id("lq-r", log=True) not in out     # the dragged handle is left alone
     assert "lq-r=0.1" in out["url"]["search"]
@@ -73,7 +81,7 @@ def test_a_log_slider_sets_its_box_and_the_link(client):
 def test_a_link_sets_every_control_and_clamps_with_a_notice(client):
     sync = _sync(client)
     out = post_update(client, sync.body({"url.search": "?controller=smc&smc-epsilon=9"},
-                                  changed="url.search"))
+                                        changed="url.search"))
     assert out["controller"]["value"] == "smc"
     assert out[param_dom_id("smc-epsilon")]["value"] == P.ALL_PARAMS["smc-epsilon"].max
     assert all(param_dom_id(p) in out for p in P.ALL_PARAMS)
@@ -86,7 +94,7 @@ def test_outputs_follow_the_request_not_the_registry(client):
     sync = _sync(client)
     body = sync.body({"url.search": "?controller=smc"}, changed="url.search")
     body["outputs"][1] = body["outputs"][1][:3]
-    body["inputs"][4] = body["inputs"][4][:2]
+    body["state"][1] = body["state"][1][:2]
     out = post_update(client, body)
     assert sum(1 for k in out if k.startswith('{"name"') and '"param"' in k) == 3
 
@@ -107,3 +115,38 @@ def test_the_breakdown_is_computed_only_while_its_box_is_open(client):
     out = post_update(client, why.body({f"{ids.WHY_SUMMARY}.n_clicks": 1,
                                   f"{ids.DESIGN_STORE}.data": bump}))
     assert out[ids.WHY_LIST]["children"] == [] and out[ids.WHY]["hidden"] is True
+
+
+def test_a_handed_over_value_is_cleaned_with_a_notice(client):
+    """The browser hands over what it cannot check (assets/state_sync.js): the server clamps
+    it, says so, and writes the store and the link."""
+    sync = _sync(client)
+    key = f"{param_dom_id('smc-epsilon')}.value"
+    out = post_update(client, sync.body({"controller.value": "smc", key: 9.0,
+                                         **_handoff(ids.param_id("smc-epsilon"))},
+                                        changed=f"{ids.SYNC_HANDOFF}.data"))
+    top = P.ALL_PARAMS["smc-epsilon"].max
+    assert out[param_dom_id("smc-epsilon")]["value"] == top
+    assert out["design-store"]["data"]["params"]["smc-epsilon"] == top
+    assert "clamped" in json.dumps(out["notice"]["children"])
+
+
+@pytest.mark.parametrize("junk", [None, 5, "x", {"trigger": "url"}, {"trigger": {"type": "param"}},
+                                  {"trigger": {"type": "reset", "name": "x"}}])
+def test_a_forged_hand_off_is_no_link_reload(client, junk):
+    """A hand-off naming no control cleans the controls as they are; it never reloads the
+    page's link (which would throw the student's design away)."""
+    sync = _sync(client)
+    body = sync.body({"controller.value": "smc", "url.search": "?controller=lq",
+                      f"{ids.SYNC_HANDOFF}.data": junk}, changed=f"{ids.SYNC_HANDOFF}.data")
+    out = post_update(client, body)
+    assert out["design-store"]["data"]["controller"] == "smc"
+
+
+def test_a_link_arrives_through_the_page_search(client):
+    sync = _sync(client)
+    link = "?controller=smc&smc-epsilon=0.006"
+    out = post_update(client, sync.body({"url.search": link, f"{ids.PAGE_SEARCH}.data": link},
+                                        changed=f"{ids.PAGE_SEARCH}.data"))
+    assert out["design-store"]["data"]["params"]["smc-epsilon"] == 0.006
+    assert out["controller"]["value"] == "smc"

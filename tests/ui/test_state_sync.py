@@ -1,0 +1,239 @@
+"""The browser's state bookkeeping (``assets/state_sync.js``) against the Python it copies.
+
+Node runs the asset's pure functions over many random designs and changes; each answer must
+equal what :mod:`qcar_web.ui.state` and :func:`qcar_web.ui.views.sync_state` give for the same
+input: the URL query (every number spelled as Python's ``repr``), the classroom keys a link
+keeps, a log slider's value, and a whole change (store, search, permalink, the controls that
+follow), or a hand-off to the server wherever the server would say something.
+"""
+import json
+import math
+import random
+import shutil
+import struct
+import subprocess
+
+import pytest
+
+from qcar_web.controllers import Fuzzy, fuzzytext
+from qcar_web.params import ALL_PARAMS, CONTROLLER_KEYS, DEFAULTS, clean_params
+from qcar_web.ui import ids, state, views
+from qcar_web.ui.layout import ASSETS_FOLDER
+
+ASSET = f"{ASSETS_FOLDER}/state_sync.js"
+SPEC = views.client_spec()
+RUNNER = """
+const fs = require("fs");
+const lib = require(process.argv[2]);
+const spec = JSON.parse(fs.readFileSync(process.argv[3], "utf8"));
+const cases = JSON.parse(fs.readFileSync(process.argv[4], "utf8"));
+const out = cases.map(function (c) {
+  switch (c[0]) {
+    case "repr": return lib.pyFloat(c[1]);
+    case "query": return lib.toQuery(spec, c[1], c[2], c[3], lib.classroomQuery(spec, c[4]));
+    case "keep": return lib.classroomQuery(spec, c[1]);
+    case "slider": return lib.fromSlider(spec, c[1], c[2]);
+    case "decide": return lib.decide(spec, c[1], c[2], c[3], c[4], c[5], c[6], c[7]);
+  }
+});
+process.stdout.write(JSON.stringify(out));
+"""
+
+
+@pytest.fixture(scope="module")
+def node(tmp_path_factory):
+    """``run(cases) -> answers``: the asset's functions in one node process per batch."""
+    exe = shutil.which("node")
+    if exe is None:
+        pytest.skip("node is not installed (the browser tests exercise the same file)")
+    tmp = tmp_path_factory.mktemp("node")
+    (tmp / "run.js").write_text(RUNNER)
+    (tmp / "spec.json").write_text(json.dumps(SPEC))
+
+    def run(cases):
+        (tmp / "cases.json").write_text(json.dumps(cases))
+        done = subprocess.run([exe, str(tmp / "run.js"), ASSET, str(tmp / "spec.json"),
+                               str(tmp / "cases.json")], capture_output=True, text=True,
+                              timeout=120, check=False)
+        assert done.returncode == 0, done.stderr[-2000:]
+        return json.loads(done.stdout)
+    return run
+
+
+def _random_float(rng: random.Random) -> float:
+    """A finite double from random bits, or one of the spellings Python and JS part on."""
+    if rng.random() < 0.5:
+        while True:
+            x = struct.unpack("<d", rng.getrandbits(64).to_bytes(8, "little"))[0]
+            if math.isfinite(x):
+                return x
+    m = rng.choice([1, 1.5, 2.5, 3.14159, 9.999999, 1.0000001, 7])
+    return rng.choice([1, -1]) * m * 10.0 ** rng.randint(-30, 30)
+
+
+EDGES = [0.0, -0.0, 1e-05, 1e-4, 9.999999999999999e-05, 0.0001, 1e16, 1e15, 9999999999999998.0,
+         1e21, 1e22, 0.1 + 0.2, 5e-324, 1.7976931348623157e308, 123456789012345680.0, 1e-07,
+         1.5e-07, 100.0, 12.5, -3.0, 2.0 ** 53, 1 / 3]
+
+
+def test_numbers_are_spelled_as_python_s_repr(node):
+    rng = random.Random(7)
+    xs = EDGES + [_random_float(rng) for _ in range(3000)]
+    assert node([["repr", x] for x in xs]) == [repr(x) for x in xs]
+
+
+def _random_value(rng, spec):
+    if spec.kind == "choice":
+        return rng.choice(spec.choices)
+    if spec.kind == "text":
+        return spec.default
+    if spec.kind == "int":
+        return rng.randint(int(spec.min), int(spec.max))
+    if spec.log:
+        x = 10 ** rng.uniform(math.log10(spec.min), math.log10(spec.max))
+    else:
+        x = rng.uniform(spec.min, spec.max)
+    return rng.choice([x, float(f"{x:.4g}"), float(round(x, 2)), spec.default])
+
+
+def _random_design(rng):
+    params = {pid: _random_value(rng, s) for pid, s in ALL_PARAMS.items()}
+    params, _ = clean_params(params)
+    return rng.choice(CONTROLLER_KEYS), params
+
+
+def _random_search(rng, controller, params, tab):
+    keep = []
+    for key in state.CLASSROOM_KEYS:
+        if rng.random() < 0.3:
+            keep.append((key, rng.choice(["present", "1", "2", "ab-CD_9", "x" * 24])))
+    search = state.to_query(controller, params, tab=tab, keep=keep)
+    junk = rng.choice(["", "&view=", "&room=a%20b", "&lesson=%7Bx%7D", "&step", "&pins=abc",
+                       "&view=pre%73ent", "&x=%zz", "&lesson=2&lesson=", "&=1", "&view=" +
+                       "y" * 30, "&room=%E2%82%AC", "&step=3;view=present"])
+    return rng.choice([search, search + junk, junk.lstrip("&"), "??" + search.lstrip("?")])
+
+
+def test_the_query_equals_state_to_query_for_random_designs(node):
+    rng = random.Random(11)
+    cases, expected = [], []
+    for i in range(1500):
+        controller, params = _random_design(rng)
+        if i % 3 == 0:        # spellings the sliders never make, in and out of range
+            for pid, s in ALL_PARAMS.items():
+                if s.kind == "float" and rng.random() < 0.3:
+                    params[pid] = _random_float(rng)
+        tab = rng.choice([*state.TABS, "nope", None])
+        search = _random_search(rng, controller, params, tab)
+        cases.append(["query", controller, params, tab, search])
+        expected.append(state.to_query(controller, params, tab=tab,
+                                       keep=state.classroom_query(search)))
+    assert node(cases) == expected
+
+
+def test_the_classroom_keys_of_junk_searches(node):
+    rng = random.Random(3)
+    alphabet = "view=present&room=AB12lesson1step2%20+?;=&xX_-%E2%82%AC%zz"
+    searches = ["".join(rng.choice(alphabet) for _ in range(rng.randint(0, 60)))
+                for _ in range(2000)]
+    searches += ["?view=present&view=", "?view=x&view=present", "?" + "room=a&" * 1000,
+                 "?view=%70resent", "?view=present%", "?__proto__=1&view=present"]
+    got = node([["keep", s] for s in searches])
+    assert got == [[list(kv) for kv in state.classroom_query(s)] for s in searches]
+
+
+def test_a_log_slider_gives_the_server_s_value_at_every_position(node):
+    cases, expected = [], []
+    rng = random.Random(5)
+    for pid, s in ALL_PARAMS.items():
+        if not s.log:
+            continue
+        lo, hi = math.log10(s.min), math.log10(s.max)
+        grid = [round(lo + 0.01 * k, 2) for k in range(int((hi - lo) / 0.01) + 1)]
+        for pos in grid + [rng.uniform(lo - 1, hi + 1) for _ in range(300)] + [lo, hi]:
+            cases.append(["slider", pid, pos])
+            expected.append(state.from_slider(pid, pos))
+    assert len(cases) > 5000
+    assert node(cases) == expected
+
+
+def _changes(rng, pid, spec, params):
+    """``[(trigger, value or slider position, valid)]`` for one parameter."""
+    out = []
+    if spec.kind == "choice":
+        out += [(ids.param_id(pid), rng.choice(spec.choices), True),
+                (ids.param_id(pid), rng.choice(["nope", "", None, 1, True]), False)]
+    elif spec.kind == "text":
+        out += [(ids.param_id(pid), rng.choice(["", "junk", fuzzytext.encode(Fuzzy())]), None)]
+    else:
+        good = _random_value(rng, spec)
+        bad = rng.choice([spec.max * 2 + 1, spec.min - 1, None, "3", True, float(spec.max) + 1e-9,
+                          (spec.min + spec.max) / 2 + 0.5 if spec.kind == "int" else -1e30])
+        out += [(ids.param_id(pid), good, True), (ids.param_id(pid), bad, False)]
+        if spec.log:
+            lo, hi = math.log10(spec.min), math.log10(spec.max)
+            out += [(ids.log_slider_id(pid), round(rng.uniform(lo, hi), 2), True),
+                    (ids.log_slider_id(pid), rng.uniform(lo, hi), True),
+                    (ids.log_slider_id(pid), rng.choice([None, "1", hi + 3]), None)]
+    return out
+
+
+def test_a_change_is_written_as_the_server_writes_it_or_handed_over(node):
+    rng = random.Random(13)
+    sets = fuzzytext.encode(Fuzzy())
+    cases, pythons, kinds = [], [], []
+    for i in range(300):
+        controller, params = _random_design(rng)
+        if i % 5 == 0:
+            params["fz-sets"] = sets           # an edited fuzzy design in force
+        tab = rng.choice(state.TABS)
+        keep = [("view", "present")] if i % 4 == 0 else []
+        search = state.to_query(controller, params, tab=tab, keep=keep)
+        store = {"controller": controller, "params": params}
+        sliders = {pid: state.to_slider(pid, params[pid]) for pid in views.LOG_PARAMS}
+        for pid in rng.sample(list(ALL_PARAMS), 6):
+            for trig, value, valid in _changes(rng, pid, ALL_PARAMS[pid], params):
+                values, slid = dict(params), dict(sliders)
+                if trig["type"] == ids.PARAM_LOG:
+                    slid[pid] = value
+                else:
+                    values[pid] = value
+                r = views.sync_state(trig, search, None, controller, values, slid, tab, None)
+                cases.append(["decide", [trig], values, slid, store, search, controller, tab])
+                pythons.append(r)
+                kinds.append((trig, value, valid, store))
+    answers = node(cases)
+    handled = handed = 0
+    for (trig, value, valid, store), r, js in zip(kinds, pythons, answers, strict=True):
+        where = f"{trig} = {value!r}"
+        if "handoff" in js:
+            handed += 1
+            assert js["handoff"] == trig, where
+            # only what the server must judge is handed over: a value it cleans with a notice
+            # or replaces, a design text, a slider position that is no number
+            assert (r["notices"] or valid is not True
+                    or (trig["name"] in views.FUZZY_SHAPE_KNOBS and r["store"]["params"][
+                        "fz-sets"] != sets)), where
+            continue
+        handled += 1
+        assert r["notices"] == [], where       # no value the server would correct
+        if js.get("same") and "store" not in js:
+            assert r["store"] == store, where
+            continue
+        assert js["store"] == r["store"], where
+        assert js["search"] == r["search"], where
+        assert js["permalink"] == "/" + state.to_query(r["controller"], r["store"]["params"],
+                                                       tab=r["tab"]), where
+        assert js["values"] == r["values"], where
+        assert set(js["sliders"]) == set(r["sliders"]), where
+        for pid, pos in js["sliders"].items():
+            assert pos == pytest.approx(r["sliders"][pid], abs=1e-12), where
+    print(f"{handled} changes written in the browser, {handed} handed over")
+    assert handled > 2000 and handed > 1000
+
+
+def test_the_table_holds_every_parameter_in_order():
+    assert SPEC["order"] == list(ALL_PARAMS)
+    assert all(SPEC["params"][p]["default"] == DEFAULTS[p] for p in ALL_PARAMS)
+    assert SPEC["param_type"] == ids.PARAM and SPEC["log_type"] == ids.PARAM_LOG
+    json.dumps(SPEC, allow_nan=False)

@@ -164,17 +164,20 @@ def register(app, memo=None) -> None:
         Input(ids.TABS, "value"), Input(ids.FUZZY_EDIT, "data"), Input(ids.SYNC_HANDOFF, "data"),
         State(ids.URL, "search"), State(ids.param_id(ALL), "value"),
         State(ids.log_slider_id(ALL), "value"))
-    def _sync(_page, _reset, upload, controller, tab, edit, handoff, search, _values, _sliders):
+    def _sync(page, _reset, upload, controller, tab, edit, handoff, search, _values, _sliders):
         values = _by_name(_slot(ctx.states_list, 1))
         sliders = _by_name(_slot(ctx.states_list, 2))
         trig = ctx.triggered_id if isinstance(ctx.triggered_id, (str, dict)) else None
+        link = search
         if trig == ids.PAGE_SEARCH:            # a link (not a search the browser wrote)
-            trig = ids.URL
+            trig = ids.URL                     # a lesson's step names it before the URL does
+            link = page if isinstance(page, str) else search
         elif trig == ids.SYNC_HANDOFF:         # a control's value only the server can judge
             trig = state_sync.handed_trigger(handoff)
-        r = views.sync_state(trig, search, upload, controller, values, sliders, tab, edit)
+        r = views.sync_state(trig, link, upload, controller, values, sliders, tab, edit)
         ctrl_out = r["controller"] if r["controller"] != controller else no_update
-        search_out = no_update if r["search"] is None else r["search"]
+        new_search = link if r["search"] is None else r["search"]
+        search_out = no_update if new_search == search else new_search
         notice = [html.Li(n) for n in r["notices"]] or None
         # a tab change alone leaves the design (and what depends on it) as it is
         store_out = no_update if trig == ids.TABS else r["store"]

@@ -147,7 +147,7 @@ def register(app, memo=None) -> None:
 
     @app.callback(Output(ids.LESSON_BAR, "hidden"), Output(ids.LESSON_TITLE, "children"),
                   Output(ids.LESSON_STEP, "children"), Output(ids.LESSON_TEXT, "children"),
-                  Output(ids.URL, "search", allow_duplicate=True),
+                  Output(ids.PAGE_SEARCH, "data", allow_duplicate=True),
                   Output(ids.LESSON_STORE, "data"), Output(ids.LESSON_PREV, "disabled"),
                   Output(ids.LESSON_NEXT, "disabled"),
                   Input(ids.PAGE_SEARCH, "data"), Input(ids.LESSON_PREV, "n_clicks"),

@@ -5,12 +5,13 @@ Every slider of the sidebar reports its position while dragged as ``drag_value``
 request for every change of an input, whether or not the previous one was answered: a drag
 queued one figures request per pointer move on the server.  Here a clientside callback turns
 a drag position into the slider's ``value`` (what the browser's state bookkeeping,
-:mod:`.state_sync`, turns into the design store) only while no answer is outstanding, and the figures' answer (the
-readout redrawn) sends the newest position of the slider that moved meanwhile: one change
-on its way at a time, each position in between dropped.  The gate (:data:`ids.DRAG_GATE`) is
-a store of the page, no server state.  The parameter notes (:mod:`.notes`, up to a dozen
-runs per design) follow the design only once it has settled: an answer that arrives with no
-drag position waiting copies the store to :data:`ids.NOTES_TRIGGER`, their input.
+:mod:`.state_sync`, turns into the design store) only while no answer is outstanding, and
+the figures' answer (the readout redrawn) sends the newest position of the slider that
+moved meanwhile: one change on its way at a time, each position in between dropped.  The
+gate (:data:`ids.DRAG_GATE`) is a store of the page, no server state.  The parameter notes
+(:mod:`.notes`, up to a dozen runs per design) follow the design only once it has settled:
+an answer that arrives with no drag position waiting copies the store to
+:data:`ids.NOTES_TRIGGER`, their input.
 """
 from __future__ import annotations
 

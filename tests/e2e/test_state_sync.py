@@ -50,7 +50,9 @@ def _settle(log, quiet_s=1.5, timeout=30):
         time.sleep(0.1)
 
 
-def _start(duo, app, path=""):
+def _start(duo, app, path="", ready=None):
+    """Serve ``app``, open ``path``, wait for ``ready()`` (default: the permalink of the
+    path's design) and for the page's first requests to settle; the request log."""
     log = _record(app)
     duo.start_server(app)
     until(lambda: "%" in _text(duo, READOUT), timeout=30)
@@ -59,7 +61,7 @@ def _start(duo, app, path=""):
         search = path.lstrip("/")
         link = "/" + state.to_query(*state.from_query(search)[:2],
                                     tab=state.tab_from_query(search)[0])
-        until(lambda: _permalink(duo) == link, timeout=30)
+        until(ready or (lambda: _permalink(duo) == link), timeout=30)
     _settle(log)
     log.clear()
     return log
@@ -142,7 +144,8 @@ def test_typed_values_and_junk_that_goes_to_the_server(dash_duo, dash_app):
 
 
 def test_presentation_and_lesson_keys_stay_in_the_link(dash_duo, dash_app):
-    log = _start(dash_duo, dash_app, "/?controller=lq&view=present&lesson=1&step=1&tab=compare")
+    log = _start(dash_duo, dash_app, "/?controller=lq&view=present&lesson=1&step=1",
+                 ready=lambda: "step 1 of" in _text(dash_duo, "#lesson-step"))
     until(lambda: "view=present" in dash_duo.driver.current_url, timeout=20)
     log.clear()
     before = _search(dash_duo)
@@ -155,6 +158,5 @@ def test_presentation_and_lesson_keys_stay_in_the_link(dash_duo, dash_app):
     keep = state.classroom_query(before)
     assert ("view", "present") in keep and ("lesson", "1") in keep
     assert state.classroom_query(_search(dash_duo)) == keep
-    assert "tab=compare" in _search(dash_duo) and "tab=compare" in _permalink(dash_duo)
     # the lesson does not re-apply its step on the student's change (no lesson request)
     assert not [o for o in log if "lesson-bar" in o], log

@@ -203,10 +203,11 @@ def register(app, memo=None) -> None:
         Output(ids.DETAIL_BOX, "hidden"), Output(ids.ATTENUATION, "children"),
         Output(ids.SCORECARD, "children"), Output(ids.PIN_DELTAS, "children"),
         Output(ids.LOOP_TOOLS, "data"), Output(ids.FIGURE_SIGNATURES, "data"),
+        Output(ids.ANIM_STORE, "data"),
         Input(ids.DESIGN_STORE, "data"), Input(ids.EXTRA_TRACES, "value"),
         Input(ids.LOOP_VIEW, "value"), Input(ids.PINS_STORE, "data"),
-        State(ids.FIGURE_SIGNATURES, "data"))
-    def _evaluate(data, extras, view, pins, sent):
+        State(ids.FIGURE_SIGNATURES, "data"), State(ids.TABS, "value"))
+    def _evaluate(data, extras, view, pins, sent, tab):
         controller, params, _ = views.design_from_store(data)
         extras = extras if isinstance(extras, list) else []
         out = evaluate_cached(views.design_key(controller, params), views.extras_key(extras))
@@ -218,15 +219,18 @@ def register(app, memo=None) -> None:
         sigs = {k: sent.get(k) for k in PATCHED_GRAPHS if isinstance(sent.get(k), str)}
         if ctx.triggered_id == ids.LOOP_VIEW:      # a new view: only the loop graph changes
             loop, sigs["loop"] = figure_answer(t["loop"], sent.get("loop"))
-            return (loop, *[no_update] * 7, t["tools"], sigs)
+            return (loop, *[no_update] * 7, t["tools"], sigs, no_update)
         detail = t["detail"] if t["detail"] is not None else fg.empty_figure("")
         figs = {}
         for key, fig in zip(PATCHED_GRAPHS, (t["loop"], t["response"], t["current"], detail),
                             strict=True):
             figs[key], sigs[key] = figure_answer(fig, sent.get(key))
+        # the car's animation of the run rides along (one request a change, not two) while
+        # the Tune tab shows it
+        anim = out.get("animation") if tab in (None, ids.TAB_TUNE) else no_update
         return (figs["loop"], figs["response"], figs["current"], figs["detail"],
                 t["detail"] is None, readout_children(out), t["scorecard"], t["pins"],
-                t["tools"], sigs)
+                t["tools"], sigs, anim)
 
     @app.callback(Output(ids.WHY_LIST, "children"), Output(ids.WHY, "hidden"),
                   Input(ids.WHY_SUMMARY, "n_clicks"), Input(ids.DESIGN_STORE, "data"))

@@ -163,10 +163,12 @@ def register(app, memo=None) -> None:
                 r["applied"], r["first"], r["last"])
     evaluate_cached = memo.wrap("evaluate", views.evaluate_view)
 
-    @app.callback(Output(ids.ANIM_STORE, "data"), Input(ids.DETAIL_BOX, "hidden"),
+    # the figures' answer carries the run's animation while the Tune tab is shown; this one
+    # brings it when the tab comes back (a design changed elsewhere sent none)
+    @app.callback(Output(ids.ANIM_STORE, "data", allow_duplicate=True),
                   Input(ids.TABS, "value"), State(ids.DESIGN_STORE, "data"),
                   State(ids.EXTRA_TRACES, "value"), prevent_initial_call=True)
-    def _animation(_hidden, tab, data, extras):
+    def _animation(tab, data, extras):
         if tab not in (None, ids.TAB_TUNE):
             return no_update
         controller, params, _ = views.design_from_store(data)

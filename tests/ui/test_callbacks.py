@@ -150,3 +150,18 @@ def test_a_link_arrives_through_the_page_search(client):
                                         changed=f"{ids.PAGE_SEARCH}.data"))
     assert out["design-store"]["data"]["params"]["smc-epsilon"] == 0.006
     assert out["controller"]["value"] == "smc"
+
+def test_the_figures_answer_carries_the_animation_on_the_tune_tab_only(client):
+    """One request a change: the car's animation of the run comes with the figures while the
+    Tune tab shows it (nothing else asks for it then), and stays behind elsewhere."""
+    figs = next(cb for cb in discover(client) if f"..{ids.ATTENUATION}." in cb.output)
+    anim_cbs = [cb for cb in discover(client) if ids.ANIM_STORE in cb.output]
+    assert anim_cbs and all(not cb.listens_to(ids.DETAIL_BOX, "hidden") for cb in anim_cbs)
+    store = {"controller": "leadlag", "params": dict(P.DEFAULTS, **{"ll-gain": 7.5})}
+    tune = post_update(client, figs.body({f"{ids.DESIGN_STORE}.data": store,
+                                          f"{ids.TABS}.value": ids.TAB_TUNE}))
+    anim = tune[ids.ANIM_STORE]["data"]
+    assert isinstance(anim, dict) and anim
+    other = post_update(client, figs.body({f"{ids.DESIGN_STORE}.data": store,
+                                           f"{ids.TABS}.value": ids.TAB_COMPARE}))
+    assert ids.ANIM_STORE not in other

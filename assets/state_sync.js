@@ -282,6 +282,20 @@
       result[7] = d.search === null ? nu : d.search;
       return result;
     },
+    /* The design store -> a tab's own copy (spec.view_tabs names the tab of each), only
+       while that tab is shown: the Compare and Data tabs cost a slider change no request. */
+    onTab: function (tab, data, spec) {
+      const dc = root.dash_clientside, ctx = dc.callback_context;
+      const out = ctx && ctx.outputs_list;
+      const id = out && (Array.isArray(out) ? out[0] : out).id;
+      const tabs = spec && spec.view_tabs;
+      return tabs && own(tabs, id) && tab === tabs[id] ? data : dc.no_update;
+    },
+    /* The permalink -> qr-link, only while the QR code is shown (an odd number of clicks). */
+    qrLink: function (link, clicks) {
+      const shown = typeof clicks === "number" && clicks % 2 === 1;
+      return shown ? link : root.dash_clientside.no_update;
+    },
     /* The URL's search -> the page-search store, unless `change` wrote it (then the marker
        is cleared: a later visit to the same search, e.g. by Back, is a link again). */
     page: function (search, written) {

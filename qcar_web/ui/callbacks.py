@@ -11,7 +11,7 @@ malformed request cannot make the answer's shape wrong.
 """
 from __future__ import annotations
 
-from dash import ALL, Input, Output, State, ctx, html, no_update
+from dash import ALL, ClientsideFunction, Input, Output, State, ctx, html, no_update
 
 from ..controllers import CONTROLLERS
 from ..params import ALL_PARAMS, clean_controller
@@ -288,10 +288,12 @@ def register(app, memo=None) -> None:
         except views.DESIGN_ERRORS as exc:
             return no_update, f"No {entry[1]} for this design: {exc}"
 
+    # the QR code follows the permalink only while shown: the page passes a new permalink on
+    # (qr-link) only then (assets/state_sync.js), so a slider change costs it no request
     @app.callback(Output(ids.QR_IMAGE, "src"), Output(ids.QR_BOX, "hidden"),
-                  Input(ids.QR_TOGGLE, "n_clicks"), Input(ids.PERMALINK, "href"),
-                  State(ids.URL, "href"))
-    def _qr(clicks, link, page):
+                  Input(ids.QR_TOGGLE, "n_clicks"), Input(ids.QR_LINK, "data"),
+                  State(ids.PERMALINK, "href"), State(ids.URL, "href"))
+    def _qr(clicks, _shown, link, page):
         # drawn only while shown: a slider change costs nothing while the QR code is hidden
         if not (isinstance(clicks, int) and not isinstance(clicks, bool) and clicks % 2 == 1):
             # hidden: a permalink change sends nothing back (an empty answer)
@@ -303,9 +305,9 @@ def register(app, memo=None) -> None:
 
     @app.callback(Output(ids.COMPARE_TABLE, "children"), Output(ids.COMPARE_GRAPH, "figure"),
                   Output(ids.COMPARE_CAPTION, "children"),
-                  Input(ids.COMPARE_RUN, "n_clicks"), Input(ids.TABS, "value"),
-                  Input(ids.DESIGN_STORE, "data"), prevent_initial_call=True)
-    def _compare(_n, tab, data):
+                  Input(ids.COMPARE_RUN, "n_clicks"), Input(ids.COMPARE_DESIGN, "data"),
+                  State(ids.TABS, "value"), prevent_initial_call=True)
+    def _compare(_n, data, tab):
         # follows the design: recomputed on every change while shown, and on showing it
         if tab != ids.TAB_COMPARE:
             return no_update, no_update, no_update
@@ -314,12 +316,16 @@ def register(app, memo=None) -> None:
         return (compare_table(view["rows"], view.get("measure", "model attenuation")),
                 view["figure"], view.get("caption", ""))
 
-    @app.callback(Output(ids.DATA_DESIGN, "data"), Input(ids.TABS, "value"),
-                  Input(ids.DESIGN_STORE, "data"))
-    def _data_design(tab, data):
-        # the Data tab follows the design only while it is on screen: elsewhere a slider
-        # change does not send the record back to the server
-        return data if tab == ids.TAB_DATA else no_update
+    # the Compare and Data tabs follow the design only while on screen: the page copies the
+    # store to theirs only then (assets/state_sync.js, no request; elsewhere a slider change
+    # does not send the record back to the server)
+    for view_store in (ids.COMPARE_DESIGN, ids.DATA_DESIGN):
+        app.clientside_callback(ClientsideFunction("state_sync", "onTab"),
+                                Output(view_store, "data"), Input(ids.TABS, "value"),
+                                Input(ids.DESIGN_STORE, "data"), State(ids.SYNC_SPEC, "data"))
+    app.clientside_callback(ClientsideFunction("state_sync", "qrLink"),
+                            Output(ids.QR_LINK, "data"), Input(ids.PERMALINK, "href"),
+                            State(ids.QR_TOGGLE, "n_clicks"), prevent_initial_call=True)
 
     @app.callback(Output(ids.DATA_GRAPH, "figure"), Output(ids.DATA_TABLE, "children"),
                   Output(ids.DATA_CAPTION, "children"),

@@ -35,6 +35,10 @@ SYNC_SPEC = "sync-spec"
 SYNC_HANDOFF = "sync-handoff"
 SYNC_WRITTEN = "sync-written"
 PAGE_SEARCH = "page-search"
+#: The design the Compare tab follows (the store, copied only while the tab is shown) and the
+#: permalink the QR code follows (passed on only while it is shown).
+COMPARE_DESIGN = "compare-design"
+QR_LINK = "qr-link"
 NOTICE = "notice"
 ATTENUATION = "attenuation"
 ATTENUATION_VALUE = "attenuation-value"

@@ -172,7 +172,8 @@ def client_spec() -> dict:
             "classroom_keys": list(state.CLASSROOM_KEYS),
             "classroom_value": state.CLASSROOM_VALUE_PATTERN,
             "max_query_len": state.MAX_QUERY_LEN,
-            "param_type": ids.PARAM, "log_type": ids.PARAM_LOG}
+            "param_type": ids.PARAM, "log_type": ids.PARAM_LOG,
+            "view_tabs": {ids.COMPARE_DESIGN: ids.TAB_COMPARE, ids.DATA_DESIGN: ids.TAB_DATA}}
 
 
 def design_from_store(data) -> tuple[str, dict, list[str]]:

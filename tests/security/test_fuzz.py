@@ -151,7 +151,7 @@ def _normal_requests_work(client, callbacks):
     assert "%" in json.dumps(out["attenuation"]["children"])
     assert out["response-graph"]["figure"]["data"], "the response figure has traces"
     cmp_ = next(cb for o, cb in by_out.items() if "compare-table" in o)
-    resp, _ = _post(client, cmp_.body({**BASE, "design-store.data": store}))
+    resp, _ = _post(client, cmp_.body({**BASE, "compare-design.data": store}))
     table = json.dumps(_strict_json(resp.get_data(as_text=True))["response"])
     assert table.count('"Tr"') == 5      # header + four controllers
 

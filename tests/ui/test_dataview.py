@@ -57,14 +57,14 @@ def test_bad_uploads_get_one_sentence(contents, msg):
 
 
 def test_data_callbacks_do_not_follow_the_design_off_screen():
-    """Off the Data tab, a design change does not reach the overlay (nor send the record)."""
-    from dash import no_update
-
-    from qcar_web.ui import create_app, ids
+    """Off the Data tab, a design change does not reach the overlay (nor send the record):
+    the page copies the store to the Data tab's only while it is shown (a clientside
+    callback, assets/state_sync.js ``onTab``: tests/ui/test_state_sync.py runs it)."""
+    from qcar_web.ui import create_app, ids, views
 
     app = create_app()
-    cb = next(v for k, v in app.callback_map.items() if k.startswith(ids.DATA_DESIGN + "."))
-    fn = cb["callback"].__wrapped__
-    assert fn(ids.TAB_TUNE, {"x": 1}) is no_update
-    assert fn(ids.TAB_DATA, {"x": 1}) == {"x": 1}
+    deps = app.server.test_client().get("/_dash-dependencies").get_json()
+    dep = next(d for d in deps if d["output"] == f"{ids.DATA_DESIGN}.data")
+    assert dep["clientside_function"] == {"namespace": "state_sync", "function_name": "onTab"}
+    assert views.client_spec()["view_tabs"][ids.DATA_DESIGN] == ids.TAB_DATA
     assert np.isfinite(dataview.MAX_UPLOAD_BYTES)

@@ -34,6 +34,15 @@ const out = cases.map(function (c) {
     case "keep": return lib.classroomQuery(spec, c[1]);
     case "slider": return lib.fromSlider(spec, c[1], c[2]);
     case "decide": return lib.decide(spec, c[1], c[2], c[3], c[4], c[5], c[6], c[7]);
+    case "ontab": case "qr": {
+      const dc = globalThis.dash_clientside;
+      dc.no_update = "NO_UPDATE";
+      dc.callback_context = {outputs_list: {id: c[1], property: "data"}};
+      const got = c[0] === "qr" ? dc.state_sync.qrLink(c[2], c[3])
+                                : dc.state_sync.onTab(c[2], c[3], spec);
+      delete dc.callback_context;
+      return got;
+    }
   }
 });
 process.stdout.write(JSON.stringify(out));
@@ -237,3 +246,18 @@ def test_the_table_holds_every_parameter_in_order():
     assert all(SPEC["params"][p]["default"] == DEFAULTS[p] for p in ALL_PARAMS)
     assert SPEC["param_type"] == ids.PARAM and SPEC["log_type"] == ids.PARAM_LOG
     json.dumps(SPEC, allow_nan=False)
+
+
+def test_the_tabs_and_the_qr_code_follow_only_while_shown(node):
+    """The Compare and Data tabs get the store only while shown; the QR code gets the
+    permalink only while open (odd clicks): elsewhere a slider change sends them nothing."""
+    store = {"controller": "smc", "params": {}}
+    cases, expected = [], []
+    for view, tab in ((ids.COMPARE_DESIGN, ids.TAB_COMPARE), (ids.DATA_DESIGN, ids.TAB_DATA)):
+        for shown in state.TABS:
+            cases.append(["ontab", view, shown, store])
+            expected.append(store if shown == tab else "NO_UPDATE")
+    for clicks, shown in ((0, False), (1, True), (2, False), (3, True), (None, False)):
+        cases.append(["qr", ids.QR_LINK, "/?controller=smc", clicks])
+        expected.append("/?controller=smc" if shown else "NO_UPDATE")
+    assert node(cases) == expected

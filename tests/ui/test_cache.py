@@ -9,16 +9,16 @@ import pytest
 
 from qcar_web import params as P
 from qcar_web.ui import cache as C
+from qcar_web.ui import ids
 from qcar_web.ui import views as V
+from qcar_web.ui.dashreq import discover
+from tests.helpers import post_update
 from tests.servers import free_port
 
 #: Breaker pause and warning interval longer than any test, so the number of outage warnings is
 #: exact whatever the machine's speed (``cache.Memo``'s ``retry_after_s``/``warn_every_s``).
 LONG_S = 24 * 3600.0
-OUTPUTS = ("loop-graph.figure", "response-graph.figure", "current-graph.figure",
-           "detail-graph.figure", "detail-box.hidden", "attenuation.children",
-           "scorecard.children", "pin-deltas.children", "loop-tools.data",
-           "figure-signatures.data")
+
 
 
 def _fs_memo(directory, namespace="test"):
@@ -103,19 +103,12 @@ def test_view_functions_need_no_app():
 
 # --- through the app --------------------------------------------------------------------------
 def _post(client, controller, params, extras=()):
-    body = {"output": ".." + "...".join(OUTPUTS) + "..",
-            "outputs": [dict(zip(("id", "property"), o.split("."), strict=True))
-                        for o in OUTPUTS],
-            "inputs": [{"id": "design-store", "property": "data",
-                        "value": {"controller": controller, "params": params}},
-                       {"id": "extra-traces", "property": "value", "value": list(extras)},
-                       {"id": "loop-view", "property": "value", "value": "bode"},
-                       {"id": "pins-store", "property": "data", "value": None}],
-            "changedPropIds": ["design-store.data"],
-            "state": [{"id": "figure-signatures", "property": "data", "value": None}]}
-    r = client.post("/_dash-update-component", json=body)
-    assert r.status_code == 200, r.get_data(as_text=True)[:300]
-    return r.get_json()["response"]
+    """The figures callback's answer for a design, asked as the renderer asks (the request
+    built from the app's own dependencies)."""
+    figs = next(cb for cb in discover(client) if f"..{ids.ATTENUATION}." in cb.output)
+    return post_update(client, figs.body({
+        f"{ids.DESIGN_STORE}.data": {"controller": controller, "params": params},
+        f"{ids.EXTRA_TRACES}.value": list(extras), f"{ids.LOOP_VIEW}.value": "bode"}))
 
 
 def _app(monkeypatch, **env):

@@ -291,6 +291,13 @@
       const tabs = spec && spec.view_tabs;
       return tabs && own(tabs, id) && tab === tabs[id] ? data : dc.no_update;
     },
+    /* The design store -> fuzzy-design while the fuzzy controller is selected, and once
+       more when it is left (so the designer hides): other controllers' slider changes send
+       the fuzzy designer no request. */
+    onFuzzy: function (data, last) {
+      const fz = (d) => !!d && typeof d === "object" && d.controller === "fuzzy";
+      return (fz(data) || fz(last)) ? data : root.dash_clientside.no_update;
+    },
     /* The permalink -> qr-link, only while the QR code is shown (an odd number of clicks). */
     qrLink: function (link, clicks) {
       const shown = typeof clicks === "number" && clicks % 2 === 1;

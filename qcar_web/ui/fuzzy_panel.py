@@ -107,10 +107,16 @@ def register(app, memo=None) -> None:
             return controller, params, None
         return controller, params, view_cached(views.design_key("fuzzy", params))
 
+    # the designer follows the design through its copy, written in the page only while the
+    # fuzzy controller is selected (and once when it is left)
+    app.clientside_callback(ClientsideFunction("state_sync", "onFuzzy"),
+                            Output(ids.FUZZY_DESIGN, "data"), Input(ids.DESIGN_STORE, "data"),
+                            State(ids.FUZZY_DESIGN, "data"))
+
     @app.callback(Output(ids.FUZZY_BOX, "hidden"), Output(ids.FUZZY_SETS_GRAPH, "figure"),
                   Output(ids.FUZZY_MAP_GRAPH, "figure"), Output(ids.FUZZY_SETS_GRID, "rowData"),
                   Output(ids.FUZZY_RULES_GRID, "rowData"), Output(ids.TIME_CURSOR, "max"),
-                  Input(ids.DESIGN_STORE, "data"))
+                  Input(ids.FUZZY_DESIGN, "data"))
     def _designer(data):
         controller, params, view = _view(data)
         if controller != "fuzzy":           # computed only while it is on screen
@@ -119,7 +125,7 @@ def register(app, memo=None) -> None:
                 float(params["duration"]))
 
     @app.callback(Output(ids.FUZZY_RULE_VIEW, "figure"), Output(ids.FUZZY_FIRED, "children"),
-                  Input(ids.TIME_CURSOR, "value"), Input(ids.DESIGN_STORE, "data"))
+                  Input(ids.TIME_CURSOR, "value"), Input(ids.FUZZY_DESIGN, "data"))
     def _rule_viewer(time_s, data):
         controller, params, view = _view(data)
         if controller != "fuzzy":

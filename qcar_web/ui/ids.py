@@ -39,6 +39,9 @@ PAGE_SEARCH = "page-search"
 #: permalink the QR code follows (passed on only while it is shown).
 COMPARE_DESIGN = "compare-design"
 QR_LINK = "qr-link"
+#: The design while the fuzzy controller is selected (and once when it is left): the fuzzy
+#: designer's copy of the store, written in the page (assets/state_sync.js ``onFuzzy``).
+FUZZY_DESIGN = "fuzzy-design"
 NOTICE = "notice"
 ATTENUATION = "attenuation"
 ATTENUATION_VALUE = "attenuation-value"

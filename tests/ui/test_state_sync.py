@@ -34,6 +34,10 @@ const out = cases.map(function (c) {
     case "keep": return lib.classroomQuery(spec, c[1]);
     case "slider": return lib.fromSlider(spec, c[1], c[2]);
     case "decide": return lib.decide(spec, c[1], c[2], c[3], c[4], c[5], c[6], c[7]);
+    case "fuzzy": {
+      globalThis.dash_clientside.no_update = "NO_UPDATE";
+      return globalThis.dash_clientside.state_sync.onFuzzy(c[1], c[2]);
+    }
     case "ontab": case "qr": {
       const dc = globalThis.dash_clientside;
       dc.no_update = "NO_UPDATE";
@@ -261,3 +265,12 @@ def test_the_tabs_and_the_qr_code_follow_only_while_shown(node):
         cases.append(["qr", ids.QR_LINK, "/?controller=smc", clicks])
         expected.append("/?controller=smc" if shown else "NO_UPDATE")
     assert node(cases) == expected
+
+
+def test_the_fuzzy_designer_follows_only_while_the_fuzzy_controller_is_selected(node):
+    """The designer's copy of the store is written for the fuzzy controller, and once more when
+    it is left (so the designer hides); other controllers' changes send it nothing."""
+    fz, ll = {"controller": "fuzzy", "params": {}}, {"controller": "leadlag", "params": {}}
+    cases = [["fuzzy", fz, None], ["fuzzy", fz, fz], ["fuzzy", ll, fz], ["fuzzy", ll, ll],
+             ["fuzzy", ll, None], ["fuzzy", None, fz], ["fuzzy", "junk", None]]
+    assert node(cases) == [fz, fz, ll, "NO_UPDATE", "NO_UPDATE", None, "NO_UPDATE"]

@@ -24,7 +24,7 @@ and post ``/_dash-update-component`` bodies as the renderer does (:mod:`qcar_web
 which imports no Dash).  Only the figures' callback is driven, the chain the issue's targets
 name; the browser also asks for the parameter notes (:mod:`.ui.notes`, up to ~12 more runs,
 once a drag has settled) and for the small views that follow the store (undo history, pins
-link, the *why* box, the fuzzy designer, the animation's data), which these figures leave
+link, the *why* box and, with the fuzzy controller, its designer), which these figures leave
 out.
 """
 from __future__ import annotations

@@ -41,6 +41,18 @@ def _digest(obj) -> str:
     return f"{zlib.crc32(data):08x}{zlib.adler32(data) & 0xFFFF:04x}"
 
 
+def _split(part: dict, keys, path: tuple, moves: list) -> dict:
+    """``part`` with its ``keys`` blanked; each blanked value appended to ``moves`` under
+    ``path + (key,)``."""
+    shape = {}
+    for k, v in part.items():
+        if k in keys:
+            moves.append(((*path, k), v))
+            v = _BLANK
+        shape[k] = v
+    return shape
+
+
 def split(fig) -> tuple[str | None, list[tuple[tuple, object]]]:
     """``(signature, moves)`` of figure dict ``fig``; ``moves``: ``[(path, value), ...]``
     with ``path`` a tuple of keys from the figure's root (``("data", 0, "y")``,
@@ -57,26 +69,14 @@ def split(fig) -> tuple[str | None, list[tuple[tuple, object]]]:
     for i, tr in enumerate(fig["data"]):
         if not isinstance(tr, dict):
             return None, []
-        shape = {}
-        for k, v in tr.items():
-            if k in TRACE_KEYS:
-                moves.append((("data", i, k), v))
-                v = _BLANK
-            shape[k] = v
-        traces.append(shape)
+        traces.append(_split(tr, TRACE_KEYS, ("data", i), moves))
     layout = {}
     for k, v in fig["layout"].items():
         if k in LAYOUT_KEYS:
             moves.append((("layout", k), v))
             v = _BLANK
         elif _axis(k) and isinstance(v, dict):
-            axis = {}
-            for ak, av in v.items():
-                if ak in AXIS_KEYS:
-                    moves.append((("layout", k, ak), av))
-                    av = _BLANK
-                axis[ak] = av
-            v = axis
+            v = _split(v, AXIS_KEYS, ("layout", k), moves)
         layout[k] = v
     rest = {k: v for k, v in fig.items() if k not in ("data", "layout")}
     try:

@@ -123,13 +123,19 @@ class AssumptionSet:
 def exceedance_fraction(phase_currents_a, mask, guideline_a: float) -> float:
     """Fraction of the samples selected by ``mask`` where any phase's ``|i|`` exceeds
     ``guideline_a`` (A); 0 when ``mask`` selects nothing."""
-    i = np.abs(np.asarray(phase_currents_a, dtype=float))
+    i = np.asarray(phase_currents_a, dtype=float)
     m = np.asarray(mask, dtype=bool)
     if i.ndim != 2 or i.shape[0] != m.size:
         raise ValueError(f"phase_currents_a {i.shape} does not match mask ({m.size},)")
-    if not m.any():
+    n = int(np.count_nonzero(m))
+    if n == 0:
         return 0.0
-    return float(np.mean(np.max(i[m], axis=1) > guideline_a))
+    # "the largest |i| of a sample exceeds the guideline" as "some phase's |i| does", one
+    # column at a time (a row reduction over the (n, 3) array costs several times more)
+    over = np.zeros(m.size, dtype=bool)
+    for k in range(i.shape[1]):
+        over |= np.abs(i[:, k]) > guideline_a
+    return int(np.count_nonzero(over & m)) / n
 
 
 _DAC = Choice("D/A", "+-10 V into Table 2's gains (phases capped at 5.12, 5.23, 4.57 A)", _Q_DAC,

@@ -84,6 +84,31 @@ def max_abs(x) -> float:
 
 
 # --- steady-state windows and the thesis metric --------------------------------------------
+def _last_segment(m: np.ndarray) -> tuple[int, int] | None:
+    """``(start, end)`` indices of the last contiguous run where the boolean ``m`` is true
+    (``end`` exclusive), or None if ``m`` is never true."""
+    idx = np.flatnonzero(m)
+    if idx.size == 0:
+        return None
+    end = int(idx[-1]) + 1
+    before = np.flatnonzero(~m[:end])
+    return (int(before[-1]) + 1 if before.size else 0), end
+
+
+def _window_samples(t: np.ndarray, window_s: float) -> int:
+    """``window_s`` (checked) in samples of the fixed-rate time vector ``t``."""
+    window_s = check_range("window_s (s)", window_s, 0.0, math.inf, low_open=True)
+    return round(window_s / (1.0 / _fs_hz(t)))
+
+
+def _tail(start: int, end: int, n_win: int) -> slice:
+    """The steady part of the segment ``start:end``: its last ``n_win`` samples, or its last
+    half if it is shorter than ``2 * n_win``."""
+    n_seg = end - start
+    n = n_win if n_seg >= 2 * n_win else n_seg // 2
+    return slice(end - n, end)
+
+
 def steady_window(t_s, mask, window_s: float = 2.0) -> slice:
     """Index slice of the steady-state part of the *last* contiguous run where ``mask`` is true.
 
@@ -95,20 +120,14 @@ def steady_window(t_s, mask, window_s: float = 2.0) -> slice:
     m = np.asarray(mask, dtype=bool)
     if m.shape != t.shape:
         raise ValueError(f"mask shape {m.shape} does not match t_s shape {t.shape}")
-    window_s = check_range("window_s (s)", window_s, 0.0, math.inf, low_open=True)
-    dt = 1.0 / _fs_hz(t)
-    idx = np.flatnonzero(m)
-    if idx.size == 0:
+    n_win = _window_samples(t, window_s)
+    seg = _last_segment(m)
+    if seg is None:
         raise ValueError("mask is never true: no segment to take a window from")
-    end = int(idx[-1]) + 1
-    before = np.flatnonzero(~m[:end])
-    start = int(before[-1]) + 1 if before.size else 0
-    n_seg = end - start
+    n_seg = seg[1] - seg[0]
     if n_seg < 4:
         raise ValueError(f"the last segment has only {n_seg} sample(s); too short for a window")
-    n_win = round(window_s / dt)
-    n = n_win if n_seg >= 2 * n_win else n_seg // 2
-    return slice(end - n, end)
+    return _tail(*seg, n_win)
 
 
 def attenuation_pct(t_s, v_m_s, controller_on, window_s: float = 2.0) -> float:
@@ -305,8 +324,12 @@ def phase_current_stats(i_abc_a, limit_a, tol_a: float = 1e-3) -> CurrentStats:
         check_range(f"limit_a[{k}] (A)", v, 0.0, math.inf, low_open=True)
     tol = check_range("tol_a (A)", tol_a, 0.0)
     mag = np.abs(i)
-    at = np.any(mag >= lim - tol, axis=1)
-    return CurrentStats(peak_phase_a=tuple(float(x) for x in mag.max(axis=0)),
+    # per phase, column by column: the same numbers as numpy's axis reductions over the
+    # (n, 3) array (a maximum and an "or" have no rounding), at a quarter of their cost
+    at = mag[:, 0] >= lim[0] - tol
+    for k in (1, 2):
+        at |= mag[:, k] >= lim[k] - tol
+    return CurrentStats(peak_phase_a=tuple(float(mag[:, k].max()) for k in range(3)),
                         rms_phase_a=tuple(float(x) for x in np.sqrt(np.mean(i * i, axis=0))),
                         peak_a=float(mag.max()), rms_a=float(np.sqrt(np.mean(i * i))),
                         fraction_at_limit=float(np.mean(at)))
@@ -352,16 +375,54 @@ class Metrics:
     acc_wk_unavailable: str = ""
 
 
-def _window_or_none(t: np.ndarray, mask: np.ndarray, window_s: float) -> slice | None:
-    """:func:`steady_window` of ``mask``, or None if its last segment is missing or has fewer
-    than 4 samples (the only two refusals left once ``t`` and ``window_s`` are valid)."""
-    idx = np.flatnonzero(mask)
-    if idx.size == 0:
-        return None
-    end = int(idx[-1]) + 1
-    before = np.flatnonzero(~mask[:end])
-    start = int(before[-1]) + 1 if before.size else 0
-    return steady_window(t, mask, window_s) if end - start >= 4 else None
+@dataclass(frozen=True)
+class SteadyWindows:
+    """The steady windows of one record (:func:`steady_windows`), found once and shared by
+    every figure taken over them.
+
+    ``on`` and ``off``: the :func:`steady_window` of the last controller-on and -off
+    segment, or None where that segment is missing or shorter than 4 samples; ``which`` and
+    ``window``: the one the per-window figures use (see :class:`Metrics`: ``"on"``, else
+    ``"off"``, else ``"all"`` of the record).
+    """
+
+    on: slice | None
+    off: slice | None
+    which: str
+    window: slice
+
+
+def steady_windows(t_s, controller_on, window_s: float = 2.0) -> SteadyWindows:
+    """:class:`SteadyWindows` of a record: both :func:`steady_window` calls at once, the time
+    vector checked (and its rate found) once for the two.
+
+    Raises ``ValueError`` for a malformed ``t_s`` (not finite, not fixed-rate, fewer than two
+    samples), a mask of another length or a bad ``window_s``; a missing or too short segment
+    is None instead.
+    """
+    t = _vec("t_s", t_s)
+    on = np.asarray(controller_on, dtype=bool)
+    if on.shape != t.shape:
+        raise ValueError(f"controller_on shape {on.shape} does not match t_s shape {t.shape}")
+    n_win = _window_samples(t, window_s)
+    found = []
+    for m in (on, ~on):
+        seg = _last_segment(m)
+        found.append(_tail(*seg, n_win) if seg is not None and seg[1] - seg[0] >= 4 else None)
+    w_on, w_off = found
+    which, w = (("on", w_on) if w_on is not None else ("off", w_off) if w_off is not None
+                else ("all", slice(0, t.size)))
+    return SteadyWindows(on=w_on, off=w_off, which=which, window=w)
+
+
+def _checked_windows(windows, n: int) -> SteadyWindows:
+    """``windows`` if they are :class:`SteadyWindows` of a record of ``n`` samples."""
+    if not isinstance(windows, SteadyWindows):
+        raise ValueError(f"windows must be SteadyWindows, got {type(windows).__name__}")
+    for w in (windows.on, windows.off, windows.window):
+        if w is not None and not (0 <= w.start < w.stop <= n):
+            raise ValueError(f"windows {windows} do not fit a record of {n} samples")
+    return windows
 
 
 @dataclass(frozen=True)
@@ -374,16 +435,6 @@ class SteadyFigures:
     fraction_at_limit: float
 
 
-def _steady_windows(t, on, window_s):
-    """``(w_on, w_off, which, w)``: the on and off windows (or None) and the one the
-    per-window figures use (see :class:`Metrics`)."""
-    w_on = _window_or_none(t, on, window_s)
-    w_off = _window_or_none(t, ~on, window_s)
-    which, w = (("on", w_on) if w_on is not None else ("off", w_off) if w_off is not None
-                else ("all", slice(0, t.size)))
-    return w_on, w_off, which, w
-
-
 def _attenuation(v, w_on, w_off):
     """``(p2p on, p2p off, attenuation %)`` over the windows (None where a window is)."""
     p_on = peak_to_peak(v[w_on]) if w_on is not None else None
@@ -393,32 +444,38 @@ def _attenuation(v, w_on, w_off):
 
 
 def steady_figures(t_s, xs_dot_m_s, i_abc_a, controller_on, limit_a, *,
-                   window_s: float = 2.0, tol_a: float = 1e-3) -> SteadyFigures:
+                   window_s: float = 2.0, tol_a: float = 1e-3,
+                   windows: SteadyWindows | None = None) -> SteadyFigures:
     """:class:`SteadyFigures`: what :func:`summarize` gives for these three figures, without
-    the comfort, handling and Wk figures (the readout's share of a slider change)."""
+    the comfort, handling and Wk figures (the readout's share of a slider change).
+
+    ``windows``: the record's :func:`steady_windows` when the caller holds them already
+    (``Results.steady_windows``: found once per run); else they are found here.
+    """
     t = _vec("t_s", t_s)
     v = _vec("xs_dot_m_s", xs_dot_m_s)
     on = np.asarray(controller_on, dtype=bool)
     if v.shape != t.shape or on.shape != t.shape:
         raise ValueError("t_s, xs_dot_m_s and controller_on must have the same length")
-    _fs_hz(t)
-    window_s = check_range("window_s (s)", window_s, 0.0, math.inf, low_open=True)
-    w_on, w_off, _, w = _steady_windows(t, on, window_s)
-    cur = phase_current_stats(np.asarray(i_abc_a, dtype=float)[w], limit_a, tol_a)
-    return SteadyFigures(attenuation_pct=_attenuation(v, w_on, w_off)[2],
+    sw = (steady_windows(t, on, window_s) if windows is None
+          else _checked_windows(windows, t.size))
+    cur = phase_current_stats(np.asarray(i_abc_a, dtype=float)[sw.window], limit_a, tol_a)
+    return SteadyFigures(attenuation_pct=_attenuation(v, sw.on, sw.off)[2],
                          current_peak_a=cur.peak_a, fraction_at_limit=cur.fraction_at_limit)
 
 
 def summarize(t_s, xs_dot_m_s, xs_ddot_m_s2, susp_deflection_m, tire_deflection_m,
               tire_deflection_rate_m_s, i_abc_a, controller_on, limit_a, *, kw: float,
-              cw: float, window_s: float = 2.0, tol_a: float = 1e-3) -> Metrics:
+              cw: float, window_s: float = 2.0, tol_a: float = 1e-3,
+              windows: SteadyWindows | None = None) -> Metrics:
     """Compute every metric of this module for one run (see :class:`Metrics` for windows).
 
     Arrays are length n (``i_abc_a`` is (n, 3)); ``controller_on`` is a boolean mask;
     ``kw`` (N/m) and ``cw`` (N s/m) are the plant's tire stiffness and damping.  Raises
     ``ValueError`` only for malformed input (shapes, non-finite values, an irregular or too
     short time vector, bad ``kw``/``cw``/``limit_a``/``window_s``); a figure the record cannot
-    give is ``None`` instead (see :class:`Metrics`).
+    give is ``None`` instead (see :class:`Metrics`).  ``windows``: the record's
+    :func:`steady_windows` when the caller holds them already (as :func:`steady_figures`).
     """
     t = _vec("t_s", t_s)
     n = t.size
@@ -436,11 +493,11 @@ def summarize(t_s, xs_dot_m_s, xs_ddot_m_s2, susp_deflection_m, tire_deflection_
     if on.shape != t.shape:
         raise ValueError("controller_on must have the same length as t_s")
     fs = _fs_hz(t)
-    window_s = check_range("window_s (s)", window_s, 0.0, math.inf, low_open=True)
+    sw = steady_windows(t, on, window_s) if windows is None else _checked_windows(windows, n)
+    which, w = sw.which, sw.window
 
     v = arr["xs_dot_m_s"]
-    w_on, w_off, which, w = _steady_windows(t, on, window_s)
-    p_on, p_off, att = _attenuation(v, w_on, w_off)
+    p_on, p_off, att = _attenuation(v, sw.on, sw.off)
     wk_problem = wk_rate_problem(fs)
     acc_wk = (rms(wk_weighted(arr["xs_ddot_m_s2"], fs)[w]) if wk_problem is None else None)
     load = dynamic_tire_load_n(arr["tire_deflection_m"], arr["tire_deflection_rate_m_s"], kw, cw)

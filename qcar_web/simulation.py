@@ -212,12 +212,20 @@ class Results:
                              "no attenuation can be measured")
         return metrics.attenuation_pct(self.t, self.sprung_velocity, self.controller_on)
 
+    @cached_property
+    def steady_windows(self) -> "metrics.SteadyWindows":
+        """The steady controller-on and -off windows (:func:`qcar_web.metrics.steady_windows`,
+        2 s), found on first use and shared by :meth:`steady_figures`, :meth:`metrics` and
+        the dashboard's plots of them.  Raises ``ValueError`` for a run of fewer than two
+        samples (one that diverged at once)."""
+        return metrics.steady_windows(self.t, self.controller_on)
+
     def steady_figures(self) -> "metrics.SteadyFigures":
         """The readout's three figures of :meth:`metrics` (attenuation, steady-window peak
         current, fraction at the limit), from the same windows, without the rest."""
         return metrics.steady_figures(
             self.t, self.sprung_velocity, self.phase_currents, self.controller_on,
-            self.actuator.phase_limits_a(hardware=not self.ideal))
+            self.actuator.phase_limits_a(hardware=not self.ideal), windows=self.steady_windows)
 
     def metrics(self) -> "metrics.Metrics":
         """Every comfort, handling and effort figure of the run (see :mod:`qcar_web.metrics`).
@@ -231,7 +239,7 @@ class Results:
             self.t, self.sprung_velocity, self.sprung_acceleration, self.deflection,
             self.tire_deflection, self.tire_deflection_rate, self.phase_currents,
             self.controller_on, self.actuator.phase_limits_a(hardware=not self.ideal),
-            kw=self.plant.kw, cw=self.plant.cw)
+            kw=self.plant.kw, cw=self.plant.cw, windows=self.steady_windows)
 
 
 def run(loop: LoopForm | None, road=None, plant: QuarterCar = QuarterCar(),

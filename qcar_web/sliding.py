@@ -22,7 +22,6 @@ import numpy as np
 
 from .controllers.smc import high_frequency_fraction, switching_rate_hz
 from .loopform import MEAS_SPRUNG_POS, MEAS_SPRUNG_VEL
-from .metrics import steady_window
 from .validation import check_range
 
 #: Tolerance of "at the limit", A (as :func:`qcar_web.metrics.phase_current_stats`).
@@ -100,7 +99,10 @@ def run_figures(controller, res) -> dict:
     amplifiers)."""
     s = surface_signal(controller, res.measurements)
     caps = res.actuator.phase_limits_a(hardware=not res.ideal)
-    w = steady_window(res.t, res.controller_on)
+    w = res.steady_windows.on
+    if w is None:
+        raise ValueError("the run has no controller-on segment of 4 samples or more: no steady "
+                         "window to take the sliding figures over")
     return dict(
         reaching_time_s=reaching_time_s(res.t, s, controller.eps, res.controller_on),
         fraction_on_surface=fraction_on_surface(s[w], controller.eps),

@@ -70,6 +70,16 @@ def test_exceedance_fraction_counts_any_phase_over_the_guideline():
         assumptions.exceedance_fraction(i, on[:2], 4.0)
 
 
+def test_exceedance_fraction_is_the_share_of_masked_samples_whose_largest_phase_exceeds():
+    """Phase by phase, it counts what the largest |i| of each masked sample says."""
+    rng = np.random.default_rng(7)
+    i = rng.normal(0.0, 3.0, (2001, 3))
+    mask = rng.random(2001) < 0.6
+    expected = float(np.mean(np.max(np.abs(i[mask]), axis=1) > 4.0))
+    assert assumptions.exceedance_fraction(i, mask, 4.0) == expected
+    assert 0.0 < expected < 1.0
+
+
 def test_as_run_lets_the_current_pass_the_guideline_and_the_ceiling_still_bounds():
     road = CamRoad(3.5, 0.03)
     act = assumptions.AS_RUN.actuator(4.0)

@@ -11,13 +11,16 @@ from qcar_web.metrics import (
     WK_MIN_FS_HZ,
     WK_TRANSITION_HZ,
     Metrics,
+    SteadyWindows,
     attenuation_pct,
     dynamic_tire_load_n,
     max_abs,
     peak_to_peak,
     phase_current_stats,
     rms,
+    steady_figures,
     steady_window,
+    steady_windows,
     summarize,
     suspension_travel,
     wk_analog,
@@ -74,6 +77,65 @@ def test_steady_window_long_and_short_segments():
         steady_window(t, np.zeros_like(t, bool))
     with pytest.raises(ValueError, match="window_s"):
         steady_window(t, on, 0.0)
+
+
+def _window_or_none(t, mask, window_s):
+    try:
+        return steady_window(t, mask, window_s)
+    except ValueError:
+        return None
+
+
+@pytest.mark.parametrize("mask_of", [
+    lambda t: t < 6.0,                                   # on, then off
+    lambda t: t >= 3.0,                                  # off, then on
+    lambda t: ((t >= 1) & (t < 2)) | ((t >= 5) & (t < 9)),  # several on segments
+    lambda t: np.ones_like(t, bool),                     # never off
+    lambda t: np.zeros_like(t, bool),                    # never on
+    lambda t: t < 0.0025,                                # on for 3 samples: too short
+    lambda t: (t >= 0.002) & (t < 0.006),                # on for 4 samples: just enough
+])
+@pytest.mark.parametrize("window_s", [2.0, 0.7])
+def test_steady_windows_are_steady_window_s_own(mask_of, window_s):
+    """Both windows at once are exactly the two steady_window calls (None where that one
+    refuses), and the window the per-window figures use follows the on -> off -> all rule."""
+    t = np.arange(0.0, 10.0, DT)
+    on = mask_of(t)
+    sw = steady_windows(t, on, window_s)
+    assert sw.on == _window_or_none(t, on, window_s)
+    assert sw.off == _window_or_none(t, ~on, window_s)
+    expected = (("on", sw.on) if sw.on is not None else ("off", sw.off) if sw.off is not None
+                else ("all", slice(0, t.size)))
+    assert (sw.which, sw.window) == expected
+
+
+def test_steady_windows_refuse_what_steady_window_refuses():
+    t = np.arange(0.0, 1.0, DT)
+    on = t < 0.5
+    with pytest.raises(ValueError, match="window_s"):
+        steady_windows(t, on, 0.0)
+    with pytest.raises(ValueError, match="fixed rate"):
+        steady_windows(t ** 2, on)
+    with pytest.raises(ValueError, match="shape"):
+        steady_windows(t, on[:-1])
+    with pytest.raises(ValueError, match="two samples"):
+        steady_windows(t[:1], on[:1])
+
+
+def test_figures_over_given_windows_equal_the_ones_found_and_misfits_are_refused():
+    t, v, on = _onoff()
+    i3 = np.column_stack([np.sin(2 * np.pi * 3.5 * t + k) * 3.0 for k in range(3)])
+    sw = steady_windows(t, on)
+    assert steady_figures(t, v, i3, on, 2.5, windows=sw) == steady_figures(t, v, i3, on, 2.5)
+    args = (t, v, v, v, v, v, i3, on, 2.5)
+    assert (summarize(*args, kw=156.0, cw=50.0, windows=sw)
+            == summarize(*args, kw=156.0, cw=50.0))
+    misfit = SteadyWindows(on=slice(0, t.size + 5), off=None, which="on",
+                           window=slice(0, t.size + 5))
+    with pytest.raises(ValueError, match="do not fit"):
+        steady_figures(t, v, i3, on, 2.5, windows=misfit)
+    with pytest.raises(ValueError, match="SteadyWindows"):
+        steady_figures(t, v, i3, on, 2.5, windows=(slice(0, 5), None))
 
 
 @pytest.mark.parametrize("on_first", [True, False])
@@ -304,6 +366,19 @@ def test_summarize_without_off_or_on_segment():
     assert m.window == "off" and m.attenuation_pct is None and m.v_p2p_on_m_s is None
     assert m.v_p2p_m_s == pytest.approx(1.0, rel=1e-3)
     assert m.current_peak_a == 0.0
+
+
+def test_phase_current_stats_per_phase_are_numpy_s_axis_reductions():
+    """The column-by-column peaks and at-limit test give numpy's axis reductions' numbers
+    exactly (a maximum and an "or" do not round), per-phase limits included."""
+    rng = np.random.default_rng(4)
+    i3 = rng.normal(0.0, 2.0, (3001, 3))
+    lim = np.array([3.1, 2.7, 4.2])
+    st = phase_current_stats(i3, lim, tol_a=0.05)
+    mag = np.abs(i3)
+    assert st.peak_phase_a == tuple(float(x) for x in mag.max(axis=0))
+    assert st.fraction_at_limit == float(np.mean(np.any(mag >= lim - 0.05, axis=1)))
+    assert 0.0 < st.fraction_at_limit < 1.0
 
 
 def test_steady_figures_are_summarize_s_own():

@@ -26,6 +26,18 @@ def test_public_api_shapes(leadlag_run):
         assert np.all(np.isfinite(arr))
 
 
+def test_steady_windows_are_found_once_and_are_the_metrics_windows(leadlag_run):
+    res = leadlag_run
+    sw = res.steady_windows
+    assert sw is res.steady_windows                       # found once per run
+    assert sw == qw.metrics.steady_windows(res.t, res.controller_on)
+    assert sw.on == qw.metrics.steady_window(res.t, res.controller_on)
+    assert sw.off == qw.metrics.steady_window(res.t, ~res.controller_on)
+    m = res.metrics()
+    assert (m.window, m.window_t0_s, m.window_t1_s) == (
+        "on", float(res.t[sw.on][0]), float(res.t[sw.on][-1]))
+
+
 def test_schedule_switches_controller_off_half_way(leadlag_run):
     res = leadlag_run
     assert res.controller_on[:5000].all() and not res.controller_on[5000:].any()

@@ -29,7 +29,6 @@ from ..assumptions import exceedance_fraction
 from ..controllers import CONTROLLERS, THESIS_ATTENUATION_PCT
 from ..controllers.lq import ESTIMATE_STATES
 from ..loopform import MEAS_SPRUNG_POS, MEAS_SPRUNG_VEL
-from ..metrics import steady_window
 from ..params import (
     ALL_PARAMS,
     DEFAULT_CONTROLLER,
@@ -276,11 +275,12 @@ def _loop_analysis(key: str, ctrl, road: float | None) -> tuple:
 
 
 def _windows(res) -> dict:
+    """``{"on": (t0, t1, v min, v max), "off": ...}`` of the run's steady windows
+    (``Results.steady_windows``), for the p2p bands of the response figure."""
+    sw = res.steady_windows
     out = {}
-    for name, mask in (("on", res.controller_on), ("off", ~res.controller_on)):
-        try:
-            sl = steady_window(res.t, mask)
-        except ValueError:
+    for name, sl in (("on", sw.on), ("off", sw.off)):
+        if sl is None:
             continue
         v = res.sprung_velocity[sl]
         out[name] = (float(res.t[sl][0]), float(res.t[sl][-1]), float(v.min()), float(v.max()))
@@ -289,11 +289,8 @@ def _windows(res) -> dict:
 
 def _travel_on_m(res) -> float | None:
     """Peak-to-peak suspension travel in the controller-on steady window, m (None without)."""
-    try:
-        sl = steady_window(res.t, res.controller_on)
-    except ValueError:
-        return None
-    return float(np.ptp(res.deflection[sl]))
+    sl = res.steady_windows.on
+    return None if sl is None else float(np.ptp(res.deflection[sl]))
 
 
 def _failed(message: str, notices, title_lines=()) -> dict:

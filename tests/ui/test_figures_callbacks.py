@@ -11,6 +11,24 @@ from qcar_web.ui import views as V
 from tests.helpers import as_go, assert_finite_figure
 
 
+def test_encode_copies_containers_and_turns_numpy_into_json_values():
+    """Plain scalars pass as they are, numpy scalars become Python numbers (float64 too,
+    a float subclass), 1-D arrays typed arrays, others lists; containers are fresh copies."""
+    inner = {"a": [1, 2.5, "s", None, True], "b": (np.float64(0.5), np.int64(3))}
+    obj = {"x": np.arange(3, dtype=np.float32), "m": np.ones((2, 2)), "k": inner,
+           "f": np.float32(1.5), "flag": np.array([True, False]), "i": np.arange(2)}
+    out = fg._encode(obj)
+    assert out["k"] == {"a": [1, 2.5, "s", None, True], "b": [0.5, 3]}
+    assert type(out["k"]["b"][0]) is float and type(out["k"]["b"][1]) is int
+    assert type(out["f"]) is float and out["m"] == [[1.0, 1.0], [1.0, 1.0]]
+    assert out["x"]["dtype"] == "f4" and out["flag"]["dtype"] == "u1"
+    assert out["i"]["dtype"] == "i4"
+    dec = fg.decode(out)
+    assert np.array_equal(dec["x"], [0, 1, 2]) and np.array_equal(dec["i"], [0, 1])
+    assert out["k"] is not inner and out["k"]["a"] is not inner["a"]
+    json.dumps(out)                                    # nothing numpy is left
+
+
 def test_downsample_keeps_peaks_and_bounds_size():
     t = np.linspace(0, 10, 100_000)
     y = np.sin(2 * np.pi * 3.5 * t)

@@ -48,6 +48,14 @@ def _siso(sys):
     return sys
 
 
+def _trim_leading(a: np.ndarray) -> np.ndarray:
+    """``a`` without its leading zeros (a view; empty if all are 0): ``np.trim_zeros(a, "f")``
+    of a 1-D array, without its ~7 us of generic machinery (a slider change trims a dozen
+    polynomials)."""
+    nz = np.flatnonzero(a)
+    return a[nz[0]:] if nz.size else a[:0]
+
+
 #: Largest condition number of a state space's eigenvector matrix for which its response is
 #: evaluated from the modal form (poles and residues); beyond it, by a linear solve per point.
 MODAL_MAX_COND = 1e6
@@ -72,8 +80,8 @@ class Response:
         common-denominator roots differ from them in the last digits only)."""
         self = cls.__new__(cls)
         self.dt, self.sys, self.is_tf, self.modal = float(dt_s), None, True, False
-        self.num = np.trim_zeros(np.asarray(num, float), "f")
-        self.den = np.trim_zeros(np.asarray(den, float), "f")
+        self.num = _trim_leading(np.asarray(num, float))
+        self.den = _trim_leading(np.asarray(den, float))
         if self.den.size == 0:
             raise ValueError("a transfer function needs a non-zero denominator")
         if self.num.size == 0:
@@ -86,8 +94,8 @@ class Response:
         self.sys = sys
         self.is_tf = isinstance(sys, control.TransferFunction)
         if self.is_tf:
-            self.num = np.trim_zeros(np.asarray(sys.num[0][0], float), "f")
-            self.den = np.trim_zeros(np.asarray(sys.den[0][0], float), "f")
+            self.num = _trim_leading(np.asarray(sys.num[0][0], float))
+            self.den = _trim_leading(np.asarray(sys.den[0][0], float))
             if self.num.size == 0:
                 self.num = np.zeros(1)
             self.modal = False
@@ -134,6 +142,8 @@ class Response:
             for p in self.den:
                 den = den * x + p
             return _divide(num, den)
+        if self.modal:              # the array path's operations on one point, unreshaped
+            return complex(np.sum(self.residues / (1j * omega - self.poles_modal)) + self.d)
         return complex(self(omega))
 
     def poles(self) -> np.ndarray:
@@ -166,7 +176,7 @@ class Response:
             k = max(self.num.size, self.den.size)
             char = np.pad(self.den, (k - self.den.size, 0)) + np.pad(self.num,
                                                                     (k - self.num.size, 0))
-            return np.roots(np.trim_zeros(char, "f"))
+            return np.roots(_trim_leading(char))
         if 1.0 + self.d == 0.0:
             raise ValueError("the closed loop L/(1 + L) is improper (D = -1)")
         return np.linalg.eigvals(self.a - np.outer(self.b[:, 0], self.c[0]) / (1.0 + self.d))

@@ -114,7 +114,17 @@ def _g_polys(plant: QuarterCar) -> tuple[tuple, tuple]:
     return tuple(num), tuple(den)
 
 
+@lru_cache(maxsize=64)
+def _g_coefficient_tuples(plant: QuarterCar) -> tuple[tuple, tuple]:
+    """:meth:`QuarterCar.g`'s numerator and denominator as python-control holds them,
+    memoized per (frozen) plant: building the transfer function costs ~30 us, and every
+    lead-lag slider change asks for it."""
+    tf = plant.g()
+    return tuple(np.asarray(tf.num[0][0], float)), tuple(np.asarray(tf.den[0][0], float))
+
+
 def g_coefficients(plant: QuarterCar | None = None) -> tuple[np.ndarray, np.ndarray]:
-    """Numerator and denominator of G(s) as arrays (highest power first)."""
-    tf = (plant or QuarterCar()).g()
-    return np.asarray(tf.num[0][0], float), np.asarray(tf.den[0][0], float)
+    """Numerator and denominator of G(s) as arrays (highest power first; fresh arrays, the
+    caller's to change)."""
+    num, den = _g_coefficient_tuples(plant or QuarterCar())
+    return np.array(num, dtype=float), np.array(den, dtype=float)

@@ -368,6 +368,22 @@ def test_response_matches_python_control_frequency_response(loops):
         assert all(r.at(x) == pytest.approx(complex(r(x)), rel=1e-15) for x in w[::97])
 
 
+def test_one_point_is_the_array_path_s_very_number():
+    """``Response.at`` (the crossing search's scalar) gives the array path's numbers to the
+    last bit for a transfer function and a modal state space alike."""
+    w = np.concatenate([np.logspace(-3, 6, 900), [1.0, 18.75, 60.29, 123.456]])
+    for sys in (*_lq_loops(), LeadLag().tf() * QuarterCar().g()):
+        r = an.response(sys)
+        assert r.modal or r.is_tf
+        assert all(r.at(float(x)) == complex(r(float(x))) for x in w)
+
+
+def test_trim_leading_is_numpy_s_trim_zeros():
+    for a in ([0.0, 0.0, 1.5, 0.0, 2.0, 0.0], [3.0, 0.0], [0.0, 0.0], [], [-0.0, 1.0]):
+        a = np.asarray(a, float)
+        assert np.array_equal(an._trim_leading(a), np.trim_zeros(a, "f"))
+
+
 def test_response_poles_zeros_and_closed_loop_match_python_control(loops):
     for sys in (*loops, *_lq_loops()):
         r = an.response(sys)

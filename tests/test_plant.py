@@ -13,6 +13,17 @@ def test_g_matches_eq5():
     np.testing.assert_allclose(den, EQ5_DEN, rtol=2e-3)
 
 
+def test_g_coefficients_are_g_s_own_and_fresh_per_call():
+    plant = QuarterCar(ms=2.5)
+    tf = plant.g()
+    num, den = g_coefficients(plant)
+    assert np.array_equal(num, np.asarray(tf.num[0][0], float))
+    assert np.array_equal(den, np.asarray(tf.den[0][0], float))
+    num[0] = 99.0                          # the caller's to change: the memo is untouched
+    assert g_coefficients(plant)[0][0] == tf.num[0][0][0]
+    assert not np.array_equal(g_coefficients()[1], den)   # another plant, other numbers
+
+
 def test_g_zero_at_origin_is_exact():
     num, _ = g_coefficients()
     assert num[-1] == 0.0

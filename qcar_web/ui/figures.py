@@ -157,11 +157,18 @@ def _fixed_rate(t: np.ndarray) -> float | None:
     return float(dt)
 
 
-def _tline(t, y, name, color=None, width=1.5, dash=None, columns: int = COLUMNS, **kw) -> dict:
+#: :func:`_tline`'s "the caller has not looked at the time vector" (None means not fixed-rate).
+_UNKNOWN_RATE = object()
+
+
+def _tline(t, y, name, color=None, width=1.5, dash=None, columns: int = COLUMNS, *,
+           step_s=_UNKNOWN_RATE, **kw) -> dict:
     """A time trace: min/max decimated (:func:`minmax_columns`) and placed by ``x0``/``dx``
-    when ``t`` is fixed-rate, else min/max downsampled with its x array."""
+    when ``t`` is fixed-rate, else min/max downsampled with its x array.  ``step_s``:
+    :func:`_fixed_rate` of ``t`` when the caller has it (a figure of several traces on one
+    time vector checks it once)."""
     t = np.asarray(t, dtype=float)
-    dt = _fixed_rate(t)
+    dt = _fixed_rate(t) if step_s is _UNKNOWN_RATE else step_s
     if dt is None:
         return _line(*downsample_minmax(t, y, 2 * columns), name, color, width, dash, **kw)
     vals, per = minmax_columns(y, columns)
@@ -475,9 +482,9 @@ def current_figure(t_s, currents_a, design_limit_a=4.0, amp_limit_a=6.0, force_n
               for d, lab in ((force_n, "force (N)"), (dac_v, "D/A (V)")) if d is not None]
     if t.size < 2 or i.shape != (t.size, 3) or not _finite(t, i, *(e[0] for e in extras)):
         return empty_figure("The run produced no finite currents to draw.", title)
-    traces = []
+    traces, step = [], _fixed_rate(t)
     for k, name in enumerate("abc"):
-        traces.append(_tline(t, i[:, k], f"i{name}", PHASE_COLORS[k], 1.2))
+        traces.append(_tline(t, i[:, k], f"i{name}", PHASE_COLORS[k], 1.2, step_s=step))
     shapes, notes = [], []
     for level, color, text in limit_bands(design_limit_a, amp_limit_a):
         shapes += [_hline(s * level, color=color, width=1.5) for s in (1, -1)]
@@ -494,7 +501,7 @@ def current_figure(t_s, currents_a, design_limit_a=4.0, amp_limit_a=6.0, force_n
             name = lab.split()[0] + (f" {'abc'[k]}" if data.shape[1] > 1 else "")
             traces.append(_tline(t, data[:, k], name,
                                  PHASE_COLORS[k] if data.shape[1] > 1 else "#333",
-                                1.0, xaxis="x2", yaxis="y2",
+                                1.0, xaxis="x2", yaxis="y2", step_s=step,
                                 **({"line": dict(width=1.0, dash="dot",
                                                  color=PHASE_COLORS[k])} if data.shape[1] > 1
                                    else {})))
@@ -509,10 +516,10 @@ def estimate_figure(t_s, estimate_m, truth_m,
     t = np.asarray(t_s, float)
     if t.size < 2 or not _finite(t, estimate_m, truth_m):
         return empty_figure("No finite estimate to draw.", title)
-    traces = []
+    traces, step = [], _fixed_rate(t)
     for data, name, color in ((truth_m, "truth xus - xr", "#333"),
                               (estimate_m, "estimate", _C["orange"])):
-        traces.append(_tline(t, np.asarray(data, float) * 1e3, name, color, 1.3))
+        traces.append(_tline(t, np.asarray(data, float) * 1e3, name, color, 1.3, step_s=step))
     return _figure(traces, title, xaxis=dict(_AXIS, title=_axis_title(text="time (s)")),
                    yaxis=dict(_AXIS, title=_axis_title(text="tire deflection (mm)")))
 
@@ -534,13 +541,13 @@ def estimates_figure(t_s, estimates, truth, observer_poles, controller_on=None,
     if t.size < 2 or est.shape != tru.shape or est.shape[1:] != (4,) or not _finite(t, est, tru):
         return empty_figure("No finite estimate to draw.", title)
     on = np.ones(t.size, bool) if controller_on is None else np.asarray(controller_on, bool)
-    traces, ann, axes = [], [], {}
+    traces, ann, axes, step = [], [], {}, _fixed_rate(t)
     for k, (name, unit, scale) in enumerate(ESTIMATED_STATES):
         xa, ya = ("x", "y") if k == 0 else (f"x{k + 1}", f"y{k + 1}")
         for data, label, color in ((tru[:, k], "truth", "#333"),
                                    (est[:, k], "estimate", _C["orange"])):
-            traces.append(dict(_tline(t, data * scale, label, color, 1.2), xaxis=xa, yaxis=ya,
-                               showlegend=k == 0, legendgroup=label))
+            traces.append(dict(_tline(t, data * scale, label, color, 1.2, step_s=step),
+                               xaxis=xa, yaxis=ya, showlegend=k == 0, legendgroup=label))
         err = est[on, k] - tru[on, k]
         ref = float(np.sqrt(np.mean(tru[on, k] ** 2))) if on.any() else 0.0
         share = (f"RMS error {100 * float(np.sqrt(np.mean(err ** 2))) / ref:.0f} % of the "

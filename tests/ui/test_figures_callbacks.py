@@ -29,6 +29,16 @@ def test_encode_copies_containers_and_turns_numpy_into_json_values():
     json.dumps(out)                                    # nothing numpy is left
 
 
+def test_a_time_trace_given_its_rate_is_the_one_that_finds_it():
+    t = np.arange(5000) * 1e-3
+    y = np.sin(7.0 * t)
+    for tt in (t, t ** 1.5):                       # fixed-rate, and not
+        found = fg._tline(tt, y, "y", xaxis="x2")
+        given = fg._tline(tt, y, "y", xaxis="x2", step_s=fg._fixed_rate(tt))
+        assert json.dumps(fg._encode(found)) == json.dumps(fg._encode(given))
+    assert "x0" in fg._tline(t, y, "y") and "x" in fg._tline(t ** 1.5, y, "y")
+
+
 def test_downsample_keeps_peaks_and_bounds_size():
     t = np.linspace(0, 10, 100_000)
     y = np.sin(2 * np.pi * 3.5 * t)

@@ -265,6 +265,9 @@ def _vrect(x0, x1, color, opacity=0.2, xref="x", yref="paper") -> dict:
 _TYPED = {"float32": "f4", "float64": "f8", "int8": "i1", "int16": "i2", "int32": "i4",
           "uint8": "u1", "uint16": "u2", "uint32": "u4"}
 _NUMPY = {v: k for k, v in _TYPED.items()}
+#: :data:`_TYPED` keyed by the dtypes themselves (no ``str(dtype)`` per array); a dtype of
+#: the other byte order compares unequal to these, as its name differs from theirs.
+_TYPED_BY_DTYPE = {np.dtype(k): v for k, v in _TYPED.items()}
 
 
 #: The exact types :func:`_encode` passes through as they are (JSON scalars): tested by
@@ -291,9 +294,9 @@ def _encode(obj):
     if isinstance(obj, np.ndarray):
         if obj.dtype.kind == "b":
             obj = obj.astype(np.uint8)
-        elif obj.dtype.kind in "iu" and str(obj.dtype) not in _TYPED:
+        elif obj.dtype.kind in "iu" and obj.dtype not in _TYPED_BY_DTYPE:
             obj = obj.astype(np.int32)
-        code = _TYPED.get(str(obj.dtype))
+        code = _TYPED_BY_DTYPE.get(obj.dtype)
         if code is None or obj.ndim != 1:
             return obj.tolist()
         return {"dtype": code, "bdata": base64.b64encode(np.ascontiguousarray(obj)).decode("ascii")}

@@ -267,11 +267,19 @@ def _loop_analysis(key: str, ctrl, road: float | None) -> tuple:
         fig = fg.bode_figure(curves, mgs, road_rad_s=road,
                              title="LQ loops broken at the plant input, models a and b (Fig. 12)")
         return fig, None, tuple(lines), tuple(warnings), loop_m
-    label = "fuzzy" if key == "fuzzy" else "sliding-mode"
-    fig = fg.bode_figure([("G", omega, gm, gp)], road_rad_s=road,
-                         title=f"Plant G(s); the {label} controller is nonlinear: no loop "
-                               f"transfer function")
-    return fig, None, tuple(lines), tuple(warnings), {}
+    return _plant_only_figure(plant, "fuzzy" if key == "fuzzy" else "sliding-mode", road), \
+        None, tuple(lines), tuple(warnings), {}
+
+
+@functools.lru_cache(maxsize=64)
+def _plant_only_figure(plant: QuarterCar, label: str, road: float | None) -> dict:
+    """The loop figure of a nonlinear controller: the plant's Bode plot alone, a function of
+    the (frozen) plant, the controller's name and the road only, so a slider change of the
+    fuzzy or sliding-mode controller reuses it (shared, like :func:`_loop_analysis`'s)."""
+    omega, gm, gp = _plant_bode(plant, BODE_POINTS)
+    return fg.bode_figure([("G", omega, gm, gp)], road_rad_s=road,
+                          title=f"Plant G(s); the {label} controller is nonlinear: no loop "
+                                f"transfer function")
 
 
 def _windows(res) -> dict:

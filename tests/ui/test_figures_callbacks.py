@@ -27,6 +27,8 @@ def test_encode_copies_containers_and_turns_numpy_into_json_values():
     assert np.array_equal(dec["x"], [0, 1, 2]) and np.array_equal(dec["i"], [0, 1])
     assert out["k"] is not inner and out["k"]["a"] is not inner["a"]
     json.dumps(out)                                    # nothing numpy is left
+    swapped = fg._encode({"f": np.arange(2, dtype=">f4"), "i": np.arange(2, dtype=">i4")})
+    assert swapped["f"] == [0.0, 1.0] and swapped["i"]["dtype"] == "i4"
 
 
 def test_a_time_trace_given_its_rate_is_the_one_that_finds_it():

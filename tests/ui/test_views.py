@@ -112,3 +112,22 @@ def test_breakdown_names_the_other_assumption_set(aset, other):
 def test_limit_warning_names_the_limit_that_binds(aset, shown):
     warnings = views.evaluate("smc", _params(assumptions=aset))["warnings"]
     assert any(w.startswith(f"The current limit {shown} binds") for w in warnings), warnings
+
+
+def test_a_nonlinear_controller_s_loop_figure_is_the_plant_s_bode_reused_across_changes():
+    """The fuzzy and sliding-mode loop figure depends on the plant, the name and the road
+    only: two designs share it, and it is the plant's Bode figure with its title."""
+    from qcar_web.params import controller_from_params
+    from qcar_web.ui import figures as fg
+    scen = scenario_from_params(DEFAULTS)
+    for key, pid, values in (("fuzzy", "fz-in-width", (0.8, 1.6)),
+                             ("smc", "smc-epsilon", (0.003, 0.007))):
+        loops = [views.loop_analysis(key, controller_from_params(key, {**DEFAULTS, pid: v}),
+                                     scen)[0] for v in values]
+        assert loops[0] is loops[1]
+        omega, gm, gp = views._plant_bode(qw.QuarterCar(), views.BODE_POINTS)
+        label = "fuzzy" if key == "fuzzy" else "sliding-mode"
+        assert loops[0] == fg.bode_figure(
+            [("G", omega, gm, gp)], road_rad_s=scen.road_freq_rad_s,
+            title=f"Plant G(s); the {label} controller is nonlinear: no loop transfer "
+                  f"function")

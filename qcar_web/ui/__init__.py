@@ -51,12 +51,20 @@ def create_app(**dash_kwargs):
 
 
 def warm_up() -> None:
-    """Compile every kernel variant and evaluate every controller's default design, uncached.
+    """Compile every kernel variant and evaluate every controller's default design, uncached,
+    then move what the process holds to the garbage collector's permanent generation.
 
     Loads the compiled kernels and the design code paths into this process; called by
     ``app.py`` before gunicorn forks (``preload_app``), every worker inherits them and no
-    student's first slider move (or first switch to ideal mode) pays for it.
+    student's first slider move (or first switch to ideal mode) pays for it.  The start-up's
+    objects (Dash's layout and callbacks, numpy, scipy, numba, python-control: ~270,000
+    tracked containers) never become garbage; after ``gc.freeze()`` the cyclic collector no
+    longer walks them, so the full collection a request triggers now and then (measured in
+    process: 94-786 ms without the freeze) walks only what the requests made.  The forked
+    workers inherit the frozen state (and the collector no longer writes to those pages).
     """
+    import gc
+
     from ..params import CONTROLLER_KEYS, DEFAULTS
     from ..simulation import precompile
     from . import views
@@ -64,6 +72,8 @@ def warm_up() -> None:
     precompile()
     for key in CONTROLLER_KEYS:
         views.evaluate(key, dict(DEFAULTS))
+    gc.collect()                    # what is garbage now is freed, not frozen
+    gc.freeze()
 
 
 __all__ = ["create_app", "warm_up"]

@@ -136,15 +136,36 @@ def minmax_columns(y, columns: int = COLUMNS) -> tuple[np.ndarray, int]:
     b = -(-n // w)
     if b * w > n:
         y = np.concatenate([y, np.full(b * w - n, y[-1])])
-    runs = y.reshape(b, w)
-    i_min, i_max = runs.argmin(axis=1), runs.argmax(axis=1)
-    rows = np.arange(b)
-    lo, hi = runs[rows, i_min], runs[rows, i_max]
-    min_first = i_min <= i_max
+    return _runs_minmax(np.ascontiguousarray(y).reshape(b, w)), (w // 2 if w % 2 == 0
+                                                                  else w / 2)
+
+
+@numba.njit(cache=True)
+def _runs_minmax(runs):
+    """Each row's min and max in the order they occur (min first when they tie), as
+    ``argmin``/``argmax`` along the rows pick them: the first occurrence, a NaN as both
+    (compiled: numpy's per-row reductions over rows of ~16 samples cost ~30 us a trace)."""
+    b, w = runs.shape
     out = np.empty(2 * b)
-    out[0::2] = np.where(min_first, lo, hi)
-    out[1::2] = np.where(min_first, hi, lo)
-    return out, (w // 2 if w % 2 == 0 else w / 2)
+    for r in range(b):
+        i_min = i_max = 0
+        lo = hi = runs[r, 0]
+        if not np.isnan(lo):
+            for j in range(1, w):
+                v = runs[r, j]
+                if np.isnan(v):
+                    i_min = i_max = j
+                    lo = hi = v
+                    break
+                if v < lo:
+                    lo, i_min = v, j
+                if v > hi:
+                    hi, i_max = v, j
+        if i_min <= i_max:
+            out[2 * r], out[2 * r + 1] = lo, hi
+        else:
+            out[2 * r], out[2 * r + 1] = hi, lo
+    return out
 
 
 def _fixed_rate(t: np.ndarray) -> float | None:

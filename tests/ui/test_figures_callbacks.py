@@ -41,6 +41,33 @@ def test_a_time_trace_given_its_rate_is_the_one_that_finds_it():
     assert "x0" in fg._tline(t, y, "y") and "x" in fg._tline(t ** 1.5, y, "y")
 
 
+def _runs_minmax_numpy(runs):
+    """The reference: numpy's row reductions (first occurrence; a NaN is both)."""
+    i_min, i_max = runs.argmin(axis=1), runs.argmax(axis=1)
+    rows = np.arange(runs.shape[0])
+    lo, hi = runs[rows, i_min], runs[rows, i_max]
+    out = np.empty(2 * runs.shape[0])
+    out[0::2] = np.where(i_min <= i_max, lo, hi)
+    out[1::2] = np.where(i_min <= i_max, hi, lo)
+    return out
+
+
+@pytest.mark.parametrize("kind", ["noise", "ties", "flat", "nan", "steps"])
+def test_runs_minmax_is_numpy_s_row_argmin_argmax(kind):
+    rng = np.random.default_rng(11)
+    y = rng.normal(size=(400, 16))
+    if kind == "ties":
+        y = np.round(y, 1)
+    elif kind == "flat":
+        y = np.zeros((400, 16))
+    elif kind == "nan":
+        y[rng.integers(0, 400, 20), rng.integers(0, 16, 20)] = np.nan
+    elif kind == "steps":
+        y = np.repeat(rng.normal(size=(400, 4)), 4, axis=1)
+    got, want = fg._runs_minmax(y), _runs_minmax_numpy(y)
+    assert np.array_equal(got, want, equal_nan=True)
+
+
 def test_downsample_keeps_peaks_and_bounds_size():
     t = np.linspace(0, 10, 100_000)
     y = np.sin(2 * np.pi * 3.5 * t)

@@ -76,6 +76,9 @@ class DashClient:
         layout = json.loads(self.get("/_dash-layout"))
         self.callbacks = dashreq.from_json(json.loads(self.get("/_dash-dependencies")), layout)
         self.values = {cid: dict(props) for cid, props in dashreq.component_props(layout).items()}
+        # what the page's observer writes at once (assets/onscreen.js): at 1280x720 up to
+        # 1920x1080 and on a phone the detail box opens below the first screen
+        self.values.setdefault(ids.DETAIL_ON_SCREEN, {})["data"] = False
 
     def fire(self, cb: dashreq.Callback, changed: list) -> tuple[dict, int]:
         """POST one callback; apply its outputs to the held values; returns (response, bytes)."""
@@ -270,7 +273,12 @@ ANSWER_PARTS = (("design + run + figures (views.evaluate)", "ui/views.py", "eval
 def _figures_request(app):
     """``(post(store) -> (seconds, raw bytes), callback)``: the figures callback of ``app``
     (the one writing the readout, fed by the design store) posted through Flask's test
-    client, the way the renderer posts it, with the other inputs at their layout values."""
+    client, the way the renderer posts it, with the other inputs at their layout values.
+
+    ``post(store, signatures=True, on_screen=False, scrolled_in=False)``: ``on_screen`` is
+    the page's detail flag (:mod:`.ui.onscreen`; false: the box below the first screen, as
+    a normal layout opens); ``scrolled_in``: the request the box's coming on screen sends
+    (the same store)."""
     client = app.server.test_client()
     cbs = dashreq.discover(client)
     figures = next(cb for cb in cbs if cb.listens_to(ids.DESIGN_STORE, "data")
@@ -278,11 +286,13 @@ def _figures_request(app):
     values = {cid: dict(props) for cid, props in dashreq.component_props(
         client.get("/_dash-layout").get_json()).items()}
 
-    def post(store, signatures=True):
+    def post(store, signatures=True, on_screen=False, scrolled_in=False):
         values[ids.DESIGN_STORE] = {"data": store}
+        values[ids.DETAIL_ON_SCREEN] = {"data": on_screen}
         if not signatures:                           # a page that holds none: whole figures
             values.pop(ids.FIGURE_SIGNATURES, None)
-        body = json.dumps(figures.body(changed=f"{ids.DESIGN_STORE}.data", values=values))
+        changed = f"{ids.DETAIL_SHOWN}.data" if scrolled_in else f"{ids.DESIGN_STORE}.data"
+        body = json.dumps(figures.body(changed=changed, values=values))
         t0 = time.perf_counter()
         r = client.post(dashreq.UPDATE, data=body, content_type="application/json")
         dt = time.perf_counter() - t0
@@ -293,19 +303,31 @@ def _figures_request(app):
     return post, figures
 
 
+def _per_output(raw: bytes) -> dict:
+    """Bytes of each output of one answer (its JSON, compact)."""
+    return {f"{cid}.{prop}": len(json.dumps(v, separators=(",", ":")))
+            for cid, props in json.loads(raw)["response"].items() for prop, v in props.items()}
+
+
 def measure_answers(n: int = 40, seed: int = 2, profile_n: int = 10,
                     signatures: bool = True) -> dict:
     """The figures callback's answer to a slider change of each controller, in process
     (Flask's test client, no HTTP): a default design with the slider of
     :data:`ANSWER_SLIDERS` at a new value each time (no cache hits).
 
-    Per controller: the answer's bytes (median, max, and per output), the request's time in
-    the process (p50/p95 ms: Dash's dispatch, the callback, the JSON; gunicorn and the
-    socket are not in it) and, from ``profile_n`` more changes under cProfile, the
-    cumulative time per request of each of :data:`ANSWER_PARTS` (cProfile's overhead
-    inflates these; they are for their proportions).  ``signatures``: the page sends back
-    the figures' signatures it got (:mod:`.ui.figpatch`, as the browser does: Patches where
-    a figure's shape is unchanged); False: it holds none (every figure whole).
+    The page as it opens: the detail box below the first screen (at 1280x720 up to
+    1920x1080 and on a phone its top is 1300-3300 px down the page), so its flag is false
+    and the answers carry no detail figure (:mod:`.ui.onscreen`).  Per controller: the
+    answer's bytes (median, max, and per output), the request's time in the process
+    (p50/p95 ms: Dash's dispatch, the callback, the JSON; gunicorn and the socket are not
+    in it) and, from ``profile_n`` more changes under cProfile, the cumulative time per
+    request of each of :data:`ANSWER_PARTS` (cProfile's overhead inflates these; they are
+    for their proportions).  Then the box scrolled into view: ``scroll_in`` (the one
+    request that draws the detail then: bytes, ms) and ``on_screen`` (``n`` more changes
+    with the detail on screen: bytes median/max and per output, request p50/p95).
+    ``signatures``: the page sends back the figures' signatures it got (:mod:`.ui.figpatch`,
+    as the browser does: Patches where a figure's shape is unchanged); False: it holds none
+    (every figure whole).
     """
     import cProfile
     import pstats
@@ -328,14 +350,15 @@ def measure_answers(n: int = 40, seed: int = 2, profile_n: int = 10,
         def store(value, controller=controller, pid=pid):
             return {"controller": controller, "params": {**DEFAULTS, pid: value}}
         post(store(DEFAULTS[pid]))                       # the controller selected, warm
-        times, sizes, raw = [], [], b""
-        for _ in range(n):
-            dt, raw = post(store(round(rng.uniform(lo, hi), 7)), signatures)
-            times.append(dt * 1e3)
-            sizes.append(len(raw))
-        parts = {f"{cid}.{prop}": len(json.dumps(v, separators=(",", ":")))
-                 for cid, props in json.loads(raw)["response"].items()
-                 for prop, v in props.items()}
+
+        def changes(on_screen, store=store, lo=lo, hi=hi):
+            times, sizes, raw = [], [], b""
+            for _ in range(n):
+                dt, raw = post(store(round(rng.uniform(lo, hi), 7)), signatures, on_screen)
+                times.append(dt * 1e3)
+                sizes.append(len(raw))
+            return times, sizes, raw
+        times, sizes, raw = changes(False)
         prof = cProfile.Profile()
         for _ in range(profile_n):
             v = round(rng.uniform(lo, hi), 7)
@@ -346,9 +369,18 @@ def measure_answers(n: int = 40, seed: int = 2, profile_n: int = 10,
         timed = {label: 1e3 * sum(st[3] for (file, _, fn), st in stats.items()
                                   if file.endswith(suffix) and fn == name) / profile_n
                  for label, suffix, name in ANSWER_PARTS}
-        out[controller] = {"slider": pid, "n": n, "bytes_median": int(np.median(sizes)),
-                           "bytes_max": int(np.max(sizes)), "bytes_per_output": parts,
-                           "request": _stats(times), "profiled_ms_per_request": timed}
+        dt_in, raw_in = post(store(v), signatures, True, scrolled_in=True)
+        on_times, on_sizes, on_raw = changes(True)
+        out[controller] = {"slider": pid, "n": n, "detail_on_screen": False,
+                           "bytes_median": int(np.median(sizes)),
+                           "bytes_max": int(np.max(sizes)), "bytes_per_output": _per_output(raw),
+                           "request": _stats(times), "profiled_ms_per_request": timed,
+                           "scroll_in": {"bytes": len(raw_in), "ms": dt_in * 1e3,
+                                         "bytes_per_output": _per_output(raw_in)},
+                           "on_screen": {"bytes_median": int(np.median(on_sizes)),
+                                         "bytes_max": int(np.max(on_sizes)),
+                                         "bytes_per_output": _per_output(on_raw),
+                                         "request": _stats(on_times)}}
     out["bytes_max_any_controller"] = max(r["bytes_max"] for r in out.values())
     shutil.rmtree(cache_dir, ignore_errors=True)
     return out
@@ -373,15 +405,26 @@ def answers_as_served(signatures: bool = True) -> dict:
 
 
 def format_answers(res: dict) -> str:
+    """The answers' table: the page as it opens (the detail below the first screen), then
+    the detail on screen, and the request that draws it when it scrolls into view."""
+    def kb(row):
+        return f"{row['bytes_median'] / 1e3:.1f}/{row['bytes_max'] / 1e3:.1f}"
     lines = [f"{'controller':10s} {'slider':12s} {'KB median/max':>14s} {'p50 ms':>7s} "
              f"{'p95 ms':>7s}  profiled ms/request: "
              + ", ".join(lab.split(" (")[0] for lab, _, _ in ANSWER_PARTS)]
     for key in ANSWER_SLIDERS:
         r = res[key]
-        kb = f"{r['bytes_median'] / 1e3:.1f}/{r['bytes_max'] / 1e3:.1f}"
-        lines.append(f"{key:10s} {r['slider']:12s} {kb:>14s} "
+        lines.append(f"{key:10s} {r['slider']:12s} {kb(r):>14s} "
                      f"{r['request']['p50_ms']:7.1f} {r['request']['p95_ms']:7.1f}  "
                      + ", ".join(f"{v:.1f}" for v in r["profiled_ms_per_request"].values()))
+    lines += ["(detail box off screen, as the page opens; with it on screen:)",
+              f"{'controller':10s} {'slider':12s} {'KB median/max':>14s} {'p50 ms':>7s} "
+              f"{'p95 ms':>7s}  scrolled into view: KB, ms"]
+    for key in ANSWER_SLIDERS:
+        r = res[key]
+        on, sc = r["on_screen"], r["scroll_in"]
+        lines.append(f"{key:10s} {r['slider']:12s} {kb(on):>14s} {on['request']['p50_ms']:7.1f} "
+                     f"{on['request']['p95_ms']:7.1f}  {sc['bytes'] / 1e3:.1f}, {sc['ms']:.1f}")
     return "\n".join(lines)
 
 
@@ -520,6 +563,9 @@ TARGETS = [
     ("answer payload (max)", ("slider_change", "payload_bytes_max"), 60_000, "B"),
     *[(f"figures answer, {key}: {pid} change (max)", ("answers", key, "bytes_max"),
        60_000, "B") for key, (pid, _) in ANSWER_SLIDERS.items()],
+    *[(f"  the same, {key}, the detail scrolled on screen", ("answers", key, "on_screen",
+                                                           "bytes_max"), 60_000, "B")
+      for key in ANSWER_SLIDERS],
     ("figures request in process: ll-gain, p95", ("answers", "leadlag", "request",
                                                         "p95_ms"), 8.0, "ms"),
     ("load p95 (users x 1/s, 2 workers, locust)", ("load", "p95_ms"), 300.0, "ms"),

@@ -65,6 +65,9 @@ def test_the_load_plan_names_the_slider_and_the_store(monkeypatch, isolated_env)
     entry = plan["figures"]["inputs"][plan["figures_slot"]]
     assert entry["id"] == ids.DESIGN_STORE and entry["value"]["controller"] == "leadlag"
     assert perf.SLIDER in entry["value"]["params"]
+    # the page as it opens: its observer has found the detail box below the first screen
+    flags = [e["value"] for e in plan["figures"]["state"] if e["id"] == ids.DETAIL_ON_SCREEN]
+    assert flags == [False]
 
 
 def test_a_change_posts_the_figures_only_and_the_page_writes_the_link(monkeypatch,
@@ -102,10 +105,19 @@ def test_the_answer_rows_measure_each_controllers_figures_answer(isolated_env):
         row = res[key]
         assert row["slider"] == pid and row["n"] == 2
         assert 0 < row["bytes_median"] <= row["bytes_max"] <= res["bytes_max_any_controller"]
-        assert f"{ids.DETAIL_GRAPH}.figure" in row["bytes_per_output"]
+        # the page as it opens: the detail box below the first screen, no detail sent; on
+        # screen, and the request that draws it when it scrolls into view, with it
+        assert row["detail_on_screen"] is False
+        assert f"{ids.DETAIL_GRAPH}.figure" not in row["bytes_per_output"]
+        assert f"{ids.DETAIL_GRAPH}.figure" in row["scroll_in"]["bytes_per_output"]
+        on = row["on_screen"]
+        assert f"{ids.DETAIL_GRAPH}.figure" in on["bytes_per_output"]
+        assert 0 < on["bytes_median"] <= on["bytes_max"]
         assert set(row["profiled_ms_per_request"]) == {lab for lab, _, _ in perf.ANSWER_PARTS}
         assert row["request"]["p50_ms"] <= row["request"]["p95_ms"]
     rows = {r["what"]: r for r in perf.targets({"answers": res})}
     assert rows["figures answer, lq: lq-q1 change (max)"]["measured"] == res["lq"]["bytes_max"]
     assert rows["answer payload (max)"]["measured"] is None
     assert "lq-q1" in perf.format_answers(res)
+    assert rows["  the same, lq, the detail scrolled on screen"]["measured"] == \
+        res["lq"]["on_screen"]["bytes_max"]

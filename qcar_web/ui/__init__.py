@@ -23,6 +23,7 @@ def create_app(**dash_kwargs):
         classroom,
         fuzzy_panel,
         layout,
+        onscreen,
         security,
         state_sync,
         studies_tab,
@@ -43,6 +44,7 @@ def create_app(**dash_kwargs):
     callbacks.register(app, memo)
     throttle.register(app)
     state_sync.register(app)
+    onscreen.register(app)
     classroom.register(app, memo)
     fuzzy_panel.register(app, memo)
     studies_tab.register(app, memo, manager)

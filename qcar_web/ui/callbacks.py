@@ -24,6 +24,7 @@ from . import (
     figpatch,
     ids,
     notes,
+    onscreen,
     qr,
     state,
     state_sync,
@@ -149,6 +150,7 @@ def register(app, memo=None) -> None:
     notes_cached = memo.wrap("notes", notes.notes_view)
     why_cached = memo.wrap("why", views.breakdown_view)
     loop_view_cached = memo.wrap("loopview", designtools.loop_view)
+    detail_cached = memo.wrap("detail", views.detail_view)
     design_panel.register(app, loop_view_cached)
 
     # the state callback: links, reset, import, the controller, the tab, the fuzzy designer's
@@ -206,11 +208,20 @@ def register(app, memo=None) -> None:
         Output(ids.ANIM_STORE, "data"),
         Input(ids.DESIGN_STORE, "data"), Input(ids.EXTRA_TRACES, "value"),
         Input(ids.LOOP_VIEW, "value"), Input(ids.PINS_STORE, "data"),
-        State(ids.FIGURE_SIGNATURES, "data"), State(ids.TABS, "value"))
-    def _evaluate(data, extras, view, pins, sent, tab):
+        Input(ids.DETAIL_SHOWN, "data"),
+        State(ids.FIGURE_SIGNATURES, "data"), State(ids.TABS, "value"),
+        State(ids.DETAIL_ON_SCREEN, "data"))
+    def _evaluate(data, extras, view, pins, _shown, sent, tab, detail_on):
         controller, params, _ = views.design_from_store(data)
         extras = extras if isinstance(extras, list) else []
-        out = evaluate_cached(views.design_key(controller, params), views.extras_key(extras))
+        dkey = views.design_key(controller, params)
+        out = evaluate_cached(dkey, views.extras_key(extras))
+        # the detail only while its box is on screen (:mod:`.onscreen`; a new loop view leaves
+        # it as it is); the box's hidden follows the design alone
+        drawn = (onscreen.on_screen(detail_on) and out["detail_shown"]
+                 and ctx.triggered_id != ids.LOOP_VIEW)
+        if drawn and out["detail"] is None:     # one drawn from the run: apart, cached
+            out = {**out, "detail": detail_cached(dkey)}
         t = design_panel.tune_outputs(out, controller, params, view, pins, evaluate_cached,
                                       loop_view_cached, views.design_key)
         # each graph gets the moves of its figure (a Patch) when the page shows one of the
@@ -221,15 +232,18 @@ def register(app, memo=None) -> None:
             loop, sigs["loop"] = figure_answer(t["loop"], sent.get("loop"))
             return (loop, *[no_update] * 7, t["tools"], sigs, no_update)
         detail = t["detail"] if t["detail"] is not None else fg.empty_figure("")
-        figs = {}
-        for key, fig in zip(PATCHED_GRAPHS, (t["loop"], t["response"], t["current"], detail),
-                            strict=True):
+        graphs = PATCHED_GRAPHS if drawn or not out["detail_shown"] else PATCHED_GRAPHS[:-1]
+        # off screen the detail graph keeps its figure, and the page its signature
+        figs = {"detail": no_update}
+        for key in graphs:
+            fig = {"loop": t["loop"], "response": t["response"], "current": t["current"],
+                   "detail": detail}[key]
             figs[key], sigs[key] = figure_answer(fig, sent.get(key))
         # the car's animation of the run rides along (one request a change, not two) while
         # the Tune tab shows it
         anim = out.get("animation") if tab in (None, ids.TAB_TUNE) else no_update
         return (figs["loop"], figs["response"], figs["current"], figs["detail"],
-                t["detail"] is None, readout_children(out), t["scorecard"], t["pins"],
+                not out["detail_shown"], readout_children(out), t["scorecard"], t["pins"],
                 t["tools"], sigs, anim)
 
     @app.callback(Output(ids.WHY_LIST, "children"), Output(ids.WHY, "hidden"),

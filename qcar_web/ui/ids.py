@@ -57,6 +57,11 @@ RESPONSE_GRAPH = "response-graph"
 CURRENT_GRAPH = "current-graph"
 DETAIL_GRAPH = "detail-graph"
 DETAIL_BOX = "detail-box"
+#: Whether the detail box is on screen (a boolean the page writes, assets/onscreen.js:
+#: the figures callback draws the detail only while it is true; true until observed), and
+#: the moment it last came on screen (the figures callback's input that draws it then).
+DETAIL_ON_SCREEN = "detail-on-screen"
+DETAIL_SHOWN = "detail-shown"
 #: The signatures of the figures the Tune tab's graphs show (``{"loop": sig, ...}``,
 #: :mod:`.figpatch`): the figures callback reads them and sends Patches where it can.
 FIGURE_SIGNATURES = "figure-signatures"

@@ -28,6 +28,7 @@ from . import (
     downloads,
     fuzzy_panel,
     ids,
+    onscreen,
     state_sync,
     studies_tab,
 )
@@ -244,7 +245,7 @@ def build_layout() -> html.Div:
     return html.Div([
         dcc.Location(id=ids.URL, refresh=False),
         dcc.Store(id=ids.DESIGN_STORE), dcc.Store(id=ids.FUZZY_EDIT),
-        dcc.Store(id=ids.FIGURE_SIGNATURES),
+        dcc.Store(id=ids.FIGURE_SIGNATURES), *onscreen.stores(),
         dcc.Store(id=ids.DRAG_GATE), dcc.Store(id=ids.NOTES_TRIGGER), *state_sync.stores(),
         dcc.Download(id=ids.DOWNLOAD_JSON), dcc.Download(id=ids.DOWNLOAD_CSV),
         *classroom.stores(),

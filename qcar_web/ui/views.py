@@ -7,6 +7,8 @@ the result to Dash; everything here can be tested and memoized on tuples of scal
 - :func:`sync_state`: one change of the URL, reset, import or a control -> the controls to
   update, the URL and the design store;
 - :func:`evaluate` (:func:`evaluate_view` cached): design, run, loop analysis and figures;
+- :func:`detail` (:func:`detail_view` cached): the detail box's figure alone (drawn only
+  while the box is on screen);
 - :func:`compare` (:func:`compare_view` cached): all four controllers on one scenario;
 - :func:`traces_csv`: the run as CSV.
 
@@ -304,9 +306,9 @@ def _travel_on_m(res) -> float | None:
 def _failed(message: str, notices, title_lines=()) -> dict:
     empty = fg.empty_figure(message)
     return {"loop": empty, "response": empty, "current": empty, "detail": empty,
-            "attenuation_pct": None, "headline": "—", "lines": list(title_lines),
-            "warnings": [message], "notices": list(notices), "ceiling": "—", "why": [],
-            "animation": None}
+            "detail_shown": True, "attenuation_pct": None, "headline": "—",
+            "lines": list(title_lines), "warnings": [message], "notices": list(notices),
+            "ceiling": "—", "why": [], "animation": None}
 
 
 #: The thesis's cam (Section IV): its measured attenuations belong to this road only.
@@ -426,43 +428,109 @@ def sliding_line(fig: dict) -> str:
             f"{100 * fig['fraction_at_limit']:.0f} % of the time")
 
 
-def evaluate(controller, params, extras=()) -> dict:
+def _build_and_run(key: str, params: dict) -> tuple:
+    """``(controller, scenario, LQ design or None, Results)`` of a cleaned design; raises
+    one of :data:`DESIGN_ERRORS` when it cannot be built (an infeasible LQ design included)
+    or run."""
+    ctrl = controller_from_params(key, params)
+    scen = scenario_from_params(params)
+    design = None
+    if key == "lq":
+        design = ctrl.design()
+        if not design.feasible:
+            raise ValueError(" ".join(design.notes))
+    return ctrl, scen, design, simulate(ctrl, **scen.kwargs())
+
+
+def _cannot_run(exc) -> str:
+    return f"This design cannot be built or run: {exc}"
+
+
+def _diverged(res) -> str:
+    t_end = float(res.t[-1]) if res.t.size else 0.0
+    return f"The loop is unstable: the run diverged at t = {t_end:.2f} s, so nothing is plotted."
+
+
+def _run_detail(key: str, ctrl, params: dict, res, design) -> dict | None:
+    """The detail figure of a run that did not diverge, for the controllers whose detail
+    comes from the run or the rule base (the LQ's estimates, the fuzzy surface, the
+    sliding-mode phase plane); None for the lead-lag (its |S| comes with the loop)."""
+    if key == "lq":
+        return fg.estimates_figure(res.t, res.controller_states[:, list(ESTIMATE_STATES)],
+                                   res.state[:, :4], design.observer_poles, res.controller_on)
+    if key == "fuzzy":
+        return fg.fuzzy_figure(ctrl, params["fz-error"])
+    if key == "smc":
+        meas = res.measurements
+        y, yd, lx, ly = ctrl.phase_plane(meas[:, MEAS_SPRUNG_POS], meas[:, MEAS_SPRUNG_VEL])
+        surf = sliding.surface_signal(ctrl, meas)
+        caps = res.actuator.phase_limits_a(hardware=not res.ideal)
+        return fg.phase_plane_figure(
+            y, yd, lx, ly, ctrl.eps, ctrl.w1, ctrl.w2, res.controller_on,
+            title="Sliding-mode phase plane (Fig. 23), as the guard sees it (measured)",
+            phases=sliding.phase_labels(surf, ctrl.eps, res.dt_s, res.controller_on),
+            at_limit=sliding.at_limit_mask(res.phase_currents, caps))
+    return None
+
+
+def detail(controller, params) -> dict | None:
+    """The detail box's figure of a design, alone: what :func:`evaluate` with ``detail=True``
+    puts under ``"detail"`` (the failure's sentence when the design cannot be built or run
+    or diverges; None when the box is hidden: a lead-lag loop that could not be analysed).
+
+    The Tune tab draws it only while the box is on screen (:mod:`.onscreen`); this is the
+    request that draws it when the box scrolls into view, with no second evaluation.
+    """
+    key, _ = clean_controller(controller)
+    params, _ = clean_params(params)
+    try:
+        ctrl, scen, design, res = _build_and_run(key, params)
+    except DESIGN_ERRORS as exc:
+        return fg.empty_figure(_cannot_run(exc))
+    if res.diverged:
+        return fg.empty_figure(_diverged(res))
+    if key == "leadlag":
+        try:
+            return loop_analysis(key, ctrl, scen)[1]
+        except DESIGN_ERRORS:
+            return None
+    return _run_detail(key, ctrl, params, res, design)
+
+
+def evaluate(controller, params, extras=(), detail: bool = True) -> dict:
     """Design, simulate, analyse and draw one design; never raises.
 
-    Returns ``{"loop", "response", "current", "detail"}`` figures, ``attenuation_pct``
-    (float or None), ``headline`` ("NN.N %"), ``lines`` (thesis figure, peak current,
-    margins), ``warnings`` (plain sentences: limit, infeasible, unstable) and ``notices``
-    (clamped inputs).
+    Returns ``{"loop", "response", "current", "detail"}`` figures, ``detail_shown``
+    (whether the detail box shows: False only for a lead-lag loop that could not be
+    analysed), ``attenuation_pct`` (float or None), ``headline`` ("NN.N %"), ``lines``
+    (thesis figure, peak current, margins), ``warnings`` (plain sentences: limit,
+    infeasible, unstable) and ``notices`` (clamped inputs).
+
+    ``detail=False``: the details drawn from the run (the LQ's estimates, the fuzzy
+    surface, the sliding-mode phase plane) are not built, ``"detail"`` is None for them
+    (:func:`detail` draws one alone, while its box is on screen); the lead-lag's |S| (it
+    comes with the loop analysis) and a failure's sentence are there either way.
     """
     key, note = clean_controller(controller)
     params, notices = clean_params(params)
     notices = ([note] if note else []) + notices
     extras = [e for e in (extras or []) if isinstance(e, str) and e in EXTRA_CHOICES]
     try:
-        ctrl = controller_from_params(key, params)
-        scen = scenario_from_params(params)
-        thesis = (f"thesis, measured on the bed: {THESIS_ATTENUATION_PCT[key]:.0f} %"
-                  if thesis_applies(scen.road) else
-                  "thesis: measured only on its 3.5 Hz, 30 mm cam, not on this road")
-        if key == "lq":
-            design = ctrl.design()
-            if not design.feasible:
-                raise ValueError(" ".join(design.notes))
-        res = simulate(ctrl, **scen.kwargs())
+        ctrl, scen, design, res = _build_and_run(key, params)
     except DESIGN_ERRORS as exc:
-        return _failed(f"This design cannot be built or run: {exc}", notices)
+        return _failed(_cannot_run(exc), notices)
+    thesis = (f"thesis, measured on the bed: {THESIS_ATTENUATION_PCT[key]:.0f} %"
+              if thesis_applies(scen.road) else
+              "thesis: measured only on its 3.5 Hz, 30 mm cam, not on this road")
     try:
         measures: dict = {}
-        loop_fig, detail, margin_lines, warnings = loop_analysis(key, ctrl, scen, measures)
+        loop_fig, drawn, margin_lines, warnings = loop_analysis(key, ctrl, scen, measures)
     except DESIGN_ERRORS as exc:
-        loop_fig, detail, margin_lines = fg.empty_figure(f"No loop analysis: {exc}"), None, []
+        loop_fig, drawn, margin_lines = fg.empty_figure(f"No loop analysis: {exc}"), None, []
         measures = {}
         warnings = [f"The loop could not be analysed: {exc}"]
     if res.diverged:
-        t_end = float(res.t[-1]) if res.t.size else 0.0
-        msg = (f"The loop is unstable: the run diverged at t = {t_end:.2f} s, so nothing is "
-               f"plotted.")
-        out = _failed(msg, notices, [thesis, *margin_lines])
+        out = _failed(_diverged(res), notices, [thesis, *margin_lines])
         out["loop"] = loop_fig
         return out
     if res.unstable:
@@ -515,27 +583,15 @@ def evaluate(controller, params, extras=()) -> dict:
                                 scen.actuator.amp_limit_a,
                                 force_n=res.force if "force" in extras else None,
                                 dac_v=res.dac_voltages if "dac" in extras else None)
-    if key == "lq":
-        detail = fg.estimates_figure(res.t, res.controller_states[:, list(ESTIMATE_STATES)],
-                                     res.state[:, :4], design.observer_poles,
-                                     res.controller_on)
-    elif key == "fuzzy":
-        detail = fg.fuzzy_figure(ctrl, params["fz-error"])
-    elif key == "smc":
-        meas = res.measurements
-        y, yd, lx, ly = ctrl.phase_plane(meas[:, MEAS_SPRUNG_POS], meas[:, MEAS_SPRUNG_VEL])
-        surf = sliding.surface_signal(ctrl, meas)
-        caps = res.actuator.phase_limits_a(hardware=not res.ideal)
-        detail = fg.phase_plane_figure(
-            y, yd, lx, ly, ctrl.eps, ctrl.w1, ctrl.w2, res.controller_on,
-            title="Sliding-mode phase plane (Fig. 23), as the guard sees it (measured)",
-            phases=sliding.phase_labels(surf, ctrl.eps, res.dt_s, res.controller_on),
-            at_limit=sliding.at_limit_mask(res.phase_currents, caps))
+    detail_shown = drawn is not None or key != "leadlag"
+    if detail and key != "leadlag":
+        drawn = _run_detail(key, ctrl, params, res, design)
+    if key == "smc":
         lines.append(sliding_line(sliding.run_figures(ctrl, res)))
     measures.update(requirements.run_measures(att, peak_a, _travel_on_m(res), windows))
-    return {"loop": loop_fig, "response": response, "current": current, "detail": detail,
-            "measures": measures, "attenuation_pct": att, "headline": headline,
-            "headline_label": label,
+    return {"loop": loop_fig, "response": response, "current": current, "detail": drawn,
+            "detail_shown": detail_shown, "measures": measures, "attenuation_pct": att,
+            "headline": headline, "headline_label": label,
             "lines": lines, "warnings": warnings, "notices": notices, "ceiling": ceiling,
             "why": why,
             "animation": animation.animation_data(res, scen.road.freq_hz if cam else None)}
@@ -595,12 +651,20 @@ def breakdown_view(dkey: tuple) -> list[str]:
 
 
 def evaluate_view(dkey: tuple, extras: tuple = ()) -> dict:
-    """:func:`evaluate` of a :func:`design_key` (what is cached).
+    """:func:`evaluate` of a :func:`design_key` without the details drawn from the run
+    (what is cached; :func:`detail_view` is, apart: the Tune tab asks for it only while its
+    box is on screen, and the pins never).
 
-    The figure dicts carry float32 typed arrays: ~100-220 KB pickled, against ~1.6 MB for
-    the run's ``Results``.
+    The figure dicts carry float32 typed arrays: ~40-75 KB pickled (a default design, the
+    extra traces off and on; 90-100 KB with the LQ's or the phase plane's detail, which
+    :func:`detail_view` holds apart), against ~1.6 MB for the run's ``Results``.
     """
-    return evaluate(dkey[0], dict(dkey[1:]), list(extras))
+    return evaluate(dkey[0], dict(dkey[1:]), list(extras), detail=False)
+
+
+def detail_view(dkey: tuple) -> dict | None:
+    """:func:`detail` of a :func:`design_key` (what is cached)."""
+    return detail(dkey[0], dict(dkey[1:]))
 
 
 def compare_view(fkey: tuple) -> dict:

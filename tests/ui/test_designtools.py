@@ -291,7 +291,7 @@ def test_pins_up_to_six_and_one_link_carries_them():
 
 
 def test_tune_outputs_draw_requirements_pins_and_the_scorecard():
-    out = views.evaluate_view(KEY, ())
+    out = dict(views.evaluate_view(KEY, ()), detail=views.detail_view(KEY))
     pin_params = dict(DEFAULTS, **{"ll-gain": 20.0})
     pins = [{"name": "pin 1", "query": dt.query_for("leadlag", pin_params)}]
     t = design_panel.tune_outputs(out, "leadlag", DEFAULTS, "bode", pins, views.evaluate_view,

@@ -196,7 +196,7 @@ def test_a_design_with_more_input_than_output_sets_is_drawn_everywhere():
     edit, _ = D.apply_edit(params, "add-set", _row("input", "NSE"))
     key = views.design_key("fuzzy", dict(params, **edit))
     out = views.evaluate_view(key, ())
-    names = [t.get("name") for t in out["detail"]["data"]]
+    names = [t.get("name") for t in views.detail_view(key)["data"]]
     assert "E1" in names and names.count("NSF") == 1
     assert out["attenuation_pct"] is not None
     view = D.designer_view(key)

@@ -13,6 +13,7 @@ tests check the kernel against them.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 
@@ -87,17 +88,24 @@ class Actuator:
         return 2.0 * self.dac_limit_v / 2.0 ** self.dac_bits
 
     def kernel_params(self) -> np.ndarray:
-        """The actuator as the kernel's parameter vector (layout ``AP_*``)."""
-        ap = np.zeros(N_ACTUATOR_PARAMS)
-        ap[AP_C_INV_A_PER_N] = self.c_inv_a_per_n
-        ap[AP_GAMMA_RAD_PER_M] = self.gamma_rad_per_m
-        ap[AP_OFFSET_M] = self.offset_m
-        ap[AP_DESIGN_LIMIT_A] = self.design_limit_a
-        ap[AP_AMP_GAIN_A_PER_V:AP_AMP_GAIN_A_PER_V + 3] = self.amp_gains_a_per_v
-        ap[AP_DAC_LIMIT_V] = self.dac_limit_v
-        ap[AP_DAC_LSB_V] = self.dac_lsb_v
-        ap[AP_AMP_LIMIT_A] = self.amp_limit_a
-        return ap
+        """The actuator as the kernel's parameter vector (layout ``AP_*``; read-only,
+        memoized: the actuator is frozen, and the vector is made on every run)."""
+        return _actuator_vector(self)
+
+
+@lru_cache(maxsize=64)
+def _actuator_vector(a: Actuator) -> np.ndarray:
+    ap = np.zeros(N_ACTUATOR_PARAMS)
+    ap[AP_C_INV_A_PER_N] = a.c_inv_a_per_n
+    ap[AP_GAMMA_RAD_PER_M] = a.gamma_rad_per_m
+    ap[AP_OFFSET_M] = a.offset_m
+    ap[AP_DESIGN_LIMIT_A] = a.design_limit_a
+    ap[AP_AMP_GAIN_A_PER_V:AP_AMP_GAIN_A_PER_V + 3] = a.amp_gains_a_per_v
+    ap[AP_DAC_LIMIT_V] = a.dac_limit_v
+    ap[AP_DAC_LSB_V] = a.dac_lsb_v
+    ap[AP_AMP_LIMIT_A] = a.amp_limit_a
+    ap.setflags(write=False)
+    return ap
 
     def phase_limits_a(self, hardware: bool = True) -> np.ndarray:
         """The current each phase can reach, A, shape (3,): the design limit, and on the test

@@ -261,8 +261,10 @@ def _compile_batch(ideal: bool, design_limit: bool, stage_kind: int):
             noise = np.empty((0 if ideal else n, engine.N_NOISE))
             engine.fill_noise(seeds[s], sp_b[s][SP_ACCEL_NOISE_M_S2], sp_b[s][SP_LVDT_NOISE_M],
                               noise)
+            # each sample has its own actuator and sensors: the commutation per sample
+            run = (dt, r_dot, x0, enabled, noise, asym_b[s], engine.NO_COMMUTATION_TABLE)
             n_done, _ = loop((phi_b[s], gam_b[s], a_b[s], bc_b[s]), ctrl, stage, ap_b[s],
-                             sp_b[s], (dt, r_dot, x0, enabled, noise, asym_b[s]), out)
+                             sp_b[s], run, out)
             peak = 0.0
             at = 0
             n_on = 0

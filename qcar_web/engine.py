@@ -40,13 +40,13 @@ from .loopform import (
     GUARD_BOUNDARY,
     GUARD_DEADBAND,
     N_MEAS,
-    N_OUT,
     STAGE_LINEAR,
     STAGE_SWITCH,
     STAGE_TABLE,
 )
 from .plant import QuarterCar
 from .sensors import (
+    N_SENSOR_PARAMS,
     SP_ACCEL_HIGHPASS_ALPHA,
     SP_ACCEL_V_PER_M_S2,
     SP_ADC_LIMIT_V,
@@ -82,7 +82,7 @@ _IDEAL_MEASURED_STATE = (0, 1, 2, 4)
 # Derived constants the stages use (reciprocals hoisted out of the loop: a division is the
 # slowest operation of a step).
 (_K_INV_ADC_LSB, _K_INV_ACC_GAIN, _K_INV_LVDT_GAIN, _K_INV_DAC_LSB, _K_INV_6C, _K_INV_GAIN_A,
- _K_INV_GAIN_B, _K_INV_GAIN_C) = range(8)
+ _K_INV_GAIN_B, _K_INV_GAIN_C, _K_LVDT_STEP_M) = range(9)
 _SQRT3 = 1.7320508075688772
 #: Below this commutation-angle error (rad) a 4th-order series replaces two trig calls.
 _SMALL_ANGLE_RAD = 0.05
@@ -164,13 +164,20 @@ def plant_kernel_arrays(disc: DiscretePlant) -> tuple:
 
 
 @numba.njit(cache=True, error_model='numpy')
-def _quantize(v, lsb, inv_lsb, lim):
-    """Clip to +-lim and round to the converter's step (``inv_lsb = 1/lsb``, no division)."""
+def _code(v, inv_lsb, lim):
+    """A converter's code of ``v`` (a float): clipped to +-lim, rounded to the step
+    (``inv_lsb = 1/lsb``, no division)."""
     if v > lim:
         v = lim
     elif v < -lim:
         v = -lim
-    return np.floor(v * inv_lsb + 0.5) * lsb
+    return np.floor(v * inv_lsb + 0.5)
+
+
+@numba.njit(cache=True, error_model='numpy')
+def _quantize(v, lsb, inv_lsb, lim):
+    """``v`` through a converter: :func:`_code` times the step."""
+    return _code(v, inv_lsb, lim) * lsb
 
 
 _U64 = numba.uint64
@@ -242,7 +249,7 @@ def _sign(s):
 @numba.njit(cache=True, fastmath=_FASTMATH, error_model='numpy')
 def _constants(sp, ap):
     """Reciprocals of the sensor and actuator parameters (layout ``_K_*``)."""
-    kc = np.empty(8)
+    kc = np.empty(9)
     kc[_K_INV_ADC_LSB] = 1.0 / sp[SP_ADC_LSB_V]
     kc[_K_INV_ACC_GAIN] = 1.0 / sp[SP_ACCEL_V_PER_M_S2]
     kc[_K_INV_LVDT_GAIN] = 1.0 / sp[SP_LVDT_V_PER_M]
@@ -250,63 +257,192 @@ def _constants(sp, ap):
     kc[_K_INV_6C] = 1.0 / (6.0 * ap[AP_C_INV_A_PER_N])
     for p in range(3):
         kc[_K_INV_GAIN_A + p] = 1.0 / ap[AP_AMP_GAIN_A_PER_V + p]
+    kc[_K_LVDT_STEP_M] = sp[SP_ADC_LSB_V] * kc[_K_INV_LVDT_GAIN]
     return kc
 
 
+# --- the commutation (eq. 1), per measured position or from a table per LVDT code -------------
+#: Columns of the commutation table: the angle's cosine and sine, and the largest command (N)
+#: whose peak phase current is the design limit.
+CT_COS, CT_SIN, CT_U_MAX = range(3)
+N_CT = 3
+#: The largest table :func:`commutation_table` builds (A/D codes; 2**17 + 1 rows, 3 MB): a
+#: finer converter has its commutation computed per sample.
+MAX_TABLE_CODES = 2 ** 17 + 1
+
+
 @numba.njit(cache=True, fastmath=_FASTMATH, error_model='numpy', inline='always')
-def _sense(k, x, f_prev, fs_prev, r_k, a_c, b_c, sp, kc, dt, ss, noise, m):
+def _commutation(z_m, ap):
+    """Eq. (1) at the measured position ``z_m``: ``(cos, sin, u_max)`` of the commutation angle,
+    with ``u_max`` (N) the largest command whose peak phase current is the design limit
+    (the peak of ``c_inv u (2 cos, -cos + sqrt3 sin, -cos - sqrt3 sin)``)."""
+    ang = ap[AP_GAMMA_RAD_PER_M] * (z_m + ap[AP_OFFSET_M])
+    ca = np.cos(ang)
+    sa = np.sin(ang)
+    peak = max(abs(2.0 * ca), max(abs(-ca + _SQRT3 * sa), abs(-ca - _SQRT3 * sa)))
+    return ca, sa, ap[AP_DESIGN_LIMIT_A] / (ap[AP_C_INV_A_PER_N] * peak)
+
+
+@numba.njit(cache=True, fastmath=_FASTMATH, error_model='numpy')
+def _fill_commutation(ap, kc, out):
+    """Row ``c`` of ``out``: :func:`_commutation` at LVDT code ``c - half`` (the position the
+    kernel measures for that code, ``code * _K_LVDT_STEP_M``)."""
+    half = (out.shape[0] - 1) // 2
+    for c in range(out.shape[0]):
+        ca, sa, u_max = _commutation(float(c - half) * kc[_K_LVDT_STEP_M], ap)
+        out[c, CT_COS] = ca
+        out[c, CT_SIN] = sa
+        out[c, CT_U_MAX] = u_max
+
+
+def _half_codes(sp) -> int:
+    """The largest A/D code magnitude (the swing clipped, then rounded to the step)."""
+    return int(np.floor(sp[SP_ADC_LIMIT_V] / sp[SP_ADC_LSB_V] + 0.5))
+
+
+@lru_cache(maxsize=8)
+def _commutation_table(ap_bytes: bytes, lsb_v: float, limit_v: float, v_per_m: float
+                       ) -> np.ndarray:
+    sp = np.ones(N_SENSOR_PARAMS)
+    sp[SP_ADC_LSB_V], sp[SP_ADC_LIMIT_V], sp[SP_LVDT_V_PER_M] = lsb_v, limit_v, v_per_m
+    ap = np.frombuffer(ap_bytes, dtype=np.float64)
+    half = _half_codes(sp)
+    out = np.empty((2 * half + 1, N_CT))
+    _fill_commutation(ap, _constants(sp, ap), out)
+    out.setflags(write=False)
+    return out
+
+
+def commutation_table(ap: np.ndarray, sp: np.ndarray) -> np.ndarray:
+    """Eq. (1)'s commutation for every code the bed's LVDT converter can give (read-only,
+    ``(2 half + 1, N_CT)``, columns ``CT_*``), or an empty table when there are more than
+    :data:`MAX_TABLE_CODES`.
+
+    The commutation angle is a function of the *measured* position, which the A/D makes one
+    of a few thousand values in a run: the kernel reads its cosine, sine and current-limited
+    command from here instead of computing two trigonometric functions on every sample's
+    critical path (what a motor drive's sine table does).  The rows are
+    :func:`_commutation` of the very values the kernel measures, so a run is the same with
+    the table or without it (a test checks this to the last bit).  Memoized on the scalars it
+    depends on (the actuator's vector and the converter's step, swing and LVDT gain).
+    """
+    if 2 * _half_codes(sp) + 1 > MAX_TABLE_CODES:
+        return NO_COMMUTATION_TABLE
+    return _commutation_table(np.ascontiguousarray(ap, dtype=np.float64).tobytes(),
+                              float(sp[SP_ADC_LSB_V]), float(sp[SP_ADC_LIMIT_V]),
+                              float(sp[SP_LVDT_V_PER_M]))
+
+
+#: The table of a run without one (ideal mode, a batch): the commutation per sample.
+NO_COMMUTATION_TABLE = np.empty((0, N_CT))
+NO_COMMUTATION_TABLE.setflags(write=False)
+
+
+# --- the stages of one sample ---------------------------------------------------------------
+# The loop is bound by one chain of dependent steps per sample: the plant state, the sensors,
+# the controller, the commutation, the converters, the force, the next plant state.  The
+# stages therefore take small tuples (values in registers, not arrays in memory), and the
+# plant's and the accelerometers' sums are split so that the force, the chain's last value,
+# enters each of them as one product (:func:`_free_step`, :func:`_force_step`).
+
+@numba.njit(cache=True, fastmath=_FASTMATH, error_model='numpy', inline='always')
+def _row5(mat, r, x):
+    """``mat[r] . x`` for the plant's 5-tuple ``x``, as a balanced sum."""
+    return (((mat[r, 0] * x[0] + mat[r, 1] * x[1]) + (mat[r, 2] * x[2] + mat[r, 3] * x[3]))
+            + mat[r, 4] * x[4])
+
+
+@numba.njit(cache=True, fastmath=_FASTMATH, error_model='numpy', inline='always')
+def _free_row(r, x, fs, r_k, dr, phi, gam):
+    return (gam[G_SPRUNG, r] * fs + gam[G_ROAD0, r] * r_k + gam[G_ROAD1, r] * dr) + _row5(
+        phi, r, x)
+
+
+@numba.njit(cache=True, fastmath=_FASTMATH, error_model='numpy', inline='always')
+def _free_step(x, fs, r_k, dr, phi, gam):
+    """The next plant state without this sample's actuator force (``DiscretePlant``):
+    ``phi x + gam_s fs + gam_r0 r_k + gam_r1 dr``, a 5-tuple."""
+    return (_free_row(0, x, fs, r_k, dr, phi, gam), _free_row(1, x, fs, r_k, dr, phi, gam),
+            _free_row(2, x, fs, r_k, dr, phi, gam), _free_row(3, x, fs, r_k, dr, phi, gam),
+            _free_row(4, x, fs, r_k, dr, phi, gam))
+
+
+@numba.njit(cache=True, fastmath=_FASTMATH, error_model='numpy', inline='always')
+def _force_step(p, f, gam):
+    """``(x_next, ok)``: the free state ``p`` plus the force's share ``gam_f f``; ``ok`` False
+    if a state left ``DIVERGENCE_BOUND`` (or is not a number)."""
+    x = (p[0] + gam[G_FORCE, 0] * f, p[1] + gam[G_FORCE, 1] * f, p[2] + gam[G_FORCE, 2] * f,
+         p[3] + gam[G_FORCE, 3] * f, p[4] + gam[G_FORCE, 4] * f)
+    ok = (abs(x[0]) < DIVERGENCE_BOUND and abs(x[1]) < DIVERGENCE_BOUND
+          and abs(x[2]) < DIVERGENCE_BOUND and abs(x[3]) < DIVERGENCE_BOUND
+          and abs(x[4]) < DIVERGENCE_BOUND)
+    return x, ok
+
+
+@numba.njit(cache=True, fastmath=_FASTMATH, error_model='numpy', inline='always')
+def _sense(k, q, z, f_prev, fs_prev, r_k, a_c, b_c, cf, sp, kc, dt, ss, noise):
     """The bed's sensor chain for sample k: accelerometers (high-pass, noise, A/D) integrated
-    to velocities and the sprung position, the LVDT (range, anti-alias, noise, A/D); into ``m``.
+    to velocities and the sprung position, the LVDT (range, anti-alias, noise, A/D).
 
     The accelerations are eq. (2)'s at the start of the sample, with the force held over the
-    previous one.  ``ss`` is the chain's state (layout ``_SS_*``), ``noise`` the noise
-    array of :func:`sensor_noise`.
+    previous one.  The state there is ``q + gam_f f_prev`` (``q``: the previous sample's
+    :func:`_free_step`), so the accelerations are ``a_c q + cf f_prev + ...`` with
+    ``cf = a_c gam_f + b_force`` (one product on the force).  ``z`` is the deflection
+    there (the LVDT's input).  ``ss`` is the chain's state
+    (an 8-tuple, layout ``_SS_*``), ``noise`` the array of :func:`sensor_noise`.  Returns
+    ``(m, lvdt_code, ss)``: the 4-tuple measurement, the LVDT's A/D code (a float) and the
+    new state.
     """
-    acc_s = b_c[B_FORCE, 0] * f_prev + b_c[B_SPRUNG, 0] * fs_prev + b_c[B_ROAD, 0] * r_k
-    acc_us = b_c[B_FORCE, 1] * f_prev + b_c[B_ROAD, 1] * r_k
-    for j in range(N_PLANT):
-        acc_s += a_c[0, j] * x[j]
-        acc_us += a_c[1, j] * x[j]
+    acc_s = (b_c[B_SPRUNG, 0] * fs_prev + b_c[B_ROAD, 0] * r_k + _row5(a_c, 0, q)) + cf[0] * f_prev
+    acc_us = (b_c[B_ROAD, 1] * r_k + _row5(a_c, 1, q)) + cf[1] * f_prev
     if k == 0:
-        ss[_SS_HP_S] = 0.0
-        ss[_SS_HP_US] = 0.0
+        hp_s = 0.0
+        hp_us = 0.0
     else:
         alpha = sp[SP_ACCEL_HIGHPASS_ALPHA]
-        ss[_SS_HP_S] = alpha * (ss[_SS_HP_S] + acc_s - ss[_SS_ACC_PREV_S])
-        ss[_SS_HP_US] = alpha * (ss[_SS_HP_US] + acc_us - ss[_SS_ACC_PREV_US])
-    ss[_SS_ACC_PREV_S] = acc_s
-    ss[_SS_ACC_PREV_US] = acc_us
-    n_s = noise[k, NOISE_ACC_S]
-    n_us = noise[k, NOISE_ACC_US]
-    n_z = noise[k, NOISE_LVDT]
+        hp_s = alpha * (ss[_SS_HP_S] + acc_s - ss[_SS_ACC_PREV_S])
+        hp_us = alpha * (ss[_SS_HP_US] + acc_us - ss[_SS_ACC_PREV_US])
     lsb, inv_lsb, lim = sp[SP_ADC_LSB_V], kc[_K_INV_ADC_LSB], sp[SP_ADC_LIMIT_V]
     g_acc, inv_g_acc = sp[SP_ACCEL_V_PER_M_S2], kc[_K_INV_ACC_GAIN]
-    am_s = _quantize((ss[_SS_HP_S] + n_s) * g_acc, lsb, inv_lsb, lim) * inv_g_acc
-    am_us = _quantize((ss[_SS_HP_US] + n_us) * g_acc, lsb, inv_lsb, lim) * inv_g_acc
-    ss[_SS_VEL_S] = sp[SP_VELOCITY_LEAK_FACTOR] * ss[_SS_VEL_S] + dt * am_s
-    ss[_SS_VEL_US] = sp[SP_VELOCITY_LEAK_FACTOR] * ss[_SS_VEL_US] + dt * am_us
-    ss[_SS_POS_S] = sp[SP_POSITION_LEAK_FACTOR] * ss[_SS_POS_S] + dt * ss[_SS_VEL_S]
-    z = x[2]
+    am_s = _quantize((hp_s + noise[k, NOISE_ACC_S]) * g_acc, lsb, inv_lsb, lim) * inv_g_acc
+    am_us = _quantize((hp_us + noise[k, NOISE_ACC_US]) * g_acc, lsb, inv_lsb, lim) * inv_g_acc
+    vel_s = sp[SP_VELOCITY_LEAK_FACTOR] * ss[_SS_VEL_S] + dt * am_s
+    vel_us = sp[SP_VELOCITY_LEAK_FACTOR] * ss[_SS_VEL_US] + dt * am_us
+    pos_s = sp[SP_POSITION_LEAK_FACTOR] * ss[_SS_POS_S] + dt * vel_s
     z_range = sp[SP_LVDT_RANGE_M]
     if z > z_range:
         z = z_range
     elif z < -z_range:
         z = -z_range
-    ss[_SS_LVDT_LP] += sp[SP_LVDT_LOWPASS_ALPHA] * (z - ss[_SS_LVDT_LP])
-    m[0] = ss[_SS_VEL_S]
-    m[1] = ss[_SS_VEL_US]
-    m[2] = _quantize((ss[_SS_LVDT_LP] + n_z) * sp[SP_LVDT_V_PER_M], lsb, inv_lsb,
-                     lim) * kc[_K_INV_LVDT_GAIN]
-    m[3] = ss[_SS_POS_S]
+    lp = ss[_SS_LVDT_LP] + sp[SP_LVDT_LOWPASS_ALPHA] * (z - ss[_SS_LVDT_LP])
+    code = _code((lp + noise[k, NOISE_LVDT]) * sp[SP_LVDT_V_PER_M], inv_lsb, lim)
+    m = (vel_s, vel_us, code * kc[_K_LVDT_STEP_M], pos_s)
+    return m, code, (hp_s, hp_us, acc_s, acc_us, vel_s, vel_us, pos_s, lp)
 
 
 @numba.njit(cache=True, fastmath=_FASTMATH, error_model='numpy', inline='always')
-def _output_stage(v, stage, guard, table_x0, inv_table_dx, table_y, switch_gain, eps):
+def _dot4(mat, r, m):
+    return (mat[r, 0] * m[0] + mat[r, 1] * m[1]) + (mat[r, 2] * m[2] + mat[r, 3] * m[3])
+
+
+@numba.njit(cache=True, fastmath=_FASTMATH, error_model='numpy', inline='always')
+def _controller_outputs(xc, m, cc, dc):
+    """The linear part's pre-outputs ``(v0, v1) = cc xc + dc m`` (``m`` a 4-tuple)."""
+    a0 = 0.0
+    a1 = 0.0
+    for j in range(xc.shape[0]):
+        a0 += cc[0, j] * xc[j]
+        a1 += cc[1, j] * xc[j]
+    return a0 + _dot4(dc, 0, m), a1 + _dot4(dc, 1, m)
+
+
+@numba.njit(cache=True, fastmath=_FASTMATH, error_model='numpy', inline='always')
+def _output_stage(v0, v1, stage, guard, table_x0, inv_table_dx, table_y, switch_gain, eps):
     """The static stage after the linear part: force command ``u`` from ``v`` (loopform)."""
     if stage == STAGE_LINEAR:
-        return v[0]
+        return v0
     if stage == STAGE_TABLE:
-        pos = (v[0] - table_x0) * inv_table_dx
+        pos = (v0 - table_x0) * inv_table_dx
         nt = table_y.shape[0]
         if pos <= 0.0:
             return table_y[0]
@@ -316,52 +452,46 @@ def _output_stage(v, stage, guard, table_x0, inv_table_dx, table_y, switch_gain,
         fr = pos - i0
         return table_y[i0] + fr * (table_y[i0 + 1] - table_y[i0])
     if stage == STAGE_SWITCH:
-        s = v[1]
         if guard == GUARD_DEADBAND:
-            if s > eps:
-                return v[0] - switch_gain
-            if s < -eps:
-                return v[0] + switch_gain
+            if v1 > eps:
+                return v0 - switch_gain
+            if v1 < -eps:
+                return v0 + switch_gain
             return 0.0
         if guard == GUARD_BOUNDARY:
-            sat = _sign(s)
+            sat = _sign(v1)
             if eps > 0.0:
-                sat = min(1.0, max(-1.0, s / eps))
-            return v[0] - switch_gain * sat
-        return v[0] - switch_gain * _sign(s)
-    return v[0]
+                sat = min(1.0, max(-1.0, v1 / eps))
+            return v0 - switch_gain * sat
+        return v0 - switch_gain * _sign(v1)
+    return v0
 
 
 @numba.njit(cache=True, fastmath=_FASTMATH, error_model='numpy', inline='always')
-def _actuate(u, z_comm, z_true, ap, kc, design_limit, hardware, i_cmd, k, cur, volt):
-    """The motor drive: phase currents for ``u`` at the measured position ``z_comm`` (eq. 1),
-    the design-limit scaling, then (``hardware``) D/A and amplifier clipping per phase and the
-    force of the currents that flow at the true position ``z_true``.
+def _actuate(u, comm, z_comm, z_true, ap, kc, design_limit, hardware, k, cur, volt):
+    """The motor drive: phase currents for ``u`` at the measured position ``z_comm`` (eq. 1,
+    ``comm`` its :func:`_commutation`), the design limit, then (``hardware``) D/A and
+    amplifier clipping per phase and the force of the currents that flow at the true
+    position ``z_true``.
 
     Writes the currents and D/A volts into row ``k`` of ``cur`` and ``volt``; returns
-    ``(u_lim, force)``.
+    ``(u_lim, force)``.  The design limit clips the command to ``comm``'s ``u_max``: the same
+    as scaling the currents down to the limit, without a division on the loop's chain.
     """
-    ang = ap[AP_GAMMA_RAD_PER_M] * (z_comm + ap[AP_OFFSET_M])
-    ca = np.cos(ang)
-    sa = np.sin(ang)
-    c_inv = ap[AP_C_INV_A_PER_N]
-    i_cmd[0] = c_inv * (2.0 * ca) * u
-    i_cmd[1] = c_inv * (-ca + _SQRT3 * sa) * u
-    i_cmd[2] = c_inv * (-ca - _SQRT3 * sa) * u
-    peak = 0.0
-    for p in range(3):
-        if abs(i_cmd[p]) > peak:
-            peak = abs(i_cmd[p])
+    ca, sa, u_max = comm
     u_lim = u
-    if design_limit and peak > ap[AP_DESIGN_LIMIT_A]:
-        sc = ap[AP_DESIGN_LIMIT_A] / peak
-        u_lim = u * sc
-        for p in range(3):
-            i_cmd[p] *= sc
+    if design_limit:
+        u_lim = min(u_max, max(-u_max, u))
+    c_inv = ap[AP_C_INV_A_PER_N]
+    w0 = c_inv * (2.0 * ca)
+    w1 = c_inv * (-ca + _SQRT3 * sa)
+    w2 = c_inv * (-ca - _SQRT3 * sa)
     if not hardware:
+        cur[k, 0] = w0 * u_lim
+        cur[k, 1] = w1 * u_lim
+        cur[k, 2] = w2 * u_lim
         for p in range(3):
-            cur[k, p] = i_cmd[p]
-            volt[k, p] = i_cmd[p] * kc[_K_INV_GAIN_A + p]
+            volt[k, p] = cur[k, p] * kc[_K_INV_GAIN_A + p]
         return u_lim, u_lim
     # the true commutation angle differs from the commanded one by the LVDT's error d,
     # which is tiny: rotate by d with a 4th-order series instead of two more trig calls
@@ -373,29 +503,25 @@ def _actuate(u, z_comm, z_true, ap, kc, design_limit, hardware, i_cmd, k, cur, v
         ct = ca * cd - sa * sd
         st = sa * cd + ca * sd
     else:
+        ang = ap[AP_GAMMA_RAD_PER_M] * (z_comm + ap[AP_OFFSET_M])
         ct = np.cos(ang + d)
         st = np.sin(ang + d)
     lsb, inv_lsb, lim = ap[AP_DAC_LSB_V], kc[_K_INV_DAC_LSB], ap[AP_DAC_LIMIT_V]
     amp_lim = ap[AP_AMP_LIMIT_A]
-    for p in range(3):
-        vq = _quantize(i_cmd[p] * kc[_K_INV_GAIN_A + p], lsb, inv_lsb, lim)
-        volt[k, p] = vq
-        cur[k, p] = min(amp_lim, max(-amp_lim, vq * ap[AP_AMP_GAIN_A_PER_V + p]))
-    force = (2.0 * ct * cur[k, 0] + (-ct + _SQRT3 * st) * cur[k, 1]
-             + (-ct - _SQRT3 * st) * cur[k, 2]) * kc[_K_INV_6C]
+    vq0 = _quantize(u_lim * (w0 * kc[_K_INV_GAIN_A]), lsb, inv_lsb, lim)
+    vq1 = _quantize(u_lim * (w1 * kc[_K_INV_GAIN_B]), lsb, inv_lsb, lim)
+    vq2 = _quantize(u_lim * (w2 * kc[_K_INV_GAIN_C]), lsb, inv_lsb, lim)
+    c0 = min(amp_lim, max(-amp_lim, vq0 * ap[AP_AMP_GAIN_A_PER_V]))
+    c1 = min(amp_lim, max(-amp_lim, vq1 * ap[AP_AMP_GAIN_A_PER_V + 1]))
+    c2 = min(amp_lim, max(-amp_lim, vq2 * ap[AP_AMP_GAIN_A_PER_V + 2]))
+    volt[k, 0] = vq0
+    volt[k, 1] = vq1
+    volt[k, 2] = vq2
+    cur[k, 0] = c0
+    cur[k, 1] = c1
+    cur[k, 2] = c2
+    force = ((2.0 * ct) * c0 + (-ct + _SQRT3 * st) * c1 + (-ct - _SQRT3 * st) * c2) * kc[_K_INV_6C]
     return u_lim, force
-
-
-@numba.njit(cache=True, fastmath=_FASTMATH, error_model='numpy', inline='always')
-def _controller_outputs(xc, m, cc, dc, v):
-    """The linear part's pre-outputs ``v = cc xc + dc m``."""
-    for r in range(N_OUT):
-        acc = 0.0
-        for j in range(xc.shape[0]):
-            acc += cc[r, j] * xc[j]
-        for j in range(N_MEAS):
-            acc += dc[r, j] * m[j]
-        v[r] = acc
 
 
 @numba.njit(cache=True, fastmath=_FASTMATH, error_model='numpy', inline='always')
@@ -407,9 +533,7 @@ def _controller_step(xc, m, u_lim, ac, bc, bu, xcn):
         acc = bu[r] * u_lim
         for j in range(nc):
             acc += ac[r, j] * xc[j]
-        for j in range(N_MEAS):
-            acc += bc[r, j] * m[j]
-        xcn[r] = acc
+        xcn[r] = acc + _dot4(bc, r, m)
 
 
 @numba.njit(cache=True, fastmath=_FASTMATH, error_model='numpy', inline='always')
@@ -423,21 +547,15 @@ def _commit(xc, xcn):
     return ok
 
 
-@numba.njit(cache=True, fastmath=_FASTMATH, error_model='numpy', inline='always')
-def _plant_step(x, f, fs, r_k, dr, phi, gam, xn):
-    """Exact sampled plant step (``DiscretePlant``); False if a state left the bound."""
-    ok = True
-    for r in range(N_PLANT):
-        acc = (gam[G_FORCE, r] * f + gam[G_SPRUNG, r] * fs + gam[G_ROAD0, r] * r_k
-               + gam[G_ROAD1, r] * dr)
-        for j in range(N_PLANT):
-            acc += phi[r, j] * x[j]
-        xn[r] = acc
-        if not (abs(acc) < DIVERGENCE_BOUND):
-            ok = False
-    for r in range(N_PLANT):
-        x[r] = xn[r]
-    return ok
+@numba.njit(cache=True, inline='always')
+def _store5(out, k, x):
+    out[k, 0], out[k, 1], out[k, 2], out[k, 3], out[k, 4] = x
+
+
+@numba.njit(cache=True, inline='always')
+def _store4(out, k, m):
+    out[k, 0], out[k, 1], out[k, 2], out[k, 3] = m
+
 
 @numba.njit(cache=True)
 def new_outputs(n, nc):
@@ -462,51 +580,65 @@ def _compile_loop(ideal: bool, design_limit: bool, stage_kind: int):
         phi, gam, a_c, b_c = plant
         ac, bc, bu, cc, dc, table_y = ctrl
         _, guard, table_x0, table_dx, switch_gain, eps = stage
-        dt, r_dot, x0, enabled, noise, asym_c = run
+        dt, r_dot, x0, enabled, noise, asym_c, comm_table = run
         out_x, out_f, out_u, out_i, out_v, out_m, out_xc = out
         n = enabled.shape[0]
         nc = ac.shape[0]
         kc = _constants(sp, ap)
         inv_table_dx = 1.0 / table_dx
-        x = x0.copy()
-        xn = np.zeros(N_PLANT)
+        # the accelerometers' and the LVDT's weights of the previous force (see _sense)
+        cf = np.empty(2)
+        cf[0] = b_c[B_FORCE, 0]
+        cf[1] = b_c[B_FORCE, 1]
+        for j in range(N_PLANT):
+            cf[0] += a_c[0, j] * gam[G_FORCE, j]
+            cf[1] += a_c[1, j] * gam[G_FORCE, j]
+        n_codes = comm_table.shape[0]
+        half = (n_codes - 1) // 2
+        x = (x0[0], x0[1], x0[2], x0[3], x0[4])
+        q = x
         xc = np.zeros(nc)
         xcn = np.zeros(nc)
-        m = np.zeros(N_MEAS)
-        v = np.zeros(N_OUT)
-        i_cmd = np.zeros(3)
-        ss = np.zeros(_N_SENSOR_STATE)
+        ss = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
         f_prev = 0.0
         fs_prev = 0.0
         for k in range(n):
-            # sense
+            r_k = r_dot[k]
+            fs = -asym_c * x[0] if x[0] < 0.0 else 0.0
+            p = _free_step(x, fs, r_k, r_dot[k + 1] - r_k, phi, gam)
+            # sense, and the commutation at the measured position
             if ideal:
-                for j in range(N_MEAS):
-                    m[j] = x[_IDEAL_MEASURED_STATE[j]]
+                m = (x[0], x[1], x[2], x[4])
+                comm = _commutation(m[2], ap)
             else:
-                _sense(k, x, f_prev, fs_prev, r_dot[k], a_c, b_c, sp, kc, dt, ss, noise, m)
-            for j in range(N_PLANT):
-                out_x[k, j] = x[j]
-            for j in range(N_MEAS):
-                out_m[k, j] = m[j]
+                m, code, ss = _sense(k, q, x[2], f_prev, fs_prev, r_k, a_c, b_c, cf, sp, kc,
+                                     dt, ss, noise)
+                if n_codes > 0:
+                    i = min(max(int(code) + half, 0), n_codes - 1)
+                    comm = (comm_table[i, CT_COS], comm_table[i, CT_SIN],
+                            comm_table[i, CT_U_MAX])
+                else:
+                    comm = _commutation(m[2], ap)
+            _store5(out_x, k, x)
+            _store4(out_m, k, m)
             for j in range(nc):
                 out_xc[k, j] = xc[j]
             # controller output stage
-            _controller_outputs(xc, m, cc, dc, v)
+            v0, v1 = _controller_outputs(xc, m, cc, dc)
             u = 0.0
             if enabled[k]:
-                u = _output_stage(v, stage_kind, guard, table_x0, inv_table_dx, table_y,
+                u = _output_stage(v0, v1, stage_kind, guard, table_x0, inv_table_dx, table_y,
                                   switch_gain, eps)
             # actuate
-            u_lim, f = _actuate(u, m[2], x[2], ap, kc, design_limit, not ideal, i_cmd, k,
+            u_lim, f = _actuate(u, comm, m[2], x[2], ap, kc, design_limit, not ideal, k,
                                 out_i, out_v)
             out_f[k] = f
             out_u[k] = u_lim
             # controller and plant step
             _controller_step(xc, m, u_lim, ac, bc, bu, xcn)
-            fs = -asym_c * x[0] if x[0] < 0.0 else 0.0
-            ok = _plant_step(x, f, fs, r_dot[k], r_dot[k + 1] - r_dot[k], phi, gam, xn)
+            x, ok = _force_step(p, f, gam)
             ok = _commit(xc, xcn) and ok
+            q = p
             f_prev = f
             fs_prev = fs
             if not ok:
@@ -533,12 +665,14 @@ def run_kernel(plant, ctrl, stage, ap, sp, run, ideal: bool, design_limit: bool,
     stage : ``(stage, guard, table_x0, table_dx, switch_gain, eps)`` of
         :meth:`LoopForm.kernel_stage`.
     ap, sp : actuator and sensor parameter vectors (``Actuator``/``Sensors.kernel_params``).
-    run : ``(dt, r_dot, x0, enabled, noise, asym_c)``: period (s), road velocity at every
-        sample boundary (n + 1), initial state, controller-on mask (n), the sensor noise of
-        :func:`sensor_noise` ((n, ``N_NOISE``); not read in ideal mode, may be empty there),
-        guide asymmetry (N s/m on the sprung mass's downward motion).
+    run : ``(dt, r_dot, x0, enabled, noise, asym_c, commutation)``: period (s), road velocity
+        at every sample boundary (n + 1), initial state, controller-on mask (n), the sensor
+        noise of :func:`sensor_noise` ((n, ``N_NOISE``); not read in ideal mode, may be empty
+        there), guide asymmetry (N s/m on the sprung mass's downward motion), the
+        :func:`commutation_table` of ``ap`` and ``sp`` (bed mode; empty: the commutation is
+        computed per sample, with the same result).
     ideal : perfect measurement, and neither D/A nor amplifier (the test bed otherwise).
-    design_limit : scale the command so no phase exceeds the design current.
+    design_limit : limit the command so no phase exceeds the design current.
     out : ``(x, f, u, i, v, m, xc)`` preallocated, row k = sample k: plant state, force
         produced, design-limited command, phase currents, D/A volts, measurements,
         controller state.
@@ -558,14 +692,11 @@ def _respond(ctrl, stage, meas, applied, use_applied, out_u):
     nc = ac.shape[0]
     xc = np.zeros(nc)
     xcn = np.zeros(nc)
-    m = np.zeros(N_MEAS)
-    v = np.zeros(N_OUT)
     for k in range(meas.shape[0]):
-        for j in range(N_MEAS):
-            m[j] = meas[k, j]
-        _controller_outputs(xc, m, cc, dc, v)
-        u = _output_stage(v, stage_kind, guard, table_x0, inv_table_dx, table_y, switch_gain,
-                          eps)
+        m = (meas[k, 0], meas[k, 1], meas[k, 2], meas[k, 3])
+        v0, v1 = _controller_outputs(xc, m, cc, dc)
+        u = _output_stage(v0, v1, stage_kind, guard, table_x0, inv_table_dx, table_y,
+                          switch_gain, eps)
         out_u[k] = u
         _controller_step(xc, m, applied[k] if use_applied else u, ac, bc, bu, xcn)
         for r in range(nc):

@@ -105,7 +105,8 @@ def profile(repeat: int = 200) -> dict:
         for key, cls in CONTROLLERS.items():
             loop = cls().loop(plant, dt)
             ka, ks = loop.kernel_arrays(), loop.kernel_stage()
-            run = (dt, xr_dot, np.zeros(engine.N_PLANT), on8, noise, 0.0)
+            run = (dt, xr_dot, np.zeros(engine.N_PLANT), on8, noise, 0.0,
+                   engine.commutation_table(ap, sp))
 
             def call(m, ideal, ka=ka, ks=ks, run=run, nc=loop.n_states):
                 outs = engine.new_outputs(n, nc)

@@ -10,6 +10,7 @@ Noise levels are not given in the thesis; the defaults are modest guesses, all p
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 
@@ -82,19 +83,26 @@ class Sensors:
         check_range("adc_limit_v (V)", self.adc_limit_v, 0.1, 100.0)
 
     def kernel_params(self, dt_s: float) -> np.ndarray:
-        """The sensor chain as the kernel's parameter vector (layout ``SP_*``)."""
-        sp = np.zeros(N_SENSOR_PARAMS)
-        rc = 1.0 / (2 * np.pi * self.accel_highpass_hz) if self.accel_highpass_hz > 0 else np.inf
-        sp[SP_ACCEL_HIGHPASS_ALPHA] = 1.0 if np.isinf(rc) else rc / (rc + dt_s)
-        sp[SP_ACCEL_V_PER_M_S2] = self.accel_sensitivity_v_per_g * self.accel_amp_gain / G_M_S2
-        sp[SP_ADC_LSB_V] = 2.0 * self.adc_limit_v / 2.0 ** self.adc_bits
-        sp[SP_ADC_LIMIT_V] = self.adc_limit_v
-        sp[SP_VELOCITY_LEAK_FACTOR] = np.exp(-2 * np.pi * self.velocity_leak_hz * dt_s)
-        sp[SP_POSITION_LEAK_FACTOR] = np.exp(-2 * np.pi * self.position_leak_hz * dt_s)
-        sp[SP_LVDT_V_PER_M] = self.adc_limit_v / self.lvdt_range_m
-        sp[SP_LVDT_RANGE_M] = self.lvdt_range_m
-        rc_aa = 1.0 / (2 * np.pi * self.lvdt_antialias_hz)
-        sp[SP_LVDT_LOWPASS_ALPHA] = dt_s / (rc_aa + dt_s)
-        sp[SP_ACCEL_NOISE_M_S2] = self.accel_noise_m_s2
-        sp[SP_LVDT_NOISE_M] = self.lvdt_noise_m
-        return sp
+        """The sensor chain as the kernel's parameter vector (layout ``SP_*``; read-only,
+        memoized: the chain is frozen, and the vector is made on every run)."""
+        return _sensor_vector(self, float(dt_s))
+
+
+@lru_cache(maxsize=64)
+def _sensor_vector(s: Sensors, dt_s: float) -> np.ndarray:
+    sp = np.zeros(N_SENSOR_PARAMS)
+    rc = 1.0 / (2 * np.pi * s.accel_highpass_hz) if s.accel_highpass_hz > 0 else np.inf
+    sp[SP_ACCEL_HIGHPASS_ALPHA] = 1.0 if np.isinf(rc) else rc / (rc + dt_s)
+    sp[SP_ACCEL_V_PER_M_S2] = s.accel_sensitivity_v_per_g * s.accel_amp_gain / G_M_S2
+    sp[SP_ADC_LSB_V] = 2.0 * s.adc_limit_v / 2.0 ** s.adc_bits
+    sp[SP_ADC_LIMIT_V] = s.adc_limit_v
+    sp[SP_VELOCITY_LEAK_FACTOR] = np.exp(-2 * np.pi * s.velocity_leak_hz * dt_s)
+    sp[SP_POSITION_LEAK_FACTOR] = np.exp(-2 * np.pi * s.position_leak_hz * dt_s)
+    sp[SP_LVDT_V_PER_M] = s.adc_limit_v / s.lvdt_range_m
+    sp[SP_LVDT_RANGE_M] = s.lvdt_range_m
+    rc_aa = 1.0 / (2 * np.pi * s.lvdt_antialias_hz)
+    sp[SP_LVDT_LOWPASS_ALPHA] = dt_s / (rc_aa + dt_s)
+    sp[SP_ACCEL_NOISE_M_S2] = s.accel_noise_m_s2
+    sp[SP_LVDT_NOISE_M] = s.lvdt_noise_m
+    sp.setflags(write=False)
+    return sp

@@ -8,12 +8,14 @@ import numpy as np
 
 from . import metrics
 from .actuator import Actuator
-from .controllers.base import Controller
+from .controllers.base import Controller, is_controller
 from .engine import (
     N_NOISE,
     N_PLANT,
+    NO_COMMUTATION_TABLE,
     STATUS_DIVERGED,
     DiscretePlant,
+    commutation_table,
     discretize,
     new_outputs,
     plant_kernel_arrays,
@@ -264,13 +266,14 @@ def run(loop: LoopForm | None, road=None, plant: QuarterCar = QuarterCar(),
     nc = loop.n_states
     out = new_outputs(n, nc)
     out_x, out_f, out_u, out_i, out_v, out_m, out_xc = out
-    sp = sensors.kernel_params(dt)
+    sp, ap = sensors.kernel_params(dt), actuator.kernel_params()
     noise = (np.empty((0, N_NOISE)) if ideal else
              sensor_noise(int(seed), n, sp[SP_ACCEL_NOISE_M_S2], sp[SP_LVDT_NOISE_M]))
     n_done, status = run_kernel(
         plant_kernel_arrays(disc), loop.kernel_arrays(), loop.kernel_stage(),
-        actuator.kernel_params(), sp,
-        (dt, xr_dot, np.zeros(N_PLANT), on8, noise, asymmetry_n_s_per_m),
+        ap, sp,
+        (dt, xr_dot, np.zeros(N_PLANT), on8, noise, asymmetry_n_s_per_m,
+         NO_COMMUTATION_TABLE if ideal else commutation_table(ap, sp)),
         bool(ideal), (not ideal) or limit_in_ideal, out)
     cut = slice(0, n_done)
     return Results(t=t[cut], state=out_x[cut], force=out_f[cut], force_command=out_u[cut],
@@ -320,7 +323,7 @@ def simulate(controller: Controller | None = None, road=None, plant: QuarterCar 
     """
     dt_s = check_range("dt_s (s)", dt_s, 1e-4, 1e-2)
     duration_s = check_range("duration_s (s)", duration_s, 0.05, MAX_DURATION_S)
-    if controller is not None and not isinstance(controller, Controller):
+    if controller is not None and not is_controller(controller):
         raise TypeError(f"controller must be None or a controller design (key, label and "
                         f"loop(plant, dt_s) -> LoopForm), got {type(controller).__name__}")
     if schedule is None and controller is not None:

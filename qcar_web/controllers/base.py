@@ -1,6 +1,7 @@
 """What every controller of the package provides (a structural protocol, no base class needed)."""
 from __future__ import annotations
 
+from functools import lru_cache
 from typing import ClassVar, Protocol, runtime_checkable
 
 from ..loopform import LoopForm
@@ -25,3 +26,16 @@ class Controller(Protocol):
 
     def loop(self, plant: QuarterCar | None = None, dt_s: float = 1e-3) -> LoopForm:
         """The sampled controller for ``plant`` at ``dt_s`` (see the class docstring)."""
+
+
+def is_controller(obj) -> bool:
+    """``isinstance(obj, Controller)``, decided once per class: the protocol's members are all
+    class-level, and a runtime protocol check costs ~25 us, a tenth of a 1 s run."""
+    return _is_controller_class(type(obj))
+
+
+@lru_cache(maxsize=256)
+def _is_controller_class(cls) -> bool:
+    return (isinstance(getattr(cls, "key", None), str)
+            and isinstance(getattr(cls, "label", None), str)
+            and callable(getattr(cls, "loop", None)))

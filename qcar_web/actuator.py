@@ -93,20 +93,6 @@ class Actuator:
         return _actuator_vector(self)
 
 
-@lru_cache(maxsize=64)
-def _actuator_vector(a: Actuator) -> np.ndarray:
-    ap = np.zeros(N_ACTUATOR_PARAMS)
-    ap[AP_C_INV_A_PER_N] = a.c_inv_a_per_n
-    ap[AP_GAMMA_RAD_PER_M] = a.gamma_rad_per_m
-    ap[AP_OFFSET_M] = a.offset_m
-    ap[AP_DESIGN_LIMIT_A] = a.design_limit_a
-    ap[AP_AMP_GAIN_A_PER_V:AP_AMP_GAIN_A_PER_V + 3] = a.amp_gains_a_per_v
-    ap[AP_DAC_LIMIT_V] = a.dac_limit_v
-    ap[AP_DAC_LSB_V] = a.dac_lsb_v
-    ap[AP_AMP_LIMIT_A] = a.amp_limit_a
-    ap.setflags(write=False)
-    return ap
-
     def phase_limits_a(self, hardware: bool = True) -> np.ndarray:
         """The current each phase can reach, A, shape (3,): the design limit, and on the test
         bed (``hardware``) also the D/A swing through each amplifier's gain and the amplifiers'
@@ -124,6 +110,21 @@ def _actuator_vector(a: Actuator) -> np.ndarray:
         The largest phase current for force f is at most 2 C |f| (phase A at cos = 1)."""
         i = self.design_limit_a if current_a is None else current_a
         return i / (2.0 * self.c_inv_a_per_n)
+
+
+@lru_cache(maxsize=64)
+def _actuator_vector(a: Actuator) -> np.ndarray:
+    ap = np.zeros(N_ACTUATOR_PARAMS)
+    ap[AP_C_INV_A_PER_N] = a.c_inv_a_per_n
+    ap[AP_GAMMA_RAD_PER_M] = a.gamma_rad_per_m
+    ap[AP_OFFSET_M] = a.offset_m
+    ap[AP_DESIGN_LIMIT_A] = a.design_limit_a
+    ap[AP_AMP_GAIN_A_PER_V:AP_AMP_GAIN_A_PER_V + 3] = a.amp_gains_a_per_v
+    ap[AP_DAC_LIMIT_V] = a.dac_limit_v
+    ap[AP_DAC_LSB_V] = a.dac_lsb_v
+    ap[AP_AMP_LIMIT_A] = a.amp_limit_a
+    ap.setflags(write=False)
+    return ap
 
 
 def commutation(z_m, act: Actuator) -> np.ndarray:

@@ -12,6 +12,16 @@ plant steps.  The loop takes its data grouped as it is made (plant, controller, 
 sensor vectors, the run's inputs, the outputs) and is compiled once per mode
 (:func:`_compile_loop`).
 
+A sample's time is one chain of dependent steps (state, sensors, controller, commutation,
+converters, force, next state), so the stages pass small tuples (registers, not arrays), the
+force enters the plant's and the accelerometers' sums as their last product, and in bed mode
+the commutation of the measured position is read from a table of every LVDT code
+(:func:`commutation_table`) instead of two trigonometric calls per sample.  Against the
+loop before these changes, every D/A code and phase current of 32 bed runs (4 controllers,
+4 sensor sets, 2 seeds) is the same to the last bit; the continuous states differ by
+rounding (at most 6e-15 of their peak; 2e-10 in the sliding-mode ideal run with the limit,
+whose switching law feeds back rounding).
+
 The plant state is eq. (4)'s four states plus the sprung position ``xs`` (an integrator of
 ``xs'``), which the sliding-mode controller regulates:
 ``x = [xs', xus', xs - xus, xus - xr, xs]``.

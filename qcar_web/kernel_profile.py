@@ -5,8 +5,9 @@ one by one says little.  This benchmark instead removes one stage's work at a ti
 *ablation*: the engine's source with that stage replaced by a trivial stand-in, compiled as a
 separate module in a temporary directory) and times the 10 s, 1 kHz bed-mode run of every
 controller with and without it, interleaved in one process so that drift of a shared machine
-hits all variants alike.  The saving of an ablation is what that stage costs on the loop's
-critical path; a stage whose removal saves nothing runs in the shadow of another.
+hits all variants alike.  The saving of an ablation, against ``null`` (the unchanged source
+compiled the same way), is what that stage costs on the loop's critical path; a stage whose
+removal saves nothing runs in the shadow of another.
 
 Two references bound what any rewrite could reach: the same loop in ideal mode (no sensor
 chain, no converters), and ``bare``, the sampled plant under a static state feedback (one
@@ -34,22 +35,30 @@ from .road import CamRoad
 from .sensors import SP_ACCEL_NOISE_M_S2, SP_LVDT_NOISE_M, Sensors
 from .simulation import _run_mask, default_schedule, road_samples
 
-#: name -> (what it removes, [(text of engine.py, stand-in), ...]).
+#: name -> (what it removes, [(text of engine.py, stand-in), ...]).  ``null`` removes nothing:
+#: the same source compiled as a variant, the control the others are measured against (in
+#: one process the package's own loop ran 0.03-0.05 ms slower than this identical copy, so
+#: a saving measured against the package's loop would carry that offset).
 ABLATIONS = {
-    "trig": ("the commutation angle's cosine and sine (eq. 1)", [
-        ("    ca = np.cos(ang)\n    sa = np.sin(ang)\n",
-         "    ca = 1.0 - 0.5 * ang\n    sa = ang\n")]),
+    "null": ("nothing: the engine's own source, compiled as a variant (the control)", [
+        ("def _sign(s):\n", "def _sign(s):  # the control variant\n")]),
+    "commutation": ("the commutation table's lookup (eq. 1; a fixed angle in its place)", [
+        ("                    i = min(max(int(code) + half, 0), n_codes - 1)\n"
+         "                    comm = (comm_table[i, CT_COS], comm_table[i, CT_SIN],\n"
+         "                            comm_table[i, CT_U_MAX])\n",
+         "                    comm = (1.0, 0.0, comm_table[0, CT_U_MAX])\n")]),
     "quantizers": ("the A/D and D/A rounding (np.floor) of every converter", [
-        ("    return np.floor(v * inv_lsb + 0.5) * lsb", "    return (v * inv_lsb + 0.5) * lsb")]),
+        ("    return np.floor(v * inv_lsb + 0.5)\n", "    return v * inv_lsb + 0.5\n")]),
     "sensor_chain": ("the bed's sensor chain (the ideal measurement in its place)", [
-        ("                _sense(k, x, f_prev, fs_prev, r_dot[k], a_c, b_c, sp, kc, dt, ss, noise,"
-         " m)\n",
-         "                for j in range(N_MEAS):\n"
-         "                    m[j] = x[_IDEAL_MEASURED_STATE[j]]\n")]),
+        ("                m, code, ss = _sense(k, q, x[2], f_prev, fs_prev, r_k, a_c, b_c, cf, sp,"
+         " kc,\n                                     dt, ss, noise)\n",
+         "                m = (x[0], x[1], x[2], x[4])\n                code = 0.0\n")]),
     "stores": ("writing the measurements and controller states of every sample", [
-        ("            for j in range(N_MEAS):\n                out_m[k, j] = m[j]\n"
-         "            for j in range(nc):\n                out_xc[k, j] = xc[j]\n", "")]),
+        ("            _store4(out_m, k, m)\n            for j in range(nc):\n"
+         "                out_xc[k, j] = xc[j]\n", "")]),
 }
+#: The variant every saving is measured against.
+CONTROL = "null"
 
 
 @numba.njit(cache=True)
@@ -125,7 +134,9 @@ def profile(repeat: int = 200) -> dict:
             row = {name: {"median_ms": float(np.median(v) * 1e3), "best_ms": float(np.min(v) * 1e3)}
                    for name, v in times.items()}
             for name in ABLATIONS:
-                row[name]["saving_ms"] = row["base"]["median_ms"] - row[name]["median_ms"]
+                if name != CONTROL:
+                    row[name]["saving_ms"] = (row[CONTROL]["median_ms"]
+                                              - row[name]["median_ms"])
             out["controllers"][key] = row
     phi, gam = pk[0], pk[1][engine.G_FORCE]
     k_fb = np.array([300.0, 0.0, 0.0, 0.0, 0.0])
@@ -144,7 +155,8 @@ def profile(repeat: int = 200) -> dict:
 def format_profile(res: dict) -> str:
     names = ["base", *ABLATIONS, "ideal_mode"]
     lines = [f"10 s bed-mode kernel run, median of {res['repeat']} (ms); each column removes one "
-             "stage (its saving in brackets)", f"{'controller':10s} " +
+             f"stage (its saving against '{CONTROL}', the same source, in brackets)",
+             f"{'controller':10s} " +
              " ".join(f"{n:>18s}" for n in names)]
     for key, row in res["controllers"].items():
         cells = []

@@ -6,6 +6,7 @@ from scipy.integrate import solve_ivp
 
 from qcar_web import engine
 from qcar_web.actuator import Actuator, drive, forward_park, inverse_park
+from qcar_web.controllers import CONTROLLERS
 from qcar_web.engine import discretize
 from qcar_web.loopform import (
     GUARD_BOUNDARY,
@@ -129,8 +130,7 @@ def test_unstable_static_loop_is_flagged_and_stops_finite():
 ])
 def test_switching_stage_laws(guard, eps, s, expected):
     """Thesis guard: no force at all inside |s| <= eps; boundary layer sat(s/eps); pure sign."""
-    v = np.array([2.0, s])
-    u = engine._output_stage(v, STAGE_SWITCH, guard, 0.0, 1.0, np.zeros(1), 5.0, eps)
+    u = engine._output_stage(2.0, s, STAGE_SWITCH, guard, 0.0, 1.0, np.zeros(1), 5.0, eps)
     assert u == pytest.approx(expected, abs=1e-12)
 
 
@@ -138,13 +138,12 @@ def test_table_stage_interpolates_and_holds_its_ends():
     y = np.array([-3.0, 0.0, 1.0, 4.0])
     x0, dx = -1.5, 1.0
     for e in (-5.0, -1.5, -1.0, 0.25, 1.5, 9.0):
-        u = engine._output_stage(np.array([e, 0.0]), STAGE_TABLE, 0, x0, 1.0 / dx, y, 0.0, 0.0)
+        u = engine._output_stage(e, 0.0, STAGE_TABLE, 0, x0, 1.0 / dx, y, 0.0, 0.0)
         assert u == pytest.approx(np.interp(e, x0 + dx * np.arange(4), y), abs=1e-12)
 
 
 def test_linear_stage_passes_the_first_pre_output():
-    u = engine._output_stage(np.array([3.5, -7.0]), STAGE_LINEAR, 0, 0.0, 1.0, np.zeros(1),
-                             9.0, 1.0)
+    u = engine._output_stage(3.5, -7.0, STAGE_LINEAR, 0, 0.0, 1.0, np.zeros(1), 9.0, 1.0)
     assert u == 3.5
 
 
@@ -155,12 +154,12 @@ def test_plant_step_is_the_sampled_plant():
     x = rng.normal(size=5)
     f, fs, r0, dr = 3.0, -1.0, 0.2, 0.05
     expected = d.phi @ x + d.gam_f * f + d.gam_s * fs + d.gam_r0 * r0 + d.gam_r1 * dr
-    xs = x.copy()
-    assert engine._plant_step(xs, f, fs, r0, dr, phi, gam, np.zeros(5))
+    # the kernel's split: the free step, then the force's share
+    xs, ok = engine._force_step(engine._free_step(tuple(x), fs, r0, dr, phi, gam), f, gam)
+    assert ok
     np.testing.assert_allclose(xs, expected, rtol=1e-12, atol=1e-15)
-    big = np.full(5, 2.0 * engine.DIVERGENCE_BOUND)
-    assert not engine._plant_step(big, 0.0, 0.0, 0.0, 0.0, phi, gam, np.zeros(5))
-    assert not engine._plant_step(np.full(5, np.nan), 0.0, 0.0, 0.0, 0.0, phi, gam, np.zeros(5))
+    for bad in (np.full(5, 2.0 * engine.DIVERGENCE_BOUND), np.full(5, np.nan)):
+        assert not engine._force_step(tuple(bad), 0.0, gam)[1]
 
 
 def test_actuate_ideal_follows_inverse_park_and_the_design_limit():
@@ -169,7 +168,8 @@ def test_actuate_ideal_follows_inverse_park_and_the_design_limit():
                                                     act.kernel_params())
     cur, volt = np.zeros((1, 3)), np.zeros((1, 3))
     for force, z in ((5.0, 0.01), (80.0, -0.02)):
-        u_lim, f = engine._actuate(force, z, z, ap, kc, True, False, np.zeros(3), 0, cur, volt)
+        u_lim, f = engine._actuate(force, engine._commutation(z, ap), z, z, ap, kc, True, False,
+                                   0, cur, volt)
         i_ref = inverse_park(force, z, act)
         scale = min(1.0, act.design_limit_a / np.max(np.abs(i_ref)))
         assert u_lim == pytest.approx(force * scale, rel=1e-12) and f == u_lim
@@ -177,6 +177,49 @@ def test_actuate_ideal_follows_inverse_park_and_the_design_limit():
         np.testing.assert_allclose(volt[0], cur[0] / np.asarray(act.amp_gains_a_per_v),
                                    rtol=1e-12)
         assert abs(cur[0].sum()) < 1e-12 * max(1.0, np.abs(cur[0]).max())   # balanced phases
+
+
+def test_commutation_table_is_the_commutation_of_every_lvdt_code():
+    act, sens = Actuator(), Sensors()
+    ap, sp = act.kernel_params(), sens.kernel_params(1e-3)
+    table = engine.commutation_table(ap, sp)
+    half = 2 ** (sens.adc_bits - 1)
+    assert table.shape == (2 * half + 1, engine.N_CT) and not table.flags.writeable
+    assert engine.commutation_table(ap, sp) is table                    # memoized
+    kc = engine._constants(sp, ap)
+    for code in (-half, -1234, -1, 0, 1, 777, half):
+        row = engine._commutation(code * kc[engine._K_LVDT_STEP_M], ap)
+        assert tuple(table[code + half]) == row                          # to the last bit
+    # u_max is the command whose peak phase current is the design limit
+    for code in (-900, 5, 3000):
+        z = code * kc[engine._K_LVDT_STEP_M]
+        u_max = table[code + half, engine.CT_U_MAX]
+        assert np.max(np.abs(inverse_park(u_max, z, act))) == pytest.approx(act.design_limit_a,
+                                                                            rel=1e-12)
+    # a converter finer than the table's limit gets none: commutation per sample
+    fine = Sensors(adc_bits=18).kernel_params(1e-3)
+    assert engine.commutation_table(ap, fine).shape == (0, engine.N_CT)
+
+
+@pytest.mark.parametrize("sensors", [Sensors(), Sensors(adc_bits=12), Sensors(lvdt_range_m=0.02)])
+def test_a_run_is_the_same_with_the_commutation_table_or_without(sensors, monkeypatch):
+    """The table holds the per-sample computation's own values: every array is equal."""
+    import qcar_web.simulation as sim
+    calls = []
+    real = engine.run_kernel
+    monkeypatch.setattr(sim, "run_kernel", lambda *a: calls.append(a) or real(*a))
+    for key in ("leadlag", "smc"):
+        calls.clear()
+        simulate(CONTROLLERS[key](), duration_s=2.0, sensors=sensors, seed=5,
+                 asymmetry_n_s_per_m=40.0)
+        plant, ctrl, stage, ap, sp, run_, ideal, limit, out = calls[0]
+        assert run_[6].shape[0] > 0
+        again = engine.new_outputs(out[0].shape[0], ctrl[0].shape[0])
+        done = real(plant, ctrl, stage, ap, sp, (*run_[:6], engine.NO_COMMUTATION_TABLE), ideal,
+                    limit, again)
+        assert done == (out[0].shape[0], engine.STATUS_OK)
+        for a, b in zip(out, again, strict=True):
+            assert np.array_equal(a, b)
 
 
 def test_sensor_noise_is_seeded_bounded_and_of_its_rms():

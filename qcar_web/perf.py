@@ -463,11 +463,32 @@ def _locust_row(prefix: str, name: str) -> dict:
     raise RuntimeError(f"locust wrote no '{name}' row")
 
 
+def tree_cpu_s(pid: int) -> float | None:
+    """CPU seconds (user + system) of process ``pid``, its live descendants and the children
+    it has reaped (a restarted gunicorn worker), from ``/proc``; None where there is none."""
+    tick = os.sysconf("SC_CLK_TCK")
+    try:
+        with open(f"/proc/{pid}/stat", encoding="ascii") as fh:
+            fields = fh.read().rsplit(")", 1)[1].split()
+        total = sum(int(v) for v in fields[11:15]) / tick    # utime stime cutime cstime
+        kids = []
+        for task in os.listdir(f"/proc/{pid}/task"):
+            with open(f"/proc/{pid}/task/{task}/children", encoding="ascii") as fh:
+                kids += [int(k) for k in fh.read().split()]
+    except (OSError, ValueError, IndexError):
+        return None
+    for kid in kids:
+        total += tree_cpu_s(kid) or 0.0
+    return total
+
+
 def measure_load(port: int, users: int = 100, load_s: float = 60.0, spawn_rate: float = 20.0,
-                 workdir: str | None = None) -> dict:
+                 workdir: str | None = None, server_pid: int | None = None) -> dict:
     """``users`` locust users (headless, from ``.venv-load``), each changing the slider once a
     second for ``load_s`` s after the last one started (statistics reset then): locust's own
-    percentiles of the chain, its failures and the requests' counts."""
+    percentiles of the chain, its failures and the requests' counts; and where the two cores
+    went over the whole locust run (ramp included): the cores the server (``server_pid``, the
+    gunicorn master, and its workers) and locust used on average."""
     locust = LOAD_VENV / "bin" / "locust"
     if not locust.exists():
         raise RuntimeError("the load generator's venv is missing: run bin/setup --load")
@@ -482,8 +503,19 @@ def measure_load(port: int, users: int = 100, load_s: float = 60.0, spawn_rate: 
            "--stop-timeout", "10", "--loglevel", "WARNING"]
     env = dict(os.environ, QCAR_LOAD_PLAN=str(plan))
     env.pop("PYTHONPATH", None)
+    server0 = tree_cpu_s(server_pid) if server_pid else None
+    own0 = os.times()
+    t0 = time.perf_counter()
     done = subprocess.run(cmd, env=env, cwd=work, capture_output=True, text=True,
                           timeout=ramp_s + load_s + 120)
+    wall = time.perf_counter() - t0
+    own1 = os.times()
+    server1 = tree_cpu_s(server_pid) if server_pid else None
+    cores = {"wall_s": wall,
+             "locust": (own1.children_user + own1.children_system - own0.children_user
+                        - own0.children_system) / wall}
+    if server0 is not None and server1 is not None:
+        cores["server"] = (server1 - server0) / wall
     chain = _locust_row(prefix, "slider change")
     figs = _locust_row(prefix, "figures")
     failures = []
@@ -499,7 +531,8 @@ def measure_load(port: int, users: int = 100, load_s: float = 60.0, spawn_rate: 
             "p99_ms": float(chain["99%"]), "max_ms": float(chain["Max Response Time"]),
             "errors": int(chain["Failure Count"]) + int(figs["Failure Count"]),
             "requests_per_change": 1, "figures_p95_ms": float(figs["95%"]),
-            "error_samples": failures[:5], "locust_exit_code": done.returncode}
+            "error_samples": failures[:5], "locust_exit_code": done.returncode,
+            "cores_used": cores}
 
 
 def measure_startup(numba_cache: str | None) -> dict:
@@ -543,7 +576,7 @@ def perf(users: int = 100, load_s: float = 60.0) -> dict:
     proc = start_gunicorn(port, 2, env)
     try:
         wait_http(port)
-        out["load"] = measure_load(port, users=users, load_s=load_s)
+        out["load"] = measure_load(port, users=users, load_s=load_s, server_pid=proc.pid)
     finally:
         stop(proc)
     fresh = tempfile.mkdtemp(prefix="qcar-numba-fresh-")
@@ -570,6 +603,9 @@ TARGETS = [
                                                         "p95_ms"), 8.0, "ms"),
     ("load p95 (users x 1/s, 2 workers, locust)", ("load", "p95_ms"), 300.0, "ms"),
     ("load errors", ("load", "errors"), 0, ""),
+    ("load: slider changes served per s", ("load", "changes_per_s"), None, "/s"),
+    ("load: cores used by gunicorn (of 2)", ("load", "cores_used", "server"), None, ""),
+    ("load: cores used by locust (of 2)", ("load", "cores_used", "locust"), None, ""),
     ("python app.py -> first full page (warm)", ("startup_warm", "first_full_page_s"), 5.0, "s"),
     ("python app.py -> first full page (first ever)", ("startup_first_ever", "first_full_page_s"),
      None, "s"),

@@ -26,6 +26,32 @@ def test_targets_sit_beside_their_measurements():
     assert "12.0 ms" in text and "<= 10 ms" in text and "NO" in text
 
 
+def test_tree_cpu_counts_a_process_and_its_children():
+    import os
+    import subprocess
+    import sys
+    own = perf.tree_cpu_s(os.getpid())
+    assert isinstance(own, float) and own > 0.0
+    child = subprocess.Popen([sys.executable, "-c", "import sys; sys.stdin.read()"],
+                             stdin=subprocess.PIPE)
+    try:
+        # a live child is one of the tree's processes, read without error
+        assert perf.tree_cpu_s(child.pid) is not None
+        assert perf.tree_cpu_s(os.getpid()) >= own
+    finally:
+        child.communicate(b"")
+    assert perf.tree_cpu_s(2 ** 22 + 12345) is None          # no such process
+
+
+def test_the_load_rows_say_where_the_cores_went():
+    res = {"load": {"p95_ms": 200.0, "errors": 0, "changes_per_s": 99.5,
+                    "cores_used": {"server": 1.25, "locust": 0.4, "wall_s": 65.0}}}
+    rows = {r["what"]: r for r in perf.targets(res)}
+    assert rows["load: cores used by gunicorn (of 2)"]["measured"] == 1.25
+    assert rows["load: cores used by locust (of 2)"]["met"] is None
+    assert "1.2" in perf.format_perf(res) or "1.3" in perf.format_perf(res)
+
+
 class _Local:
     """A :class:`perf.DashClient` over the Flask test client of a fresh app; it counts the
     update requests it posts (by their output)."""

@@ -53,6 +53,18 @@ def readout_children(out: dict) -> list:
 #: The Tune tab's graphs whose answers :func:`figure_answer` may patch, by their key in the
 #: signatures store (:data:`ids.FIGURE_SIGNATURES`).
 PATCHED_GRAPHS = ("loop", "response", "current", "detail")
+#: The signatures store's key of the inputs the page's last figures answer was drawn for
+#: (:func:`answer_inputs`).
+ANSWERED = "answer"
+
+
+def answer_inputs(dkey: tuple, extras: tuple, view, pins, tune: bool) -> str | None:
+    """The signature of what the figures callback's outputs other than the figures depend
+    on (the design, the extra traces, the loop view, the pins, whether the Tune tab shows
+    the animation): when the detail box scrolls into view and the page holds this one,
+    those outputs are as they were and only the detail travels."""
+    return figpatch.digest([list(dkey), list(extras), designtools.clean_view(view),
+                            designtools.clean_pins(pins), tune])
 
 
 def patch_json(moves) -> dict:
@@ -202,7 +214,8 @@ def register(app, memo=None) -> None:
     @app.callback(
         Output(ids.LOOP_GRAPH, "figure"), Output(ids.RESPONSE_GRAPH, "figure"),
         Output(ids.CURRENT_GRAPH, "figure"), Output(ids.DETAIL_GRAPH, "figure"),
-        Output(ids.DETAIL_BOX, "hidden"), Output(ids.ATTENUATION, "children"),
+        Output(ids.DETAIL_BOX, "hidden"), Output(ids.DETAIL_BOX, "className"),
+        Output(ids.ATTENUATION, "children"),
         Output(ids.SCORECARD, "children"), Output(ids.PIN_DELTAS, "children"),
         Output(ids.LOOP_TOOLS, "data"), Output(ids.FIGURE_SIGNATURES, "data"),
         Output(ids.ANIM_STORE, "data"),
@@ -227,10 +240,18 @@ def register(app, memo=None) -> None:
         # each graph gets the moves of its figure (a Patch) when the page shows one of the
         # same shape, per the signatures the page holds (the server keeps none)
         sent = sent if isinstance(sent, dict) else {}
-        sigs = {k: sent.get(k) for k in PATCHED_GRAPHS if isinstance(sent.get(k), str)}
+        sigs = {k: sent.get(k) for k in (*PATCHED_GRAPHS, ANSWERED)
+                if isinstance(sent.get(k), str)}
         if ctx.triggered_id == ids.LOOP_VIEW:      # a new view: only the loop graph changes
             loop, sigs["loop"] = figure_answer(t["loop"], sent.get("loop"))
-            return (loop, *[no_update] * 7, t["tools"], sigs, no_update)
+            sigs.pop(ANSWERED, None)               # the tools follow the view: sent here
+            return (loop, *[no_update] * 8, t["tools"], sigs, no_update)
+        tune = tab in (None, ids.TAB_TUNE)
+        answered = answer_inputs(dkey, views.extras_key(extras), view, pins, tune)
+        # scrolled into view with the page showing this very answer: only the detail moves
+        # (the request a change's answer was overtaken by finds another signature here)
+        as_shown = (ctx.triggered_id == ids.DETAIL_SHOWN and answered is not None
+                    and sent.get(ANSWERED) == answered)
         detail = t["detail"] if t["detail"] is not None else fg.empty_figure("")
         graphs = PATCHED_GRAPHS if drawn or not out["detail_shown"] else PATCHED_GRAPHS[:-1]
         # off screen the detail graph keeps its figure, and the page its signature
@@ -239,11 +260,19 @@ def register(app, memo=None) -> None:
             fig = {"loop": t["loop"], "response": t["response"], "current": t["current"],
                    "detail": detail}[key]
             figs[key], sigs[key] = figure_answer(fig, sent.get(key))
+        if answered is not None:
+            sigs[ANSWERED] = answered
+        else:
+            sigs.pop(ANSWERED, None)
+        box = onscreen.box_class("detail" in graphs)
+        if as_shown:
+            return (*[figs[k] for k in PATCHED_GRAPHS], no_update, box, *[no_update] * 4,
+                    sigs, no_update)
         # the car's animation of the run rides along (one request a change, not two) while
         # the Tune tab shows it
-        anim = out.get("animation") if tab in (None, ids.TAB_TUNE) else no_update
+        anim = out.get("animation") if tune else no_update
         return (figs["loop"], figs["response"], figs["current"], figs["detail"],
-                not out["detail_shown"], readout_children(out), t["scorecard"], t["pins"],
+                not out["detail_shown"], box, readout_children(out), t["scorecard"], t["pins"],
                 t["tools"], sigs, anim)
 
     @app.callback(Output(ids.WHY_LIST, "children"), Output(ids.WHY, "hidden"),

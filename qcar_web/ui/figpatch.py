@@ -87,6 +87,16 @@ def split(fig) -> tuple[str | None, list[tuple[tuple, object]]]:
     return f"{shape_hash}:{','.join(move_hashes)}", moves
 
 
+def digest(obj) -> str | None:
+    """48 bits of ``obj``'s JSON (as the signatures' hashes), None for what JSON cannot
+    hold: the signature of the inputs an answer was drawn for
+    (:func:`qcar_web.ui.callbacks.figure_answer`'s callback keeps it beside the figures')."""
+    try:
+        return _digest(obj)
+    except (TypeError, orjson.JSONEncodeError):
+        return None
+
+
 def _parts(signature) -> tuple[str, list[str]] | None:
     """``(shape hash, move hashes)`` of a signature of :func:`split`, None for anything else."""
     if not isinstance(signature, str) or signature.count(":") != 1:

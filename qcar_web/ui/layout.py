@@ -203,7 +203,8 @@ def build_layout() -> html.Div:
             html.Div([design_panel.loop_view_selector(),
                       _graph(ids.LOOP_GRAPH, "520px", design_panel.LOOP_GRAPH_CONFIG)],
                      className="cell"),
-            html.Div(_graph(ids.DETAIL_GRAPH, "520px"), id=ids.DETAIL_BOX, className="cell"),
+            html.Div(_graph(ids.DETAIL_GRAPH, "520px"), id=ids.DETAIL_BOX,
+                     className=onscreen.BOX_CLASS),
         ], className="grid"),
         fuzzy_panel.layout(),
     ])

@@ -25,15 +25,18 @@ TRACES = ("const g = document.getElementById('detail-graph').querySelector('.js-
 
 
 def _record(app):
-    """``[(outputs, on-screen flag sent, response outputs), ...]`` of every figures request."""
+    """``[(on-screen flag sent, response outputs), ...]`` of every figures request, and the
+    outputs of every update request."""
     from flask import request
 
-    log, lock = [], threading.Lock()
+    log, every, lock = [], [], threading.Lock()
 
     @app.server.after_request
     def _end(resp):
         if request.path.endswith("_dash-update-component"):
             body = request.get_json(silent=True) or {}
+            with lock:
+                every.append(str(body.get("output", "")))
             if str(body.get("output", "")).startswith(FIGURES):
                 flag = next((s.get("value") for s in body.get("state", [])
                              if s.get("id") == ids.DETAIL_ON_SCREEN), "absent")
@@ -41,7 +44,7 @@ def _record(app):
                 with lock:
                     log.append((flag, answer.get("response", {})))
         return resp
-    return log
+    return log, every
 
 
 def _settle(log, quiet_s=1.5, timeout=30):
@@ -61,12 +64,16 @@ def _set(duo, pid, value):
         "{value: arguments[1]});", pid, value)
 
 
+def _stale(duo) -> bool:
+    return "detail-stale" in duo.find_element("#detail-box").get_attribute("class")
+
+
 def _detail_sig(design) -> str:
     return figpatch.split(views.detail_view(views.design_key("lq", design)))[0]
 
 
 def test_the_lq_detail_is_drawn_only_while_on_screen(dash_duo, dash_app):
-    log = _record(dash_app)
+    log, every = _record(dash_app)
     dash_duo.start_server(dash_app)
     viewport(dash_duo, 1280, 720)
     dash_duo.driver.get(dash_duo.server_url + "/?controller=lq")
@@ -85,21 +92,26 @@ def test_the_lq_detail_is_drawn_only_while_on_screen(dash_duo, dash_app):
     sigs = log[-1][1][ids.FIGURE_SIGNATURES]["data"]
     design = dict(DEFAULTS, **{"lq-q1": 300.0})
     assert sigs.get("detail") != _detail_sig(design)      # the page keeps the old one's
+    assert _stale(dash_duo)                 # marked as not following the design
 
-    # scrolled into view: one request draws the detail of the current design
+    # scrolled into view: one request draws the detail of the current design, and only it
     log.clear()
+    every.clear()
     dash_duo.driver.execute_script("document.getElementById('detail-box').scrollIntoView();")
     until(lambda: any(ids.DETAIL_GRAPH in r for _, r in log), timeout=30)
     _settle(log)
     assert len(log) == 1 and log[0][0] is True, log
+    assert len(every) == 1 and ids.ATTENUATION not in log[0][1], every
     assert log[0][1][ids.FIGURE_SIGNATURES]["data"]["detail"] == _detail_sig(design)
     assert dash_duo.driver.execute_script(TRACES) >= 8
+    until(lambda: not _stale(dash_duo), timeout=10)
 
     # scrolled away: no request; two changes off screen, then back: drawn for the last one
     log.clear()
+    every.clear()
     dash_duo.driver.execute_script("window.scrollTo(0, 0);")
     _settle(log)
-    assert log == []
+    assert log == [] and every == []
     for q1 in (120.0, 80.0):
         _set(dash_duo, "lq-q1", q1)
         until(lambda: len(log) >= 1 and all(r for _, r in log), timeout=30)

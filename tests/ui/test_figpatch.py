@@ -196,7 +196,7 @@ def test_the_callback_patches_for_the_signatures_the_page_sends(isolated_env):
     graphs = (ids.LOOP_GRAPH, ids.RESPONSE_GRAPH, ids.CURRENT_GRAPH, ids.DETAIL_GRAPH)
     assert all("data" in first[g]["figure"] for g in graphs)
     sigs = first[ids.FIGURE_SIGNATURES]["data"]
-    assert set(sigs) == set(callbacks.PATCHED_GRAPHS)
+    assert set(sigs) == {*callbacks.PATCHED_GRAPHS, callbacks.ANSWERED}
     second = post(210.0, sigs)
     whole = post(210.0, None)
     for g in graphs:

@@ -67,7 +67,8 @@ def test_off_screen_no_detail_on_screen_drawn_and_back(post):
     # off screen: no detail bytes, the graph's signature kept, the box still shown
     off = post(260.0, sigs, False)
     assert ids.DETAIL_GRAPH not in off and "detail-graph" not in json.dumps(off)
-    assert off[ids.DETAIL_BOX]["hidden"] is False
+    assert off[ids.DETAIL_BOX] == {"hidden": False, "className": onscreen.STALE_CLASS}
+    assert first[ids.DETAIL_BOX] == {"hidden": False, "className": onscreen.BOX_CLASS}
     assert off[ids.FIGURE_SIGNATURES]["data"]["detail"] == sigs["detail"]
     assert all("__dash_patch_update" in off[g]["figure"] for g in GRAPHS)
     # another change off screen: still the signature of the figure the graph shows
@@ -86,6 +87,15 @@ def test_off_screen_no_detail_on_screen_drawn_and_back(post):
     assert back[ids.FIGURE_SIGNATURES]["data"]["detail"] == _sig(90.0)
     assert back[ids.FIGURE_SIGNATURES]["data"] == whole[ids.FIGURE_SIGNATURES]["data"]
     assert all(g not in back for g in GRAPHS)          # shown already: nothing to send
+    assert back[ids.DETAIL_BOX] == {"className": onscreen.BOX_CLASS}
+    # the page shows this answer's readout, scorecard, pins and animation: only the detail
+    assert set(back) == {ids.DETAIL_GRAPH, ids.DETAIL_BOX, ids.FIGURE_SIGNATURES}
+    # the page holds an older answer (a change's answer the scroll's request overtook, or
+    # junk): everything that moved comes along
+    for held in (sigs2, {**sigs3, callbacks.ANSWERED: "junk"}):
+        late = post(90.0, held, True, changed=f"{ids.DETAIL_SHOWN}.data")
+        assert {ids.ATTENUATION, ids.SCORECARD, ids.ANIM_STORE} <= set(late)
+        assert late[ids.FIGURE_SIGNATURES]["data"] == whole[ids.FIGURE_SIGNATURES]["data"]
     # the same again: nothing moved
     again = post(90.0, back[ids.FIGURE_SIGNATURES]["data"], True)
     assert ids.DETAIL_GRAPH not in again

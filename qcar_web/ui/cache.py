@@ -223,6 +223,11 @@ class Memo:
         self._set(k, value)
         return value
 
+    def put(self, name: str, args: tuple, value) -> None:
+        """Store ``value`` as the result for ``(name, args)`` (a value computed alongside
+        another one, e.g. :func:`qcar_web.ui.views.evaluate_parts`)."""
+        self._set(self.key(name, args), value)
+
     def wrap(self, name: str, fn):
         """A memoized ``fn(*args)``; ``.uncached`` is ``fn``."""
         def memoized(*args):

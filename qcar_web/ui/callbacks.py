@@ -163,6 +163,11 @@ def register(app, memo=None) -> None:
     why_cached = memo.wrap("why", views.breakdown_view)
     loop_view_cached = memo.wrap("loopview", designtools.loop_view)
     detail_cached = memo.wrap("detail", views.detail_view)
+
+    def evaluate_putting_detail(dkey, extras):
+        lean, detail = views.evaluate_parts(dkey, extras)
+        memo.put("detail", (dkey,), detail)
+        return lean
     design_panel.register(app, loop_view_cached)
 
     # the state callback: links, reset, import, the controller, the tab, the fuzzy designer's
@@ -228,12 +233,16 @@ def register(app, memo=None) -> None:
         controller, params, _ = views.design_from_store(data)
         extras = extras if isinstance(extras, list) else []
         dkey = views.design_key(controller, params)
-        out = evaluate_cached(dkey, views.extras_key(extras))
+        ekey = (dkey, views.extras_key(extras))
         # the detail only while its box is on screen (:mod:`.onscreen`; a new loop view leaves
         # it as it is); the box's hidden follows the design alone
-        drawn = (onscreen.on_screen(detail_on) and out["detail_shown"]
-                 and ctx.triggered_id != ids.LOOP_VIEW)
-        if drawn and out["detail"] is None:     # one drawn from the run: apart, cached
+        wanted = onscreen.on_screen(detail_on) and ctx.triggered_id != ids.LOOP_VIEW
+        if wanted:          # a new design on screen: one run gives both, each cached apart
+            out = memo.cached("evaluate", ekey, lambda: evaluate_putting_detail(*ekey))
+        else:
+            out = evaluate_cached(*ekey)
+        drawn = wanted and out["detail_shown"]
+        if drawn and out["detail_from_run"]:
             out = {**out, "detail": detail_cached(dkey)}
         t = design_panel.tune_outputs(out, controller, params, view, pins, evaluate_cached,
                                       loop_view_cached, views.design_key)

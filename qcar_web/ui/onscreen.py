@@ -9,6 +9,8 @@ it is in the viewport into :data:`ids.DETAIL_ON_SCREEN`, only when that changes.
 figures callback (:mod:`.callbacks`) reads it: while false it sends no detail and builds
 none from the run (the evaluation it caches, :func:`.views.evaluate_view`, leaves those
 out); the graph keeps its figure and the page that figure's signature (:mod:`.figpatch`).
+While true, a new design's one run gives both (:func:`.views.evaluate_parts`, the detail
+cached apart, as :func:`.views.detail_view`).
 When the box comes on screen the clientside ``shown`` below copies the moment into
 :data:`ids.DETAIL_SHOWN`, an input of the figures callback: one request, the evaluation a
 cache hit and :func:`.views.detail_view` drawing the detail alone, sends it whole or as a

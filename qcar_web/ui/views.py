@@ -306,7 +306,8 @@ def _travel_on_m(res) -> float | None:
 def _failed(message: str, notices, title_lines=()) -> dict:
     empty = fg.empty_figure(message)
     return {"loop": empty, "response": empty, "current": empty, "detail": empty,
-            "detail_shown": True, "attenuation_pct": None, "headline": "—",
+            "detail_shown": True, "detail_from_run": False, "attenuation_pct": None,
+            "headline": "—",
             "lines": list(title_lines), "warnings": [message], "notices": list(notices),
             "ceiling": "—", "why": [], "animation": None}
 
@@ -502,9 +503,10 @@ def evaluate(controller, params, extras=(), detail: bool = True) -> dict:
 
     Returns ``{"loop", "response", "current", "detail"}`` figures, ``detail_shown``
     (whether the detail box shows: False only for a lead-lag loop that could not be
-    analysed), ``attenuation_pct`` (float or None), ``headline`` ("NN.N %"), ``lines``
-    (thesis figure, peak current, margins), ``warnings`` (plain sentences: limit,
-    infeasible, unstable) and ``notices`` (clamped inputs).
+    analysed), ``detail_from_run`` (the detail is one drawn from the run, not with the loop
+    analysis or a failure's sentence), ``attenuation_pct`` (float or None), ``headline``
+    ("NN.N %"), ``lines`` (thesis figure, peak current, margins), ``warnings`` (plain
+    sentences: limit, infeasible, unstable) and ``notices`` (clamped inputs).
 
     ``detail=False``: the details drawn from the run (the LQ's estimates, the fuzzy
     surface, the sliding-mode phase plane) are not built, ``"detail"`` is None for them
@@ -584,13 +586,15 @@ def evaluate(controller, params, extras=(), detail: bool = True) -> dict:
                                 force_n=res.force if "force" in extras else None,
                                 dac_v=res.dac_voltages if "dac" in extras else None)
     detail_shown = drawn is not None or key != "leadlag"
-    if detail and key != "leadlag":
+    from_run = key != "leadlag"
+    if detail and from_run:
         drawn = _run_detail(key, ctrl, params, res, design)
     if key == "smc":
         lines.append(sliding_line(sliding.run_figures(ctrl, res)))
     measures.update(requirements.run_measures(att, peak_a, _travel_on_m(res), windows))
     return {"loop": loop_fig, "response": response, "current": current, "detail": drawn,
-            "detail_shown": detail_shown, "measures": measures, "attenuation_pct": att,
+            "detail_shown": detail_shown, "detail_from_run": from_run,
+            "measures": measures, "attenuation_pct": att,
             "headline": headline, "headline_label": label,
             "lines": lines, "warnings": warnings, "notices": notices, "ceiling": ceiling,
             "why": why,
@@ -665,6 +669,15 @@ def evaluate_view(dkey: tuple, extras: tuple = ()) -> dict:
 def detail_view(dkey: tuple) -> dict | None:
     """:func:`detail` of a :func:`design_key` (what is cached)."""
     return detail(dkey[0], dict(dkey[1:]))
+
+
+def evaluate_parts(dkey: tuple, extras: tuple = ()) -> tuple[dict, dict | None]:
+    """``(evaluate_view(dkey, extras), detail_view(dkey))`` from one design and one run:
+    what the Tune tab computes for a new design while the detail box is on screen (the two
+    are cached apart)."""
+    full = evaluate(dkey[0], dict(dkey[1:]), list(extras), detail=True)
+    lean = {**full, "detail": None} if full["detail_from_run"] else full
+    return lean, full["detail"]
 
 
 def compare_view(fkey: tuple) -> dict:

@@ -30,9 +30,9 @@ def _fs_memo(directory, namespace="test"):
 def _counting(fn):
     calls = []
 
-    def wrapped(*args):
+    def wrapped(*args, **kwargs):
         calls.append(args)
-        return fn(*args)
+        return fn(*args, **kwargs)
     return wrapped, calls
 
 
@@ -128,8 +128,10 @@ def _app(monkeypatch, **env):
 
 
 def test_app_memoizes_the_evaluate_path(monkeypatch, tmp_path):
-    fn, calls = _counting(V.evaluate_view)
-    monkeypatch.setattr(V, "evaluate_view", fn)
+    # the evaluation, through evaluate_view or (the detail on screen, as here: the request
+    # has no flag) evaluate_parts, which caches the detail alongside
+    fn, calls = _counting(V.evaluate)
+    monkeypatch.setattr(V, "evaluate", fn)
     _, client, memo = _app(monkeypatch, QCAR_CACHE_DIR=str(tmp_path / "c"),
                            QCAR_JOBS_DIR=str(tmp_path / "j"))
     assert memo.cache.config["CACHE_TYPE"] == C.FILE_CACHE_TYPE

@@ -136,6 +136,15 @@ def _same_detail(controller, params, shown=True):
         assert lean["detail"] is None
     assert lean["headline"] == full["headline"] and lean["lines"] == full["lines"]
     assert lean["warnings"] == full["warnings"]
+    # both from one run (the box on screen): the same two values, each as cached apart
+    both, det = views.evaluate_parts(dkey, ())
+    assert figpatch.split(det) == figpatch.split(alone)
+    assert set(both) == set(lean)
+    for k, v in lean.items():
+        if k in ("loop", "response", "current", "detail"):
+            assert figpatch.split(both[k]) == figpatch.split(v), k
+        elif k not in ("animation", "measures"):
+            assert both[k] == v, k
     return full
 
 
@@ -245,3 +254,25 @@ def test_the_flag_s_request_is_the_figures_callback_s_input(post):
     assert not [c for c in cbs if c.listens_to(ids.DETAIL_ON_SCREEN, "data")
                 and "attenuation" in c.output]           # going off screen asks nothing
     assert callbacks.PATCHED_GRAPHS[-1] == "detail"
+
+
+def test_one_run_per_new_design_on_screen_or_off(post, monkeypatch):
+    """A new design costs one run whether the detail is drawn or not (on screen the
+    evaluation and the detail come from the same run, each cached); scrolled into view
+    after changes off screen, the detail's own run is the only one."""
+    runs = []
+    real = views.simulate
+
+    def counting(*a, **k):
+        runs.append(1)
+        return real(*a, **k)
+    monkeypatch.setattr(views, "simulate", counting)
+    first = post(301.0, None, True)
+    assert len(runs) == 1 and "data" in first[ids.DETAIL_GRAPH]["figure"]
+    off = post(302.0, first[ids.FIGURE_SIGNATURES]["data"], False)
+    assert len(runs) == 2
+    back = post(302.0, off[ids.FIGURE_SIGNATURES]["data"], True,
+                changed=f"{ids.DETAIL_SHOWN}.data")
+    assert len(runs) == 3 and ids.DETAIL_GRAPH in back
+    post(301.0, None, True)                     # both cached: no run at all
+    assert len(runs) == 3

@@ -358,14 +358,43 @@ class LQServo:
                 "sampled_loop": zs[np.abs(zs) >= 1.0 - tol]}
 
 
+def _read_only(*arrays) -> tuple:
+    for x in arrays:
+        x.setflags(write=False)
+    return arrays
+
+
+@functools.lru_cache(maxsize=16)
+def _integrator_pbh(plant: QuarterCar) -> tuple[np.ndarray, np.ndarray, bool]:
+    """``(modes, directions, integrator uncontrollable)``: :func:`pbh_uncontrollable` on the
+    thesis's pure-integrator model (eq. 10), a property of the (frozen) plant alone, so a
+    change of a weight does not redo it (read-only arrays: shared)."""
+    a0, b0 = augmented(plant, 0.0)
+    unc_vals, unc_dirs = pbh_uncontrollable(a0, b0)
+    unc_int = bool(np.any(np.abs(unc_vals) < 1e-6 * max(1.0, np.linalg.norm(a0, 2))))
+    return (*_read_only(unc_vals, unc_dirs), unc_int)
+
+
+@functools.lru_cache(maxsize=64)
+def _kalman(plant: QuarterCar, xi: float, theta: float, noise_input: str) -> tuple:
+    """The Kalman filter of eqs. (16)-(19): ``(h, p, observer poles)``, or None when the FARE
+    (the CARE of the dual pair) has no stabilizing solution.  It depends on the plant and
+    the noise model only, not on the LQ weights: memoized on them (read-only arrays)."""
+    c = plant.c_velocity
+    l_col = KALMAN_L if noise_input == "eq16" else plant.b_road
+    p = _solve_care(plant.a.T, c.T, xi * np.outer(l_col, l_col), np.array([[theta]]))
+    if p is None:
+        return None
+    h = (p @ c.T)[:, 0] / theta
+    return _read_only(h, p, np.linalg.eigvals(plant.a - np.outer(h, c[0])))
+
+
 @functools.lru_cache(maxsize=64)
 def _design(servo: LQServo, plant: QuarterCar) -> LQDesign:
     notes = []
     nan5 = np.full(5, np.nan)
     # PBH on the thesis's pure-integrator model (eq. 10)
-    a0, b0 = augmented(plant, 0.0)
-    unc_vals, unc_dirs = pbh_uncontrollable(a0, b0)
-    unc_int = bool(np.any(np.abs(unc_vals) < 1e-6 * max(1.0, np.linalg.norm(a0, 2))))
+    unc_vals, unc_dirs, unc_int = _integrator_pbh(plant)
     if servo.integrator:
         if unc_int:
             notes.append("PBH test: the integrator mode z' = -xs' is uncontrollable, because "
@@ -408,17 +437,13 @@ def _design(servo: LQServo, plant: QuarterCar) -> LQDesign:
                         else "."))
         k, gains, sf_poles = np.full(a.shape, np.nan), nan5, np.full(a.shape[0], np.nan)
     # Kalman filter, eqs. (16)-(19): FARE is the CARE of the dual pair
-    c = plant.c_velocity
-    l_col = KALMAN_L if servo.noise_input == "eq16" else plant.b_road
-    p = _solve_care(plant.a.T, c.T, servo.xi * np.outer(l_col, l_col),
-                    np.array([[servo.theta]]))
-    if p is None:
+    kalman = _kalman(plant, servo.xi, servo.theta, servo.noise_input)
+    if kalman is None:
         feasible = False
         notes.append("FARE (Kalman filter): no stabilizing solution.")
         h, p, ob_poles = np.full(4, np.nan), np.full((4, 4), np.nan), np.full(4, np.nan)
     else:
-        h = (p @ c.T)[:, 0] / servo.theta
-        ob_poles = np.linalg.eigvals(plant.a - np.outer(h, c[0]))
+        h, p, ob_poles = kalman
         if np.any(ob_poles.real >= 0):
             notes.append("The Kalman filter (observer) is not asymptotically stable.")
     arrays = [np.array(x) for x in (gains, k, h, p, unc_vals, unc_dirs, sf_poles, ob_poles)]

@@ -321,3 +321,32 @@ def test_bad_model_and_dt():
         LQServo().loop_tf(QuarterCar(), "c")
     with pytest.raises(ValueError, match="dt_s"):
         LQServo().loop(QuarterCar(), dt_s=0.0)
+
+
+def test_the_plant_only_parts_of_a_design_are_shared_across_weight_changes():
+    """The PBH test on eq. (10) and the Kalman filter depend on the plant and the noise model,
+    not on Q and R: two designs differing in their weights share them (read-only), and they
+    are what the FARE and PBH give computed afresh."""
+    from qcar_web.controllers import lq
+
+    plant = QuarterCar()
+    a, b = LQServo(q=(1.0, 2e3, 1e3, 1.0, 1e2)), LQServo(r=0.05)
+    assert lq._kalman(plant, a.xi, a.theta, a.noise_input) is lq._kalman(
+        plant, b.xi, b.theta, b.noise_input)
+    h, p, poles = lq._kalman(plant, a.xi, a.theta, a.noise_input)
+    assert not (h.flags.writeable or p.flags.writeable or poles.flags.writeable)
+    for servo in (a, b):
+        d = servo.design(plant)
+        assert np.array_equal(d.kalman_gain, h) and np.array_equal(d.kalman_p, p)
+        assert d.kalman_gain.flags.writeable is False
+    c = plant.c_velocity
+    fresh = sla.solve_continuous_are(plant.a.T, c.T, a.xi * np.outer([0, 0, 0, -1],
+                                                                      [0, 0, 0, -1]),
+                                     np.array([[a.theta]]))
+    assert np.allclose(p, fresh, rtol=1e-9, atol=1e-15)
+    other = LQServo(theta=1e-7).design(plant).kalman_gain     # another noise model
+    assert not np.allclose(other, h)
+    vals, dirs, unc = lq._integrator_pbh(plant)
+    ref_vals, ref_dirs = pbh_uncontrollable(*augmented(plant, 0.0))
+    assert unc and np.array_equal(vals, ref_vals) and np.array_equal(dirs, ref_dirs)
+    assert not vals.flags.writeable

@@ -9,7 +9,12 @@ JSON written by :mod:`qcar_web.perf` with :mod:`qcar_web.ui.dashreq` (the path i
 - ``figures``: the figures' callback body, with the design store the page holds for the
   lead-lag controller (``figures_slot``: its place in ``inputs``);
 - ``param``: the parameter each change moves (the lead-lag gain, typed into its box);
-- ``values``: ``[low, high]`` of the new values (uniform, rounded to 5 digits).
+- ``values``: ``[low, high]`` of the new values (uniform, rounded to 5 digits);
+- ``phase``: ``"random"``: each user starts its once-a-second changes at a random moment of
+  the second, as independent students do; ``"together"``: all users change at the same
+  moment, every second (the worst case).  Locust spawns ``spawn_rate`` users at once, one
+  batch a second, so without the random start its constantly paced users would all fire in
+  the same instant.
 
 Each change is what the browser sends for it since the state bookkeeping runs in the page
 (``assets/state_sync.js``): the page writes the new value into the design store (a value in
@@ -27,6 +32,7 @@ import os
 import random
 import time
 
+import gevent
 from locust import FastHttpUser, constant_pacing, events, task
 
 with open(os.environ["QCAR_LOAD_PLAN"], encoding="utf-8") as fh:
@@ -43,6 +49,8 @@ class Student(FastHttpUser):
     def on_start(self):
         self.rng = random.Random()
         self.client.get("/", name="page")
+        if PLAN.get("phase", "random") == "random":
+            gevent.sleep(self.rng.random())
 
     def _post(self, body: dict, name: str):
         with self.client.post(PLAN["update_path"], data=json.dumps(body), headers=HEADERS,

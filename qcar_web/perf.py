@@ -15,7 +15,10 @@ Rows measured (printed beside their targets and written as JSON; nothing here as
 4. load: ``users`` locust users each changing a slider once a second against gunicorn with 2
    workers, locust on the same machine, for ``load_s`` seconds after all users started:
    locust's own p50/p95 of the chain, and its failures (:func:`measure_load`,
-   ``bench/locustfile.py``, run from ``.venv-load``: ``bin/setup --load``);
+   ``bench/locustfile.py``, run from ``.venv-load``: ``bin/setup --load``).  The users start
+   at random moments of a second, as independent students; a second run has them all change
+   at the same moment every second, the worst case (what locust's batch spawning and
+   constant pacing do unless told otherwise);
 5. ``python app.py`` to the first full page (page, layout, dependencies, first figures) with
    warm compiled caches, and the first-ever start (empty numba cache).
 
@@ -482,19 +485,28 @@ def tree_cpu_s(pid: int) -> float | None:
     return total
 
 
+#: How the load's users are phased (``bench/locustfile.py``): at random moments of each
+#: second (independent students: the target's row), or all at the same moment (worst case).
+LOAD_PHASES = ("random", "together")
+
+
 def measure_load(port: int, users: int = 100, load_s: float = 60.0, spawn_rate: float = 20.0,
-                 workdir: str | None = None, server_pid: int | None = None) -> dict:
+                 workdir: str | None = None, server_pid: int | None = None,
+                 phase: str = "random") -> dict:
     """``users`` locust users (headless, from ``.venv-load``), each changing the slider once a
     second for ``load_s`` s after the last one started (statistics reset then): locust's own
     percentiles of the chain, its failures and the requests' counts; and where the two cores
     went over the whole locust run (ramp included): the cores the server (``server_pid``, the
-    gunicorn master, and its workers) and locust used on average."""
+    gunicorn master, and its workers) and locust used on average.  ``phase``: one of
+    :data:`LOAD_PHASES`."""
+    if phase not in LOAD_PHASES:
+        raise ValueError(f"phase must be one of {LOAD_PHASES}, got {phase!r}")
     locust = LOAD_VENV / "bin" / "locust"
     if not locust.exists():
         raise RuntimeError("the load generator's venv is missing: run bin/setup --load")
     work = Path(workdir or tempfile.mkdtemp(prefix="qcar-load-"))
     plan = work / "plan.json"
-    plan.write_text(json.dumps(load_plan(port)), encoding="utf-8")
+    plan.write_text(json.dumps({**load_plan(port), "phase": phase}), encoding="utf-8")
     prefix = str(work / "locust")
     ramp_s = users / spawn_rate
     cmd = [str(locust), "-f", str(LOCUSTFILE), "--headless", "-u", str(users), "-r",
@@ -525,6 +537,7 @@ def measure_load(port: int, users: int = 100, load_s: float = 60.0, spawn_rate: 
                         for r in csv.DictReader(fh)]
     n = int(chain["Request Count"])
     return {"tool": "locust " + LOCUSTFILE.name, "users": users, "duration_s": load_s,
+            "phase": phase,
             "spawn_rate_per_s": spawn_rate, "changes": n,
             "changes_per_s": float(chain["Requests/s"]),
             "p50_ms": float(chain["50%"]), "p95_ms": float(chain["95%"]),
@@ -577,6 +590,8 @@ def perf(users: int = 100, load_s: float = 60.0) -> dict:
     try:
         wait_http(port)
         out["load"] = measure_load(port, users=users, load_s=load_s, server_pid=proc.pid)
+        out["load_together"] = measure_load(port, users=users, load_s=load_s,
+                                            server_pid=proc.pid, phase="together")
     finally:
         stop(proc)
     fresh = tempfile.mkdtemp(prefix="qcar-numba-fresh-")
@@ -606,6 +621,8 @@ TARGETS = [
     ("load: slider changes served per s", ("load", "changes_per_s"), None, "/s"),
     ("load: cores used by gunicorn (of 2)", ("load", "cores_used", "server"), None, ""),
     ("load: cores used by locust (of 2)", ("load", "cores_used", "locust"), None, ""),
+    ("load, all users in step (worst case): p95", ("load_together", "p95_ms"), None, "ms"),
+    ("load, all users in step: errors", ("load_together", "errors"), None, ""),
     ("python app.py -> first full page (warm)", ("startup_warm", "first_full_page_s"), 5.0, "s"),
     ("python app.py -> first full page (first ever)", ("startup_first_ever", "first_full_page_s"),
      None, "s"),

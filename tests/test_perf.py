@@ -147,3 +147,10 @@ def test_the_answer_rows_measure_each_controllers_figures_answer(isolated_env):
     assert "lq-q1" in perf.format_answers(res)
     assert rows["  the same, lq, the detail scrolled on screen"]["measured"] == \
         res["lq"]["on_screen"]["bytes_max"]
+
+
+def test_the_load_phases_are_named():
+    import pytest
+    assert perf.LOAD_PHASES == ("random", "together")
+    with pytest.raises(ValueError, match="phase"):
+        perf.measure_load(1, phase="sometimes")

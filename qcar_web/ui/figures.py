@@ -26,6 +26,17 @@ MAX_POINTS = 2000
 #: 640 px wide (the run's two graphs share a row: about 480-620 px each on a 1280-1920 px
 #: screen), two points each.
 COLUMNS = 640
+#: Columns of the LQ detail's time traces (:func:`estimates_figure`): its graph sits in the
+#: Tune tab's half-width detail cell, whose plot area is about 340 px wide on a 1280 px
+#: screen and 660 px on a 1920 px one; 320 min/max columns give each pixel column its own
+#: pair up to 1280-1440 px screens and one pair per 2 px at 1920 px, where the four panels,
+#: ~73 px tall each, show no finer slope.  Every trace's min and max survive either way.
+DETAIL_COLUMNS = 320
+#: The phase plane's plot area (px) in that cell on a 1920 px screen (the widest it gets:
+#: ~760 px cell less 80 px of margins; the 520 px graph less 200 px of margins and legend);
+#: :func:`phase_plane_figure` keeps one marker per occupied screen cell of its marker's size
+#: at that scale (finer than the screen on every narrower one).
+PHASE_PLANE_PX = (680, 320)
 #: Largest vertical error of a drawn frequency curve against the computed one: a tenth of a
 #: pixel or less on the Bode plots' axes (about 0.4 dB and 2 deg per pixel).
 BODE_TOL_DB = 0.02
@@ -570,7 +581,8 @@ def estimates_figure(t_s, estimates, truth, observer_poles, controller_on=None,
         xa, ya = ("x", "y") if k == 0 else (f"x{k + 1}", f"y{k + 1}")
         for data, label, color in ((tru[:, k], "truth", "#333"),
                                    (est[:, k], "estimate", _C["orange"])):
-            traces.append(dict(_tline(t, data * scale, label, color, 1.2, step_s=step),
+            traces.append(dict(_tline(t, data * scale, label, color, 1.2,
+                                      columns=DETAIL_COLUMNS, step_s=step),
                                xaxis=xa, yaxis=ya, showlegend=k == 0, legendgroup=label))
         err = est[on, k] - tru[on, k]
         ref = float(np.sqrt(np.mean(tru[on, k] ** 2))) if on.any() else 0.0
@@ -661,6 +673,25 @@ def stride_points(idx, max_points: int, *values) -> np.ndarray:
     return np.union1d(idx[:: -(-idx.size // max_points)], np.asarray(ends, dtype=idx.dtype))
 
 
+def cell_points(idx, x, y, x_range, y_range, cells) -> np.ndarray:
+    """The samples of ``idx`` a scatter of markers needs on screen: the first (in time) of
+    each occupied cell of a ``cells = (nx, ny)`` grid over ``x_range`` x ``y_range``, plus
+    the first and last sample and those where ``x`` and ``y`` are largest and smallest, in
+    time order.  With a cell the marker's size, every dropped marker lies in a cell a kept
+    one covers: the cloud, its extent and its ends look the same, whatever the samples'
+    density (10 s at 1 kHz go round the same orbit dozens of times)."""
+    idx = np.asarray(idx)
+    if idx.size <= 2:
+        return idx
+    xs, ys = np.asarray(x, float)[idx], np.asarray(y, float)[idx]
+    (x0, x1), (y0, y1), (nx, ny) = x_range, y_range, cells
+    cx = np.clip(((xs - x0) / (x1 - x0) * nx).astype(np.int64), 0, nx - 1)
+    cy = np.clip(((ys - y0) / (y1 - y0) * ny).astype(np.int64), 0, ny - 1)
+    _, first = np.unique(cx * ny + cy, return_index=True)
+    ends = [0, idx.size - 1, np.argmin(xs), np.argmax(xs), np.argmin(ys), np.argmax(ys)]
+    return idx[np.union1d(first, ends)]
+
+
 def phase_plane_figure(position_m, velocity_m_s, line_x, line_y, eps: float, w1: float,
                        w2: float, controller_on=None, max_points: int = 1500,
                        title: str = "Sliding-mode phase plane (Fig. 23)", phases=None,
@@ -670,15 +701,26 @@ def phase_plane_figure(position_m, velocity_m_s, line_x, line_y, eps: float, w1:
     Pass the *measured* position and velocity to draw the band where the guard acts (it acts
     on the measurements).  With ``phases`` (:func:`qcar_web.sliding.phase_labels`) the
     controller-on samples are coloured by phase: reaching, sliding, leaving; ``at_limit``
-    (bool per sample) marks the samples with a phase current at its cap.  Each group is
-    decimated to about ``max_points`` points, its extreme samples kept
-    (:func:`stride_points`; drawn as markers when coloured by phase).
+    (bool per sample) marks the samples with a phase current at its cap.  Drawn as markers
+    (coloured by phase), each group keeps one sample per occupied screen cell of its
+    marker's size on a :data:`PHASE_PLANE_PX` plot (:func:`cell_points`); every group is
+    then decimated to about ``max_points`` points, its extreme samples kept
+    (:func:`stride_points`).
     """
     y = np.asarray(position_m, float)
     yd = np.asarray(velocity_m_s, float)
     if y.size < 2 or not _finite(y, yd, line_x, line_y):
         return empty_figure("No finite trajectory to draw.", title)
     on = np.ones(y.size, bool) if controller_on is None else np.asarray(controller_on, bool)
+    span = max(float(np.max(np.abs(y))), 1e-6) * 1e3 * 1.1
+    vspan = max(float(np.max(np.abs(yd))), 1e-6) * 1.1
+
+    def shown(mask, marker_px):
+        idx = np.flatnonzero(mask)
+        if marker_px:
+            idx = cell_points(idx, y * 1e3, yd, (-span, span), (-vspan, vspan),
+                              (PHASE_PLANE_PX[0] // marker_px, PHASE_PLANE_PX[1] // marker_px))
+        return stride_points(idx, max_points, y, yd) if idx.size else idx
     traces = []
     if phases is None:
         groups = ((on, "controller on", _C["purple"]), (~on, "controller off", "#999"))
@@ -689,9 +731,8 @@ def phase_plane_figure(position_m, velocity_m_s, line_x, line_y, eps: float, w1:
                   *((ph == k, PHASE_NAMES[k], c) for k, c in
                     ((REACHING, _C["blue"]), (SLIDING, _C["green"]), (LEAVING, _C["orange"]))))
     for mask, name, color in groups:
-        idx = np.flatnonzero(mask)
+        idx = shown(mask, None if phases is None else 3)
         if idx.size:
-            idx = stride_points(idx, max_points, y, yd)
             if phases is None:
                 traces.append(_line(y[idx] * 1e3, yd[idx], name, color, 1.0))
             else:
@@ -699,9 +740,8 @@ def phase_plane_figure(position_m, velocity_m_s, line_x, line_y, eps: float, w1:
                                    x=_f32(y[idx] * 1e3), y=_f32(yd[idx]),
                                    marker=dict(size=3, color=color)))
     if at_limit is not None:
-        idx = np.flatnonzero(np.asarray(at_limit, bool) & on)
+        idx = shown(np.asarray(at_limit, bool) & on, 5)
         if idx.size:
-            idx = stride_points(idx, max_points, y, yd)
             traces.append(dict(type="scatter", mode="markers", name="force at the limit",
                                x=_f32(y[idx] * 1e3), y=_f32(yd[idx]),
                                marker=dict(size=5, color="rgba(0,0,0,0)", opacity=0.5,
@@ -711,8 +751,6 @@ def phase_plane_figure(position_m, velocity_m_s, line_x, line_y, eps: float, w1:
     for sgn in (1.0, -1.0):
         traces.append(_line(lx * 1e3, (sgn * eps - w1 * lx) / w2, "s = ±eps", _C["vermillion"], 1.0,
                             "dot", showlegend=sgn > 0, legendgroup="eps"))
-    span = max(float(np.max(np.abs(y))), 1e-6) * 1e3 * 1.1
-    vspan = max(float(np.max(np.abs(yd))), 1e-6) * 1.1
     extra = {} if phases is None else dict(
         legend=dict(orientation="h", yanchor="top", y=-0.22, x=0),
         margin=dict(l=60, r=20, t=60, b=140))

@@ -2,8 +2,8 @@
 
 The Tune tab's detail graph (:data:`ids.DETAIL_GRAPH` in :data:`ids.DETAIL_BOX`: the LQ's
 estimates, the sliding-mode phase plane, the fuzzy surface, the lead-lag's |S|) sits below
-the loop graph, off the first screen of a normal layout; the LQ's (8 traces of 1250 values)
-and the phase plane (~4600 markers) are the heaviest figures of a slider change, ~53 KB
+the loop graph, off the first screen of a normal layout; the LQ's (8 traces of ~630 values)
+and the phase plane (~1900 markers) are the heaviest figures of a slider change, ~24-32 KB
 each.  The page watches the box with an ``IntersectionObserver`` and writes whether any of
 it is in the viewport into :data:`ids.DETAIL_ON_SCREEN`, only when that changes.  The
 figures callback (:mod:`.callbacks`) reads it: while false it sends no detail and builds

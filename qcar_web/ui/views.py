@@ -659,8 +659,8 @@ def evaluate_view(dkey: tuple, extras: tuple = ()) -> dict:
     (what is cached; :func:`detail_view` is, apart: the Tune tab asks for it only while its
     box is on screen, and the pins never).
 
-    The figure dicts carry float32 typed arrays: ~40-75 KB pickled (a default design, the
-    extra traces off and on; 90-100 KB with the LQ's or the phase plane's detail, which
+    The figure dicts carry float32 typed arrays: ~40-70 KB pickled (a default design, the
+    extra traces off and on; 60-100 KB with the LQ's or the phase plane's detail, which
     :func:`detail_view` holds apart), against ~1.6 MB for the run's ``Results``.
     """
     return evaluate(dkey[0], dict(dkey[1:]), list(extras), detail=False)

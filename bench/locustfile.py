@@ -10,11 +10,13 @@ JSON written by :mod:`qcar_web.perf` with :mod:`qcar_web.ui.dashreq` (the path i
   lead-lag controller (``figures_slot``: its place in ``inputs``);
 - ``param``: the parameter each change moves (the lead-lag gain, typed into its box);
 - ``values``: ``[low, high]`` of the new values (uniform, rounded to 5 digits);
-- ``phase``: ``"random"``: each user starts its once-a-second changes at a random moment of
-  the second, as independent students do; ``"together"``: all users change at the same
-  moment, every second (the worst case).  Locust spawns ``spawn_rate`` users at once, one
-  batch a second, so without the random start its constantly paced users would all fire in
-  the same instant.
+- ``phase``: ``"random"``: each user changes the slider once a second at its own random
+  moment of the second, as independent students do; ``"together"``: all users change it at
+  the same moment, every whole second of the clock (the worst case).  The users pace
+  themselves (:func:`once_a_second`): locust's ``constant_pacing`` counts from the moment a
+  user is spawned, and locust spawns ``spawn_rate`` users at once, one batch a second, so
+  constantly paced users all fire in the same instant of every second whatever they do in
+  ``on_start`` (measured: every change within the same 50 ms).
 
 Each change is what the browser sends for it since the state bookkeeping runs in the page
 (``assets/state_sync.js``): the page writes the new value into the design store (a value in
@@ -33,7 +35,7 @@ import random
 import time
 
 import gevent
-from locust import FastHttpUser, constant_pacing, events, task
+from locust import FastHttpUser, events, task
 
 with open(os.environ["QCAR_LOAD_PLAN"], encoding="utf-8") as fh:
     PLAN = json.load(fh)
@@ -41,16 +43,27 @@ FIGURES = json.dumps(PLAN["figures"])
 HEADERS = {"Content-Type": "application/json"}
 
 
-class Student(FastHttpUser):
-    """One browser tab: loads the page, then changes the slider once a second."""
+def once_a_second(user) -> float:
+    """The wait before the user's next change: one a second from its own start."""
+    user.next_change += 1.0
+    return max(0.0, user.next_change - time.perf_counter())
 
-    wait_time = constant_pacing(1.0)
+
+class Student(FastHttpUser):
+    """One browser tab: loads the page, then changes the slider once a second at its own
+    moment of the second (``PLAN["phase"]``)."""
+
+    wait_time = once_a_second
 
     def on_start(self):
         self.rng = random.Random()
         self.client.get("/", name="page")
         if PLAN.get("phase", "random") == "random":
-            gevent.sleep(self.rng.random())
+            delay = self.rng.random()
+        else:                                      # the next whole second, for everyone
+            delay = -time.time() % 1.0
+        gevent.sleep(delay)
+        self.next_change = time.perf_counter()
 
     def _post(self, body: dict, name: str):
         with self.client.post(PLAN["update_path"], data=json.dumps(body), headers=HEADERS,

@@ -15,10 +15,10 @@ Rows measured (printed beside their targets and written as JSON; nothing here as
 4. load: ``users`` locust users each changing a slider once a second against gunicorn with 2
    workers, locust on the same machine, for ``load_s`` seconds after all users started:
    locust's own p50/p95 of the chain, and its failures (:func:`measure_load`,
-   ``bench/locustfile.py``, run from ``.venv-load``: ``bin/setup --load``).  The users start
-   at random moments of a second, as independent students; a second run has them all change
-   at the same moment every second, the worst case (what locust's batch spawning and
-   constant pacing do unless told otherwise);
+   ``bench/locustfile.py``, run from ``.venv-load``: ``bin/setup --load``).  Each user
+   changes the slider at its own random moment of the second, as independent students; a
+   second run has them all change it at the same moment every second, the worst case (what
+   locust's batch spawning and ``constant_pacing`` did to every earlier run of this row);
 5. ``python app.py`` to the first full page (page, layout, dependencies, first figures) with
    warm compiled caches, and the first-ever start (empty numba cache).
 

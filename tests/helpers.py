@@ -2,6 +2,8 @@
 over HTTP, browser input, where a test's benchmark figures go."""
 import json
 import os
+import threading
+import time
 from pathlib import Path
 
 import numpy as np
@@ -122,3 +124,51 @@ def commit_number(duo, sel, value) -> None:
     _react_input(duo, box, value)
     box.send_keys(Keys.ENTER)
     box.send_keys(Keys.TAB)
+
+
+class UpdateLog(list):
+    """What :func:`record_updates` recorded, and how many update requests are in flight."""
+
+    in_flight = 0
+
+
+def record_updates(app, keep=None) -> UpdateLog:
+    """The update requests ``app``'s server answers, in order, recorded as they end: each
+    one's output, or ``keep(body, response)`` where that is not None."""
+    from flask import request
+
+    log, lock = UpdateLog(), threading.Lock()
+
+    def _is_update():
+        return request.path.endswith("_dash-update-component")
+
+    @app.server.before_request
+    def _begin():
+        if _is_update():
+            with lock:
+                log.in_flight += 1
+
+    @app.server.after_request
+    def _end(resp):
+        if _is_update():
+            body = request.get_json(silent=True) or {}
+            item = str(body.get("output", "")) if keep is None else keep(body, resp)
+            with lock:
+                log.in_flight -= 1
+                if item is not None:
+                    log.append(item)
+        return resp
+    return log
+
+
+def settle(log: UpdateLog, quiet_s: float = 1.5, timeout_s: float = 30.0) -> None:
+    """Wait (bounded) until no update request is in flight and none has joined ``log`` for
+    ``quiet_s`` (a slow answer under load does not end the wait early)."""
+    seen, since = -1, time.monotonic()
+    t_end = time.monotonic() + timeout_s
+    while time.monotonic() < t_end:
+        if len(log) != seen or log.in_flight > 0:
+            seen, since = len(log), time.monotonic()
+        elif time.monotonic() - since >= quiet_s:
+            return
+        time.sleep(0.1)

@@ -3,8 +3,6 @@ at 1280x720 the LQ detail sits below the first screen, so a slider change's answ
 no detail figure; scrolled into view, one request draws it for the current design; scrolled
 away and back after more changes, it is drawn again for the design of the moment."""
 import json
-import threading
-import time
 
 import pytest
 from dash.testing.wait import until
@@ -12,7 +10,7 @@ from dash.testing.wait import until
 from qcar_web.params import DEFAULTS
 from qcar_web.ui import figpatch, ids, views
 from tests.e2e.test_classroom_views import viewport
-from tests.helpers import text_of
+from tests.helpers import record_updates, settle, text_of
 
 pytestmark = pytest.mark.browser
 READOUT = "#attenuation-value"
@@ -24,37 +22,14 @@ TRACES = ("const g = document.getElementById('detail-graph').querySelector('.js-
           "return g && g.data ? g.data.length : 0;")
 
 
-def _record(app):
-    """``[(on-screen flag sent, response outputs), ...]`` of every figures request, and the
-    outputs of every update request."""
-    from flask import request
-
-    log, every, lock = [], [], threading.Lock()
-
-    @app.server.after_request
-    def _end(resp):
-        if request.path.endswith("_dash-update-component"):
-            body = request.get_json(silent=True) or {}
-            with lock:
-                every.append(str(body.get("output", "")))
-            if str(body.get("output", "")).startswith(FIGURES):
-                flag = next((s.get("value") for s in body.get("state", [])
-                             if s.get("id") == ids.DETAIL_ON_SCREEN), "absent")
-                answer = json.loads(resp.get_data()) if resp.status_code == 200 else {}
-                with lock:
-                    log.append((flag, answer.get("response", {})))
-        return resp
-    return log, every
-
-
-def _settle(log, quiet_s=1.5, timeout=30):
-    seen, since, t_end = -1, time.monotonic(), time.monotonic() + timeout
-    while time.monotonic() < t_end:
-        if len(log) != seen:
-            seen, since = len(log), time.monotonic()
-        elif time.monotonic() - since >= quiet_s:
-            return
-        time.sleep(0.1)
+def _figures_answers(body, resp):
+    """A figures request's (on-screen flag sent, response outputs); None for the others."""
+    if not str(body.get("output", "")).startswith(FIGURES):
+        return None
+    flag = next((s.get("value") for s in body.get("state", [])
+                 if s.get("id") == ids.DETAIL_ON_SCREEN), "absent")
+    answer = json.loads(resp.get_data()) if resp.status_code == 200 else {}
+    return flag, answer.get("response", {})
 
 
 def _set(duo, pid, value):
@@ -73,12 +48,12 @@ def _detail_sig(design) -> str:
 
 
 def test_the_lq_detail_is_drawn_only_while_on_screen(dash_duo, dash_app):
-    log, every = _record(dash_app)
+    log, every = record_updates(dash_app, _figures_answers), record_updates(dash_app)
     dash_duo.start_server(dash_app)
     viewport(dash_duo, 1280, 720)
     dash_duo.driver.get(dash_duo.server_url + "/?controller=lq")
     until(lambda: "%" in text_of(dash_duo, READOUT), timeout=30)
-    _settle(log)
+    settle(log)
     top, _, height = dash_duo.driver.execute_script(BOX_TOP)
     assert top > height                   # the default view: the detail below the first screen
 
@@ -86,7 +61,7 @@ def test_the_lq_detail_is_drawn_only_while_on_screen(dash_duo, dash_app):
     log.clear()
     _set(dash_duo, "lq-q1", 300.0)
     until(lambda: any("response-graph" in r for _, r in log), timeout=30)
-    _settle(log)
+    settle(log)
     assert [flag for flag, _ in log] == [False], log
     assert all(ids.DETAIL_GRAPH not in r for _, r in log)
     sigs = log[-1][1][ids.FIGURE_SIGNATURES]["data"]
@@ -99,7 +74,7 @@ def test_the_lq_detail_is_drawn_only_while_on_screen(dash_duo, dash_app):
     every.clear()
     dash_duo.driver.execute_script("document.getElementById('detail-box').scrollIntoView();")
     until(lambda: any(ids.DETAIL_GRAPH in r for _, r in log), timeout=30)
-    _settle(log)
+    settle(log)
     assert len(log) == 1 and log[0][0] is True, log
     assert len(every) == 1 and ids.ATTENUATION not in log[0][1], every
     assert log[0][1][ids.FIGURE_SIGNATURES]["data"]["detail"] == _detail_sig(design)
@@ -110,17 +85,17 @@ def test_the_lq_detail_is_drawn_only_while_on_screen(dash_duo, dash_app):
     log.clear()
     every.clear()
     dash_duo.driver.execute_script("window.scrollTo(0, 0);")
-    _settle(log)
+    settle(log)
     assert log == [] and every == []
     for q1 in (120.0, 80.0):
         _set(dash_duo, "lq-q1", q1)
         until(lambda: len(log) >= 1 and all(r for _, r in log), timeout=30)
-        _settle(log)
+        settle(log)
     assert log and all(flag is False and ids.DETAIL_GRAPH not in r for flag, r in log), log
     log.clear()
     dash_duo.driver.execute_script("document.getElementById('detail-box').scrollIntoView();")
     until(lambda: any(ids.DETAIL_GRAPH in r for _, r in log), timeout=30)
-    _settle(log)
+    settle(log)
     design = dict(DEFAULTS, **{"lq-q1": 80.0})
     assert log[-1][1][ids.FIGURE_SIGNATURES]["data"]["detail"] == _detail_sig(design)
     assert dash_duo.driver.execute_script(TRACES) >= 8
@@ -128,7 +103,7 @@ def test_the_lq_detail_is_drawn_only_while_on_screen(dash_duo, dash_app):
     log.clear()
     _set(dash_duo, "lq-q1", 150.0)
     until(lambda: any(ids.DETAIL_GRAPH in r for _, r in log), timeout=30)
-    _settle(log)
+    settle(log)
     assert [flag for flag, _ in log] == [True]
     assert log[0][1][ids.FIGURE_SIGNATURES]["data"]["detail"] == _detail_sig(
         dict(DEFAULTS, **{"lq-q1": 150.0}))

@@ -2,8 +2,6 @@
 change sends the figures' request and no state request, and the URL and the permalink follow
 as the server would write them; a value the browser cannot check goes to the server, which
 cleans it and says so."""
-import threading
-import time
 from urllib.parse import urlparse
 
 import pytest
@@ -12,7 +10,7 @@ from selenium.webdriver.common.keys import Keys
 
 from qcar_web.params import DEFAULTS
 from qcar_web.ui import state
-from tests.helpers import commit_number, param_selector
+from tests.helpers import commit_number, param_selector, record_updates, settle
 from tests.helpers import text_of as _text
 
 pytestmark = pytest.mark.browser
@@ -22,38 +20,10 @@ STATE = "..controller.value"
 NOTES = '"param-note"'
 
 
-def _record(app):
-    """The outputs of every update request the server answers, in order."""
-    from flask import request
-
-    log, lock = [], threading.Lock()
-
-    @app.server.after_request
-    def _end(resp):
-        if request.path.endswith("_dash-update-component"):
-            body = request.get_json(silent=True) or {}
-            with lock:
-                log.append(str(body.get("output", "")))
-        return resp
-    return log
-
-
-def _settle(log, quiet_s=1.5, timeout=30):
-    """Wait (bounded) until no update request has arrived for ``quiet_s``."""
-    seen, since = -1, time.monotonic()
-    t_end = time.monotonic() + timeout
-    while time.monotonic() < t_end:
-        if len(log) != seen:
-            seen, since = len(log), time.monotonic()
-        elif time.monotonic() - since >= quiet_s:
-            return
-        time.sleep(0.1)
-
-
 def _start(duo, app, path="", ready=None):
     """Serve ``app``, open ``path``, wait for ``ready()`` (default: the permalink of the
     path's design) and for the page's first requests to settle; the request log."""
-    log = _record(app)
+    log = record_updates(app)
     duo.start_server(app)
     until(lambda: "%" in _text(duo, READOUT), timeout=30)
     if path:
@@ -62,7 +32,7 @@ def _start(duo, app, path="", ready=None):
         link = "/" + state.to_query(*state.from_query(search)[:2],
                                     tab=state.tab_from_query(search)[0])
         until(ready or (lambda: _permalink(duo) == link), timeout=30)
-    _settle(log)
+    settle(log)
     log.clear()
     return log
 
@@ -95,7 +65,7 @@ def test_a_slider_change_costs_the_figures_request_only(dash_duo, dash_app, pid)
     thumb.send_keys(Keys.ARROW_RIGHT)
     until(lambda: f"{pid}=" in dash_duo.driver.current_url, timeout=20)
     until(lambda: _text(dash_duo, READOUT) not in ("", before), timeout=20)
-    _settle(log)
+    settle(log)
     figures, states = _figures_and_states(log)
     assert len(figures) == 1 and states == [], log
     # the notes may follow once, when the design has settled (the drag gate hands them over)
@@ -122,7 +92,7 @@ def test_typed_values_and_junk_that_goes_to_the_server(dash_duo, dash_app):
     log = _start(dash_duo, dash_app, "/?controller=smc")
     commit_number(dash_duo, "#smc-epsilon input[type=number]", "0.012")
     until(lambda: "smc-epsilon=0.012" in dash_duo.driver.current_url, timeout=20)
-    _settle(log)
+    settle(log)
     figures, states = _figures_and_states(log)
     assert len(figures) == 1 and states == [], log
     design = dict(DEFAULTS, **{"smc-epsilon": 0.012})
@@ -134,7 +104,7 @@ def test_typed_values_and_junk_that_goes_to_the_server(dash_duo, dash_app):
     thumb = dash_duo.find_element(param_selector("smc-w1", log=True) + " [role=slider]")
     until(lambda: abs(float(thumb.get_attribute("aria-valuenow"))
                       - state.to_slider("smc-w1", 1234.5)) < 0.006, timeout=10)
-    _settle(log)
+    settle(log)
     figures, states = _figures_and_states(log)
     assert len(figures) == 1 and states == [], log
     # a value out of range (as a script or a stale page may set it): the server clamps it
@@ -145,7 +115,7 @@ def test_typed_values_and_junk_that_goes_to_the_server(dash_duo, dash_app):
     until(lambda: "clamped" in _text(dash_duo, "#notice"), timeout=20)
     until(lambda: f"smc-w1={top!r}" in dash_duo.driver.current_url, timeout=20)
     assert _box(dash_duo, "smc-w1") == top
-    _settle(log)
+    settle(log)
     figures, states = _figures_and_states(log)
     assert len(states) == 1 and len(figures) == 1, log
 
@@ -159,7 +129,7 @@ def test_presentation_and_lesson_keys_stay_in_the_link(dash_duo, dash_app):
     dash_duo.driver.execute_script(
         "window.dash_clientside.set_props({type: 'param', name: 'lq-r'}, {value: 0.0123});")
     until(lambda: "lq-r=0.0123" in dash_duo.driver.current_url, timeout=20)
-    _settle(log)
+    settle(log)
     figures, states = _figures_and_states(log)
     assert len(figures) == 1 and states == [], log
     keep = state.classroom_query(before)

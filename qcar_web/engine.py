@@ -16,11 +16,8 @@ A sample's time is one chain of dependent steps (state, sensors, controller, com
 converters, force, next state), so the stages pass small tuples (registers, not arrays), the
 force enters the plant's and the accelerometers' sums as their last product, and in bed mode
 the commutation of the measured position is read from a table of every LVDT code
-(:func:`commutation_table`) instead of two trigonometric calls per sample.  Against the
-loop before these changes, every D/A code and phase current of 32 bed runs (4 controllers,
-4 sensor sets, 2 seeds) is the same to the last bit; the continuous states differ by
-rounding (at most 6e-15 of their peak; 2e-10 in the sliding-mode ideal run with the limit,
-whose switching law feeds back rounding).
+(:func:`commutation_table`) instead of two trigonometric calls per sample (what that
+changed, measured: the README's performance section).
 
 The plant state is eq. (4)'s four states plus the sprung position ``xs`` (an integrator of
 ``xs'``), which the sliding-mode controller regulates:
@@ -86,9 +83,6 @@ B_FORCE, B_SPRUNG, B_ROAD = range(3)
 # integrated velocities and position, LVDT low-pass output.
 (_SS_HP_S, _SS_HP_US, _SS_ACC_PREV_S, _SS_ACC_PREV_US, _SS_VEL_S, _SS_VEL_US, _SS_POS_S,
  _SS_LVDT_LP) = range(8)
-_N_SENSOR_STATE = 8
-#: Ideal measurements: the plant states the bed's sensors stand for (``m = x[these]``).
-_IDEAL_MEASURED_STATE = (0, 1, 2, 4)
 # Derived constants the stages use (reciprocals hoisted out of the loop: a division is the
 # slowest operation of a step).
 (_K_INV_ADC_LSB, _K_INV_ACC_GAIN, _K_INV_LVDT_GAIN, _K_INV_DAC_LSB, _K_INV_6C, _K_INV_GAIN_A,
@@ -430,6 +424,13 @@ def _sense(k, q, z, f_prev, fs_prev, r_k, a_c, b_c, cf, sp, kc, dt, ss, noise):
     return m, code, (hp_s, hp_us, acc_s, acc_us, vel_s, vel_us, pos_s, lp)
 
 
+@numba.njit(cache=True, inline='always')
+def _ideal_measure(x):
+    """The ideal measurement: the plant states the bed's sensors stand for (sprung and
+    unsprung velocity, deflection, sprung position), a 4-tuple like :func:`_sense`'s."""
+    return x[0], x[1], x[2], x[4]
+
+
 @numba.njit(cache=True, fastmath=_FASTMATH, error_model='numpy', inline='always')
 def _dot4(mat, r, m):
     return (mat[r, 0] * m[0] + mat[r, 1] * m[1]) + (mat[r, 2] * m[2] + mat[r, 3] * m[3])
@@ -618,7 +619,7 @@ def _compile_loop(ideal: bool, design_limit: bool, stage_kind: int):
             p = _free_step(x, fs, r_k, r_dot[k + 1] - r_k, phi, gam)
             # sense, and the commutation at the measured position
             if ideal:
-                m = (x[0], x[1], x[2], x[4])
+                m = _ideal_measure(x)
                 comm = _commutation(m[2], ap)
             else:
                 m, code, ss = _sense(k, q, x[2], f_prev, fs_prev, r_k, a_c, b_c, cf, sp, kc,

@@ -37,7 +37,7 @@ from .simulation import _run_mask, default_schedule, road_samples
 
 #: name -> (what it removes, [(text of engine.py, stand-in), ...]).  ``null`` removes nothing:
 #: the same source compiled as a variant, the control the others are measured against (in
-#: one process the package's own loop ran 0.03-0.05 ms slower than this identical copy, so
+#: one process the package's own loop ran 0.03-0.06 ms slower than this identical copy, so
 #: a saving measured against the package's loop would carry that offset).
 ABLATIONS = {
     "null": ("nothing: the engine's own source, compiled as a variant (the control)", [
@@ -52,7 +52,7 @@ ABLATIONS = {
     "sensor_chain": ("the bed's sensor chain (the ideal measurement in its place)", [
         ("                m, code, ss = _sense(k, q, x[2], f_prev, fs_prev, r_k, a_c, b_c, cf, sp,"
          " kc,\n                                     dt, ss, noise)\n",
-         "                m = (x[0], x[1], x[2], x[4])\n                code = 0.0\n")]),
+         "                m = _ideal_measure(x)\n                code = 0.0\n")]),
     "stores": ("writing the measurements and controller states of every sample", [
         ("            _store4(out_m, k, m)\n            for j in range(nc):\n"
          "                out_xc[k, j] = xc[j]\n", "")]),

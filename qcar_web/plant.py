@@ -114,17 +114,9 @@ def _g_polys(plant: QuarterCar) -> tuple[tuple, tuple]:
     return tuple(num), tuple(den)
 
 
-@lru_cache(maxsize=64)
-def _g_coefficient_tuples(plant: QuarterCar) -> tuple[tuple, tuple]:
-    """:meth:`QuarterCar.g`'s numerator and denominator as python-control holds them,
-    memoized per (frozen) plant: building the transfer function costs ~30 us, and every
-    lead-lag slider change asks for it."""
-    tf = plant.g()
-    return tuple(np.asarray(tf.num[0][0], float)), tuple(np.asarray(tf.den[0][0], float))
-
-
 def g_coefficients(plant: QuarterCar | None = None) -> tuple[np.ndarray, np.ndarray]:
     """Numerator and denominator of G(s) as arrays (highest power first; fresh arrays, the
-    caller's to change)."""
-    num, den = _g_coefficient_tuples(plant or QuarterCar())
+    caller's to change), from the memoized :func:`_g_polys` :meth:`QuarterCar.g` is built
+    from: no transfer function is built for them (~30 us, on every lead-lag slider change)."""
+    num, den = _g_polys(plant or QuarterCar())
     return np.array(num, dtype=float), np.array(den, dtype=float)

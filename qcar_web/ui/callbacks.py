@@ -53,6 +53,8 @@ def readout_children(out: dict) -> list:
 #: The Tune tab's graphs whose answers :func:`figure_answer` may patch, by their key in the
 #: signatures store (:data:`ids.FIGURE_SIGNATURES`).
 PATCHED_GRAPHS = ("loop", "response", "current", "detail")
+#: The memo's names of a design's evaluation and of its detail figure.
+EVALUATE, DETAIL = "evaluate", "detail"
 #: The signatures store's key of the inputs the page's last figures answer was drawn for
 #: (:func:`answer_inputs`).
 ANSWERED = "answer"
@@ -157,17 +159,12 @@ def register(app, memo=None) -> None:
     from .cache import Memo
 
     memo = memo if memo is not None else Memo(None)
-    evaluate_cached = memo.wrap("evaluate", views.evaluate_view)
+    evaluate_cached = memo.wrap(EVALUATE, views.evaluate_view)
     compare_cached = memo.wrap("compare", views.compare_view)
     notes_cached = memo.wrap("notes", notes.notes_view)
     why_cached = memo.wrap("why", views.breakdown_view)
     loop_view_cached = memo.wrap("loopview", designtools.loop_view)
-    detail_cached = memo.wrap("detail", views.detail_view)
-
-    def evaluate_putting_detail(dkey, extras):
-        lean, detail = views.evaluate_parts(dkey, extras)
-        memo.put("detail", (dkey,), detail)
-        return lean
+    detail_cached = memo.wrap(DETAIL, views.detail_view)
     design_panel.register(app, loop_view_cached)
 
     # the state callback: links, reset, import, the controller, the tab, the fuzzy designer's
@@ -237,13 +234,20 @@ def register(app, memo=None) -> None:
         # the detail only while its box is on screen (:mod:`.onscreen`; a new loop view leaves
         # it as it is); the box's hidden follows the design alone
         wanted = onscreen.on_screen(detail_on) and ctx.triggered_id != ids.LOOP_VIEW
-        if wanted:          # a new design on screen: one run gives both, each cached apart
-            out = memo.cached("evaluate", ekey, lambda: evaluate_putting_detail(*ekey))
-        else:
-            out = evaluate_cached(*ekey)
+        ran = {}
+
+        def evaluate_with_detail():
+            # a new design on screen: one run gives both, each cached apart; this answer
+            # uses the detail it made (a cache that is down or full stores nothing)
+            lean, ran["detail"] = views.evaluate_parts(*ekey)
+            if ran["detail"] is not None:
+                memo.put(DETAIL, (dkey,), ran["detail"])
+            return lean
+        out = memo.cached(EVALUATE, ekey, evaluate_with_detail) if wanted else evaluate_cached(
+            *ekey)
         drawn = wanted and out["detail_shown"]
         if drawn and out["detail_from_run"]:
-            out = {**out, "detail": detail_cached(dkey)}
+            out = {**out, "detail": ran["detail"] if "detail" in ran else detail_cached(dkey)}
         t = design_panel.tune_outputs(out, controller, params, view, pins, evaluate_cached,
                                       loop_view_cached, views.design_key)
         # each graph gets the moves of its figure (a Patch) when the page shows one of the

@@ -674,10 +674,12 @@ def detail_view(dkey: tuple) -> dict | None:
 def evaluate_parts(dkey: tuple, extras: tuple = ()) -> tuple[dict, dict | None]:
     """``(evaluate_view(dkey, extras), detail_view(dkey))`` from one design and one run:
     what the Tune tab computes for a new design while the detail box is on screen (the two
-    are cached apart)."""
+    are cached apart).  The detail is None where it is not drawn from the run (the
+    lead-lag's |S|, a design that fails): the evaluation already carries that one."""
     full = evaluate(dkey[0], dict(dkey[1:]), list(extras), detail=True)
-    lean = {**full, "detail": None} if full["detail_from_run"] else full
-    return lean, full["detail"]
+    if not full["detail_from_run"]:
+        return full, None
+    return {**full, "detail": None}, full["detail"]
 
 
 def compare_view(fkey: tuple) -> dict:

@@ -138,7 +138,10 @@ def _same_detail(controller, params, shown=True):
     assert lean["warnings"] == full["warnings"]
     # both from one run (the box on screen): the same two values, each as cached apart
     both, det = views.evaluate_parts(dkey, ())
-    assert figpatch.split(det) == figpatch.split(alone)
+    if full["detail_from_run"]:
+        assert figpatch.split(det) == figpatch.split(alone)
+    else:                                              # the evaluation carries it
+        assert det is None and figpatch.split(both["detail"]) == figpatch.split(alone)
     assert set(both) == set(lean)
     for k, v in lean.items():
         if k in ("loop", "response", "current", "detail"):
@@ -276,3 +279,19 @@ def test_one_run_per_new_design_on_screen_or_off(post, monkeypatch):
     assert len(runs) == 3 and ids.DETAIL_GRAPH in back
     post(301.0, None, True)                     # both cached: no run at all
     assert len(runs) == 3
+
+
+def test_one_run_per_new_design_on_screen_with_the_cache_down(post, monkeypatch):
+    """With a cache that stores nothing (down, or the breaker open) the answer still draws
+    its detail from the run that made the evaluation: one run, not two."""
+    from qcar_web.ui import cache
+    runs = []
+    real = views.simulate
+
+    def counting(*a, **k):
+        runs.append(1)
+        return real(*a, **k)
+    monkeypatch.setattr(views, "simulate", counting)
+    monkeypatch.setattr(cache.Memo, "_set", lambda self, key, value: None)
+    answer = post(401.0, None, True)
+    assert len(runs) == 1 and "data" in answer[ids.DETAIL_GRAPH]["figure"]

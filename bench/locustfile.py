@@ -44,8 +44,10 @@ HEADERS = {"Content-Type": "application/json"}
 
 
 def once_a_second(user) -> float:
-    """The wait before the user's next change: one a second from its own start."""
-    user.next_change += 1.0
+    """The wait before the user's next change: one a second from its own start (a change
+    that took longer than a second moves the schedule on; late changes are not made up in
+    a burst)."""
+    user.next_change = max(user.next_change + 1.0, time.perf_counter())
     return max(0.0, user.next_change - time.perf_counter())
 
 

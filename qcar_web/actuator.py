@@ -69,6 +69,8 @@ class Actuator:
         check_range("pitch_m (m)", self.pitch_m, 1e-3, 1.0)
         check_range("offset_m (m)", self.offset_m, -1.0, 1.0)
         check_range("design_limit_a (A)", self.design_limit_a, 0.0, 100.0, low_open=True)
+        # a tuple whatever was given: the actuator is frozen and hashed (its memoized vector)
+        object.__setattr__(self, "amp_gains_a_per_v", tuple(self.amp_gains_a_per_v))
         if len(self.amp_gains_a_per_v) != 3:
             raise ValueError(f"amp_gains_a_per_v needs 3 values, got {self.amp_gains_a_per_v!r}")
         for i, g in enumerate(self.amp_gains_a_per_v):
@@ -91,7 +93,6 @@ class Actuator:
         """The actuator as the kernel's parameter vector (layout ``AP_*``; read-only,
         memoized: the actuator is frozen, and the vector is made on every run)."""
         return _actuator_vector(self)
-
 
     def phase_limits_a(self, hardware: bool = True) -> np.ndarray:
         """The current each phase can reach, A, shape (3,): the design limit, and on the test

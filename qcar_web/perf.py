@@ -474,12 +474,19 @@ def tree_cpu_s(pid: int) -> float | None:
         with open(f"/proc/{pid}/stat", encoding="ascii") as fh:
             fields = fh.read().rsplit(")", 1)[1].split()
         total = sum(int(v) for v in fields[11:15]) / tick    # utime stime cutime cstime
-        kids = []
-        for task in os.listdir(f"/proc/{pid}/task"):
-            with open(f"/proc/{pid}/task/{task}/children", encoding="ascii") as fh:
-                kids += [int(k) for k in fh.read().split()]
     except (OSError, ValueError, IndexError):
         return None
+    kids = []
+    try:
+        tasks = os.listdir(f"/proc/{pid}/task")
+    except OSError:
+        tasks = []
+    for task in tasks:                # a thread gone meanwhile, or no children file: none
+        try:
+            with open(f"/proc/{pid}/task/{task}/children", encoding="ascii") as fh:
+                kids += [int(k) for k in fh.read().split()]
+        except (OSError, ValueError):
+            pass
     for kid in kids:
         total += tree_cpu_s(kid) or 0.0
     return total

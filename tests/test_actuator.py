@@ -96,3 +96,8 @@ def test_time_at_the_limit_counts_the_d_a_caps_on_the_bed():
     w = qw.metrics.steady_window(res.t, res.controller_on)
     assert at[w].mean() > 0.5
     assert res.metrics().fraction_at_limit == pytest.approx(at[w].mean())
+
+
+def test_amplifier_gains_given_as_a_list_make_the_same_actuator():
+    a, b = Actuator(amp_gains_a_per_v=[0.5, 0.6, 0.7]), Actuator(amp_gains_a_per_v=(0.5, 0.6, 0.7))
+    assert a == b and np.array_equal(a.kernel_params(), b.kernel_params())

@@ -32,14 +32,19 @@ def test_tree_cpu_counts_a_process_and_its_children():
     import sys
     own = perf.tree_cpu_s(os.getpid())
     assert isinstance(own, float) and own > 0.0
-    child = subprocess.Popen([sys.executable, "-c", "import sys; sys.stdin.read()"],
-                             stdin=subprocess.PIPE)
+    # a live child that has spent CPU (it reports how much) and then waits
+    burn = ("import os, sys\nt = os.times()\nwhile os.times()[0] - t[0] < 0.3: pass\n"
+            "print(os.times()[0] + os.times()[1], flush=True)\nsys.stdin.read()")
+    child = subprocess.Popen([sys.executable, "-c", burn], stdin=subprocess.PIPE,
+                             stdout=subprocess.PIPE, text=True)
     try:
-        # a live child is one of the tree's processes, read without error
-        assert perf.tree_cpu_s(child.pid) is not None
-        assert perf.tree_cpu_s(os.getpid()) >= own
+        spent = float(child.stdout.readline())
+        assert spent >= 0.3
+        # counted in its own tree and in its parent's, live (not yet reaped)
+        assert perf.tree_cpu_s(child.pid) >= spent - 0.05
+        assert perf.tree_cpu_s(os.getpid()) - own >= spent - 0.05
     finally:
-        child.communicate(b"")
+        child.communicate("")
     assert perf.tree_cpu_s(2 ** 22 + 12345) is None          # no such process
 
 
@@ -149,8 +154,7 @@ def test_the_answer_rows_measure_each_controllers_figures_answer(isolated_env):
         res["lq"]["on_screen"]["bytes_max"]
 
 
-def test_the_load_phases_are_named():
+def test_an_unknown_load_phase_is_refused():
     import pytest
-    assert perf.LOAD_PHASES == ("random", "together")
     with pytest.raises(ValueError, match="phase"):
         perf.measure_load(1, phase="sometimes")

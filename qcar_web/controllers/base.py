@@ -29,8 +29,10 @@ class Controller(Protocol):
 
 
 def is_controller(obj) -> bool:
-    """``isinstance(obj, Controller)``, decided once per class: the protocol's members are all
-    class-level, and a runtime protocol check costs ~25 us, a tenth of a 1 s run."""
+    """Whether ``obj``'s class is a :class:`Controller`: string ``key`` and ``label`` and a
+    callable ``loop`` on the class (stricter than the runtime protocol, which accepts any
+    attribute, on the instance too), decided once per class: a runtime protocol check costs
+    ~25 us, a tenth of a 1 s run."""
     return _is_controller_class(type(obj))
 
 

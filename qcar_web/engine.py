@@ -327,7 +327,8 @@ def commutation_table(ap: np.ndarray, sp: np.ndarray) -> np.ndarray:
     command from here instead of computing two trigonometric functions on every sample's
     critical path (what a motor drive's sine table does).  The rows are
     :func:`_commutation` of the very values the kernel measures, so a run is the same with
-    the table or without it (a test checks this to the last bit).  Memoized on the scalars it
+    the table or without it (on this machine to the last bit; a test checks the converter
+    codes and the rest to rounding).  Memoized on the scalars it
     depends on (the actuator's vector and the converter's step, swing and LVDT gain).
     """
     if 2 * _half_codes(sp) + 1 > MAX_TABLE_CODES:

@@ -189,7 +189,9 @@ def test_commutation_table_is_the_commutation_of_every_lvdt_code():
     kc = engine._constants(sp, ap)
     for code in (-half, -1234, -1, 0, 1, 777, half):
         row = engine._commutation(code * kc[engine._K_LVDT_STEP_M], ap)
-        assert tuple(table[code + half]) == row                          # to the last bit
+        # the same function of the same position (fastmath may round its two inlined
+        # copies apart in the last bit on another compiler or CPU)
+        np.testing.assert_allclose(table[code + half], row, rtol=1e-14, atol=1e-15)
     # u_max is the command whose peak phase current is the design limit
     for code in (-900, 5, 3000):
         z = code * kc[engine._K_LVDT_STEP_M]
@@ -203,7 +205,8 @@ def test_commutation_table_is_the_commutation_of_every_lvdt_code():
 
 @pytest.mark.parametrize("sensors", [Sensors(), Sensors(adc_bits=12), Sensors(lvdt_range_m=0.02)])
 def test_a_run_is_the_same_with_the_commutation_table_or_without(sensors, monkeypatch):
-    """The table holds the per-sample computation's own values: every array is equal."""
+    """The table holds the per-sample computation's own values: every converter code is
+    the same and everything else agrees to rounding (on this machine, to the last bit)."""
     import qcar_web.simulation as sim
     calls = []
     real = engine.run_kernel
@@ -218,8 +221,10 @@ def test_a_run_is_the_same_with_the_commutation_table_or_without(sensors, monkey
         done = real(plant, ctrl, stage, ap, sp, (*run_[:6], engine.NO_COMMUTATION_TABLE), ideal,
                     limit, again)
         assert done == (out[0].shape[0], engine.STATUS_OK)
+        assert np.array_equal(out[4], again[4])               # the D/A codes, every phase
         for a, b in zip(out, again, strict=True):
-            assert np.array_equal(a, b)
+            scale = max(1.0, np.abs(a).max(initial=0.0))
+            np.testing.assert_allclose(a, b, rtol=1e-12, atol=1e-12 * scale)
 
 
 def test_sensor_noise_is_seeded_bounded_and_of_its_rms():

@@ -63,7 +63,7 @@ def warm_up() -> None:
     tracked containers) never become garbage; after ``gc.freeze()`` the cyclic collector no
     longer walks them, so the full collection a request triggers now and then (measured in
     process: 94-786 ms without the freeze) walks only what the requests made.  The forked
-    workers inherit the frozen state (and the collector no longer writes to those pages).
+    workers inherit the frozen state.
     """
     import gc
 

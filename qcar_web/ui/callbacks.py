@@ -266,13 +266,13 @@ def register(app, memo=None) -> None:
         as_shown = (ctx.triggered_id == ids.DETAIL_SHOWN and answered is not None
                     and sent.get(ANSWERED) == answered)
         detail = t["detail"] if t["detail"] is not None else fg.empty_figure("")
-        graphs = PATCHED_GRAPHS if drawn or not out["detail_shown"] else PATCHED_GRAPHS[:-1]
         # off screen the detail graph keeps its figure, and the page its signature
+        graphs = tuple(g for g in PATCHED_GRAPHS
+                       if g != "detail" or drawn or not out["detail_shown"])
         figs = {"detail": no_update}
         for key in graphs:
-            fig = {"loop": t["loop"], "response": t["response"], "current": t["current"],
-                   "detail": detail}[key]
-            figs[key], sigs[key] = figure_answer(fig, sent.get(key))
+            figs[key], sigs[key] = figure_answer(detail if key == "detail" else t[key],
+                                                 sent.get(key))
         if answered is not None:
             sigs[ANSWERED] = answered
         else:

@@ -480,7 +480,8 @@ def detail(controller, params) -> dict | None:
     or diverges; None when the box is hidden: a lead-lag loop that could not be analysed).
 
     The Tune tab draws it only while the box is on screen (:mod:`.onscreen`); this is the
-    request that draws it when the box scrolls into view, with no second evaluation.
+    request that draws it when the box scrolls into view: the design and the run again, not
+    the loop analysis or the other figures.
     """
     key, _ = clean_controller(controller)
     params, _ = clean_params(params)

@@ -248,7 +248,7 @@ def test_without_intersection_observer_nothing_is_written(node_run):
     assert out["written"] == [] and out["shown_false"] == "NO_UPDATE"
 
 
-def test_the_flag_s_request_is_the_figures_callback_s_input(post):
+def test_the_flag_s_request_is_the_figures_callback_s_input(isolated_env):
     from qcar_web.ui import create_app
     client = create_app(background_callback_manager=None).server.test_client()
     cbs = discover(client)
@@ -256,7 +256,7 @@ def test_the_flag_s_request_is_the_figures_callback_s_input(post):
     assert len(figures) == 1 and "attenuation" in figures[0].output
     assert not [c for c in cbs if c.listens_to(ids.DETAIL_ON_SCREEN, "data")
                 and "attenuation" in c.output]           # going off screen asks nothing
-    assert callbacks.PATCHED_GRAPHS[-1] == "detail"
+    assert "detail" in callbacks.PATCHED_GRAPHS
 
 
 def test_one_run_per_new_design_on_screen_or_off(post, monkeypatch):

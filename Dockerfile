@@ -6,7 +6,7 @@ ENV PYTHONDONTWRITEBYTECODE=1 \
     PIP_NO_CACHE_DIR=1 \
     PIP_DISABLE_PIP_VERSION_CHECK=1 \
     NUMBA_CACHE_DIR=/app/.numba-cache \
-    QCAR_CACHE_DIR=/tmp/qcar-cache \
+    QCAR_STATE_DIR=/var/lib/qcar-web \
     PORT=8050 \
     WEB_CONCURRENCY=2 \
     GUNICORN_THREADS=1 \
@@ -14,7 +14,10 @@ ENV PYTHONDONTWRITEBYTECODE=1 \
     QCAR_CONTAINER=1
 
 WORKDIR /app
-RUN useradd --create-home --uid 10001 --shell /usr/sbin/nologin qcar
+# the state folders (cache, jobs, rooms) live in a private folder of the service user: the app
+# refuses to start with one that is not its own with mode 0700
+RUN useradd --create-home --uid 10001 --shell /usr/sbin/nologin qcar \
+ && install -d -m 0700 -o qcar -g qcar /var/lib/qcar-web
 
 # the same lock as development
 COPY requirements.lock ./

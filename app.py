@@ -1,7 +1,9 @@
 """Entry point of the tuning dashboard: ``python app.py`` or ``gunicorn app:server``.
 
 Serves on ``HOST`` (default 127.0.0.1) and ``PORT`` (default 8050); Dash debug mode only
-when ``QCAR_DEBUG=1``, and never in the container (``QCAR_CONTAINER=1``: refused).
+when ``QCAR_DEBUG=1`` with a loopback ``HOST``, and never in the container
+(``QCAR_CONTAINER=1``: refused).  A state folder that is not private (:mod:`qcar_web.ui.statedirs`)
+stops the start with one sentence.
 """
 import os
 import sys
@@ -11,8 +13,12 @@ import sys
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 from qcar_web.ui import background, create_app, security, warm_up
+from qcar_web.ui.statedirs import StateDirError
 
-app = create_app()
+try:
+    app = create_app()
+except StateDirError as exc:        # a state folder another user could write: one sentence
+    sys.exit(f"app.py: {exc}")
 server = app.server
 if os.environ.get("QCAR_WARMUP", "1") != "0":
     warm_up()   # in gunicorn's master (preload_app): forked workers start warm
@@ -24,5 +30,5 @@ if __name__ == "__main__":
         options = security.run_options()
     except RuntimeError as exc:
         sys.exit(f"app.py: {exc}")
-    app.run(host=os.environ.get("HOST", "127.0.0.1"), port=int(os.environ.get("PORT", "8050")),
-            **options)
+    app.run(host=os.environ.get("HOST", security.DEFAULT_HOST),
+            port=int(os.environ.get("PORT", "8050")), **options)

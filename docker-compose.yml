@@ -4,8 +4,8 @@
 x-app-env: &app-env
   REDIS_URL: redis://redis:6379/0          # shared cache + celery broker/backend
   QCAR_SECRET_KEY: ${QCAR_SECRET_KEY:?set QCAR_SECRET_KEY (e.g. openssl rand -hex 32)}
-  QCAR_CACHE_DIR: /tmp/qcar-cache          # used only if Redis is unreachable at start
-  QCAR_JOBS_DIR: /tmp/qcar-jobs
+  # the cache/jobs/rooms folders (used when Redis is not) default under the image's private
+  # QCAR_STATE_DIR=/var/lib/qcar-web (0700, user qcar), never the shared /tmp
 
 services:
   web:

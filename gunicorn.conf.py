@@ -24,3 +24,6 @@ preload_app = True
 # workers, but a restarting worker then resets the connections waiting on its socket
 reuse_port = os.environ.get("GUNICORN_REUSE_PORT", "0") == "1"
 worker_class = os.environ.get("GUNICORN_WORKER_CLASS", "sync")   # threads > 1 switches to gthread
+# gunicorn 27 opens a control socket (default ~/.gunicorn/gunicorn.ctl) that every gunicorn of
+# the same user shares: the app's, the tests', the benchmarks'. Nothing here uses it.
+control_socket_disable = True

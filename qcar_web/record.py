@@ -32,6 +32,15 @@ from .sensors import G_M_S2
 MAX_BYTES = 20_000_000
 #: Most data rows accepted.
 MAX_ROWS = 1_000_000
+#: Most columns a header may name (a record has at most 9 channels; the rest are ignored).
+MAX_COLUMNS = 64
+#: Longest column name read, characters.
+MAX_COLUMN_CHARS = 64
+#: Shortest time step accepted, s (the bed samples at 1 kHz; 1 µs is far below any logger).
+MIN_STEP_S = 1e-6
+#: Largest magnitude of any value in SI units (time in s included): far beyond the bed's
+#: range, and far enough from the float range that no sum or square of them overflows.
+MAX_ABS_VALUE = 1e9
 #: A time step may differ from the record's median step by this fraction.
 UNIFORM_TOL = 0.01
 
@@ -61,6 +70,7 @@ UNITS: dict[str, tuple[str, float]] = {
 }
 _UNIT_LIKE = re.compile(r"^[a-z]{1,3}(_[a-z0-9]{1,3})?$")
 _SUFFIXES = sorted(UNITS, key=len, reverse=True)
+_CHANNELS_LONGEST_FIRST = sorted(CHANNELS, key=len, reverse=True)
 _UNITS_LINE = re.compile(r"^#\s*units\s*:(.*)$", re.IGNORECASE)
 _SI = {"time": "s", "velocity": "m/s", "acceleration": "m/s^2", "length": "m", "force": "N",
        "current": "A"}
@@ -159,7 +169,7 @@ def _split_unit(col: str) -> tuple[str, str | None]:
             return base, suf
     # a channel's name with a suffix the reader does not know: the unit is refused later
     # (a unit-like tail only: ``force_command_n`` is another signal, not a unit)
-    for base in sorted(CHANNELS, key=len, reverse=True):
+    for base in _CHANNELS_LONGEST_FIRST:
         rest = col[len(base) + 1:]
         if col.startswith(base + "_") and _UNIT_LIKE.match(rest):
             return base, rest
@@ -169,6 +179,9 @@ def _split_unit(col: str) -> tuple[str, str | None]:
 def _units_line(text: str, lineno: int) -> dict:
     """The ``# units:`` comment's ``column=unit`` entries (lower-case column names)."""
     out = {}
+    if text.count(",") >= MAX_COLUMNS:
+        raise RecordError(f"line {lineno}: the units comment names more than {MAX_COLUMNS} "
+                          f"columns, the limit of a record.")
     for item in filter(None, (s.strip() for s in text.split(","))):
         if "=" not in item:
             raise RecordError(f"line {lineno}: the units comment's entry {item!r} is not "
@@ -180,10 +193,16 @@ def _units_line(text: str, lineno: int) -> dict:
 
 def parse_csv(text: str, source: str = "") -> Record:
     """The :class:`Record` in CSV ``text`` (see :meth:`Record.from_csv`)."""
-    lines = text.splitlines()
+    if not isinstance(text, str):
+        raise RecordError("line 1: the record is not text.")
+    if len(text) > MAX_BYTES:
+        raise RecordError(f"line 1: the file is over the {MAX_BYTES / 1e6:.0f} MB limit of a "
+                          f"record.")
     header, header_no, stated = None, 0, {}
     data_lines, data_no = [], []
-    for no, raw in enumerate(lines, start=1):
+    commas = 0
+    # lines one at a time (no list of every line first), each bounded before it is split
+    for no, raw in enumerate(io.StringIO(text, newline=None), start=1):
         s = raw.strip()
         if not s:
             continue
@@ -193,8 +212,19 @@ def parse_csv(text: str, source: str = "") -> Record:
                 stated.update(_units_line(m.group(1), no))
             continue
         if header is None:
+            if s.count(",") >= MAX_COLUMNS:
+                raise RecordError(f"line {no}: the header names more than {MAX_COLUMNS} "
+                                  f"columns, the limit of a record.")
             header, header_no = [c.strip().strip('"').lower() for c in s.split(",")], no
+            long = next((c for c in header if len(c) > MAX_COLUMN_CHARS), None)
+            if long is not None:
+                raise RecordError(f"line {no}: column {long[:20]!r}... is longer than "
+                                  f"{MAX_COLUMN_CHARS} characters.")
+            commas = len(header) - 1
             continue
+        if s.count(",") != commas:
+            raise RecordError(f"line {no}: {s.count(',') + 1} fields, but the header names "
+                              f"{commas + 1} columns.")
         data_lines.append(s)
         data_no.append(no)
         if len(data_lines) > MAX_ROWS:
@@ -279,7 +309,8 @@ def _numbers(data_lines, data_no, header) -> np.ndarray:
 
 
 def _check_values(t, cols, use, header, data_no) -> None:
-    """Refuse missing/NaN/infinite values, naming the first run of them."""
+    """Refuse missing/NaN/infinite values, naming the first run of them, then values beyond
+    :data:`MAX_ABS_VALUE`."""
     for name, a in (("t", t), *cols.items()):
         bad = ~np.isfinite(a)
         if bad.any():
@@ -291,6 +322,13 @@ def _check_values(t, cols, use, header, data_no) -> None:
                     if i1 > i0 else "a single sample")
             raise RecordError(f"line {data_no[i0]}, column {col!r}: missing or NaN values "
                               f"({span}).")
+    for name, a in (("t", t), *cols.items()):
+        big = np.abs(a) > MAX_ABS_VALUE
+        if big.any():
+            i = int(np.argmax(big))
+            raise RecordError(f"line {data_no[i]}, column {header[use[name][0]]!r}: "
+                              f"{a[i]:.6g} is beyond the {MAX_ABS_VALUE:g} (SI) a record's "
+                              f"values may reach.")
 
 
 def _check_time(t, j, header, data_no) -> None:
@@ -305,6 +343,9 @@ def _check_time(t, j, header, data_no) -> None:
         raise RecordError(f"line {data_no[i]}, column {col!r}: time goes from "
                           f"{t[i - 1]:.6g} s to {t[i]:.6g} s; it must increase.")
     med = float(np.median(dt))
+    if med < MIN_STEP_S:
+        raise RecordError(f"line {data_no[1]}, column {col!r}: time step {med:.6g} s is "
+                          f"below the {MIN_STEP_S:g} s a record may have.")
     off = np.abs(dt - med) > UNIFORM_TOL * med
     if off.any():
         i = int(np.argmax(off)) + 1

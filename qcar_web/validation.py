@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import json
 import math
+import re
 
 import numpy as np
 
@@ -45,13 +46,67 @@ def check_choice(name: str, value, choices) -> object:
     return value
 
 
-def check_json_object(name: str, text, max_bytes: int) -> dict:
+#: Deepest nesting of a user's JSON file (a design file nests 2 levels, a lesson 4).
+MAX_JSON_DEPTH = 32
+#: Longest number in a user's JSON file, characters (a float's shortest text is at most 24).
+MAX_JSON_NUMBER_CHARS = 40
+#: A JSON string (possessive: no backtracking), removed before brackets are counted.
+_JSON_STRING = re.compile(r'"[^"\\]*+(?:\\.[^"\\]*+)*+"')
+_OPEN, _CLOSE = frozenset(b"[{"), frozenset(b"]}")
+
+
+def json_depth(text: str) -> int:
+    """The deepest bracket nesting of JSON ``text``, counted without parsing it (brackets
+    inside strings excluded): so a parser is never handed a nesting it would recurse into."""
+    bare = np.frombuffer(_JSON_STRING.sub("", text).encode("utf-8", "surrogatepass"),
+                         dtype=np.uint8)
+    if bare.size == 0:
+        return 0
+    step = (np.isin(bare, list(_OPEN)).astype(np.int32)
+            - np.isin(bare, list(_CLOSE)).astype(np.int32))
+    return int(np.cumsum(step).max(initial=0))
+
+
+def _number_parser(kind):
+    def parse(text: str):
+        if len(text) > MAX_JSON_NUMBER_CHARS:
+            raise _NumberTooLong(text)
+        return kind(text)
+    return parse
+
+
+class _NumberTooLong(ValueError):
+    """A number longer than :data:`MAX_JSON_NUMBER_CHARS` (raised inside ``json.loads``)."""
+
+
+def loads_bounded(name: str, text: str, max_depth: int = MAX_JSON_DEPTH):
+    """``json.loads(text)`` after checking the nesting (at most ``max_depth``) and with every
+    number at most :data:`MAX_JSON_NUMBER_CHARS` characters (checked before it is converted:
+    no 5000-digit integer reaches ``int()``); ``ValueError`` with one sentence (no final stop)
+    starting with ``name`` otherwise."""
+    if json_depth(text) > max_depth:
+        raise ValueError(f"{name} nests deeper than {max_depth} levels")
+    try:
+        return json.loads(text, parse_int=_number_parser(int),
+                          parse_float=_number_parser(float))
+    except _NumberTooLong:
+        raise ValueError(f"{name} holds a number longer than {MAX_JSON_NUMBER_CHARS} "
+                         "characters") from None
+    except json.JSONDecodeError as exc:
+        raise ValueError(f"{name} is not valid JSON ({exc.msg} at line {exc.lineno})") from None
+    except RecursionError:
+        raise ValueError(f"{name} is not usable JSON (nested too deeply)") from None
+
+
+def check_json_object(name: str, text, max_bytes: int, max_depth: int = MAX_JSON_DEPTH) -> dict:
     """The JSON object a user's file holds, or ``ValueError`` with one sentence saying why not.
 
     ``text``: the file as ``bytes`` (must be UTF-8) or ``str``; ``name`` opens the sentence
-    (``"the design file"``).  Refused: anything larger than ``max_bytes`` (as UTF-8), not
-    text, not UTF-8, not JSON (the parser's reason and line) or JSON that is no object.  The
-    sentence has no final stop, so callers can wrap it (``f"Import failed: {exc}."``).
+    (``"the design file"``).  Refused, each before the structure is built: anything larger
+    than ``max_bytes`` (as UTF-8), not text, not UTF-8, nesting deeper than ``max_depth``, a
+    number longer than :data:`MAX_JSON_NUMBER_CHARS` characters; then anything that is not
+    JSON (the parser's reason and line) or JSON that is no object.  The sentence has no final
+    stop, so callers can wrap it (``f"Import failed: {exc}."``).
     """
     size_kb = f"{max_bytes / 1000:g} KB"
     if isinstance(text, (bytes, bytearray)):
@@ -65,12 +120,7 @@ def check_json_object(name: str, text, max_bytes: int) -> dict:
         raise ValueError(f"{name} is not text")
     if len(text) > max_bytes or len(text.encode("utf-8", "surrogatepass")) > max_bytes:
         raise ValueError(f"{name} is larger than {size_kb}")
-    try:
-        doc = json.loads(text)
-    except json.JSONDecodeError as exc:
-        raise ValueError(f"{name} is not valid JSON ({exc.msg} at line {exc.lineno})") from None
-    except RecursionError:
-        raise ValueError(f"{name} is not usable JSON (nested too deeply)") from None
+    doc = loads_bounded(name, text, max_depth)
     if not isinstance(doc, dict):
         raise ValueError(f"{name} is not a JSON object")
     return doc

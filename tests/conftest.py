@@ -57,10 +57,11 @@ def redis_server(tmp_path):
 
 @pytest.fixture(scope="module")
 def isolated_env(tmp_path_factory):
-    """Cache and job folders of this module's own, and no Redis: the app as on a fresh host."""
+    """Cache, job and rooms folders of this module's own, and no Redis: a fresh host's app."""
     tmp = tmp_path_factory.mktemp("env")
     with pytest.MonkeyPatch.context() as mp:
         mp.setenv("QCAR_CACHE_DIR", str(tmp / "cache"))
         mp.setenv("QCAR_JOBS_DIR", str(tmp / "jobs"))
+        mp.setenv("QCAR_ROOMS_DIR", str(tmp / "rooms"))
         mp.delenv("REDIS_URL", raising=False)
         yield tmp

@@ -16,17 +16,22 @@ implication must be ``min`` and the defuzzification ``centroid`` (eq. (20) is no
 """
 from __future__ import annotations
 
+import math
 import re
 from dataclasses import dataclass
 
-from .fuzzy import Fuzzy, FuzzyRule, FuzzySet
+from .fuzzy import MAX_RULES, MAX_SETS, Fuzzy, FuzzyRule, FuzzySet
 
 #: Longest .fis text read, characters.
 MAX_FIS_CHARS = 20_000
+#: Most lines read (blank and comment lines included).
+MAX_FIS_LINES = 2_000
+#: Longest number read, characters (a float's shortest text is at most 24; no index needs 6).
+MAX_NUMBER_CHARS = 40
 _MF_SHAPES = {"trimf": "tri", "trapmf": "trap"}
 _SHAPE_MF = {v: k for k, v in _MF_SHAPES.items()}
-_MF_LINE = re.compile(r"^MF(\d+)\s*=\s*'([^']*)'\s*:\s*'([^']*)'\s*,\s*\[([^\]]*)\]\s*$")
-_RULE_LINE = re.compile(r"^(-?\d+)\s*,\s*(-?\d+)\s*\(\s*([^)]*)\)\s*:\s*(\d+)\s*$")
+_MF_LINE = re.compile(r"^MF(\d{1,6})\s*=\s*'([^']*)'\s*:\s*'([^']*)'\s*,\s*\[([^\]]*)\]\s*$")
+_RULE_LINE = re.compile(r"^(-?\d{1,6})\s*,\s*(-?\d{1,6})\s*\(\s*([^)]*)\)\s*:\s*(\d+)\s*$")
 
 
 @dataclass(frozen=True)
@@ -108,22 +113,37 @@ def _string(kv: dict, key: str, section: str, default=None) -> str:
     return v[1:-1]
 
 
-def _numbers(text: str, what: str) -> tuple:
-    parts = text.replace(",", " ").split()
+def _numbers(text: str, what: str, most: int = 8) -> tuple:
+    """At most ``most`` finite numbers of a ``[...]`` list (bounded before they are read)."""
+    parts = text.replace(",", " ").split(None, most)
+    if len(parts) > most:
+        raise ValueError(f"{what}: more than {most} numbers")
+    if any(len(p) > MAX_NUMBER_CHARS for p in parts):
+        raise ValueError(f"{what}: a number is longer than {MAX_NUMBER_CHARS} characters")
     try:
-        return tuple(float(p) for p in parts)
+        values = tuple(float(p) for p in parts)
     except ValueError:
         raise ValueError(f"{what}: {text[:60]!r} is not a list of numbers") from None
+    if not all(math.isfinite(v) for v in values):
+        raise ValueError(f"{what}: {text[:60]!r} holds a number that is not finite")
+    return values
 
 
-def _int(kv: dict, key: str, section: str) -> int:
+def _int(kv: dict, key: str, section: str, most: int) -> int:
+    """The whole number ``key=`` of a section, from 0 to ``most`` (checked before anything is
+    built from it)."""
     if key not in kv:
         raise ValueError(f"[{section}] has no {key}=")
     no, v = kv[key]
+    if len(v) > MAX_NUMBER_CHARS:
+        raise ValueError(f"line {no}: {key} is longer than {MAX_NUMBER_CHARS} characters")
     try:
-        return int(float(v))
+        x = float(v)
     except ValueError:
         raise ValueError(f"line {no}: {key}={v[:20]} is not a number") from None
+    if not (math.isfinite(x) and x == int(x) and 0 <= x <= most):
+        raise ValueError(f"line {no}: {key}={v[:20]} is not a whole number from 0 to {most}")
+    return int(x)
 
 
 def _variable(sections: dict, section: str, unit: str) -> tuple[float, tuple]:
@@ -141,13 +161,18 @@ def _variable(sections: dict, section: str, unit: str) -> tuple[float, tuple]:
     if lo != -hi:
         raise ValueError(f"line {no}: Range [{lo:g} {hi:g}] {unit} must be symmetric about 0 "
                          "([-d d]): the controller's error and force domains are")
-    n = _int(kv, "NumMFs", section)
+    n = _int(kv, "NumMFs", section, MAX_SETS)
     sets = {}
     for no, line in lines:
         m = _MF_LINE.match(line)
         if not m:
             continue
         k, name, mf, params = int(m.group(1)), m.group(2), m.group(3), m.group(4)
+        if not 1 <= k <= MAX_SETS:
+            raise ValueError(f"line {no}: MF{k} is beyond the {MAX_SETS} sets a variable "
+                             "may hold")
+        if k in sets:
+            raise ValueError(f"line {no}: MF{k} is defined twice")
         if mf not in _MF_SHAPES:
             raise ValueError(f"line {no}: set {name[:12]!r} is a {mf[:12]}; only trimf and "
                              "trapmf sets are read")
@@ -167,6 +192,8 @@ def read_fis(text) -> FisRead:
         raise ValueError("the .fis file is empty")
     if len(text) > MAX_FIS_CHARS:
         raise ValueError(f"the .fis file is longer than {MAX_FIS_CHARS} characters")
+    if text.count("\n") >= MAX_FIS_LINES:
+        raise ValueError(f"the .fis file has more than {MAX_FIS_LINES} lines")
     secs = _sections(text)
     if "System" not in secs:
         raise ValueError("the file has no [System] section: not a .fis file")
@@ -176,8 +203,9 @@ def read_fis(text) -> FisRead:
     if kind != "mamdani":
         raise ValueError(f"Type='{kind[:20]}': only Mamdani systems are read")
     for key, want in (("NumInputs", 1), ("NumOutputs", 1)):
-        if _int(kv, key, "System") != want:
-            raise ValueError(f"{key}={_int(kv, key, 'System')}: the controller has one input "
+        got = _int(kv, key, "System", 1_000)
+        if got != want:
+            raise ValueError(f"{key}={got}: the controller has one input "
                              "(e = -xs') and one output (the force)")
     imp = _string(kv, "ImpMethod", "System", "min")
     if imp != "min":
@@ -198,6 +226,9 @@ def read_fis(text) -> FisRead:
     if "Rules" not in secs:
         raise ValueError("the file has no [Rules] section")
     rules = []
+    if len(secs["Rules"]) > MAX_RULES:
+        raise ValueError(f"the [Rules] section has more than {MAX_RULES} rules, the most a "
+                         "system may hold")
     for no, line in secs["Rules"]:
         m = _RULE_LINE.match(line)
         if not m:
@@ -213,7 +244,7 @@ def read_fis(text) -> FisRead:
         if len(w) != 1:
             raise ValueError(f"line {no}: rule weight {m.group(3)[:20]!r} is not one number")
         rules.append(FuzzyRule(inputs[i - 1].name, outputs[o - 1].name, w[0]))
-    n = _int(kv, "NumRules", "System") if "NumRules" in kv else len(rules)
+    n = _int(kv, "NumRules", "System", MAX_RULES) if "NumRules" in kv else len(rules)
     if n != len(rules):
         raise ValueError(f"NumRules={n} but the [Rules] section has {len(rules)}")
     fuzzy = Fuzzy(in_domain_m_s=di, out_domain_n=d, inputs=inputs, outputs=outputs,

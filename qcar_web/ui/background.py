@@ -1,7 +1,9 @@
 """Background-callback manager of the dashboard (the studies run through it).
 
 - default: ``dash.DiskcacheManager`` over a ``diskcache.Cache`` in ``QCAR_JOBS_DIR``
-  (default ``<tmp>/qcar-web-jobs-<uid>``): each job runs in a child process of the web worker;
+  (default ``jobs`` in the private state root of :mod:`.statedirs`; diskcache pickles, so the
+  folder must be this user's with mode 0700 or the app refuses to start): each job runs in a
+  child process of the web worker;
 - ``REDIS_URL`` set: ``dash.CeleryManager`` over a Celery app whose broker and result
   backend are that Redis; jobs run in Celery workers started with
   ``celery -A app:celery_app worker`` (``app.celery_app`` is :func:`celery_app_of` the app);
@@ -24,7 +26,7 @@ TASK_TIME_LIMIT_S = 600
 
 
 def default_jobs_dir() -> str:
-    """``QCAR_JOBS_DIR`` or ``<tmp>/qcar-web-jobs-<uid>``."""
+    """``QCAR_JOBS_DIR`` or ``<state root>/jobs``."""
     return per_user_dir("QCAR_JOBS_DIR", "jobs")
 
 
@@ -63,8 +65,10 @@ def make_manager(environ=None):
     try:
         import diskcache
 
-        directory = environ.get("QCAR_JOBS_DIR") or default_jobs_dir()
-        os.makedirs(directory, mode=0o700, exist_ok=True)
+        from .statedirs import private_dir
+
+        directory = private_dir(environ.get("QCAR_JOBS_DIR") or default_jobs_dir(),
+                                "QCAR_JOBS_DIR")
         return dash.DiskcacheManager(diskcache.Cache(directory), expire=RESULT_EXPIRES_S)
     except ImportError as exc:
         log.warning("background studies run inline (no background manager: %s)", exc)

@@ -5,8 +5,15 @@ also builds the app's :class:`Memo` over it):
 
 - ``RedisCache`` when ``REDIS_URL`` is set (short socket timeouts, so a dead Redis costs
   milliseconds, not seconds);
-- else ``FileSystemCache`` in ``QCAR_CACHE_DIR`` (default: a per-user folder under the
-  system temp dir), shared by every worker process of the host.
+- else ``FileSystemCache`` in ``QCAR_CACHE_DIR`` (default: ``cache`` in the private state
+  root of :mod:`.statedirs`, never the shared temp folder), shared by every worker process of
+  the host; the folder must be this user's, mode 0700, or the app refuses to start.
+
+Entries are pickles, so every entry is signed (:class:`SignedSerializer`: HMAC-SHA256 over
+the pickle) and one whose signature does not verify is a miss, never unpickled: a value
+another user planted (in the folder, or in a Redis other local users reach) runs nothing.
+The key is ``QCAR_SECRET_KEY`` (or its file) when set, else a random key kept in the cache
+folder (``0600``; the folder is private) or, for Redis, a random key of this process.
 
 :class:`Memo` wraps a pure function of *scalars* (str, int, float, bool, None and tuples of
 them; never arrays, lists or dicts) into a memoized one.  The key is the function's name,
@@ -20,11 +27,12 @@ at module level.
 from __future__ import annotations
 
 import hashlib
+import hmac
 import logging
 import math
 import os
 import pickle
-import tempfile
+import secrets
 import threading
 import time
 from pathlib import Path
@@ -75,6 +83,11 @@ class BulkPruningFileSystemCache(FileSystemCache):
         super().__init__(*args, **kwargs)
         self._writes = 0            # this process's writes since its last count (no user data)
 
+    def _list_dir(self):
+        for name in super()._list_dir():
+            if os.path.basename(name) != KEY_FILE:     # never pruned nor cleared
+                yield name
+
     def _update_count(self, delta=None, value=None) -> None:
         return None
 
@@ -106,18 +119,94 @@ class BulkPruningFileSystemCache(FileSystemCache):
 
 
 def per_user_dir(env_var: str, stem: str) -> str:
-    """The folder named by ``env_var``, else ``<tmp>/qcar-web-<stem>-<uid>`` (one per user,
-    shared by all workers of the host)."""
-    env = os.environ.get(env_var)
-    if env:
-        return env
-    uid = os.getuid() if hasattr(os, "getuid") else os.environ.get("USERNAME", "user")
-    return os.path.join(tempfile.gettempdir(), f"qcar-web-{stem}-{uid}")
+    """The folder named by ``env_var``, else ``<state root>/<stem>``
+    (:func:`.statedirs.state_dir`: one per user, shared by all workers of the host)."""
+    from .statedirs import state_dir
+
+    return state_dir(env_var, stem)
 
 
 def default_cache_dir() -> str:
-    """``QCAR_CACHE_DIR`` or ``<tmp>/qcar-web-cache-<uid>``."""
+    """``QCAR_CACHE_DIR`` or ``<state root>/cache``."""
     return per_user_dir("QCAR_CACHE_DIR", "cache")
+
+
+#: First bytes of a signed entry (the format's version).
+SIGNED_MAGIC = b"QCS1"
+_MAC_BYTES = 32
+#: The file in the cache folder holding its signing key when no secret key is set.
+KEY_FILE = "signing-key"
+
+
+class SignedSerializer:
+    """cachelib's serializer interface (``dump``/``load`` for files, ``dumps``/``loads``
+    for Redis) over pickles signed with HMAC-SHA256: ``MAGIC | mac | pickle``.  ``load``
+    returns None (a miss) for anything whose signature does not verify, before unpickling
+    it; ``rejected`` counts those in this process."""
+
+    def __init__(self, key: bytes):
+        self._key = bytes(key)
+        self.rejected = 0           # entries refused (counted for tests and the log)
+
+    def _mac(self, payload: bytes) -> bytes:
+        return hmac.new(self._key, payload, hashlib.sha256).digest()
+
+    def dumps(self, value, protocol: int = pickle.HIGHEST_PROTOCOL) -> bytes:
+        payload = pickle.dumps(value, protocol)
+        return SIGNED_MAGIC + self._mac(payload) + payload
+
+    def loads(self, blob):
+        if blob is None:
+            return None
+        blob = bytes(blob)
+        head = len(SIGNED_MAGIC)
+        mac, payload = blob[head:head + _MAC_BYTES], blob[head + _MAC_BYTES:]
+        if not (blob.startswith(SIGNED_MAGIC) and hmac.compare_digest(mac, self._mac(payload))):
+            self.rejected += 1
+            log.warning("qcar-web cache: an entry with no valid signature was ignored "
+                        "(not unpickled)")
+            return None
+        return pickle.loads(payload)
+
+    def dump(self, value, f, protocol: int = pickle.HIGHEST_PROTOCOL) -> None:
+        f.write(self.dumps(value, protocol))
+
+    def load(self, f):
+        return self.loads(f.read())
+
+
+def signing_key(directory: str | None, env=None) -> bytes:
+    """The cache's HMAC key: from ``QCAR_SECRET_KEY`` / ``QCAR_SECRET_KEY_FILE`` (hashed with
+    a purpose label, so the cache never signs with the handles' own key), else the key file
+    :data:`KEY_FILE` in the (private) cache ``directory``, created 0600 on first use, else a
+    random key of this process (Redis without a secret key)."""
+    from .security import secret_key_from_env
+
+    secret, _ = secret_key_from_env(env)
+    if secret:
+        return hashlib.sha256(b"qcar-web cache\0" + secret.encode()).digest()
+    if directory is None:
+        return secrets.token_bytes(32)
+    path = os.path.join(directory, KEY_FILE)
+    flags = os.O_RDONLY | getattr(os, "O_NOFOLLOW", 0)
+    try:
+        fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_EXCL | getattr(os, "O_NOFOLLOW", 0),
+                     0o600)
+    except FileExistsError:
+        pass
+    else:
+        with os.fdopen(fd, "wb") as fh:
+            fh.write(secrets.token_bytes(32))
+    fd = os.open(path, flags)
+    with os.fdopen(fd, "rb") as fh:
+        st = os.fstat(fh.fileno())
+        key = fh.read(64)
+    if st.st_uid != os.geteuid() or st.st_mode & 0o077 or len(key) < 32:
+        from .statedirs import StateDirError
+
+        raise StateDirError(f"qcar-web refuses to start: the cache's key file {path} is not "
+                            f"a private file of this user (0600, 32 bytes); remove it.")
+    return key
 
 
 def cache_config(environ=None) -> dict:
@@ -136,10 +225,16 @@ def cache_config(environ=None) -> dict:
 
 def init_cache(server, config: dict | None = None) -> Cache:
     """Attach a ``flask_caching.Cache`` to the Flask ``server`` (see :func:`cache_config`)."""
+    from .statedirs import private_dir
+
     config = dict(cache_config() if config is None else config)
+    directory = None
     if config.get("CACHE_TYPE") in ("FileSystemCache", FILE_CACHE_TYPE):
-        os.makedirs(config["CACHE_DIR"], mode=0o700, exist_ok=True)
+        directory = private_dir(config["CACHE_DIR"], "QCAR_CACHE_DIR")
     cache = Cache(server, config=config)
+    backend = getattr(cache, "cache", None)
+    if backend is not None and hasattr(backend, "serializer"):
+        backend.serializer = SignedSerializer(signing_key(directory))
     kind = config.get("CACHE_TYPE")
     where = _redacted(config.get("CACHE_REDIS_URL", "")) if kind == "RedisCache" else \
         config.get("CACHE_DIR")

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import json
 import math
+import unicodedata
 from urllib.parse import parse_qsl, urlencode
 
 import numpy as np
@@ -27,6 +28,7 @@ from ..params import (
     params_key,
 )
 from ..plant import QuarterCar
+from ..validation import loads_bounded
 from . import figures as fg
 from . import loopviews as lv
 from . import state
@@ -332,8 +334,11 @@ def clean_pins(pins) -> list[dict]:
         q, name = p.get("query"), p.get("name")
         if not isinstance(q, str) or len(q) > state.MAX_QUERY_LEN or not q.startswith("?"):
             continue
-        name = name.strip()[:MAX_PIN_NAME] if isinstance(name, str) and name.strip() else \
-            f"pin {len(out) + 1}"
+        if isinstance(name, str):       # no control characters (line breaks, bidi marks)
+            name = "".join(c for c in name[:4 * MAX_PIN_NAME]
+                           if unicodedata.category(c)[0] != "C")
+        name = " ".join(name.split())[:MAX_PIN_NAME] if isinstance(name, str) and \
+            name.strip() else f"pin {len(out) + 1}"
         out.append({"name": name, "query": q})
         if len(out) == MAX_PINS:
             break
@@ -381,9 +386,9 @@ def pins_from_query(search) -> list[dict] | None:
     blob = dict(parse_qsl(search.lstrip("?"))).get(PINS_PARAM)
     if blob is None:
         return None
-    try:
-        items = json.loads(blob)
-    except (ValueError, RecursionError):
+    try:            # bounded: nesting and number sizes checked before anything is built
+        items = loads_bounded("the pins", blob, max_depth=3)
+    except ValueError:
         return None
     if not isinstance(items, list):
         return None

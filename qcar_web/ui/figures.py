@@ -15,6 +15,7 @@ design and the 10 s run together; ``go.Figure(decode(fig))`` gives one when want
 from __future__ import annotations
 
 import base64
+import html
 import math
 from itertools import pairwise
 
@@ -364,11 +365,21 @@ def _figure(traces, title="", **layout) -> dict:
     return {"data": _encode(list(traces)), "layout": _encode(lay)}
 
 
+def plain_text(text) -> str:
+    """``text`` as Plotly shows it literally: Plotly reads a subset of HTML in every text it
+    draws (``<a href>`` links, ``<b>``, ``<br>``), so user text (a pin's name, a message
+    echoing a value) reaches a figure with ``&``, ``<`` and ``>`` as entities, which Plotly
+    draws as the characters themselves."""
+    return html.escape(str(text), quote=False)
+
+
 def empty_figure(message: str, title: str = "") -> dict:
-    """A blank figure with ``message`` in the middle (no axes, no data)."""
-    return _figure([], title, xaxis=dict(visible=False), yaxis=dict(visible=False),
-                   annotations=[dict(text=message, showarrow=False, x=0.5, y=0.5, xref="paper",
-                                     yref="paper", font=dict(size=18, color=_C["vermillion"]))])
+    """A blank figure with ``message`` in the middle (no axes, no data); both are drawn as
+    plain text (:func:`plain_text`: they may echo what a user typed)."""
+    return _figure([], plain_text(title), xaxis=dict(visible=False), yaxis=dict(visible=False),
+                   annotations=[dict(text=plain_text(message), showarrow=False, x=0.5, y=0.5,
+                                     xref="paper", yref="paper",
+                                     font=dict(size=18, color=_C["vermillion"]))])
 
 
 def _two_rows(top=(0.5, 1.0), bottom=(0.0, 0.42), log_x=False, xtitle="", ytitles=("", "")):

@@ -516,8 +516,10 @@ def attenuation_requirement(fig: dict, att_min_pct: float, windows) -> dict:
 
 # --- pinned designs as ghost traces --------------------------------------------------------------
 def ghost(trace: dict, name: str, first: bool = True) -> dict:
-    """A pinned design's copy of a trace: grey, thin, dashed, in its own legend group."""
+    """A pinned design's copy of a trace: grey, thin, dashed, in its own legend group; the
+    pin's name (a user's text) drawn as plain text (:func:`.figures.plain_text`)."""
     g = copy.copy(trace)
+    name = fg.plain_text(name)
     g.update(name=name, legendgroup=name, showlegend=first, opacity=0.8,
              line=dict(color=GHOST, width=1.2, dash="dash"), hoverinfo="skip")
     g.pop("hovertemplate", None)

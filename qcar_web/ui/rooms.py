@@ -6,9 +6,10 @@ every worker of the host shares, never in process memory:
 
 - :class:`RedisRooms` when ``REDIS_URL`` is set (keys with expiry; a room is one JSON value
   changed under a Redis lock);
-- else :class:`SqliteRooms`: one SQLite file (WAL) in ``QCAR_ROOMS_DIR`` (default: a per-user
-  folder under the temp dir, beside the cache's), so two gunicorn workers, and a restarted
-  one, see the same rooms.
+- else :class:`SqliteRooms`: one SQLite file (WAL) in ``QCAR_ROOMS_DIR`` (default: ``rooms``
+  in the private state root of :mod:`.statedirs`, beside the cache's; this user's, mode 0700,
+  or the app refuses to start; the database and its WAL files 0600), so two gunicorn workers,
+  and a restarted one, see the same rooms.
 
 Security: the join code (:data:`CODE_LENGTH` characters of :data:`CODE_ALPHABET` from
 :mod:`secrets`: 31^8 ~ 8.5e11 codes against at most :data:`MAX_ROOMS` live rooms) only lets
@@ -312,8 +313,11 @@ class SqliteRooms(Rooms):
     process queue and none loses another's change."""
 
     def __init__(self, path: str):
+        from .statedirs import private_file
+
         os.makedirs(os.path.dirname(os.path.abspath(path)), exist_ok=True)
-        self.path = path
+        # 0600 before SQLite opens it: SQLite gives its -wal and -shm files the same mode
+        self.path = private_file(path)
         self._local = threading.local()
         with self._conn() as db:
             db.execute("PRAGMA journal_mode=WAL")
@@ -419,16 +423,20 @@ class RedisRooms(Rooms):
 
 
 def rooms_dir(environ=None) -> str:
-    """``QCAR_ROOMS_DIR`` or ``<tmp>/qcar-web-rooms-<uid>`` (beside the cache's folder)."""
-    from .cache import per_user_dir
+    """``QCAR_ROOMS_DIR`` or ``<state root>/rooms`` (beside the cache's folder)."""
+    from .statedirs import state_dir
 
-    environ = os.environ if environ is None else environ
-    return environ.get("QCAR_ROOMS_DIR") or per_user_dir("QCAR_ROOMS_DIR", "rooms")
+    return state_dir("QCAR_ROOMS_DIR", "rooms", environ)
 
 
 def make_rooms(environ=None) -> Rooms:
-    """The host's rooms: Redis when ``REDIS_URL`` is set, else the SQLite file."""
+    """The host's rooms: Redis when ``REDIS_URL`` is set, else the SQLite file in the
+    private folder :func:`rooms_dir` (:func:`.statedirs.private_dir`: refused unless this
+    user's with mode 0700)."""
+    from .statedirs import private_dir
+
     environ = os.environ if environ is None else environ
     if environ.get("REDIS_URL"):
         return RedisRooms(environ["REDIS_URL"])
-    return SqliteRooms(os.path.join(rooms_dir(environ), "rooms.sqlite3"))
+    folder = private_dir(rooms_dir(environ), "QCAR_ROOMS_DIR")
+    return SqliteRooms(os.path.join(folder, "rooms.sqlite3"))

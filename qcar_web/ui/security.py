@@ -9,9 +9,16 @@
   ``frame-ancestors 'none'`` with ``X-Frame-Options: DENY``, ``X-Content-Type-Options:
   nosniff``, ``Referrer-Policy``, ``Cross-Origin-Opener-Policy`` and a ``Permissions-Policy``;
 - a request-body limit (:data:`MAX_BODY_BYTES`, answered with a short 413);
-- a structural check of ``/_dash-update-component`` bodies (valid JSON, an object with the
-  renderer's fields, bounded nesting, pattern-matching trigger ids that are JSON objects)
-  answered with a 400 before Dash sees them;
+- a cross-site request guard on every POST (the callbacks and the uploads they carry): the
+  body must be ``application/json`` (415 otherwise: a page on another site can send
+  ``text/plain``, form and multipart bodies without asking the browser first, never JSON),
+  and when the browser says where the request comes from (``Origin``, ``Sec-Fetch-Site``)
+  it must be this app's own origin, as the client sees it (behind a proxy, the
+  ``X-Forwarded-Host``/``-Proto`` or ``Forwarded`` one), else 403;
+- a structural check of ``/_dash-update-component`` bodies (nesting counted before the JSON
+  is parsed, valid JSON, an object with the renderer's fields, no integer beyond the float
+  range, pattern-matching trigger ids that are JSON objects, and the shape of the callback it
+  names: :mod:`.callshape`) answered with a 400 and one sentence before Dash sees them;
 - an error handler: any exception in a route answers a short JSON ``{"error", "status"}``
   with its 4xx/5xx status and never a traceback (the traceback goes to the server log);
 - the secret key that signs Dash's background-callback handles, from ``QCAR_SECRET_KEY``
@@ -30,6 +37,9 @@ import secrets
 
 from werkzeug.exceptions import BadRequest, HTTPException
 
+from ..validation import json_depth
+from . import callshape
+
 #: Largest accepted request body, bytes (a design upload is at most 64 kB, base64 ~86 kB).
 MAX_BODY_BYTES = 2 * 1024 * 1024
 #: Deepest JSON nesting accepted in a callback request (the renderer sends depth <= ~6).
@@ -43,6 +53,8 @@ MIN_SECRET_LEN = 32
 #: Dash's default inline renderer script (its CSP hash is used if the app cannot be found).
 DEFAULT_RENDERER_SCRIPT = "var renderer = new DashRenderer();"
 UPDATE_PATH_SUFFIX = "_dash-update-component"
+#: ``HOST`` of ``python app.py`` when unset.
+DEFAULT_HOST = "127.0.0.1"
 
 log = logging.getLogger(__name__)
 
@@ -68,7 +80,28 @@ def debug_requested(env=None) -> bool:
     if wanted and in_container(env):
         raise RuntimeError("QCAR_DEBUG=1 is refused: debug mode is impossible in the container "
                            "(QCAR_CONTAINER=1).")
+    if wanted:
+        host = (os.environ if env is None else env).get("HOST", DEFAULT_HOST)
+        if not is_loopback(host):
+            raise RuntimeError(f"QCAR_DEBUG=1 is refused with HOST={str(host)[:60]}: the "
+                               "Werkzeug debugger runs any code sent to it, so debug serves "
+                               "only on a loopback address (HOST=127.0.0.1, ::1 or localhost).")
     return wanted
+
+
+def is_loopback(host) -> bool:
+    """Whether ``host`` (``HOST`` of ``python app.py``) is a loopback address: ``localhost``
+    or an IPv4/IPv6 literal in 127.0.0.0/8 or ``::1``.  ``0.0.0.0``, ``::``, names and
+    anything else are not."""
+    import ipaddress
+
+    text = str(host).strip().strip("[]")
+    if text.lower() == "localhost":
+        return True
+    try:
+        return ipaddress.ip_address(text).is_loopback
+    except ValueError:
+        return False
 
 
 def run_options(env=None) -> dict:
@@ -231,6 +264,51 @@ def _pattern_id_ok(cid: str) -> bool:
         return False
 
 
+def _first(value: str | None) -> str:
+    """The first of a comma-separated header's values (what the nearest proxy added)."""
+    return (value or "").split(",", 1)[0].strip()
+
+
+def own_origins(request) -> set[str]:
+    """The origins (``scheme://host[:port]``, lower case) this request's page may have: the
+    one it was sent to, and behind a proxy the forwarded one (``X-Forwarded-Proto`` /
+    ``X-Forwarded-Host``, or RFC 7239 ``Forwarded: proto=..;host=..``).  A page on another
+    site cannot set those headers on a request without the browser asking first (and this
+    app answers no such question), so they cannot make a foreign origin look like its own."""
+    out = {f"{request.scheme}://{request.host}".lower()}
+    proto = _first(request.headers.get("X-Forwarded-Proto")) or request.scheme
+    host = _first(request.headers.get("X-Forwarded-Host"))
+    if host:
+        out.add(f"{proto}://{host}".lower())
+    fwd = {}
+    for part in _first(request.headers.get("Forwarded")).split(";"):
+        k, _, v = part.partition("=")
+        fwd[k.strip().lower()] = v.strip().strip('"')
+    if fwd.get("host"):
+        out.add(f"{fwd.get('proto') or request.scheme}://{fwd['host']}".lower())
+    # a default port may be written or left out
+    for o in list(out):
+        for scheme, port in (("http", ":80"), ("https", ":443")):
+            if o.startswith(scheme + "://"):
+                out.add(o[:-len(port)] if o.endswith(port) else o + port)
+    return out
+
+
+def cross_site_problem(request) -> tuple[int, str] | None:
+    """``(status, sentence)`` when a POST may come from a page on another site, else None
+    (see the module docstring)."""
+    if request.mimetype != "application/json":
+        return 415, ("Refused: this server accepts only application/json request bodies "
+                     "(a page on another site can send forms and plain text).")
+    origin = request.headers.get("Origin")
+    if origin is not None and origin.strip().lower() not in own_origins(request):
+        return 403, "Refused: the request comes from a page on another site."
+    site = request.headers.get("Sec-Fetch-Site")
+    if site is not None and site.strip().lower() not in ("same-origin", "none"):
+        return 403, "Refused: the request comes from a page on another site."
+    return None
+
+
 def _error(status: int, message: str, headers=None):
     from flask import Response
 
@@ -248,16 +326,48 @@ def install(server) -> None:
         server.debug = False
     configure_secret_key(server)
     headers = security_headers(_script_hashes(server))
+    dash_app = _dash_app(server)
+    # built at the first request (Dash adds some callbacks, e.g. a background callback's
+    # cancel, as it serves its first request), again for an output not seen yet
+    server.extensions["qcar_callback_shapes"] = {}
+
+    def shape_of(output: str):
+        shapes = server.extensions["qcar_callback_shapes"]
+        if output not in shapes and dash_app is not None:
+            shapes = callshape.shapes_of(dash_app.callback_map)
+            server.extensions["qcar_callback_shapes"] = shapes
+        return shapes.get(output)
 
     @server.before_request
-    def _check_update_body():
-        if request.method != "POST" or not request.path.endswith(UPDATE_PATH_SUFFIX):
+    def _check_post():
+        if request.method != "POST":
             return None
+        refused = cross_site_problem(request)
+        if refused:
+            return _error(*refused)
+        if not request.path.endswith(UPDATE_PATH_SUFFIX):
+            return None
+        raw = request.get_data(cache=True)
+        if len(raw) > MAX_BODY_BYTES:
+            return _error(413, f"Request body larger than {MAX_BODY_BYTES // (1024 * 1024)} MB.")
         try:
-            body = request.get_json(force=True, silent=False)  # cached for Dash's dispatch
+            deep = json_depth(raw.decode("utf-8", "replace")) > MAX_JSON_DEPTH
+        except ValueError:
+            deep = False
+        if deep:
+            return _error(400, f"Bad request: the body nests deeper than {MAX_JSON_DEPTH} "
+                               "levels.")
+        try:
+            body = request.get_json(silent=False)  # cached for Dash's dispatch
         except RecursionError:
             return _error(400, "Bad request: the JSON nests too deeply.")
         reason = _bad_update_body(body)
+        if reason:
+            return _error(400, f"Bad request: {reason}.")
+        shape = shape_of(body["output"])
+        if shape is None and dash_app is not None:
+            return _error(404, "No such callback.")
+        reason = callshape.body_problem(body, shape) if shape is not None else None
         if reason:
             return _error(400, f"Bad request: {reason}.")
         return None

@@ -177,7 +177,9 @@ def test_redis_outage_retries_after_the_pause(tmp_path, caplog):
 
 
 @pytest.mark.redis
-def test_values_land_in_redis(redis_server, tmp_path):
+def test_values_land_in_redis(redis_server, tmp_path, monkeypatch):
+    # processes share Redis entries through the secret key that signs them
+    monkeypatch.setenv("QCAR_SECRET_KEY", "t" * 40)
     server = flask.Flask("redis")
     memo = C.Memo(C.init_cache(server, C.cache_config({"REDIS_URL": redis_server.url})),
                   namespace="t")
@@ -191,6 +193,13 @@ def test_values_land_in_redis(redis_server, tmp_path):
                                 C.cache_config({"REDIS_URL": redis_server.url})), namespace="t")
     assert other.wrap("thing", lambda key: "recomputed")(("x", 1.5)) == {"value": ("x", 1.5)}
     assert len(calls) == 1 and other.stats["hits"] == 1
+    # a memo with another key (a process of another deployment, or a planted entry) never
+    # unpickles them: a miss, computed again
+    monkeypatch.setenv("QCAR_SECRET_KEY", "u" * 40)
+    third = C.Memo(C.init_cache(flask.Flask("redis3"),
+                                C.cache_config({"REDIS_URL": redis_server.url})), namespace="t")
+    assert third.wrap("thing", lambda key: "recomputed")(("x", 1.5)) == "recomputed"
+    assert third.cache.cache.serializer.rejected == 1
 
 
 @pytest.mark.redis

@@ -268,10 +268,12 @@ def register(app, loop_view_cached=None) -> None:
                   Input(ids.PINS_STORE, "data"))
     def _pin_rows(pins):
         pins = dt.clean_pins(pins)
-        n = len(ctx.outputs_list[0]) if ctx.outputs_list and isinstance(
-            ctx.outputs_list[0], list) else 0
-        return ([i >= len(pins) for i in range(n)],
-                [pins[i]["name"] if i < len(pins) else "" for i in range(n)])
+        # each ALL output sized from what the request asked for it (a hostile request may
+        # ask for two lists of different lengths)
+        rows, names = (len(o) if isinstance(o, list) else 0
+                       for o in ([*list(ctx.outputs_list or []), [], []])[:2])
+        return ([i >= len(pins) for i in range(rows)],
+                [pins[i]["name"] if i < len(pins) else "" for i in range(names)])
 
     @app.callback(Output(ids.URL, "search", allow_duplicate=True),
                   Output(ids.DOWNLOAD_PIN, "data"),

@@ -315,6 +315,10 @@ def _check_values(t, cols, use, header, data_no) -> None:
         bad = ~np.isfinite(a)
         if bad.any():
             i0 = int(np.argmax(bad))
+            if np.isinf(a[i0]):             # a number too large for a float
+                raise RecordError(f"line {data_no[i0]}, column {header[use[name][0]]!r}: "
+                                  f"a value is beyond the {MAX_ABS_VALUE:g} (SI) a record's "
+                                  f"values may reach.")
             good_after = np.flatnonzero(~bad[i0:])
             i1 = i0 + (int(good_after[0]) if good_after.size else bad.size - i0) - 1
             col = header[use[name][0]]

@@ -95,6 +95,9 @@ def _keys(section: str, lines) -> dict:
     for no, line in lines:
         if line.startswith("MF") and _MF_LINE.match(line):
             continue
+        if re.match(r"MF\d", line):
+            raise ValueError(f"line {no}: {line[:30]!r} is not a set MFk='name':'trimf',"
+                             f"[points] with k of at most 6 digits")
         if "=" not in line:
             raise ValueError(f"line {no} of [{section}]: expected Key=value, got {line[:40]!r}")
         k, v = line.split("=", 1)

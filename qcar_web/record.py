@@ -184,7 +184,7 @@ def _units_line(text: str, lineno: int) -> dict:
                           f"columns, the limit of a record.")
     for item in filter(None, (s.strip() for s in text.split(","))):
         if "=" not in item:
-            raise RecordError(f"line {lineno}: the units comment's entry {item!r} is not "
+            raise RecordError(f"line {lineno}: the units comment's entry {item[:24]!r} is not "
                               f"column=unit.")
         col, unit = (s.strip() for s in item.split("=", 1))
         out[col.lower()] = unit
@@ -263,10 +263,10 @@ def _columns(header, header_no, stated):
         if unit is not None:
             spec = UNITS.get(unit.strip().lower())
             if spec is None:
-                raise RecordError(f"line {header_no}, column {col!r}: unit {unit!r} is not "
+                raise RecordError(f"line {header_no}, column {col!r}: unit {unit[:12]!r} is not "
                                   f"one the reader knows ({', '.join(sorted(UNITS))}).")
             if spec[0] != _DIMENSION[name]:
-                raise RecordError(f"line {header_no}, column {col!r}: unit {unit!r} is a "
+                raise RecordError(f"line {header_no}, column {col!r}: unit {unit[:12]!r} is a "
                                   f"{spec[0]}, but {name} is a {_DIMENSION[name]} (SI "
                                   f"{_SI[_DIMENSION[name]]}).")
             factor = spec[1]

@@ -14,12 +14,15 @@ text means "no edited design" (the knobs' sets are in force).
 """
 from __future__ import annotations
 
+import math
 import re
 
-from .fuzzy import Fuzzy, FuzzyRule, FuzzySet
+from .fuzzy import MAX_RULES, MAX_SETS, Fuzzy, FuzzyRule, FuzzySet
 
 #: Longest design text accepted, characters (15 + 15 sets and 40 rules fit).
 MAX_TEXT_LEN = 1500
+#: Longest number read, characters (the text writes 6 significant digits).
+MAX_NUMBER_CHARS = 24
 ALLOWED = re.compile(r"^[A-Za-z0-9_.~-]*$")
 _SHAPE_OF_LEN = {3: "tri", 4: "trap"}
 
@@ -41,9 +44,13 @@ def encode(fuzzy: Fuzzy) -> str:
 
 def _number(text: str, what: str) -> float:
     try:
-        return float(text)
+        x = float(text) if len(text) <= MAX_NUMBER_CHARS else math.nan
     except ValueError:
         raise ValueError(f"{what}: {text[:12]!r} is not a number") from None
+    if not math.isfinite(x):
+        raise ValueError(f"{what}: {text[:12]!r} is not a finite number of at most "
+                         f"{MAX_NUMBER_CHARS} characters")
+    return x
 
 
 def decode(text: str, in_domain_m_s: float, out_domain_n: float) -> Fuzzy:
@@ -58,6 +65,9 @@ def decode(text: str, in_domain_m_s: float, out_domain_n: float) -> Fuzzy:
                          f"~~ rules), got {len(parts)}")
 
     def sets(part, kind, dom):
+        if part.count("~") >= MAX_SETS:
+            raise ValueError(f"the {kind} has more than {MAX_SETS} sets, the most a variable "
+                             "may hold")
         out = []
         for k, item in enumerate(part.split("~")):
             f = item.split("_")
@@ -70,6 +80,9 @@ def decode(text: str, in_domain_m_s: float, out_domain_n: float) -> Fuzzy:
     inputs = sets(parts[0], "input", in_domain_m_s)
     outputs = sets(parts[1], "output", out_domain_n)
     rules = []
+    if parts[2].count("~") >= MAX_RULES:
+        raise ValueError(f"the design has more than {MAX_RULES} rules, the most a system may "
+                         "hold")
     for k, item in enumerate(parts[2].split("~")):
         f = item.split("_")
         if len(f) not in (2, 3):

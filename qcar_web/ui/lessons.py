@@ -102,7 +102,7 @@ def parse_lesson(text, number: int = 0) -> Lesson:
                 raise LessonError(f"{where} needs a {field} (text of at most "
                                   f"{MAX_TEXT_CHARS} characters).")
         controller = st.get("controller", "leadlag")
-        if controller not in CONTROLLERS:
+        if not isinstance(controller, str) or controller not in CONTROLLERS:
             raise LessonError(f"{where}: controller {str(controller)[:40]!r} is not one of "
                               f"{', '.join(CONTROLLERS)}.")
         changes = st.get("params", {})
@@ -130,7 +130,7 @@ def load_lesson(number) -> Lesson:
     try:
         n = int(str(number))
     except ValueError:
-        raise LessonError(f"lesson={str(number)[:20]} is not a lesson number.") from None
+        raise LessonError(f"lesson={str(number)[:20]!r} is not a lesson number.") from None
     files = lesson_files()
     if n not in files:
         raise LessonError(f"There is no lesson {n}; the lessons are "

@@ -19,6 +19,7 @@ and the column.  No Dash in here.
 from __future__ import annotations
 
 import io
+import itertools
 import math
 import os
 import re
@@ -32,6 +33,8 @@ from .sensors import G_M_S2
 MAX_BYTES = 20_000_000
 #: Most data rows accepted.
 MAX_ROWS = 1_000_000
+#: Most lines read (blank and comment lines included), counted before the text is split.
+MAX_LINES = 2 * MAX_ROWS
 #: Most columns a header may name (a record has at most 9 channels; the rest are ignored).
 MAX_COLUMNS = 64
 #: Longest column name read, characters.
@@ -120,10 +123,11 @@ class Record:
         (CSV text itself: :func:`parse_csv`).
 
         Raises :class:`RecordError` (a ``ValueError``) with one sentence naming the line and
-        column for: a file over :data:`MAX_BYTES` or with more than :data:`MAX_ROWS` rows, no
-        ``t`` column or no known channel, a unit it cannot read (or of the wrong kind), a
-        field that is not a number, a missing or NaN value (the run of them is named), a
-        time that does not increase, or a non-uniform time step (beyond :data:`UNIFORM_TOL`).
+        column for: a file over :data:`MAX_BYTES`, with more than :data:`MAX_ROWS` rows or
+        :data:`MAX_LINES` lines, no ``t`` column or no known channel, a unit it cannot read
+        (or of the wrong kind), a field that is not a number, a missing or NaN value (the run
+        of them is named), a time that does not increase, or a non-uniform time step (beyond
+        :data:`UNIFORM_TOL`).
         """
         text, name = _read_text(path_or_file)
         return parse_csv(text, source if source is not None else name)
@@ -191,6 +195,22 @@ def _units_line(text: str, lineno: int) -> dict:
     return out
 
 
+def _lines(text: str) -> list[str]:
+    """The lines of ``text`` as universal newlines read them (``\\n``, ``\\r\\n``, ``\\r``), so
+    line numbers are an editor's; their count is checked against :data:`MAX_LINES` before
+    the text is split."""
+    if "\r" in text:
+        text = text.replace("\r\n", "\n").replace("\r", "\n")
+    count = text.count("\n") + (not text.endswith("\n"))
+    if count > MAX_LINES:
+        raise RecordError(f"line {MAX_LINES + 1}: more than {MAX_LINES} lines, the limit of a "
+                          f"record.")
+    lines = text.split("\n")
+    if lines[-1] == "":
+        lines.pop()
+    return lines
+
+
 def parse_csv(text: str, source: str = "") -> Record:
     """The :class:`Record` in CSV ``text`` (see :meth:`Record.from_csv`)."""
     if not isinstance(text, str):
@@ -198,11 +218,10 @@ def parse_csv(text: str, source: str = "") -> Record:
     if len(text) > MAX_BYTES:
         raise RecordError(f"line 1: the file is over the {MAX_BYTES / 1e6:.0f} MB limit of a "
                           f"record.")
+    lines = _lines(text)
     header, header_no, stated = None, 0, {}
-    data_lines, data_no = [], []
-    commas = 0
-    # lines one at a time (no list of every line first), each bounded before it is split
-    for no, raw in enumerate(io.StringIO(text, newline=None), start=1):
+    start = len(lines)
+    for no, raw in enumerate(lines, start=1):      # comments and blank lines, then the header
         s = raw.strip()
         if not s:
             continue
@@ -211,25 +230,39 @@ def parse_csv(text: str, source: str = "") -> Record:
             if m:
                 stated.update(_units_line(m.group(1), no))
             continue
-        if header is None:
-            if s.count(",") >= MAX_COLUMNS:
-                raise RecordError(f"line {no}: the header names more than {MAX_COLUMNS} "
-                                  f"columns, the limit of a record.")
-            header, header_no = [c.strip().strip('"').lower() for c in s.split(",")], no
-            long = next((c for c in header if len(c) > MAX_COLUMN_CHARS), None)
-            if long is not None:
-                raise RecordError(f"line {no}: column {long[:20]!r}... is longer than "
-                                  f"{MAX_COLUMN_CHARS} characters.")
-            commas = len(header) - 1
-            continue
-        if s.count(",") != commas:
-            raise RecordError(f"line {no}: {s.count(',') + 1} fields, but the header names "
-                              f"{commas + 1} columns.")
-        data_lines.append(s)
-        data_no.append(no)
-        if len(data_lines) > MAX_ROWS:
-            raise RecordError(f"line {no}: more than {MAX_ROWS} data rows, the limit of a "
-                              f"record.")
+        if s.count(",") >= MAX_COLUMNS:           # counted before the line is split
+            raise RecordError(f"line {no}: the header names more than {MAX_COLUMNS} "
+                              f"columns, the limit of a record.")
+        header, header_no = [c.strip().strip('"').lower() for c in s.split(",")], no
+        long = next((c for c in header if len(c) > MAX_COLUMN_CHARS), None)
+        if long is not None:
+            raise RecordError(f"line {no}: column {long[:20]!r}... is longer than "
+                              f"{MAX_COLUMN_CHARS} characters.")
+        start = no
+        break
+    body = lines[start:]
+    del lines
+    if all(map(str.strip, body)) and not any("#" in s for s in body):
+        # no blank or comment line after the header (the usual file): the rows as they are
+        # (np.loadtxt strips the fields), numbered by position (a range, not a list)
+        data_lines, data_no = body, range(start + 1, start + 1 + len(body))
+    else:
+        data_lines, data_no = [], []
+        for no, raw in enumerate(body, start=start + 1):
+            s = raw.strip()
+            if not s:
+                continue
+            if s.startswith("#"):
+                m = _UNITS_LINE.match(s)
+                if m:
+                    stated.update(_units_line(m.group(1), no))
+                continue
+            data_lines.append(s)
+            data_no.append(no)
+    del body
+    if len(data_lines) > MAX_ROWS:
+        raise RecordError(f"line {data_no[MAX_ROWS]}: more than {MAX_ROWS} data rows, the "
+                          f"limit of a record.")
     if header is None:
         raise RecordError("line 1: the file has no header line naming its columns.")
     use, units, ignored = _columns(header, header_no, stated)
@@ -283,17 +316,20 @@ def _columns(header, header_no, stated):
 
 def _numbers(data_lines, data_no, header) -> np.ndarray:
     """The data rows as a float array; a bad row is found and named on failure."""
-    try:
-        table = np.loadtxt(data_lines, delimiter=",", ndmin=2, dtype=float)
-        if table.shape[1] == len(header):
-            return table
-    except ValueError:
-        pass
+    # each row's commas counted before anything splits it (np.loadtxt tokenizes a whole row
+    # before it compares the count: a row of a million commas would cost tens of MB)
+    if max(map(str.count, data_lines, itertools.repeat(",")), default=0) < len(header):
+        try:
+            table = np.loadtxt(data_lines, delimiter=",", ndmin=2, dtype=float)
+            if table.shape[1] == len(header):
+                return table
+        except ValueError:
+            pass
     for s, no in zip(data_lines, data_no, strict=True):
-        fields = s.split(",")
-        if len(fields) != len(header):
-            raise RecordError(f"line {no}: {len(fields)} fields, but the header names "
+        if s.count(",") != len(header) - 1:       # counted before the row is split
+            raise RecordError(f"line {no}: {s.count(',') + 1} fields, but the header names "
                               f"{len(header)} columns.")
+        fields = s.split(",")
         for j, v in enumerate(fields):
             v = v.strip()
             if v == "":

@@ -105,6 +105,42 @@ def test_too_many_rows_and_too_big(tmp_path, monkeypatch):
         Record.from_csv(io.BytesIO(p.read_bytes()))
 
 
+def test_lines_bounded_before_the_text_is_split(monkeypatch):
+    monkeypatch.setattr(R, "MAX_LINES", 50)
+    with pytest.raises(RecordError, match=r"^line 51: more than 50 lines, the limit"):
+        R.parse_csv("\n" * 51)
+    with pytest.raises(RecordError, match=r"^line 51: more than 50 lines"):
+        R.parse_csv("t,force\n" + "# note\n" * 50)
+    # a CRLF file counts its lines once: 50 lines of it are read
+    rec = R.parse_csv("t,force\r\n" + "".join(f"{k * 1e-3:.3f},1\r\n" for k in range(49)))
+    assert rec.t.size == 49
+
+
+@pytest.mark.parametrize("newline", ["\n", "\r\n", "\r"])
+def test_line_numbers_are_an_editors_whatever_the_newline(newline):
+    text = newline.join(["# a comment", "t,force", "", "0,1", "# units: force=kN",
+                         "0.001,2", "0.002,x", ""])
+    with pytest.raises(RecordError, match=r"^line 7, column 'force': 'x' is not a number"):
+        R.parse_csv(text)
+    rec = R.parse_csv(text.replace("0.002,x", "0.002,3"))
+    np.testing.assert_allclose(rec["force"], [1e3, 2e3, 3e3])
+    # a form feed or a line separator is not a line break (as in a text editor)
+    with pytest.raises(RecordError, match=r"^line 2, column 'force': '1\\x0c2' is not a"):
+        R.parse_csv("t,force\n0,1\x0c2\n")
+
+
+@pytest.mark.parametrize("row", ["," * 200_000, "0" + ",1" * 200_000, "0;1"])
+def test_a_long_data_row_is_named_before_it_is_split(row):
+    # the first row sets no count: the header does, and a row is counted before splitting
+    for text in (f"t,force\n0,1\n{row}\n0.002,3\n", f"t,force\n{row}\n0.001,1\n",
+                 f"t,force\n# c\n0,1\n{row}\n"):
+        with pytest.raises(RecordError) as exc:
+            R.parse_csv(text)
+        no = text.splitlines().index(row) + 1
+        assert str(exc.value).startswith(f"line {no}: {row.count(',') + 1} fields, but the "
+                                         f"header names 2 columns."), str(exc.value)
+
+
 def test_lag_estimate_recovers_a_shift():
     rng = np.random.default_rng(3)
     dt = 1e-3

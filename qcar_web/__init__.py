@@ -11,7 +11,8 @@ from . import analysis, export, metrics
 from .actuator import Actuator, drive, forward_park, inverse_park
 from .batch import monte_carlo
 from .calibration import fit
-from .controllers import CONTROLLERS, Fuzzy, LeadLag, LQServo, SlidingMode
+from .controllers import Fuzzy, LeadLag, LQServo, SlidingMode
+from .kinds import CONTROLLERS, KINDS
 from .loopform import LoopForm
 from .plant import QuarterCar
 from .record import Record
@@ -21,6 +22,7 @@ from .simulation import Results, run, simulate
 
 __all__ = [
            "CONTROLLERS",
+           "KINDS",
            "Actuator",
            "BumpRoad",
            "CamRoad",

@@ -591,7 +591,7 @@ def study_to_json(study: Study) -> dict:
 def study_from_json(d: dict) -> Study:
     """The :class:`Study` of :func:`study_to_json` (only the library's own classes)."""
     from . import road as road_mod
-    from .controllers import CONTROLLERS
+    from .kinds import CONTROLLERS
 
     classes = {c.__name__: c for c in (*CONTROLLERS.values(), QuarterCar, Sensors, Actuator,
                                        road_mod.CamRoad, road_mod.BumpRoad, road_mod.StepRoad,

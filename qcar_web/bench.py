@@ -16,8 +16,8 @@ import time
 import control
 import numpy as np
 
-from .controllers import CONTROLLERS
 from .engine import discretize
+from .kinds import CONTROLLERS, KINDS
 from .linearloop import closed_loop
 from .loopform import LoopForm
 from .plant import QuarterCar
@@ -66,7 +66,7 @@ def bench(duration_s: float = 10.0, repeat: int = 30) -> dict:
         loop = ctrl.loop(plant, 1e-3)
         row = {}
         for mode, ideal in (("testbed", False), ("ideal", True)):
-            lim = key == "smc"
+            lim = KINDS[key].limit_in_ideal
             for what, fn in (
                     ("simulate", lambda c=ctrl, i=ideal, li=lim: simulate(
                         c, road=road, duration_s=duration_s, ideal=i, limit_in_ideal=li)),

@@ -326,7 +326,7 @@ def thesis_velocities(values: dict, base: str = "as-run", duration_s: float = 10
     thesis's 3.5 Hz, 30 mm cam in bed mode, with ``values`` applied over assumption set
     ``base`` (:func:`fit_thesis`'s names)."""
     from . import assumptions
-    from .controllers import CONTROLLERS
+    from .kinds import KINDS
     from .simulation import simulate
 
     aset = assumptions.get(base)
@@ -337,8 +337,10 @@ def thesis_velocities(values: dict, base: str = "as-run", duration_s: float = 10
     act = aset.actuator(4.0, **act_fields)
     sen = dataclasses.replace(Sensors(), **sen_fields)
     out = {}
-    for key, cls in CONTROLLERS.items():
-        ctrl = cls()
+    for key, kind in KINDS.items():
+        if kind.thesis_p2p_m_s is None:
+            continue                     # the thesis measured only its own four
+        ctrl = kind.cls()
         if key == "fuzzy" and FUZZY_OUTPUT_SCALE in values:
             ctrl = _replaced(ctrl, {"out_domain_n": ctrl.out_domain_n
                                     * values[FUZZY_OUTPUT_SCALE]})

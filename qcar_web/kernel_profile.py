@@ -29,7 +29,7 @@ import numpy as np
 from . import engine
 from .actuator import Actuator
 from .bench import write_figures
-from .controllers import CONTROLLERS
+from .kinds import CONTROLLERS
 from .plant import QuarterCar
 from .road import CamRoad
 from .sensors import SP_ACCEL_NOISE_M_S2, SP_LVDT_NOISE_M, Sensors

@@ -20,7 +20,7 @@ import numba
 
 from .batch import DEFAULT_SPREAD, monte_carlo
 from .bench import _times_ms
-from .controllers import CONTROLLERS
+from .kinds import CONTROLLERS
 
 
 def bench(n: int = 1000, repeat: int = 5) -> dict:

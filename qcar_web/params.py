@@ -22,229 +22,24 @@ from dataclasses import dataclass
 
 from . import assumptions
 from .actuator import Actuator
-from .controllers import CONTROLLERS, Fuzzy, LeadLag, LQServo, SlidingMode, fuzzytext
-from .controllers.fuzzy import KNOB_DEFAULTS
+from .kinds import CONTROLLERS, KINDS
+from .paramspec import (  # noqa: F401  (re-exported: the registry's public names)
+    MAX_STRING_LEN,
+    MAX_TEXT_LEN,
+    TEXT_RE,
+    ParamSpec,
+    parse_number,
+)
+from .paramspec import choice_spec as _c
+from .paramspec import float_spec as _f
+from .paramspec import shown as _shown
 from .road import BumpRoad, CamRoad, IsoRoad, StepRoad
 from .validation import check_choice
 
 #: Longest run the dashboard accepts, s (bounded work per request).
 MAX_DASHBOARD_DURATION_S = 30.0
-#: Longest string accepted for a choice value or a URL value (characters).
-MAX_STRING_LEN = 64
-MAX_TEXT_LEN = fuzzytext.MAX_TEXT_LEN
-TEXT_RE = fuzzytext.ALLOWED
-
-
-@dataclass(frozen=True)
-class ParamSpec:
-    """One tunable parameter.
-
-    ``id`` is the parameter's one name in the dashboard: its component id, its URL query
-    name and its key in a flat design dict.  ``field`` is the controller attribute it sets
-    (``"eps"``; ``"q[1]"`` for an item of a tuple attribute, the syntax of
-    :func:`qcar_web.sweeps.with_param`), None for scenario and display-only parameters and
-    for the fuzzy knobs that shape several sets at once (the set widths, the PSF widening:
-    arguments of :meth:`~qcar_web.controllers.Fuzzy.from_knobs`).
-
-    ``kind``: ``"float"`` (clamped to ``[min, max]``), ``"int"`` (rounded too), ``"choice"``
-    (one of ``choices``; ``default`` is then a string; ``field_values``, when given, is the
-    attribute's value for each choice) or ``"text"`` (a short URL-safe string, at most
-    :data:`MAX_TEXT_LEN` characters of letters, digits and ``_.-~``: the fuzzy design's sets and
-    rules, :mod:`qcar_web.controllers.fuzzytext`; its syntax and sense are checked when the
-    controller is built).  ``log``: the slider moves in log10 (for ranges
-    spanning decades).  ``step``: slider/entry resolution (linear scale only).
-    """
-
-    id: str
-    label: str
-    unit: str
-    min: float
-    max: float
-    default: object
-    step: float | None = None
-    log: bool = False
-    tooltip: str = ""
-    kind: str = "float"
-    choices: tuple = ()
-    choice_labels: tuple = ()
-    field: str | None = None
-    field_values: tuple = ()
-    #: For a ``"text"`` parameter: raises ``ValueError`` when a value makes no valid design.
-    check: object = None
-
-    def clean(self, value) -> tuple[object, str | None]:
-        """``(valid value, notice or None)`` for anything a client may send."""
-        if self.kind == "text":
-            if not (isinstance(value, str) and len(value) <= MAX_TEXT_LEN
-                    and TEXT_RE.match(value)):
-                return self.default, (f"{self.label}: {_shown(value)} is not a design text "
-                                      f"(letters, digits and _ . - ~, at most {MAX_TEXT_LEN}); "
-                                      f"using {self.default!r}.")
-            if value and self.check is not None:
-                try:
-                    self.check(value)
-                except ValueError as exc:
-                    return self.default, f"{self.label}: {str(exc)[:200]}; not used."
-            return value, None
-        if self.kind == "choice":
-            if isinstance(value, str) and len(value) <= MAX_STRING_LEN and value in self.choices:
-                return value, None
-            shown = _shown(value)
-            return self.default, (f"{self.label}: {shown} is not one of "
-                                  f"{', '.join(self.choices)}; using {self.default}.")
-        x = parse_number(value)
-        if x is None:
-            shown = _shown(value)
-            return self.default, f"{self.label}: {shown} is not a number; using {self.default:g}."
-        clamped = min(max(x, self.min), self.max)
-        if self.kind == "int":
-            clamped = round(clamped)
-        if clamped != x:
-            return clamped, (f"{self.label}: {x:g} {self.unit} is outside [{self.min:g}, "
-                             f"{self.max:g}]; clamped to {clamped:g}.").replace("  ", " ")
-        return clamped, None
-
-    def field_value(self, value):
-        """The controller attribute's value for the cleaned parameter ``value``."""
-        if self.field_values:
-            return self.field_values[self.choices.index(value)]
-        return value
-
-
-def parse_number(value) -> float | None:
-    """A finite float from a number or numeric string, else None (bool is not a number).
-
-    The one parser of client numbers (parameters, study forms): strings longer than
-    :data:`MAX_STRING_LEN`, containers and ints beyond the float range are not numbers.
-    """
-    if isinstance(value, bool) or value is None:
-        return None
-    if isinstance(value, str):
-        if len(value) > MAX_STRING_LEN:
-            return None
-        try:
-            value = float(value)
-        except ValueError:
-            return None
-    if not isinstance(value, (int, float)):
-        return None
-    try:
-        x = float(value)  # an int beyond the float range (JSON allows 400-digit ints) overflows
-    except OverflowError:
-        return None
-    return x if math.isfinite(x) else None
-
-
-def _shown(value) -> str:
-    """A short, safe rendering of any client value for a notice (no full repr of big or deep
-    structures: a 1 MB string or a 900-deep list must not cost a copy or a RecursionError)."""
-    if isinstance(value, str):
-        return repr(value[:30]) + ("..." if len(value) > 30 else "")
-    if isinstance(value, bool) or value is None:
-        return repr(value)
-    if isinstance(value, int):
-        return repr(value) if abs(value) < 10 ** 30 else "a huge integer"
-    if isinstance(value, float):
-        return repr(value)
-    if isinstance(value, (list, tuple)):
-        return f"a list of {len(value)}"
-    if isinstance(value, dict):
-        return f"an object of {len(value)} key(s)"
-    return f"a {type(value).__name__}"
-
-
-def _f(id, label, unit, lo, hi, default, step=None, log=False, tooltip="", field=None):
-    return ParamSpec(id, label, unit, lo, hi, default, step, log, tooltip, field=field)
-
-
-def _c(id, label, choices, default, labels=(), tooltip="", field=None, field_values=()):
-    return ParamSpec(id, label, "", 0, 0, default, None, False, tooltip, "choice",
-                     tuple(choices), tuple(labels) or tuple(choices), field,
-                     tuple(field_values))
-
-
-_LL = LeadLag()
-_LQ = LQServo()
-_FZ = KNOB_DEFAULTS
-_SM = SlidingMode()
-
-#: Per controller, in panel order.
-CONTROLLER_PARAMS: dict[str, tuple[ParamSpec, ...]] = {
-    "leadlag": (
-        _f("ll-gain", "Gain K", "N s/m", 0.1, 1000.0, _LL.gain, log=True,
-           tooltip="Leading coefficient of C(s) = K (s+z1)(s+z2)(s+z3)/((s+p1)(s+p2)(s+p3)), "
-                   "eq. (6).",
-           field="gain"),
-        *(_f(f"ll-z{i + 1}", f"Zero z{i + 1}", "rad/s", 0.1, 1e4, z, log=True,
-             tooltip=f"Corner frequency of zero {i + 1} (root at -z{i + 1}).",
-             field=f"zeros_rad_s[{i}]")
-          for i, z in enumerate(_LL.zeros_rad_s)),
-        *(_f(f"ll-p{i + 1}", f"Pole p{i + 1}", "rad/s", 0.1, 1e4, p, log=True,
-             tooltip=f"Corner frequency of pole {i + 1} (root at -p{i + 1}).",
-             field=f"poles_rad_s[{i}]")
-          for i, p in enumerate(_LL.poles_rad_s)),
-    ),
-    "lq": (
-        *(_f(f"lq-q{i}", f"Q weight {name}", "", 1e-4, 1e4, q, log=True,
-             tooltip=f"Diagonal state weight on {name} in the LQ cost, eq. (12).", field=f"q[{i}]")
-          for i, (name, q) in enumerate(zip(("z", "xs'", "xus'", "xs-xus", "xus-xr"), _LQ.q,
-                                            strict=True))),
-        _f("lq-r", "Control weight R", "1/N^2", 1e-5, 1.0, _LQ.r, log=True,
-           tooltip="Weight on the force in the LQ cost, eq. (12); smaller R = stronger control.",
-           field="r"),
-        _c("lq-integrator", "Integrator", ("on", "off"), "on" if _LQ.integrator else "off",
-           ("with integrator (model b)", "without (model a)"),
-           tooltip="Model b adds the integrator of eq. (9); model a is the plain LQ servo.",
-           field="integrator", field_values=(True, False)),
-        _f("lq-theta", "Theta (meas. noise)", "", 1e-8, 1e-2, _LQ.theta, log=True,
-           tooltip="Measurement-noise intensity of xs' in the Kalman filter, eq. (17).",
-           field="theta"),
-        _f("lq-xi", "Xi (process noise)", "", 1e-5, 10.0, _LQ.xi, log=True,
-           tooltip="Process-noise intensity through L = [0 0 0 -1]', eq. (17).", field="xi"),
-        _c("lq-noise", "Kalman disturbance model", ("eq16", "plant"), _LQ.noise_input,
-           ("L of eq. (16), as printed", "the plant's own road input (cw path kept)"),
-           tooltip="Eq. (16)'s L ignores the road's path through the tire damper, which makes "
-                   "the tire-deflection estimate swing several times the truth under the cam; "
-                   "'plant' uses the road column of eq. (3) instead (docs/REPRODUCTION.md).",
-           field="noise_input"),
-    ),
-    "fuzzy": (
-        _f("fz-in-domain", "Error domain", "m/s", 0.1, 3.0, _FZ["in_domain_m_s"], 0.01,
-           tooltip="Half-width of the input (error e = -xs') universe.", field="in_domain_m_s"),
-        _f("fz-out-domain", "Force domain", "N", 5.0, 100.0, _FZ["out_domain_n"], 0.5,
-           tooltip="Half-width of the output (force) universe.", field="out_domain_n"),
-        _f("fz-in-width", "Input set width", "x", 0.7, 2.0, 1.0, 0.05,
-           tooltip="Scales every input set's half-width (1 = the thesis's sets; below 2/3 the "
-                   "sets leave gaps where no rule fires)."),
-        _f("fz-out-width", "Output set width", "of domain", 0.02, 0.3, _FZ["out_half_widths"][3],
-           0.01,
-           tooltip="Half-width of the five interior output sets, fraction of the force domain."),
-        _f("fz-psf-widening", "PSF widening", "of domain", 0.0, 0.6, _FZ["psf_widening"], 0.01,
-           tooltip="Extra right half-width of PSF (the thesis's asymmetry, Fig. 16); "
-                   "0 = symmetric."),
-        _f("fz-error", "Error shown", "m/s", -1.0, 1.0, 0.1, 0.01,
-           tooltip="The error at which the rule firing (Figs. 18-19) is drawn; display only."),
-        ParamSpec("fz-sets", "Edited sets and rules", "", 0, 0, "", kind="text",
-                  check=fuzzytext.check,
-                  tooltip="The fuzzy designer's sets (fractions of the domains) and rules as "
-                          "one text; empty = the knobs' sets. Moving a width or the PSF "
-                          "widening replaces it with the knobs' sets; the domains scale it."),
-    ),
-    "smc": (
-        _f("smc-w1", "w1", "1/s", 1.0, 1e4, _SM.w1, log=True,
-           tooltip="Position weight of the switching function s = w1 xs + w2 xs'.", field="w1"),
-        _f("smc-w2", "w2", "", 1e-3, 10.0, _SM.w2, log=True,
-           tooltip="Velocity weight of s; the sliding line has slope -w1/w2.", field="w2"),
-        _f("smc-alpha", "alpha", "m/s^2", 1e-5, 1.0, _SM.alpha, log=True,
-           tooltip="Switching gain of eq. (29).", field="alpha"),
-        _f("smc-epsilon", "eps (guard)", "", 0.0, 0.02, _SM.eps, 0.0005,
-           tooltip="Chattering guard width on s (Figs. 20-22 sweep 0.002 to 0.009).", field="eps"),
-        _c("smc-guard", "Guard", ("deadband", "boundary", "sign"), _SM.guard,
-           ("thesis dead band", "boundary layer", "pure sign"),
-           tooltip="Dead band: no control while |s| <= eps (thesis); boundary: sat(s/eps).",
-           field="guard"),
-    ),
-}
+#: Per controller, in panel order: each kind's own parameters (:mod:`qcar_web.kinds`).
+CONTROLLER_PARAMS: dict[str, tuple[ParamSpec, ...]] = {k: kind.params for k, kind in KINDS.items()}
 
 #: The road, run and hardware settings shared by all controllers.
 SCENARIO_PARAMS: tuple[ParamSpec, ...] = (
@@ -356,38 +151,29 @@ def params_key(key: str, flat: dict) -> tuple:
     return (key, *((pid, flat[pid]) for pid in ids))
 
 
-#: Each controller with the thesis's defaults: the base every design starts from.
-_BASE = {"leadlag": _LL, "lq": _LQ, "fuzzy": Fuzzy(), "smc": _SM}
 _INDEXED = re.compile(r"^(\w+)\[(\d+)\]$")
 
 
-def _fuzzy_knobs(p: dict) -> dict:
-    """The fuzzy knobs that have no single field: the two widths that scale several sets at
-    once and the PSF widening (arguments of :meth:`Fuzzy.from_knobs`)."""
-    ow = p["fz-out-width"]
-    return {"in_half_widths": tuple(w * p["fz-in-width"] for w in _FZ["in_half_widths"]),
-            "out_half_widths": (_FZ["out_half_widths"][0], ow, ow, ow, ow, ow,
-                                _FZ["out_half_widths"][-1]),
-            "psf_widening": p["fz-psf-widening"]}
-
-
 def controller_kwargs(key: str, p: dict) -> dict:
-    """The controller's keyword arguments from a *cleaned* flat dict, by each spec's ``field``."""
-    base, kwargs = _BASE[key], {}
-    for spec in CONTROLLER_PARAMS[key]:
+    """The controller's keyword arguments from a *cleaned* flat dict, by each spec's ``field``
+    (items of a tuple field start from the kind's base design), plus the kind's own
+    ``extra_kwargs`` (the fuzzy knobs that have no single field)."""
+    kind = KINDS[key]
+    kwargs = {}
+    for spec in kind.params:
         if spec.field is None:
             continue
         value = spec.field_value(p[spec.id])
         m = _INDEXED.match(spec.field)
         if m:
             name, idx = m.group(1), int(m.group(2))
-            items = kwargs.setdefault(name, list(getattr(base, name)))
+            items = kwargs.setdefault(name, list(getattr(kind.base, name)))
             items[idx] = value
         else:
             kwargs[spec.field] = value
     kwargs = {k: tuple(v) if isinstance(v, list) else v for k, v in kwargs.items()}
-    if key == "fuzzy":
-        kwargs.update(_fuzzy_knobs(p))
+    if kind.extra_kwargs is not None:
+        kwargs.update(kind.extra_kwargs(p))
     return kwargs
 
 
@@ -399,18 +185,13 @@ def controller_from_params(key: str, flat: dict):
     """
     check_choice("controller", key, CONTROLLER_KEYS)
     p, _ = clean_params(flat)
-    return build_controller(key, controller_kwargs(key, p), p["fz-sets"])
+    return build_controller(key, controller_kwargs(key, p), p)
 
 
-def build_controller(key: str, kwargs: dict, fuzzy_sets: str = ""):
-    """Controller ``key`` from :func:`controller_kwargs` (for the fuzzy controller these are
-    the knobs of :meth:`Fuzzy.from_knobs`, or, when ``fuzzy_sets`` is a design text, only the
-    domains that text's fractions are of)."""
-    if key == "fuzzy":
-        if fuzzy_sets:
-            return fuzzytext.decode(fuzzy_sets, kwargs["in_domain_m_s"], kwargs["out_domain_n"])
-        return Fuzzy.from_knobs(**kwargs)
-    return CONTROLLERS[key](**kwargs)
+def build_controller(key: str, kwargs: dict, params: dict | None = None):
+    """Controller ``key`` from :func:`controller_kwargs`; ``params`` (the cleaned flat dict)
+    for a kind whose build reads more than its fields (the fuzzy designer's edited text)."""
+    return KINDS[key].make(kwargs, params or DEFAULTS)
 
 
 @dataclass(frozen=True)

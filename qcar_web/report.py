@@ -26,9 +26,9 @@ import numpy as np
 
 from . import analysis, metrics, sweeps
 from .actuator import Actuator
-from .controllers import CONTROLLERS, THESIS_ATTENUATION_PCT
 from .controllers.smc import high_frequency_fraction, switching_rate_hz
 from .engine import discretize
+from .kinds import CONTROLLERS, KINDS, THESIS_ATTENUATION_PCT
 from .linearloop import closed_loop_poles
 from .loopform import (
     MEAS_DEFLECTION,
@@ -46,8 +46,9 @@ from .simulation import simulate
 from .validation import check_range
 
 #: Thesis Section IV: peak-to-peak sprung velocity with the controller on / off, m/s.
-THESIS_P2P_M_S = {"leadlag": {"on": 0.24, "off": 1.0}, "lq": {"on": 0.28, "off": 0.89},
-                  "fuzzy": {"on": 0.22, "off": 1.0}, "smc": {"on": 0.40, "off": 0.88}}
+#: (each kind's ``thesis_p2p_m_s``, :mod:`qcar_web.kinds`).
+THESIS_P2P_M_S = {key: kind.thesis_p2p_m_s for key, kind in KINDS.items()
+                  if kind.thesis_p2p_m_s is not None}
 #: Figures the thesis states for the lead-lag loop (Fig. 8 caption, Section III.A text).
 THESIS_LEADLAG = {"gain_margin_db": 28.2, "phase_margin_deg": 66.4,
                   "loop_gain_at_22_rad_s_db": 56.0, "bandwidth_rad_s": [10.0, 80.0]}

@@ -347,7 +347,7 @@ def precompile() -> None:
     each on first use; a server calls this once before it forks, and an image at build time,
     so no request pays for a compilation.
     """
-    from .controllers import CONTROLLERS
+    from .kinds import CONTROLLERS
 
     for cls in CONTROLLERS.values():
         for ideal, limit in ((False, False), (True, False), (True, True)):

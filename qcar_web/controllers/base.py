@@ -7,9 +7,6 @@ from typing import ClassVar, Protocol, runtime_checkable
 from ..loopform import LoopForm
 from ..plant import QuarterCar
 
-#: Thesis Section IV, measured attenuation on the bed at 3.5 Hz, %.
-THESIS_ATTENUATION_PCT = {"leadlag": 76.0, "lq": 70.0, "fuzzy": 78.0, "smc": 55.0}
-
 
 @runtime_checkable
 class Controller(Protocol):

@@ -14,13 +14,10 @@ text means "no edited design" (the knobs' sets are in force).
 """
 from __future__ import annotations
 
-import re
-
+from ..paramspec import MAX_TEXT_LEN
+from ..paramspec import TEXT_RE as ALLOWED
 from .fuzzy import Fuzzy, FuzzyRule, FuzzySet
 
-#: Longest design text accepted, characters (15 + 15 sets and 40 rules fit).
-MAX_TEXT_LEN = 1500
-ALLOWED = re.compile(r"^[A-Za-z0-9_.~-]*$")
 _SHAPE_OF_LEN = {3: "tri", 4: "trap"}
 
 

@@ -26,6 +26,7 @@ from dataclasses import fields, is_dataclass
 
 import numpy as np
 
+from ..kinds import KINDS
 from ..loopform import (
     GUARD_BOUNDARY,
     GUARD_DEADBAND,
@@ -44,8 +45,6 @@ SOURCE = "qcar_controller.c"
 MEAS_DOC = (("xs'", "m/s", "sprung-mass velocity"), ("xus'", "m/s", "unsprung-mass velocity"),
             ("xs - xus", "m", "suspension deflection (LVDT)"),
             ("xs", "m", "sprung-mass position"))
-#: Units of the controller states, per controller key (the LoopForm's ``state_names`` order).
-STATE_UNITS = {"leadlag": ("N", "N", "N"), "lq": ("m", "m/s", "m/s", "m", "m")}
 #: Units of the pre-outputs v[0] (the linear force) and v[1] (the switching function).
 OUT_UNITS = ("N", "m/s")
 
@@ -100,7 +99,7 @@ def c_source(controller, plant: QuarterCar = QuarterCar(), dt_s: float = 1e-3) -
     label = getattr(controller, "label", type(controller).__name__)
     nc = loop.n_states
     names = tuple(loop.state_names) or tuple(f"state {i}" for i in range(nc))
-    units = STATE_UNITS.get(key, ("(state unit)",) * nc)
+    units = KINDS[key].c_state_units if key in KINDS else ()
     if len(units) != nc:
         units = ("(state unit)",) * nc
     out_units = (("m/s",) if loop.stage == STAGE_TABLE else ("N",)) + OUT_UNITS[1:]

@@ -13,6 +13,8 @@ Machine-readable lines ``RESULT <name> <value>`` follow the readable ones.
 """
 from __future__ import annotations
 
+from ..codegen import m_num as _m
+from ..kinds import KINDS
 from ..params import Scenario
 from ..plant import QuarterCar
 from .scripts import _cam_of, _default_scenario, _key
@@ -21,132 +23,11 @@ from .scripts import _cam_of, _default_scenario, _key
 RESULT_PREFIX = "RESULT"
 
 
-def _m(x) -> str:
-    """A MATLAB literal of a number (17 significant digits round-trip a double)."""
-    return f"{float(x):.17g}"
-
-
-def _vec(xs) -> str:
-    return "[" + " ".join(_m(x) for x in xs) + "]"
-
-
-def _mat(a) -> str:
-    return "[" + "; ".join(" ".join(_m(x) for x in row) for row in a) + "]"
-
-
-def _controller(key: str, controller, plant: QuarterCar, dt_s: float) -> str:
-    if key == "leadlag":
-        prewarp = ("Cz = c2d(C, Ts_s, 'tustin');" if controller.prewarp_hz is None else
-                   f"Cz = c2d(C, Ts_s, 'prewarp', 2 * pi * {_m(controller.prewarp_hz)});"
-                   "  % Tustin, exact at the prewarp frequency")
-        return f"""
-%% Controller: modified lead-lag, eq. (6), on the error e = -xs'
-gain_N_s_per_m = {_m(controller.gain)};
-zeros_rad_s = {_vec(controller.zeros_rad_s)};
-poles_rad_s = {_vec(controller.poles_rad_s)};
-C = zpk(-zeros_rad_s, -poles_rad_s, gain_N_s_per_m);
-{prewarp}
-[numz, denz] = tfdata(Cz, 'v');
-numz = numz / denz(1); denz = denz / denz(1);
-printf('C(z) numerator:   %s\\n', sprintf('%.17g ', numz));
-printf('C(z) denominator: %s\\n', sprintf('%.17g ', denz));
-printf('RESULT numz %s\\n', sprintf('%.17g ', numz));
-printf('RESULT denz %s\\n', sprintf('%.17g ', denz));
-loops = {{'L = CG', C * G}};
-% the sampled controller as a state space on the measurements (e = -meas(1))
-[ac, bcz, cc0, dc0] = ssdata(ss(Cz));
-nc = size(ac, 1);
-bc = zeros(nc, 4); bc(:, 1) = -bcz;
-bu = zeros(nc, 1);
-cc = zeros(2, nc); cc(1, :) = cc0;
-dc = zeros(2, 4); dc(1, 1) = -dc0;
-linear_ctrl = true;
-"""
-    if key == "lq":
-        d = controller.design(plant)
-        if not d.feasible:
-            raise ValueError("LQ servo cannot be designed: " + " ".join(d.notes))
-        g, h = d.gains, d.kalman_gain
-        return f"""
-%% Controller: LQ servo with (leaky) integrator and Kalman filter, eqs. (7)-(19)
-% Gains [Gi Gy Gr1 Gr2 Gr3] (eq. 15) and Kalman gain H (eq. 19) as qcar-web designed them
-% for Q = diag({_vec(controller.q)}), R = {_m(controller.r)}, theta = {_m(controller.theta)},
-% xi = {_m(controller.xi)}, integrator {'on' if controller.integrator else 'off (model a)'}.
-gains = {_vec(g)};
-H = {_vec(h)}';
-leak_rad_s = {_m(d.loop_leak_rad_s)};   % integrator z' = -leak z - xs'
-% continuous controller: states [z, xs'_hat, xus'_hat, defl_hat, tire_defl_hat], inputs
-% [xs' (measured), applied force]; sampled with a zero-order hold by c2d
-ac_c = zeros(5); ac_c(1, 1) = -leak_rad_s; ac_c(2:5, 2:5) = A - H * Cv;
-b_c = [[-1; H], [0; Bf]];
-Kz = c2d(ss(ac_c, b_c, eye(5), zeros(5, 2)), Ts_s, 'zoh');
-[ac, bkz] = ssdata(Kz);
-nc = 5;
-bc = zeros(5, 4); bc(:, 1) = bkz(:, 1);
-bu = bkz(:, 2);
-cc = zeros(2, 5); cc(1, 1) = -gains(1); cc(1, 5) = -gains(5);
-dc = zeros(2, 4); dc(1, 1:3) = -gains(2:4);
-printf('RESULT ac %s\\n', sprintf('%.17g ', ac'));
-printf('RESULT bc %s\\n', sprintf('%.17g ', bc'));
-printf('RESULT bu %s\\n', sprintf('%.17g ', bu));
-Aaug = [-leak_rad_s, -1, 0, 0, 0; zeros(4, 1), A];
-Baug = [0; Bf];
-loops = {{'L model a', ss(A, Bf, gains(2:5), 0); 'L model b', ss(Aaug, Baug, gains, 0)}};
-linear_ctrl = true;
-"""
-    loop = controller.loop(plant, dt_s)
-    if key == "fuzzy":
-        y = loop.table_y_n
-        rows = " ...\n    ".join(" ".join(_m(v) for v in y[i:i + 6]) for i in range(0, y.size, 6))
-        return f"""
-%% Controller: Mamdani fuzzy map of e = -xs' as its lookup table (eq. (20) on a grid)
-table_x0_m_s = {_m(loop.table_x0)};
-table_dx_m_s = {_m(loop.table_dx)};
-table_force_N = [{rows}];
-n_table = numel(table_force_N);
-table_pos = @(e) min(max((e - table_x0_m_s) / table_dx_m_s, 0), n_table - 1);
-table_i0 = @(p) min(floor(p), n_table - 2);        % linear between points, ends held
-stage = @(v) table_force_N(table_i0(table_pos(v(1))) + 1) + (table_pos(v(1)) ...
-             - table_i0(table_pos(v(1)))) * (table_force_N(table_i0(table_pos(v(1))) + 2) ...
-             - table_force_N(table_i0(table_pos(v(1))) + 1));
-nc = 0; ac = zeros(0); bc = zeros(0, 4); bu = zeros(0, 1); cc = zeros(2, 0);
-dc = zeros(2, 4); dc(1, 1) = -1;          % v(1) = e = -xs'
-printf('RESULT table %s\\n', sprintf('%.17g ', table_force_N));
-loops = {{}};
-linear_ctrl = false;
-"""
-    guard = {0: "deadband", 1: "boundary", 2: "sign"}[int(loop.guard)]
-    if guard == "deadband":
-        law = ("stage = @(v) (abs(v(2)) > eps_m_s) * (v(1) - switch_gain_N * sign(v(2)));"
-               "  % no control inside |s| <= eps")
-    elif guard == "boundary" and loop.eps > 0:
-        law = "stage = @(v) v(1) - switch_gain_N * min(1, max(-1, v(2) / eps_m_s));"
-    else:
-        law = "stage = @(v) v(1) - switch_gain_N * sign(v(2));"
-    return f"""
-%% Controller: sliding mode on xs, eq. (29), s = w1 xs + w2 xs' ({guard} guard)
-w1_per_s = {_m(controller.w1)};
-w2 = {_m(controller.w2)};
-alpha_m_s2 = {_m(controller.alpha)};
-eps_m_s = {_m(controller.eps)};
-switch_gain_N = Ms_kg * alpha_m_s2 / w2;
-nc = 0; ac = zeros(0); bc = zeros(0, 4); bu = zeros(0, 1); cc = zeros(2, 0);
-dc = zeros(2, 4);
-dc(1, 3) = k_N_per_m; dc(1, 1) = -Ms_kg * w1_per_s / w2;   % equivalent control
-dc(2, 4) = w1_per_s;  dc(2, 1) = w2;                      % v(2) = s
-{law}
-printf('RESULT dc %s\\n', sprintf('%.17g ', dc'));
-printf('RESULT switch_gain_N %.17g\\n', switch_gain_N);
-loops = {{}};
-linear_ctrl = false;
-"""
-
-
 def matlab_script(controller, scenario: Scenario | None = None) -> str:
     """The design as a MATLAB/Octave ``.m`` script (module docstring), as text.
 
     ``scenario`` as for :func:`qcar_web.export.python_script` (its cam and timing; None: the
-    thesis's cam).  ``ValueError`` for a controller that is not one of the package's four.
+    thesis's cam).  ``ValueError`` for a controller that is not a registered kind.
     """
     key = _key(controller)
     scenario = scenario if scenario is not None else _default_scenario()
@@ -267,4 +148,4 @@ for i = 1:size(runs, 1)
   printf('RESULT %s %.17g\\n', runs{i, 2}, att);
 end
 """
-    return head + _controller(key, controller, plant, dt_s) + tail
+    return head + KINDS[key].matlab_block(controller, plant, dt_s) + tail

@@ -18,14 +18,15 @@ import json
 from dataclasses import fields, is_dataclass
 
 from ..actuator import Actuator
+from ..codegen import fill as _fill
+from ..codegen import py_num
+from ..kinds import KINDS, kind_of
 from ..params import Scenario
 from ..plant import QuarterCar
 from ..road import CamRoad
 
 #: Where the script saves its Bode diagram when given no path.
 BODE_FILE = "qcar-bode.png"
-#: Names of the loops whose margins each linear controller reports (as the dashboard does).
-LOOP_NAMES = {"leadlag": ("L = CG",), "lq": ("L model a", "L model b")}
 
 
 def _default_scenario() -> Scenario:
@@ -43,173 +44,12 @@ def _cam_of(scenario: Scenario) -> tuple[CamRoad, str]:
 
 
 def _key(controller) -> str:
-    key = getattr(controller, "key", None)
-    if key not in ("leadlag", "lq", "fuzzy", "smc"):
-        raise ValueError(f"no script export for {type(controller).__name__}: expected one of "
-                         "the package's controllers (LeadLag, LQServo, Fuzzy, SlidingMode)")
-    return key
+    """The controller's kind key; ``ValueError`` for anything not a registered kind."""
+    try:
+        return kind_of(controller).key
+    except ValueError as exc:
+        raise ValueError(f"no script export: {exc}") from None
 
-
-def _r(x) -> str:
-    """Python literal of a number (exact round-trip)."""
-    return repr(float(x))
-
-
-def _tuple(xs) -> str:
-    return "(" + ", ".join(_r(x) for x in xs) + ("," if len(xs) == 1 else "") + ")"
-
-
-# --- the controller blocks of the standalone script ------------------------------------------
-_LEADLAG = '''
-# --- controller: modified lead-lag, eq. (6), on the error e = -xs' ---------------------------
-GAIN_N_S_PER_M = @@GAIN@@            # leading coefficient of C(s)
-ZEROS_RAD_S = @@ZEROS@@
-POLES_RAD_S = @@POLES@@
-PREWARP_HZ = @@PREWARP@@             # None: plain Tustin
-C_S = control.zpk([-z for z in ZEROS_RAD_S], [-p for p in POLES_RAD_S], GAIN_N_S_PER_M)
-C_Z = control.sample_system(C_S, DT_S, method="tustin", prewarp_frequency=None
-                            if PREWARP_HZ is None else 2.0 * math.pi * PREWARP_HZ)
-_cz = control.ss(C_Z)
-NC = _cz.nstates
-AC = np.asarray(_cz.A, float)
-BC = np.zeros((NC, 4))
-BC[:, 0] = -np.asarray(_cz.B, float)[:, 0]     # input e = -xs' = -meas[0]
-BU = np.zeros(NC)
-CC = np.zeros((2, NC))
-CC[0] = np.asarray(_cz.C, float)[0]
-DC = np.zeros((2, 4))
-DC[0, 0] = -float(np.asarray(_cz.D)[0, 0])
-LOOPS = [("L = CG", C_S * G)]
-BODE = [("G", G), ("C", C_S), ("L = CG", C_S * G)]
-REPORT = {"controller_z_num": np.asarray(C_Z.num[0][0], float).tolist(),
-          "controller_z_den": np.asarray(C_Z.den[0][0], float).tolist()}
-
-
-def output_stage(v):
-    return v[0]
-'''
-
-_LQ = '''
-# --- controller: LQ servo with (leaky) integrator and Kalman filter, eqs. (7)-(19) -----------
-Q_DIAG = @@Q@@      # weights on [z, xs', xus', xs - xus, xus - xr]
-R_WEIGHT = @@R@@
-INTEGRATOR = @@INTEGRATOR@@          # model b (with integrator) or model a
-THETA = @@THETA@@                    # measurement-noise intensity of xs'
-XI = @@XI@@                          # process-noise intensity
-LEAK_RAD_S = @@LEAK@@                # integrator leak z' = -leak z - xs'
-NOISE_INPUT = @@NOISE@@              # Kalman process-noise column: "eq16" or "plant"
-DESIGN_LEAK_FLOOR_RAD_S = 1e-6       # design leak when LEAK_RAD_S = 0 (the pure integrator's
-                                     # mode is uncontrollable: G(s) has a zero at s = 0)
-
-
-def augmented(leak):
-    """Eq. (10) with the integrator z' = -leak z - xs': (A 5x5, B 5x1)."""
-    a = np.zeros((5, 5))
-    a[0, 0] = -leak
-    a[0, 1] = -1.0
-    a[1:, 1:] = A
-    return a, np.concatenate([[0.0], B_FORCE]).reshape(5, 1)
-
-
-if INTEGRATOR:
-    _design_leak = LEAK_RAD_S if LEAK_RAD_S > 0.0 else DESIGN_LEAK_FLOOR_RAD_S
-    _a, _b = augmented(_design_leak)
-    _k = sla.solve_continuous_are(_a, _b, np.diag(Q_DIAG), np.array([[R_WEIGHT]]))
-    GAINS = (_b.T @ _k)[0] / R_WEIGHT                       # [Gi, Gy, Gr1, Gr2, Gr3]
-else:
-    _b = B_FORCE.reshape(4, 1)
-    _k = sla.solve_continuous_are(A, _b, np.diag(Q_DIAG[1:]), np.array([[R_WEIGHT]]))
-    GAINS = np.concatenate([[0.0], (_b.T @ _k)[0] / R_WEIGHT])
-_l = np.array([0.0, 0.0, 0.0, -1.0]) if NOISE_INPUT == "eq16" else B_ROAD
-_p = sla.solve_continuous_are(A.T, C_VEL.T, XI * np.outer(_l, _l), np.array([[THETA]]))
-H = (_p @ C_VEL.T)[:, 0] / THETA                            # Kalman gain, eq. (19)
-# the controller: integrator + Kalman filter driven by xs' and the applied force, exact ZOH
-_ac = np.zeros((5, 5))
-_ac[0, 0] = -LEAK_RAD_S
-_ac[1:, 1:] = A - np.outer(H, C_VEL[0])
-_big = np.zeros((10, 10))
-_big[:5, :5] = _ac
-_big[0, 5] = -1.0                  # z' = ... - xs'
-_big[1:5, 5] = H                   # filter driven by the measured xs'
-_big[1:5, 9] = B_FORCE             # and by the applied force
-_e = sla.expm(_big * DT_S)
-NC = 5
-AC, BC, BU = _e[:5, :5], _e[:5, 5:9], _e[:5, 9]
-CC = np.zeros((2, 5))
-CC[0, 0] = -GAINS[0]               # integrator
-CC[0, 4] = -GAINS[4]               # estimated tire deflection (no sensor measures it)
-DC = np.zeros((2, 4))
-DC[0, :3] = -GAINS[1:4]            # measured xs', xus', xs - xus
-_la = control.ss(A, B_FORCE.reshape(4, 1), GAINS[1:].reshape(1, 4), 0.0)
-_ab, _bb = augmented(LEAK_RAD_S)
-_lb = control.ss(_ab, _bb, GAINS.reshape(1, 5), 0.0)
-LOOPS = [("L model a", _la), ("L model b", _lb)]    # broken at the plant input (Fig. 12)
-BODE = [("L model a", _la), ("L model b", _lb)]
-REPORT = {"gains": GAINS.tolist(), "kalman_gain": H.tolist()}
-
-
-def output_stage(v):
-    return v[0]
-'''
-
-_FUZZY = '''
-# --- controller: Mamdani fuzzy map of e = -xs' as its lookup table ---------------------------
-# (eq. (20) evaluated by qcar-web on a uniform grid; linear between points, ends held)
-TABLE_X0_M_S = @@X0@@
-TABLE_DX_M_S = @@DX@@
-TABLE_FORCE_N = np.array(@@TABLE@@)
-NC = 0
-AC, BC, BU, CC = np.zeros((0, 0)), np.zeros((0, 4)), np.zeros(0), np.zeros((2, 0))
-DC = np.zeros((2, 4))
-DC[0, 0] = -1.0                    # v0 = e = -xs'
-LOOPS = []                         # nonlinear: no loop transfer function, no margins
-BODE = [("G", G)]
-REPORT = {}
-
-
-def output_stage(v):
-    pos = (v[0] - TABLE_X0_M_S) * (1.0 / TABLE_DX_M_S)
-    n = TABLE_FORCE_N.size
-    if pos <= 0.0:
-        return TABLE_FORCE_N[0]
-    if pos >= n - 1:
-        return TABLE_FORCE_N[n - 1]
-    i0 = int(pos)
-    return TABLE_FORCE_N[i0] + (pos - i0) * (TABLE_FORCE_N[i0 + 1] - TABLE_FORCE_N[i0])
-'''
-
-_SMC = '''
-# --- controller: sliding mode on xs, eq. (29), s = w1 xs + w2 xs' -----------------------------
-W1_PER_S = @@W1@@
-W2 = @@W2@@
-ALPHA_M_S2 = @@ALPHA@@
-EPS_M_S = @@EPS@@                   # chattering guard width on s
-GUARD = @@GUARD@@                   # "deadband" (the thesis's), "boundary" or "sign"
-SWITCH_GAIN_N = MS_KG * ALPHA_M_S2 / W2
-NC = 0
-AC, BC, BU, CC = np.zeros((0, 0)), np.zeros((0, 4)), np.zeros(0), np.zeros((2, 0))
-DC = np.zeros((2, 4))
-DC[0, 2] = K_N_PER_M               # u_eq = k (xs - xus) - (Ms w1 / w2) xs'
-DC[0, 0] = -MS_KG * W1_PER_S / W2
-DC[1, 3] = W1_PER_S                # v1 = s
-DC[1, 0] = W2
-LOOPS = []                         # nonlinear: no loop transfer function, no margins
-BODE = [("G", G)]
-REPORT = {"switching_gain_n": SWITCH_GAIN_N}
-
-
-def output_stage(v):
-    s = v[1]
-    if GUARD == "deadband":
-        if s > EPS_M_S:
-            return v[0] - SWITCH_GAIN_N
-        if s < -EPS_M_S:
-            return v[0] + SWITCH_GAIN_N
-        return 0.0
-    if GUARD == "boundary" and EPS_M_S > 0.0:
-        return v[0] - SWITCH_GAIN_N * min(1.0, max(-1.0, s / EPS_M_S))
-    return v[0] - SWITCH_GAIN_N * float(np.sign(s))
-'''
 
 _HEAD = '''#!/usr/bin/env python3
 """@@LABEL@@ on the quarter-car active-suspension test bed, exported by qcar-web.
@@ -403,40 +243,8 @@ if __name__ == "__main__":
 '''
 
 
-def _fill(text: str, values: dict) -> str:
-    for k, v in values.items():
-        text = text.replace(f"@@{k}@@", v)
-    if "@@" in text:
-        raise AssertionError("unfilled placeholder in the script template")
-    return text
-
-
 def _design_repr(controller) -> str:
     return repr(controller)
-
-
-def _controller_block(key: str, controller, plant: QuarterCar, dt_s: float) -> str:
-    if key == "leadlag":
-        return _fill(_LEADLAG, {"GAIN": _r(controller.gain),
-                                "ZEROS": _tuple(controller.zeros_rad_s),
-                                "POLES": _tuple(controller.poles_rad_s),
-                                "PREWARP": repr(None if controller.prewarp_hz is None
-                                                else float(controller.prewarp_hz))})
-    if key == "lq":
-        return _fill(_LQ, {"Q": _tuple(controller.q), "R": _r(controller.r),
-                           "INTEGRATOR": repr(bool(controller.integrator)),
-                           "THETA": _r(controller.theta), "XI": _r(controller.xi),
-                           "LEAK": _r(controller.leak_rad_s),
-                           "NOISE": repr(controller.noise_input)})
-    if key == "fuzzy":
-        loop = controller.loop(plant, dt_s)
-        rows = ",\n    ".join(", ".join(_r(v) for v in loop.table_y_n[i:i + 6])
-                              for i in range(0, loop.table_y_n.size, 6))
-        return _fill(_FUZZY, {"X0": _r(loop.table_x0), "DX": _r(loop.table_dx),
-                              "TABLE": "[\n    " + rows + "]"})
-    return _fill(_SMC, {"W1": _r(controller.w1), "W2": _r(controller.w2),
-                        "ALPHA": _r(controller.alpha), "EPS": _r(controller.eps),
-                        "GUARD": repr(controller.guard)})
 
 
 def python_script(controller, scenario: Scenario | None = None) -> str:
@@ -454,14 +262,15 @@ def python_script(controller, scenario: Scenario | None = None) -> str:
     label = getattr(controller, "label", key)
     head = _fill(_HEAD, {
         "LABEL": label, "DESIGN": _design_repr(controller) + (f"\nNote: {note}." if note else ""),
-        "BODE": BODE_FILE, "MS": _r(plant.ms), "MUS": _r(plant.mus), "K": _r(plant.k),
-        "CW": _r(plant.cw), "KW": _r(plant.kw), "ROAD_INPUT": repr(plant.road_input),
-        "DT": _r(dt_s), "CINV": _r(act.c_inv_a_per_n), "PITCH": _r(act.pitch_m),
-        "OFFSET": _r(act.offset_m), "LIMIT": _r(act.design_limit_a), "FREQ": _r(cam.freq_hz),
-        "AMP": _r(cam.amplitude_m), "DURATION": _r(scenario.duration_s),
-        "SWITCH_OFF": _r(scenario.switch_off_s)})
+        "BODE": BODE_FILE, "MS": py_num(plant.ms), "MUS": py_num(plant.mus),
+        "K": py_num(plant.k), "CW": py_num(plant.cw), "KW": py_num(plant.kw),
+        "ROAD_INPUT": repr(plant.road_input), "DT": py_num(dt_s),
+        "CINV": py_num(act.c_inv_a_per_n), "PITCH": py_num(act.pitch_m),
+        "OFFSET": py_num(act.offset_m), "LIMIT": py_num(act.design_limit_a),
+        "FREQ": py_num(cam.freq_hz), "AMP": py_num(cam.amplitude_m),
+        "DURATION": py_num(scenario.duration_s), "SWITCH_OFF": py_num(scenario.switch_off_s)})
     title = f"TITLE = {label + ' (' + key + ')'!r}\nBODE_FILE = {BODE_FILE!r}\n"
-    return head + title + _controller_block(key, controller, plant, dt_s) + _TAIL
+    return head + title + KINDS[key].python_block(controller, plant, dt_s) + _TAIL
 
 
 def _api_repr(obj) -> str:
@@ -502,9 +311,6 @@ def notebook_script(controller, scenario: Scenario | None = None) -> str:
     key = _key(controller)
     scenario = scenario if scenario is not None else _default_scenario()
     cam, note = _cam_of(scenario)
-    loops = {"leadlag": "[(\"L = CG\", analysis.continuous_loop(plant, ctrl))]",
-             "lq": "[(\"L model a\", ctrl.loop_tf(plant, model=\"a\")),\n"
-                   "         (\"L model b\", ctrl.loop_tf(plant, model=\"b\"))]"}.get(key, "[]")
     run_kw = json.dumps({"duration_s": scenario.duration_s,
                          "switch_off_s": scenario.switch_off_s})
     return f'''# %% [markdown]
@@ -515,6 +321,7 @@ def notebook_script(controller, scenario: Scenario | None = None) -> str:
 # %%
 import qcar_web as qw
 from qcar_web import analysis
+from qcar_web.kinds import KINDS
 {_nested_imports(controller, cam, scenario.actuator, scenario.road)}
 plant = qw.QuarterCar()
 ctrl = {_api_repr(controller)}
@@ -523,7 +330,7 @@ actuator = {_api_repr(scenario.actuator)}
 run = {run_kw}
 
 # %% Stability margins (linear controllers; the dashboard's loops)
-loops = {loops}
+loops = KINDS[ctrl.key].loops(ctrl, plant)
 for name, loop in loops:
     m = analysis.margins(loop)
     pm = "none" if m.phase_margin_deg is None else (

@@ -13,7 +13,7 @@ from __future__ import annotations
 
 from dash import ALL, ClientsideFunction, Input, Output, State, ctx, html, no_update
 
-from ..controllers import CONTROLLERS
+from ..kinds import CONTROLLERS
 from ..params import ALL_PARAMS, clean_controller
 from ..record import RecordError
 from . import (

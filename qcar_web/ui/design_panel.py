@@ -23,6 +23,7 @@ from . import figures as fg
 from . import ids, state
 from . import loopviews as lv
 from .htmljson import el
+from .kinds import UI_KINDS
 
 #: The loop graph's plotly config: shapes can be dragged (only the handles sit above the
 #: plot's drag surface, :mod:`.loopviews`).
@@ -128,7 +129,8 @@ def tune_outputs(out: dict, controller: str, params: dict, view, pins, evaluate_
     dkey = design_key(controller, params)
     if view == "bode":
         point = measures.get("gain_handle")          # computed once with the design's loop
-        lv_out = lv.bode_tools(out["loop"], controller if point else "", None,
+        ui = UI_KINDS.get(controller)
+        lv_out = lv.bode_tools(out["loop"], ui.bode_handles if ui and point else None, None,
                                params["req-pm-min"], point=point)
     else:
         lv_out = loop_view_cached(view, dkey, (params["req-pm-min"], params["req-gm-min"]))
@@ -142,7 +144,8 @@ def tune_outputs(out: dict, controller: str, params: dict, view, pins, evaluate_
     current = lv.current_requirement(out["current"], params["req-current-max"],
                                      measures.get("current_peak_a"))
     detail = out["detail"]
-    if detail is not None and controller == "leadlag":
+    ui = UI_KINDS.get(controller)
+    if detail is not None and ui is not None and ui.detail_is_sensitivity:
         detail = lv.sensitivity_requirement(detail, params["req-s-peak-max"],
                                             measures.get("s_peak_db"))
         detail = {"data": detail["data"], "layout": dict(detail["layout"], meta={"freq": "x"})}

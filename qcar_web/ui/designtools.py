@@ -16,9 +16,8 @@ import json
 import math
 from urllib.parse import parse_qsl, urlencode
 
-import numpy as np
-
 from .. import analysis, loci
+from ..kinds import KINDS
 from ..params import (
     ALL_PARAMS,
     clean_controller,
@@ -31,6 +30,7 @@ from . import figures as fg
 from . import loopviews as lv
 from . import state
 from .handles import moved_handles
+from .kinds import UI_KINDS
 
 #: Undo steps kept.
 HISTORY_LIMIT = 50
@@ -84,19 +84,15 @@ def loop_view(view: str, dkey: tuple, reqs: tuple = (), part: str = "view") -> d
     try:
         ctrl = controller_from_params(key, params)
         plant = QuarterCar()
-        if key == "leadlag":
-            if view == "pz":
-                return lv.pz_view(ctrl, plant)
-            if view == "rlocus":
-                return lv.rlocus_view(ctrl, plant)
-            loop_d = analysis.discrete_loop(plant, ctrl)
-        elif key == "lq":
-            if view in ("pz", "rlocus"):
-                return lv.lq_pole_map(ctrl, plant)
-            loop_d = None
-        else:
-            return lv._no_loop(key)
+        ui = UI_KINDS[key]
+        if not ui.kind.is_linear():
+            return lv.no_loop(ui.noun)
         loop = _continuous_loop(key, ctrl, plant)
+        if view in ("pz", "rlocus"):
+            if ui.s_plane_view is not None:
+                return ui.s_plane_view(view, ctrl, plant)
+            return lv.closed_loop_view(loop, plant, f"Closed-loop poles of the {ui.noun} loop")
+        loop_d = None if ui.discrete_loop is None else ui.discrete_loop(ctrl, plant)
         if view == "nyquist":
             out = lv.nyquist_view(loop, loop_d)
             out.pop("nyquist", None)
@@ -108,10 +104,9 @@ def loop_view(view: str, dkey: tuple, reqs: tuple = (), part: str = "view") -> d
 
 
 def _continuous_loop(key: str, ctrl, plant: QuarterCar):
-    """The linear controller's continuous loop (the LQ servo's as its model, a or b)."""
-    if key == "leadlag":
-        return analysis.continuous_loop(plant, ctrl)
-    return ctrl.loop_tf(plant, model="b" if ctrl.integrator else "a")
+    """The linear controller's continuous loop, the one the design runs (the LQ servo's as
+    its model, a or b)."""
+    return KINDS[key].loop_of_design(ctrl, plant)[1]
 
 
 def pin_ghost(view: str, key: str, params: dict) -> list[dict]:
@@ -120,15 +115,14 @@ def pin_ghost(view: str, key: str, params: dict) -> list[dict]:
     LQ servo its state-feedback and estimator poles, the closed loop's by separation), its
     continuous loop's curve on ``nyquist`` and ``nichols``.  ``[]`` for ``bode`` (its ghosts
     come with the evaluation), a nonlinear controller or a design that cannot be analysed."""
-    if view == "bode" or key not in ("leadlag", "lq"):
+    ui = UI_KINDS.get(key)
+    if view == "bode" or ui is None or not ui.kind.is_linear():
         return []
     try:
         ctrl = controller_from_params(key, params)
         plant = QuarterCar()
-        if key == "lq" and view in ("pz", "rlocus"):
-            d = ctrl.design(plant)
-            return lv.pole_ghost(np.concatenate([d.state_feedback_poles, d.observer_poles])) \
-                if d.feasible else []
+        if ui.pin_poles is not None and view in ("pz", "rlocus"):
+            return lv.pole_ghost(ui.pin_poles(ctrl, plant))
         loop = _continuous_loop(key, ctrl, plant)
         if view in ("pz", "rlocus"):
             return lv.pole_ghost(analysis.closed_loop_poles(loop))
@@ -163,9 +157,9 @@ def moves_to_params(relayout, handles, controller, params, view: str = "pz",
         spec = ALL_PARAMS.get(name)
         if spec is None or spec.kind != "float" or not (spec.field or "").strip():
             continue
+        if name not in KINDS[key].param_ids:
+            continue                     # a handle of another kind's view: a stale relayout
         if name == "ll-gain":
-            if key != "leadlag":
-                continue
             try:
                 value = lv.gain_from_bode_move(controller_from_params(key, p), x, y)
             except DESIGN_ERRORS:
@@ -200,7 +194,7 @@ def click_to_params(click, clicks: dict, controller, params, view: str = "pz",
     x, y = _num(pt.get("x")), _num(pt.get("y"))
     if what == "gain":
         key, _ = clean_controller(controller)
-        if key != "leadlag" or x is None or y is None or x <= 0:
+        if "ll-gain" not in KINDS[key].param_ids or x is None or y is None or x <= 0:
             return {}
         p, _ = clean_params(params)
         try:
@@ -233,7 +227,7 @@ def lq_weight_at(controller, params, pid: str, x: float, y: float, view: str = "
     """
     key, _ = clean_controller(controller)
     x, y = _num(x), _num(y)
-    if key != "lq" or pid not in lv.LQ_WEIGHTS or x is None or y is None:
+    if pid not in lv.LQ_WEIGHTS or pid not in KINDS[key].param_ids or x is None or y is None:
         return None
     p, _ = clean_params(params)
     view = view if view in ("pz", "rlocus") else "pz"

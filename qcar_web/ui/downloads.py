@@ -13,6 +13,7 @@ import io
 import zipfile
 
 from .. import export
+from ..kinds import KINDS as CONTROLLER_KINDS
 from ..params import clean_controller, clean_params, controller_from_params, scenario_from_params
 from . import ids, state
 
@@ -65,9 +66,7 @@ def export_download(kind: str, controller, params) -> dict:
     key, _ = clean_controller(controller)
     params, _ = clean_params(params)
     ctrl = controller_from_params(key, params)
-    if key == "lq" and not ctrl.design().feasible:
-        raise ValueError("the LQ servo cannot be designed with these settings: "
-                         + " ".join(ctrl.design().notes))
+    CONTROLLER_KINDS[key].check(ctrl)
     scen = scenario_from_params(params)
     name = file_name(kind, key, params)
     if kind == "python":

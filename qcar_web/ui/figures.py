@@ -65,8 +65,6 @@ DESIGN_BAND_RAD_S = (10.0, 80.0)
 PHASE_COLORS = (_C["blue"], _C["green"], _C["purple"])
 COLORWAY = (_C["blue"], _C["orange"], _C["green"], _C["vermillion"], _C["purple"], _C["sky"],
             _C["black"])
-CONTROLLER_COLORS = {"leadlag": _C["blue"], "lq": _C["orange"], "fuzzy": _C["green"],
-                     "smc": _C["purple"]}
 ROAD_COLOR = _C["vermillion"]
 #: The current limits' lines: the design (thermal) limit and the amplifiers' limit.
 DESIGN_LIMIT_COLOR, AMP_LIMIT_COLOR = _C["orange"], _C["vermillion"]
@@ -760,13 +758,15 @@ def phase_plane_figure(position_m, velocity_m_s, line_x, line_y, eps: float, w1:
                    **extra)
 
 
-def compare_figure(runs, title: str = "All four controllers, same scenario") -> dict:
-    """Overlaid xs' responses; ``runs``: ``(key, label, t_s, v_m_s)`` (skips non-finite ones)."""
-    traces = []
+def compare_figure(runs, colors: dict | None = None,
+                   title: str = "Every controller, same scenario") -> dict:
+    """Overlaid xs' responses; ``runs``: ``(key, label, t_s, v_m_s)`` (skips non-finite ones);
+    ``colors``: each kind's colour by key (:mod:`.kinds`)."""
+    traces, colors = [], colors or {}
     for key, label, t, v in runs:
         if t is None or len(t) < 2 or not _finite(t, v):
             continue
-        traces.append(_tline(t, v, label, CONTROLLER_COLORS.get(key), 1.3,
+        traces.append(_tline(t, v, label, colors.get(key), 1.3,
                              columns=COLUMNS // 2))
     if not traces:
         return empty_figure("No controller produced a finite run.", title)
@@ -895,7 +895,8 @@ def sweep_figure(series, x_label: str, title: str, log_x: bool = False,
 
 def frequency_figure(series_list, title: str = "Attenuation against road frequency",
                      current_x: float | None = None) -> dict:
-    """Attenuation against cam frequency, one line per controller (invalid points omitted);
+    """Attenuation against cam frequency, one line per controller in its ``color`` (invalid
+    points omitted);
     each line's best point starred, the current road frequency ``current_x`` (Hz) a dashed
     line; the attenuation axis at least :data:`MIN_SPAN_PCT` points tall."""
     traces, n_bad, stars, shown = [], 0, [], []
@@ -906,13 +907,13 @@ def frequency_figure(series_list, title: str = "Attenuation against road frequen
             continue
         traces.append(dict(type="scatter", mode="lines+markers", x=_f32(x), y=_f32(att),
                            name=s["label"], customdata=_f32(peak),
-                           line=dict(color=CONTROLLER_COLORS.get(s.get("key")), width=2),
+                           line=dict(color=s.get("color"), width=2),
                            hovertemplate=f"{s['label']}: %{{y:.1f}} % at %{{x:.2f}} Hz, peak "
                                          f"%{{customdata:.2f}} A<extra></extra>"))
         ib = int(np.argmax(att))
         shown += list(att)
         stars.append(_marker(x[ib], att[ib], f"best, {s['label']}", "star",
-                             CONTROLLER_COLORS.get(s.get("key"), _C["green"]), 15,
+                             s.get("color") or _C["green"], 15,
                              f"best for {s['label']}: {att[ib]:.1f} % at {x[ib]:.2f} Hz"))
     if n_bad:
         title = f"{title} ({n_bad} invalid point{'s' if n_bad > 1 else ''} omitted)"

@@ -13,7 +13,7 @@ import os
 
 from dash import dcc, html
 
-from ..controllers import CONTROLLERS
+from ..kinds import CONTROLLERS
 from ..params import (
     CONTROLLER_PARAMS,
     DEFAULT_CONTROLLER,
@@ -209,7 +209,7 @@ def build_layout() -> html.Div:
         fuzzy_panel.layout(),
     ])
     compare = html.Div([
-        html.P("All four controllers with their current settings on the same scenario; the "
+        html.P("Every controller with their current settings on the same scenario; the "
                "comparison follows every change of the design or the scenario."),
         html.Button("Run comparison again", id=ids.COMPARE_RUN, n_clicks=0),
         html.P(id=ids.COMPARE_CAPTION, className="compare-caption", **{"aria-live": "polite"}),

@@ -19,8 +19,8 @@ import os
 import re
 from dataclasses import dataclass
 
-from ..controllers import CONTROLLERS
-from ..params import ALL_PARAMS, DEFAULTS
+from ..kinds import CONTROLLERS
+from ..params import ALL_PARAMS, DEFAULT_CONTROLLER, DEFAULTS
 from ..validation import check_json_object
 
 FORMAT, VERSION = "qcar-web-lesson", 1
@@ -101,7 +101,7 @@ def parse_lesson(text, number: int = 0) -> Lesson:
             if not isinstance(v, str) or not v.strip() or len(v) > MAX_TEXT_CHARS:
                 raise LessonError(f"{where} needs a {field} (text of at most "
                                   f"{MAX_TEXT_CHARS} characters).")
-        controller = st.get("controller", "leadlag")
+        controller = st.get("controller", DEFAULT_CONTROLLER)
         if controller not in CONTROLLERS:
             raise LessonError(f"{where}: controller {str(controller)[:40]!r} is not one of "
                               f"{', '.join(CONTROLLERS)}.")

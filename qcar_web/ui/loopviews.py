@@ -70,9 +70,9 @@ def _s_plane_layout() -> dict:
                 hovermode="closest")
 
 
-def _no_loop(key: str) -> dict:
-    label = "fuzzy" if key == "fuzzy" else "sliding-mode"
-    return {"figure": fg.empty_figure(f"The {label} controller is nonlinear: no poles, zeros or "
+def no_loop(noun: str) -> dict:
+    """The loop view of a nonlinear controller (``noun``: its name in a sentence)."""
+    return {"figure": fg.empty_figure(f"The {noun} controller is nonlinear: no poles, zeros or "
                                       f"loop transfer function to draw."),
             "handles": [], "clicks": {}}
 
@@ -85,6 +85,20 @@ def leadlag_handles(ctrl: LeadLag) -> list[dict]:
     hs += [handle_shape(f"ll-p{i + 1}", p, 0.0, symbol="x", color=C_COLOR, label=f"p{i + 1}")
            for i, p in enumerate(ctrl.poles_rad_s)]
     return hs
+
+
+def closed_loop_view(loop, plant: QuarterCar | None = None, title: str = "Pole-zero map") -> dict:
+    """A linear loop's s-plane without handles: G's poles and zeros, the closed-loop poles."""
+    plant = plant or QuarterCar()
+    g = plant.g()
+    cl = analysis.closed_loop_poles(loop)
+    traces = [
+        _markers(_lhp(g.poles()), "G poles", "x-thin", "#555", 12),
+        _markers(_lhp(g.zeros()), "G zeros (one more at s = 0)", "circle-open", "#555", 11),
+        _markers(_lhp(cl), "closed-loop poles", "diamond", CL_COLOR, 10),
+    ]
+    fig = fg._figure(traces, title + _rhp_note(cl), uirevision="pz", **_s_plane_layout())
+    return {"figure": fig, "handles": [], "clicks": {}}
 
 
 def pz_view(ctrl: LeadLag, plant: QuarterCar | None = None) -> dict:
@@ -126,12 +140,20 @@ def _segments(branch, gains):
 def rlocus_view(ctrl: LeadLag, plant: QuarterCar | None = None) -> dict:
     """Root locus of ``1 + K C1 G`` with the design's closed-loop poles; a click sets K."""
     plant = plant or QuarterCar()
-    loop1 = loci.unit_gain_loop(plant, ctrl)
-    lc = loci.root_locus(loop1)
+    cl = analysis.closed_loop_poles(analysis.continuous_loop(plant, ctrl))
+    return gain_locus_view(loci.unit_gain_loop(plant, ctrl), ctrl.gain, cl, "gain")
+
+
+def gain_locus_view(loop1, gain: float, closed_poles, click: str, unit: str = "N s/m",
+                    gains=loci.LOCUS_GAINS) -> dict:
+    """Root locus of ``1 + K L1`` over ``gains`` with the design's closed-loop poles at
+    ``gain``; a click on the locus sets ``click`` (``"gain"``: the lead-lag's K at the clicked
+    point; a parameter id: the locus gain there, its ``customdata``)."""
+    lc = loci.root_locus(loop1, gains)
     traces, clicks = [], {}
     for j in range(lc.loci.shape[1]):
         for seg, gains in _segments(lc.loci[:, j], lc.gains):
-            clicks[len(traces)] = "gain"
+            clicks[len(traces)] = click
             traces.append(dict(type="scatter", mode="lines", x=fg._f32(-seg.real),
                                y=fg._f32(seg.imag), customdata=fg._f32(gains),
                                name="root locus", legendgroup="locus",
@@ -140,14 +162,14 @@ def rlocus_view(ctrl: LeadLag, plant: QuarterCar | None = None) -> dict:
                                line=dict(color="#607d8b", width=2),
                                hovertemplate="K = %{customdata:.4g}: s = -%{x:.4g} "
                                              "%{y:+.4g}j<extra>click to set K</extra>"))
-    cl = analysis.closed_loop_poles(analysis.continuous_loop(plant, ctrl))
+    cl = closed_poles
     traces += [_markers(_lhp(lc.open_poles), "open-loop poles", "x-thin", "#333", 12),
                _markers(_lhp(lc.open_zeros), "open-loop zeros (one more at s = 0)",
                         "circle-open", "#333", 11)]
-    clicks[len(traces)] = "gain"
-    traces.append(_markers(_lhp(cl), f"closed-loop poles at K = {ctrl.gain:.4g}", "diamond",
+    clicks[len(traces)] = click
+    traces.append(_markers(_lhp(cl), f"closed-loop poles at K = {gain:.4g}", "diamond",
                            CL_COLOR, 11))
-    fig = fg._figure(traces, f"Root locus in K (now {ctrl.gain:.4g} N s/m): click the locus "
+    fig = fg._figure(traces, f"Root locus in K (now {gain:.4g} {unit}): click the locus "
                              f"to move a closed-loop pole there" + _rhp_note(cl),
                      uirevision="rlocus", **_s_plane_layout())
     return {"figure": fig, "handles": [], "clicks": clicks}
@@ -423,10 +445,11 @@ def _below(shapes) -> list[dict]:
     return [dict(s, layer="below") for s in shapes or ()]
 
 
-def bode_tools(loop_fig: dict, key: str, ctrl, pm_min_deg: float, point=None) -> dict:
-    """The cached Bode figure with the PM requirement's band on the phase row and, for the
-    lead-lag, the gain handle first among its shapes (the others moved below the drag
-    surface); ``point``: the handle's ``(rad/s, dB)`` if known (else computed from ``ctrl``)."""
+def bode_tools(loop_fig: dict, bode_handles, ctrl, pm_min_deg: float, point=None) -> dict:
+    """The cached Bode figure with the PM requirement's band on the phase row and the kind's
+    handles (``bode_handles(ctrl, point)``, :mod:`.kinds`; None: none) first among its shapes
+    (the others moved below the drag surface); ``point``: the gain handle's ``(rad/s, dB)``
+    if known (else computed from ``ctrl``)."""
     fig = {"data": list(loop_fig.get("data", [])), "layout": dict(loop_fig.get("layout", {}))}
     lay = fig["layout"]
     if "xaxis2" not in lay:                       # an empty figure: nothing to add
@@ -435,7 +458,7 @@ def bode_tools(loop_fig: dict, key: str, ctrl, pm_min_deg: float, point=None) ->
     band = [dict(type="rect", xref="x2 domain", x0=0, x1=1, yref="y2", y0=-180.0 - pm,
                  y1=-180.0 + pm, fillcolor=FORBIDDEN, line=dict(width=0), layer="below",
                  name="req-pm")] if pm > 0 else []
-    handles = [gain_handle(ctrl, point=point)] if key == "leadlag" else []
+    handles = [] if bode_handles is None else bode_handles(ctrl, point)
     lay["shapes"] = handles + _below(lay.get("shapes")) + band
     if pm > 0:
         notes = list(lay.get("annotations") or [])

@@ -21,6 +21,7 @@ from ..params import (
     controller_from_params,
     scenario_from_params,
 )
+from .kinds import UI_KINDS
 from .views import DESIGN_ERRORS, measured_run
 
 #: Attenuation change (points) below which a control reads as doing nothing (a point: what a
@@ -63,15 +64,10 @@ def _run(key, params):
 
 
 def _cause(key, spec, params, met, scen) -> str:
-    if key == "lq" and spec.id == "lq-integrator":
-        gi = controller_from_params(key, params).gains()[0] if params[spec.id] == "on" else 0.0
-        return (f"the integrator's gain Gi is only {gi:.1e} N per m: its mode is uncontrollable "
-                f"(G(s) has an exact zero at s = 0, PBH test), so the design leaves it nearly "
-                f"unweighted. Raise its weight (Q weight z) to make it act.")
-    if key == "lq" and spec.field.startswith("q["):
-        q = controller_from_params(key, params).q
-        return (f"its weight {params[spec.id]:.3g} is negligible beside the largest Q weight "
-                f"({max(q):.3g}). Raise it by decades (the slider is logarithmic) to see it act.")
+    hook = UI_KINDS[key].note_cause
+    cause = None if hook is None else hook(spec, params, controller_from_params(key, params))
+    if cause is not None:
+        return cause
     if not scen.ideal and met.fraction_at_limit >= AT_LIMIT_FRACTION:
         caps = scen.actuator.phase_limits_a()
         lever = ("Raise the current limit or choose the ideal mode to see it act."

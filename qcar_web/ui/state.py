@@ -14,7 +14,7 @@ import math
 import re
 from urllib.parse import parse_qsl, urlencode
 
-from ..params import ALL_PARAMS, DEFAULTS, clean_controller, clean_params
+from ..params import ALL_PARAMS, DEFAULT_CONTROLLER, DEFAULTS, clean_controller, clean_params
 from ..validation import check_json_object
 
 #: Longest query string parsed, characters (longer ones are refused).
@@ -113,7 +113,7 @@ def from_query(search) -> tuple[str, dict, list[str]]:
         notices.append(f"The link is too long ({len(search)} characters); using defaults.")
         search = ""
     pairs = dict(parse_qsl(search.lstrip("?"), keep_blank_values=False))
-    controller, note = clean_controller(pairs.pop("controller", "leadlag"))
+    controller, note = clean_controller(pairs.pop("controller", DEFAULT_CONTROLLER))
     notices += [note] if note else []
     pairs.pop(TAB_PARAM, None)          # the tab is read by tab_from_query
     for key in CLASSROOM_KEYS:          # read by the classroom
@@ -146,7 +146,7 @@ def import_design(text, base: tuple | None = None) -> tuple[str, dict, list[str]
     if doc.get("format") != FORMAT or not isinstance(doc.get("params"), dict):
         raise ValueError(f"the file is not a {FORMAT} JSON document")
     base_ctrl, base_params = base if base is not None else (None, DEFAULTS)
-    base_ctrl, _ = clean_controller(base_ctrl if base_ctrl is not None else "leadlag")
+    base_ctrl, _ = clean_controller(base_ctrl if base_ctrl is not None else DEFAULT_CONTROLLER)
     base_params, _ = clean_params(base_params)
     notes = []
     if "controller" in doc:

@@ -14,7 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .. import sweeps
-from ..controllers import CONTROLLERS
+from ..kinds import CONTROLLERS, KINDS
 from ..params import (
     ALL_PARAMS,
     CONTROLLER_KEYS,
@@ -25,6 +25,7 @@ from ..params import (
 )
 from . import figures as fg
 from . import state, views
+from .kinds import UI_KINDS
 
 log = logging.getLogger("qcar_web.studies")
 
@@ -109,14 +110,9 @@ ROBUSTNESS_ENVELOPE_SAMPLES = 200
 DEFAULT_MIN_ATTENUATION_PCT = 30.0
 DEFAULT_STUDY = "smc-eps"
 #: Auto-tuned parameters per controller (each sets its spec's ``field``).
-AUTOTUNE_PARAMS = {"leadlag": ("ll-gain",), "lq": ("lq-r",), "fuzzy": ("fz-out-domain",),
-                   "smc": ("smc-alpha", "smc-w1")}
+AUTOTUNE_PARAMS = {key: kind.autotune_params for key, kind in KINDS.items()}
 #: ... and for the ``autotune-full`` study: the lead-lag zeros and poles too, and so on.
-AUTOTUNE_FULL_PARAMS = {
-    "leadlag": ("ll-gain", "ll-z1", "ll-z2", "ll-z3", "ll-p1", "ll-p2", "ll-p3"),
-    "lq": ("lq-r", *(f"lq-q{i}" for i in range(5))),
-    "fuzzy": ("fz-out-domain", "fz-in-domain"),
-    "smc": ("smc-alpha", "smc-w1", "smc-w2")}
+AUTOTUNE_FULL_PARAMS = {key: kind.autotune_full_params for key, kind in KINDS.items()}
 #: Default bound on the time at the current limit for the auto-tune, % of the steady
 #: controller-on window.  A design at the limit most of the time is a bang-bang controller
 #: whose linear design and margins no longer describe it; the form lets the user change it.
@@ -197,7 +193,8 @@ def study_values(st: StudySpec, low: float, high: float, points: int) -> np.ndar
 
 # --- running (pure: plain data in and out) ----------------------------------------------------
 def _series(key, label, sw: sweeps.Sweep) -> dict:
-    return {"key": key, "label": label, "x": [float(v) for v in sw.values],
+    return {"key": key, "label": label, "color": UI_KINDS[key].color,
+            "x": [float(v) for v in sw.values],
             "attenuation_pct": [float(p.attenuation_pct) for p in sw.points],
             "peak_current_a": [float(p.peak_current_a) for p in sw.points],
             "fraction_at_limit": [float(p.fraction_at_limit) for p in sw.points],

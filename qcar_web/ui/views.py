@@ -25,12 +25,12 @@ import math
 
 import numpy as np
 
-from .. import analysis, assumptions, requirements, sliding
+from .. import analysis, assumptions, requirements
 from ..actuator import Actuator
 from ..assumptions import exceedance_fraction
-from ..controllers import CONTROLLERS, THESIS_ATTENUATION_PCT
-from ..controllers.lq import ESTIMATE_STATES
-from ..loopform import MEAS_SPRUNG_POS, MEAS_SPRUNG_VEL
+from ..controllers.lq import ESTIMATE_STATES  # noqa: F401  (the detail's states, for tests)
+from ..kinds import CONTROLLERS, KINDS, THESIS_ATTENUATION_PCT
+from ..loopform import MEAS_SPRUNG_POS, MEAS_SPRUNG_VEL  # noqa: F401  (as above)
 from ..params import (
     ALL_PARAMS,
     DEFAULT_CONTROLLER,
@@ -41,11 +41,14 @@ from ..params import (
     params_key,
     scenario_from_params,
 )
-from ..plant import QuarterCar, g_coefficients
+from ..plant import QuarterCar
 from ..road import CamRoad
 from ..simulation import simulate
 from . import animation, ids, state
 from . import figures as fg
+from .kinds import UI_KINDS
+from .kinds.base import BODE_POINTS  # noqa: F401  (the Bode grid, for tests)
+from .kinds.base import plant_bode as _plant_bode  # noqa: F401  (as above)
 
 #: What building or running a design raises when the design cannot be built or measured;
 #: the views turn these into sentences, never a traceback.
@@ -58,10 +61,6 @@ PARAM_IDS = tuple(ALL_PARAMS)
 EXTRA_CHOICES = ("force", "dac")
 #: Fraction of the steady window at the current limit above which the readout says it binds.
 LIMIT_BINDS_FRACTION = 0.01
-#: Points of the Bode plots' frequency grid (:func:`qcar_web.analysis.default_omega`).
-BODE_POINTS = 500
-#: Where the lead-lag's gain handle sits on |L| when the loop has no gain crossover, rad/s.
-GAIN_HANDLE_RAD_S = 30.0
 
 
 # --- state: URL, reset, import, controls ------------------------------------------------------
@@ -186,14 +185,6 @@ def design_from_store(data) -> tuple[str, dict, list[str]]:
 
 
 # --- evaluation ---------------------------------------------------------------------------------
-def _fmt_margins(name: str, mg) -> str:
-    pm = "none" if mg.phase_margin_deg is None else (
-        f"{mg.phase_margin_deg:.1f} deg at {mg.phase_margin_rad_s:.3g} rad/s")
-    gm = "infinite" if mg.gain_margin_db is None else (
-        f"{mg.gain_margin_db:.1f} dB at {mg.gain_margin_rad_s:.3g} rad/s")
-    return f"{name}: phase margin {pm}, gain margin {gm}" + ("" if mg.stable else " (UNSTABLE)")
-
-
 def loop_analysis(key: str, ctrl, scen, measures: dict | None = None
                   ) -> tuple[object, object, list[str], list[str]]:
     """``(loop figure, detail figure or None, margin lines, warnings)`` for the design.
@@ -209,79 +200,12 @@ def loop_analysis(key: str, ctrl, scen, measures: dict | None = None
     return fig, detail, list(lines), list(warnings)
 
 
-@functools.lru_cache(maxsize=1)
-def _plant_bode(plant: QuarterCar, n: int) -> tuple:
-    """``(omega, |G| dB, arg G deg)`` of the plant on the Bode grid (read-only arrays)."""
-    omega = analysis.default_omega(n=n)
-    gm, gp = analysis.bode(plant.g(), omega)
-    for a in (omega, gm, gp):
-        a.setflags(write=False)
-    return omega, gm, gp
-
-
-def _loop_curves(loop, omega) -> tuple:
-    """``(Response, |L| dB, arg L deg, margins)`` of one loop, its response built once."""
-    r = analysis.response(loop)
-    m, p = analysis.bode(r, omega)
-    return r, m, p, analysis.margins(r)
-
-
 @functools.lru_cache(maxsize=256)
 def _loop_analysis(key: str, ctrl, road: float | None) -> tuple:
-    """:func:`loop_analysis` of a (frozen, hashable) controller design: the figure dicts are
-    shared by every caller of this process, so nobody mutates them."""
-    plant = QuarterCar()
-    omega, gm, gp = _plant_bode(plant, BODE_POINTS)
-    lines, warnings = [], []
-    if key == "leadlag":
-        # C(s) = gain prod(s + z) / prod(s + p) and L = C G as polynomials: no python-control
-        # objects on the slider's path (the coefficients ``continuous_loop`` multiplies)
-        cn = ctrl.gain * np.poly(-np.asarray(ctrl.zeros_rad_s))
-        cd = np.poly(-np.asarray(ctrl.poles_rad_s))
-        gn, gd = g_coefficients(plant)
-        r, lm, lp, mg = _loop_curves(
-            analysis.Response.from_polys(np.polymul(cn, gn), np.polymul(cd, gd)), omega)
-        cm, cp = analysis.bode(analysis.Response.from_polys(cn, cd), omega)
-        lines.append(_fmt_margins("L = CG", mg))
-        if not mg.stable:
-            warnings.append("The continuous loop C G is unstable (closed-loop poles in the "
-                            "right half-plane).")
-        fig = fg.bode_figure([("G", omega, gm, gp), ("C", omega, cm, cp),
-                              ("L = CG", omega, lm, lp)], [("L = CG", mg)],
-                             road_rad_s=road, title="Loop: G, C and L = CG (Fig. 8)")
-        s_db = analysis.sensitivity(r, omega)
-        detail = fg.sensitivity_figure(omega, s_db, road_rad_s=road)
-        # where the Bode view's gain handle sits: on |L| at the first gain crossover
-        w_h = mg.gain_crossovers_rad_s[0] if mg.gain_crossovers_rad_s else GAIN_HANDLE_RAD_S
-        y_h = 0.0 if mg.gain_crossovers_rad_s else float(
-            np.interp(np.log10(w_h), np.log10(omega), lm))
-        return (fig, detail, tuple(lines), tuple(warnings),
-                {**requirements.loop_measures(mg, s_db), "gain_handle": (float(w_h), y_h)})
-    if key == "lq":
-        curves, mgs, loop_m = [], [], {}
-        for model, name in (("a", "L model a"), ("b", "L model b")):
-            r, m, p, mg = _loop_curves(ctrl.loop_tf(plant, model=model), omega)
-            curves.append((name, omega, m, p))
-            mgs.append((name, mg))
-            if (model == "b") == bool(ctrl.integrator):     # the loop this design runs
-                loop_m = requirements.loop_measures(mg, analysis.sensitivity(r, omega))
-            lines.append(_fmt_margins(name, mg))
-        fig = fg.bode_figure(curves, mgs, road_rad_s=road,
-                             title="LQ loops broken at the plant input, models a and b (Fig. 12)")
-        return fig, None, tuple(lines), tuple(warnings), loop_m
-    return _plant_only_figure(plant, "fuzzy" if key == "fuzzy" else "sliding-mode", road), \
-        None, tuple(lines), tuple(warnings), {}
-
-
-@functools.lru_cache(maxsize=64)
-def _plant_only_figure(plant: QuarterCar, label: str, road: float | None) -> dict:
-    """The loop figure of a nonlinear controller: the plant's Bode plot alone, a function of
-    the (frozen) plant, the controller's name and the road only, so a slider change of the
-    fuzzy or sliding-mode controller reuses it (shared, like :func:`_loop_analysis`'s)."""
-    omega, gm, gp = _plant_bode(plant, BODE_POINTS)
-    return fg.bode_figure([("G", omega, gm, gp)], road_rad_s=road,
-                          title=f"Plant G(s); the {label} controller is nonlinear: no loop "
-                                f"transfer function")
+    """:func:`loop_analysis` of a (frozen, hashable) controller design, by its kind's
+    ``analyse`` (:mod:`.kinds`): the figure dicts are shared by every caller of this
+    process, so nobody mutates them."""
+    return UI_KINDS[key].analyse(ctrl, QuarterCar(), road)
 
 
 def _windows(res) -> dict:
@@ -416,31 +340,14 @@ def why_lines(ctrl, scen, att) -> list[str]:
     return lines
 
 
-def sliding_line(fig: dict) -> str:
-    """The readout's sentence of :func:`qcar_web.sliding.run_figures`."""
-    reach = fig["reaching_time_s"]
-    reached = ("never reached the surface |s| <= eps" if reach is None else
-               "started on the surface |s| <= eps (the run begins at rest)" if reach == 0 else
-               f"reached the surface |s| <= eps {1e3 * reach:.0f} ms after switch-on")
-    return (f"sliding mode: {reached}; in the steady window on the surface "
-            f"{100 * fig['fraction_on_surface']:.0f} % of the time, switching "
-            f"{fig['switching_rate_hz']:.0f} times/s, {100 * fig['hf_force_fraction']:.0f} % of "
-            f"the force power above 50 Hz, a phase at its current cap "
-            f"{100 * fig['fraction_at_limit']:.0f} % of the time")
-
-
 def _build_and_run(key: str, params: dict) -> tuple:
-    """``(controller, scenario, LQ design or None, Results)`` of a cleaned design; raises
-    one of :data:`DESIGN_ERRORS` when it cannot be built (an infeasible LQ design included)
-    or run."""
+    """``(controller, scenario, None, Results)`` of a cleaned design; raises one of
+    :data:`DESIGN_ERRORS` when it cannot be built (its kind's preflight: an infeasible LQ
+    design) or run.  (The third item, once the LQ design, is kept for the callers' unpacking.)"""
     ctrl = controller_from_params(key, params)
     scen = scenario_from_params(params)
-    design = None
-    if key == "lq":
-        design = ctrl.design()
-        if not design.feasible:
-            raise ValueError(" ".join(design.notes))
-    return ctrl, scen, design, simulate(ctrl, **scen.kwargs())
+    KINDS[key].check(ctrl)
+    return ctrl, scen, None, simulate(ctrl, **scen.kwargs())
 
 
 def _cannot_run(exc) -> str:
@@ -452,26 +359,12 @@ def _diverged(res) -> str:
     return f"The loop is unstable: the run diverged at t = {t_end:.2f} s, so nothing is plotted."
 
 
-def _run_detail(key: str, ctrl, params: dict, res, design) -> dict | None:
-    """The detail figure of a run that did not diverge, for the controllers whose detail
-    comes from the run or the rule base (the LQ's estimates, the fuzzy surface, the
-    sliding-mode phase plane); None for the lead-lag (its |S| comes with the loop)."""
-    if key == "lq":
-        return fg.estimates_figure(res.t, res.controller_states[:, list(ESTIMATE_STATES)],
-                                   res.state[:, :4], design.observer_poles, res.controller_on)
-    if key == "fuzzy":
-        return fg.fuzzy_figure(ctrl, params["fz-error"])
-    if key == "smc":
-        meas = res.measurements
-        y, yd, lx, ly = ctrl.phase_plane(meas[:, MEAS_SPRUNG_POS], meas[:, MEAS_SPRUNG_VEL])
-        surf = sliding.surface_signal(ctrl, meas)
-        caps = res.actuator.phase_limits_a(hardware=not res.ideal)
-        return fg.phase_plane_figure(
-            y, yd, lx, ly, ctrl.eps, ctrl.w1, ctrl.w2, res.controller_on,
-            title="Sliding-mode phase plane (Fig. 23), as the guard sees it (measured)",
-            phases=sliding.phase_labels(surf, ctrl.eps, res.dt_s, res.controller_on),
-            at_limit=sliding.at_limit_mask(res.phase_currents, caps))
-    return None
+def _run_detail(key: str, ctrl, params: dict, res) -> dict | None:
+    """The detail figure of a run that did not diverge, for the kinds whose detail comes
+    from the run or the rule base (the LQ's estimates, the fuzzy surface, the sliding-mode
+    phase plane); None for a kind whose detail comes with the loop (the lead-lag's |S|)."""
+    ui = UI_KINDS[key]
+    return ui.run_detail(ctrl, params, res) if ui.detail_from_run else None
 
 
 def detail(controller, params) -> dict | None:
@@ -486,17 +379,17 @@ def detail(controller, params) -> dict | None:
     key, _ = clean_controller(controller)
     params, _ = clean_params(params)
     try:
-        ctrl, scen, design, res = _build_and_run(key, params)
+        ctrl, scen, _, res = _build_and_run(key, params)
     except DESIGN_ERRORS as exc:
         return fg.empty_figure(_cannot_run(exc))
     if res.diverged:
         return fg.empty_figure(_diverged(res))
-    if key == "leadlag":
+    if not UI_KINDS[key].detail_from_run:
         try:
             return loop_analysis(key, ctrl, scen)[1]
         except DESIGN_ERRORS:
             return None
-    return _run_detail(key, ctrl, params, res, design)
+    return _run_detail(key, ctrl, params, res)
 
 
 def evaluate(controller, params, extras=(), detail: bool = True) -> dict:
@@ -519,10 +412,13 @@ def evaluate(controller, params, extras=(), detail: bool = True) -> dict:
     notices = ([note] if note else []) + notices
     extras = [e for e in (extras or []) if isinstance(e, str) and e in EXTRA_CHOICES]
     try:
-        ctrl, scen, design, res = _build_and_run(key, params)
+        ctrl, scen, _, res = _build_and_run(key, params)
     except DESIGN_ERRORS as exc:
         return _failed(_cannot_run(exc), notices)
-    thesis = (f"thesis, measured on the bed: {THESIS_ATTENUATION_PCT[key]:.0f} %"
+    ui = UI_KINDS[key]
+    thesis = ("thesis: this controller was not run in the thesis"
+              if key not in THESIS_ATTENUATION_PCT else
+              f"thesis, measured on the bed: {THESIS_ATTENUATION_PCT[key]:.0f} %"
               if thesis_applies(scen.road) else
               "thesis: measured only on its 3.5 Hz, 30 mm cam, not on this road")
     try:
@@ -568,9 +464,8 @@ def evaluate(controller, params, extras=(), detail: bool = True) -> dict:
     elif att is None:
         warnings.append("No attenuation: the run needs a controller-on and an off phase with "
                         "motion to compare.")
-    if key == "lq":
-        notes = [n for n in ctrl.design_notes() if "not asymptotically stable" in n]
-        warnings += notes
+    if ui.design_warnings is not None:
+        warnings += ui.design_warnings(ctrl)
     ceiling, why = limit_ceiling(scen)
     peak_a = float(np.max(np.abs(res.phase_currents))) if res.t.size else 0.0
     lines = [thesis, f"peak phase current {peak_a:.2f} A over the whole run "
@@ -586,12 +481,12 @@ def evaluate(controller, params, extras=(), detail: bool = True) -> dict:
                                 scen.actuator.amp_limit_a,
                                 force_n=res.force if "force" in extras else None,
                                 dac_v=res.dac_voltages if "dac" in extras else None)
-    detail_shown = drawn is not None or key != "leadlag"
-    from_run = key != "leadlag"
+    from_run = ui.detail_from_run
+    detail_shown = drawn is not None or from_run
     if detail and from_run:
-        drawn = _run_detail(key, ctrl, params, res, design)
-    if key == "smc":
-        lines.append(sliding_line(sliding.run_figures(ctrl, res)))
+        drawn = _run_detail(key, ctrl, params, res)
+    if ui.readout_lines is not None:
+        lines += ui.readout_lines(ctrl, res)
     measures.update(requirements.run_measures(att, peak_a, _travel_on_m(res), windows))
     return {"loop": loop_fig, "response": response, "current": current, "detail": drawn,
             "detail_shown": detail_shown, "detail_from_run": from_run,
@@ -689,7 +584,8 @@ def compare_view(fkey: tuple) -> dict:
     params = dict(fkey)
     rows, runs = compare(params)
     cam = isinstance(scenario_from_params(params).road, CamRoad)
-    return {"rows": rows, "figure": fg.compare_figure(runs), "caption": scenario_caption(params),
+    return {"rows": rows, "figure": fg.compare_figure(
+        runs, {k: ui.color for k, ui in UI_KINDS.items()}), "caption": scenario_caption(params),
             "measure": "model attenuation" if cam else "RMS sprung-acceleration reduction "
                                                        "vs passive"}
 
@@ -723,7 +619,8 @@ def compare(params) -> tuple[list[dict], list]:
     rows, runs = [], []
     for key, cls in CONTROLLERS.items():
         row = {"key": key, "controller": cls.label,
-               "thesis_pct": THESIS_ATTENUATION_PCT[key] if thesis_applies(scen.road) else None}
+               "thesis_pct": THESIS_ATTENUATION_PCT.get(key) if thesis_applies(scen.road)
+               else None}
         try:
             ctrl = controller_from_params(key, params)
             res = simulate(ctrl, **scen.kwargs())

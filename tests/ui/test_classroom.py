@@ -5,6 +5,7 @@ import re
 from qcar_web.params import ALL_PARAMS, DEFAULTS
 from qcar_web.ui import figures as fg
 from qcar_web.ui import layout, state, views
+from qcar_web.ui.kinds import UI_KINDS
 
 
 def test_classroom_keys_ride_along_the_design_link():
@@ -48,7 +49,7 @@ def test_log_marks_stay_readable():
 
 def test_one_palette_everywhere():
     palette = {c.lower() for c in fg.OKABE_ITO.values()}
-    used = {*fg.PHASE_COLORS, *fg.COLORWAY, *fg.CONTROLLER_COLORS.values(), fg.ROAD_COLOR,
+    used = {*fg.PHASE_COLORS, *fg.COLORWAY, *(ui.color for ui in UI_KINDS.values()), fg.ROAD_COLOR,
             fg.DESIGN_LIMIT_COLOR, fg.AMP_LIMIT_COLOR}
     assert {c.lower() for c in used} <= palette
     source = open(fg.__file__, encoding="utf-8").read()

@@ -17,6 +17,7 @@ from qcar_web.ui import design_panel, state, views
 from qcar_web.ui import designtools as dt
 from qcar_web.ui import figures as fg
 from qcar_web.ui import loopviews as lv
+from qcar_web.ui.kinds import UI_KINDS
 from tests.helpers import as_go, assert_finite_figure
 
 KEY = views.design_key("leadlag", DEFAULTS)
@@ -70,7 +71,7 @@ def test_a_moved_pz_handle_sets_its_corner_and_others_stay():
 
 def test_dragging_the_gain_handle_up_6_db_doubles_the_gain():
     bode = views.evaluate("leadlag", DEFAULTS)["loop"]
-    out = lv.bode_tools(bode, "leadlag", LeadLag(), 30.0)
+    out = lv.bode_tools(bode, UI_KINDS["leadlag"].bode_handles, LeadLag(), 30.0)
     (h,) = out["handles"]
     assert h["name"] == "ll-gain" and out["figure"]["layout"]["shapes"][0] == h
     # the handle sits on |L| at the gain crossover

@@ -5,11 +5,11 @@ Everything in the package that differs between controllers asks the kind: the pa
 module here (or a controller module with its ``KIND``), its dashboard side in
 :mod:`qcar_web.ui.kinds`, and one entry below.  No Dash here.
 """
-from . import fuzzy, leadlag, lq, smc
+from . import fuzzy, leadlag, lq, skyhook, smc
 from .base import Kind, registry
 
 #: Every controller kind by key, in the order the dashboard lists them (the thesis's first).
-KINDS: dict[str, Kind] = registry(leadlag.KIND, lq.KIND, fuzzy.KIND, smc.KIND)
+KINDS: dict[str, Kind] = registry(leadlag.KIND, lq.KIND, fuzzy.KIND, smc.KIND, skyhook.KIND)
 
 #: The controller classes by key (what ``qw.CONTROLLERS`` has always been).
 CONTROLLERS = {key: kind.cls for key, kind in KINDS.items()}

@@ -36,7 +36,7 @@ class StudySpec:
 
     ``kind``: ``"sweep"`` (one parameter ``param_id`` of ``controller``; the controller
     attribute swept is the parameter's :attr:`~qcar_web.params.ParamSpec.field`),
-    ``"frequency"`` (cam frequency, all four controllers) or ``"autotune"`` (the store's
+    ``"frequency"`` (cam frequency, every controller) or ``"autotune"`` (the store's
     controller; ``points`` = evaluations).  ``low``/``high``/``points`` are the form's
     defaults; ``max_points`` bounds the work.
     """
@@ -92,7 +92,7 @@ STUDIES: dict[str, StudySpec] = {s.key: s for s in (
     *_q_studies(),
     StudySpec("ll-gain", "Lead-lag: gain K", "sweep", "leadlag", "ll-gain", 1.0, 100.0,
               13, 200),
-    StudySpec("road-freq", "Road frequency 2-8 Hz, all four controllers", "frequency",
+    StudySpec("road-freq", "Road frequency 2-8 Hz, every controller", "frequency",
               param_id="road-freq", low=2.0, high=8.0, points=13,
               max_points=sweeps.MAX_RUNS // len(CONTROLLERS)),
     StudySpec("autotune", "Auto-tune the selected controller's gain (current and time at "

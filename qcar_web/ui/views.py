@@ -9,7 +9,7 @@ the result to Dash; everything here can be tested and memoized on tuples of scal
 - :func:`evaluate` (:func:`evaluate_view` cached): design, run, loop analysis and figures;
 - :func:`detail` (:func:`detail_view` cached): the detail box's figure alone (drawn only
   while the box is on screen);
-- :func:`compare` (:func:`compare_view` cached): all four controllers on one scenario;
+- :func:`compare` (:func:`compare_view` cached): every controller on one scenario;
 - :func:`traces_csv`: the run as CSV.
 
 Every input is validated through :mod:`qcar_web.params` (a browser can post anything);
@@ -605,7 +605,7 @@ def scenario_caption(params) -> str:
 
 
 def compare(params) -> tuple[list[dict], list]:
-    """Run all four controllers on one scenario: ``(table rows, runs for the figure)``.
+    """Run every controller on one scenario: ``(table rows, runs for the figure)``.
 
     Each row: ``attenuation_pct`` (the cam's attenuation; on other roads the RMS
     sprung-acceleration reduction against the passive run of the same road, as the Tune

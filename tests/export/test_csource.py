@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 from scipy import signal
 
-from qcar_web import Fuzzy, LeadLag, LQServo, SlidingMode, drive, export, simulate
+from qcar_web import CONTROLLERS, Fuzzy, LeadLag, LQServo, SlidingMode, drive, export, simulate
 from qcar_web.export.csource import HEADER, SOURCE
 
 CC = shutil.which("cc")
@@ -20,7 +20,10 @@ CFLAGS = ["-std=c99", "-Wall", "-Wextra", "-Werror", "-pedantic", "-O2"]
 #: Agreement required between the C controller and LoopForm.respond, relative.
 RTOL = 1e-9
 DESIGNS = {"leadlag": LeadLag(), "lq": LQServo(), "fuzzy": Fuzzy(), "smc": SlidingMode(),
-           "smc-boundary": SlidingMode(guard="boundary"), "smc-sign": SlidingMode(guard="sign")}
+           "smc-boundary": SlidingMode(guard="boundary"), "smc-sign": SlidingMode(guard="sign"),
+           # every other registered kind at its defaults (the registry's contract)
+           **{k: cls() for k, cls in CONTROLLERS.items() if k not in ("leadlag", "lq", "fuzzy",
+                                                                     "smc")}}
 DRIVER = r"""
 #include <stdio.h>
 #include <string.h>

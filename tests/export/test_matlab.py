@@ -16,13 +16,13 @@ OCTAVE = shutil.which("octave-cli")
 pytestmark = pytest.mark.skipif(
     OCTAVE is None, reason="octave-cli is not installed (bin/setup --dev installs Debian's "
                            "octave and octave-control)")
-DESIGNS = {"leadlag": qw.LeadLag(), "lq": qw.LQServo(), "fuzzy": qw.Fuzzy(),
-           "smc": qw.SlidingMode()}
+#: Every registered kind at its defaults (the thesis's four first).
+DESIGNS = {k: cls() for k, cls in qw.CONTROLLERS.items()}
 #: |.m attenuation - library's|, points: the .m holds the road velocity over each sample
 #: (c2d 'zoh'), the library interpolates it (measured: 1e-4 to 8e-4 points); the sliding mode
 #: rides its current limit with a linearly unstable equivalent control, so a different road
 #: hold moves its bounded orbit more (measured 0.09 points).
-ATT_TOL = {"leadlag": 0.01, "lq": 0.01, "fuzzy": 0.01, "smc": 0.5}
+ATT_TOL = {"smc": 0.5}
 
 
 @pytest.fixture(scope="module")
@@ -100,5 +100,5 @@ def test_attenuation_is_the_librarys(name, octave_results):
             assert np.isnan(got[key][0])
             assert any("diverged" in ln for ln in got["_text"])
         else:
-            assert abs(got[key][0] - res.attenuation_pct) <= ATT_TOL[name]
+            assert abs(got[key][0] - res.attenuation_pct) <= ATT_TOL.get(name, 0.01)
     assert "attenuation_pct" in got

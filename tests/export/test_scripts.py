@@ -12,6 +12,7 @@ import pytest
 
 import qcar_web as qw
 from qcar_web import analysis, export
+from qcar_web.kinds import KINDS
 from qcar_web.params import DEFAULTS, scenario_from_params
 from tests.helpers import ROOT
 
@@ -21,8 +22,7 @@ CLEAN = ("import runpy, sys; sys.modules['qcar_web'] = None; sys.argv = sys.argv
          "runpy.run_path(sys.argv[0], run_name='__main__')")
 SCEN = scenario_from_params({**DEFAULTS, "road-freq": 4.0, "current-limit": 5.0,
                              "duration": 6.0, "switch-off": 3.0})
-CASES = {"leadlag": (qw.LeadLag(), None), "lq": (qw.LQServo(), None),
-         "fuzzy": (qw.Fuzzy(), None), "smc": (qw.SlidingMode(), None),
+CASES = {**{k: (cls(), None) for k, cls in qw.CONTROLLERS.items()},   # every kind
          "leadlag-prewarp-scen": (qw.LeadLag(gain=9.0, prewarp_hz=3.5), SCEN),
          "lq-model-a-scen": (qw.LQServo(integrator=False, noise_input="plant"), SCEN)}
 #: Agreement of the attenuations, points.  The sliding mode's sampled equivalent control is
@@ -42,13 +42,16 @@ def _library(ctrl, scen):
         res = qw.simulate(ctrl, limit_in_ideal=limit, **run)
         out[key] = None if res.diverged else res.attenuation_pct
     plant = qw.QuarterCar()
+    # the kind's loops, each built here independently of the kind's own hook
     if ctrl.key == "leadlag":
         out["margins"] = {"L = CG": analysis.margins(analysis.continuous_loop(plant, ctrl))}
-    elif ctrl.key == "lq":
-        out["margins"] = {f"L model {m}": analysis.margins(ctrl.loop_tf(plant, model=m))
-                          for m in "ab"}
+    elif ctrl.key in ("lq", "skyhook"):
+        names = {"lq": {"a": "L model a", "b": "L model b"}, "skyhook": {"": "L = K G"}}
+        out["margins"] = {n: analysis.margins(ctrl.loop_tf(plant, **({"model": m} if m else {})))
+                          for m, n in names[ctrl.key].items()}
     else:
         out["margins"] = {}
+    assert set(out["margins"]) == {n for n, _ in KINDS[ctrl.key].loops(ctrl, plant)}
     return out
 
 

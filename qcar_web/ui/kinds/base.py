@@ -112,27 +112,31 @@ def loop_curves(loop, omega) -> tuple:
 
 
 def linear_analysis(kind: Kind, ctrl, plant: QuarterCar, road: float | None, title: str,
-                    with_plant: bool = False, warn_unstable: bool = False) -> tuple:
+                    with_plant: bool = False, warn_unstable: bool = False,
+                    sensitivity_detail: bool = False) -> tuple:
     """The loop figure of a kind's :meth:`~qcar_web.kinds.base.Kind.loops` (each loop's Bode
-    and margins; ``with_plant``: G drawn first), the margin lines, a warning when the loop
-    the design runs is unstable (``warn_unstable``) and the requirements' loop measures of
-    that loop."""
+    and margins; ``with_plant``: G drawn first), the sensitivity |S| of the loop the design
+    runs as the detail (``sensitivity_detail``, else None), the margin lines, a warning when
+    that loop is unstable (``warn_unstable``) and the requirements' loop measures of it."""
     omega, gm, gp = plant_bode(plant, BODE_POINTS)
     running, _ = kind.loop_of_design(ctrl, plant)
     curves = [("G", omega, gm, gp)] if with_plant else []
-    mgs, lines, warnings, loop_m = [], [], [], {}
+    mgs, lines, warnings, loop_m, detail = [], [], [], {}, None
     for name, loop in kind.loops(ctrl, plant):
         r, m, p, mg = loop_curves(loop, omega)
         curves.append((name, omega, m, p))
         mgs.append((name, mg))
         lines.append(fmt_margins(name, mg))
         if name == running:
-            loop_m = requirements.loop_measures(mg, analysis.sensitivity(r, omega))
+            s_db = analysis.sensitivity(r, omega)
+            loop_m = requirements.loop_measures(mg, s_db)
+            if sensitivity_detail:
+                detail = fg.sensitivity_figure(omega, s_db, road_rad_s=road)
             if warn_unstable and not mg.stable:
                 warnings.append(f"The continuous loop {name} is unstable (closed-loop poles "
                                 "in the right half-plane).")
     fig = fg.bode_figure(curves, mgs, road_rad_s=road, title=title)
-    return fig, None, tuple(lines), tuple(warnings), loop_m
+    return fig, detail, tuple(lines), tuple(warnings), loop_m
 
 
 @functools.lru_cache(maxsize=64)

@@ -1,9 +1,9 @@
 """The classroom load of ``python -m qcar_web perf``: locust users moving a slider once a second.
 
-Run by :func:`qcar_web.perf.measure_load` from its own venv (``bin/setup --load`` makes
+Run by :func:`qcar_web.tools.perf.measure_load` from its own venv (``bin/setup --load`` makes
 ``.venv-load`` from ``requirements-load.lock``; locust needs urllib3 2, the dev venv pins 1.26
 for Selenium), so this file imports nothing of the project: the requests come from a *plan*,
-JSON written by :mod:`qcar_web.perf` with :mod:`qcar_web.ui.dashreq` (the path in
+JSON written by :mod:`qcar_web.tools.perf` with :mod:`qcar_web.ui.dashreq` (the path in
 ``QCAR_LOAD_PLAN``):
 
 - ``figures``: the figures' callback body, with the design store the page holds for the
@@ -20,7 +20,7 @@ JSON written by :mod:`qcar_web.perf` with :mod:`qcar_web.ui.dashreq` (the path i
 
 Each change is what the browser sends for it since the state bookkeeping runs in the page
 (``assets/state_sync.js``): the page writes the new value into the design store (a value in
-range goes in as it is; :func:`qcar_web.perf.load_plan` checks that against the server's
+range goes in as it is; :func:`qcar_web.tools.perf.load_plan` checks that against the server's
 logic), the URL and the permalink, with no request; then one request, ``figures``.  Locust
 records it as ``figures`` and, as ``slider change``, the whole chain (the store update and
 the figures' round trip, from the first byte sent to the last byte received); a non-200

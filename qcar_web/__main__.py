@@ -1,10 +1,10 @@
 """Command line: ``python -m qcar_web report [--json] [--eps-sweep]``, ``bench``, ``perf``
-and ``montecarlo`` (:mod:`qcar_web.montecarlo_bench`).
+and ``montecarlo`` (:mod:`qcar_web.tools.montecarlo_bench`).
 
 ``report`` prints the reproduction table of :mod:`qcar_web.report` (``--json``: the data as
 JSON; ``--eps-sweep``: also the sliding-mode guard sweep of Figs. 20-22).  ``bench`` runs
-:mod:`qcar_web.bench` and ``perf`` :mod:`qcar_web.perf` (service level), imported only when
-asked for.
+:mod:`qcar_web.tools.bench` and ``perf`` :mod:`qcar_web.tools.perf` (service level), imported
+only when asked for.
 """
 from __future__ import annotations
 
@@ -31,11 +31,11 @@ def _report(args) -> int:
 
 def _bench(args) -> int:
     try:
-        bench = importlib.import_module("qcar_web.bench")
+        bench = importlib.import_module("qcar_web.tools.bench")
     except ModuleNotFoundError as exc:
-        if exc.name not in (None, "qcar_web.bench"):
+        if exc.name not in (None, "qcar_web.tools.bench"):
             raise
-        print("qcar_web bench: the benchmark module qcar_web.bench is not installed",
+        print("qcar_web bench: the benchmark module qcar_web.tools.bench is not installed",
               file=sys.stderr)
         return 2
     result = bench.main(args.args)
@@ -53,17 +53,18 @@ def main(argv=None) -> int:
                      help="add the sliding-mode eps sweep 0.002 ... 0.009")
     rep.set_defaults(func=_report)
     ben = sub.add_parser("bench", help="time each controller's 10 s run")
-    ben.add_argument("args", nargs=argparse.REMAINDER, help="passed to qcar_web.bench.main")
+    ben.add_argument("args", nargs=argparse.REMAINDER, help="passed to qcar_web.tools.bench.main")
     ben.set_defaults(func=_bench)
     prf = sub.add_parser("perf",
                          help="service benchmarks of issue 5 (latency, payload, load, startup)")
-    prf.add_argument("args", nargs=argparse.REMAINDER, help="passed to qcar_web.perf.main")
-    prf.set_defaults(func=lambda a: int(importlib.import_module("qcar_web.perf").main(a.args) or 0))
+    prf.add_argument("args", nargs=argparse.REMAINDER, help="passed to qcar_web.tools.perf.main")
+    prf.set_defaults(func=lambda a: int(importlib.import_module(
+        "qcar_web.tools.perf").main(a.args) or 0))
     mcb = sub.add_parser("montecarlo", help="time the Monte Carlo batch (1000 samples x 10 s)")
     mcb.add_argument("args", nargs=argparse.REMAINDER,
-                     help="passed to qcar_web.montecarlo_bench.main")
+                     help="passed to qcar_web.tools.montecarlo_bench.main")
     mcb.set_defaults(func=lambda a: int(importlib.import_module(
-        "qcar_web.montecarlo_bench").main(a.args) or 0))
+        "qcar_web.tools.montecarlo_bench").main(a.args) or 0))
     argv = sys.argv[1:] if argv is None else list(argv)
     # their options belong to their own parsers
     if argv and argv[0] in ("bench", "perf", "montecarlo"):

@@ -43,7 +43,7 @@ from .actuator import (
     AP_GAMMA_RAD_PER_M,
     AP_OFFSET_M,
 )
-from .loopform import (
+from .kernelspec import (
     GUARD_BOUNDARY,
     GUARD_DEADBAND,
     N_MEAS,

@@ -41,21 +41,21 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-N_MEAS = 4
-N_OUT = 2
-
-MEAS_SPRUNG_VEL = 0
-MEAS_UNSPRUNG_VEL = 1
-MEAS_DEFLECTION = 2
-MEAS_SPRUNG_POS = 3
-
-STAGE_LINEAR = 0
-STAGE_TABLE = 1
-STAGE_SWITCH = 2
-
-GUARD_DEADBAND = 0
-GUARD_BOUNDARY = 1
-GUARD_SIGN = 2
+from .engine import controller_response
+from .kernelspec import (  # noqa: F401  (the loop's vocabulary, public here as always)
+    GUARD_BOUNDARY,
+    GUARD_DEADBAND,
+    GUARD_SIGN,
+    MEAS_DEFLECTION,
+    MEAS_SPRUNG_POS,
+    MEAS_SPRUNG_VEL,
+    MEAS_UNSPRUNG_VEL,
+    N_MEAS,
+    N_OUT,
+    STAGE_LINEAR,
+    STAGE_SWITCH,
+    STAGE_TABLE,
+)
 
 
 def _f64(name: str, a, shape: tuple) -> np.ndarray:
@@ -153,8 +153,6 @@ class LoopForm:
         ``force_command`` reproduces its controller exactly.  None: the command itself (no
         limit), as the exported C controller's ``qcar_step`` does.
         """
-        from .engine import controller_response
-
         meas = np.asarray(measurements, dtype=np.float64)
         if meas.ndim != 2 or meas.shape[1] != N_MEAS:
             raise ValueError(f"measurements must have shape (n, {N_MEAS}), got {meas.shape}")

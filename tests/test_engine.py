@@ -6,8 +6,8 @@ from scipy.integrate import solve_ivp
 
 from qcar_web import engine
 from qcar_web.actuator import Actuator, drive, forward_park, inverse_park
-from qcar_web.controllers import CONTROLLERS
 from qcar_web.engine import discretize
+from qcar_web.kinds import CONTROLLERS
 from qcar_web.loopform import (
     GUARD_BOUNDARY,
     GUARD_DEADBAND,

@@ -69,7 +69,9 @@ def test_json_shape(data):
                         "gain_margin_db", "phase_margin_deg"},
             "lq": {"attenuation_pct", "peak_phase_current_a", "gains", "kalman_gain"},
             "fuzzy": {"attenuation_pct", "peak_phase_current_a", "force_at_error"},
-            "smc": {"attenuation_pct", "peak_phase_current_a"}}
+            "smc": {"attenuation_pct", "peak_phase_current_a"},
+            # a kind the thesis did not run: its run rows, no thesis figures
+            "skyhook": {"attenuation_pct", "peak_phase_current_a"}}
     assert set(d["controllers"]) == set(want)
     for key, keys in want.items():
         assert keys <= set(d["controllers"][key]), key
@@ -161,9 +163,9 @@ def test_cli_report_json():
 
 
 def test_cli_bench_missing_module(monkeypatch, capsys):
-    monkeypatch.setitem(sys.modules, "qcar_web.bench", None)   # import now fails
+    monkeypatch.setitem(sys.modules, "qcar_web.tools.bench", None)   # import now fails
     assert main(["bench"]) == 2
-    assert "qcar_web.bench" in capsys.readouterr().err
+    assert "qcar_web.tools.bench" in capsys.readouterr().err
 
 
 def test_fuzzy_defaults_are_the_fit_of_the_two_stated_forces():

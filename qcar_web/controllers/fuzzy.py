@@ -331,18 +331,6 @@ class Fuzzy:
                                    for s in getattr(self, name))
         return dataclasses.replace(self, **changes, **sets)
 
-    def to_fis(self, name: str = "qcar_fuzzy") -> str:
-        """This system in the Fuzzy Logic Toolbox's ``.fis`` text format (:mod:`.fis`)."""
-        from .fis import to_fis
-        return to_fis(self, name)
-
-    @classmethod
-    def from_fis(cls, text: str) -> Fuzzy:
-        """The system a ``.fis`` text describes (:func:`.fis.read_fis`); ``ValueError`` names
-        what is wrong."""
-        from .fis import read_fis
-        return read_fis(text).fuzzy
-
     # --- set geometry -------------------------------------------------------------------
     @property
     def input_names(self) -> tuple:

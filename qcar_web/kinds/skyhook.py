@@ -24,7 +24,7 @@ import control
 import numpy as np
 
 from ..codegen import fill, m_num, py_num
-from ..loopform import MEAS_SPRUNG_VEL, MEAS_UNSPRUNG_VEL, N_MEAS, N_OUT, LoopForm
+from ..loopform import MEAS_SPRUNG_VEL, MEAS_UNSPRUNG_VEL, N_MEAS, LoopForm, static_gain
 from ..paramspec import float_spec
 from ..plant import QuarterCar
 from ..validation import check_range
@@ -71,11 +71,10 @@ class Skyhook:
     def loop(self, plant: QuarterCar | None = None, dt_s: float = 1e-3) -> LoopForm:
         """The 1 kHz form: no states, the force a gain row on the measured velocities."""
         dt_s = check_range("dt_s (s)", dt_s, 0.0, 1.0, low_open=True)
-        dc = np.zeros((N_OUT, N_MEAS))
-        dc[0, MEAS_SPRUNG_VEL] = -self.c_sky_n_s_per_m
-        dc[0, MEAS_UNSPRUNG_VEL] = self.c_ground_n_s_per_m
-        return LoopForm(ac=np.zeros((0, 0)), bc=np.zeros((0, N_MEAS)), bu=np.zeros(0),
-                        cc=np.zeros((N_OUT, 0)), dc=dc, dt_s=dt_s)
+        gains = np.zeros(N_MEAS)
+        gains[MEAS_SPRUNG_VEL] = -self.c_sky_n_s_per_m
+        gains[MEAS_UNSPRUNG_VEL] = self.c_ground_n_s_per_m
+        return static_gain(gains, dt_s)
 
 
 PARAMS = (

@@ -1,6 +1,6 @@
 """Dash's ``/_dash-update-component`` requests, built the way the Dash renderer builds them.
 
-The one request replayer of the project: the service benchmark (:mod:`qcar_web.perf`) and
+The one request replayer of the project: the service benchmark (:mod:`qcar_web.tools.perf`) and
 the security tests (fuzzing, gunicorn faults) post these bodies.  Everything comes from the
 app's own ``/_dash-layout`` and ``/_dash-dependencies`` JSON; nothing about the callbacks is
 hard-coded.  Components are named by their page id (:func:`.ids.dom_id`: a pattern-matching

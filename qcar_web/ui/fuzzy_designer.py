@@ -20,7 +20,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..controllers import fuzzytext
-from ..controllers.fis import read_fis
+from ..controllers.fis import read_fis, to_fis
 from ..controllers.fuzzy import MAX_RULES, MAX_SETS, SHAPES, Fuzzy, FuzzyRule, FuzzySet
 from ..loopform import MEAS_SPRUNG_VEL
 from ..params import ALL_PARAMS, controller_from_params, parse_number, scenario_from_params
@@ -548,4 +548,4 @@ def apply_edit(params: dict, kind: str, payload) -> tuple[dict | None, str]:
 
 def fis_text(params: dict) -> str:
     """The design's fuzzy system as ``.fis`` text."""
-    return _design(params).to_fis()
+    return to_fis(_design(params))

@@ -18,7 +18,7 @@ from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
 from qcar_web import sweeps
-from qcar_web.controllers.fis import read_fis
+from qcar_web.controllers.fis import read_fis, to_fis
 from qcar_web.controllers.fuzzy import Fuzzy, FuzzyRule, FuzzySet
 
 F = Fuzzy()
@@ -139,9 +139,9 @@ def test_domain_change_scales_the_sets():
 
 # --- .fis ------------------------------------------------------------------------------------
 def test_fis_round_trip_is_exact():
-    assert Fuzzy.from_fis(F.to_fis()) == F
+    assert read_fis(to_fis(F)).fuzzy == F
     g = Fuzzy.from_knobs(in_domain_m_s=0.63, out_domain_n=41.7, psf_widening=0.123456789)
-    assert Fuzzy.from_fis(g.to_fis()) == g
+    assert read_fis(to_fis(g)).fuzzy == g
 
 
 def test_fis_round_trip_of_an_edited_asymmetric_system():
@@ -151,10 +151,10 @@ def test_fis_round_trip_of_an_edited_asymmetric_system():
     outs[2] = FuzzySet("NSF", "tri", (-7.25, -2.5, 0.0))
     rules = (*F.rules[:6], FuzzyRule("PLE", "PLF", 0.75), FuzzyRule("PSE", "PMF", 0.3))
     g = Fuzzy(inputs=tuple(ins), outputs=tuple(outs), rules=rules)
-    text = g.to_fis()
+    text = to_fis(g)
     assert "MF5='PSE':'trapmf',[0 0.13 0.21 0.43]" in text and "7, 7 (0.75) : 1" in text
     assert "AggMethod='sum'" in text and "NumRules=8" in text
-    assert Fuzzy.from_fis(text) == g
+    assert read_fis(text).fuzzy == g
 
 
 def test_matlab_written_fis_loads_with_a_note_on_aggregation():

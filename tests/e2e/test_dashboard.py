@@ -101,7 +101,7 @@ def _select_controller(duo, key) -> str:
 
 
 def _thesis(key):
-    from qcar_web.controllers import THESIS_ATTENUATION_PCT
+    from qcar_web.kinds import THESIS_ATTENUATION_PCT
     return f"{THESIS_ATTENUATION_PCT[key]:.0f}"
 
 

@@ -18,6 +18,7 @@ from urllib.parse import urlencode
 
 import pytest
 
+from qcar_web.kinds import CONTROLLERS
 from qcar_web.params import ALL_PARAMS
 from qcar_web.ui import create_app
 from qcar_web.ui.dashreq import UPDATE, discover
@@ -153,7 +154,7 @@ def _normal_requests_work(client, callbacks):
     cmp_ = next(cb for o, cb in by_out.items() if "compare-table" in o)
     resp, _ = _post(client, cmp_.body({**BASE, "compare-design.data": store}))
     table = json.dumps(_strict_json(resp.get_data(as_text=True))["response"])
-    assert table.count('"Tr"') == 5      # header + four controllers
+    assert table.count('"Tr"') == 1 + len(CONTROLLERS)      # header + a row per kind
 
 
 def test_fuzz_every_callback_input(env, tmp_path):

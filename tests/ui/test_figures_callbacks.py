@@ -198,10 +198,11 @@ def test_sync_state_paths():
 
 def test_compare_and_csv():
     rows, runs = V.compare(P.DEFAULTS)
-    assert [r["key"] for r in rows] == list(P.CONTROLLER_KEYS) and len(runs) == 4
+    n = len(P.CONTROLLER_KEYS)
+    assert [r["key"] for r in rows] == list(P.CONTROLLER_KEYS) and len(runs) == n
     assert all(r["attenuation_pct"] is not None for r in rows)
     fig = fg.compare_figure(runs)
-    assert len(as_go(fig).data) == 4
+    assert len(as_go(fig).data) == n
     csv = V.traces_csv("lq", P.DEFAULTS)
     lines = csv.splitlines()
     assert lines[0].startswith("t_s,") and len(lines) == 10_003
@@ -253,6 +254,6 @@ def test_compare_follows_the_road_and_shows_the_thesis_only_on_its_cam():
     assert view["measure"].startswith("RMS") and "bump" in view["caption"]
     cam = V.compare_view(V.full_key(P.DEFAULTS))
     assert cam["measure"] == "model attenuation" and "cam 3.5 Hz, 30 mm" in cam["caption"]
-    assert [r["thesis_pct"] for r in cam["rows"]] == [76, 70, 78, 55]
+    assert [r["thesis_pct"] for r in cam["rows"]] == [76, 70, 78, 55, None]   # + skyhook
     rows, _ = V.compare(dict(P.DEFAULTS, **{"road-freq": 5.0}))
     assert all(r["thesis_pct"] is None for r in rows)

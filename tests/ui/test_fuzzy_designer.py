@@ -4,6 +4,7 @@ import pytest
 
 from qcar_web import params as P
 from qcar_web.controllers import Fuzzy, fuzzytext
+from qcar_web.controllers.fis import read_fis, to_fis
 from qcar_web.controllers.fuzzy import MAX_SETS, FuzzyRule, FuzzySet
 from qcar_web.ui import fuzzy_designer as D
 from qcar_web.ui import ids, state, views
@@ -78,11 +79,11 @@ def test_edits_add_and_remove_rules_and_read_a_fis():
     edit, _ = D.apply_edit(params, "remove-rule", None)
     assert edit is None or len(fuzzytext.decode(edit["fz-sets"], 0.8, 30.0).rules) == 6
     g = Fuzzy.from_knobs(in_domain_m_s=0.5, out_domain_n=40.0, psf_widening=0.2)
-    edit, note = D.apply_edit(params, "fis", g.to_fis())
+    edit, note = D.apply_edit(params, "fis", to_fis(g))
     assert note.startswith("Loaded the .fis system") and edit["fz-in-domain"] == 0.5
     back = fuzzytext.decode(edit["fz-sets"], edit["fz-in-domain"], edit["fz-out-domain"])
     assert np.allclose(back.table()[2], g.table()[2], atol=1e-4)
-    edit, note = D.apply_edit(params, "fis", Fuzzy.from_knobs(in_domain_m_s=5.0).to_fis())
+    edit, note = D.apply_edit(params, "fis", to_fis(Fuzzy.from_knobs(in_domain_m_s=5.0)))
     assert edit is None and "outside the error domain" in note
     for junk in (None, 3, "", "[System]"):
         assert D.apply_edit(params, "fis", junk)[0] is None
@@ -132,7 +133,7 @@ def test_sets_up_to_the_fis_limit_then_a_sentence():
                                          "design holds; remove one first$"):
         D.add_set(fz, "input", "NLE")
     # the same limit as a .fis import's: what the grid makes, a .fis carries back
-    assert Fuzzy.from_fis(fz.to_fis()) == fz
+    assert read_fis(to_fis(fz)).fuzzy == fz
 
 
 def test_a_removed_set_takes_its_rules_and_a_gap_is_refused_naming_it():

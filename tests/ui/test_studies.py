@@ -62,14 +62,15 @@ def test_eps_sweep_runs_with_progress_and_draws():
     assert "eps" in as_go(fig).layout.xaxis2.title.text
 
 
-def test_frequency_sweep_all_four_controllers_on_one_plot():
+def test_frequency_sweep_every_controller_on_one_plot():
     r = S.run_study("road-freq", 2.0, 8.0, 4, "smc", FULL)
     assert [s["key"] for s in r["series"]] == list(P.CONTROLLER_KEYS)
     assert r["series"][0]["x"] == [2.0, 4.0, 6.0, 8.0]
     fig, _, _, targets = T.outputs(S.study_view(r))
     names = [t.name for t in as_go(fig).data]
-    assert names[:4] == [s["label"] for s in r["series"]]
-    assert len(names) == 8 and all(n.startswith("best, ") for n in names[4:])
+    n = len(P.CONTROLLER_KEYS)
+    assert names[:n] == [s["label"] for s in r["series"]]
+    assert len(names) == 2 * n and all(name.startswith("best, ") for name in names[n:])
     assert targets["traces"]["3"] == {"controller": "smc", "param": "road-freq",
                                       "x": [2.0, 4.0, 6.0, 8.0], "set": {"road": "cam"}}
     assert_finite_figure(fig)

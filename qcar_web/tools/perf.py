@@ -48,9 +48,9 @@ from pathlib import Path
 
 import numpy as np
 
+from ..params import ALL_PARAMS
+from ..ui import dashreq, ids, state, views
 from .bench import bench, write_figures
-from .params import ALL_PARAMS
-from .ui import dashreq, ids, state, views
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -335,8 +335,8 @@ def measure_answers(n: int = 40, seed: int = 2, profile_n: int = 10,
     import cProfile
     import pstats
 
-    from .params import DEFAULTS
-    from .ui import create_app
+    from ..params import DEFAULTS
+    from ..ui import create_app
     cache_dir = tempfile.mkdtemp(prefix="qcar-answers-")
     saved = os.environ.get("QCAR_CACHE_DIR")
     os.environ["QCAR_CACHE_DIR"] = cache_dir            # a fresh cache: no hits from before

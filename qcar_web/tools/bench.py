@@ -16,13 +16,13 @@ import time
 import control
 import numpy as np
 
-from .engine import discretize
-from .kinds import CONTROLLERS, KINDS
-from .linearloop import closed_loop
-from .loopform import LoopForm
-from .plant import QuarterCar
-from .road import CamRoad
-from .simulation import run, simulate
+from ..engine import discretize
+from ..kinds import CONTROLLERS, KINDS
+from ..linearloop import closed_loop
+from ..loopform import LoopForm
+from ..plant import QuarterCar
+from ..road import CamRoad
+from ..simulation import run, simulate
 
 
 def _times_ms(fn, repeat: int) -> tuple[float, float]:

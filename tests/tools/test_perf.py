@@ -1,6 +1,6 @@
 """The service benchmark's bookkeeping (no server, no timing): access-log parsing, the
 locust plan's slots and the targets table."""
-from qcar_web import perf
+from qcar_web.tools import perf
 from qcar_web.ui import dashreq, ids
 
 

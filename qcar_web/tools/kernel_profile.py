@@ -1,4 +1,4 @@
-"""Where a bed-mode sample's time goes: ``python -m qcar_web.kernel_profile [--json PATH]``.
+"""Where a bed-mode sample's time goes: ``python -m qcar_web.tools.kernel_profile [--json PATH]``.
 
 The kernel's stages are inlined into one loop and overlap in the processor, so timing them
 one by one says little.  This benchmark instead removes one stage's work at a time (an
@@ -26,14 +26,14 @@ from pathlib import Path
 import numba
 import numpy as np
 
-from . import engine
-from .actuator import Actuator
+from .. import engine
+from ..actuator import Actuator
+from ..kinds import CONTROLLERS
+from ..plant import QuarterCar
+from ..road import CamRoad
+from ..sensors import SP_ACCEL_NOISE_M_S2, SP_LVDT_NOISE_M, Sensors
+from ..simulation import _run_mask, default_schedule, road_samples
 from .bench import write_figures
-from .kinds import CONTROLLERS
-from .plant import QuarterCar
-from .road import CamRoad
-from .sensors import SP_ACCEL_NOISE_M_S2, SP_LVDT_NOISE_M, Sensors
-from .simulation import _run_mask, default_schedule, road_samples
 
 #: name -> (what it removes, [(text of engine.py, stand-in), ...]).  ``null`` removes nothing:
 #: the same source compiled as a variant, the control the others are measured against (in
@@ -173,7 +173,8 @@ def format_profile(res: dict) -> str:
 
 def main(argv=None) -> int:
     import argparse
-    ap = argparse.ArgumentParser(prog="python -m qcar_web.kernel_profile", description=__doc__,
+    ap = argparse.ArgumentParser(prog="python -m qcar_web.tools.kernel_profile",
+                                 description=__doc__,
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--json", default="bench-results/kernel-stages.json")
     ap.add_argument("--repeat", type=int, default=200)

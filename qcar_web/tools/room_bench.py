@@ -1,9 +1,9 @@
 """Class-room load: does a room of polling students slow the teacher's slider down?
 
-``python -m qcar_web.room_bench [--students 60] [--seconds 40] [--json PATH]`` starts gunicorn
+``python -m qcar_web.tools.room_bench [--students 60] [--seconds 40] [--json PATH]`` starts gunicorn
 with 2 workers (the project's gunicorn.conf.py, loopback, the rooms in a fresh SQLite file),
 measures 60 slider changes of the lead-lag gain alone (the client's wall time of the chain:
-state sync, then figures, as :class:`qcar_web.perf.DashClient` replays them), then again while
+state sync, then figures, as :class:`qcar_web.tools.perf.DashClient` replays them), then again while
 ``students`` clients each post the room's poll callback once a second (the fastest the page
 polls: no back-off) and the teacher pushes a design every 10 s.  Writes the figures to
 ``bench-results/room.json`` (or ``--json``); asserts nothing.
@@ -23,8 +23,8 @@ from pathlib import Path
 
 import numpy as np
 
+from ..params import DEFAULTS
 from . import perf
-from .params import DEFAULTS
 
 
 def measure_chain(port: int, n: int = 60, seed: int = 3) -> dict:
@@ -72,7 +72,7 @@ def _student(port, code, stop, record):
 
 
 def room_bench(students: int = 60, seconds: float = 40.0) -> dict:
-    from .ui.rooms import SqliteRooms
+    from ..ui.rooms import SqliteRooms
 
     work = tempfile.mkdtemp(prefix="qcar-room-bench-")
     env = {"QCAR_CACHE_DIR": os.path.join(work, "cache"), "QCAR_ROOMS_DIR": work}
@@ -139,7 +139,7 @@ def room_bench(students: int = 60, seconds: float = 40.0) -> dict:
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m qcar_web.room_bench")
+    ap = argparse.ArgumentParser(prog="python -m qcar_web.tools.room_bench")
     ap.add_argument("--students", type=int, default=60)
     ap.add_argument("--seconds", type=float, default=40.0)
     ap.add_argument("--json", default=str(perf.ROOT / "bench-results" / "room.json"))

@@ -18,9 +18,9 @@ import time
 
 import numba
 
-from .batch import DEFAULT_SPREAD, monte_carlo
+from ..batch import DEFAULT_SPREAD, monte_carlo
+from ..kinds import CONTROLLERS
 from .bench import _times_ms
-from .kinds import CONTROLLERS
 
 
 def bench(n: int = 1000, repeat: int = 5) -> dict:

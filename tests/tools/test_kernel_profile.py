@@ -3,7 +3,8 @@ from pathlib import Path
 
 import pytest
 
-from qcar_web import engine, kernel_profile
+from qcar_web import engine
+from qcar_web.tools import kernel_profile
 
 
 @pytest.mark.parametrize("name", sorted(kernel_profile.ABLATIONS))

@@ -86,6 +86,23 @@
     }).map(function (k) { return [k, pairs.get(k)]; });
   }
 
+  /* state._named_reading: a named reading's two choices as `assumptions=NAME` where the
+     first of them stood (the default reading writes nothing). */
+  function namedReading(spec, items, params) {
+    const r = spec.reading;
+    if (!r || !r.params.every(function (p) { return own(params, p); })) { return items; }
+    let name = null;
+    r.named.forEach(function (nv) {
+      if (name === null && nv[1].every(function (v, k) { return params[r.params[k]] === v; })) {
+        name = nv[0];
+      }
+    });
+    if (name === null || name === r.default) { return items; }
+    const at = items.findIndex(function (kv) { return r.params.indexOf(kv[0]) >= 0; });
+    const rest = items.filter(function (kv) { return r.params.indexOf(kv[0]) < 0; });
+    return rest.slice(0, at).concat([[r.key, name]], rest.slice(at));
+  }
+
   /* state.to_query: the controller, the parameters off their defaults, the tab, `keep`. */
   function toQuery(spec, controller, params, tab, keep) {
     const items = [["controller", controller]];
@@ -95,10 +112,11 @@
         items.push([pid, fmt(row, params[pid])]);
       }
     });
+    const named = namedReading(spec, items, params);
     if (spec.tabs.indexOf(tab) >= 0 && tab !== spec.default_tab) {
-      items.push([spec.tab_param, tab]);
+      named.push([spec.tab_param, tab]);
     }
-    return "?" + items.concat(keep || []).map(function (kv) {
+    return "?" + named.concat(keep || []).map(function (kv) {
       return quotePlus(kv[0]) + "=" + quotePlus(kv[1]);
     }).join("&");
   }

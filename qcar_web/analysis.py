@@ -461,22 +461,28 @@ def margins(loop, omega_max_rad_s: float | None = None) -> Margins:
     )
 
 
-# --- the current limit's ceiling on attenuation -------------------------------------------------
-#: Steps per cam period of the ceiling's force waveform: 128 is within 0.02 point of 256 and
-#: 1024 on the thesis's cams and takes ~15 ms (256: ~60 ms) per new road or actuator.
+# --- the current limit's bounds on attenuation ---------------------------------------------------
+#: Steps per cam period of the upper bound's force waveform: 128 is within 0.02 point of 256
+#: and 1024 on the thesis's cams and takes ~15 ms (256: ~60 ms) per new road or actuator.
 CEILING_POINTS = 128
+#: Most linear programs :func:`lower_bound` solves (each with bounds tightened to the path of
+#: the last answer).
+LOWER_BOUND_ITERATIONS = 25
 
 
 @dataclass(frozen=True, eq=False)
 class Ceiling:
-    """The best attenuation any controller can reach on a cam road, and the force that does it.
+    """An upper bound on the attenuation any controller can reach on a cam road, and the force
+    waveform that attains it (:func:`ceiling`).
 
     Attributes
     ----------
     attenuation_pct : float
-        Upper bound on ``(1 - p2p_on / p2p_off) * 100`` for every controller, %.
+        Upper bound on ``(1 - p2p_on / p2p_off) * 100`` for every controller, %: the optimum
+        over forces held on ``n_points`` steps, which approaches the bound over all bounded
+        forces from below as the steps shrink (within 0.1 point at 128 steps).
     force_bound_n : float
-        The largest force the design current limit allows at any commutation angle, N.
+        The largest force the current limits allow at any commutation angle, N.
     t_s, force_n, velocity_on_m_s, velocity_off_m_s : ndarray
         One period of the best force waveform and the sprung velocities with and without it.
     sinusoid_pct : float
@@ -490,6 +496,48 @@ class Ceiling:
     velocity_on_m_s: np.ndarray
     velocity_off_m_s: np.ndarray
     sinusoid_pct: float
+
+
+@dataclass(frozen=True, eq=False)
+class LowerBound:
+    """An attenuation some force reaches while respecting the current limit at its own
+    commutation angle along its own path (:func:`lower_bound`): what is achievable at least.
+
+    ``attenuation_pct``, %; ``force_n`` its waveform over one period (held on the steps of
+    ``t_s``); ``worst_angle_pct`` the attenuation of the best force held within the limit at
+    *every* angle (the iteration's fallback, achievable whatever the path); ``iterations``
+    the linear programs solved; ``converged``: the last one's force respects the limit on its
+    own path.
+    """
+
+    attenuation_pct: float
+    t_s: np.ndarray
+    force_n: np.ndarray
+    worst_angle_pct: float
+    iterations: int
+    converged: bool
+
+
+def _phase_caps(actuator, hardware: bool) -> np.ndarray:
+    """Each phase's current limit, A (3,): the design limit, and with ``hardware`` the D/A
+    through each amplifier's gain and the amplifiers' own limit."""
+    caps = np.full(3, float(actuator.design_limit_a))
+    if hardware:
+        caps = np.minimum(caps, np.minimum(actuator.dac_limit_v
+                                           * np.asarray(actuator.amp_gains_a_per_v),
+                                           actuator.amp_limit_a))
+    return caps
+
+
+def exact_force_limit_n(deflection_m, actuator, hardware: bool = True) -> np.ndarray:
+    """The largest force eq. (1) delivers unclipped at suspension deflection ``deflection_m``
+    (its commutation angle ``g (z + offset)``), N: ``min_p cap_p / (C |w_p(theta)|)``, every
+    phase within its limit (:func:`_phase_caps`)."""
+    ang = actuator.gamma_rad_per_m * (np.asarray(deflection_m, dtype=float) + actuator.offset_m)
+    w = np.abs(np.stack([2.0 * np.cos(ang), -np.cos(ang) + np.sqrt(3.0) * np.sin(ang),
+                         -np.cos(ang) - np.sqrt(3.0) * np.sin(ang)], axis=-1))
+    caps = _phase_caps(actuator, hardware)
+    return np.min(caps / (actuator.c_inv_a_per_n * np.maximum(w, 1e-300)), axis=-1)
 
 
 def force_bound_n(actuator, hardware: bool = True) -> float:
@@ -507,8 +555,7 @@ def force_bound_n(actuator, hardware: bool = True) -> float:
     if not hardware:
         return bound
     c = actuator.c_inv_a_per_n
-    caps = np.minimum(actuator.dac_limit_v * np.asarray(actuator.amp_gains_a_per_v),
-                      actuator.amp_limit_a)
+    caps = _phase_caps(actuator, True)
     theta = np.linspace(0.0, 2.0 * math.pi, 7201)
     w = 2.0 * np.cos(theta[:, None] - np.array([0.0, 2.0, -2.0]) * math.pi / 3.0)
     u = actuator.design_limit_a / (c * np.max(np.abs(w), axis=1))
@@ -518,96 +565,205 @@ def force_bound_n(actuator, hardware: bool = True) -> float:
 
 def _response(plant: QuarterCar, column: np.ndarray, omega_rad_s: np.ndarray) -> np.ndarray:
     """``xs'`` per unit input through ``column`` at ``j omega``: ``c (j w I - A)^-1 column``."""
-    a, c = plant.a, plant.c_velocity[0]
+    return _state_response(plant, column, omega_rad_s)[:, 0]
+
+
+def _state_response(plant: QuarterCar, column: np.ndarray, omega_rad_s) -> np.ndarray:
+    """Every state per unit input through ``column`` at ``j omega``, shape (len(omega), 4)."""
+    a = plant.a
     eye = np.eye(a.shape[0])
-    return np.array([c @ np.linalg.solve(1j * w * eye - a, column) for w in omega_rad_s])
+    return np.array([np.linalg.solve(1j * w * eye - a, column) for w in omega_rad_s])
+
+
+class _Periodic:
+    """One cam period on ``n`` steps: the open loop's states and the states a force held on
+    each step adds, in periodic steady state, at the steps and at their midpoints."""
+
+    def __init__(self, road, plant: QuarterCar, n: int):
+        self.n, self.plant = n, plant
+        w0 = 2.0 * math.pi * road.freq_hz
+        self.t = np.arange(n) / (n * road.freq_hz)
+        self.dt = 1.0 / (n * road.freq_hz)
+        tt = np.concatenate([self.t, self.t + 0.5 * self.dt])
+        ph = _state_response(plant, plant.b_road, [w0])[0] * road.amplitude_m * w0
+        self.v_off_phasor = ph[0]
+        self.x_off = np.real(ph[None, :] * np.exp(1j * w0 * tt)[:, None])     # (2n, 4)
+
+        def held(dt):
+            big = np.zeros((5, 5))
+            big[:4, :4], big[:4, 4] = plant.a, plant.b_force
+            e = expm(big * dt)
+            return e[:4, :4], e[:4, 4]
+        self.ad, self.bd = held(self.dt)
+        self.ad_h, self.bd_h = held(0.5 * self.dt)
+        x = np.linalg.solve(np.eye(4) - np.linalg.matrix_power(self.ad, n), self.bd)
+        cols = np.empty((n, 4))              # cols[m] = Ad^m (I - Ad^n)^-1 Bd
+        for m in range(n):
+            cols[m] = x
+            x = self.ad @ x
+        lag = (np.arange(n)[:, None] - np.arange(n)[None, :] - 1) % n
+        self.h_states = cols[lag]            # (n, n, 4): state at step k per force on step j
+        self.h = self.h_states[:, :, 0]
+
+    def states(self, force) -> np.ndarray:
+        """The states with ``force`` held on the steps, at the steps then the midpoints,
+        shape (2n, 4)."""
+        xk = np.einsum("kjs,j->ks", self.h_states, force)
+        mid = xk @ self.ad_h.T + np.outer(force, self.bd_h)
+        return self.x_off + np.concatenate([xk, mid])
+
+
+def _min_p2p(h, v_off, bounds):
+    """The linear program: forces within ``bounds`` (a (lo, hi) per step) minimizing the
+    peak-to-peak of ``v_off + h F`` at the steps; the forces."""
+    from scipy.optimize import linprog
+
+    n = h.shape[0]
+    cost = np.zeros(n + 2)
+    cost[-2], cost[-1] = -1.0, 1.0
+    ones = np.ones((n, 1))
+    a_ub = np.block([[h, np.zeros((n, 1)), -ones], [-h, ones, np.zeros((n, 1))]])
+    b_ub = np.concatenate([-v_off, v_off])
+    sol = linprog(cost, A_ub=a_ub, b_ub=b_ub, bounds=[*bounds, (None, None), (None, None)],
+                  method="highs")
+    if sol.status != 0:
+        raise ValueError(f"the bound's linear program failed: {sol.message}")
+    return sol.x[:n]
+
+
+def _check_cam(road):
+    from .road import CamRoad
+
+    if not isinstance(road, CamRoad):
+        raise ValueError("the attenuation bounds are defined for the periodic cam road only "
+                         f"(got {type(road).__name__})")
+    if not road.amplitude_m > 0:
+        raise ValueError("the attenuation bounds need a cam of non-zero amplitude")
 
 
 def ceiling(road=None, plant: QuarterCar | None = None, actuator=None,
             n_points: int = CEILING_POINTS, hardware: bool = True) -> Ceiling:
-    """The current limit's ceiling on the attenuation of a cam road (see :class:`Ceiling`).
+    """The current limit's upper bound on the attenuation of a cam road (see :class:`Ceiling`).
 
     The bound.  In steady state under the cam ``xr = a sin(w t)`` every signal of a run that
     attenuates is periodic; the sprung velocity is ``v = v_off + G * F`` (the plant is linear,
     ``G`` from force to ``xs'``), and whatever the controller, its force obeys ``|F(t)| <=
-    F_max`` (:func:`force_bound_n`; ``hardware``: with the D/A and amplifier limits of the test
-    bed, else the design limit alone as in ideal mode).  The smallest peak-to-peak of ``v`` over
-    all such forces is a linear program (minimize ``hi - lo`` subject to ``lo <= v_k <= hi`` and
-    ``|F_k| <= F_max``) over forces held constant on ``n_points`` steps of one period, the
-    response exact at the steps (matrix exponential, periodic steady state).  The held forces
-    approach any bounded waveform as the steps shrink (sinusoid, square wave, anything a
-    controller with any sensors could make, the kernel's own 1 ms steps), and the plant smooths
-    them, so the optimum converges (to 0.1 point at the default ``n_points``, a test checks it)
-    to the bound for every controller.  ``p2p_on`` is taken at the steps, which can only
-    overstate the attenuation, and ``p2p_off`` is the exact open-loop ``2 |V_off|``. Not
-    covered: the guide asymmetry (a nonlinear damping, ``asymmetry_n_s_per_m > 0``) and
-    transients (the metric's windows start after them).
+    F_max`` (:func:`force_bound_n`, the best commutation angle's force: ``hardware``: with the
+    D/A and amplifier limits of the test bed, else the design limit alone as in ideal mode).
+    The smallest peak-to-peak of ``v`` over all such forces is a linear program (minimize
+    ``hi - lo`` subject to ``lo <= v_k <= hi`` and ``|F_k| <= F_max``) over forces held
+    constant on ``n_points`` steps of one period, the response exact at the steps (matrix
+    exponential, periodic steady state).  Held forces are a subset of the bounded waveforms,
+    so the program's optimum approaches the bound from below as the steps shrink (a test
+    checks 128 against 1024 steps to 0.1 point); ``p2p_on`` taken at the steps only can
+    overstate the attenuation too.  It is an *upper* bound: no force that a real motor
+    delivers at its own commutation angle along its own path does better, and
+    :func:`lower_bound` gives what such a force achieves.  Not covered: the guide asymmetry (a
+    nonlinear damping, ``asymmetry_n_s_per_m > 0``) and transients (the metric's windows start
+    after them).
 
     Raises ``ValueError`` for a road other than :class:`~qcar_web.road.CamRoad` (the
     attenuation metric needs a periodic steady state) or a cam of zero amplitude.
     """
-    from scipy.optimize import linprog
-
     from .actuator import Actuator
     from .road import CamRoad
 
     road = CamRoad() if road is None else road
     plant = QuarterCar() if plant is None else plant
     actuator = Actuator() if actuator is None else actuator
-    if not isinstance(road, CamRoad):
-        raise ValueError("the attenuation ceiling is defined for the periodic cam road only "
-                         f"(got {type(road).__name__})")
-    if not road.amplitude_m > 0:
-        raise ValueError("the attenuation ceiling needs a cam of non-zero amplitude")
+    _check_cam(road)
     n = int(check_range("n_points", n_points, 16, 4096))
     n -= n % 2
-    w0 = 2.0 * math.pi * road.freq_hz
-    t = np.arange(n) / (n * road.freq_hz)
-    # open loop: road velocity a w cos(w t) through the road column
-    v_off_phasor = _response(plant, plant.b_road, [w0])[0] * road.amplitude_m * w0
-    v_off = np.real(v_off_phasor * np.exp(1j * w0 * t))
-    # a force held over each of the n steps -> xs' at the steps, in periodic steady state:
-    # x_k = sum_j Ad^((k-j-1) mod n) (I - Ad^n)^-1 Bd F_j (exact for the held force)
-    dt = 1.0 / (n * road.freq_hz)
-    big = np.zeros((5, 5))
-    big[:4, :4], big[:4, 4] = plant.a, plant.b_force
-    e = expm(big * dt)
-    ad, bd = e[:4, :4], e[:4, 4]
-    x = np.linalg.solve(np.eye(4) - np.linalg.matrix_power(ad, n), bd)
-    col = np.empty(n)                       # col[m] = c Ad^m (I - Ad^n)^-1 Bd
-    c = plant.c_velocity[0]
-    for m in range(n):
-        col[m] = c @ x
-        x = ad @ x
-    lag = (np.arange(n)[:, None] - np.arange(n)[None, :] - 1) % n
-    h = col[lag]
+    per = _Periodic(road, plant, n)
+    v_off = per.x_off[:n, 0]
     f_max = force_bound_n(actuator, hardware)
-    # variables [F_0 .. F_n-1, lo, hi]; minimize hi - lo
-    cost = np.zeros(n + 2)
-    cost[-2], cost[-1] = -1.0, 1.0
-    ones = np.ones((n, 1))
-    a_ub = np.block([[h, np.zeros((n, 1)), -ones], [-h, ones, np.zeros((n, 1))]])
-    b_ub = np.concatenate([-v_off, v_off])
-    bounds = [(-f_max, f_max)] * n + [(None, None)] * 2
-    sol = linprog(cost, A_ub=a_ub, b_ub=b_ub, bounds=bounds, method="highs")
-    if sol.status != 0:
-        raise ValueError(f"the ceiling's linear program failed: {sol.message}")
-    force = sol.x[:n]
-    v_on = v_off + h @ force
-    p2p_off = 2.0 * abs(v_off_phasor)
+    force = _min_p2p(per.h, v_off, [(-f_max, f_max)] * n)
+    v_on = v_off + per.h @ force
+    p2p_off = 2.0 * abs(per.v_off_phasor)
     att = 100.0 * (1.0 - min(p2p_off, float(np.ptp(v_on))) / p2p_off)
+    w0 = 2.0 * math.pi * road.freq_hz
     g1 = abs(_response(plant, plant.b_force, [w0])[0])
-    sinusoid = 100.0 * min(1.0, g1 * f_max / abs(v_off_phasor))
+    sinusoid = 100.0 * min(1.0, g1 * f_max / abs(per.v_off_phasor))
+    t = per.t.copy()
+    v_off = v_off.copy()
     for arr in (t, force, v_on, v_off):
         arr.setflags(write=False)
     return Ceiling(attenuation_pct=float(att), force_bound_n=float(f_max), t_s=t, force_n=force,
                    velocity_on_m_s=v_on, velocity_off_m_s=v_off, sinusoid_pct=float(sinusoid))
 
 
+def lower_bound(road=None, plant: QuarterCar | None = None, actuator=None,
+                n_points: int = CEILING_POINTS, hardware: bool = True,
+                max_iterations: int = LOWER_BOUND_ITERATIONS) -> LowerBound:
+    """An attenuation that a force respecting the limit at its own angle reaches: a lower bound
+    on the best achievable (:class:`LowerBound`), beside :func:`ceiling`'s upper bound.
+
+    The motor's force limit depends on the commutation angle ``g (xs - xus + offset)``
+    (:func:`exact_force_limit_n`: every phase unclipped), and the angle on the path the force
+    itself makes.  The iteration: solve :func:`ceiling`'s linear program with per-step
+    bounds, compute the deflection that force makes (periodic steady state, at the steps and
+    their midpoints), tighten each step's bound to the smallest limit the path meets over the
+    step, and solve again, until the force respects the limit along its own path.  Bounds only
+    shrink, so the iteration ends; every iterate that respects the limit on its own path is
+    achievable (a controller that applies it open loop, in steady state), and the best is
+    kept.  The best force held within the limit at *every* angle (``worst_angle_pct``) is
+    always achievable and is the floor.  The peak-to-peak is taken at the steps and the
+    midpoints.  Raises ``ValueError`` as :func:`ceiling`.
+    """
+    from .actuator import Actuator
+    from .road import CamRoad
+
+    road = CamRoad() if road is None else road
+    plant = QuarterCar() if plant is None else plant
+    actuator = Actuator() if actuator is None else actuator
+    _check_cam(road)
+    n = int(check_range("n_points", n_points, 16, 4096))
+    n -= n % 2
+    iters = int(check_range("max_iterations", max_iterations, 1, 200))
+    per = _Periodic(road, plant, n)
+    v_off = per.x_off[:n, 0]
+    p2p_off = 2.0 * abs(per.v_off_phasor)
+
+    def attenuation(force):
+        v = per.states(force)[:, 0]
+        return 100.0 * (1.0 - min(p2p_off, float(np.ptp(v))) / p2p_off)
+
+    def path_limit(force):
+        d = per.states(force)[:, 2]
+        lim = exact_force_limit_n(d, actuator, hardware)
+        # over step k: its start, its midpoint and its end (the next step's start)
+        return np.minimum(np.minimum(lim[:n], lim[n:]), np.roll(lim[:n], -1))
+
+    floor_n = float(np.min(exact_force_limit_n(np.linspace(0.0, actuator.pitch_m, 2001),
+                                               actuator, hardware)))
+    floor_force = _min_p2p(per.h, v_off, [(-floor_n, floor_n)] * n)
+    best_att, best_force = attenuation(floor_force), floor_force
+    floor_att = best_att
+    bound = np.full(n, force_bound_n(actuator, hardware))
+    converged, done = False, 0
+    for done in range(1, iters + 1):
+        force = _min_p2p(per.h, v_off, [(-b, b) for b in bound])
+        lim = path_limit(force)
+        if np.all(np.abs(force) <= lim * (1.0 + 1e-9)):
+            att = attenuation(force)
+            if att > best_att:
+                best_att, best_force = att, force
+            converged = True
+            break
+        bound = np.minimum(bound, np.maximum(lim, floor_n))
+    t = per.t.copy()
+    best_force = np.array(best_force)
+    for arr in (t, best_force):
+        arr.setflags(write=False)
+    return LowerBound(attenuation_pct=float(best_att), t_s=t, force_n=best_force,
+                      worst_angle_pct=float(floor_att), iterations=done, converged=converged)
+
+
 def attenuation_ceiling(road=None, plant: QuarterCar | None = None, actuator=None,
                         hardware: bool = True) -> float:
-    """The best attenuation (%) any controller can reach on the cam ``road`` (default 3.5 Hz,
-    30 mm) with the actuator's current limits; :func:`ceiling` derives the bound."""
+    """An upper bound on the attenuation (%) any controller can reach on the cam ``road``
+    (default 3.5 Hz, 30 mm) with the actuator's current limits; :func:`ceiling` derives it and
+    :func:`lower_bound` what is achievable at least."""
     return limit_ceiling_cached(road, plant, actuator, hardware).attenuation_pct
 
 
@@ -616,3 +772,9 @@ def limit_ceiling_cached(road, plant, actuator, hardware: bool = True) -> Ceilin
     """:func:`ceiling` memoized on the (frozen, hashable) road, plant and actuator: a pure
     function of them with a read-only result, so the per-process cache holds no user state."""
     return ceiling(road, plant, actuator, hardware=hardware)
+
+
+@functools.lru_cache(maxsize=64)
+def lower_bound_cached(road, plant, actuator, hardware: bool = True) -> LowerBound:
+    """:func:`lower_bound` memoized as :func:`limit_ceiling_cached`."""
+    return lower_bound(road, plant, actuator, hardware=hardware)

@@ -271,15 +271,19 @@ SCENARIO_PARAMS: tuple[ParamSpec, ...] = (
         "ideal + current limit"),
        tooltip="Test bed: sensor noise, D/A, current limits. Ideal: perfect measurement."),
     _f("current-limit", "Current limit", "A", 0.5, 6.0, 4.0, 0.1,
-       tooltip="Per-phase current limit (thesis: 4 A). The assumption set decides whether it is "
-               "a hard clamp (printed) or a flagged thermal guideline (as-run)."),
-    _c("assumptions", "Assumptions", assumptions.NAMES, assumptions.DEFAULT,
-       tuple(s.label for s in assumptions.SETS.values()),
-       tooltip="Which reading of the thesis runs. printed: eq. (1) with C = 0.1383 A/N, and "
-               "the current-limit value clamps every phase. as-run: C = 0.1014 A/N (29.6 N at "
-               "6 A, Section II), the current-limit value is only a thermal guideline flagged "
-               "when exceeded, and the amplifiers' 6 A (after the +-10 V D/A) is the hard "
-               "limit. The current-limit slider sets the limit's value in both."),
+       tooltip="Per-phase current limit (thesis: 4 A). The limit's role decides whether it is "
+               "a hard clamp or a flagged thermal guideline."),
+    _c("force-constant", "Force constant C", assumptions.FORCE_CONSTANT_KEYS, "measured",
+       tuple(o.label for o in assumptions.FORCE_CONSTANTS.values()),
+       tooltip="Eq. (1)'s inverse force constant. measured: 0.1383 A/N, as printed. The 29.6 N "
+               "rating at 6 A gives 0.1170 A/N read at the best commutation angle, 0.10135 A/N "
+               "at the worst. The Why box lists the thesis's sentences for and against each."),
+    _c("limit-role", "The current limit is", assumptions.LIMIT_ROLE_KEYS, "clamp",
+       tuple(o.label for o in assumptions.LIMIT_ROLES.values()),
+       tooltip="clamp: the current-limit value holds every phase ('constrained at ± 4 A'). "
+               "guideline: it is only flagged when exceeded ('the gain was limited by "
+               "examining the simulation result'), and the amplifiers' 6 A after the +-10 V "
+               "D/A is the hard limit."),
 )
 
 #: The design requirements the scorecard checks and the views shade (qcar_web.requirements):
@@ -324,14 +328,44 @@ def clean_controller(value) -> tuple[str, str | None]:
 SWITCH_OFF_SPAN = (0.1, 0.9)
 
 
+#: The key of a named reading (``assumptions=printed``, ``assumptions=as-run``): it sets the
+#: two choices :data:`READING_PARAMS` at once; either given apart overrides it.
+READING_KEY = "assumptions"
+#: The parameters of the two independent choices of a reading (:mod:`qcar_web.assumptions`).
+READING_PARAMS = ("force-constant", "limit-role")
+
+
+def _expand_reading(flat: dict) -> tuple[dict, list[str]]:
+    """``flat`` with a named reading's key (:data:`READING_KEY`) replaced by its two choices
+    (those given apart win), and a notice for a name that is not one."""
+    if READING_KEY not in flat:
+        return flat, []
+    flat = dict(flat)
+    name = flat.pop(READING_KEY)
+    if isinstance(name, str) and name in assumptions.NAMED:
+        pair = dict(zip(READING_PARAMS, assumptions.NAMED[name], strict=True))
+        return {**pair, **flat}, []
+    shown = str(name)[:30]
+    return flat, [f"Assumptions {shown!r} is not a named reading ("
+                  f"{', '.join(assumptions.NAMES)}); using the choices given apart or "
+                  f"'{assumptions.DEFAULT}'."]
+
+
+def reading_name(flat: dict) -> str:
+    """The reading of a *cleaned* flat dict: a named one's name, else ``"<C>+<role>"``."""
+    return assumptions.name_of(*(flat[p] for p in READING_PARAMS))
+
+
 def clean_params(flat) -> tuple[dict, list[str]]:
     """Validate a flat dict of parameters: every registered id present and valid.
 
+    A named reading (``assumptions``: :data:`READING_KEY`) is read as its two choices.
     Missing ids take their default silently; bad or out-of-range values are replaced or
     clamped with a notice; unknown keys are ignored.  Never raises.
     """
     flat = flat if isinstance(flat, dict) else {}
-    out, notices = {}, []
+    flat, notices = _expand_reading(flat)
+    out = {}
     for pid, spec in ALL_PARAMS.items():
         if pid not in flat or (flat[pid] is None and spec.kind != "choice"):
             out[pid] = spec.default
@@ -423,7 +457,7 @@ class Scenario:
     ideal: bool
     limit_in_ideal: bool
     actuator: Actuator = dataclasses.field(default_factory=Actuator)
-    #: The assumption set's name (:mod:`qcar_web.assumptions`).
+    #: The reading's name (:mod:`qcar_web.assumptions`: a named set or ``"<C>+<role>"``).
     assumptions: str = assumptions.DEFAULT
     #: The per-phase current flagged (not clamped) when exceeded, A; None when the limit clamps.
     guideline_a: float | None = None
@@ -442,9 +476,10 @@ class Scenario:
 def scenario_from_params(flat: dict) -> Scenario:
     """Build the :class:`Scenario` from a flat dict (cleaned here first).
 
-    The ``assumptions`` set builds the actuator from the ``current-limit`` value: a clamp at
-    that value (``printed``) or a clamp at the amplifiers' limit with the value kept as the
-    flagged guideline ``Scenario.guideline_a`` (``as-run``).
+    The reading (``force-constant`` and ``limit-role``) builds the actuator from the
+    ``current-limit`` value: a clamp at that value (``clamp``) or a clamp at the amplifiers'
+    limit with the value kept as the flagged guideline ``Scenario.guideline_a``
+    (``guideline``).
     """
     p, _ = clean_params(flat)
     kind = p["road"]
@@ -457,7 +492,7 @@ def scenario_from_params(flat: dict) -> Scenario:
         road = StepRoad(height_m=p["bump-height"] * 1e-3, start_s=0.5)
     else:
         road = IsoRoad(road_class=p["iso-class"], speed_m_s=p["iso-speed"])
-    aset = assumptions.get(p["assumptions"])
+    aset = assumptions.reading(p["force-constant"], p["limit-role"])
     return Scenario(road=road, duration_s=p["duration"], switch_off_s=p["switch-off"],
                     ideal=p["mode"] != "testbed", limit_in_ideal=p["mode"] == "ideal-limited",
                     actuator=aset.actuator(p["current-limit"]), assumptions=aset.name,

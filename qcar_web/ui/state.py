@@ -14,7 +14,15 @@ import math
 import re
 from urllib.parse import parse_qsl, urlencode
 
-from ..params import ALL_PARAMS, DEFAULTS, clean_controller, clean_params
+from .. import assumptions
+from ..params import (
+    ALL_PARAMS,
+    DEFAULTS,
+    READING_KEY,
+    READING_PARAMS,
+    clean_controller,
+    clean_params,
+)
 from ..validation import check_json_object
 
 #: Longest query string parsed, characters (longer ones are refused).
@@ -68,9 +76,24 @@ def to_query(controller: str, params: dict, tab: str | None = None,
     items = [("controller", controller)]
     items += [(pid, _fmt(params[pid])) for pid in ALL_PARAMS
               if pid in params and not _equal(params[pid], DEFAULTS[pid])]
+    items = _named_reading(items, params)
     if tab in TABS and tab != DEFAULT_TAB:
         items.append((TAB_PARAM, tab))
     return "?" + urlencode(items + list(keep))
+
+
+def _named_reading(items: list, params: dict) -> list:
+    """``items`` with a named reading's two choices (:data:`READING_PARAMS`) written as
+    ``assumptions=NAME`` where the first of them stood (the default reading writes nothing)."""
+    if not all(p in params for p in READING_PARAMS):
+        return items
+    pair = tuple(params[p] for p in READING_PARAMS)
+    name = next((n for n, v in assumptions.NAMED.items() if v == pair), None)
+    if name is None or name == assumptions.DEFAULT:
+        return items
+    at = next(i for i, (k, _) in enumerate(items) if k in READING_PARAMS)
+    rest = [kv for kv in items if kv[0] not in READING_PARAMS]
+    return rest[:at] + [(READING_KEY, name)] + rest[at:]
 
 
 def tab_from_query(search) -> tuple[str, list[str]]:
@@ -119,11 +142,12 @@ def from_query(search) -> tuple[str, dict, list[str]]:
     for key in CLASSROOM_KEYS:          # read by the classroom
         pairs.pop(key, None)
     pairs.pop(PINS_PARAM, None)         # the pins, by designtools.pins_from_query
-    unknown = sorted(k for k in pairs if k not in ALL_PARAMS)
+    known = {*ALL_PARAMS, READING_KEY}
+    unknown = sorted(k for k in pairs if k not in known)
     if unknown:
         notices.append("Ignored unknown link parameter(s): "
                        + ", ".join(u[:30] for u in unknown[:5]))
-    params, more = clean_params({k: v for k, v in pairs.items() if k in ALL_PARAMS})
+    params, more = clean_params({k: v for k, v in pairs.items() if k in known})
     return controller, params, notices + more
 
 
@@ -154,9 +178,13 @@ def import_design(text, base: tuple | None = None) -> tuple[str, dict, list[str]
         notes += [note] if note else []
     else:
         controller = base_ctrl
-    given = {k: v for k, v in doc["params"].items() if isinstance(k, str) and k in ALL_PARAMS}
+    given = {k: v for k, v in doc["params"].items()
+             if isinstance(k, str) and (k in ALL_PARAMS or k == READING_KEY)}
     unknown = sorted(str(k)[:30] for k in doc["params"] if k not in given)
     params, notices = clean_params({**base_params, **given})
+    if READING_KEY in given:            # a named reading sets its two choices
+        given.update({p: params[p] for p in READING_PARAMS if p not in given})
+        del given[READING_KEY]
     set_ = [f"{k} = {_fmt(params[k])}" for k in ALL_PARAMS if k in given]
     ctrl = f"the controller ({controller}) and " if "controller" in doc else ""
     if len(set_) == len(ALL_PARAMS):

@@ -35,6 +35,8 @@ from ..params import (
     ALL_PARAMS,
     DEFAULT_CONTROLLER,
     DEFAULTS,
+    READING_KEY,
+    READING_PARAMS,
     clean_controller,
     clean_params,
     controller_from_params,
@@ -174,7 +176,10 @@ def client_spec() -> dict:
             "classroom_value": state.CLASSROOM_VALUE_PATTERN,
             "max_query_len": state.MAX_QUERY_LEN,
             "param_type": ids.PARAM, "log_type": ids.PARAM_LOG,
-            "view_tabs": {ids.COMPARE_DESIGN: ids.TAB_COMPARE, ids.DATA_DESIGN: ids.TAB_DATA}}
+            "view_tabs": {ids.COMPARE_DESIGN: ids.TAB_COMPARE, ids.DATA_DESIGN: ids.TAB_DATA},
+            "reading": {"key": READING_KEY, "params": list(READING_PARAMS),
+                        "default": assumptions.DEFAULT,
+                        "named": [[n, list(v)] for n, v in assumptions.NAMED.items()]}}
 
 
 def design_from_store(data) -> tuple[str, dict, list[str]]:

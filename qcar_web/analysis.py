@@ -741,7 +741,8 @@ def lower_bound(road=None, plant: QuarterCar | None = None, actuator=None,
     floor_att = best_att
     bound = np.full(n, force_bound_n(actuator, hardware))
     converged, done = False, 0
-    for done in range(1, iters + 1):
+    for _ in range(iters):
+        done += 1
         force = _min_p2p(per.h, v_off, [(-b, b) for b in bound])
         lim = path_limit(force)
         if np.all(np.abs(force) <= lim * (1.0 + 1e-9)):

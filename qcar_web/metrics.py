@@ -109,6 +109,14 @@ def _tail(start: int, end: int, n_win: int) -> slice:
     return slice(end - n, end)
 
 
+#: Length of the steady windows the attenuation and the time at the limit are taken over, s.
+STEADY_WINDOW_S = 2.0
+#: The span ``fraction_at_limit`` is a share of, in words (in :func:`summarize`,
+#: :func:`steady_figures` and the Monte Carlo batch alike).
+AT_LIMIT_SPAN = (f"the steady controller-on window (the last {STEADY_WINDOW_S:g} s of the "
+                 f"controller-on segment, or its last half if shorter)")
+
+
 def steady_window(t_s, mask, window_s: float = 2.0) -> slice:
     """Index slice of the steady-state part of the *last* contiguous run where ``mask`` is true.
 

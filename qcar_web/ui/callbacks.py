@@ -42,8 +42,12 @@ def readout_children(out: dict) -> list:
     kids = [el("Span", out.get("headline_label", "model attenuation") + " ",
                className="readout-label"),
             el("Span", out["headline"], className="readout-value", id=ids.ATTENUATION_VALUE),
-            el("Span", " ceiling at the current limit ", className="readout-label"),
+            el("Span", " best achievable at the current limit: between ",
+               className="readout-label"),
+            el("Span", out.get("lower", "—"), className="readout-ceiling", id=ids.LOWER_BOUND),
+            el("Span", " (lower bound) and ", className="readout-label"),
             el("Span", out.get("ceiling", "—"), className="readout-ceiling", id=ids.CEILING),
+            el("Span", " (upper bound)", className="readout-label"),
             el("Ul", [el("Li", x) for x in out["lines"]], className="readout-lines")]
     if out["warnings"]:
         kids.append(el("Ul", [el("Li", w) for w in out["warnings"]], className="readout-warn"))

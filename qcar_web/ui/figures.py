@@ -506,10 +506,13 @@ def limit_bands(design_limit_a, amp_limit_a) -> list[tuple[float, str, str]]:
 
 
 def current_figure(t_s, currents_a, design_limit_a=4.0, amp_limit_a=6.0, force_n=None,
-                   dac_v=None, title: str = "Phase currents") -> dict:
-    """ia, ib, ic with the design-limit and amplifier-limit bands (Fig. 9).
+                   dac_v=None, title: str = "Phase currents", bands=None) -> dict:
+    """ia, ib, ic with the current limits' bands (Fig. 9).
 
-    ``force_n`` (n,) and ``dac_v`` (n, 3), when given, are drawn in a second row.
+    ``bands``: the ``(level A, colour, label)`` lines to draw (the dashboard passes its
+    ``views.limit_story``'s, the limits the run really has); by default
+    :func:`limit_bands` of the design and amplifier limits.  ``force_n`` (n,) and ``dac_v``
+    (n, 3), when given, are drawn in a second row.
     """
     t = np.asarray(t_s, float)
     i = np.asarray(currents_a, float)
@@ -521,7 +524,8 @@ def current_figure(t_s, currents_a, design_limit_a=4.0, amp_limit_a=6.0, force_n
     for k, name in enumerate("abc"):
         traces.append(_tline(t, i[:, k], f"i{name}", PHASE_COLORS[k], 1.2, step_s=step))
     shapes, notes = [], []
-    for level, color, text in limit_bands(design_limit_a, amp_limit_a):
+    bands = limit_bands(design_limit_a, amp_limit_a) if bands is None else bands
+    for level, color, text in bands:
         shapes += [_hline(s * level, color=color, width=1.5) for s in (1, -1)]
         notes.append(dict(x=1.0, xref="x domain", y=level, yref="y", xanchor="right",
                           yanchor="bottom", showarrow=False, font=dict(color=color),

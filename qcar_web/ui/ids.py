@@ -45,8 +45,10 @@ FUZZY_DESIGN = "fuzzy-design"
 NOTICE = "notice"
 ATTENUATION = "attenuation"
 ATTENUATION_VALUE = "attenuation-value"
-#: The current limit's ceiling on attenuation ("NN.N %") and its live explanation.
+#: The current limit's upper bound on attenuation ("NN.N %"), its lower bound (what a force
+#: respecting the limit on its own path reaches) and their live explanation.
 CEILING = "ceiling"
+LOWER_BOUND = "lower-bound"
 WHY = "why"
 #: The *why* box's summary (its clicks open and close it) and its lines, computed only
 #: while it is open.

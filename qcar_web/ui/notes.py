@@ -21,7 +21,7 @@ from ..params import (
     controller_from_params,
     scenario_from_params,
 )
-from .views import DESIGN_ERRORS, measured_run
+from .views import DESIGN_ERRORS, limit_story, measured_run
 
 #: Attenuation change (points) below which a control reads as doing nothing (a point: what a
 #: reader of the readout's one decimal can tell from noise in the comparison of two runs).
@@ -35,6 +35,8 @@ AT_LIMIT_FRACTION = 0.75
 
 #: Probe spans the thesis itself fixes: the guard widths Figs. 20-22 sweep.
 PROBE_SPANS = {"smc-epsilon": (0.002, 0.009)}
+#: The current limits the current-limit control is probed at, A (its whole range).
+CURRENT_LIMIT_PROBES = (1.0, 2.0, 4.0, 6.0)
 
 
 def probe_values(spec, value) -> list:
@@ -95,6 +97,7 @@ def control_notes(controller, params) -> dict:
     base = _run(key, params)
     if base is None:
         return notes
+    notes["current-limit"] = current_limit_note(key, params, base)
     att0, v0, res0 = base
     met0 = res0.metrics()
     rms0 = float(np.sqrt(np.mean(v0 * v0))) or 1.0
@@ -120,6 +123,47 @@ def control_notes(controller, params) -> dict:
         notes[spec.id] = (f"No visible effect here: {shown} moves the attenuation by "
                           f"{spread:.2f} points; {_cause(key, spec, params, met0, scen)}")
     return notes
+
+
+def current_limit_note(key, params, base=None) -> str:
+    """The note beside the current-limit control: "" when moving it over
+    :data:`CURRENT_LIMIT_PROBES` changes the run, else why not, in one sentence.
+
+    Under a guideline reading or in ideal mode without the limit the actuator does not depend
+    on the control (the run is the same by construction: no run needed); under a clamp the
+    runs are compared (:data:`EFFECT_MIN_PCT`, :data:`RESPONSE_MIN_FRACTION`)."""
+    scen = scenario_from_params(params)
+    story = limit_story(scen)
+    value = params["current-limit"]
+    probes = [v for v in CURRENT_LIMIT_PROBES if v != value]
+    acts = {scenario_from_params({**params, "current-limit": v}).actuator for v in probes}
+    if scen.ideal and not scen.limit_in_ideal:
+        return ("No effect on the run here: ideal mode applies no current limit. Choose "
+                "'ideal + current limit' or the test bed to apply it.")
+    if acts == {scen.actuator}:
+        return (f"No effect on the run here: under this reading the current limit is a "
+                f"guideline, only flagged (the readout counts the time above it); the run is "
+                f"held by {story.words}. Choose 'a clamp' for the current limit to make it "
+                f"hold.")
+    base = _run(key, params) if base is None else base
+    if base is None:
+        return ""
+    att0, v0, _ = base
+    rms0 = float(np.sqrt(np.mean(v0 * v0))) or 1.0
+    atts, moved = [att0], 0.0
+    for v in probes:
+        out = _run(key, {**params, "current-limit": v})
+        if out is None:
+            return ""
+        atts.append(out[0])
+        n = min(out[1].size, v0.size)
+        moved = max(moved, float(np.sqrt(np.mean((out[1][:n] - v0[:n]) ** 2))) / rms0)
+    if None in atts or max(atts) - min(atts) >= EFFECT_MIN_PCT or moved >= RESPONSE_MIN_FRACTION:
+        return ""
+    return (f"No visible effect here: {min(CURRENT_LIMIT_PROBES):g} to "
+            f"{max(CURRENT_LIMIT_PROBES):g} A moves the attenuation by "
+            f"{max(atts) - min(atts):.2f} points; this design's currents stay within the "
+            f"limit, or {story.words} hold them first.")
 
 
 def notes_view(dkey: tuple) -> dict:

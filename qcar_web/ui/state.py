@@ -93,7 +93,7 @@ def _named_reading(items: list, params: dict) -> list:
         return items
     at = next(i for i, (k, _) in enumerate(items) if k in READING_PARAMS)
     rest = [kv for kv in items if kv[0] not in READING_PARAMS]
-    return rest[:at] + [(READING_KEY, name)] + rest[at:]
+    return [*rest[:at], (READING_KEY, name), *rest[at:]]
 
 
 def tab_from_query(search) -> tuple[str, list[str]]:

@@ -22,6 +22,7 @@ import functools
 import io
 import json
 import math
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -31,6 +32,7 @@ from ..assumptions import exceedance_fraction
 from ..controllers import CONTROLLERS, THESIS_ATTENUATION_PCT
 from ..controllers.lq import ESTIMATE_STATES
 from ..loopform import MEAS_SPRUNG_POS, MEAS_SPRUNG_VEL
+from ..metrics import AT_LIMIT_SPAN
 from ..params import (
     ALL_PARAMS,
     DEFAULT_CONTROLLER,
@@ -314,7 +316,7 @@ def _failed(message: str, notices, title_lines=()) -> dict:
             "detail_shown": True, "detail_from_run": False, "attenuation_pct": None,
             "headline": "—",
             "lines": list(title_lines), "warnings": [message], "notices": list(notices),
-            "ceiling": "—", "why": [], "animation": None}
+            "ceiling": "—", "lower": "—", "why": [], "animation": None}
 
 
 #: The thesis's cam (Section IV): its measured attenuations belong to this road only.
@@ -329,27 +331,106 @@ def thesis_applies(road) -> bool:
             and math.isclose(road.amplitude_m, THESIS_ROAD.amplitude_m))
 
 
-def limit_ceiling(scen) -> tuple[str, list[str]]:
-    """The readout's ceiling ("NN.N %" or why there is none) and the first lines of *why*."""
-    if not isinstance(scen.road, CamRoad):
-        return "—", ["The ceiling and the attenuation are defined for the periodic cam road."]
+def _c_words(aset) -> str:
+    """The force constant in words that never call a rated C eq. (1)'s."""
+    if aset.force_constant == "measured":
+        return f"eq. (1) with its measured C = {aset.c_inv_a_per_n:.4g} A/N"
+    return (f"C = {aset.c_inv_a_per_n:.4g} A/N from the 29.6 N rating at the "
+            f"{'best' if aset.force_constant == 'rated-best' else 'worst'} angle")
+
+
+def reading_of(scen):
+    """The :class:`~qcar_web.assumptions.AssumptionSet` a scenario runs."""
+    return assumptions.get(scen.assumptions)
+
+
+def reading_line(scen) -> str:
+    """The readout's line naming the reading in force ("reading: as printed (...)")."""
+    aset = reading_of(scen)
+    role = ("the current limit a clamp" if aset.limit_is_clamp else
+            "the current limit a flagged guideline, the amplifiers clamp")
+    return f"reading: {aset.reading_label} ({_c_words(aset)}; {role})"
+
+
+@dataclass(frozen=True)
+class LimitStory:
+    """The current limits of a run, told once for the graph's bands, the readout and the why
+    box: ``caps`` the per-phase currents the run can reach (A, phases A, B, C; None in ideal
+    mode without a limit), ``guideline`` the flagged current (A, or None), ``words`` the
+    sentence's noun phrase, ``bands`` the current graph's ``(level, colour, label)``."""
+
+    caps: tuple | None
+    guideline: float | None
+    words: str
+    bands: tuple
+
+
+def steady_on_mask(res) -> np.ndarray:
+    """The samples of the run's steady controller-on window (:data:`AT_LIMIT_SPAN`), where
+    ``Results.steady_figures`` counts the time at the limit; the controller-on samples when
+    the run has no such window."""
+    sl = res.steady_windows.on
+    if sl is None:
+        return np.asarray(res.controller_on, dtype=bool)
+    mask = np.zeros(res.t.size, dtype=bool)
+    mask[sl] = True
+    return mask
+
+
+def limit_story(scen) -> LimitStory:
+    """:class:`LimitStory` of a scenario (what clamps, what is only flagged, in numbers)."""
+    act, g = scen.actuator, scen.guideline_a
+    bands = []
+    if g is not None:
+        bands.append((float(g), fg.DESIGN_LIMIT_COLOR, "guideline (flagged, not clamped)"))
     if scen.ideal and not scen.limit_in_ideal:
-        return "none", ["Ideal mode has no current limit, so nothing bounds the force."]
+        return LimitStory(None, g, "no current limit (ideal mode)", tuple(bands))
+    caps = tuple(float(x) for x in act.phase_limits_a(hardware=not scen.ideal))
+    what = "clamp" if g is None else "amplifier limit"
+    if max(caps) - min(caps) < 5e-4:
+        words = f"the {caps[0]:.3g} A {what} on every phase"
+        bands.append((caps[0], fg.AMP_LIMIT_COLOR if g is not None else fg.DESIGN_LIMIT_COLOR,
+                      what))
+    else:
+        words = ("the D/A's caps through the amplifiers, " + ", ".join(
+            f"{c:.3g} A on phase {p}" for p, c in zip("ABC", caps, strict=True)))
+        for level in sorted(set(round(c, 3) for c in caps)):
+            names = "".join(p for p, c in zip("ABC", caps, strict=True) if round(c, 3) == level)
+            bands.append((level, fg.AMP_LIMIT_COLOR, f"D/A cap, phase {names}"))
+    if g is not None:
+        words += f" (the {g:g} A is a flagged guideline)"
+    return LimitStory(caps, g, words, tuple(bands))
+
+
+def limit_ceiling(scen) -> tuple[str, str, list[str]]:
+    """The readout's upper and lower bounds ("NN.N %" or why there are none) and the first
+    lines of *why*."""
+    if not isinstance(scen.road, CamRoad):
+        return "—", "—", ["The bounds and the attenuation are defined for the periodic cam "
+                          "road."]
+    if scen.ideal and not scen.limit_in_ideal:
+        return "none", "none", ["Ideal mode has no current limit, so nothing bounds the "
+                                "force."]
     try:
         c = analysis.limit_ceiling_cached(scen.road, QuarterCar(), scen.actuator,
                                           not scen.ideal)
+        low = analysis.lower_bound_cached(scen.road, QuarterCar(), scen.actuator,
+                                          not scen.ideal)
     except ValueError as exc:
-        return "—", [f"No ceiling: {exc}."]
-    act = scen.actuator
-    limits = (f"the {act.design_limit_a:g} A current limit" if scen.ideal else
-              f"the {act.design_limit_a:g} A current limit, the D/A and the amplifiers")
-    return f"{c.attenuation_pct:.1f} %", [
-        f"No controller can pass {c.attenuation_pct:.1f} % on this road: {limits} allow at "
-        f"most {c.force_bound_n:.1f} N at any commutation angle (eq. 1, C = "
-        f"{act.c_inv_a_per_n:.4g} A/N), and the best force waveform that bound allows (a linear "
-        f"program over all waveforms) still leaves {np.ptp(c.velocity_on_m_s):.3f} m/s "
-        f"peak-to-peak of the open loop's {np.ptp(c.velocity_off_m_s):.3f} m/s. A sinusoidal "
-        f"force of {c.force_bound_n:.1f} N reaches {c.sinusoid_pct:.1f} %."]
+        return "—", "—", [f"No bounds: {exc}."]
+    story = limit_story(scen)
+    return f"{c.attenuation_pct:.1f} %", f"{low.attenuation_pct:.1f} %", [
+        f"Upper bound {c.attenuation_pct:.1f} % on this road: with {story.words}, the motor "
+        f"gives at most {c.force_bound_n:.1f} N even at the best commutation angle ({_c_words(reading_of(scen))}"
+        f"), and the best force waveform within that (a linear program over forces held on "
+        f"{analysis.CEILING_POINTS} steps a period) still leaves "
+        f"{np.ptp(c.velocity_on_m_s):.3f} m/s peak-to-peak of the open loop's "
+        f"{np.ptp(c.velocity_off_m_s):.3f} m/s. A sinusoidal force of {c.force_bound_n:.1f} N "
+        f"reaches {c.sinusoid_pct:.1f} %.",
+        f"Lower bound {low.attenuation_pct:.1f} %: a force that respects the same limits at its "
+        f"own commutation angle along its own path reaches it (the linear program iterated "
+        f"on that path), so the best any controller can do lies between "
+        f"{low.attenuation_pct:.1f} and {c.attenuation_pct:.1f} %."]
 
 
 def measured_run(ctrl, **sim_kwargs) -> tuple:
@@ -396,13 +477,18 @@ def why_lines(ctrl, scen, att) -> list[str]:
     if not isinstance(scen.road, CamRoad) or att is None:
         return []
     free = Actuator(**NO_LIMIT)
-    lines = [f"This design here: {att:.1f} %."]
-    for other in assumptions.NAMES:
-        if other != scen.assumptions:
-            aset = assumptions.get(other)
-            limit = scen.guideline_a or scen.actuator.design_limit_a
-            lines.append(f"Under the '{other}' assumptions ({aset.label}): "
-                         f"{_attenuation_if(ctrl, scen, actuator=aset.actuator(limit))}.")
+    aset = reading_of(scen)
+    lines = [f"This design here: {att:.1f} % ({reading_line(scen)})."]
+    limit = scen.guideline_a or scen.actuator.design_limit_a
+    for other in assumptions.ALL_READINGS.values():
+        if other.name != aset.name:
+            lines.append(f"Under the reading {other.reading_label} (current limit {limit:g} A): "
+                         f"{_attenuation_if(ctrl, scen, actuator=other.actuator(limit))}.")
+    for title, opt in (("The force constant", assumptions.FORCE_CONSTANTS[aset.force_constant]),
+                       ("The current limit", assumptions.LIMIT_ROLES[aset.limit_role])):
+        pro = " ".join(f"'{q}' ({why})" for q, why in opt.for_)
+        con = " ".join(f"'{q}' ({why})" for q, why in opt.against)
+        lines.append(f"{title}, {opt.label}. For: {pro} Against: {con}")
     if not scen.ideal:
         lines += [f"With the current limit removed: {_attenuation_if(ctrl, scen, actuator=free)}.",
                   f"With ideal sensors, the limit kept: "
@@ -547,22 +633,18 @@ def evaluate(controller, params, extras=(), detail: bool = True) -> dict:
                         f"limits keep this run bounded.")
     met = res.steady_figures()
     att = met.attenuation_pct
-    if met.fraction_at_limit > LIMIT_BINDS_FRACTION and not scen.ideal:
-        caps = scen.actuator.phase_limits_a()
-        shown = (f"{caps[0]:.3g} A" if np.ptp(caps) == 0 else
-                 f"{caps.min():.3g}-{caps.max():.3g} A per phase, D/A and amplifiers")
-        warnings.append(f"The current limit ({shown}) binds "
-                        f"{100 * met.fraction_at_limit:.0f} % of the time with the controller on.")
-    elif scen.limit_in_ideal and met.fraction_at_limit > LIMIT_BINDS_FRACTION:
-        warnings.append(f"The {scen.actuator.design_limit_a:g} A limit binds "
-                        f"{100 * met.fraction_at_limit:.0f} % of the time.")
+    story = limit_story(scen)
+    span = f"of {AT_LIMIT_SPAN}"
+    if met.fraction_at_limit > LIMIT_BINDS_FRACTION and story.caps is not None:
+        warnings.append(f"The current limit ({story.words}) binds "
+                        f"{100 * met.fraction_at_limit:.0f} % {span}.")
     if scen.guideline_a is not None:
-        over = exceedance_fraction(res.phase_currents, res.controller_on, scen.guideline_a)
+        over = exceedance_fraction(res.phase_currents, steady_on_mask(res), scen.guideline_a)
         if over > 0:
             shown = f"{100 * over:.0f}" if over >= 0.005 else "under 1"
             warnings.append(f"Phase currents exceed the {scen.guideline_a:g} A thermal guideline "
-                            f"{shown} % of the time with the controller on; the thesis designed "
-                            f"for it, not clamped at it.")
+                            f"{shown} % {span}; under this reading it is flagged, not "
+                            f"clamped.")
     cam = isinstance(scen.road, CamRoad)
     label, headline, vs = "model attenuation", "—" if att is None else f"{att:.1f} %", None
     if not cam:
@@ -576,9 +658,9 @@ def evaluate(controller, params, extras=(), detail: bool = True) -> dict:
     if key == "lq":
         notes = [n for n in ctrl.design_notes() if "not asymptotically stable" in n]
         warnings += notes
-    ceiling, why = limit_ceiling(scen)
+    ceiling, lower, why = limit_ceiling(scen)
     peak_a = float(np.max(np.abs(res.phase_currents))) if res.t.size else 0.0
-    lines = [thesis, f"peak phase current {peak_a:.2f} A over the whole run "
+    lines = [reading_line(scen), thesis, f"peak phase current {peak_a:.2f} A over the whole run "
                      f"({met.current_peak_a:.2f} A in the steady window)", *margin_lines]
     if vs is not None:
         lines.insert(0, f"against the passive run, controller-on span: peak acceleration "
@@ -587,8 +669,7 @@ def evaluate(controller, params, extras=(), detail: bool = True) -> dict:
                         f"{_pct(vs['peak_velocity_pct'])} less")
     windows = _windows(res)
     response = fg.response_figure(res.t, res.sprung_velocity, res.controller_on, att, windows)
-    current = fg.current_figure(res.t, res.phase_currents, scen.actuator.design_limit_a,
-                                scen.actuator.amp_limit_a,
+    current = fg.current_figure(res.t, res.phase_currents, bands=story.bands,
                                 force_n=res.force if "force" in extras else None,
                                 dac_v=res.dac_voltages if "dac" in extras else None)
     detail_shown = drawn is not None or key != "leadlag"
@@ -603,7 +684,7 @@ def evaluate(controller, params, extras=(), detail: bool = True) -> dict:
             "measures": measures, "attenuation_pct": att,
             "headline": headline, "headline_label": label,
             "lines": lines, "warnings": warnings, "notices": notices, "ceiling": ceiling,
-            "why": why,
+            "lower": lower, "why": why,
             "animation": animation.animation_data(res, scen.road.freq_hz if cam else None)}
 
 
@@ -654,7 +735,7 @@ def breakdown_view(dkey: tuple) -> list[str]:
     (:func:`limit_ceiling`), then :func:`breakdown`."""
     params = dict(dkey[1:])
     try:
-        _, ceiling_why = limit_ceiling(scenario_from_params(params))
+        *_, ceiling_why = limit_ceiling(scenario_from_params(params))
     except DESIGN_ERRORS:
         ceiling_why = []
     return [*ceiling_why, *breakdown(dkey[0], params)]

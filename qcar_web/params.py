@@ -329,22 +329,22 @@ SWITCH_OFF_SPAN = (0.1, 0.9)
 
 
 #: The key of a named reading (``assumptions=printed``, ``assumptions=as-run``): it sets the
-#: two choices :data:`READING_PARAMS` at once; either given apart overrides it.
+#: two choices :data:`READING_PARAMS` at once (over any value given apart: it names both).
 READING_KEY = "assumptions"
 #: The parameters of the two independent choices of a reading (:mod:`qcar_web.assumptions`).
 READING_PARAMS = ("force-constant", "limit-role")
 
 
 def _expand_reading(flat: dict) -> tuple[dict, list[str]]:
-    """``flat`` with a named reading's key (:data:`READING_KEY`) replaced by its two choices
-    (those given apart win), and a notice for a name that is not one."""
+    """``flat`` with a named reading's key (:data:`READING_KEY`) replaced by its two choices,
+    and a notice for a name that is not one."""
     if READING_KEY not in flat:
         return flat, []
     flat = dict(flat)
     name = flat.pop(READING_KEY)
     if isinstance(name, str) and name in assumptions.NAMED:
         pair = dict(zip(READING_PARAMS, assumptions.NAMED[name], strict=True))
-        return {**pair, **flat}, []
+        return {**flat, **pair}, []
     shown = str(name)[:30]
     return flat, [f"Assumptions {shown!r} is not a named reading ("
                   f"{', '.join(assumptions.NAMES)}); using the choices given apart or "

@@ -1,4 +1,6 @@
-"""The named assumption sets: each documented mapping onto the actuator, measured."""
+"""The readings of the thesis: two choices, their named sets, each mapping onto the actuator
+measured, every sentence quoted verbatim."""
+import os
 import math
 from pathlib import Path
 
@@ -8,7 +10,8 @@ import pytest
 from qcar_web import CamRoad, LeadLag, analysis, assumptions, inverse_park, simulate
 from qcar_web.actuator import Actuator
 
-THESIS_DIR = Path("/work/shared/seed")
+#: Where the thesis text lives (the quote test fails, loudly, without it).
+THESIS_DIR = Path(os.environ.get("QCAR_THESIS_DIR", "/work/shared/seed"))
 
 
 def _worst_angle_force(aset, current_a):
@@ -40,18 +43,67 @@ def test_as_run_gives_29_6_n_at_6_a_by_eq1_and_flags_the_limit():
     assert np.max(np.abs(inverse_park(29.6, 0.0, act))) == pytest.approx(6.0)
 
 
-def test_every_choice_quotes_the_thesis_verbatim():
+def _thesis_text() -> str:
     files = sorted(THESIS_DIR.glob("*.txt")) if THESIS_DIR.is_dir() else []
     text = " ".join(f.read_text(encoding="utf-8") for f in files)
-    for s in assumptions.SETS.values():
+    if not text.strip():
+        pytest.fail(f"the thesis text is missing: no *.txt under {THESIS_DIR} (set "
+                    f"QCAR_THESIS_DIR); the quotes cannot be checked")
+    return text
+
+
+def _quoted(text, quote):
+    for sentence in quote.split(". "):
+        assert sentence.rstrip(".") in text, sentence
+
+
+def test_every_choice_quotes_the_thesis_verbatim():
+    text = _thesis_text()
+    for s in assumptions.ALL_READINGS.values():
         topics = [c.topic for c in s.choices]
         assert {"force constant", "current limit", "amplifiers"} <= set(topics)
         assert len(topics) == len(set(topics))
         for c in s.choices:
             assert c.thesis and c.value and c.reading
-            if text:
-                for sentence in c.thesis.split(". "):
-                    assert sentence.rstrip(".") in text, (s.name, c.topic)
+            _quoted(text, c.thesis)
+    for group in (assumptions.FORCE_CONSTANTS, assumptions.LIMIT_ROLES):
+        for opt in group.values():
+            assert opt.for_ and opt.against, opt.key      # sentences for *and* against
+            for quote, why in (*opt.for_, *opt.against):
+                assert why
+                _quoted(text, quote)
+
+
+def test_the_lq_sentence_for_the_clamp_is_quoted():
+    """The strongest sentence for the clamp reading is one of its sentences for, and one
+    against the guideline."""
+    lq = "The maximum current flow is constrained at ± 4 A"
+    assert any(lq in q for q, _ in assumptions.LIMIT_ROLES["clamp"].for_)
+    assert any(lq in q for q, _ in assumptions.LIMIT_ROLES["guideline"].against)
+
+
+def test_two_independent_choices_make_six_readings_and_printed_is_the_default():
+    assert assumptions.DEFAULT == "printed"
+    assert len(assumptions.ALL_READINGS) == 6
+    assert assumptions.reading() is assumptions.PRINTED or \
+        assumptions.reading() == assumptions.PRINTED
+    assert assumptions.reading().actuator() == Actuator()          # the library's default
+    cs = {o.key: o.value for o in assumptions.FORCE_CONSTANTS.values()}
+    assert cs["measured"] == 0.1383
+    assert cs["rated-best"] == pytest.approx(0.1170, abs=5e-5)
+    assert cs["rated-worst"] == pytest.approx(0.10135, abs=5e-6)
+    best = assumptions.reading("rated-best", "clamp")
+    # 29.6 N at 6 A at eq. (1)'s best angle: the largest phase current is sqrt(3) C |f| there
+    z = np.linspace(0.0, 0.0633, 4001)
+    peak = np.max(np.abs(inverse_park(np.full_like(z, 29.6), z, best.actuator(6.0))), axis=1)
+    assert peak.min() == pytest.approx(6.0, rel=1e-4)
+    for fc in assumptions.FORCE_CONSTANT_KEYS:
+        for role in assumptions.LIMIT_ROLE_KEYS:
+            r = assumptions.reading(fc, role)
+            assert r.c_inv_a_per_n == cs[fc] and r.limit_is_clamp == (role == "clamp")
+            assert assumptions.get(r.name) == r
+    with pytest.raises(ValueError, match="force_constant"):
+        assumptions.reading("guess", "clamp")
 
 
 def test_unknown_set_and_bad_limit_raise():

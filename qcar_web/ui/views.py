@@ -660,7 +660,7 @@ def evaluate(controller, params, extras=(), detail: bool = True) -> dict:
         warnings += notes
     ceiling, lower, why = limit_ceiling(scen)
     peak_a = float(np.max(np.abs(res.phase_currents))) if res.t.size else 0.0
-    lines = [reading_line(scen), thesis, f"peak phase current {peak_a:.2f} A over the whole run "
+    lines = [thesis, reading_line(scen), f"peak phase current {peak_a:.2f} A over the whole run "
                      f"({met.current_peak_a:.2f} A in the steady window)", *margin_lines]
     if vs is not None:
         lines.insert(0, f"against the passive run, controller-on span: peak acceleration "

@@ -24,7 +24,8 @@ def test_the_five_lessons_ship():
 
 def _readout(controller, params) -> str:
     out = views.evaluate(controller, params)
-    return " ".join([out["headline"], str(out.get("ceiling")), *out["lines"], *out["warnings"]])
+    return " ".join([out["headline"], str(out.get("lower")), str(out.get("ceiling")),
+                     *out["lines"], *out["warnings"]])
 
 
 def _p2p(controller, params, on: bool) -> float:

@@ -148,12 +148,13 @@ def test_one_number_parser():
 
 def test_assumptions_round_trip_the_url_and_set_the_scenario():
     from qcar_web import assumptions
-    p = dict(P.DEFAULTS, **{"assumptions": "as-run", "current-limit": 3.5})
+    assert assumptions.DEFAULT == "printed"
+    p, _ = P.clean_params({"assumptions": "as-run", "current-limit": 3.5})
+    assert (p["force-constant"], p["limit-role"]) == ("rated-worst", "guideline")
     q = state.to_query("leadlag", p)
-    # the default set is left out of the link; the other one is named
-    assert ("assumptions=as-run" in q) == (assumptions.DEFAULT != "as-run")
-    other = next(n for n in assumptions.NAMES if n != assumptions.DEFAULT)
-    assert f"assumptions={other}" in state.to_query("leadlag", dict(p, assumptions=other))
+    # a named reading is one word in the link; the default reading is left out
+    assert "assumptions=as-run" in q and "force-constant" not in q and "limit-role" not in q
+    assert "assumptions" not in state.to_query("leadlag", P.DEFAULTS)
     controller, back, notices = state.from_query(q)
     assert controller == "leadlag" and back == p and not notices
     scen = P.scenario_from_params(back)
@@ -163,12 +164,35 @@ def test_assumptions_round_trip_the_url_and_set_the_scenario():
     assert scen.actuator.design_limit_a == 6.0
     printed = P.scenario_from_params(dict(p, assumptions="printed"))
     assert printed.guideline_a is None and printed.actuator.design_limit_a == 3.5
-    assert P.DEFAULTS["assumptions"] == assumptions.DEFAULT
+    assert printed.actuator == qw_actuator(3.5)
+
+
+def qw_actuator(limit):
+    from qcar_web.actuator import Actuator
+    return Actuator(design_limit_a=limit)
+
+
+def test_the_two_choices_travel_apart_in_the_link():
+    from qcar_web import assumptions
+    p, _ = P.clean_params({"force-constant": "rated-best", "limit-role": "guideline"})
+    q = state.to_query("leadlag", p)
+    assert "force-constant=rated-best" in q and "limit-role=guideline" in q
+    assert "assumptions" not in q
+    _, back, notices = state.from_query(q)
+    assert back == p and not notices
+    scen = P.scenario_from_params(back)
+    assert scen.assumptions == "rated-best+guideline"
+    assert scen.actuator.c_inv_a_per_n == pytest.approx(6 / (3 ** 0.5 * 29.6))
+    assert scen.guideline_a == 4.0
+    # one choice alone: the other keeps its default
+    _, back, _ = state.from_query("?limit-role=guideline")
+    assert P.scenario_from_params(back).assumptions == "measured+guideline"
+    assert assumptions.get("measured+guideline").c_inv_a_per_n == 0.1383
 
 
 def test_bad_assumptions_value_falls_back_with_a_notice():
     _, back, notices = state.from_query("?controller=lq&assumptions=made-up")
-    assert back["assumptions"] == P.DEFAULTS["assumptions"]
+    assert back["force-constant"] == "measured" and back["limit-role"] == "clamp"
     assert len(notices) == 1 and "made-up" in notices[0] and "as-run" in notices[0]
 
 

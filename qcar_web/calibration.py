@@ -10,10 +10,18 @@ channel's residual is weighted by the inverse of its own residual RMS (found by 
 so channels in different units count by how well the model can follow them.
 
 The 95 % intervals come from the Jacobian at the solution: ``cov = s^2 (J^T J)^-1`` with the
-Student-t quantile for ``m - p`` degrees of freedom.  They assume white residuals and a model
-that can reproduce the record; a parameter the record cannot tell apart (near-singular
-``J^T J``, or an interval wider than the value) raises a :class:`NotIdentifiableWarning` and
-is listed in :attr:`FitResult.unidentifiable`.
+Student-t quantile for ``m - p`` degrees of freedom.  They assume white residuals, a smooth
+objective and a model that can reproduce the record: that holds in ideal mode (perfect
+states, white record noise), where a study over 100 noise seeds finds them covering the truth
+at their nominal rate (``python -m qcar_web.fit_coverage``, ``bench-results/fit-coverage.json``).
+It does not hold in bed mode: the residuals of a closed-loop bed run are correlated (the
+sensor filters, the loop, the integrators) and the objective is not smooth (the A/D and D/A
+steps, the current limits), and the same study finds the Jacobian's intervals covering far
+below 95 %.  There :func:`fit` refuses intervals (``ci95`` and ``stderr`` are None for every
+parameter, :attr:`FitResult.intervals_refused` says why) with an
+:class:`IntervalsRefusedWarning`; the point estimates stand.  A parameter the record cannot
+tell apart (near-singular ``J^T J``, or an interval wider than the value) raises a
+:class:`NotIdentifiableWarning` and is listed in :attr:`FitResult.unidentifiable`.
 
 :func:`fit_thesis` does the same for the eight peak-to-peak velocities the thesis measured on
 its bed (Section IV, :data:`qcar_web.report.THESIS_P2P_M_S`).  No Dash in here.
@@ -35,7 +43,7 @@ from .record import Record, on_record_time
 from .road import CamRoad
 from .sensors import Sensors
 from .simulation import default_schedule, design_loop, run
-from .validation import check_range
+from .validation import check_choice, check_range
 
 #: ``J^T J`` (scaled parameters) with a condition number above this is near-singular.
 SINGULAR_COND = 1e10
@@ -50,12 +58,29 @@ class NotIdentifiableWarning(UserWarning):
     """A free parameter the record cannot determine."""
 
 
+class IntervalsRefusedWarning(UserWarning):
+    """A fit whose Jacobian intervals would not hold (bed mode): none are given."""
+
+
+#: Why :func:`fit` gives no intervals in bed mode (the warning's and the result's sentence).
+BED_INTERVALS_REFUSED = (
+    "no 95 % intervals in bed mode: the residuals of a bed run are correlated (sensor filters, "
+    "integrators, the closed loop) and the objective is not smooth (A/D and D/A steps, the "
+    "current limits), so s^2 (J^T J)^-1 understates the spread (bench-results/"
+    "fit-coverage.json measures its coverage far below 95 %); the fitted values stand, "
+    "without intervals")
+#: What :func:`fit`'s ``intervals`` may be: "auto" (the Jacobian's in ideal mode, refused in
+#: bed mode) or "jacobian" (the Jacobian's everywhere, for a coverage study).
+INTERVALS = ("auto", "jacobian")
+
+
 @dataclass(frozen=True, eq=False)
 class FitResult:
     """What :func:`fit` found.
 
-    ``values`` and ``ci95`` by parameter name (``ci95[name]`` a ``(low, high)`` pair, SI);
-    ``stderr`` their standard errors; ``plant``/``actuator``/``sensors``/``controller`` the
+    ``values`` and ``ci95`` by parameter name (``ci95[name]`` a ``(low, high)`` pair, SI, or
+    None when intervals were refused: ``intervals_refused`` then says why, else "");
+    ``stderr`` their standard errors (None likewise); ``plant``/``actuator``/``sensors``/``controller`` the
     fitted objects; ``residual_rms`` by channel (SI units) and ``run`` the fitted simulation;
     ``unidentifiable`` the names the record cannot determine; ``correlation`` the parameters'
     correlation matrix (order of ``values``); ``success``/``message``/``n_evaluations`` from
@@ -78,6 +103,7 @@ class FitResult:
     message: str
     n_evaluations: int
     dof: int
+    intervals_refused: str = ""
 
 
 @dataclass(frozen=True)
@@ -206,7 +232,7 @@ def fit(record: Record, free=("ms", "k", "cw", "kw"), controller=None, road=None
         sensors: Sensors = Sensors(), asymmetry_n_s_per_m: float = 0.0, ideal: bool = False,
         switch_off_s: float | None = None, schedule=None, seed: int = 0,
         limit_in_ideal: bool = False, dt_s: float = 1e-3, diff_step: float = DIFF_STEP,
-        max_nfev: int | None = None) -> FitResult:
+        max_nfev: int | None = None, intervals: str = "auto") -> FitResult:
     """Fit the free parameters so the simulated run of the scenario matches ``record``.
 
     Parameters
@@ -225,11 +251,17 @@ def fit(record: Record, free=("ms", "k", "cw", "kw"), controller=None, road=None
     seed, limit_in_ideal, dt_s : as in :func:`qcar_web.simulate`; the starting point.
     channels : sequence of str, optional
         The record channels to fit (default every channel of the record).
+    intervals : {"auto", "jacobian"}
+        ``"auto"``: the Jacobian's 95 % intervals in ideal mode without a current limit, and
+        none in bed mode or with ``limit_in_ideal`` (an :class:`IntervalsRefusedWarning`
+        says why: they do not hold there).  ``"jacobian"``: the Jacobian's intervals
+        regardless (for studying their coverage, ``qcar_web.fit_coverage``).
 
     Returns
     -------
     FitResult
     """
+    check_choice("intervals", intervals, INTERVALS)
     road = CamRoad() if road is None else road
     chans = tuple(record.names if channels is None else channels)
     for c in chans:
@@ -285,8 +317,15 @@ def fit(record: Record, free=("ms", "k", "cw", "kw"), controller=None, road=None
     rms = {c: float(np.sqrt(np.mean((sim[i * n:(i + 1) * n] - data[i * n:(i + 1) * n]) ** 2)))
            for i, c in enumerate(chans)}
     o = _build(objs, frees, theta)
+    refused = ""
+    if intervals == "auto" and (not ideal or (limit_in_ideal and controller is not None)):
+        refused = BED_INTERVALS_REFUSED if not ideal else BED_INTERVALS_REFUSED.replace(
+            "in bed mode", "with the current limit in ideal mode")
+        warnings.warn(refused, IntervalsRefusedWarning, stacklevel=2)
+        ci = {n: None for n in ci}
+        se = {n: None for n in se}
     return FitResult(values={f.name: float(v) for f, v in zip(frees, theta, strict=True)},
-                     ci95=ci, stderr=se, plant=o["plant"], actuator=o["actuator"],
+                     ci95=ci, stderr=se, intervals_refused=refused, plant=o["plant"], actuator=o["actuator"],
                      sensors=o["sensors"], controller=o["controller"],
                      asymmetry_n_s_per_m=o["run"], residual_rms=rms, run=res,
                      unidentifiable=bad, correlation=corr, success=bool(sol.success),

@@ -357,7 +357,9 @@ class Metrics:
     ``acc_wk_rms_m_s2`` is the Wk filter run over the whole record from rest, then RMS over the
     window; it is ``None`` below :data:`WK_MIN_FS_HZ`, where the digital filter leaves the ISO
     8041-1 tolerance, and ``acc_wk_unavailable`` then says why (``""`` otherwise).  Every other
-    field is a finite float.  ``fraction_at_limit`` is over the window too.
+    field is a finite float.  ``fraction_at_limit`` is over the window too: the share of
+    :data:`AT_LIMIT_SPAN` (on a run with a controller-on segment) with a phase at its limit, as
+    the Monte Carlo batch counts it.
     """
 
     window: str

@@ -53,7 +53,7 @@ class Point:
 
     ``attenuation_pct`` (%); ``peak_current_a``: the largest phase current the run reports
     (what the motor draws, after every limit) over the whole run, A; ``fraction_at_limit``:
-    the fraction of the steady controller-on window with a phase at the design limit (0..1).
+    the fraction of the steady controller-on window with a phase at its limit (0..1).
     """
 
     valid: bool

@@ -44,8 +44,11 @@ def test_each_sample_is_the_single_run_of_its_bed(cls):
         assert res.attenuation_pct[s] == pytest.approx(one.attenuation_pct, abs=1e-9)
         assert res.peak_current_a[s] == pytest.approx(np.abs(one.phase_currents).max(), abs=1e-12)
         lim = qw.Actuator().phase_limits_a()
-        at = np.any(np.abs(one.phase_currents) >= lim - 1e-3, axis=1)[one.controller_on]
+        at = np.any(np.abs(one.phase_currents) >= lim - 1e-3, axis=1)[one.steady_windows.on]
         assert res.fraction_at_limit[s] == pytest.approx(at.mean(), abs=1e-12)
+        # one meaning: the single run's own metrics count the same span
+        assert res.fraction_at_limit[s] == pytest.approx(one.metrics().fraction_at_limit,
+                                                         abs=1e-12)
         if cls in (qw.LeadLag, qw.LQServo):
             assert res.max_pole_abs[s] == pytest.approx(
                 np.abs(one.closed_loop_poles).max(), abs=1e-9)

@@ -1,7 +1,7 @@
 """Take a design away: runnable scripts and a C controller for the bed (no Dash).
 
-- :func:`python_script`: a script that needs only numpy, scipy and python-control;
-- :func:`notebook_script`: the same with the qcar_web API;
+- :func:`python_script`: a script that needs numpy, scipy, python-control and matplotlib;
+- :func:`notebook_script`: the same with the qcar_web API (and matplotlib);
 - :func:`matlab_script`: a ``.m`` file (Control System Toolbox, or GNU Octave's control);
 - :func:`c_source`: the sampled controller as C99 for the bed's controller board.
 """

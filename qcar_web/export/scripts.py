@@ -1,4 +1,5 @@
-"""A design as Python: a standalone script (numpy, scipy, python-control) and a notebook script.
+"""A design as Python: a standalone script (numpy, scipy, python-control, matplotlib) and a
+notebook script (qcar_web, matplotlib).
 
 :func:`python_script` writes a script that rebuilds the plant (eq. 4) and the controller with
 nothing of qcar_web: the lead-lag from its zeros, poles and gain (Tustin by python-control),
@@ -216,7 +217,7 @@ _HEAD = '''#!/usr/bin/env python3
 
 Design: @@DESIGN@@
 
-Needs only numpy, scipy and python-control (matplotlib comes with python-control).  Builds
+Needs numpy, scipy, python-control and matplotlib (python-control installs it).  Builds
 the plant (thesis eq. 4) and the controller, prints the stability margins (linear
 controllers) and the ideal-mode attenuation on the cam (perfect measurement, sampled at
 1 kHz), with and without the design current limit, and saves the Bode diagram to
@@ -509,7 +510,7 @@ def notebook_script(controller, scenario: Scenario | None = None) -> str:
                          "switch_off_s": scenario.switch_off_s})
     return f'''# %% [markdown]
 # {getattr(controller, "label", key)} on the quarter-car test bed (exported by qcar-web).
-# Needs qcar_web (`pip install -e .` in the qcar-web repository).
+# Needs qcar_web (`pip install -e .` in the qcar-web repository) and matplotlib.
 {f"# Note: {note}." if note else "# Road: the cam of the scenario."}
 
 # %%

@@ -119,6 +119,33 @@ def test_standalone_script_imports_no_qcar_web():
         compile(text, "design.py", "exec")
 
 
+#: The names a script's "Needs" line uses for the modules it imports.
+DIST_NAMES = {"control": "python-control", "numpy": "numpy", "scipy": "scipy",
+              "matplotlib": "matplotlib", "qcar_web": "qcar_web"}
+STDLIB = {"json", "math", "sys"}
+
+
+def _imported(text) -> set[str]:
+    import ast
+    mods = set()
+    for node in ast.walk(ast.parse(text)):
+        if isinstance(node, ast.Import):
+            mods |= {a.name.split(".")[0] for a in node.names}
+        elif isinstance(node, ast.ImportFrom) and node.module:
+            mods.add(node.module.split(".")[0])
+    return mods - STDLIB
+
+
+@pytest.mark.parametrize("maker", ["python_script", "notebook_script"])
+def test_the_needs_line_names_every_import(maker):
+    """What a script says it needs is every package it imports (matplotlib included)."""
+    for ctrl, scen in CASES.values():
+        text = getattr(export, maker)(ctrl, scen)
+        needs = next(line for line in text.splitlines() if "Needs " in line)
+        for mod in _imported(text):
+            assert DIST_NAMES[mod] in needs, (maker, mod, needs)
+
+
 @pytest.mark.parametrize("name", ["leadlag", "lq-model-a-scen"])
 def test_notebook_script_prints_what_the_standalone_one_prints(name, script_runs, tmp_path):
     ctrl, scen = CASES[name]

@@ -75,8 +75,15 @@ def test_edits_add_and_remove_rules_and_read_a_fis():
     params = dict(P.DEFAULTS)
     edit, _ = D.apply_edit(params, "add-rule", None)
     assert len(fuzzytext.decode(edit["fz-sets"], 0.8, 30.0).rules) == 8
-    edit, _ = D.apply_edit(params, "remove-rule", None)
-    assert edit is None or len(fuzzytext.decode(edit["fz-sets"], 0.8, 30.0).rules) == 6
+    # removing the added rule again is an edit: back to the seven
+    back_edit, note = D.apply_edit({**params, **edit}, "remove-rule", None)
+    assert note == "Removed the last rule."
+    assert len(fuzzytext.decode(back_edit["fz-sets"], 0.8, 30.0).rules) == 7
+    # removing the default's last rule (PME's) leaves 0.75-0.8 m/s with no rule: refused
+    edit, note = D.apply_edit(params, "remove-rule", None)
+    assert edit is None
+    assert note == ("Edit not applied: the input range is not covered between e = 0.75 and "
+                    "0.8 m/s (after PME): no rule fires there; widen or move a set.")
     g = Fuzzy.from_knobs(in_domain_m_s=0.5, out_domain_n=40.0, psf_widening=0.2)
     edit, note = D.apply_edit(params, "fis", g.to_fis())
     assert note.startswith("Loaded the .fis system") and edit["fz-in-domain"] == 0.5

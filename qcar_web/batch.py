@@ -66,7 +66,8 @@ class MonteCarloResult:
     ``attenuation_pct``: the thesis metric of each sample (NaN when the run diverged);
     ``peak_current_a``: whole-run largest phase current, A; ``fraction_at_limit``: share of
     the samples of :data:`~qcar_web.metrics.AT_LIMIT_SPAN` with a phase at its limit, as
-    ``Results.metrics().fraction_at_limit`` (the same window, the same limits); ``stable``: no divergence and (for
+    ``Results.metrics().fraction_at_limit`` (the same window, the same limits);
+    ``stable``: no divergence and (for
     a linear controller) every pole of the sampled ideal loop inside the unit circle;
     ``max_pole_abs``: the largest such pole's modulus (NaN for nonlinear controllers);
     ``samples``: the drawn values by parameter name (``c_inv``: the ratio C_true / C_drive).

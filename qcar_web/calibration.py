@@ -80,7 +80,8 @@ class FitResult:
 
     ``values`` and ``ci95`` by parameter name (``ci95[name]`` a ``(low, high)`` pair, SI, or
     None when intervals were refused: ``intervals_refused`` then says why, else "");
-    ``stderr`` their standard errors (None likewise); ``plant``/``actuator``/``sensors``/``controller`` the
+    ``stderr`` their standard errors (None likewise);
+    ``plant``/``actuator``/``sensors``/``controller`` the
     fitted objects; ``residual_rms`` by channel (SI units) and ``run`` the fitted simulation;
     ``unidentifiable`` the names the record cannot determine; ``correlation`` the parameters'
     correlation matrix (order of ``values``); ``success``/``message``/``n_evaluations`` from
@@ -325,7 +326,8 @@ def fit(record: Record, free=("ms", "k", "cw", "kw"), controller=None, road=None
         ci = {n: None for n in ci}
         se = {n: None for n in se}
     return FitResult(values={f.name: float(v) for f, v in zip(frees, theta, strict=True)},
-                     ci95=ci, stderr=se, intervals_refused=refused, plant=o["plant"], actuator=o["actuator"],
+                     ci95=ci, stderr=se, intervals_refused=refused, plant=o["plant"],
+                     actuator=o["actuator"],
                      sensors=o["sensors"], controller=o["controller"],
                      asymmetry_n_s_per_m=o["run"], residual_rms=rms, run=res,
                      unidentifiable=bad, correlation=corr, success=bool(sol.success),

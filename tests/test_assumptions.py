@@ -1,7 +1,7 @@
 """The readings of the thesis: two choices, their named sets, each mapping onto the actuator
 measured, every sentence quoted verbatim."""
-import os
 import math
+import os
 from pathlib import Path
 
 import numpy as np

@@ -421,8 +421,9 @@ def limit_ceiling(scen) -> tuple[str, str, list[str]]:
     story = limit_story(scen)
     return f"{c.attenuation_pct:.1f} %", f"{low.attenuation_pct:.1f} %", [
         f"Upper bound {c.attenuation_pct:.1f} % on this road: with {story.words}, the motor "
-        f"gives at most {c.force_bound_n:.1f} N even at the best commutation angle ({_c_words(reading_of(scen))}"
-        f"), and the best force waveform within that (a linear program over forces held on "
+        f"gives at most {c.force_bound_n:.1f} N even at the best commutation angle "
+        f"({_c_words(reading_of(scen))}), and the best force waveform within that (a linear "
+        f"program over forces held on "
         f"{analysis.CEILING_POINTS} steps a period) still leaves "
         f"{np.ptp(c.velocity_on_m_s):.3f} m/s peak-to-peak of the open loop's "
         f"{np.ptp(c.velocity_off_m_s):.3f} m/s. A sinusoidal force of {c.force_bound_n:.1f} N "

@@ -110,7 +110,7 @@ def test_the_breakdown_is_computed_only_while_its_box_is_open(client):
         items = out[ids.WHY_LIST]["children"]
         text = json.dumps(items)
         assert ("current limit removed" in text) is shown and (len(items) > 0) is shown
-        assert ("No controller can pass" in text) is shown and out[ids.WHY]["hidden"] is False
+        assert ("Upper bound" in text) is shown and out[ids.WHY]["hidden"] is False
     bump = {"controller": "leadlag", "params": dict(P.DEFAULTS, road="bump")}
     out = post_update(client, why.body({f"{ids.WHY_SUMMARY}.n_clicks": 1,
                                   f"{ids.DESIGN_STORE}.data": bump}))

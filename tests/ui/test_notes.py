@@ -49,6 +49,30 @@ def test_lead_lag_controls_all_act():
 
 
 def test_display_only_and_scenario_parameters_get_no_note():
+    """Display-only controls get no note; of the scenario's, only the current limit (it can
+    change nothing under some readings and modes) is measured."""
     found = notes.control_notes("fuzzy", _params())
     assert found["fz-error"] == ""
-    assert set(found) == {s.id for s in notes.CONTROLLER_PARAMS["fuzzy"]}
+    assert set(found) == {s.id for s in notes.CONTROLLER_PARAMS["fuzzy"]} | {"current-limit"}
+
+
+@pytest.mark.parametrize("fc", ["measured", "rated-best", "rated-worst"])
+@pytest.mark.parametrize("role", ["clamp", "guideline"])
+@pytest.mark.parametrize("mode", ["testbed", "ideal", "ideal-limited"])
+def test_the_current_limit_changes_the_run_or_its_note_says_why(fc, role, mode):
+    """Under every reading and mode: moving the current limit over 1-6 A changes the run
+    (attenuation by a point, or the velocity), or the note beside it says why not."""
+    p = _params(**{"force-constant": fc, "limit-role": role, "mode": mode})
+    note = notes.control_notes("leadlag", p)["current-limit"]
+    atts = []
+    for v in notes.CURRENT_LIMIT_PROBES:
+        att, _ = notes.measured_run(notes.controller_from_params("leadlag", p),
+                                    **notes.scenario_from_params({**p, "current-limit": v})
+                                    .kwargs())
+        atts.append(att)
+    changes = max(atts) - min(atts) >= notes.EFFECT_MIN_PCT
+    assert changes == (note == ""), (note, atts)
+    if role == "guideline" and mode != "ideal":
+        assert "guideline" in note and "Choose 'a clamp'" in note
+    if mode == "ideal":
+        assert "ideal mode applies no current limit" in note

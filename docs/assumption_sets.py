@@ -1,6 +1,7 @@
-"""Print docs/REPRODUCTION.md §8: every controller under each assumption set, 3.5 Hz cam.
+"""Print docs/REPRODUCTION.md §8: every controller under each reading of the thesis, 3.5 Hz cam.
 
-Run: ``.venv/bin/python docs/assumption_sets.py`` (a table per set, then each set's eps sweep).
+Run: ``.venv/bin/python docs/assumption_sets.py`` (a table per reading, its bounds, then its
+eps sweep).  The six readings are the two choices of :mod:`qcar_web.assumptions` combined.
 """
 import numpy as np
 
@@ -29,11 +30,15 @@ def row(key, act, kw):
     return "| " + " | ".join(cells) + " |", (abs(d), abs(dv))
 
 
-for name in A.NAMES:
-    act = A.get(name).actuator(4.0)
-    ceiling = analysis.attenuation_ceiling(ROAD, QuarterCar(), act)
-    print(f"\n### {name}: C = {act.c_inv_a_per_n:.5f} A/N, clamp {act.design_limit_a:g} A, "
-          f"ceiling {ceiling:.1f} %\n")
+for name, reading in A.ALL_READINGS.items():
+    act = reading.actuator(4.0)
+    bounds = {mode: (analysis.lower_bound(ROAD, QuarterCar(), act, hardware=hw).attenuation_pct,
+                     analysis.attenuation_ceiling(ROAD, QuarterCar(), act, hardware=hw))
+              for mode, hw in (("bed", True), ("ideal+limit", False))}
+    shown = "; ".join(f"{mode} {lo:.1f}-{hi:.1f} %" for mode, (lo, hi) in bounds.items())
+    print(f"\n### {name} ({reading.reading_label}): C = {act.c_inv_a_per_n:.5f} A/N, clamp "
+          f"{act.design_limit_a:g} A; best achievable between the lower and upper bound: "
+          f"{shown}\n")
     print("| controller | mode | atten % | on / off m/s | peak A (on) | > 4 A (on) | thesis % "
           "| thesis on / off | diff pts | on diff m/s |")
     print("|---|---|---|---|---|---|---|---|---|---|")

@@ -127,6 +127,16 @@ def smc_equivalent_poles(controller=None, plant: QuarterCar = QuarterCar(),
 
 
 # --- the report --------------------------------------------------------------------------------
+def reading_of_actuator(actuator: Actuator) -> dict:
+    """``{"name", "label"}`` of the reading of the thesis an actuator is
+    (:mod:`qcar_web.assumptions`), or ``{"name": None, "label": "none of the readings"}``."""
+    from . import assumptions
+    for r in assumptions.ALL_READINGS.values():
+        if r.actuator(actuator.design_limit_a) == actuator:
+            return {"name": r.name, "label": r.reading_label}
+    return {"name": None, "label": "none of the readings (an actuator of its own)"}
+
+
 def reproduce(plant: QuarterCar = QuarterCar(), road=None, duration_s: float = 10.0,
               sensors: Sensors = Sensors(), actuator: Actuator = Actuator(),
               dt_s: float = 1e-3, seed: int = 0, controllers: dict | None = None) -> dict:
@@ -157,6 +167,7 @@ def reproduce(plant: QuarterCar = QuarterCar(), road=None, duration_s: float = 1
                      "road_input": plant.road_input},
            "road": road.to_dict() if hasattr(road, "to_dict") else repr(road),
            "duration_s": float(duration_s), "dt_s": float(dt_s),
+           "reading": reading_of_actuator(actuator),
            "actuator": {"force_at_6a_n": _f(actuator.max_force_n(6.0)),
                         "thesis_force_at_6a_n": THESIS_FORCE_AT_6A_N,
                         "force_at_design_limit_n": _f(actuator.max_force_n()),
@@ -343,6 +354,9 @@ def format_table(data: dict) -> str:
     lines.append("Plant G(s) = xs'/F (eq. 5): num " + ", ".join(f"{v:.4g}" for v in p["num"])
                  + "; den " + ", ".join(f"{v:.4g}" for v in p["den"]))
     a = data["actuator"]
+    if "reading" in data:
+        lines.append(f"Reading: {data['reading']['label']} (qcar_web.assumptions; the "
+                     f"dashboard's and qw.Actuator()'s default is as printed)")
     lines.append(f"Actuator: {a['force_at_6a_n']:.2f} N at 6 A from eq. (1) (thesis: "
                  f"{a['thesis_force_at_6a_n']} N); {a['force_at_design_limit_n']:.2f} N at the "
                  f"{a['design_limit_a']:g} A design limit")

@@ -117,6 +117,19 @@ def test_force_at_6a(data):
     assert a["force_at_6a_n"] < a["thesis_force_at_6a_n"]
 
 
+def test_library_report_and_dashboard_open_on_the_same_reading(data):
+    """One default (issue 24): qw.Actuator(), the report and the dashboard read the thesis as
+    printed."""
+    from qcar_web import assumptions
+    from qcar_web.params import DEFAULTS, scenario_from_params
+    assert data["reading"] == {"name": "printed", "label": "as printed"}
+    assert "Reading: as printed" in report.format_table(data)
+    scen = scenario_from_params(DEFAULTS)
+    assert scen.assumptions == assumptions.DEFAULT == "printed"
+    assert scen.actuator == qw.Actuator() == assumptions.get("printed").actuator()
+    assert report.reading_of_actuator(assumptions.AS_RUN.actuator(4.0))["name"] == "as-run"
+
+
 def test_eps_sweep():
     eps = [0.002, 0.005, 0.009]
     rows = report.eps_sweep(eps, duration_s=6.0)

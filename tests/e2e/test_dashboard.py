@@ -174,22 +174,32 @@ def test_compare_view(dash_duo, dash_app):
     _no_console_errors(dash_duo)
 
 
-def test_readout_shows_the_ceiling_and_why(dash_duo, dash_app):
-    """The current limit's ceiling beside the model's figure, and the live breakdown."""
+def test_readout_shows_the_bounds_the_reading_and_why(dash_duo, dash_app):
+    """The achievable range [lower, upper] beside the model's figure, the reading in force
+    (the library's and the report's default, as printed), and the live breakdown."""
     import re
+
+    from qcar_web import assumptions
     dash_duo.start_server(dash_app)
     until(lambda: "%" in _text(dash_duo, READOUT), timeout=30)
     until(lambda: re.fullmatch(r"\d+\.\d %", _text(dash_duo, "#ceiling")), timeout=20)
+    until(lambda: re.fullmatch(r"\d+\.\d %", _text(dash_duo, "#lower-bound")), timeout=20)
     ceiling = float(_text(dash_duo, "#ceiling").rstrip(" %"))
+    lower = float(_text(dash_duo, "#lower-bound").rstrip(" %"))
     model = float(_text(dash_duo, READOUT).rstrip(" %"))
-    assert 0 < model <= ceiling < 100
+    assert 0 < model <= ceiling < 100 and lower < ceiling
+    text = _text(dash_duo, "#attenuation")
+    assert "lower bound" in text and "upper bound" in text and "ceiling" not in text
+    assert assumptions.DEFAULT == "printed" and "reading: as printed" in text
     # the breakdown is computed when the box opens (one click on its summary); read it afresh
     # on every poll instead of holding an element that a redraw of the readout replaces
     dash_duo.find_element("#why-summary").click()
     until(lambda: "current limit removed" in _text(dash_duo, "#why"), timeout=30)
     model = float(_text(dash_duo, READOUT).rstrip(" %"))
-    assert f"{model:.1f} %" in _text(dash_duo, "#why") and "thesis, measured on the bed" in \
+    why = _text(dash_duo, "#why")
+    assert f"{model:.1f} %" in why and "thesis, measured on the bed" in \
         _text(dash_duo, "#attenuation")
+    assert "Under the reading as run" in why and "For: " in why and "Against: " in why
     _no_console_errors(dash_duo)
 
 
@@ -236,26 +246,58 @@ def test_eps_either_acts_or_says_why_not(dash_duo, dash_app):
     _no_console_errors(dash_duo)
 
 
-def test_assumption_set_changes_the_result(dash_duo, dash_app):
-    """Switching the ``assumptions`` control (issue 11 §2) changes the readout's attenuation
-    and lands in the link."""
+def _readout_or_blank(duo):
     from selenium.common.exceptions import StaleElementReferenceException
+    try:
+        return _text(duo, READOUT)
+    except StaleElementReferenceException:   # the readout re-rendered under the read
+        return ""
 
-    from qcar_web import assumptions
-    other = next(n for n in assumptions.NAMES if n != assumptions.DEFAULT)
+
+def test_the_two_choices_change_the_result_and_name_the_reading(dash_duo, dash_app):
+    """Choosing the force constant and the limit's role apart (issue 24) changes the readout's
+    attenuation; the pair of as-run lands in the link as ``assumptions=as-run``."""
     dash_duo.start_server(dash_app)
     until(lambda: "%" in _text(dash_duo, READOUT), timeout=30)
     before = _text(dash_duo, READOUT)
-
-    def readout():
-        try:
-            return _text(dash_duo, READOUT)
-        except StaleElementReferenceException:   # the readout re-rendered under the read
-            return ""
-
-    dash_duo.find_element(param_selector("assumptions") + f" input[value='{other}']").click()
-    until(lambda: f"assumptions={other}" in dash_duo.driver.current_url, timeout=20)
-    until(lambda: readout() not in ("", before) and "%" in readout(), timeout=30)
-    after = readout()
+    dash_duo.find_element(param_selector("force-constant")
+                          + " input[value='rated-worst']").click()
+    until(lambda: "force-constant=rated-worst" in dash_duo.driver.current_url, timeout=20)
+    dash_duo.find_element(param_selector("limit-role") + " input[value='guideline']").click()
+    until(lambda: "assumptions=as-run" in dash_duo.driver.current_url, timeout=20)
+    until(lambda: _readout_or_blank(dash_duo) not in ("", before)
+          and "reading: as run" in _text(dash_duo, "#attenuation"), timeout=30)
+    after = _readout_or_blank(dash_duo)
     assert abs(float(after.rstrip(" %")) - float(before.rstrip(" %"))) >= 1.0, (before, after)
+    _no_console_errors(dash_duo)
+
+
+@pytest.mark.parametrize("fc", ["measured", "rated-best", "rated-worst"])
+@pytest.mark.parametrize("role", ["clamp", "guideline"])
+def test_moving_the_current_limit_changes_the_run_or_the_note_says_why(dash_duo, dash_app,
+                                                                       fc, role):
+    """Under every reading the current-limit slider, moved by keyboard to its lowest value,
+    changes the run (the readout) or the note beside it says why not."""
+    dash_duo.start_server(dash_app)
+    dash_duo.driver.get(dash_duo.server_url
+                        + f"/?controller=leadlag&force-constant={fc}&limit-role={role}")
+    until(lambda: "%" in _readout_or_blank(dash_duo), timeout=30)
+    before = _readout_or_blank(dash_duo)
+    thumb = dash_duo.find_element(param_selector("current-limit") + " [role=slider]")
+    thumb.send_keys(Keys.HOME)
+    until(lambda: "current-limit=0.5" in dash_duo.driver.current_url, timeout=20)
+
+    def settled():
+        value = _readout_or_blank(dash_duo)
+        changed = "%" in value and value != before
+        from selenium.common.exceptions import StaleElementReferenceException
+        try:
+            note = _text(dash_duo, "#current-limit-note")
+        except StaleElementReferenceException:     # a redraw under the read: poll again
+            note = ""
+        return changed or "No effect on the run here" in note
+    until(settled, timeout=40)
+    if role == "guideline":
+        until(lambda: "guideline" in _text(dash_duo, "#current-limit-note"), timeout=40)
+        assert _readout_or_blank(dash_duo) in (before, "")
     _no_console_errors(dash_duo)

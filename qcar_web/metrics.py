@@ -109,6 +109,14 @@ def _tail(start: int, end: int, n_win: int) -> slice:
     return slice(end - n, end)
 
 
+#: Length of the steady windows the attenuation and the time at the limit are taken over, s.
+STEADY_WINDOW_S = 2.0
+#: The span ``fraction_at_limit`` is a share of, in words (in :func:`summarize`,
+#: :func:`steady_figures` and the Monte Carlo batch alike).
+AT_LIMIT_SPAN = (f"the steady controller-on window (the last {STEADY_WINDOW_S:g} s of the "
+                 f"controller-on segment, or its last half if shorter)")
+
+
 def steady_window(t_s, mask, window_s: float = 2.0) -> slice:
     """Index slice of the steady-state part of the *last* contiguous run where ``mask`` is true.
 
@@ -349,7 +357,9 @@ class Metrics:
     ``acc_wk_rms_m_s2`` is the Wk filter run over the whole record from rest, then RMS over the
     window; it is ``None`` below :data:`WK_MIN_FS_HZ`, where the digital filter leaves the ISO
     8041-1 tolerance, and ``acc_wk_unavailable`` then says why (``""`` otherwise).  Every other
-    field is a finite float.  ``fraction_at_limit`` is over the window too.
+    field is a finite float.  ``fraction_at_limit`` is over the window too: the share of
+    :data:`AT_LIMIT_SPAN` (on a run with a controller-on segment) with a phase at its limit, as
+    the Monte Carlo batch counts it.
     """
 
     window: str

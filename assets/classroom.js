@@ -18,6 +18,12 @@
       return [checked === on ? nu : (on ? ["present"] : []),
               inUrl === on ? nu : (s ? "?" + s : ""),
               on ? "app present" : "app"];
+    },
+    /* figure signatures + the applied lesson step -> the goal check's trigger; nothing (no
+       server request) while no lesson step is applied. */
+    goalTrigger: function (signatures, applied) {
+      if (!Array.isArray(applied)) { return window.dash_clientside.no_update; }
+      return {signatures: signatures || null, applied: applied};
     }
   });
 

@@ -60,7 +60,8 @@ def test_the_projects_export_loads_as_a_record():
     assert "measured_xs_dot_m_s" in rec.ignored
     # the record is the run it came from: compared with the same simulation, no error
     res = qw.simulate(qw.LeadLag(), road=qw.CamRoad(3.5, 0.03), duration_s=2.0,
-                      switch_off_s=1.0, actuator=assumptions.get("as-run").actuator(4.0))
+                      switch_off_s=1.0,
+                      actuator=assumptions.get(assumptions.DEFAULT).actuator(4.0))
     errs = {e.name: e for e in R.compare(rec, res)}
     assert errs["sprung_velocity"].relative < 1e-5
     assert errs["ia"].relative < 1e-5

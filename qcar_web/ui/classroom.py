@@ -12,6 +12,7 @@ from __future__ import annotations
 
 from dash import ClientsideFunction, Input, Output, State, ctx, dcc, html, no_update
 
+from ..goals import goal_values
 from . import ids, lessons, roomview, state, views
 
 #: The URL value of ``view`` that turns presentation mode on.
@@ -79,10 +80,64 @@ def lesson_bar() -> html.Section:
                                                               className="lesson-step")],
                  className="lesson-head"),
         html.P(id=ids.LESSON_TEXT, className="lesson-text", **{"aria-live": "polite"}),
+        goal_block(),
         html.Div([html.Button("◀ Back", id=ids.LESSON_PREV, n_clicks=0, type="button"),
                   html.Button("Next ▶", id=ids.LESSON_NEXT, n_clicks=0, type="button")],
                  className="lesson-nav"),
     ], id=ids.LESSON_BAR, className="lesson-bar", hidden=True)
+
+
+def goal_block() -> html.Div:
+    """A step's goal: what to reach, a live mark when it holds, hints one at a time (hidden
+    for a step without a goal)."""
+    return html.Div([
+        html.Div([html.Strong("Goal: "), html.Span(id=ids.LESSON_GOAL),
+                  html.Span(id=ids.LESSON_GOAL_STATUS, className="goal-status",
+                            role="status", **{"data-met": "false"})],
+                 className="goal-head"),
+        html.P(id=ids.LESSON_GOAL_PARTS, className="goal-parts"),
+        html.Div([html.Button("Hint", id=ids.LESSON_HINT_BUTTON, n_clicks=0, type="button",
+                              className="goal-hint-button"),
+                  html.Ol(id=ids.LESSON_HINT, className="goal-hints")], className="goal-hint-row"),
+        dcc.Store(id=ids.LESSON_GOAL_TRIGGER),
+    ], id=ids.LESSON_GOAL_BOX, className="lesson-goal", hidden=True)
+
+
+def goal_state(applied, controller: str, params: dict, measures, hints_asked: int) -> dict:
+    """What the goal box shows for the step ``applied`` (``[lesson, step]``) and the design
+    on screen (its cleaned ``params`` and the evaluation's ``measures``): ``{"hidden",
+    "text", "met", "status", "parts", "hints" (those revealed), "hint_label",
+    "hint_disabled", "next_disabled"}``.  ``hints_asked``: clicks of the hint button since
+    the step began."""
+    hide = {"hidden": True, "text": "", "met": False, "status": "", "parts": "",
+            "hints": [], "hint_label": "Hint", "hint_disabled": True, "next_disabled": None}
+    step, last = _applied_step(applied)
+    if step is None or step.goal is None:
+        return hide
+    goal = step.goal
+    check = goal.check.check(goal_values(measures, controller, params))
+    shown = min(max(int(hints_asked or 0), 0), len(goal.hints))
+    more = len(goal.hints) - shown
+    return {"hidden": False, "text": goal.text, "met": check.met,
+            "status": "✓ met" if check.met else "not yet",
+            "parts": "; ".join(check.parts) + ".",
+            "hints": list(goal.hints[:shown]),
+            "hint_label": f"Hint ({more} left)" if more else "No more hints",
+            "hint_disabled": more == 0,
+            "next_disabled": last or (goal.required and not check.met)}
+
+
+def _applied_step(applied):
+    """``(step, is the last)`` of the applied ``[lesson, step]``, ``(None, True)`` if none."""
+    if not (isinstance(applied, list) and len(applied) == 2
+            and all(isinstance(v, int) and not isinstance(v, bool) for v in applied)):
+        return None, True
+    try:
+        les = lessons.load_lesson(applied[0])
+    except lessons.LessonError:
+        return None, True
+    k = min(max(applied[1], 1), len(les.steps))
+    return les.steps[k - 1], k == len(les.steps)
 
 
 def main_blocks() -> list:
@@ -115,9 +170,10 @@ def lesson_state(search, applied, move: int = 0) -> dict:
         keep = [(a, b) for a, b in state.classroom_query(search) if a not in ("lesson", "step")]
         go = state.to_query(step.controller, step.params,
                             keep=[*keep, ("lesson", str(les.number)), ("step", str(k))])
+    goal_shut = step.goal is not None and step.goal.required    # until the goal callback says
     return {"hidden": False, "title": les.title, "step": f"step {k} of {len(les.steps)}: "
             f"{step.title}", "text": step.text, "search": go, "applied": now,
-            "first": k == 1, "last": k == len(les.steps)}
+            "first": k == 1, "last": k == len(les.steps) or goal_shut}
 
 
 def sidebar_blocks() -> list:
@@ -150,6 +206,7 @@ def register(app, memo=None) -> None:
                   Output(ids.PAGE_SEARCH, "data", allow_duplicate=True),
                   Output(ids.LESSON_STORE, "data"), Output(ids.LESSON_PREV, "disabled"),
                   Output(ids.LESSON_NEXT, "disabled"),
+                  Output(ids.LESSON_HINT_BUTTON, "n_clicks"),
                   Input(ids.PAGE_SEARCH, "data"), Input(ids.LESSON_PREV, "n_clicks"),
                   Input(ids.LESSON_NEXT, "n_clicks"), State(ids.LESSON_STORE, "data"),
                   prevent_initial_call="initial_duplicate")
@@ -160,8 +217,43 @@ def register(app, memo=None) -> None:
         r = lesson_state(search if isinstance(search, str) else "", applied, move)
         return (r["hidden"], r["title"], r["step"], r["text"],
                 no_update if r["search"] is None or r["search"] == search else r["search"],
-                r["applied"], r["first"], r["last"])
+                r["applied"], r["first"], r["last"],
+                0 if r["applied"] != applied else no_update)
     evaluate_cached = memo.wrap("evaluate", views.evaluate_view)
+
+    # the goal's check reads the evaluation the figures callback just made (a cache hit); the
+    # page asks for it only while a lesson step is applied (no request otherwise)
+    app.clientside_callback(
+        ClientsideFunction("classroom", "goalTrigger"),
+        Output(ids.LESSON_GOAL_TRIGGER, "data"),
+        Input(ids.FIGURE_SIGNATURES, "data"), Input(ids.LESSON_STORE, "data"))
+
+    @app.callback(Output(ids.LESSON_GOAL_BOX, "hidden"), Output(ids.LESSON_GOAL, "children"),
+                  Output(ids.LESSON_GOAL_STATUS, "children"),
+                  Output(ids.LESSON_GOAL_STATUS, "data-met"),
+                  Output(ids.LESSON_GOAL_PARTS, "children"), Output(ids.LESSON_HINT, "children"),
+                  Output(ids.LESSON_HINT_BUTTON, "children"),
+                  Output(ids.LESSON_HINT_BUTTON, "disabled"),
+                  Output(ids.LESSON_NEXT, "disabled", allow_duplicate=True),
+                  Input(ids.LESSON_GOAL_TRIGGER, "data"),
+                  Input(ids.LESSON_HINT_BUTTON, "n_clicks"),
+                  State(ids.LESSON_STORE, "data"), State(ids.DESIGN_STORE, "data"),
+                  State(ids.EXTRA_TRACES, "value"), prevent_initial_call=True)
+    def _goal(_trigger, hints_asked, applied, data, extras):
+        step, _last = _applied_step(applied)
+        measures = None
+        controller, params, _ = views.design_from_store(data)
+        if step is not None and step.goal is not None:
+            extras = extras if isinstance(extras, list) else []
+            out = evaluate_cached(views.design_key(controller, params),
+                                  views.extras_key(extras))
+            measures = out.get("measures")
+        g = goal_state(applied, controller, params, measures,
+                       hints_asked if isinstance(hints_asked, int) else 0)
+        return (g["hidden"], g["text"], g["status"], "true" if g["met"] else "false",
+                g["parts"], [html.Li(h) for h in g["hints"]], g["hint_label"],
+                g["hint_disabled"],
+                no_update if g["next_disabled"] is None else g["next_disabled"])
 
     # the figures' answer carries the run's animation while the Tune tab is shown; this one
     # brings it when the tab comes back (a design changed elsewhere sent none)

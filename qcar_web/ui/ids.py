@@ -175,6 +175,16 @@ LESSON_TEXT = "lesson-text"
 LESSON_PREV = "lesson-prev"
 LESSON_NEXT = "lesson-next"
 LESSON_STORE = "lesson-store"
+#: A step's goal (:mod:`qcar_web.goals`): its box, its text, its live status (``data-met``
+#: ``"true"``/``"false"``), the comparisons in words, the hints shown so far and their button,
+#: and the store the page writes after each figures answer while a lesson is open.
+LESSON_GOAL_BOX = "lesson-goal-box"
+LESSON_GOAL = "lesson-goal"
+LESSON_GOAL_STATUS = "lesson-goal-status"
+LESSON_GOAL_PARTS = "lesson-goal-parts"
+LESSON_HINT = "lesson-hint"
+LESSON_HINT_BUTTON = "lesson-hint-button"
+LESSON_GOAL_TRIGGER = "lesson-goal-trigger"
 #: The teacher's pick of a submission and the button that loads it.
 ROOM_PICK = "room-pick"
 ROOM_LOAD = "room-load"

@@ -8,7 +8,10 @@ shipped with the package)::
                 "text": "one or two sentences: what to look at"}, ...]}
 
 ``params`` changes the thesis's defaults (the ids of :mod:`qcar_web.params`); a step may also
-carry ``expect`` (what its text claims, checked by the tests against the model).
+carry ``expect`` (what its text claims, checked by the tests against the model) and a
+``goal``: ``{"check": "phase_margin_deg >= 55", "text": "what to reach, in words",
+"hints": [up to three sentences, shown one at a time], "required": false}`` (``check`` in the
+grammar of :mod:`qcar_web.goals`; ``required`` keeps ``Next`` shut until it holds).
 :func:`parse_lesson` validates a file and refuses, with one sentence naming the step and the
 parameter, an unknown parameter id, a value out of its range or of the wrong kind, an unknown
 controller, a missing title or text.  ``lesson=N`` (and ``step=K``) in the link opens it.
@@ -19,6 +22,7 @@ import os
 import re
 from dataclasses import dataclass
 
+from ..goals import GoalError, parse_goal
 from ..kinds import CONTROLLERS
 from ..params import ALL_PARAMS, DEFAULT_CONTROLLER, DEFAULTS
 from ..validation import check_json_object
@@ -29,10 +33,22 @@ LESSONS_DIR = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__fil
 MAX_LESSON_BYTES = 64_000
 MAX_STEPS = 30
 MAX_TEXT_CHARS = 600
+MAX_HINTS = 3
 
 
 class LessonError(ValueError):
     """A lesson file that cannot be used; ``str(exc)`` says where and why."""
+
+
+@dataclass(frozen=True)
+class StepGoal:
+    """What a step asks the student to reach: the parsed ``check``
+    (:class:`qcar_web.goals.Goal`), its ``text``, ``hints`` and whether ``Next`` needs it."""
+
+    check: object
+    text: str
+    hints: tuple
+    required: bool
 
 
 @dataclass(frozen=True)
@@ -43,6 +59,7 @@ class Step:
     changes: dict           # only what the step sets
     text: str
     expect: dict
+    goal: StepGoal | None = None
 
 
 @dataclass(frozen=True)
@@ -75,6 +92,36 @@ def _check_value(where: str, pid, value):
     return float(value) if isinstance(spec.default, float) else value
 
 
+def _text(where: str, field: str, v) -> str:
+    if not isinstance(v, str) or not v.strip() or len(v) > MAX_TEXT_CHARS:
+        raise LessonError(f"{where} needs a {field} (text of at most {MAX_TEXT_CHARS} "
+                          f"characters).")
+    return v.strip()
+
+
+def _goal(where: str, g) -> StepGoal | None:
+    if g is None:
+        return None
+    if not isinstance(g, dict):
+        raise LessonError(f"{where}: goal is an object with check, text and hints.")
+    unknown = sorted(set(g) - {"check", "text", "hints", "required"})
+    if unknown:
+        raise LessonError(f"{where}: the goal has no field {str(unknown[0])[:20]!r} (check, "
+                          f"text, hints, required).")
+    try:
+        check = parse_goal(g.get("check"))
+    except GoalError as exc:
+        raise LessonError(f"{where}: {exc}") from None
+    hints = g.get("hints", [])
+    if not isinstance(hints, list) or len(hints) > MAX_HINTS:
+        raise LessonError(f"{where}: a goal has a list of at most {MAX_HINTS} hints.")
+    required = g.get("required", False)
+    if not isinstance(required, bool):
+        raise LessonError(f"{where}: the goal's required is true or false.")
+    return StepGoal(check, _text(where, "goal text", g.get("text")),
+                    tuple(_text(where, "hint", h) for h in hints), required)
+
+
 def parse_lesson(text, number: int = 0) -> Lesson:
     """A lesson from its JSON text; :class:`LessonError` with a clear sentence if invalid."""
     try:
@@ -97,10 +144,7 @@ def parse_lesson(text, number: int = 0) -> Lesson:
         if not isinstance(st, dict):
             raise LessonError(f"{where} is not an object.")
         for field in ("title", "text"):
-            v = st.get(field)
-            if not isinstance(v, str) or not v.strip() or len(v) > MAX_TEXT_CHARS:
-                raise LessonError(f"{where} needs a {field} (text of at most "
-                                  f"{MAX_TEXT_CHARS} characters).")
+            _text(where, field, st.get(field))
         controller = st.get("controller", DEFAULT_CONTROLLER)
         if controller not in CONTROLLERS:
             raise LessonError(f"{where}: controller {str(controller)[:40]!r} is not one of "
@@ -111,7 +155,8 @@ def parse_lesson(text, number: int = 0) -> Lesson:
         changes = {pid: _check_value(where, pid, v) for pid, v in changes.items()}
         expect = st.get("expect", {})
         out.append(Step(st["title"].strip(), controller, {**DEFAULTS, **changes}, changes,
-                        st["text"].strip(), expect if isinstance(expect, dict) else {}))
+                        st["text"].strip(), expect if isinstance(expect, dict) else {},
+                        _goal(where, st.get("goal"))))
     return Lesson(number, title.strip(), tuple(out))
 
 

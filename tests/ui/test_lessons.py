@@ -133,3 +133,96 @@ def test_a_step_is_applied_once_so_a_slider_change_during_it_is_kept():
     assert lesson_state("?view=present", None)["hidden"] is True
     bad = lesson_state("?lesson=9", None)
     assert bad["hidden"] is False and "no lesson 9" in bad["text"] and bad["search"] is None
+
+
+# --- goals ----------------------------------------------------------------------------------
+GOAL_STEPS = [(n, k, step) for n in sorted(SHIPPED)
+              for k, step in enumerate(L.load_lesson(n).steps, 1) if step.goal is not None]
+
+
+def test_every_lesson_has_a_goal():
+    assert {n for n, _k, _s in GOAL_STEPS} == set(SHIPPED)
+
+
+def _candidates(step):
+    """The step's own design, then a sweep of each numeric parameter the student can move in
+    this step (the controller's own, and the scenario's the goal reads), one at a time."""
+    from qcar_web.goals import PARAM_NAMES
+    from qcar_web.kinds import KINDS
+    from qcar_web.params import ALL_PARAMS
+
+    yield dict(step.params)
+    pids = [p.id for p in KINDS[step.controller].params]
+    pids += [PARAM_NAMES[n] for n in step.goal.check.names() if n in PARAM_NAMES]
+    for pid in dict.fromkeys(pids):
+        spec = ALL_PARAMS[pid]
+        if spec.kind not in ("float", "int"):
+            continue
+        if spec.log and spec.min > 0:
+            grid = np.geomspace(spec.min, spec.max, 9)
+        else:
+            grid = np.linspace(spec.min, spec.max, 9)
+        for v in grid:
+            yield {**step.params, pid: round(float(v)) if spec.kind == "int" else float(v)}
+
+
+@pytest.mark.parametrize(("number", "k", "step"), GOAL_STEPS,
+                         ids=[f"lesson{n}-step{k}" for n, k, _s in GOAL_STEPS])
+def test_every_shipped_goal_is_reachable(number, k, step):
+    """A design meeting the goal exists: found by a search from the step's own design."""
+    from qcar_web.goals import goal_values
+
+    for params in _candidates(step):
+        out = views.evaluate(step.controller, params, detail=False)
+        check = step.goal.check.check(goal_values(out["measures"], step.controller, params))
+        if check.met:
+            return
+    pytest.fail(f"lesson {number} step {k}: no design found meeting {step.goal.check.source}")
+
+
+def test_a_required_goal_keeps_next_shut_until_it_holds():
+    from qcar_web.goals import goal_values
+    from qcar_web.ui.classroom import goal_state, lesson_state
+
+    step = L.load_lesson(2).steps[1]
+    assert step.goal.required
+    assert lesson_state("?lesson=2&step=2", None)["last"] is True     # shut on arrival
+    at_3 = views.evaluate("leadlag", step.params, detail=False)["measures"]
+    shut = goal_state([2, 2], "leadlag", step.params, at_3, 0)
+    assert shut["met"] is False and shut["next_disabled"] is True and shut["status"] == "not yet"
+    assert "attenuation" in shut["parts"] and ": no" in shut["parts"]
+    six = {**step.params, "ll-gain": 6.0}
+    at_6 = views.evaluate("leadlag", six, detail=False)["measures"]
+    assert step.goal.check.check(goal_values(at_6, "leadlag", six)).met
+    open_ = goal_state([2, 2], "leadlag", six, at_6, 0)
+    assert open_["met"] is True and open_["next_disabled"] is False
+
+
+def test_hints_come_one_at_a_time():
+    from qcar_web.ui.classroom import goal_state
+
+    hints = L.load_lesson(2).steps[1].goal.hints
+    seen = [goal_state([2, 2], "leadlag", dict(DEFAULTS), {}, n) for n in range(5)]
+    assert [len(s["hints"]) for s in seen] == [0, 1, 2, 3, 3]
+    assert seen[3]["hints"] == list(hints) and seen[3]["hint_disabled"] is True
+    assert seen[0]["hint_label"] == f"Hint ({len(hints)} left)"
+    none = goal_state([2, 1], "leadlag", dict(DEFAULTS), {}, 0)      # a step without a goal
+    assert none["hidden"] is True and none["next_disabled"] is None
+    assert goal_state(None, "leadlag", dict(DEFAULTS), {}, 0)["hidden"] is True
+    assert goal_state(["x", 1], "leadlag", dict(DEFAULTS), {}, 0)["hidden"] is True
+
+
+@pytest.mark.parametrize("goal, words", [
+    ({"check": "phase_margin >= 55", "text": "t"}, ["Step 1", "'phase_margin' is not a name"]),
+    ({"check": "phase_margin_deg >= 55"}, ["Step 1 needs a goal text"]),
+    ({"check": "phase_margin_deg >= 55", "text": "t", "hints": ["a", "b", "c", "d"]},
+     ["at most 3 hints"]),
+    ({"check": "phase_margin_deg >= 55", "text": "t", "required": "yes"}, ["true or false"]),
+    ({"check": "phase_margin_deg >= 55", "text": "t", "when": 1}, ["no field 'when'"]),
+    ("phase_margin_deg >= 55", ["goal is an object"]),
+])
+def test_bad_goals_are_refused_naming_the_step(goal, words):
+    with pytest.raises(L.LessonError) as err:
+        L.parse_lesson(_doc(goal=goal))
+    for w in words:
+        assert w in str(err.value), str(err.value)

@@ -19,6 +19,45 @@
               inUrl === on ? nu : (s ? "?" + s : ""),
               on ? "app present" : "app"];
     },
+    /* The narrowed ("basics") view: the URL's search + the controller -> [bar hidden, its
+       text, the link out].  show=ll-gain.road-freq keeps those parameters' controls (and the
+       controller kinds and sections it names: requirements, tools); every other control,
+       the other controllers' choices and the empty panels are hidden in the page (the
+       server's link keeps show= through every change, qcar_web/ui/state.py). */
+    narrow: function (search, controller) {
+      const params = new URLSearchParams(search || "");
+      const value = params.get("show");
+      const words = value === null ? null : value.split(".").filter(Boolean);
+      const keep = new Set(words || []);
+      const narrowed = words !== null;
+      function panelName(el) {
+        const panel = el.closest("fieldset.panel");
+        return panel ? panel.id.replace(/^panel-/, "") : "";
+      }
+      document.querySelectorAll(".sidebar .param").forEach(function (box) {
+        const kept = keep.has(box.id) || keep.has(panelName(box));
+        box.classList.toggle("narrowed-out", narrowed && !kept);
+      });
+      document.querySelectorAll(".sidebar fieldset.panel").forEach(function (panel) {
+        const any = panel.querySelector(".param:not(.narrowed-out)") !== null;
+        panel.classList.toggle("narrowed-out", narrowed && !any);
+      });
+      document.querySelectorAll("#controller input[type=radio]").forEach(function (input) {
+        const label = input.closest("label") || input.parentElement;
+        const own = input.value === controller || keep.has(input.value);
+        label.classList.toggle("narrowed-out", narrowed && !own);
+      });
+      document.querySelectorAll(".design-tools").forEach(function (bar) {
+        bar.classList.toggle("narrowed-out", narrowed && !keep.has("tools"));
+      });
+      params.delete("show");
+      const rest = params.toString();
+      const shown = document.querySelectorAll(".sidebar .param:not(.narrowed-out)").length;
+      return [!narrowed,
+              narrowed ? "Basics view: " + shown + " control" + (shown === 1 ? "" : "s") +
+                " shown." : "",
+              (window.location.pathname || "/") + (rest ? "?" + rest : "")];
+    },
     /* figure signatures + the applied lesson step -> the goal check's trigger; nothing (no
        server request) while no lesson step is applied. */
     goalTrigger: function (signatures, applied) {

@@ -140,9 +140,18 @@ def _applied_step(applied):
     return les.steps[k - 1], k == len(les.steps)
 
 
+def narrow_bar() -> html.Div:
+    """The narrowed view's bar (``show=`` in the link, :func:`.state.shown_controls`): what
+    the page keeps, and the way out (hidden on a full page)."""
+    return html.Div([html.Span(id=ids.NARROW_TEXT),
+                     html.A("Show every control", id=ids.NARROW_ALL, href="/",
+                            className="permalink")],
+                    id=ids.NARROW_BAR, className="narrow-bar", hidden=True)
+
+
 def main_blocks() -> list:
-    """The classroom's blocks above the tabs: the guided lesson."""
-    return [lesson_bar()]
+    """The classroom's blocks above the tabs: the narrowed view's bar, the guided lesson."""
+    return [narrow_bar(), lesson_bar()]
 
 
 def lesson_state(search, applied, move: int = 0) -> dict:
@@ -274,6 +283,12 @@ def register(app, memo=None) -> None:
         Output(ids.APP, "className"),
         Input(ids.PRESENT_TOGGLE, "value"), Input(ids.URL, "search"),
         prevent_initial_call="initial_duplicate")
+    # the narrowed view runs in the page: it hides the controls the link does not name
+    app.clientside_callback(
+        ClientsideFunction("classroom", "narrow"),
+        Output(ids.NARROW_BAR, "hidden"), Output(ids.NARROW_TEXT, "children"),
+        Output(ids.NARROW_ALL, "href"),
+        Input(ids.URL, "search"), Input(ids.CONTROLLER, "value"))
     app.clientside_callback(
         ClientsideFunction("classroom", "animation"),
         Output(ids.ANIM_TIME, "max"),

@@ -185,6 +185,11 @@ LESSON_GOAL_PARTS = "lesson-goal-parts"
 LESSON_HINT = "lesson-hint"
 LESSON_HINT_BUTTON = "lesson-hint-button"
 LESSON_GOAL_TRIGGER = "lesson-goal-trigger"
+#: The narrowed ("basics") view (``show=ll-gain.road-freq`` in the link): its bar and the link
+#: out of it.
+NARROW_BAR = "narrow-bar"
+NARROW_TEXT = "narrow-text"
+NARROW_ALL = "narrow-all"
 #: The teacher's pick of a submission and the button that loads it.
 ROOM_PICK = "room-pick"
 ROOM_LOAD = "room-load"

@@ -40,10 +40,12 @@ TABS = ("tune", "compare", "studies", "data")
 DEFAULT_TAB = "tune"
 #: Query keys of the classroom (:mod:`.classroom`: presentation view, lesson and step, room)
 #: that are no design parameters: the design's link carries them through as they are.
-CLASSROOM_KEYS = ("view", "lesson", "step", "room")
+CLASSROOM_KEYS = ("view", "lesson", "step", "room", "show")
 #: What a classroom key's value may be (a whole match; the browser's copy uses it too).
-CLASSROOM_VALUE_PATTERN = "[A-Za-z0-9_-]{1,24}"
+CLASSROOM_VALUE_PATTERN = "[A-Za-z0-9_.-]{1,300}"
 _CLASSROOM_VALUE = re.compile(CLASSROOM_VALUE_PATTERN)
+#: What ``show`` may name besides parameter ids and controller kinds: the sidebar's sections.
+SHOW_SECTIONS = ("requirements", "tools")
 #: Hex digits of the design hash in download file names.
 HASH_DIGITS = 8
 
@@ -60,8 +62,9 @@ def _equal(a, b) -> bool:
 
 
 def classroom_query(search) -> list[tuple[str, str]]:
-    """The :data:`CLASSROOM_KEYS` of a query string, in that order, each value a short word
-    of letters, digits, ``-`` and ``_`` (anything else is dropped); never raises."""
+    """The :data:`CLASSROOM_KEYS` of a query string, in that order, each value a word of at
+    most 300 letters, digits, ``-``, ``_`` and ``.`` (anything else is dropped); never
+    raises."""
     if not isinstance(search, str) or len(search) > MAX_QUERY_LEN:
         return []
     pairs = dict(parse_qsl(search.lstrip("?"), keep_blank_values=False))
@@ -231,3 +234,16 @@ def from_slider(param_id: str, position) -> float:
         return spec.default
     x = float(f"{x:.4g}")
     return min(max(x, spec.min), spec.max)
+
+
+def shown_controls(search) -> tuple | None:
+    """What the narrowed view of the link ``search`` keeps (``show=ll-gain.road-freq`` in
+    the link: the parameter ids, controller kinds and :data:`SHOW_SECTIONS` it names, known
+    ones only, in order), or None when the link does not narrow the page."""
+    from ..kinds import CONTROLLERS
+
+    value = dict(classroom_query(search)).get("show")
+    if value is None:
+        return None
+    known = {*ALL_PARAMS, *CONTROLLERS, *SHOW_SECTIONS}
+    return tuple(dict.fromkeys(w for w in value.split(".") if w in known))

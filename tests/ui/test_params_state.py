@@ -249,3 +249,18 @@ def test_download_names_differ_per_design():
     assert a.startswith("qcar-leadlag-") and a.endswith(".csv") and len(a) == 25 and a != b
     assert state.download_name("leadlag", dict(P.DEFAULTS), "json") == a[:-3] + "json"
     assert state.download_name("evil/../x", P.DEFAULTS, "csv").startswith("qcar-leadlag-")
+
+
+def test_the_narrowed_view_is_kept_through_every_change_and_names_only_known_controls():
+    from qcar_web.ui import state
+
+    search = "?controller=leadlag&ll-gain=6.0&show=ll-gain.road-freq.nonsense.requirements"
+    assert state.shown_controls(search) == ("ll-gain", "road-freq", "requirements")
+    assert state.shown_controls("?ll-gain=6.0") is None
+    assert state.shown_controls("?show=x") == ()            # narrows to nothing named
+    keep = state.classroom_query(search)
+    assert ("show", "ll-gain.road-freq.nonsense.requirements") in keep
+    again = state.to_query("leadlag", {**P.DEFAULTS, "ll-gain": 8.0}, keep=keep)
+    assert "show=ll-gain.road-freq.nonsense.requirements" in again and "ll-gain=8.0" in again
+    # a value with anything but letters, digits, - _ . is dropped, never carried
+    assert state.shown_controls("?show=ll-gain%3Cscript%3E") is None

@@ -69,7 +69,9 @@ def test_json_shape(data):
                         "gain_margin_db", "phase_margin_deg"},
             "lq": {"attenuation_pct", "peak_phase_current_a", "gains", "kalman_gain"},
             "fuzzy": {"attenuation_pct", "peak_phase_current_a", "force_at_error"},
-            "smc": {"attenuation_pct", "peak_phase_current_a"}}
+            "smc": {"attenuation_pct", "peak_phase_current_a"},
+            # a kind the thesis did not run: its run rows, no thesis figures
+            "skyhook": {"attenuation_pct", "peak_phase_current_a"}}
     assert set(d["controllers"]) == set(want)
     for key, keys in want.items():
         assert keys <= set(d["controllers"][key]), key
@@ -117,6 +119,19 @@ def test_force_at_6a(data):
     assert a["force_at_6a_n"] < a["thesis_force_at_6a_n"]
 
 
+def test_library_report_and_dashboard_open_on_the_same_reading(data):
+    """One default (issue 24): qw.Actuator(), the report and the dashboard read the thesis as
+    printed."""
+    from qcar_web import assumptions
+    from qcar_web.params import DEFAULTS, scenario_from_params
+    assert data["reading"] == {"name": "printed", "label": "as printed"}
+    assert "Reading: as printed" in report.format_table(data)
+    scen = scenario_from_params(DEFAULTS)
+    assert scen.assumptions == assumptions.DEFAULT == "printed"
+    assert scen.actuator == qw.Actuator() == assumptions.get("printed").actuator()
+    assert report.reading_of_actuator(assumptions.AS_RUN.actuator(4.0))["name"] == "as-run"
+
+
 def test_eps_sweep():
     eps = [0.002, 0.005, 0.009]
     rows = report.eps_sweep(eps, duration_s=6.0)
@@ -161,9 +176,9 @@ def test_cli_report_json():
 
 
 def test_cli_bench_missing_module(monkeypatch, capsys):
-    monkeypatch.setitem(sys.modules, "qcar_web.bench", None)   # import now fails
+    monkeypatch.setitem(sys.modules, "qcar_web.tools.bench", None)   # import now fails
     assert main(["bench"]) == 2
-    assert "qcar_web.bench" in capsys.readouterr().err
+    assert "qcar_web.tools.bench" in capsys.readouterr().err
 
 
 def test_fuzzy_defaults_are_the_fit_of_the_two_stated_forces():

@@ -45,8 +45,10 @@ FUZZY_DESIGN = "fuzzy-design"
 NOTICE = "notice"
 ATTENUATION = "attenuation"
 ATTENUATION_VALUE = "attenuation-value"
-#: The current limit's ceiling on attenuation ("NN.N %") and its live explanation.
+#: The current limit's upper bound on attenuation ("NN.N %"), its lower bound (what a force
+#: respecting the limit on its own path reaches) and their live explanation.
 CEILING = "ceiling"
+LOWER_BOUND = "lower-bound"
 WHY = "why"
 #: The *why* box's summary (its clicks open and close it) and its lines, computed only
 #: while it is open.
@@ -173,6 +175,21 @@ LESSON_TEXT = "lesson-text"
 LESSON_PREV = "lesson-prev"
 LESSON_NEXT = "lesson-next"
 LESSON_STORE = "lesson-store"
+#: A step's goal (:mod:`qcar_web.goals`): its box, its text, its live status (``data-met``
+#: ``"true"``/``"false"``), the comparisons in words, the hints shown so far and their button,
+#: and the store the page writes after each figures answer while a lesson is open.
+LESSON_GOAL_BOX = "lesson-goal-box"
+LESSON_GOAL = "lesson-goal"
+LESSON_GOAL_STATUS = "lesson-goal-status"
+LESSON_GOAL_PARTS = "lesson-goal-parts"
+LESSON_HINT = "lesson-hint"
+LESSON_HINT_BUTTON = "lesson-hint-button"
+LESSON_GOAL_TRIGGER = "lesson-goal-trigger"
+#: The narrowed ("basics") view (``show=ll-gain.road-freq`` in the link): its bar and the link
+#: out of it.
+NARROW_BAR = "narrow-bar"
+NARROW_TEXT = "narrow-text"
+NARROW_ALL = "narrow-all"
 #: The teacher's pick of a submission and the button that loads it.
 ROOM_PICK = "room-pick"
 ROOM_LOAD = "room-load"

@@ -14,7 +14,16 @@ import math
 import re
 from urllib.parse import parse_qsl, urlencode
 
-from ..params import ALL_PARAMS, DEFAULTS, clean_controller, clean_params
+from .. import assumptions
+from ..params import (
+    ALL_PARAMS,
+    DEFAULT_CONTROLLER,
+    DEFAULTS,
+    READING_KEY,
+    READING_PARAMS,
+    clean_controller,
+    clean_params,
+)
 from ..validation import check_json_object
 
 #: Longest query string parsed, characters (longer ones are refused).
@@ -31,10 +40,12 @@ TABS = ("tune", "compare", "studies", "data")
 DEFAULT_TAB = "tune"
 #: Query keys of the classroom (:mod:`.classroom`: presentation view, lesson and step, room)
 #: that are no design parameters: the design's link carries them through as they are.
-CLASSROOM_KEYS = ("view", "lesson", "step", "room")
+CLASSROOM_KEYS = ("view", "lesson", "step", "room", "show")
 #: What a classroom key's value may be (a whole match; the browser's copy uses it too).
-CLASSROOM_VALUE_PATTERN = "[A-Za-z0-9_-]{1,24}"
+CLASSROOM_VALUE_PATTERN = "[A-Za-z0-9_.-]{1,300}"
 _CLASSROOM_VALUE = re.compile(CLASSROOM_VALUE_PATTERN)
+#: What ``show`` may name besides parameter ids and controller kinds: the sidebar's sections.
+SHOW_SECTIONS = ("requirements", "tools")
 #: Hex digits of the design hash in download file names.
 HASH_DIGITS = 8
 
@@ -51,8 +62,9 @@ def _equal(a, b) -> bool:
 
 
 def classroom_query(search) -> list[tuple[str, str]]:
-    """The :data:`CLASSROOM_KEYS` of a query string, in that order, each value a short word
-    of letters, digits, ``-`` and ``_`` (anything else is dropped); never raises."""
+    """The :data:`CLASSROOM_KEYS` of a query string, in that order, each value a word of at
+    most 300 letters, digits, ``-``, ``_`` and ``.`` (anything else is dropped); never
+    raises."""
     if not isinstance(search, str) or len(search) > MAX_QUERY_LEN:
         return []
     pairs = dict(parse_qsl(search.lstrip("?"), keep_blank_values=False))
@@ -68,9 +80,24 @@ def to_query(controller: str, params: dict, tab: str | None = None,
     items = [("controller", controller)]
     items += [(pid, _fmt(params[pid])) for pid in ALL_PARAMS
               if pid in params and not _equal(params[pid], DEFAULTS[pid])]
+    items = _named_reading(items, params)
     if tab in TABS and tab != DEFAULT_TAB:
         items.append((TAB_PARAM, tab))
     return "?" + urlencode(items + list(keep))
+
+
+def _named_reading(items: list, params: dict) -> list:
+    """``items`` with a named reading's two choices (:data:`READING_PARAMS`) written as
+    ``assumptions=NAME`` where the first of them stood (the default reading writes nothing)."""
+    if not all(p in params for p in READING_PARAMS):
+        return items
+    pair = tuple(params[p] for p in READING_PARAMS)
+    name = next((n for n, v in assumptions.NAMED.items() if v == pair), None)
+    if name is None or name == assumptions.DEFAULT:
+        return items
+    at = next(i for i, (k, _) in enumerate(items) if k in READING_PARAMS)
+    rest = [kv for kv in items if kv[0] not in READING_PARAMS]
+    return [*rest[:at], (READING_KEY, name), *rest[at:]]
 
 
 def tab_from_query(search) -> tuple[str, list[str]]:
@@ -113,17 +140,18 @@ def from_query(search) -> tuple[str, dict, list[str]]:
         notices.append(f"The link is too long ({len(search)} characters); using defaults.")
         search = ""
     pairs = dict(parse_qsl(search.lstrip("?"), keep_blank_values=False))
-    controller, note = clean_controller(pairs.pop("controller", "leadlag"))
+    controller, note = clean_controller(pairs.pop("controller", DEFAULT_CONTROLLER))
     notices += [note] if note else []
     pairs.pop(TAB_PARAM, None)          # the tab is read by tab_from_query
     for key in CLASSROOM_KEYS:          # read by the classroom
         pairs.pop(key, None)
     pairs.pop(PINS_PARAM, None)         # the pins, by designtools.pins_from_query
-    unknown = sorted(k for k in pairs if k not in ALL_PARAMS)
+    known = {*ALL_PARAMS, READING_KEY}
+    unknown = sorted(k for k in pairs if k not in known)
     if unknown:
         notices.append("Ignored unknown link parameter(s): "
                        + ", ".join(u[:30] for u in unknown[:5]))
-    params, more = clean_params({k: v for k, v in pairs.items() if k in ALL_PARAMS})
+    params, more = clean_params({k: v for k, v in pairs.items() if k in known})
     return controller, params, notices + more
 
 
@@ -146,7 +174,7 @@ def import_design(text, base: tuple | None = None) -> tuple[str, dict, list[str]
     if doc.get("format") != FORMAT or not isinstance(doc.get("params"), dict):
         raise ValueError(f"the file is not a {FORMAT} JSON document")
     base_ctrl, base_params = base if base is not None else (None, DEFAULTS)
-    base_ctrl, _ = clean_controller(base_ctrl if base_ctrl is not None else "leadlag")
+    base_ctrl, _ = clean_controller(base_ctrl if base_ctrl is not None else DEFAULT_CONTROLLER)
     base_params, _ = clean_params(base_params)
     notes = []
     if "controller" in doc:
@@ -154,9 +182,13 @@ def import_design(text, base: tuple | None = None) -> tuple[str, dict, list[str]
         notes += [note] if note else []
     else:
         controller = base_ctrl
-    given = {k: v for k, v in doc["params"].items() if isinstance(k, str) and k in ALL_PARAMS}
+    given = {k: v for k, v in doc["params"].items()
+             if isinstance(k, str) and (k in ALL_PARAMS or k == READING_KEY)}
     unknown = sorted(str(k)[:30] for k in doc["params"] if k not in given)
     params, notices = clean_params({**base_params, **given})
+    if READING_KEY in given:            # a named reading sets its two choices
+        given.update({p: params[p] for p in READING_PARAMS if p not in given})
+        del given[READING_KEY]
     set_ = [f"{k} = {_fmt(params[k])}" for k in ALL_PARAMS if k in given]
     ctrl = f"the controller ({controller}) and " if "controller" in doc else ""
     if len(set_) == len(ALL_PARAMS):
@@ -202,3 +234,16 @@ def from_slider(param_id: str, position) -> float:
         return spec.default
     x = float(f"{x:.4g}")
     return min(max(x, spec.min), spec.max)
+
+
+def shown_controls(search) -> tuple | None:
+    """What the narrowed view of the link ``search`` keeps (``show=ll-gain.road-freq`` in
+    the link: the parameter ids, controller kinds and :data:`SHOW_SECTIONS` it names, known
+    ones only, in order), or None when the link does not narrow the page."""
+    from ..kinds import CONTROLLERS
+
+    value = dict(classroom_query(search)).get("show")
+    if value is None:
+        return None
+    known = {*ALL_PARAMS, *CONTROLLERS, *SHOW_SECTIONS}
+    return tuple(dict.fromkeys(w for w in value.split(".") if w in known))

@@ -9,7 +9,7 @@ the result to Dash; everything here can be tested and memoized on tuples of scal
 - :func:`evaluate` (:func:`evaluate_view` cached): design, run, loop analysis and figures;
 - :func:`detail` (:func:`detail_view` cached): the detail box's figure alone (drawn only
   while the box is on screen);
-- :func:`compare` (:func:`compare_view` cached): all four controllers on one scenario;
+- :func:`compare` (:func:`compare_view` cached): every controller on one scenario;
 - :func:`traces_csv`: the run as CSV.
 
 Every input is validated through :mod:`qcar_web.params` (a browser can post anything);
@@ -22,30 +22,37 @@ import functools
 import io
 import json
 import math
+from dataclasses import dataclass
 
 import numpy as np
 
-from .. import analysis, assumptions, requirements, sliding
+from .. import analysis, assumptions, requirements
 from ..actuator import Actuator
 from ..assumptions import exceedance_fraction
-from ..controllers import CONTROLLERS, THESIS_ATTENUATION_PCT
-from ..controllers.lq import ESTIMATE_STATES
-from ..loopform import MEAS_SPRUNG_POS, MEAS_SPRUNG_VEL
+from ..controllers.lq import ESTIMATE_STATES  # noqa: F401  (the detail's states, for tests)
+from ..kinds import CONTROLLERS, KINDS, THESIS_ATTENUATION_PCT
+from ..loopform import MEAS_SPRUNG_POS, MEAS_SPRUNG_VEL  # noqa: F401  (as above)
+from ..metrics import AT_LIMIT_SPAN
 from ..params import (
     ALL_PARAMS,
     DEFAULT_CONTROLLER,
     DEFAULTS,
+    READING_KEY,
+    READING_PARAMS,
     clean_controller,
     clean_params,
     controller_from_params,
     params_key,
     scenario_from_params,
 )
-from ..plant import QuarterCar, g_coefficients
+from ..plant import QuarterCar
 from ..road import CamRoad
 from ..simulation import simulate
 from . import animation, ids, state
 from . import figures as fg
+from .kinds import UI_KINDS
+from .kinds.base import BODE_POINTS  # noqa: F401  (the Bode grid, for tests)
+from .kinds.base import plant_bode as _plant_bode  # noqa: F401  (as above)
 
 #: What building or running a design raises when the design cannot be built or measured;
 #: the views turn these into sentences, never a traceback.
@@ -58,10 +65,6 @@ PARAM_IDS = tuple(ALL_PARAMS)
 EXTRA_CHOICES = ("force", "dac")
 #: Fraction of the steady window at the current limit above which the readout says it binds.
 LIMIT_BINDS_FRACTION = 0.01
-#: Points of the Bode plots' frequency grid (:func:`qcar_web.analysis.default_omega`).
-BODE_POINTS = 500
-#: Where the lead-lag's gain handle sits on |L| when the loop has no gain crossover, rad/s.
-GAIN_HANDLE_RAD_S = 30.0
 
 
 # --- state: URL, reset, import, controls ------------------------------------------------------
@@ -174,7 +177,10 @@ def client_spec() -> dict:
             "classroom_value": state.CLASSROOM_VALUE_PATTERN,
             "max_query_len": state.MAX_QUERY_LEN,
             "param_type": ids.PARAM, "log_type": ids.PARAM_LOG,
-            "view_tabs": {ids.COMPARE_DESIGN: ids.TAB_COMPARE, ids.DATA_DESIGN: ids.TAB_DATA}}
+            "view_tabs": {ids.COMPARE_DESIGN: ids.TAB_COMPARE, ids.DATA_DESIGN: ids.TAB_DATA},
+            "reading": {"key": READING_KEY, "params": list(READING_PARAMS),
+                        "default": assumptions.DEFAULT,
+                        "named": [[n, list(v)] for n, v in assumptions.NAMED.items()]}}
 
 
 def design_from_store(data) -> tuple[str, dict, list[str]]:
@@ -186,14 +192,6 @@ def design_from_store(data) -> tuple[str, dict, list[str]]:
 
 
 # --- evaluation ---------------------------------------------------------------------------------
-def _fmt_margins(name: str, mg) -> str:
-    pm = "none" if mg.phase_margin_deg is None else (
-        f"{mg.phase_margin_deg:.1f} deg at {mg.phase_margin_rad_s:.3g} rad/s")
-    gm = "infinite" if mg.gain_margin_db is None else (
-        f"{mg.gain_margin_db:.1f} dB at {mg.gain_margin_rad_s:.3g} rad/s")
-    return f"{name}: phase margin {pm}, gain margin {gm}" + ("" if mg.stable else " (UNSTABLE)")
-
-
 def loop_analysis(key: str, ctrl, scen, measures: dict | None = None
                   ) -> tuple[object, object, list[str], list[str]]:
     """``(loop figure, detail figure or None, margin lines, warnings)`` for the design.
@@ -209,79 +207,12 @@ def loop_analysis(key: str, ctrl, scen, measures: dict | None = None
     return fig, detail, list(lines), list(warnings)
 
 
-@functools.lru_cache(maxsize=1)
-def _plant_bode(plant: QuarterCar, n: int) -> tuple:
-    """``(omega, |G| dB, arg G deg)`` of the plant on the Bode grid (read-only arrays)."""
-    omega = analysis.default_omega(n=n)
-    gm, gp = analysis.bode(plant.g(), omega)
-    for a in (omega, gm, gp):
-        a.setflags(write=False)
-    return omega, gm, gp
-
-
-def _loop_curves(loop, omega) -> tuple:
-    """``(Response, |L| dB, arg L deg, margins)`` of one loop, its response built once."""
-    r = analysis.response(loop)
-    m, p = analysis.bode(r, omega)
-    return r, m, p, analysis.margins(r)
-
-
 @functools.lru_cache(maxsize=256)
 def _loop_analysis(key: str, ctrl, road: float | None) -> tuple:
-    """:func:`loop_analysis` of a (frozen, hashable) controller design: the figure dicts are
-    shared by every caller of this process, so nobody mutates them."""
-    plant = QuarterCar()
-    omega, gm, gp = _plant_bode(plant, BODE_POINTS)
-    lines, warnings = [], []
-    if key == "leadlag":
-        # C(s) = gain prod(s + z) / prod(s + p) and L = C G as polynomials: no python-control
-        # objects on the slider's path (the coefficients ``continuous_loop`` multiplies)
-        cn = ctrl.gain * np.poly(-np.asarray(ctrl.zeros_rad_s))
-        cd = np.poly(-np.asarray(ctrl.poles_rad_s))
-        gn, gd = g_coefficients(plant)
-        r, lm, lp, mg = _loop_curves(
-            analysis.Response.from_polys(np.polymul(cn, gn), np.polymul(cd, gd)), omega)
-        cm, cp = analysis.bode(analysis.Response.from_polys(cn, cd), omega)
-        lines.append(_fmt_margins("L = CG", mg))
-        if not mg.stable:
-            warnings.append("The continuous loop C G is unstable (closed-loop poles in the "
-                            "right half-plane).")
-        fig = fg.bode_figure([("G", omega, gm, gp), ("C", omega, cm, cp),
-                              ("L = CG", omega, lm, lp)], [("L = CG", mg)],
-                             road_rad_s=road, title="Loop: G, C and L = CG (Fig. 8)")
-        s_db = analysis.sensitivity(r, omega)
-        detail = fg.sensitivity_figure(omega, s_db, road_rad_s=road)
-        # where the Bode view's gain handle sits: on |L| at the first gain crossover
-        w_h = mg.gain_crossovers_rad_s[0] if mg.gain_crossovers_rad_s else GAIN_HANDLE_RAD_S
-        y_h = 0.0 if mg.gain_crossovers_rad_s else float(
-            np.interp(np.log10(w_h), np.log10(omega), lm))
-        return (fig, detail, tuple(lines), tuple(warnings),
-                {**requirements.loop_measures(mg, s_db), "gain_handle": (float(w_h), y_h)})
-    if key == "lq":
-        curves, mgs, loop_m = [], [], {}
-        for model, name in (("a", "L model a"), ("b", "L model b")):
-            r, m, p, mg = _loop_curves(ctrl.loop_tf(plant, model=model), omega)
-            curves.append((name, omega, m, p))
-            mgs.append((name, mg))
-            if (model == "b") == bool(ctrl.integrator):     # the loop this design runs
-                loop_m = requirements.loop_measures(mg, analysis.sensitivity(r, omega))
-            lines.append(_fmt_margins(name, mg))
-        fig = fg.bode_figure(curves, mgs, road_rad_s=road,
-                             title="LQ loops broken at the plant input, models a and b (Fig. 12)")
-        return fig, None, tuple(lines), tuple(warnings), loop_m
-    return _plant_only_figure(plant, "fuzzy" if key == "fuzzy" else "sliding-mode", road), \
-        None, tuple(lines), tuple(warnings), {}
-
-
-@functools.lru_cache(maxsize=64)
-def _plant_only_figure(plant: QuarterCar, label: str, road: float | None) -> dict:
-    """The loop figure of a nonlinear controller: the plant's Bode plot alone, a function of
-    the (frozen) plant, the controller's name and the road only, so a slider change of the
-    fuzzy or sliding-mode controller reuses it (shared, like :func:`_loop_analysis`'s)."""
-    omega, gm, gp = _plant_bode(plant, BODE_POINTS)
-    return fg.bode_figure([("G", omega, gm, gp)], road_rad_s=road,
-                          title=f"Plant G(s); the {label} controller is nonlinear: no loop "
-                                f"transfer function")
+    """:func:`loop_analysis` of a (frozen, hashable) controller design, by its kind's
+    ``analyse`` (:mod:`.kinds`): the figure dicts are shared by every caller of this
+    process, so nobody mutates them."""
+    return UI_KINDS[key].analyse(ctrl, QuarterCar(), road)
 
 
 def _windows(res) -> dict:
@@ -309,7 +240,7 @@ def _failed(message: str, notices, title_lines=()) -> dict:
             "detail_shown": True, "detail_from_run": False, "attenuation_pct": None,
             "headline": "—",
             "lines": list(title_lines), "warnings": [message], "notices": list(notices),
-            "ceiling": "—", "why": [], "animation": None}
+            "ceiling": "—", "lower": "—", "why": [], "animation": None}
 
 
 #: The thesis's cam (Section IV): its measured attenuations belong to this road only.
@@ -324,27 +255,107 @@ def thesis_applies(road) -> bool:
             and math.isclose(road.amplitude_m, THESIS_ROAD.amplitude_m))
 
 
-def limit_ceiling(scen) -> tuple[str, list[str]]:
-    """The readout's ceiling ("NN.N %" or why there is none) and the first lines of *why*."""
-    if not isinstance(scen.road, CamRoad):
-        return "—", ["The ceiling and the attenuation are defined for the periodic cam road."]
+def _c_words(aset) -> str:
+    """The force constant in words that never call a rated C eq. (1)'s."""
+    if aset.force_constant == "measured":
+        return f"eq. (1) with its measured C = {aset.c_inv_a_per_n:.4g} A/N"
+    return (f"C = {aset.c_inv_a_per_n:.4g} A/N from the 29.6 N rating at the "
+            f"{'best' if aset.force_constant == 'rated-best' else 'worst'} angle")
+
+
+def reading_of(scen):
+    """The :class:`~qcar_web.assumptions.AssumptionSet` a scenario runs."""
+    return assumptions.get(scen.assumptions)
+
+
+def reading_line(scen) -> str:
+    """The readout's line naming the reading in force ("reading: as printed (...)")."""
+    aset = reading_of(scen)
+    role = ("the current limit a clamp" if aset.limit_is_clamp else
+            "the current limit a flagged guideline, the amplifiers clamp")
+    return f"reading: {aset.reading_label} ({_c_words(aset)}; {role})"
+
+
+@dataclass(frozen=True)
+class LimitStory:
+    """The current limits of a run, told once for the graph's bands, the readout and the why
+    box: ``caps`` the per-phase currents the run can reach (A, phases A, B, C; None in ideal
+    mode without a limit), ``guideline`` the flagged current (A, or None), ``words`` the
+    sentence's noun phrase, ``bands`` the current graph's ``(level, colour, label)``."""
+
+    caps: tuple | None
+    guideline: float | None
+    words: str
+    bands: tuple
+
+
+def steady_on_mask(res) -> np.ndarray:
+    """The samples of the run's steady controller-on window (:data:`AT_LIMIT_SPAN`), where
+    ``Results.steady_figures`` counts the time at the limit; the controller-on samples when
+    the run has no such window."""
+    sl = res.steady_windows.on
+    if sl is None:
+        return np.asarray(res.controller_on, dtype=bool)
+    mask = np.zeros(res.t.size, dtype=bool)
+    mask[sl] = True
+    return mask
+
+
+def limit_story(scen) -> LimitStory:
+    """:class:`LimitStory` of a scenario (what clamps, what is only flagged, in numbers)."""
+    act, g = scen.actuator, scen.guideline_a
+    bands = []
+    if g is not None:
+        bands.append((float(g), fg.DESIGN_LIMIT_COLOR, "guideline (flagged, not clamped)"))
     if scen.ideal and not scen.limit_in_ideal:
-        return "none", ["Ideal mode has no current limit, so nothing bounds the force."]
+        return LimitStory(None, g, "no current limit (ideal mode)", tuple(bands))
+    caps = tuple(float(x) for x in act.phase_limits_a(hardware=not scen.ideal))
+    what = "clamp" if g is None else "amplifier limit"
+    if max(caps) - min(caps) < 5e-4:
+        words = f"the {caps[0]:.3g} A {what} on every phase"
+        bands.append((caps[0], fg.AMP_LIMIT_COLOR if g is not None else fg.DESIGN_LIMIT_COLOR,
+                      what))
+    else:
+        words = ("the D/A's caps through the amplifiers, " + ", ".join(
+            f"{c:.3g} A on phase {p}" for p, c in zip("ABC", caps, strict=True)))
+        for level in sorted(set(round(c, 3) for c in caps)):
+            names = "".join(p for p, c in zip("ABC", caps, strict=True) if round(c, 3) == level)
+            bands.append((level, fg.AMP_LIMIT_COLOR, f"D/A cap, phase {names}"))
+    if g is not None:
+        words += f" (the {g:g} A is a flagged guideline)"
+    return LimitStory(caps, g, words, tuple(bands))
+
+
+def limit_ceiling(scen) -> tuple[str, str, list[str]]:
+    """The readout's upper and lower bounds ("NN.N %" or why there are none) and the first
+    lines of *why*."""
+    if not isinstance(scen.road, CamRoad):
+        return "—", "—", ["The bounds and the attenuation are defined for the periodic cam "
+                          "road."]
+    if scen.ideal and not scen.limit_in_ideal:
+        return "none", "none", ["Ideal mode has no current limit, so nothing bounds the "
+                                "force."]
     try:
         c = analysis.limit_ceiling_cached(scen.road, QuarterCar(), scen.actuator,
                                           not scen.ideal)
+        low = analysis.lower_bound_cached(scen.road, QuarterCar(), scen.actuator,
+                                          not scen.ideal)
     except ValueError as exc:
-        return "—", [f"No ceiling: {exc}."]
-    act = scen.actuator
-    limits = (f"the {act.design_limit_a:g} A current limit" if scen.ideal else
-              f"the {act.design_limit_a:g} A current limit, the D/A and the amplifiers")
-    return f"{c.attenuation_pct:.1f} %", [
-        f"No controller can pass {c.attenuation_pct:.1f} % on this road: {limits} allow at "
-        f"most {c.force_bound_n:.1f} N at any commutation angle (eq. 1, C = "
-        f"{act.c_inv_a_per_n:.4g} A/N), and the best force waveform that bound allows (a linear "
-        f"program over all waveforms) still leaves {np.ptp(c.velocity_on_m_s):.3f} m/s "
-        f"peak-to-peak of the open loop's {np.ptp(c.velocity_off_m_s):.3f} m/s. A sinusoidal "
-        f"force of {c.force_bound_n:.1f} N reaches {c.sinusoid_pct:.1f} %."]
+        return "—", "—", [f"No bounds: {exc}."]
+    story = limit_story(scen)
+    return f"{c.attenuation_pct:.1f} %", f"{low.attenuation_pct:.1f} %", [
+        f"Upper bound {c.attenuation_pct:.1f} % on this road: with {story.words}, the motor "
+        f"gives at most {c.force_bound_n:.1f} N even at the best commutation angle "
+        f"({_c_words(reading_of(scen))}), and the best force waveform within that (a linear "
+        f"program over forces held on "
+        f"{analysis.CEILING_POINTS} steps a period) still leaves "
+        f"{np.ptp(c.velocity_on_m_s):.3f} m/s peak-to-peak of the open loop's "
+        f"{np.ptp(c.velocity_off_m_s):.3f} m/s. A sinusoidal force of {c.force_bound_n:.1f} N "
+        f"reaches {c.sinusoid_pct:.1f} %.",
+        f"Lower bound {low.attenuation_pct:.1f} %: a force that respects the same limits at its "
+        f"own commutation angle along its own path reaches it (the linear program iterated "
+        f"on that path), so the best any controller can do lies between "
+        f"{low.attenuation_pct:.1f} and {c.attenuation_pct:.1f} %."]
 
 
 def measured_run(ctrl, **sim_kwargs) -> tuple:
@@ -391,13 +402,18 @@ def why_lines(ctrl, scen, att) -> list[str]:
     if not isinstance(scen.road, CamRoad) or att is None:
         return []
     free = Actuator(**NO_LIMIT)
-    lines = [f"This design here: {att:.1f} %."]
-    for other in assumptions.NAMES:
-        if other != scen.assumptions:
-            aset = assumptions.get(other)
-            limit = scen.guideline_a or scen.actuator.design_limit_a
-            lines.append(f"Under the '{other}' assumptions ({aset.label}): "
-                         f"{_attenuation_if(ctrl, scen, actuator=aset.actuator(limit))}.")
+    aset = reading_of(scen)
+    lines = [f"This design here: {att:.1f} % ({reading_line(scen)})."]
+    limit = scen.guideline_a or scen.actuator.design_limit_a
+    for other in assumptions.ALL_READINGS.values():
+        if other.name != aset.name:
+            lines.append(f"Under the reading {other.reading_label} (current limit {limit:g} A): "
+                         f"{_attenuation_if(ctrl, scen, actuator=other.actuator(limit))}.")
+    for title, opt in (("The force constant", assumptions.FORCE_CONSTANTS[aset.force_constant]),
+                       ("The current limit", assumptions.LIMIT_ROLES[aset.limit_role])):
+        pro = " ".join(f"'{q}' ({why})" for q, why in opt.for_)
+        con = " ".join(f"'{q}' ({why})" for q, why in opt.against)
+        lines.append(f"{title}, {opt.label}. For: {pro} Against: {con}")
     if not scen.ideal:
         lines += [f"With the current limit removed: {_attenuation_if(ctrl, scen, actuator=free)}.",
                   f"With ideal sensors, the limit kept: "
@@ -416,31 +432,14 @@ def why_lines(ctrl, scen, att) -> list[str]:
     return lines
 
 
-def sliding_line(fig: dict) -> str:
-    """The readout's sentence of :func:`qcar_web.sliding.run_figures`."""
-    reach = fig["reaching_time_s"]
-    reached = ("never reached the surface |s| <= eps" if reach is None else
-               "started on the surface |s| <= eps (the run begins at rest)" if reach == 0 else
-               f"reached the surface |s| <= eps {1e3 * reach:.0f} ms after switch-on")
-    return (f"sliding mode: {reached}; in the steady window on the surface "
-            f"{100 * fig['fraction_on_surface']:.0f} % of the time, switching "
-            f"{fig['switching_rate_hz']:.0f} times/s, {100 * fig['hf_force_fraction']:.0f} % of "
-            f"the force power above 50 Hz, a phase at its current cap "
-            f"{100 * fig['fraction_at_limit']:.0f} % of the time")
-
-
 def _build_and_run(key: str, params: dict) -> tuple:
-    """``(controller, scenario, LQ design or None, Results)`` of a cleaned design; raises
-    one of :data:`DESIGN_ERRORS` when it cannot be built (an infeasible LQ design included)
-    or run."""
+    """``(controller, scenario, None, Results)`` of a cleaned design; raises one of
+    :data:`DESIGN_ERRORS` when it cannot be built (its kind's preflight: an infeasible LQ
+    design) or run.  (The third item, once the LQ design, is kept for the callers' unpacking.)"""
     ctrl = controller_from_params(key, params)
     scen = scenario_from_params(params)
-    design = None
-    if key == "lq":
-        design = ctrl.design()
-        if not design.feasible:
-            raise ValueError(" ".join(design.notes))
-    return ctrl, scen, design, simulate(ctrl, **scen.kwargs())
+    KINDS[key].check(ctrl)
+    return ctrl, scen, None, simulate(ctrl, **scen.kwargs())
 
 
 def _cannot_run(exc) -> str:
@@ -452,26 +451,12 @@ def _diverged(res) -> str:
     return f"The loop is unstable: the run diverged at t = {t_end:.2f} s, so nothing is plotted."
 
 
-def _run_detail(key: str, ctrl, params: dict, res, design) -> dict | None:
-    """The detail figure of a run that did not diverge, for the controllers whose detail
-    comes from the run or the rule base (the LQ's estimates, the fuzzy surface, the
-    sliding-mode phase plane); None for the lead-lag (its |S| comes with the loop)."""
-    if key == "lq":
-        return fg.estimates_figure(res.t, res.controller_states[:, list(ESTIMATE_STATES)],
-                                   res.state[:, :4], design.observer_poles, res.controller_on)
-    if key == "fuzzy":
-        return fg.fuzzy_figure(ctrl, params["fz-error"])
-    if key == "smc":
-        meas = res.measurements
-        y, yd, lx, ly = ctrl.phase_plane(meas[:, MEAS_SPRUNG_POS], meas[:, MEAS_SPRUNG_VEL])
-        surf = sliding.surface_signal(ctrl, meas)
-        caps = res.actuator.phase_limits_a(hardware=not res.ideal)
-        return fg.phase_plane_figure(
-            y, yd, lx, ly, ctrl.eps, ctrl.w1, ctrl.w2, res.controller_on,
-            title="Sliding-mode phase plane (Fig. 23), as the guard sees it (measured)",
-            phases=sliding.phase_labels(surf, ctrl.eps, res.dt_s, res.controller_on),
-            at_limit=sliding.at_limit_mask(res.phase_currents, caps))
-    return None
+def _run_detail(key: str, ctrl, params: dict, res) -> dict | None:
+    """The detail figure of a run that did not diverge, for the kinds whose detail comes
+    from the run or the rule base (the LQ's estimates, the fuzzy surface, the sliding-mode
+    phase plane); None for a kind whose detail comes with the loop (the lead-lag's |S|)."""
+    ui = UI_KINDS[key]
+    return ui.run_detail(ctrl, params, res) if ui.detail_from_run else None
 
 
 def detail(controller, params) -> dict | None:
@@ -486,17 +471,17 @@ def detail(controller, params) -> dict | None:
     key, _ = clean_controller(controller)
     params, _ = clean_params(params)
     try:
-        ctrl, scen, design, res = _build_and_run(key, params)
+        ctrl, scen, _, res = _build_and_run(key, params)
     except DESIGN_ERRORS as exc:
         return fg.empty_figure(_cannot_run(exc))
     if res.diverged:
         return fg.empty_figure(_diverged(res))
-    if key == "leadlag":
+    if not UI_KINDS[key].detail_from_run:
         try:
             return loop_analysis(key, ctrl, scen)[1]
         except DESIGN_ERRORS:
             return None
-    return _run_detail(key, ctrl, params, res, design)
+    return _run_detail(key, ctrl, params, res)
 
 
 def evaluate(controller, params, extras=(), detail: bool = True) -> dict:
@@ -519,10 +504,13 @@ def evaluate(controller, params, extras=(), detail: bool = True) -> dict:
     notices = ([note] if note else []) + notices
     extras = [e for e in (extras or []) if isinstance(e, str) and e in EXTRA_CHOICES]
     try:
-        ctrl, scen, design, res = _build_and_run(key, params)
+        ctrl, scen, _, res = _build_and_run(key, params)
     except DESIGN_ERRORS as exc:
         return _failed(_cannot_run(exc), notices)
-    thesis = (f"thesis, measured on the bed: {THESIS_ATTENUATION_PCT[key]:.0f} %"
+    ui = UI_KINDS[key]
+    thesis = ("thesis: this controller was not run in the thesis"
+              if key not in THESIS_ATTENUATION_PCT else
+              f"thesis, measured on the bed: {THESIS_ATTENUATION_PCT[key]:.0f} %"
               if thesis_applies(scen.road) else
               "thesis: measured only on its 3.5 Hz, 30 mm cam, not on this road")
     try:
@@ -542,22 +530,18 @@ def evaluate(controller, params, extras=(), detail: bool = True) -> dict:
                         f"limits keep this run bounded.")
     met = res.steady_figures()
     att = met.attenuation_pct
-    if met.fraction_at_limit > LIMIT_BINDS_FRACTION and not scen.ideal:
-        caps = scen.actuator.phase_limits_a()
-        shown = (f"{caps[0]:.3g} A" if np.ptp(caps) == 0 else
-                 f"{caps.min():.3g}-{caps.max():.3g} A per phase, D/A and amplifiers")
-        warnings.append(f"The current limit ({shown}) binds "
-                        f"{100 * met.fraction_at_limit:.0f} % of the time with the controller on.")
-    elif scen.limit_in_ideal and met.fraction_at_limit > LIMIT_BINDS_FRACTION:
-        warnings.append(f"The {scen.actuator.design_limit_a:g} A limit binds "
-                        f"{100 * met.fraction_at_limit:.0f} % of the time.")
+    story = limit_story(scen)
+    span = f"of {AT_LIMIT_SPAN}"
+    if met.fraction_at_limit > LIMIT_BINDS_FRACTION and story.caps is not None:
+        warnings.append(f"The current limit ({story.words}) binds "
+                        f"{100 * met.fraction_at_limit:.0f} % {span}.")
     if scen.guideline_a is not None:
-        over = exceedance_fraction(res.phase_currents, res.controller_on, scen.guideline_a)
+        over = exceedance_fraction(res.phase_currents, steady_on_mask(res), scen.guideline_a)
         if over > 0:
             shown = f"{100 * over:.0f}" if over >= 0.005 else "under 1"
             warnings.append(f"Phase currents exceed the {scen.guideline_a:g} A thermal guideline "
-                            f"{shown} % of the time with the controller on; the thesis designed "
-                            f"for it, not clamped at it.")
+                            f"{shown} % {span}; under this reading it is flagged, not "
+                            f"clamped.")
     cam = isinstance(scen.road, CamRoad)
     label, headline, vs = "model attenuation", "—" if att is None else f"{att:.1f} %", None
     if not cam:
@@ -568,12 +552,11 @@ def evaluate(controller, params, extras=(), detail: bool = True) -> dict:
     elif att is None:
         warnings.append("No attenuation: the run needs a controller-on and an off phase with "
                         "motion to compare.")
-    if key == "lq":
-        notes = [n for n in ctrl.design_notes() if "not asymptotically stable" in n]
-        warnings += notes
-    ceiling, why = limit_ceiling(scen)
+    if ui.design_warnings is not None:
+        warnings += ui.design_warnings(ctrl)
+    ceiling, lower, why = limit_ceiling(scen)
     peak_a = float(np.max(np.abs(res.phase_currents))) if res.t.size else 0.0
-    lines = [thesis, f"peak phase current {peak_a:.2f} A over the whole run "
+    lines = [thesis, reading_line(scen), f"peak phase current {peak_a:.2f} A over the whole run "
                      f"({met.current_peak_a:.2f} A in the steady window)", *margin_lines]
     if vs is not None:
         lines.insert(0, f"against the passive run, controller-on span: peak acceleration "
@@ -582,23 +565,22 @@ def evaluate(controller, params, extras=(), detail: bool = True) -> dict:
                         f"{_pct(vs['peak_velocity_pct'])} less")
     windows = _windows(res)
     response = fg.response_figure(res.t, res.sprung_velocity, res.controller_on, att, windows)
-    current = fg.current_figure(res.t, res.phase_currents, scen.actuator.design_limit_a,
-                                scen.actuator.amp_limit_a,
+    current = fg.current_figure(res.t, res.phase_currents, bands=story.bands,
                                 force_n=res.force if "force" in extras else None,
                                 dac_v=res.dac_voltages if "dac" in extras else None)
-    detail_shown = drawn is not None or key != "leadlag"
-    from_run = key != "leadlag"
+    from_run = ui.detail_from_run
+    detail_shown = drawn is not None or from_run
     if detail and from_run:
-        drawn = _run_detail(key, ctrl, params, res, design)
-    if key == "smc":
-        lines.append(sliding_line(sliding.run_figures(ctrl, res)))
+        drawn = _run_detail(key, ctrl, params, res)
+    if ui.readout_lines is not None:
+        lines += ui.readout_lines(ctrl, res)
     measures.update(requirements.run_measures(att, peak_a, _travel_on_m(res), windows))
     return {"loop": loop_fig, "response": response, "current": current, "detail": drawn,
             "detail_shown": detail_shown, "detail_from_run": from_run,
             "measures": measures, "attenuation_pct": att,
             "headline": headline, "headline_label": label,
             "lines": lines, "warnings": warnings, "notices": notices, "ceiling": ceiling,
-            "why": why,
+            "lower": lower, "why": why,
             "animation": animation.animation_data(res, scen.road.freq_hz if cam else None)}
 
 
@@ -649,7 +631,7 @@ def breakdown_view(dkey: tuple) -> list[str]:
     (:func:`limit_ceiling`), then :func:`breakdown`."""
     params = dict(dkey[1:])
     try:
-        _, ceiling_why = limit_ceiling(scenario_from_params(params))
+        *_, ceiling_why = limit_ceiling(scenario_from_params(params))
     except DESIGN_ERRORS:
         ceiling_why = []
     return [*ceiling_why, *breakdown(dkey[0], params)]
@@ -689,7 +671,8 @@ def compare_view(fkey: tuple) -> dict:
     params = dict(fkey)
     rows, runs = compare(params)
     cam = isinstance(scenario_from_params(params).road, CamRoad)
-    return {"rows": rows, "figure": fg.compare_figure(runs), "caption": scenario_caption(params),
+    return {"rows": rows, "figure": fg.compare_figure(
+        runs, {k: ui.color for k, ui in UI_KINDS.items()}), "caption": scenario_caption(params),
             "measure": "model attenuation" if cam else "RMS sprung-acceleration reduction "
                                                        "vs passive"}
 
@@ -709,7 +692,7 @@ def scenario_caption(params) -> str:
 
 
 def compare(params) -> tuple[list[dict], list]:
-    """Run all four controllers on one scenario: ``(table rows, runs for the figure)``.
+    """Run every controller on one scenario: ``(table rows, runs for the figure)``.
 
     Each row: ``attenuation_pct`` (the cam's attenuation; on other roads the RMS
     sprung-acceleration reduction against the passive run of the same road, as the Tune
@@ -723,7 +706,8 @@ def compare(params) -> tuple[list[dict], list]:
     rows, runs = [], []
     for key, cls in CONTROLLERS.items():
         row = {"key": key, "controller": cls.label,
-               "thesis_pct": THESIS_ATTENUATION_PCT[key] if thesis_applies(scen.road) else None}
+               "thesis_pct": THESIS_ATTENUATION_PCT.get(key) if thesis_applies(scen.road)
+               else None}
         try:
             ctrl = controller_from_params(key, params)
             res = simulate(ctrl, **scen.kwargs())

@@ -7,11 +7,15 @@ renderer would send: fields missing, of the wrong type or doubled, ``inputs``/``
 ``outputs`` one item short, one too many, reordered, swapped, items that name another
 component or property, ``ALL`` lists that are no list or hold foreign, duplicate or
 ill-typed ids, ``changedPropIds`` naming nothing, another callback's ``output``, a body that
-is no object.  Every answer must be below 500 with a short JSON sentence, carry no
-traceback, and nothing may be logged with a traceback (the server logs one for every 500);
-the app still answers a normal request correctly afterwards.  The number of bodies and their
-statuses per callback are written to ``fuzz-bodies.json`` (temp folder, or
-``bench-results/`` with ``QCAR_WRITE_BENCH=1``); durations are recorded, never asserted.
+is no object.  Per controller kind of the registry (:data:`qcar_web.kinds.KINDS`, so a kind
+added there is fuzzed too): the renderer's body with that kind's design in the store, cut,
+doubled and short, and every ``ALL`` list of parameter controls without that kind's
+controls, with one of them twice or renamed.  Every answer must be below 500 (a refusal:
+a short JSON sentence), carry no traceback, and nothing may be logged with a traceback (the
+server logs one for every 500); the app still answers a normal request correctly
+afterwards.  The number of bodies and their statuses per callback are written to
+``fuzz-bodies.json`` (temp folder, or ``bench-results/`` with ``QCAR_WRITE_BENCH=1``);
+durations are recorded, never asserted.
 """
 import copy
 import json
@@ -20,6 +24,7 @@ import time
 
 import pytest
 
+from qcar_web.kinds import KINDS
 from qcar_web.ui import create_app
 from qcar_web.ui.dashreq import UPDATE, discover
 from tests.helpers import bench_output
@@ -89,8 +94,56 @@ def _items_mutations(body, field):
     return out
 
 
+def _kind_of_entry(entry) -> str | None:
+    """The controller kind whose parameter an ``ALL`` list's entry is the control of."""
+    cid = entry.get("id") if isinstance(entry, dict) else None
+    name = cid.get("name") if isinstance(cid, dict) else None
+    return next((k for k, kind in KINDS.items() if name in kind.param_ids), None)
+
+
+def _kind_mutations(cb, body) -> tuple[list, set]:
+    """``([(label, body)], kinds covered)``: per kind, a store holding its design with the
+    body cut, doubled and short; each ``ALL`` list of ``body`` holding a kind's parameter
+    controls without them, with one twice, renamed, or of another type."""
+    out, covered = [], set()
+    for key in KINDS:
+        good = cb.body({**BASE, "controller.value": key,
+                        "design-store.data": {"controller": key,
+                                              "params": BASE["design-store.data"]["params"]}})
+        out += [(f"{key} store: as sent", good),
+                (f"{key} store: inputs doubled", {**good, "inputs": good["inputs"] * 2}),
+                (f"{key} store: inputs one short", {**good, "inputs": good["inputs"][:-1]}),
+                (f"{key} store: no state", {k: v for k, v in good.items() if k != "state"})]
+    for field in ("inputs", "state"):
+        for k, item in enumerate(body.get(field) or []):
+            if not isinstance(item, list):
+                continue
+            for key in KINDS:
+                mine = [e for e in item if _kind_of_entry(e) == key]
+                if not mine:
+                    continue
+                covered.add(key)
+                first = mine[0]
+                rest = [e for e in item if _kind_of_entry(e) != key]
+                for label, new in (
+                        ("without its controls", rest),
+                        ("one control twice", [*item, copy.deepcopy(first)]),
+                        ("only its controls", mine),
+                        ("a control renamed", [
+                            {**e, "id": {**e["id"], "name": key + "-nope"}} if e is first
+                            else e for e in item]),
+                        ("a control of another type", [
+                            {**e, "id": {**e["id"], "type": "nope"}} if e is first else e
+                            for e in item])):
+                    b = copy.deepcopy(body)
+                    b[field] = [*body[field][:k], new, *body[field][k + 1:]]
+                    out.append((f"{field} {k}: {key} {label}", b))
+    return out, covered
+
+
 def hostile_bodies(cb, other_output: str) -> list[tuple[str, object]]:
-    """``[(label, body)]``: at least :data:`MIN_BODIES` malformed bodies for callback ``cb``."""
+    """``[(label, body)]``: at least :data:`MIN_BODIES` malformed bodies for callback ``cb``
+    (and, per controller kind, a few with its design or its controls: see the docstring)."""
     good = cb.body(BASE)
     out = [("not an object: list", [good]), ("not an object: string", "x"),
            ("not an object: null", None), ("not an object: number", 1)]
@@ -126,6 +179,7 @@ def hostile_bodies(cb, other_output: str) -> list[tuple[str, object]]:
     out += [("another callback's output", {**good, "output": other_output}),
             ("output suffixed", {**good, "output": good["output"] + "x"}),
             ("output as dots", {**good, "output": ".." + good["output"] + ".."})]
+    out += _kind_mutations(cb, good)[0]
     return out
 
 
@@ -154,6 +208,9 @@ def _fuzz(app, callbacks, caplog, failures, report):
             resp = client.post(UPDATE, data=json.dumps(body), content_type="application/json")
             where = f"{cb.name} <- {label}"
             _check(resp, where, failures)
+            if label.endswith("store: as sent") and resp.status_code >= 400:
+                failures.append(f"{where}: the renderer's own body refused "
+                                f"({resp.status_code} {resp.get_data(as_text=True)[:120]})")
             logged = [r for r in caplog.records if r.levelno >= logging.ERROR or r.exc_info]
             if logged:
                 failures.append(f"{where}: logged {logged[0].getMessage()[:120]}")
@@ -183,6 +240,11 @@ def test_every_callback_refuses_bodies_the_renderer_cannot_send(isolated_env, ca
         background.server.test_client()) if cb.background}
     assert all(r["bodies"] >= MIN_BODIES for r in report.values())
     assert any(any(c == 400 for c in r["status_counts"]) for r in report.values())
+    # every kind's parameter controls were cut, doubled and renamed in some ALL list
+    covered = set()
+    for cb in callbacks:
+        covered |= _kind_mutations(cb, cb.body(BASE))[1]
+    assert covered == set(KINDS), (sorted(covered), sorted(KINDS))
     # still answering normal requests afterwards, with the values they ask for
     client = inline.server.test_client()
     sync = next(cb for cb in callbacks if cb.output.startswith("..controller.value"))
@@ -193,9 +255,15 @@ def test_every_callback_refuses_bodies_the_renderer_cannot_send(isolated_env, ca
     assert store["controller"] == "smc" and store["params"]["smc-epsilon"] == 0.006
     out = bench_output("fuzz-bodies.json", tmp_path)
     total = sum(r["bodies"] for r in report.values())
-    out.write_text(json.dumps({"callbacks": len(report), "bodies": total,
+    fivexx = sum(n for r in report.values() for c, n in r["status_counts"].items()
+                 if c >= 500)
+    out.write_text(json.dumps({"callbacks": len(report), "bodies": total, "5xx": fivexx,
+                               "kinds": list(KINDS),
+                               "min_bodies_per_callback": min(r["bodies"]
+                                                              for r in report.values()),
                                "per_callback": report}, indent=2) + "\n")
-    print(f"\nbody fuzz: {total} bodies to {len(report)} callbacks")
+    print(f"\nbody fuzz: {total} bodies to {len(report)} callbacks, {fivexx} 5xx, at "
+          f"least {min(r['bodies'] for r in report.values())} each")
 
 
 @pytest.mark.parametrize("label, body", [

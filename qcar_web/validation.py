@@ -3,7 +3,6 @@ from __future__ import annotations
 
 import json
 import math
-import re
 
 import numpy as np
 
@@ -50,21 +49,45 @@ def check_choice(name: str, value, choices) -> object:
 MAX_JSON_DEPTH = 32
 #: Longest number in a user's JSON file, characters (a float's shortest text is at most 24).
 MAX_JSON_NUMBER_CHARS = 40
-#: A JSON string (possessive: no backtracking), removed before brackets are counted.
-_JSON_STRING = re.compile(r'"[^"\\]*+(?:\\.[^"\\]*+)*+"')
-_OPEN, _CLOSE = frozenset(b"[{"), frozenset(b"]}")
+#: Bytes scanned at a time by :func:`json_depth` (its arrays are a few times this size).
+_SCAN_CHUNK = 1 << 16
+#: Each byte's step of the bracket depth: +1 for ``[`` and ``{``, -1 for ``]`` and ``}``.
+_DEPTH_STEP = np.zeros(256, dtype=np.int8)
+_DEPTH_STEP[list(b"[{")], _DEPTH_STEP[list(b"]}")] = 1, -1
+_QUOTE, _BACKSLASH = ord('"'), ord("\\")
 
 
-def json_depth(text: str) -> int:
-    """The deepest bracket nesting of JSON ``text``, counted without parsing it (brackets
-    inside strings excluded): so a parser is never handed a nesting it would recurse into."""
-    bare = np.frombuffer(_JSON_STRING.sub("", text).encode("utf-8", "surrogatepass"),
-                         dtype=np.uint8)
-    if bare.size == 0:
-        return 0
-    step = (np.isin(bare, list(_OPEN)).astype(np.int32)
-            - np.isin(bare, list(_CLOSE)).astype(np.int32))
-    return int(np.cumsum(step).max(initial=0))
+def json_depth(text: str | bytes) -> int:
+    """The deepest bracket nesting of JSON ``text`` (a str, or UTF-8 bytes as a request
+    carries them), counted without parsing it: so a parser is never handed a nesting it
+    would recurse into.  Brackets inside strings are not counted (a string runs from an
+    unescaped quote to the next; no byte of a multi-byte UTF-8 character is a quote or a
+    backslash, so bytes are scanned as they are).  Exact for valid JSON; for any other text
+    a lower bound that the parser then refuses.  The text is scanned in chunks of
+    :data:`_SCAN_CHUNK` bytes carrying the depth, the string state and the backslash run
+    across: beside the text's UTF-8 bytes (a str is encoded first) it holds arrays of a
+    chunk's size only."""
+    data = text.encode("utf-8", "surrogatepass") if isinstance(text, str) else text
+    view = np.frombuffer(data, dtype=np.uint8)
+    depth = deepest = 0
+    in_string, run = False, 0     # inside a string; backslashes just before the chunk
+    for k in range(0, view.size, _SCAN_CHUNK):
+        chunk = view[k:k + _SCAN_CHUNK]
+        pos = np.arange(chunk.size, dtype=np.int32)
+        # backslashes in a row before each byte (those of the previous chunk carried)
+        slash = chunk == _BACKSLASH
+        last_other = np.maximum.accumulate(np.where(slash, -1 - run, pos))
+        ending_here = pos - last_other               # the run ending at each byte, inclusive
+        before = np.empty_like(ending_here)
+        before[0], before[1:] = run, ending_here[:-1]
+        quote = (chunk == _QUOTE) & (before % 2 == 0)    # an unescaped quote
+        quotes = np.cumsum(quote, dtype=np.int32) + in_string
+        step = np.where(quotes % 2 == 0, _DEPTH_STEP[chunk], 0).astype(np.int32)
+        level = np.cumsum(step, dtype=np.int32) + depth
+        deepest = max(deepest, int(level.max()))
+        depth, in_string = int(level[-1]), bool(quotes[-1] % 2)
+        run = int(ending_here[-1])
+    return deepest
 
 
 def _number_parser(kind):

@@ -1,4 +1,5 @@
 """The one place for parameter checks: ``check_range`` and ``check_choice``."""
+import json
 import math
 import re
 
@@ -110,7 +111,7 @@ def test_json_object_from_text_or_utf8_bytes(text):
     ("\n\n[1,", "at line 3"),
     ("[]", "the file is not a JSON object"),
     ('"text"', "the file is not a JSON object"),
-    ("[" * 200_000 + "]" * 200_000, "the file is not"),
+    ("[" * 200_000 + "]" * 200_000, "the file nests deeper than 32 levels"),
 ])
 def test_json_object_refusals_are_one_sentence(text, says):
     limit = 10**6 if isinstance(text, str) and len(text) > 1000 else 100
@@ -119,3 +120,46 @@ def test_json_object_refusals_are_one_sentence(text, says):
     msg = str(err.value)
     assert says in msg
     assert msg.startswith("the file ") and "\n" not in msg and not msg.endswith(".")
+
+
+# --- json_depth -------------------------------------------------------------------------------
+_JSON_TEXTS = st.text(alphabet='[]{}"\\ab\u00e9\U0001f600,:', max_size=8)
+_JSON_VALUES = st.recursive(
+    st.none() | st.booleans() | st.integers() | st.floats(allow_nan=False) | _JSON_TEXTS,
+    lambda inner: st.lists(inner, max_size=4) | st.dictionaries(_JSON_TEXTS, inner,
+                                                                max_size=3),
+    max_leaves=30)
+
+
+def _nesting(value) -> int:
+    if isinstance(value, list):
+        return 1 + max(map(_nesting, value), default=0)
+    if isinstance(value, dict):
+        return 1 + max(map(_nesting, value.values()), default=0)
+    return 0
+
+
+@settings(max_examples=300)
+@given(_JSON_VALUES, st.booleans(), st.sampled_from([1, 2, 3, 7, 1 << 16]))
+def test_json_depth_is_the_nesting_of_any_json(value, ascii_only, chunk):
+    """Brackets, quotes and backslashes inside strings, escapes and multi-byte characters,
+    and every chunk boundary (chunks of 1 to 7 bytes cut through strings and escapes)."""
+    import qcar_web.validation as V
+
+    text = json.dumps(value, ensure_ascii=ascii_only)
+    old = V._SCAN_CHUNK
+    try:
+        V._SCAN_CHUNK = chunk
+        got = {V.json_depth(text), V.json_depth(text.encode()),
+               V.json_depth(bytearray(text.encode()))}
+    finally:
+        V._SCAN_CHUNK = old
+    assert got == {_nesting(value)}, (text, got)
+
+
+def test_json_depth_of_a_request_sized_body_is_counted_in_chunks():
+    from qcar_web.validation import json_depth
+
+    assert json_depth(b"[" * 2_000_000) == 2_000_000
+    assert json_depth(json.dumps(["[" * 1000, "\\" * 1001, '"{'] * 100)) == 1
+    assert json_depth("") == 0 and json_depth(b"  1 ") == 0

@@ -350,11 +350,7 @@ def install(server) -> None:
         raw = request.get_data(cache=True)
         if len(raw) > MAX_BODY_BYTES:
             return _error(413, f"Request body larger than {MAX_BODY_BYTES // (1024 * 1024)} MB.")
-        try:
-            deep = json_depth(raw.decode("utf-8", "replace")) > MAX_JSON_DEPTH
-        except ValueError:
-            deep = False
-        if deep:
+        if json_depth(raw) > MAX_JSON_DEPTH:          # the bytes, not a decoded copy
             return _error(400, f"Bad request: the body nests deeper than {MAX_JSON_DEPTH} "
                                "levels.")
         try:

@@ -58,6 +58,10 @@
                 " shown." : "",
               (window.location.pathname || "/") + (rest ? "?" + rest : "")];
     },
+    /* the room store -> whether the live view's poll is off (on only in a room) */
+    livePoll: function (data) {
+      return !(data && typeof data === "object" && data.code);
+    },
     /* figure signatures + the applied lesson step -> the goal check's trigger; nothing (no
        server request) while no lesson step is applied. */
     goalTrigger: function (signatures, applied) {

@@ -103,15 +103,16 @@ def goal_block() -> html.Div:
     ], id=ids.LESSON_GOAL_BOX, className="lesson-goal", hidden=True)
 
 
-def goal_state(applied, controller: str, params: dict, measures, hints_asked: int) -> dict:
+def goal_state(applied, controller: str, params: dict, measures, hints_asked: int,
+               lock=None) -> dict:
     """What the goal box shows for the step ``applied`` (``[lesson, step]``) and the design
     on screen (its cleaned ``params`` and the evaluation's ``measures``): ``{"hidden",
     "text", "met", "status", "parts", "hints" (those revealed), "hint_label",
     "hint_disabled", "next_disabled"}``.  ``hints_asked``: clicks of the hint button since
-    the step began."""
+    the step began; ``lock``: as :func:`lesson_state`'s."""
     hide = {"hidden": True, "text": "", "met": False, "status": "", "parts": "",
             "hints": [], "hint_label": "Hint", "hint_disabled": True, "next_disabled": None}
-    step, last = _applied_step(applied)
+    step, last = lessons.applied_step(applied)
     if step is None or step.goal is None:
         return hide
     goal = step.goal
@@ -124,20 +125,8 @@ def goal_state(applied, controller: str, params: dict, measures, hints_asked: in
             "hints": list(goal.hints[:shown]),
             "hint_label": f"Hint ({more} left)" if more else "No more hints",
             "hint_disabled": more == 0,
-            "next_disabled": last or (goal.required and not check.met)}
-
-
-def _applied_step(applied):
-    """``(step, is the last)`` of the applied ``[lesson, step]``, ``(None, True)`` if none."""
-    if not (isinstance(applied, list) and len(applied) == 2
-            and all(isinstance(v, int) and not isinstance(v, bool) for v in applied)):
-        return None, True
-    try:
-        les = lessons.load_lesson(applied[0])
-    except lessons.LessonError:
-        return None, True
-    k = min(max(applied[1], 1), len(les.steps))
-    return les.steps[k - 1], k == len(les.steps)
+            "next_disabled": last or (goal.required and not check.met)
+            or held(lock, applied[1])}
 
 
 def narrow_bar() -> html.Div:
@@ -154,13 +143,20 @@ def main_blocks() -> list:
     return [narrow_bar(), lesson_bar()]
 
 
-def lesson_state(search, applied, move: int = 0) -> dict:
+def held(lock, k: int) -> bool:
+    """Whether a page at lesson step ``k`` is held there by the room's ``lock`` (the step
+    the teacher holds the class at: Next is shut from it on)."""
+    return isinstance(lock, int) and not isinstance(lock, bool) and k >= lock
+
+
+def lesson_state(search, applied, move: int = 0, lock=None) -> dict:
     """What the lesson bar shows for the link ``search``: ``{"hidden", "title", "step",
     "text", "search" (the link to go to, or None), "applied", "first", "last"}``.
 
     ``applied``: the ``(lesson, step)`` whose state was last put into the page; a step's
     state is applied once (when the link names a new step, or on back/next), so changing a
-    slider during a step keeps the change.  ``move``: -1 back, +1 next.
+    slider during a step keeps the change.  ``move``: -1 back, +1 next.  ``lock``: the step
+    a room's teacher holds the class at (a later step in the link is brought back to it).
     """
     keys = dict(state.classroom_query(search))
     hide = {"hidden": True, "title": "", "step": "", "text": "", "search": None,
@@ -172,6 +168,8 @@ def lesson_state(search, applied, move: int = 0) -> dict:
     except lessons.LessonError as exc:
         return {**hide, "hidden": False, "title": "Lesson", "text": str(exc)}
     k = min(max(lessons.step_of(les, keys.get("step")) + move, 1), len(les.steps))
+    if held(lock, k):
+        k = min(k, lock)
     step = les.steps[k - 1]
     now = [les.number, k]
     go = None
@@ -180,9 +178,10 @@ def lesson_state(search, applied, move: int = 0) -> dict:
         go = state.to_query(step.controller, step.params,
                             keep=[*keep, ("lesson", str(les.number)), ("step", str(k))])
     goal_shut = step.goal is not None and step.goal.required    # until the goal callback says
+    hold = " (the teacher holds the class here)" if held(lock, k) else ""
     return {"hidden": False, "title": les.title, "step": f"step {k} of {len(les.steps)}: "
-            f"{step.title}", "text": step.text, "search": go, "applied": now,
-            "first": k == 1, "last": k == len(les.steps) or goal_shut}
+            f"{step.title}{hold}", "text": step.text, "search": go, "applied": now,
+            "first": k == 1, "last": k == len(les.steps) or goal_shut or bool(hold)}
 
 
 def sidebar_blocks() -> list:
@@ -208,7 +207,7 @@ def register(app, memo=None) -> None:
     from .cache import Memo
 
     memo = memo if memo is not None else Memo(None)
-    roomview.register(app)
+    roomview.register(app, memo=memo)
 
     @app.callback(Output(ids.LESSON_BAR, "hidden"), Output(ids.LESSON_TITLE, "children"),
                   Output(ids.LESSON_STEP, "children"), Output(ids.LESSON_TEXT, "children"),
@@ -217,13 +216,13 @@ def register(app, memo=None) -> None:
                   Output(ids.LESSON_NEXT, "disabled"),
                   Output(ids.LESSON_HINT_BUTTON, "n_clicks"),
                   Input(ids.PAGE_SEARCH, "data"), Input(ids.LESSON_PREV, "n_clicks"),
-                  Input(ids.LESSON_NEXT, "n_clicks"), State(ids.LESSON_STORE, "data"),
-                  prevent_initial_call="initial_duplicate")
-    def _lesson(search, _p, _n, applied):
+                  Input(ids.LESSON_NEXT, "n_clicks"), Input(ids.ROOM_LOCK_STORE, "data"),
+                  State(ids.LESSON_STORE, "data"), prevent_initial_call="initial_duplicate")
+    def _lesson(search, _p, _n, lock, applied):
         trig = ctx.triggered_id if isinstance(ctx.triggered_id, str) else None
         move = {ids.LESSON_PREV: -1, ids.LESSON_NEXT: 1}.get(trig, 0)
         applied = applied if isinstance(applied, list) else None
-        r = lesson_state(search if isinstance(search, str) else "", applied, move)
+        r = lesson_state(search if isinstance(search, str) else "", applied, move, lock)
         return (r["hidden"], r["title"], r["step"], r["text"],
                 no_update if r["search"] is None or r["search"] == search else r["search"],
                 r["applied"], r["first"], r["last"],
@@ -247,9 +246,10 @@ def register(app, memo=None) -> None:
                   Input(ids.LESSON_GOAL_TRIGGER, "data"),
                   Input(ids.LESSON_HINT_BUTTON, "n_clicks"),
                   State(ids.LESSON_STORE, "data"), State(ids.DESIGN_STORE, "data"),
-                  State(ids.EXTRA_TRACES, "value"), prevent_initial_call=True)
-    def _goal(_trigger, hints_asked, applied, data, extras):
-        step, _last = _applied_step(applied)
+                  State(ids.EXTRA_TRACES, "value"), State(ids.ROOM_LOCK_STORE, "data"),
+                  prevent_initial_call=True)
+    def _goal(_trigger, hints_asked, applied, data, extras, lock):
+        step, _last = lessons.applied_step(applied)
         measures = None
         controller, params, _ = views.design_from_store(data)
         if step is not None and step.goal is not None:
@@ -258,7 +258,7 @@ def register(app, memo=None) -> None:
                                   views.extras_key(extras))
             measures = out.get("measures")
         g = goal_state(applied, controller, params, measures,
-                       hints_asked if isinstance(hints_asked, int) else 0)
+                       hints_asked if isinstance(hints_asked, int) else 0, lock)
         return (g["hidden"], g["text"], g["status"], "true" if g["met"] else "false",
                 g["parts"], [html.Li(h) for h in g["hints"]], g["hint_label"],
                 g["hint_disabled"],

@@ -1114,3 +1114,31 @@ def eps_study_figure(rows, title: str = "Sliding mode: the eps study (Figs. 20-2
                                title=_axis_title(text="%")),
                    yaxis3=dict(_AXIS, overlaying="y2", side="right", anchor="x2",
                                title=_axis_title(text="1/s"), showgrid=False))
+
+
+# --- the class room ------------------------------------------------------------------------------
+def class_scatter_figure(points, names: bool = False,
+                         title: str = "The class's snapshot") -> dict:
+    """The class's designs at a snapshot: attenuation against the whole run's peak phase
+    current, one point per student (``points``: ``{"name", "attenuation_pct", "peak_a"}``);
+    names shown only when ``names`` (escaped: a name is text, never markup)."""
+    from html import escape
+
+    ok = [p for p in points or () if isinstance(p.get("attenuation_pct"), (int, float))
+          and isinstance(p.get("peak_a"), (int, float))
+          and math.isfinite(p["attenuation_pct"]) and math.isfinite(p["peak_a"])]
+    if not ok:
+        return empty_figure("No student's page has reported figures yet: take the snapshot "
+                            "again in a moment.", title)
+    x = np.array([p["peak_a"] for p in ok], float)
+    y = np.array([p["attenuation_pct"] for p in ok], float)
+    labels = [escape(str(p.get("name", ""))[:24]) for p in ok]
+    trace = {"type": "scatter", "x": x, "y": y, "mode": "markers+text" if names else "markers",
+             "marker": {"size": 12, "color": "#0072B2", "line": {"width": 1, "color": "#fff"}},
+             "text": labels if names else None, "textposition": "top center",
+             "hovertext": labels if names else None,
+             "hoverinfo": "x+y+text" if names else "x+y", "name": "students"}
+    return _figure([trace], f"{title}: {len(ok)} student{'s' if len(ok) != 1 else ''}",
+                   xaxis=dict(_AXIS, title=_axis_title(text="peak phase current (A)")),
+                   yaxis=dict(_AXIS, title=_axis_title(text="attenuation (%)")),
+                   showlegend=False)

@@ -190,6 +190,19 @@ LESSON_GOAL_TRIGGER = "lesson-goal-trigger"
 NARROW_BAR = "narrow-bar"
 NARROW_TEXT = "narrow-text"
 NARROW_ALL = "narrow-all"
+#: The teacher's live view (:mod:`.classlive`): its poll, what the page last reported or saw,
+#: the class grid and its sort, pacing (hold the class at a step; the step a student's page
+#: is held at), the snapshot and its scatter, and the grid's load buttons (pattern-matching).
+ROOM_LIVE_POLL = "room-live-poll"
+ROOM_LIVE_STORE = "room-live-store"
+ROOM_CLASS_GRID = "room-class-grid"
+ROOM_GRID_SORT = "room-grid-sort"
+ROOM_LOCK = "room-lock"
+ROOM_LOCK_STORE = "room-lock-store"
+ROOM_SNAPSHOT = "room-snapshot"
+ROOM_SCATTER = "room-scatter"
+ROOM_SCATTER_NAMES = "room-scatter-names"
+ROOM_LOAD_STUDENT = "room-load-student"
 #: The teacher's pick of a submission and the button that loads it.
 ROOM_PICK = "room-pick"
 ROOM_LOAD = "room-load"

@@ -194,3 +194,17 @@ def step_of(lesson: Lesson, step) -> int:
     except (TypeError, ValueError):
         return 1
     return min(max(k, 1), len(lesson.steps))
+
+
+def applied_step(applied) -> tuple[Step | None, bool]:
+    """``(step, whether it is the last)`` of an applied ``[lesson, step]`` (the lesson bar's
+    store), ``(None, True)`` when none can be read."""
+    if not (isinstance(applied, list) and len(applied) == 2
+            and all(isinstance(v, int) and not isinstance(v, bool) for v in applied)):
+        return None, True
+    try:
+        les = load_lesson(applied[0])
+    except LessonError:
+        return None, True
+    k = min(max(applied[1], 1), len(les.steps))
+    return les.steps[k - 1], k == len(les.steps)

@@ -94,6 +94,10 @@ def _hash(key: str) -> str:
     return hashlib.sha256(key.encode()).hexdigest()
 
 
+#: How a room stores a student's token (hashed, never as sent).
+student_hash = _hash
+
+
 def clean_design(controller, params) -> tuple[str, dict]:
     """The design as a room stores it (cleaned like every design); RoomError if too large."""
     if not isinstance(params, dict):
@@ -150,6 +154,10 @@ class Room:
     push: dict | None = None          # {"version", "controller", "params"}
     subs: dict | None = None          # {name casefolded: {...}}
     board_version: int = 0
+    states: dict | None = None        # the live view: {student hash: state} (.classlive)
+    lock_step: int | None = None      # pacing: the lesson step the class cannot pass
+    snapshot: dict | None = None      # {"t", "points"}: the class's figures, frozen
+    class_version: int = 0
 
     def to_json(self) -> str:
         return json.dumps(self.__dict__)
@@ -208,6 +216,20 @@ class Rooms:
         room.expires = self.now() + ROOM_TTL_S
         self._save(room)
 
+    @contextmanager
+    def change(self, code):
+        """The open room ``code`` to change in place, saved (and its expiry renewed) on
+        leaving, under the room's lock; RoomError if there is no such open room."""
+        code = clean_code(code)
+        with self._locked(code):
+            room = self._room(code)
+            yield room
+            self._touch(room)
+
+    def teacher_room(self, code, key) -> Room:
+        """Room ``code`` if ``key`` is its teacher's; RoomError otherwise."""
+        return self._teacher(code, key)
+
     # -- actions -------------------------------------------------------------------------
     def create(self, client: str = "?", challenge: dict | None = None) -> tuple[str, str]:
         """A new room: ``(code, teacher key)``."""
@@ -234,11 +256,13 @@ class Rooms:
         return code
 
     def info(self, code) -> dict:
-        """What any member may see: ``{"code", "challenge", "push_version"}``."""
+        """What any member may see: ``{"code", "challenge", "push_version",
+        "board_version", "lock_step", "class_version"}``."""
         room = self._room(clean_code(code))
         return {"code": room.code, "challenge": room.challenge,
                 "push_version": room.push["version"] if room.push else 0,
-                "board_version": room.board_version}
+                "board_version": room.board_version, "lock_step": room.lock_step,
+                "class_version": room.class_version or 0}
 
     def push(self, code, key, controller, params) -> int:
         """The teacher sends a design to the room; returns its version."""

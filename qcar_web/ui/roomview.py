@@ -10,15 +10,23 @@ A refused action says why in ``room-status``; nothing here raises into Dash.
 """
 from __future__ import annotations
 
+import hashlib
 import secrets
+import time
 
-from dash import Input, Output, State, ctx, dcc, html, no_update
+from dash import ALL, ClientsideFunction, Input, Output, State, ctx, dcc, html, no_update
 
-from . import ids, qr, state, views
+from ..goals import goal_values
+from . import classlive, ids, lessons, qr, state, views
+from . import figures as fg
 from . import rooms as R
 from .tables import scroll_region
 
 POLL_MS, POLL_MAX_MS, BACKOFF = 1000, 2000, 1.25
+#: The live view's poll (ms): a student's page reports at most this often (and the server
+#: keeps at most one report per :data:`classlive.REPORT_MIN_S`); an unchanged page reports
+#: again after ``HEARTBEAT_S``.
+LIVE_MS, HEARTBEAT_S = 3000, 15.0
 
 
 def entry_block() -> html.Details:
@@ -52,6 +60,7 @@ def bar_block() -> html.Section:
                                      className="choice room-pick"),
                       html.Button("Load", id=ids.ROOM_LOAD, n_clicks=0, type="button")],
                      className="room-load"),
+            live_block(),
         ], id=ids.ROOM_TEACHER, hidden=True),
         html.Div([
             html.Label("Your name", htmlFor=ids.ROOM_NAME, className="param-label"),
@@ -65,9 +74,91 @@ def bar_block() -> html.Section:
     ], id=ids.ROOM_BAR, className="room-bar cell", hidden=True)
 
 
+def live_block() -> html.Div:
+    """The teacher's live view: the class grid, pacing, the snapshot and its scatter."""
+    return html.Div([
+        html.H3("The class, live"),
+        html.Div([html.Label("Sort by", htmlFor=ids.ROOM_GRID_SORT, className="param-label"),
+                  dcc.RadioItems(id=ids.ROOM_GRID_SORT, value="state", inline=True,
+                                 className="choice",
+                                 options=[{"label": "stuck first", "value": "state"},
+                                          {"label": "name", "value": "name"},
+                                          {"label": "attenuation", "value": "attenuation"}])],
+                 className="room-grid-sort"),
+        html.Div(id=ids.ROOM_CLASS_GRID, className="room-class-grid",
+                 **{"aria-live": "polite"}),
+        html.Div([html.Button("Hold the class at my lesson step", id=ids.ROOM_LOCK,
+                              n_clicks=0, type="button"),
+                  html.Button("Take a snapshot of the class", id=ids.ROOM_SNAPSHOT,
+                              n_clicks=0, type="button"),
+                  dcc.Checklist(id=ids.ROOM_SCATTER_NAMES, value=[], inline=True,
+                                options=[{"label": "show names", "value": "names"}])],
+                 className="toolbar room-pacing"),
+        dcc.Graph(id=ids.ROOM_SCATTER, config=fg.GRAPH_CONFIG, style={"height": "320px"},
+                  figure=fg.class_scatter_figure([], title="No snapshot yet")),
+    ], className="room-live")
+
+
 def stores() -> list:
     return [dcc.Store(id=ids.ROOM_STORE, storage_type="session"),
-            dcc.Interval(id=ids.ROOM_POLL, interval=POLL_MS, disabled=True)]
+            dcc.Interval(id=ids.ROOM_POLL, interval=POLL_MS, disabled=True),
+            dcc.Interval(id=ids.ROOM_LIVE_POLL, interval=LIVE_MS, disabled=True),
+            dcc.Store(id=ids.ROOM_LIVE_STORE), dcc.Store(id=ids.ROOM_LOCK_STORE)]
+
+
+_STATE_WORDS = {"done": "done", "working": "working", "stuck": "stuck"}
+
+
+def class_grid_table(rows: list[dict]) -> list:
+    """The class grid as components: one row per student (``data-state`` done / working /
+    stuck), names as text, and a button that loads the student's current design."""
+    if not rows:
+        return [html.P("No student's page has reported yet.", className="room-help")]
+
+    def fmt(x, f, unit):
+        return "—" if x is None else f"{x:{f}}{unit}"
+
+    def step(r):
+        return "—" if not r["lesson"] else f"lesson {r['lesson']}, step {r['step']}"
+
+    def goal(r):
+        return {True: "met", False: "not yet", None: "—"}[r["goal_met"]]
+    body = [html.Tr([html.Td(r["name"]), html.Td(_STATE_WORDS[r["state"]],
+                                                  className=f"class-{r['state']}"),
+                     html.Td(step(r)), html.Td(goal(r)), html.Td(r["controller"]),
+                     html.Td(fmt(r["attenuation_pct"], ".1f", " %")),
+                     html.Td(fmt(r["peak_a"], ".2f", " A")),
+                     html.Td(f"{r['idle_s']:.0f} s"),
+                     html.Td(html.Button("Load", id={"type": ids.ROOM_LOAD_STUDENT,
+                                                     "index": r["id"]},
+                                         n_clicks=0, type="button",
+                                         **{"aria-label": f"Load {r['name']}'s design"}))],
+                    **{"data-state": r["state"]})
+            for r in rows]
+    counts = {k: sum(r["state"] == k for r in rows) for k in _STATE_WORDS}
+    head = html.P(f"{len(rows)} student{'s' if len(rows) != 1 else ''}: {counts['done']} "
+                  f"done, {counts['working']} working, {counts['stuck']} stuck (no change for "
+                  f"{classlive.STUCK_AFTER_S / 60:.0f} min, or the goal still failing after "
+                  f"{classlive.STUCK_TRIES} tries).", className="room-help")
+    return [head, scroll_region(html.Table([html.Thead(html.Tr([html.Th(h) for h in (
+        "name", "state", "lesson step", "goal", "controller", "attenuation", "peak current",
+        "since last change", "design")])), html.Tbody(body)],
+        className="compare-table room-table"), "The class")]
+
+
+def page_report(controller, params, applied, measures) -> dict:
+    """What a student's page reports (:func:`classlive.clean_report`'s fields) for the design
+    on screen, its evaluation's ``measures`` and the applied lesson step."""
+    step, _last = lessons.applied_step(applied)
+    met = None
+    if step is not None and step.goal is not None:
+        met = step.goal.check.check(goal_values(measures, controller, params)).met
+    measures = measures if isinstance(measures, dict) else {}
+    sig = hashlib.sha256(repr(views.design_key(controller, params)).encode()).hexdigest()[:16]
+    return {"lesson": applied[0] if step is not None else 0,
+            "step": applied[1] if step is not None else 0, "goal_met": met,
+            "attenuation_pct": measures.get("att_pct"),
+            "peak_a": measures.get("current_peak_a"), "sig": sig}
 
 
 def member(data) -> dict | None:
@@ -125,9 +216,12 @@ def _design_query(controller, params, search) -> str:
     return state.to_query(controller, params, keep=state.classroom_query(search))
 
 
-def register(app, rooms: R.Rooms | None = None) -> R.Rooms:
-    """Attach the room's callbacks; ``rooms``: the store (default :func:`rooms.make_rooms`)."""
+def register(app, rooms: R.Rooms | None = None, memo=None) -> R.Rooms:
+    """Attach the room's callbacks; ``rooms``: the store (default :func:`rooms.make_rooms`);
+    ``memo``: the evaluation's :class:`.cache.Memo` (a student's report reads the figures
+    the page's own evaluation made, a cache hit)."""
     rooms = rooms if rooms is not None else R.make_rooms()
+    _register_live(app, rooms, memo)
 
     @app.callback(Output(ids.ROOM_STORE, "data"),
                   Output(ids.ROOM_STATUS, "children", allow_duplicate=True),
@@ -276,3 +370,116 @@ def register(app, rooms: R.Rooms | None = None) -> R.Rooms:
                 f"Loaded {entry['name']}'s design.")
 
     return rooms
+
+
+def _register_live(app, rooms: R.Rooms, memo) -> None:
+    """The live view's callbacks: reports and the grid on their own slow poll (on only in a
+    room), pacing, snapshots, and loading a student's current design."""
+    from .cache import Memo
+
+    memo = memo if memo is not None else Memo(None)
+    evaluate_cached = memo.wrap("evaluate", views.evaluate_view)
+
+    app.clientside_callback(
+        ClientsideFunction("classroom", "livePoll"),
+        Output(ids.ROOM_LIVE_POLL, "disabled"), Input(ids.ROOM_STORE, "data"))
+
+    @app.callback(Output(ids.ROOM_LIVE_STORE, "data"), Output(ids.ROOM_CLASS_GRID, "children"),
+                  Output(ids.ROOM_LOCK_STORE, "data"), Output(ids.ROOM_LOCK, "children"),
+                  Input(ids.ROOM_LIVE_POLL, "n_intervals"), Input(ids.ROOM_GRID_SORT, "value"),
+                  State(ids.ROOM_STORE, "data"), State(ids.ROOM_LIVE_STORE, "data"),
+                  State(ids.DESIGN_STORE, "data"), State(ids.LESSON_STORE, "data"),
+                  State(ids.ROOM_NAME, "value"), State(ids.EXTRA_TRACES, "value"),
+                  State(ids.ROOM_LOCK_STORE, "data"), prevent_initial_call=True)
+    def _live(_n, sort, data, seen, design, applied, name, extras, lock):
+        me = member(data)
+        if me is None:
+            return no_update, no_update, None if lock is not None else no_update, no_update
+        seen = seen if isinstance(seen, dict) else {}
+        try:
+            info = rooms.info(me["code"])
+            lock_out = no_update if info["lock_step"] == lock else info["lock_step"]
+            if me["role"] == "teacher":
+                label = ("Release the class (held at step " f"{info['lock_step']})"
+                         if info["lock_step"] else "Hold the class at my lesson step")
+                if seen.get("class") == info["class_version"] and ctx.triggered_id == \
+                        ids.ROOM_LIVE_POLL:
+                    return no_update, no_update, lock_out, label
+                version, rows = classlive.class_grid(rooms, me["code"], me["key"],
+                                                     sort if isinstance(sort, str) else "state")
+                return {"class": version}, class_grid_table(rows), lock_out, label
+            controller, params, _ = views.design_from_store(design)
+            out = evaluate_cached(views.design_key(controller, params),
+                                  views.extras_key(extras if isinstance(extras, list) else []))
+            rep = page_report(controller, params, applied, out.get("measures"))
+            now = time.time()
+            fresh = (rep, name) != (seen.get("rep"), seen.get("name"))
+            if not fresh and now - float(seen.get("t", 0.0)) < HEARTBEAT_S:
+                return no_update, no_update, lock_out, no_update
+            classlive.report(rooms, me["code"], me["student"], name, controller, params, rep)
+            return {"rep": rep, "name": name, "t": now}, no_update, lock_out, no_update
+        except R.RoomError:
+            return no_update, no_update, no_update, no_update   # the push poll says why
+
+    @app.callback(Output(ids.ROOM_STATUS, "children", allow_duplicate=True),
+                  Output(ids.ROOM_LOCK_STORE, "data", allow_duplicate=True),
+                  Input(ids.ROOM_LOCK, "n_clicks"), State(ids.ROOM_STORE, "data"),
+                  State(ids.LESSON_STORE, "data"), State(ids.ROOM_LOCK_STORE, "data"),
+                  prevent_initial_call=True)
+    def _lock(n, data, applied, lock):
+        me = member(data)
+        if not n or me is None or me["role"] != "teacher":
+            return no_update, no_update
+        try:
+            if lock:
+                classlive.lock(rooms, me["code"], me["key"], None)
+                return "The class may move on through the lesson.", None
+            step, _last = lessons.applied_step(applied)
+            if step is None:
+                return ("Open a lesson (its link, lesson=N) and go to the step to hold the "
+                        "class at.", no_update)
+            held = classlive.lock(rooms, me["code"], me["key"], applied[1])
+            return f"The class is held at step {held}: no one goes past it.", held
+        except R.RoomError as exc:
+            return str(exc), no_update
+
+    @app.callback(Output(ids.ROOM_SCATTER, "figure"),
+                  Output(ids.ROOM_STATUS, "children", allow_duplicate=True),
+                  Input(ids.ROOM_SNAPSHOT, "n_clicks"), Input(ids.ROOM_SCATTER_NAMES, "value"),
+                  State(ids.ROOM_STORE, "data"), prevent_initial_call=True)
+    def _snapshot(n, names, data):
+        me = member(data)
+        if me is None or me["role"] != "teacher":
+            return no_update, no_update
+        show = isinstance(names, list) and "names" in names
+        try:
+            if ctx.triggered_id == ids.ROOM_SNAPSHOT:
+                points = classlive.snapshot(rooms, me["code"], me["key"])
+                said = f"Snapshot of {len(points)} student{'s' if len(points) != 1 else ''}."
+            else:
+                snap = rooms.teacher_room(me["code"], me["key"]).snapshot
+                if not snap:
+                    return no_update, no_update
+                points, said = snap["points"], no_update
+        except R.RoomError as exc:
+            return no_update, str(exc)
+        return fg.class_scatter_figure(points, names=show), said
+
+    @app.callback(Output(ids.URL, "search", allow_duplicate=True),
+                  Output(ids.ROOM_STATUS, "children", allow_duplicate=True),
+                  Input({"type": ids.ROOM_LOAD_STUDENT, "index": ALL}, "n_clicks"),
+                  State(ids.ROOM_STORE, "data"), State(ids.URL, "search"),
+                  prevent_initial_call=True)
+    def _load_student(clicks, data, search):
+        me = member(data)
+        trig = ctx.triggered_id
+        if (me is None or me["role"] != "teacher" or not isinstance(trig, dict)
+                or not any(isinstance(c, int) and c > 0 for c in (clicks or []))):
+            return no_update, no_update
+        try:
+            controller, params, name = classlive.student_design(rooms, me["code"], me["key"],
+                                                                trig.get("index"))
+        except R.RoomError as exc:
+            return no_update, str(exc)
+        return (_design_query(controller, params, search),
+                f"Loaded {name or 'the student'}'s current design.")

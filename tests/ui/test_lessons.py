@@ -226,3 +226,19 @@ def test_bad_goals_are_refused_naming_the_step(goal, words):
         L.parse_lesson(_doc(goal=goal))
     for w in words:
         assert w in str(err.value), str(err.value)
+
+
+def test_a_room_holds_the_class_at_a_step():
+    from qcar_web.ui.classroom import goal_state, held, lesson_state
+
+    ahead = lesson_state("?lesson=2&step=3", None, lock=2)
+    assert ahead["applied"] == [2, 2] and ahead["search"].endswith("step=2")
+    assert "holds the class" in ahead["step"] and ahead["last"] is True
+    assert lesson_state("?lesson=2&step=2", [2, 2], move=1, lock=2)["applied"] == [2, 2]
+    assert lesson_state("?lesson=2&step=1", [2, 1], lock=2)["last"] is False
+    assert lesson_state("?lesson=2&step=3", [2, 3], lock=None)["applied"] == [2, 3]
+    assert held(2, 2) and not held(2, 1) and not held(None, 3) and not held(True, 3)
+    six = {**DEFAULTS, "ll-gain": 6.0}
+    at_6 = views.evaluate("leadlag", six, detail=False)["measures"]
+    assert goal_state([2, 2], "leadlag", six, at_6, 0)["next_disabled"] is False
+    assert goal_state([2, 2], "leadlag", six, at_6, 0, lock=2)["next_disabled"] is True

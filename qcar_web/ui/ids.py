@@ -203,6 +203,10 @@ ROOM_SNAPSHOT = "room-snapshot"
 ROOM_SCATTER = "room-scatter"
 ROOM_SCATTER_NAMES = "room-scatter-names"
 ROOM_LOAD_STUDENT = "room-load-student"
+#: The room's challenge: the goal the teacher types, the board's ranking, the button.
+ROOM_CHALLENGE = "room-challenge"
+ROOM_RANK = "room-rank"
+ROOM_CHALLENGE_SET = "room-challenge-set"
 #: The teacher's pick of a submission and the button that loads it.
 ROOM_PICK = "room-pick"
 ROOM_LOAD = "room-load"

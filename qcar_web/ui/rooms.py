@@ -49,6 +49,11 @@ RATE_LIMITS = {"join": (20, 60.0), "create": (5, 600.0), "submit": (20, 60.0)}
 #: The challenge of a new room: at least this attenuation (%) with the whole run's peak
 #: phase current at most this (A).
 DEFAULT_CHALLENGE = {"min_attenuation_pct": 35.0, "max_peak_a": 4.0}
+#: How a board ranks the passing designs: by attenuation on the design's own scenario (most
+#: first) or by the RMS sprung acceleration on the ISO road (class C, 10 m/s) at the room's
+#: peak-current cap (least first).
+RANKINGS = {"attenuation": "attenuation (most first)",
+            "iso-rms": "RMS sprung acceleration on the ISO road (least first)"}
 
 
 class RoomError(ValueError):
@@ -109,10 +114,46 @@ def clean_design(controller, params) -> tuple[str, dict]:
     return controller, params
 
 
+def clean_challenge(goal, rank, cap_a=None) -> dict:
+    """A room's challenge from the teacher's words: a ``goal`` in the grammar of
+    :mod:`qcar_web.goals` (empty: the default's attenuation and current bounds), a ``rank``
+    of :data:`RANKINGS`; RoomError with the goal's own sentence if it cannot be read."""
+    from ..goals import GoalError, parse_goal
+
+    out = dict(DEFAULT_CHALLENGE)
+    if cap_a is not None:
+        out["max_peak_a"] = float(cap_a)
+    if isinstance(goal, str) and goal.strip():
+        try:
+            out["goal"] = parse_goal(goal).source
+        except GoalError as exc:
+            raise RoomError(f"The challenge's goal: {exc}") from None
+    out["rank"] = rank if rank in RANKINGS else "attenuation"
+    return out
+
+
+def _iso_rms(controller: str, params: dict, cap_a: float) -> float | None:
+    """RMS sprung acceleration (m/s^2) of the design on the ISO road at the room's cap."""
+    from ..metrics import rms
+    from ..params import controller_from_params, scenario_from_params
+    from ..simulation import simulate
+
+    p = {**params, "road": "iso", "iso-class": "C", "iso-speed": 10.0,
+         "current-limit": min(float(params.get("current-limit", cap_a)), cap_a)}
+    p, _ = clean_params(p)
+    res = simulate(controller_from_params(controller, p), **scenario_from_params(p).kwargs())
+    if res.diverged or not res.t.size:
+        return None
+    return float(rms(res.sprung_acceleration))
+
+
 def score(controller: str, params: dict, challenge: dict) -> dict:
     """The board's figures of a design: ``attenuation_pct`` (None off the cam or when it
     cannot be measured), ``peak_a`` (largest phase current over the whole run), ``passed``
-    against ``challenge`` and ``status`` (a short sentence)."""
+    against ``challenge`` (its ``goal`` when it has one, else its attenuation and current
+    bounds), ``rank_value`` (by its ``rank``) and ``status`` (a short sentence)."""
+    if challenge.get("goal") or challenge.get("rank", "attenuation") != "attenuation":
+        return _score_goal(controller, params, challenge)
     from ..params import controller_from_params, scenario_from_params
     from ..simulation import simulate
     from .views import DESIGN_ERRORS
@@ -137,9 +178,55 @@ def score(controller: str, params: dict, challenge: dict) -> dict:
             "status": "pass" if ok else "not yet"}
 
 
+def _score_goal(controller: str, params: dict, challenge: dict) -> dict:
+    """:func:`score` for a challenge with a goal or a ranking other than attenuation: the
+    goal is checked against the dashboard's own evaluation (its loop margins too)."""
+    from ..goals import goal_values, parse_goal
+    from .views import DESIGN_ERRORS, evaluate
+
+    out = evaluate(controller, params, detail=False)
+    m = out.get("measures") or {}
+    att, peak = m.get("att_pct"), m.get("current_peak_a")
+    if peak is None:
+        return {"attenuation_pct": None, "peak_a": None, "passed": False, "rank_value": None,
+                "status": "cannot run: " + " ".join(out.get("warnings", []))[:80]}
+    if challenge.get("goal"):
+        ok = parse_goal(challenge["goal"]).check(goal_values(m, controller, params)).met
+    else:
+        ok = (att is not None and att >= challenge["min_attenuation_pct"]
+              and peak <= challenge["max_peak_a"])
+    value = att
+    if challenge.get("rank") == "iso-rms":
+        try:
+            value = _iso_rms(controller, params, challenge["max_peak_a"])
+        except DESIGN_ERRORS:
+            value = None
+    return {"attenuation_pct": att, "peak_a": peak, "passed": bool(ok), "rank_value": value,
+            "status": "pass" if ok else "not yet"}
+
+
 def challenge_text(ch: dict) -> str:
+    rank = ch.get("rank", "attenuation")
+    shown = "goal" in ch or rank != "attenuation"
+    ranked = f"; ranked by {RANKINGS.get(rank, RANKINGS['attenuation'])}" if shown else ""
+    if ch.get("goal"):
+        return f"the goal {ch['goal']}{ranked}"
     return (f"at least {ch['min_attenuation_pct']:g} % attenuation with the whole run's peak "
-            f"phase current within {ch['max_peak_a']:g} A")
+            f"phase current within {ch['max_peak_a']:g} A{ranked}")
+
+
+def ranked(entries: list[dict], challenge: dict) -> list[dict]:
+    """The board's entries in rank order: passing designs first, then by the challenge's
+    ranking (attenuation most first; the ISO road's RMS acceleration least first); entries
+    scored against an earlier challenge last."""
+    version = challenge.get("version", 0)
+    low_first = challenge.get("rank") == "iso-rms"
+
+    def key(e):
+        v = e.get("rank_value", e.get("attenuation_pct"))
+        v = (v if low_first else -v) if isinstance(v, (int, float)) else float("inf")
+        return (e.get("challenge_version", 0) != version, not e.get("passed"), v, -e["t"])
+    return sorted(entries, key=key)
 
 
 @dataclass
@@ -300,17 +387,30 @@ class Rooms:
             if old is None and len(subs) >= MAX_SUBMISSIONS:
                 raise RoomError("This room has as many submissions as it allows.")
             entry = {"name": name, "student": _hash(student), "controller": controller,
-                     "params": params, "t": self.now(), **figures}
+                     "params": params, "t": self.now(),
+                     "challenge_version": room.challenge.get("version", 0), **figures}
             subs[slot] = entry
             room.subs = subs
             room.board_version += 1
             self._touch(room)
         return entry
 
+    def set_challenge(self, code, key, challenge: dict) -> dict:
+        """The teacher sets the room's challenge (from :func:`clean_challenge`); later
+        submissions are scored against it, earlier ones are marked as scored before."""
+        with self._locked(clean_code(code)):
+            room = self._teacher(code, key)
+            room.challenge = {**challenge,
+                              "version": int(room.challenge.get("version", 0)) + 1}
+            room.board_version += 1
+            self._touch(room)
+            return room.challenge
+
     def board(self, code, key) -> tuple[int, list[dict]]:
-        """The teacher's board: ``(version, entries newest first)`` (no student tokens)."""
+        """The teacher's board: ``(version, entries in rank order)`` (:func:`ranked`; no
+        student tokens)."""
         room = self._teacher(code, key)
-        rows = sorted((room.subs or {}).values(), key=lambda e: -e["t"])
+        rows = ranked(list((room.subs or {}).values()), room.challenge)
         return room.board_version, [{k: v for k, v in e.items() if k != "student"}
                                     for e in rows]
 

@@ -77,6 +77,17 @@ def bar_block() -> html.Section:
 def live_block() -> html.Div:
     """The teacher's live view: the class grid, pacing, the snapshot and its scatter."""
     return html.Div([
+        html.Div([
+            html.Label("Challenge goal", htmlFor=ids.ROOM_CHALLENGE, className="param-label"),
+            dcc.Input(id=ids.ROOM_CHALLENGE, type="text", maxLength=300, debounce=False,
+                      autoComplete="off", className="room-challenge-goal",
+                      placeholder="attenuation_pct >= 35 and peak_current_a <= 4"),
+            html.Label("Rank by", htmlFor=ids.ROOM_RANK, className="param-label"),
+            dcc.RadioItems(id=ids.ROOM_RANK, value="attenuation", className="choice",
+                           options=[{"label": v, "value": k} for k, v in R.RANKINGS.items()]),
+            html.Button("Set the challenge", id=ids.ROOM_CHALLENGE_SET, n_clicks=0,
+                        type="button"),
+        ], className="room-challenge-set"),
         html.H3("The class, live"),
         html.Div([html.Label("Sort by", htmlFor=ids.ROOM_GRID_SORT, className="param-label"),
                   dcc.RadioItems(id=ids.ROOM_GRID_SORT, value="state", inline=True,
@@ -186,8 +197,13 @@ def pick_options(entries: list[dict]) -> list[dict]:
     return [{"label": e["name"], "value": e["name"]} for e in entries]
 
 
+def _iso(v) -> str:
+    return "—" if not isinstance(v, (int, float)) else f"{v:.3f} m/s²"
+
+
 def board_table(entries: list[dict], challenge: dict) -> list:
-    """The teacher's board as components (names as text, never markup)."""
+    """The teacher's board as components, in rank order (names as text, never markup)."""
+    iso = challenge.get("rank") == "iso-rms"
     head = html.P(f"Challenge: {R.challenge_text(challenge)}. {len(entries)} submission"
                   f"{'s' if len(entries) != 1 else ''}.", className="room-challenge")
     if not entries:
@@ -195,14 +211,21 @@ def board_table(entries: list[dict], challenge: dict) -> list:
 
     def pct(x):
         return "—" if x is None else f"{x:.1f} %"
-    rows = [html.Tr([html.Td(e["name"]), html.Td(e["controller"]),
+    version = challenge.get("version", 0)
+
+    def mark(e):
+        if e.get("challenge_version", 0) != version:
+            return "scored against an earlier challenge"
+        return "pass" if e["passed"] else e["status"]
+    rows = [html.Tr([html.Td(str(k)), html.Td(e["name"]), html.Td(e["controller"]),
                      html.Td(pct(e["attenuation_pct"])),
                      html.Td("—" if e["peak_a"] is None else f"{e['peak_a']:.2f} A"),
-                     html.Td("pass" if e["passed"] else e["status"],
-                             className="pass" if e["passed"] else "fail")])
-            for e in entries]
+                     *([html.Td(_iso(e.get("rank_value")))] if iso else []),
+                     html.Td(mark(e), className="pass" if e["passed"] else "fail")])
+            for k, e in enumerate(entries, 1)]
     return [head, scroll_region(html.Table([html.Thead(html.Tr([html.Th(h) for h in (
-        "name", "controller", "attenuation", "peak current (whole run)", "challenge")])),
+        "rank", "name", "controller", "attenuation", "peak current (whole run)",
+        *(["ISO RMS acceleration"] if iso else []), "challenge")])),
         html.Tbody(rows)], className="compare-table room-table"), "Submissions")]
 
 
@@ -420,6 +443,20 @@ def _register_live(app, rooms: R.Rooms, memo) -> None:
             return {"rep": rep, "name": name, "t": now}, no_update, lock_out, no_update
         except R.RoomError:
             return no_update, no_update, no_update, no_update   # the push poll says why
+
+    @app.callback(Output(ids.ROOM_STATUS, "children", allow_duplicate=True),
+                  Input(ids.ROOM_CHALLENGE_SET, "n_clicks"), State(ids.ROOM_CHALLENGE, "value"),
+                  State(ids.ROOM_RANK, "value"), State(ids.ROOM_STORE, "data"),
+                  prevent_initial_call=True)
+    def _challenge(n, goal, rank, data):
+        me = member(data)
+        if not n or me is None or me["role"] != "teacher":
+            return no_update
+        try:
+            ch = rooms.set_challenge(me["code"], me["key"], R.clean_challenge(goal, rank))
+        except R.RoomError as exc:
+            return str(exc)
+        return f"The challenge is now {R.challenge_text(ch)}."
 
     @app.callback(Output(ids.ROOM_STATUS, "children", allow_duplicate=True),
                   Output(ids.ROOM_LOCK_STORE, "data", allow_duplicate=True),

@@ -156,3 +156,31 @@ def test_redis_rooms(redis_server):
     with pytest.raises(R.RoomError, match="teacher"):
         rooms.board(code, "nope")
     assert rooms._count() == 1
+
+
+def test_a_challenge_with_a_goal_and_a_ranking(rooms):
+    code, key = rooms.create("t")
+    with pytest.raises(R.RoomError, match="The challenge's goal: 'phase' is not a name"):
+        R.clean_challenge("phase >= 50", "attenuation")
+    ch = rooms.set_challenge(code, key, R.clean_challenge(
+        "attenuation_pct >= 34 and phase_margin_deg >= 60", "attenuation"))
+    assert ch["version"] == 1 and "the goal attenuation_pct >= 34" in R.challenge_text(ch)
+    six = rooms.submit(code, "student-aaaa", "Ada", "leadlag", _gain(6.0), "a")
+    three = rooms.submit(code, "student-bbbb", "Bo", "leadlag", _gain(3.0), "b")
+    assert six["passed"] is True and three["passed"] is False      # the goal, not the default
+    assert [e["name"] for e in rooms.board(code, key)[1]] == ["Ada", "Bo"]
+    with pytest.raises(R.RoomError, match="teacher"):
+        rooms.set_challenge(code, "nope", ch)
+    # a new challenge: earlier submissions are ranked last, marked as scored before
+    iso = rooms.set_challenge(code, key, R.clean_challenge("", "iso-rms"))
+    assert iso["version"] == 2 and "ISO road" in R.challenge_text(iso)
+    ten = rooms.submit(code, "student-cccc", "Cy", "leadlag", _gain(10.0), "c")
+    four = rooms.submit(code, "student-dddd", "Di", "leadlag", _gain(4.0), "d")
+    assert ten["rank_value"] > 0 and four["rank_value"] > 0
+    board = rooms.board(code, key)[1]
+    assert [e["name"] for e in board[2:]] == ["Ada", "Bo"]           # earlier challenge
+    fresh = board[:2]
+    passing = [e for e in fresh if e["passed"]]
+    assert fresh[0]["passed"] >= fresh[1]["passed"]
+    if len(passing) == 2 or not passing:                            # same pass: least RMS first
+        assert fresh[0]["rank_value"] <= fresh[1]["rank_value"]

@@ -84,6 +84,26 @@ class Callback:
         return True, [(k, prop) for k, real in self._ids.items() if _matches(cid, real)]
 
     @property
+    def fireable(self) -> bool:
+        """Whether the page as laid out can fire this callback: the renderer sends a request
+        for an input on the page only, so a callback whose inputs are all ``ALL`` lists
+        matching no component (rows drawn later, such as a board's buttons) waits."""
+        return bool(self.inputs)
+
+    def instance(self) -> "Callback":
+        """This callback as a page that has drawn one component for each ``ALL`` input
+        matching none (its wildcards as ``1``, the input property ``1``): what the renderer
+        sends once such a component appears.  ``self`` when every input has components."""
+        extra = {}
+        for i in self.dep["inputs"]:
+            cid = _dep_id(i["id"])
+            if isinstance(cid, dict) and _ALL in cid.values() and \
+                    not any(_matches(cid, real) for real in self._ids.values()):
+                real = {k: 1 if v == _ALL else v for k, v in cid.items()}
+                extra[dom_id(real)] = {"id": real, i["property"]: 1}
+        return Callback(self.dep, {**self.props, **extra}) if extra else self
+
+    @property
     def name(self) -> str:
         return self.output if len(self.output) < 60 else self.output[:57] + "..."
 

@@ -1132,9 +1132,7 @@ def class_scatter_figure(points, names: bool = False,
                          title: str = "The class's snapshot") -> dict:
     """The class's designs at a snapshot: attenuation against the whole run's peak phase
     current, one point per student (``points``: ``{"name", "attenuation_pct", "peak_a"}``);
-    names shown only when ``names`` (escaped: a name is text, never markup)."""
-    from html import escape
-
+    names shown only when ``names`` (:func:`plain_text`: a name is text, never markup)."""
     ok = [p for p in points or () if isinstance(p.get("attenuation_pct"), (int, float))
           and isinstance(p.get("peak_a"), (int, float))
           and math.isfinite(p["attenuation_pct"]) and math.isfinite(p["peak_a"])]
@@ -1143,7 +1141,7 @@ def class_scatter_figure(points, names: bool = False,
                             "again in a moment.", title)
     x = np.array([p["peak_a"] for p in ok], float)
     y = np.array([p["attenuation_pct"] for p in ok], float)
-    labels = [escape(str(p.get("name", ""))[:24]) for p in ok]
+    labels = [plain_text(str(p.get("name", ""))[:24]) for p in ok]
     trace = {"type": "scatter", "x": x, "y": y, "mode": "markers+text" if names else "markers",
              "marker": {"size": 12, "color": "#0072B2", "line": {"width": 1, "color": "#fff"}},
              "text": labels if names else None, "textposition": "top center",

@@ -129,7 +129,7 @@ def clean_challenge(goal, rank, cap_a=None) -> dict:
             out["goal"] = parse_goal(goal).source
         except GoalError as exc:
             raise RoomError(f"The challenge's goal: {exc}") from None
-    out["rank"] = rank if rank in RANKINGS else "attenuation"
+    out["rank"] = rank if isinstance(rank, str) and rank in RANKINGS else "attenuation"
     return out
 
 

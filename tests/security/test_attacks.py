@@ -425,3 +425,15 @@ def test_gunicorn_config_disables_the_control_socket():
         if k in cfg.settings:
             cfg.set(k, v)
     assert cfg.control_socket_disable is True
+
+
+def test_a_students_name_reaches_the_class_scatter_as_text():
+    """The teacher's snapshot labels each point with the student's name (what they typed to
+    join): drawn as text, like a pin's name."""
+    from qcar_web.ui import figures as fg
+
+    fig = fg.class_scatter_figure([{"name": LINK, "attenuation_pct": 40.0, "peak_a": 3.0}],
+                                  names=True)
+    trace = fig["data"][0]
+    for shown in (trace["text"][0], trace["hovertext"][0]):
+        assert "<" not in shown and ">" not in shown and shown.startswith("&lt;a href=")

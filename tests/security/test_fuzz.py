@@ -162,8 +162,9 @@ def test_fuzz_every_callback_input(env, tmp_path):
     # the background path is fuzzed below
     app = create_app(background_callback_manager=None)
     client = app.server.test_client()
-    callbacks = discover(client)
-    assert len(callbacks) >= 6
+    # a callback on rows drawn later (a board's buttons) as once the page has drawn one
+    callbacks = [cb.instance() for cb in discover(client)]
+    assert len(callbacks) >= 6 and all(cb.fireable for cb in callbacks)
     _normal_requests_work(client, callbacks)
     failures, timings, n, per_cb = [], [], 0, {}
     for cb in callbacks:
@@ -270,7 +271,7 @@ def test_malformed_pattern_ids_and_triggers(env):
     app = create_app(background_callback_manager=None)
     client = app.server.test_client()
     failures = []
-    for cb in discover(client):
+    for cb in (c.instance() for c in discover(client)):
         for changed in BAD_TRIGGERS:
             resp, _ = _post(client, cb.body(BASE, changed=changed))
             _check(resp, f"{cb.name} <- changedPropIds {changed[:30]!r}", failures)

@@ -224,11 +224,12 @@ def test_every_callback_refuses_bodies_the_renderer_cannot_send(isolated_env, ca
     caplog.set_level(logging.WARNING)
     failures, report = [], {}
     inline = create_app(background_callback_manager=None)
-    callbacks = discover(inline.server.test_client())
+    # a callback on rows drawn later (a board's buttons) as once the page has drawn one
+    callbacks = [cb.instance() for cb in discover(inline.server.test_client())]
     _fuzz(inline, callbacks, caplog, failures, report)
     # the callbacks that exist only with a background manager (the study's cancel)
     background = create_app()
-    extra = [cb for cb in discover(background.server.test_client())
+    extra = [cb.instance() for cb in discover(background.server.test_client())
              if cb.output not in report and not cb.background]
     assert extra, "the background app adds its cancel callback"
     _fuzz(background, extra, caplog, failures, report)
@@ -277,7 +278,7 @@ def test_issue_cases_are_400_sentences(isolated_env, label, body, caplog):
     app = create_app(background_callback_manager=None)
     client = app.server.test_client()
     caplog.set_level(logging.WARNING)
-    for cb in discover(client):
+    for cb in (c.instance() for c in discover(client)):
         good = cb.body(BASE)
         if label == "no state" and "state" not in good:
             continue

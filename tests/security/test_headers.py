@@ -96,6 +96,7 @@ def test_headers_on_callback_answers_and_errors(client):
     for cb in discover(client):
         if cb.background:
             continue
+        cb = cb.instance()         # a board's row buttons: as once the page has drawn one
         resp = client.post(UPDATE, json=cb.body())
         assert resp.status_code in (200, 204), (cb.name, resp.status_code)
         check_headers(resp, cb.name)

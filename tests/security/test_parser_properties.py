@@ -1,13 +1,15 @@
 """Property tests (hypothesis) of every parser of user input: a value or a sentence, never an
 exception.
 
-Each parser gets random text and adversarial text: a valid document with one of its lines,
+Each parser (``.fis``, the fuzzy design text, CSV records and uploads, design files, lessons,
+goals and room challenges, links and pins, room codes and names, callback bodies) gets random
+text and adversarial text: a valid document with one of its lines,
 fields or numbers replaced by hostile tokens (huge counts, 5000-digit integers, ``1e999``,
 ``nan``, 5e-324, brackets, thousands of separators).  The property: the parser returns a
 value, or raises its own ``ValueError`` whose message is one short sentence (no line break, no
 traceback, no interpreter internals such as "sys.set_int_max_str_digits" or "cannot convert
 float infinity").  Time and memory per input (the 1 s / 50 MB budget) are measured by
-``python -m qcar_web.parser_bench``, never asserted here.  The ``repro`` profile of
+``python -m qcar_web.tools.parser_bench``, never asserted here.  The ``repro`` profile of
 ``tests/conftest.py`` runs the same examples everywhere, with no deadline.
 """
 import base64
@@ -19,6 +21,8 @@ from hypothesis import strategies as st
 from qcar_web.controllers import fuzzytext
 from qcar_web.controllers.fis import read_fis, to_fis
 from qcar_web.controllers.fuzzy import Fuzzy
+from qcar_web.goals import MEASURES, GoalError, goal_values, parse_goal
+from qcar_web.params import DEFAULTS
 from qcar_web.record import parse_csv
 from qcar_web.ui import callshape, dataview, designtools, lessons, security, state
 from qcar_web.ui import rooms as R
@@ -171,7 +175,7 @@ def test_lesson_files_give_a_lesson_or_a_sentence(data):
     doc = json.loads(LESSON)
     step = doc["steps"][0]
     where = data.draw(st.sampled_from(["title", "text", "controller", "params", "expect",
-                                       "steps", "version", "format"]))
+                                       "goal", "steps", "version", "format"]))
     value = data.draw(json_values)
     if where in ("steps", "version", "format"):
         doc[where] = value
@@ -203,6 +207,31 @@ def test_links_and_pins_never_raise(data):
     assert out is None or all(isinstance(p["name"], str) and len(p["name"]) <= 40
                               and p["query"].startswith("?") for p in out)
     assert designtools.clean_pins(pins) is not None
+
+
+# --- goals: lesson steps and room challenges --------------------------------------------------
+GOAL = 'attenuation_pct >= 35 and ( peak_current_a <= 4 or not controller == "fuzzy" )'
+goal_text = st.text(alphabet='()<>=! andortphase_mrgin_degcl0123456789.eE+-"\'', max_size=400)
+
+
+@SETTINGS
+@given(st.data())
+def test_goals_give_a_goal_or_a_sentence(data):
+    """A lesson's goal and a room's challenge (the teacher's words): parsed, checked on a
+    design's figures, or refused with one sentence."""
+    text = data.draw(st.one_of(junk_text, goal_text, json_values,
+                               st.integers(1, 400).map(lambda n: "(" * n + GOAL + ")" * n)))
+    if data.draw(st.booleans()):
+        words = GOAL.split(" ")
+        words[data.draw(st.integers(0, len(words) - 1))] = data.draw(hostile)
+        text = " ".join(words)
+    goal = _sentence_or_value(parse_goal, text, errors=(GoalError,))
+    if goal is not None:
+        measures = {key: data.draw(st.one_of(st.none(), st.floats(), st.booleans()))
+                    for key, *_ in MEASURES.values()}
+        check = goal.check(goal_values(measures, "leadlag", DEFAULTS))
+        assert isinstance(check.met, bool) and all(isinstance(p, str) for p in check.parts)
+    _sentence_or_value(R.clean_challenge, text, data.draw(json_values), errors=(R.RoomError,))
 
 
 @SETTINGS

@@ -6,11 +6,11 @@ Each case is one hostile input at (or near) the largest size its route accepts: 
 counts of the attack pass, a CSV header of 1.3 M empty columns, the dashboard's largest CSV
 upload as rows (LF and CRLF), a data row of 1.3 M commas, 700 k comment lines, 64 kB design
 files and lessons that nest or hold 5000-digit numbers, 2 MB callback bodies (nested, one
-string, backslashes, 400 k short strings, doubled inputs), the longest link with pins.  For
-each: the best of ``--repeat`` wall times (s), the peak of Python's traced allocations (MB,
-``tracemalloc``: numpy's arrays included) while parsing, and the outcome (a value, or the
-refusal's sentence).  The budget of the issue is 1 s and 50 MB per input; this prints and
-records the figures, it does not judge them.
+string, backslashes, 400 k short strings, doubled inputs), goals, the longest link with
+pins.  For each: the best of ``--repeat`` wall times (s), the peak of Python's traced
+allocations (MB, ``tracemalloc``: numpy's arrays included) while parsing, and the outcome (a
+value, or the refusal's sentence).  The budget of the issue is 1 s and 50 MB per input;
+this prints and records the figures, it does not judge them.
 """
 from __future__ import annotations
 
@@ -48,6 +48,7 @@ def _cases():
         return resp.status_code
 
     from ..controllers.fuzzytext import decode
+    from ..goals import parse_goal
     from ..record import parse_csv
 
     return [
@@ -93,6 +94,8 @@ def _cases():
         ("link 4000 chars of pins", lambda: designtools.pins_from_query(
             "?pins=" + "[" * 3990)),
         ("link 4000 chars of params", lambda: state.from_query("?" + "ll-gain=9&" * 399)),
+        ("goal 300 chars of brackets", lambda: parse_goal("(" * 150 + ")" * 150)),
+        ("goal 64 kB", lambda: parse_goal("attenuation_pct >= 35 and " * 2500)),
         ("fz-sets 1500 chars", lambda: decode("A_0_0_0~" * 187, 0.8, 4000.0)),
     ]
 

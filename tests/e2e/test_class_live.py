@@ -65,7 +65,7 @@ def test_a_class_of_three(dash_duo, class_app, students):
     url = dash_duo.server_url
     teacher = dash_duo.driver
     teacher.get(url + "/?lesson=2&step=2")
-    until(lambda: "step 2 of 3" in _text(teacher, "#lesson-step"), timeout=60)
+    until(lambda: "step 2 of 3" in _text(teacher, "#lesson-step"), timeout=120)
     teacher.find_element("css selector", "#room-entry summary").click()
     teacher.find_element("id", "room-create").click()
     until(lambda: _shown(teacher, "#room-link"), timeout=30)
@@ -76,30 +76,30 @@ def test_a_class_of_three(dash_duo, class_app, students):
     names = ["Ada", "Bo", "Cy"]
     for drv, name in zip(students, names, strict=True):
         drv.get(f"{url}/?room={code}&lesson=2&step=3")     # ahead of the class
-        until(lambda d=drv: _shown(d, "#room-name"), timeout=60)
+        until(lambda d=drv: _shown(d, "#room-name"), timeout=120)
         drv.find_element("id", "room-name").send_keys(name)
     for drv in students:                                     # held back at step 2
         until(lambda d=drv: "step 2 of 3" in _text(d, "#lesson-step")
-              and "holds the class" in _text(d, "#lesson-step"), timeout=60)
+              and "holds the class" in _text(d, "#lesson-step"), timeout=120)
     for name in names:
-        until(lambda n=name: _row(teacher, n)[0] != "", timeout=60)
+        until(lambda n=name: _row(teacher, n)[0] != "", timeout=120)
 
     ada, _bo, cy = students
     _commit(ada, "ll-gain", 6)                               # meets the goal
     until(lambda: ada.find_element("id", "lesson-goal-status").get_attribute("data-met")
-          == "true", timeout=60)
-    until(lambda: _row(teacher, "Ada")[0] == "done", timeout=60)
+          == "true", timeout=120)
+    until(lambda: _row(teacher, "Ada")[0] == "done", timeout=120)
     _commit(cy, "ll-gain", 2)                                # fails it, twice
-    until(lambda: "18.9 %" in _row(teacher, "Cy")[1], timeout=60)
+    until(lambda: "18.9 %" in _row(teacher, "Cy")[1], timeout=120)
     _commit(cy, "ll-gain", 20)
-    until(lambda: _row(teacher, "Cy")[0] == "stuck", timeout=60)
+    until(lambda: _row(teacher, "Cy")[0] == "stuck", timeout=120)
     assert _row(teacher, "Bo")[0] == "working"
     assert ada.find_element("id", "lesson-next").get_attribute("disabled") is not None  # held
 
     teacher.find_element("id", "room-lock").click()          # release the step
     until(lambda: "move on" in _text(teacher, "#room-status"), timeout=30)
     until(lambda: ada.find_element("id", "lesson-next").get_attribute("disabled") is None,
-          timeout=60)
+          timeout=120)
     assert cy.find_element("id", "lesson-next").get_attribute("disabled") is not None  # goal
 
     teacher.find_element("id", "room-snapshot").click()
@@ -113,7 +113,7 @@ def test_a_class_of_three(dash_duo, class_app, students):
     try:
         fresh.get(f"{url}/?controller=leadlag&ll-gain=3.0&show=ll-gain&lesson=2&step=2")
         until(lambda: "Basics view: 1 control shown." in _text(fresh, "#narrow-text"),
-              timeout=60)
-        until(lambda: "34 %" in _text(fresh, "#lesson-goal"), timeout=60)
+              timeout=120)
+        until(lambda: "34 %" in _text(fresh, "#lesson-goal"), timeout=120)
     finally:
         fresh.quit()

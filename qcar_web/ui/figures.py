@@ -1143,7 +1143,7 @@ def class_scatter_figure(points, names: bool = False,
     y = np.array([p["attenuation_pct"] for p in ok], float)
     labels = [plain_text(str(p.get("name", ""))[:24]) for p in ok]
     trace = {"type": "scatter", "x": x, "y": y, "mode": "markers+text" if names else "markers",
-             "marker": {"size": 12, "color": "#0072B2", "line": {"width": 1, "color": "#fff"}},
+             "marker": {"size": 12, "color": _C["blue"], "line": {"width": 1, "color": "#fff"}},
              "text": labels if names else None, "textposition": "top center",
              "hovertext": labels if names else None,
              "hoverinfo": "x+y+text" if names else "x+y", "name": "students"}

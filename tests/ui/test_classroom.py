@@ -24,7 +24,7 @@ def test_classroom_keys_ride_along_the_design_link():
 
 
 def test_classroom_query_drops_what_is_not_a_short_word():
-    bad = "?view=<script>&room=" + "x" * 40 + "&lesson=1%202&step=3"
+    bad = "?view=<script>&room=" + "x" * 301 + "&lesson=1%202&step=3"
     assert state.classroom_query(bad) == [("step", "3")]
     assert state.classroom_query(None) == [] and state.classroom_query("?" + "a" * 5000) == []
 

@@ -81,9 +81,14 @@ def test_phase_plane_keeps_its_extent_and_each_groups_ends_in_fewer_bytes(smc_ru
         for got, ref in ((tr["x"], xs), (tr["y"], vs)):
             assert np.isclose(got[0], ref[0], rtol=1e-6, atol=1e-9)
             assert np.isclose(got[-1], ref[-1], rtol=1e-6, atol=1e-9)
-    # the stride alone sent 54 KB of markers for this run; one per marker-sized cell of the
-    # 680 x 320 px plot needs less than half
-    assert len(json.dumps(fig)) < 27_000
+    # one marker per marker-sized cell of the 680 x 320 px plot sends fewer markers than the
+    # stride alone would (its 1500 per group, extremes kept): about 3000 against 5000 for this
+    # run under the printed reading, whose phases fill more of the plane
+    sent = sum(tr["x"].size for tr in markers)
+    stride_alone = sum(fg.stride_points(np.flatnonzero(m), 1500, y, yd).size
+                       for m in masks.values() if m.any())
+    assert sent < 0.75 * stride_alone, (sent, stride_alone)
+    assert len(json.dumps(fig)) < 40_000
 
 
 def test_cell_points_keeps_one_sample_per_occupied_cell_in_time_order():

@@ -79,7 +79,7 @@ def test_room_score_notes_and_exports_of_every_kind(key):
     sc = rooms.score(key, dict(DEFAULTS), rooms.DEFAULT_CHALLENGE)
     assert sc["attenuation_pct"] is not None and sc["peak_a"] > 0
     got = notes.control_notes(key, dict(DEFAULTS))
-    assert set(got) == {s.id for s in CONTROLLER_PARAMS[key]}
+    assert set(got) == {s.id for s in CONTROLLER_PARAMS[key]} | {"current-limit"}
     for kind in downloads.KINDS:
         f = downloads.export_download(kind, key, dict(DEFAULTS))
         assert f["content"] and key in f["filename"]

@@ -1,5 +1,6 @@
 """Command line: ``python -m qcar_web report [--json] [--eps-sweep]``, ``bench``, ``perf``
-and ``montecarlo`` (:mod:`qcar_web.tools.montecarlo_bench`).
+``montecarlo`` (:mod:`qcar_web.tools.montecarlo_bench`), ``sil`` and ``hil`` (the exported
+controller in the loop, :mod:`qcar_web.loop_in`).
 
 ``report`` prints the reproduction table of :mod:`qcar_web.report` (``--json``: the data as
 JSON; ``--eps-sweep``: also the sliding-mode guard sweep of Figs. 20-22).  ``bench`` runs
@@ -42,6 +43,13 @@ def _bench(args) -> int:
     return int(result or 0)
 
 
+def _sil(args) -> int:
+    from .loop_in import sil
+    return sil.main(args.controller, out=args.out, transport=args.transport,
+                    numeric=args.numeric, duration_s=args.duration, ideal=args.ideal,
+                    as_json=args.json)
+
+
 def main(argv=None) -> int:
     """Parse ``argv`` (default ``sys.argv[1:]``), run the subcommand, return the exit code."""
     parser = argparse.ArgumentParser(prog="python -m qcar_web",
@@ -65,6 +73,19 @@ def main(argv=None) -> int:
                      help="passed to qcar_web.tools.montecarlo_bench.main")
     mcb.set_defaults(func=lambda a: int(importlib.import_module(
         "qcar_web.tools.montecarlo_bench").main(a.args) or 0))
+    from .kinds import KINDS
+    sil = sub.add_parser("sil", help="software in the loop: the exported C controller, "
+                         "compiled, closes the simulated bed's loop")
+    sil.add_argument("--controller", default="leadlag", choices=tuple(KINDS),
+                     help="controller kind (its default design)")
+    sil.add_argument("--out", help="write the run as the dashboard's traces CSV")
+    sil.add_argument("--transport", default="pipe", choices=("pipe", "tcp"))
+    sil.add_argument("--numeric", default="float", choices=("float", "fixed"),
+                     help="the export: double or Q-format fixed point")
+    sil.add_argument("--duration", type=float, default=10.0, help="run length, s")
+    sil.add_argument("--ideal", action="store_true", help="ideal sensors, no converters")
+    sil.add_argument("--json", action="store_true", help="print the report as JSON")
+    sil.set_defaults(func=_sil)
     argv = sys.argv[1:] if argv is None else list(argv)
     # their options belong to their own parsers
     if argv and argv[0] in ("bench", "perf", "montecarlo"):

@@ -401,3 +401,34 @@ def to_csv(record: Record) -> str:
     buf.write(",".join(["t_s", *(f"{n}_{suffix[_DIMENSION[n]]}" for n in names)]) + "\n")
     np.savetxt(buf, cols, delimiter=",", fmt="%.9g")
     return buf.getvalue()
+
+
+#: Columns of the project's traces CSV (:func:`traces_text`), SI units in the names.
+TRACE_COLUMNS = ("t_s", "road_position_m", "road_velocity_m_s",
+                 "xs_dot_m_s", "xus_dot_m_s", "deflection_m", "tire_deflection_m",
+                 "measured_xs_dot_m_s", "measured_xus_dot_m_s", "measured_deflection_m",
+                 "measured_xs_m", "force_command_n", "force_n", "ia_a", "ib_a", "ic_a",
+                 "dac_a_v", "dac_b_v", "dac_c_v", "controller_on")
+
+
+def traces_text(res, comments=()) -> str:
+    """A run (:class:`~qcar_web.simulation.Results`) as the dashboard's traces CSV.
+
+    Line 1 names the columns (:data:`TRACE_COLUMNS`), line 2 is a comment with the units and
+    meaning, then one ``# `` line per entry of ``comments`` (what produced the run), then one
+    row per sample.  This module's reader, pandas and numpy read it back.
+    """
+    cols = np.column_stack([res.t, res.road_position, res.road_velocity, res.sprung_velocity,
+                            res.unsprung_velocity, res.deflection, res.tire_deflection,
+                            res.measurements[:, :4], res.force_command, res.force,
+                            res.phase_currents, res.dac_voltages,
+                            res.controller_on.astype(float)])
+    buf = io.StringIO()
+    buf.write(",".join(TRACE_COLUMNS) + "\n")
+    buf.write("# SI units (m, m/s, N, A, V, s); measured_* = what the controller saw through "
+              "the sensors and the A/D; dac_* = the D/A output voltages (ideal mode: the "
+              "command in volts, no D/A); controller_on = 1 while the controller acts\n")
+    for line in comments:
+        buf.write(f"# {line}\n")
+    np.savetxt(buf, cols, delimiter=",", fmt="%.7g")
+    return buf.getvalue()

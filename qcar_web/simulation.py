@@ -244,12 +244,60 @@ class Results:
             kw=self.plant.kw, cw=self.plant.cw, windows=self.steady_windows)
 
 
-def run(loop: LoopForm | None, road=None, plant: QuarterCar = QuarterCar(),
-        duration_s: float = 10.0, ideal: bool = False, *, schedule=None,
-        sensors: Sensors = Sensors(), actuator: Actuator = Actuator(),
-        asymmetry_n_s_per_m: float = 0.0, seed: int = 0, controller_key: str = "open",
-        limit_in_ideal: bool = False) -> Results:
-    """Run an already-designed loop (``None`` = open loop).  See :func:`simulate`."""
+@dataclass(frozen=True, eq=False)
+class RunInputs:
+    """What a run hands the kernel, prepared once (:func:`prepare_run`): the grouped
+    arrays of :func:`qcar_web.engine.run_kernel` plus what :class:`Results` keeps.
+
+    :func:`run` steps all of it in the compiled kernel; a controller outside the process
+    (:mod:`qcar_web.loop_in`) steps the same bed one sample at a time.
+    """
+
+    loop: LoopForm
+    n: int
+    t: np.ndarray
+    road_position: np.ndarray
+    road_velocity: np.ndarray
+    on: np.ndarray
+    on8: np.ndarray
+    disc: DiscretePlant
+    plant_arrays: tuple
+    ap: np.ndarray
+    sp: np.ndarray
+    run: tuple
+    ideal: bool
+    design_limit: bool
+    plant: QuarterCar
+    actuator: Actuator
+    controller_key: str
+    asymmetry_n_s_per_m: float
+
+    def results(self, out: tuple, n_done: int, status: int, *, with_loop: bool = True
+                ) -> Results:
+        """The :class:`Results` of the kernel's ``out`` tuple, cut at ``n_done``."""
+        out_x, out_f, out_u, out_i, out_v, out_m, out_xc = out
+        cut = slice(0, n_done)
+        loop = self.loop
+        return Results(t=self.t[cut], state=out_x[cut], force=out_f[cut],
+                       force_command=out_u[cut], phase_currents=out_i[cut],
+                       dac_voltages=out_v[cut], measurements=out_m[cut],
+                       controller_states=out_xc[cut], controller_on=self.on[cut],
+                       road_position=self.road_position[:self.n][cut],
+                       road_velocity=self.road_velocity[:self.n][cut], plant=self.plant,
+                       actuator=self.actuator, ideal=self.ideal,
+                       diverged=status == STATUS_DIVERGED, loop=loop if with_loop else None,
+                       discrete_plant=self.disc,
+                       state_names=tuple(loop.state_names) if with_loop else (),
+                       controller_key=self.controller_key, dt_s=loop.dt_s,
+                       asymmetry_n_s_per_m=self.asymmetry_n_s_per_m)
+
+
+def prepare_run(loop: LoopForm | None, road=None, plant: QuarterCar = QuarterCar(),
+                duration_s: float = 10.0, ideal: bool = False, *, schedule=None,
+                sensors: Sensors = Sensors(), actuator: Actuator = Actuator(),
+                asymmetry_n_s_per_m: float = 0.0, seed: int = 0,
+                controller_key: str = "open", limit_in_ideal: bool = False) -> RunInputs:
+    """Check and prepare a run of an already-designed loop (arguments as :func:`run`)."""
     road = CamRoad() if road is None else road
     duration_s = check_range("duration_s (s)", duration_s, 0.05, MAX_DURATION_S)
     asymmetry_n_s_per_m = check_range("asymmetry_n_s_per_m (N s/m)", asymmetry_n_s_per_m, 0.0, 1e4)
@@ -263,27 +311,68 @@ def run(loop: LoopForm | None, road=None, plant: QuarterCar = QuarterCar(),
     schedule = default_schedule(duration_s) if schedule is None else schedule
     on, on8 = _run_mask(n, dt, tuple((float(time_s), bool(state)) for time_s, state in schedule))
     disc = discretize(plant, dt)
-    nc = loop.n_states
-    out = new_outputs(n, nc)
-    out_x, out_f, out_u, out_i, out_v, out_m, out_xc = out
     sp, ap = sensors.kernel_params(dt), actuator.kernel_params()
     noise = (np.empty((0, N_NOISE)) if ideal else
              sensor_noise(int(seed), n, sp[SP_ACCEL_NOISE_M_S2], sp[SP_LVDT_NOISE_M]))
-    n_done, status = run_kernel(
-        plant_kernel_arrays(disc), loop.kernel_arrays(), loop.kernel_stage(),
-        ap, sp,
-        (dt, xr_dot, np.zeros(N_PLANT), on8, noise, asymmetry_n_s_per_m,
-         NO_COMMUTATION_TABLE if ideal else commutation_table(ap, sp)),
-        bool(ideal), (not ideal) or limit_in_ideal, out)
-    cut = slice(0, n_done)
-    return Results(t=t[cut], state=out_x[cut], force=out_f[cut], force_command=out_u[cut],
-                   phase_currents=out_i[cut], dac_voltages=out_v[cut], measurements=out_m[cut],
-                   controller_states=out_xc[cut], controller_on=on[cut],
-                   road_position=xr[:n][cut], road_velocity=xr_dot[:n][cut], plant=plant,
-                   actuator=actuator, ideal=bool(ideal), diverged=status == STATUS_DIVERGED,
-                   loop=loop, discrete_plant=disc, state_names=tuple(loop.state_names),
-                   controller_key=controller_key, dt_s=dt,
-                   asymmetry_n_s_per_m=asymmetry_n_s_per_m)
+    run_data = (dt, xr_dot, np.zeros(N_PLANT), on8, noise, asymmetry_n_s_per_m,
+                NO_COMMUTATION_TABLE if ideal else commutation_table(ap, sp))
+    return RunInputs(loop=loop, n=n, t=t, road_position=xr, road_velocity=xr_dot, on=on,
+                     on8=on8, disc=disc, plant_arrays=plant_kernel_arrays(disc), ap=ap, sp=sp,
+                     run=run_data, ideal=bool(ideal),
+                     design_limit=(not ideal) or bool(limit_in_ideal), plant=plant,
+                     actuator=actuator, controller_key=controller_key,
+                     asymmetry_n_s_per_m=asymmetry_n_s_per_m)
+
+
+def run(loop: LoopForm | None, road=None, plant: QuarterCar = QuarterCar(),
+        duration_s: float = 10.0, ideal: bool = False, *, schedule=None,
+        sensors: Sensors = Sensors(), actuator: Actuator = Actuator(),
+        asymmetry_n_s_per_m: float = 0.0, seed: int = 0, controller_key: str = "open",
+        limit_in_ideal: bool = False) -> Results:
+    """Run an already-designed loop (``None`` = open loop).  See :func:`simulate`."""
+    inp = prepare_run(loop, road, plant, duration_s, ideal, schedule=schedule, sensors=sensors,
+                      actuator=actuator, asymmetry_n_s_per_m=asymmetry_n_s_per_m, seed=seed,
+                      controller_key=controller_key, limit_in_ideal=limit_in_ideal)
+    return _run_prepared(inp)
+
+
+def _run_prepared(inp: RunInputs) -> Results:
+    """Step a prepared run in the compiled kernel."""
+    loop = inp.loop
+    out = new_outputs(inp.n, loop.n_states)
+    n_done, status = run_kernel(inp.plant_arrays, loop.kernel_arrays(), loop.kernel_stage(),
+                                inp.ap, inp.sp, inp.run, inp.ideal, inp.design_limit, out)
+    return inp.results(out, n_done, status)
+
+
+def prepare_simulation(controller: Controller | None = None, road=None,
+                       plant: QuarterCar = QuarterCar(), duration_s: float = 10.0,
+                       ideal: bool = False, *, switch_off_s: float | None = None,
+                       schedule=None, dt_s: float = 1e-3, sensors: Sensors = Sensors(),
+                       actuator: Actuator = Actuator(), asymmetry_n_s_per_m: float = 0.0,
+                       seed: int = 0, limit_in_ideal: bool = False) -> RunInputs:
+    """:func:`simulate`'s checks and preparation, up to the kernel (its arguments).
+
+    What :func:`simulate` runs in the compiled kernel, :mod:`qcar_web.loop_in` steps sample by
+    sample against a controller outside the process: the same bed, the same inputs.
+    """
+    dt_s = check_range("dt_s (s)", dt_s, 1e-4, 1e-2)
+    duration_s = check_range("duration_s (s)", duration_s, 0.05, MAX_DURATION_S)
+    if controller is not None and not is_controller(controller):
+        raise TypeError(f"controller must be None or a controller design (key, label and "
+                        f"loop(plant, dt_s) -> LoopForm), got {type(controller).__name__}")
+    if schedule is None and controller is not None:
+        if switch_off_s is not None:
+            check_range("switch_off_s (s)", switch_off_s, 0.0, duration_s)
+        schedule = default_schedule(duration_s, switch_off_s)
+    loop = (static_gain(np.zeros(N_MEAS), dt_s) if controller is None
+            else design_loop(controller, plant, dt_s))
+    if controller is None:
+        schedule = ((0.0, False),)
+    key = "open" if controller is None else controller.key
+    return prepare_run(loop, road, plant, duration_s, ideal, schedule=schedule, sensors=sensors,
+                       actuator=actuator, asymmetry_n_s_per_m=asymmetry_n_s_per_m, seed=seed,
+                       controller_key=key, limit_in_ideal=limit_in_ideal)
 
 
 def simulate(controller: Controller | None = None, road=None, plant: QuarterCar = QuarterCar(),
@@ -321,23 +410,10 @@ def simulate(controller: Controller | None = None, road=None, plant: QuarterCar 
         (``actuator.design_limit_a``).  The thesis's sliding-mode gains need it: their sampled
         equivalent control alone is unstable at 1 kHz (see ``docs/REPRODUCTION.md``).
     """
-    dt_s = check_range("dt_s (s)", dt_s, 1e-4, 1e-2)
-    duration_s = check_range("duration_s (s)", duration_s, 0.05, MAX_DURATION_S)
-    if controller is not None and not is_controller(controller):
-        raise TypeError(f"controller must be None or a controller design (key, label and "
-                        f"loop(plant, dt_s) -> LoopForm), got {type(controller).__name__}")
-    if schedule is None and controller is not None:
-        if switch_off_s is not None:
-            check_range("switch_off_s (s)", switch_off_s, 0.0, duration_s)
-        schedule = default_schedule(duration_s, switch_off_s)
-    loop = (static_gain(np.zeros(N_MEAS), dt_s) if controller is None
-            else design_loop(controller, plant, dt_s))
-    if controller is None:
-        schedule = ((0.0, False),)
-    key = "open" if controller is None else controller.key
-    return run(loop, road, plant, duration_s, ideal, schedule=schedule, sensors=sensors,
-               actuator=actuator, asymmetry_n_s_per_m=asymmetry_n_s_per_m, seed=seed,
-               controller_key=key, limit_in_ideal=limit_in_ideal)
+    return _run_prepared(prepare_simulation(
+        controller, road, plant, duration_s, ideal, switch_off_s=switch_off_s,
+        schedule=schedule, dt_s=dt_s, sensors=sensors, actuator=actuator,
+        asymmetry_n_s_per_m=asymmetry_n_s_per_m, seed=seed, limit_in_ideal=limit_in_ideal))
 
 
 def precompile() -> None:

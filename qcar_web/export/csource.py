@@ -96,6 +96,7 @@ def c_source(controller, plant: QuarterCar = QuarterCar(), dt_s: float = 1e-3) -
     dt_s = check_range("dt_s (s)", dt_s, 1e-6, 1.0)
     loop: LoopForm = controller.loop(plant, dt_s)
     key = getattr(controller, "key", "controller")
+    c_name = "".join(ch for ch in str(key) if ch.isalnum() or ch in "-_")[:23] or "controller"
     label = getattr(controller, "label", type(controller).__name__)
     nc = loop.n_states
     names = tuple(loop.state_names) or tuple(f"state {i}" for i in range(nc))
@@ -216,6 +217,8 @@ def c_source(controller, plant: QuarterCar = QuarterCar(), dt_s: float = 1e-3) -
 #define QCAR_SAMPLE_PERIOD_S {_num(dt_s)}  /* the period the coefficients were made for, s */
 #define QCAR_N_STATES {nc}
 #define QCAR_N_MEAS {N_MEAS}
+#define QCAR_CONTROLLER_NAME "{c_name}"  /* the name the loop protocol's handshake sends */
+#define QCAR_NUMERIC 0  /* the numeric type: 0 double (binary64), 1 fixed-point */
 
 typedef struct {{
     {"double xc[QCAR_N_STATES];  /* controller state, units above */" if uses_state

@@ -19,14 +19,13 @@ module-level mutable state.
 from __future__ import annotations
 
 import functools
-import io
 import json
 import math
 from dataclasses import dataclass
 
 import numpy as np
 
-from .. import analysis, assumptions, requirements
+from .. import analysis, assumptions, record, requirements
 from ..actuator import Actuator
 from ..assumptions import exceedance_fraction
 from ..controllers.lq import ESTIMATE_STATES  # noqa: F401  (the detail's states, for tests)
@@ -731,12 +730,8 @@ def compare(params) -> tuple[list[dict], list]:
     return rows, runs
 
 
-#: Columns of :func:`traces_csv`, SI units in the names.
-CSV_COLUMNS = ("t_s", "road_position_m", "road_velocity_m_s",
-               "xs_dot_m_s", "xus_dot_m_s", "deflection_m", "tire_deflection_m",
-               "measured_xs_dot_m_s", "measured_xus_dot_m_s", "measured_deflection_m",
-               "measured_xs_m", "force_command_n", "force_n", "ia_a", "ib_a", "ic_a",
-               "dac_a_v", "dac_b_v", "dac_c_v", "controller_on")
+#: Columns of :func:`traces_csv`, SI units in the names (:data:`qcar_web.record.TRACE_COLUMNS`).
+CSV_COLUMNS = record.TRACE_COLUMNS
 
 
 def traces_csv(controller, params) -> str:
@@ -756,17 +751,5 @@ def traces_csv(controller, params) -> str:
     key, _ = clean_controller(controller)
     params, _ = clean_params(params)
     res = simulate(controller_from_params(key, params), **scenario_from_params(params).kwargs())
-    cols = np.column_stack([res.t, res.road_position, res.road_velocity, res.sprung_velocity,
-                            res.unsprung_velocity, res.deflection, res.tire_deflection,
-                            res.measurements[:, :4], res.force_command, res.force,
-                            res.phase_currents, res.dac_voltages,
-                            res.controller_on.astype(float)])
     design = json.dumps(json.loads(state.export_design(key, params)), separators=(",", ":"))
-    buf = io.StringIO()
-    buf.write(",".join(CSV_COLUMNS) + "\n")
-    buf.write("# SI units (m, m/s, N, A, V, s); measured_* = what the controller saw through "
-              "the sensors and the A/D; dac_* = the D/A output voltages (ideal mode: the "
-              "command in volts, no D/A); controller_on = 1 while the controller acts\n")
-    buf.write(f"# design: {design}\n")
-    np.savetxt(buf, cols, delimiter=",", fmt="%.7g")
-    return buf.getvalue()
+    return record.traces_text(res, [f"design: {design}"])

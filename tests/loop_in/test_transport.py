@@ -16,13 +16,16 @@ def _frames():
 def _pump(src, dst, n_frames):
     """Send the frames on ``src``; read them back on ``dst`` (bounded waits)."""
     frames = _frames()[:n_frames]
-    src.write(b"".join(frames))
+    # written from a thread while this one reads: a link's buffer may hold less than all
+    writer = threading.Thread(target=src.write, args=(b"".join(frames),))
+    writer.start()
     r = p.FrameReader()
     got = []
     for _ in range(1000):
         got += r.feed(dst.read(0.5))
         if len(got) >= len(frames):
             break
+    writer.join(10)
     return got, r
 
 

@@ -50,6 +50,13 @@ def _sil(args) -> int:
                     as_json=args.json)
 
 
+def _hil(args) -> int:
+    from .loop_in import hil
+    return hil.main(args.port, baud=args.baud, controller_key=args.controller,
+                    duration_s=args.duration, out=args.out, as_json=args.json,
+                    deadline_us=args.deadline_us)
+
+
 def main(argv=None) -> int:
     """Parse ``argv`` (default ``sys.argv[1:]``), run the subcommand, return the exit code."""
     parser = argparse.ArgumentParser(prog="python -m qcar_web",
@@ -86,6 +93,18 @@ def main(argv=None) -> int:
     sil.add_argument("--ideal", action="store_true", help="ideal sensors, no converters")
     sil.add_argument("--json", action="store_true", help="print the report as JSON")
     sil.set_defaults(func=_sil)
+    hil = sub.add_parser("hil", help="hardware in the loop: the bed in real time against a "
+                         "board on a serial port, with deadline accounting")
+    hil.add_argument("--port", required=True, help="serial port, e.g. /dev/ttyACM0")
+    hil.add_argument("--baud", type=int, default=1_000_000)
+    hil.add_argument("--controller", default="leadlag", choices=tuple(KINDS),
+                     help="the design the board runs (its sample period, the run's setup)")
+    hil.add_argument("--duration", type=float, default=10.0, help="run length, s")
+    hil.add_argument("--deadline-us", type=float, default=None,
+                     help="answer deadline after each frame, us (default 0.8 of a period)")
+    hil.add_argument("--out", help="write the run as the dashboard's traces CSV")
+    hil.add_argument("--json", action="store_true", help="print the report as JSON")
+    hil.set_defaults(func=_hil)
     argv = sys.argv[1:] if argv is None else list(argv)
     # their options belong to their own parsers
     if argv and argv[0] in ("bench", "perf", "montecarlo"):

@@ -220,6 +220,10 @@ def c_source(controller, plant: QuarterCar = QuarterCar(), dt_s: float = 1e-3) -
 #define QCAR_CONTROLLER_NAME "{c_name}"  /* the name the loop protocol's handshake sends */
 #define QCAR_NUMERIC 0  /* the numeric type: 0 double (binary64), 1 fixed-point */
 
+#ifdef __cplusplus
+extern "C" {{
+#endif
+
 typedef struct {{
     {"double xc[QCAR_N_STATES];  /* controller state, units above */" if uses_state
      else "double unused;  /* a static controller has no state */"}
@@ -233,6 +237,10 @@ double qcar_step(qcar_state *s, const double meas[QCAR_N_MEAS]);
 double qcar_output(const qcar_state *s, const double meas[QCAR_N_MEAS]);
 /* The state update with the force actually applied (N), e.g. after a current limit. */
 void qcar_update(qcar_state *s, const double meas[QCAR_N_MEAS], double applied_n);
+
+#ifdef __cplusplus
+}}
+#endif
 
 #endif
 """

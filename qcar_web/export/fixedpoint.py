@@ -34,6 +34,7 @@ from ..loopform import (
     LoopForm,
 )
 from ..plant import QuarterCar
+from ..simulation import simulate
 from ..validation import check_range
 from .csource import HEADER, MEAS_DOC, SOURCE
 
@@ -65,8 +66,6 @@ def coef_frac(c: float) -> int:
 def signal_ranges(controller, plant: QuarterCar, dt_s: float, loop: LoopForm) -> dict:
     """The largest magnitude of each signal in a 10 s bed run of the design (the float
     controller): ``{"meas": (4,), "xc": (nc,), "v0", "v1", "u"}``."""
-    from ..simulation import simulate
-
     res = simulate(controller, plant=plant, dt_s=dt_s)
     m = res.measurements
     xc = res.controller_states
@@ -247,6 +246,10 @@ def c_source_fixed(controller, plant: QuarterCar = QuarterCar(), dt_s: float = 1
 #define QCAR_CONTROLLER_NAME "{c_name}"
 #define QCAR_NUMERIC 1  /* fixed point */
 
+#ifdef __cplusplus
+extern "C" {{
+#endif
+
 typedef struct {{
     {"int32_t xc[QCAR_N_STATES];  /* controller state, formats above */" if uses_state
      else "int32_t unused;  /* a static controller has no state */"}
@@ -258,6 +261,10 @@ double qcar_output(const qcar_state *s, const double meas[QCAR_N_MEAS]);
 void qcar_update(qcar_state *s, const double meas[QCAR_N_MEAS], double applied_n);
 /* Whether a value saturated since the last call (then clears it). */
 int qcar_saturated(void);
+
+#ifdef __cplusplus
+}}
+#endif
 
 #endif
 """

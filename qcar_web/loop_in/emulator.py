@@ -169,7 +169,9 @@ def main(argv=None) -> int:
 
     ap = argparse.ArgumentParser(prog="python -m qcar_web.loop_in.emulator",
                                  description="a board emulator on a serial port or pty")
-    ap.add_argument("port")
+    ap.add_argument("port", help="a serial device (the emulator ends at the run's BYE), or "
+                    "'pty': make a pseudo-terminal, print 'ready <path>' and keep it until "
+                    "stdin closes")
     ap.add_argument("--controller", default="leadlag", choices=tuple(KINDS))
     ap.add_argument("--baud", type=int, default=1_000_000)
     ap.add_argument("--latency-us", type=float, default=0.0)
@@ -188,13 +190,34 @@ def main(argv=None) -> int:
     ctrl = LoopController(design_loop(ctrl_obj, QuarterCar(), 1e-3), a.controller)
     inj = Injection(a.latency_us * 1e-6, a.jitter_us * 1e-6, a.corrupt_every, a.drop_every,
                     a.late_every, a.late_us * 1e-6, a.seed)
-    link = SerialTransport(a.port, a.baud)
-    print("ready", flush=True)
+    slave = None
+    if a.port == "pty":
+        import os
+        import tty
+
+        from .transport import FdTransport
+
+        master, slave = os.openpty()
+        tty.setraw(slave)  # held open: the bed opening and closing it is no hang-up
+        link = FdTransport(master)
+        print(f"ready {os.ttyname(slave)}", flush=True)
+    else:
+        link = SerialTransport(a.port, a.baud)
+        print("ready", a.port, flush=True)
     try:
         log = serve(link, ctrl, inj)
+        if slave is not None:
+            # a board stays on the line after a run: the pty lives until stdin closes, so
+            # the bed reads the last answers before any hang-up
+            if a.log:
+                with open(a.log, "w") as fh:
+                    json.dump(asdict(log), fh)
+            sys.stdin.read()
     finally:
         link.close()
-    if a.log:
+        if slave is not None:
+            os.close(slave)
+    if a.log and slave is None:
         with open(a.log, "w") as fh:
             json.dump(asdict(log), fh)
     return 0

@@ -102,12 +102,15 @@ def handshake(link, reader: P.FrameReader, period_s: float, n: int, stats: LinkS
                         f"the bed runs at {period_s * 1e3:g} ms")
 
 
-def goodbye(link, reader: P.FrameReader, n: int, stats: LinkStats, timeout_s: float = 2.0
+def goodbye(link, reader: P.FrameReader, n: int, stats: LinkStats, timeout_s: float = 10.0
             ) -> None:
     """BYE / BYE_ACK: the controller's own counts into ``stats`` (left None without an
-    answer)."""
+    answer).  Commands that come before the answer were too late for their sample: counted
+    late."""
     link.write(P.encode(P.BYE, n))
     stats.sent += 1
-    ack = wait_frame(link, reader, P.BYE_ACK, timeout_s, [])
+    pending: list = []
+    ack = wait_frame(link, reader, P.BYE_ACK, timeout_s, pending)
+    stats.late += sum(f.ftype == P.CMD for f in pending)
     if ack is not None:
         stats.board_frames, stats.board_bad, stats.board_cmds = ack.fields

@@ -21,6 +21,9 @@ from pathlib import Path
 
 import numpy as np
 
+from ..export.csource import c_source
+from ..export.fixedpoint import c_source_fixed
+from ..export.hostmain import host_main
 from ..simulation import Results, prepare_simulation
 from . import protocol as P
 from .bed import SteppedBed
@@ -37,14 +40,9 @@ ANSWER_TIMEOUT_S = 10.0
 def export_files(controller, plant, dt_s: float, numeric: str = "float") -> dict:
     """The files of the controller in the loop: the controller's C (float or fixed-point)
     and the host program."""
-    from ..export.csource import c_source
-    from ..export.hostmain import host_main
-
     if numeric not in NUMERICS:
         raise ValueError(f"numeric must be one of {', '.join(NUMERICS)}, got {numeric!r}")
     if numeric == "fixed":
-        from ..export.fixedpoint import c_source_fixed
-
         files = c_source_fixed(controller, plant, dt_s)
     else:
         files = c_source(controller, plant, dt_s)

@@ -64,13 +64,16 @@ class SerialTransport:
         self.port.write(data)
 
     def read(self, timeout_s: float) -> bytes:
-        n = self.port.in_waiting
-        if n:
-            return self.port.read(n)
-        ready, _, _ = select.select([self.port.fileno()], [], [], max(0.0, timeout_s))
-        if not ready:
+        try:
+            n = self.port.in_waiting
+            if n:
+                return self.port.read(n)
+            ready, _, _ = select.select([self.port.fileno()], [], [], max(0.0, timeout_s))
+            if not ready:
+                return b""
+            return self.port.read(max(1, self.port.in_waiting))
+        except OSError:  # the other side hung up (a pty reads EIO; SerialException is one)
             return b""
-        return self.port.read(max(1, self.port.in_waiting))
 
     def close(self) -> None:
         self.port.close()

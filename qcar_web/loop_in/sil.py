@@ -82,13 +82,15 @@ class LoopRun:
     applied_n: np.ndarray = field(default_factory=lambda: np.zeros(0))
 
 
-def lockstep(bed: SteppedBed, link, stats: LinkStats, timeout_s: float = ANSWER_TIMEOUT_S
+def lockstep(bed: SteppedBed, link, stats: LinkStats, timeout_s: float = ANSWER_TIMEOUT_S,
+             progress=None, progress_every: int = 1000
              ) -> tuple[int, bool, np.ndarray, np.ndarray]:
     """Step ``bed`` against the controller on ``link``:
     ``(n_done, diverged, commands, applied)`` (as :class:`LoopRun`'s).
 
     Per sample: sense, send ``MEAS`` k (flags: on, first, held), wait for ``CMD`` k, apply it
     (0 N while off; the last command held when none came within ``timeout_s``), actuate.
+    ``progress(done, total)`` is called every ``progress_every`` samples.
     """
     inp = bed.inp
     reader = P.FrameReader(accept={P.HELLO_ACK, P.CMD, P.BYE_ACK})
@@ -130,6 +132,8 @@ def lockstep(bed: SteppedBed, link, stats: LinkStats, timeout_s: float = ANSWER_
             held = False
         applied[k] = last_cmd if on[k] else 0.0
         applied_prev, ok = bed.actuate(k, applied[k])
+        if progress is not None and (k + 1) % progress_every == 0:
+            progress(k + 1, bed.n)
         if not ok:
             n_done, diverged = k + 1, True
             break
@@ -139,11 +143,12 @@ def lockstep(bed: SteppedBed, link, stats: LinkStats, timeout_s: float = ANSWER_
 
 
 def run_sil(controller, *, transport: str = "pipe", numeric: str = "float",
-            timeout_s: float = ANSWER_TIMEOUT_S, **sim) -> LoopRun:
+            timeout_s: float = ANSWER_TIMEOUT_S, progress=None, **sim) -> LoopRun:
     """Run ``controller``'s exported C against the bed; ``sim`` as :func:`qcar_web.simulate`
     (same defaults).  ``transport``: ``"pipe"`` (the program's stdin/stdout) or ``"tcp"``
     (it connects to the bed on loopback).  :class:`LinkError` with the reason when the
-    program cannot be built or run the loop; ``ValueError`` for bad arguments."""
+    program cannot be built or run the loop; ``ValueError`` for bad arguments.
+    ``progress(done, total)``: samples stepped, every 1000."""
     if transport not in TRANSPORTS:
         raise ValueError(f"transport must be one of {', '.join(TRANSPORTS)}, got {transport!r}")
     inp = prepare_simulation(controller, **sim)
@@ -173,7 +178,8 @@ def run_sil(controller, *, transport: str = "pipe", numeric: str = "float",
                 link = TcpTransport(conn)
             else:
                 link = FdTransport(proc.stdout.fileno(), proc.stdin.fileno(), owns=False)
-            n_done, diverged, commands, applied = lockstep(bed, link, stats, timeout_s)
+            n_done, diverged, commands, applied = lockstep(bed, link, stats, timeout_s,
+                                                           progress)
         finally:
             if link is not None and srv is not None:
                 link.close()

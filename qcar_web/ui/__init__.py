@@ -22,6 +22,7 @@ def create_app(**dash_kwargs):
         callbacks,
         classroom,
         fuzzy_panel,
+        inloop_tab,
         layout,
         onscreen,
         security,
@@ -48,6 +49,7 @@ def create_app(**dash_kwargs):
     classroom.register(app, memo)
     fuzzy_panel.register(app, memo)
     studies_tab.register(app, memo, manager)
+    inloop_tab.register(app, manager)
     security.install(app.server)
     return app
 

@@ -1114,3 +1114,23 @@ def eps_study_figure(rows, title: str = "Sliding mode: the eps study (Figs. 20-2
                                title=_axis_title(text="%")),
                    yaxis3=dict(_AXIS, overlaying="y2", side="right", anchor="x2",
                                title=_axis_title(text="1/s"), showgrid=False))
+
+
+def inloop_figure(t_s, runs, controller_on=None, title="") -> dict:
+    """The controller in the loop over the simulated run: the sprung-mass velocity of each
+    run, ``runs`` = ``((name, xs' m/s, dash), ...)`` on one time vector; the controller-on
+    span shaded."""
+    t = np.asarray(t_s, dtype=float)
+    step = _fixed_rate(t)
+    colors = (_C["blue"], _C["orange"], _C["green"], _C["purple"])
+    traces = [_tline(t, np.asarray(y, dtype=float), name, colors[i % len(colors)],
+                     width=2.0 if i == 0 else 1.5, dash=dash, step_s=step)
+              for i, (name, y, dash) in enumerate(runs)]
+    shapes = []
+    if controller_on is not None and len(t) and np.any(controller_on):
+        on = np.flatnonzero(np.asarray(controller_on))
+        shapes.append(_vrect(float(t[on[0]]), float(t[on[-1]]), _C["green"], opacity=0.08))
+    return _figure(traces, title, shapes=shapes,
+                   xaxis=dict(_AXIS, title=_axis_title("time (s)")),
+                   yaxis=dict(_AXIS, title=_axis_title("sprung-mass velocity xs' (m/s)")),
+                   legend=dict(orientation="h", y=-0.18))

@@ -28,6 +28,7 @@ from . import (
     downloads,
     fuzzy_panel,
     ids,
+    inloop_tab,
     onscreen,
     state_sync,
     studies_tab,
@@ -241,7 +242,8 @@ def build_layout() -> html.Div:
         dcc.Tab(tune, label="Tune", value=ids.TAB_TUNE),
         dcc.Tab(compare, label="Compare", value=ids.TAB_COMPARE),
         dcc.Tab(studies_tab.layout(), label="Studies", value=ids.TAB_STUDIES),
-        dcc.Tab(data, label="Data", value=ids.TAB_DATA)])],
+        dcc.Tab(data, label="Data", value=ids.TAB_DATA),
+        dcc.Tab(inloop_tab.layout(), label="In the loop", value=ids.TAB_INLOOP)])],
         className="main")
     return html.Div([
         dcc.Location(id=ids.URL, refresh=False),

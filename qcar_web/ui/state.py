@@ -36,7 +36,7 @@ VERSION = 1
 TAB_PARAM = "tab"
 #: The link parameter carrying pinned designs (read by :mod:`.designtools`).
 PINS_PARAM = "pins"
-TABS = ("tune", "compare", "studies", "data")
+TABS = ("tune", "compare", "studies", "data", "inloop")
 DEFAULT_TAB = "tune"
 #: Query keys of the classroom (:mod:`.classroom`: presentation view, lesson and step, room)
 #: that are no design parameters: the design's link carries them through as they are.

@@ -96,6 +96,7 @@ def c_source(controller, plant: QuarterCar = QuarterCar(), dt_s: float = 1e-3) -
     dt_s = check_range("dt_s (s)", dt_s, 1e-6, 1.0)
     loop: LoopForm = controller.loop(plant, dt_s)
     key = getattr(controller, "key", "controller")
+    c_name = "".join(ch for ch in str(key) if ch.isalnum() or ch in "-_")[:23] or "controller"
     label = getattr(controller, "label", type(controller).__name__)
     nc = loop.n_states
     names = tuple(loop.state_names) or tuple(f"state {i}" for i in range(nc))
@@ -216,6 +217,12 @@ def c_source(controller, plant: QuarterCar = QuarterCar(), dt_s: float = 1e-3) -
 #define QCAR_SAMPLE_PERIOD_S {_num(dt_s)}  /* the period the coefficients were made for, s */
 #define QCAR_N_STATES {nc}
 #define QCAR_N_MEAS {N_MEAS}
+#define QCAR_CONTROLLER_NAME "{c_name}"  /* the name the loop protocol's handshake sends */
+#define QCAR_NUMERIC 0  /* the numeric type: 0 double (binary64), 1 fixed-point */
+
+#ifdef __cplusplus
+extern "C" {{
+#endif
 
 typedef struct {{
     {"double xc[QCAR_N_STATES];  /* controller state, units above */" if uses_state
@@ -230,6 +237,10 @@ double qcar_step(qcar_state *s, const double meas[QCAR_N_MEAS]);
 double qcar_output(const qcar_state *s, const double meas[QCAR_N_MEAS]);
 /* The state update with the force actually applied (N), e.g. after a current limit. */
 void qcar_update(qcar_state *s, const double meas[QCAR_N_MEAS], double applied_n);
+
+#ifdef __cplusplus
+}}
+#endif
 
 #endif
 """

@@ -1,0 +1,215 @@
+"""The teacher's live view under a class: the server CPU it adds per student.
+
+``python -m qcar_web.tools.class_bench [--students 60] [--seconds 30] [--redis] [--json PATH]``
+starts gunicorn with 2 workers (the project's gunicorn.conf.py, loopback; the rooms in a
+redis-server of its own with ``--redis``, else in a fresh SQLite file) and a room of
+``students`` students, each with a design of its own.  Phase 1: every student posts the push
+poll once a second (what a page in a room sends without the live view).  Phase 2: the same,
+plus each student's live poll every 3 s (its report: the room read, the evaluation's cache
+hit, the throttle; a new name every 30 s so reports are saved, not only checked) and the
+teacher's grid poll every 3 s.  The server's CPU (gunicorn's process tree, from ``/proc``) is
+read over each phase; the live view's cost per student is the difference over the span, as a
+share of one core.  Writes ``bench-results/class-live.json`` (or ``--json``); asserts nothing.
+The issue's budget: at most 5 % of the server's CPU per student.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import secrets
+import shutil
+import subprocess
+import tempfile
+import threading
+import time
+from pathlib import Path
+
+import numpy as np
+
+from ..params import DEFAULTS
+from . import perf
+
+LIVE_S, PUSH_S, RENAME_S = 3.0, 1.0, 30.0
+
+
+def _callback(client, output: str):
+    return next(cb for cb in client.callbacks if output in cb.output)
+
+
+def _member(port, data, name=None, gain=None):
+    client = perf.DashClient("127.0.0.1", port)
+    client.load()
+    client.values.setdefault("room-store", {})["data"] = data
+    if name is not None:
+        client.values.setdefault("room-name", {})["value"] = name
+    if gain is not None:
+        client.values.setdefault("design-store", {})["data"] = {
+            "controller": "leadlag", "params": {**DEFAULTS, "ll-gain": gain}}
+    return client
+
+
+def _loop(fire, period_s, stop, record, offset_s=0.0):
+    next_t = time.monotonic() + offset_s
+    stop.wait(offset_s)
+    while not stop.is_set():
+        t0 = time.perf_counter()
+        try:
+            fire()
+            record(time.perf_counter() - t0, None)
+        except Exception as exc:                         # counted, never raised
+            record(time.perf_counter() - t0, repr(exc)[:120])
+        next_t += period_s
+        stop.wait(max(0.0, next_t - time.monotonic()))
+
+
+def _redis(work: str) -> tuple[subprocess.Popen, str]:
+    port = perf.free_port()
+    proc = subprocess.Popen(["redis-server", "--port", str(port), "--bind", "127.0.0.1",
+                             "--save", "", "--appendonly", "no", "--dir", work],
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    import redis
+
+    r = redis.Redis(port=port)
+    for _ in range(100):
+        try:
+            r.ping()
+            break
+        except redis.ConnectionError:
+            time.sleep(0.05)
+    return proc, f"redis://127.0.0.1:{port}/0"
+
+
+def class_bench(students: int = 60, seconds: float = 30.0, use_redis: bool = False) -> dict:
+    from ..ui.classlive import class_grid
+    from ..ui.rooms import make_rooms
+
+    work = tempfile.mkdtemp(prefix="qcar-class-bench-")
+    env = {"QCAR_CACHE_DIR": os.path.join(work, "cache"), "QCAR_ROOMS_DIR": work}
+    saved = {k: os.environ.get(k) for k in ("REDIS_URL", "QCAR_ROOMS_DIR")}
+    redis_proc = None
+    if use_redis:
+        redis_proc, env["REDIS_URL"] = _redis(work)
+    else:
+        os.environ.pop("REDIS_URL", None)
+    os.environ.update({k: v for k, v in env.items() if k in ("REDIS_URL", "QCAR_ROOMS_DIR")})
+    port = perf.free_port()
+    proc = perf.start_gunicorn(port, 2, env)
+    out = {"students": students, "workers": 2, "store": "redis" if use_redis else "sqlite",
+           "seconds_per_phase": seconds, "live_period_s": LIVE_S, "push_period_s": PUSH_S,
+           "cpus": os.cpu_count(), "load_average_1min_at_start": os.getloadavg()[0]}
+    try:
+        perf.wait_http(port)
+        rooms = make_rooms(env)
+        code, key = rooms.create("bench")
+        lat = {"push": [], "live": [], "grid": []}
+        errors, lock = [], threading.Lock()
+
+        def recorder(kind):
+            def record(dt, err):
+                with lock:
+                    lat[kind].append(dt * 1e3)
+                    if err:
+                        errors.append(err)
+            return record
+
+        pupils = []
+        for k in range(students):
+            data = {"code": code, "role": "student", "student": secrets.token_urlsafe(16),
+                    "seen": 0}
+            c = _member(port, data, name=f"S{k:02d}", gain=round(3.0 + 0.2 * k, 3))
+            live = _callback(c, "room-live-store.data")
+            c.fire(live, ["room-live-poll.n_intervals"])      # its evaluation, made once
+            pupils.append((c, _callback(c, "room-board.children"), live))
+        teacher = _member(port, {"code": code, "role": "teacher", "key": key, "seen": 0,
+                                 "board": -1})
+        grid = _callback(teacher, "room-live-store.data")
+
+        def phase(with_live: bool) -> dict:
+            stop = threading.Event()
+            threads = []
+            for k, (c, push, live) in enumerate(pupils):
+                def fire_push(c=c, push=push):
+                    c.fire(push, ["room-poll.n_intervals"])
+                threads.append(threading.Thread(target=_loop, daemon=True, args=(
+                    fire_push, PUSH_S, stop, recorder("push"), (k % 10) / 10)))
+                if with_live:
+                    def fire_live(c=c, live=live, k=k):
+                        if int(time.monotonic() / RENAME_S) % 2:       # renamed: a save
+                            c.values["room-name"]["value"] = f"S{k:02d}b"
+                        else:
+                            c.values["room-name"]["value"] = f"S{k:02d}"
+                        c.fire(live, ["room-live-poll.n_intervals"])
+                    threads.append(threading.Thread(target=_loop, daemon=True, args=(
+                        fire_live, LIVE_S, stop, recorder("live"), (k % 30) / 10)))
+            if with_live:
+                def fire_grid():
+                    teacher.fire(grid, ["room-live-poll.n_intervals"])
+                threads.append(threading.Thread(target=_loop, daemon=True, args=(
+                    fire_grid, LIVE_S, stop, recorder("grid"))))
+            for t in threads:
+                t.start()
+            time.sleep(2.0)
+            cpu0, t0 = perf.tree_cpu_s(proc.pid), time.monotonic()
+            time.sleep(seconds)
+            cpu1, span = perf.tree_cpu_s(proc.pid), time.monotonic() - t0
+            stop.set()
+            for t in threads:
+                t.join(10)
+            return {"server_cpu_s": cpu1 - cpu0, "span_s": span,
+                    "server_cores_busy": (cpu1 - cpu0) / span}
+
+        out["push_polls_only"] = phase(False)
+        with lock:
+            for v in lat.values():
+                v.clear()
+        out["with_live_view"] = phase(True)
+        added = out["with_live_view"]["server_cores_busy"] - \
+            out["push_polls_only"]["server_cores_busy"]
+        out["live_view_added_cores"] = added
+        out["live_view_pct_of_a_core_per_student"] = 100.0 * added / students
+        for kind, v in lat.items():
+            out[f"{kind}_requests"] = {
+                "n": len(v), "p50_ms": float(np.percentile(v, 50)) if v else None,
+                "p95_ms": float(np.percentile(v, 95)) if v else None}
+        out["errors"] = len(errors)
+        out["error_samples"] = errors[:5]
+        _v, rows = class_grid(rooms, code, key)
+        out["students_on_the_grid"] = len(rows)
+    finally:
+        perf.stop(proc)
+        if redis_proc is not None:
+            redis_proc.terminate()
+            redis_proc.wait(10)
+        for k, v in saved.items():
+            if v is None:
+                os.environ.pop(k, None)
+            else:
+                os.environ[k] = v
+        shutil.rmtree(work, ignore_errors=True)
+    out["load_average_1min_at_end"] = os.getloadavg()[0]
+    out["budget"] = "at most 5 % of the server's CPU per student (issue 29)"
+    return out
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(prog="python -m qcar_web.tools.class_bench")
+    ap.add_argument("--students", type=int, default=60)
+    ap.add_argument("--seconds", type=float, default=30.0)
+    ap.add_argument("--redis", action="store_true", help="the rooms in a redis-server of its own")
+    ap.add_argument("--json", default=str(perf.ROOT / "bench-results" / "class-live.json"))
+    args = ap.parse_args(argv)
+    res = class_bench(args.students, args.seconds, args.redis)
+    Path(args.json).parent.mkdir(parents=True, exist_ok=True)
+    Path(args.json).write_text(json.dumps(res, indent=2) + "\n", encoding="utf-8")
+    print(f"{res['students']} students, rooms in {res['store']}: the live view adds "
+          f"{res['live_view_added_cores']:.3f} cores "
+          f"({res['live_view_pct_of_a_core_per_student']:.2f} % of a core per student); "
+          f"live p95 {res['live_requests']['p95_ms']:.1f} ms, grid p95 "
+          f"{res['grid_requests']['p95_ms']:.1f} ms, errors {res['errors']}, "
+          f"{res['students_on_the_grid']} on the grid")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

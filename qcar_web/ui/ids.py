@@ -178,6 +178,14 @@ LESSON_STORE = "lesson-store"
 #: The teacher's pick of a submission and the button that loads it.
 ROOM_PICK = "room-pick"
 ROOM_LOAD = "room-load"
+#: The sentence beside the join box (a refused join, a room that closed), beside the submit
+#: button (the submit's outcome), the teacher's remove button and recovery link (shown once),
+#: and the note of a page no phone can reach (loopback, no public URL).
+ROOM_JOIN_STATUS = "room-join-status"
+ROOM_SUBMIT_STATUS = "room-submit-status"
+ROOM_REMOVE = "room-remove"
+ROOM_RECOVERY = "room-recovery"
+ROOM_ADDRESS_NOTE = "room-address-note"
 
 #: The fuzzy designer (Tune tab, fuzzy controller): its box, the sets graph with draggable
 #: breakpoints, the F(e) map, the sets and rules grids, the rule viewer and its time cursor,

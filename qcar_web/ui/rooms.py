@@ -13,14 +13,25 @@ every worker of the host shares, never in process memory:
 Security: the join code (:data:`CODE_LENGTH` characters of :data:`CODE_ALPHABET` from
 :mod:`secrets`: 31^8 ~ 8.5e11 codes against at most :data:`MAX_ROOMS` live rooms) only lets
 a student follow and submit; the teacher's key (``secrets.token_urlsafe``, stored hashed)
-pushes, reads the board, loads a submission and closes the room.  Joins and room creations
-are rate-limited per client; names are checked (:func:`clean_name`) and the page renders
-them as text; rooms, submissions per room and design sizes are capped; a room expires
+pushes, reads the board, loads or removes a submission and closes the room.  A class sits
+behind one address (a school router, a proxy), so the limits of :data:`RATE_LIMITS` are
+keyed on the room code and the student's token; the address carries only a coarse flood
+guard and a guard on wrong codes (joins and polls of a room that does not exist), which is
+what bounds guessing.  A refused attempt is not counted, so retrying never extends a lockout
+(fixed windows).  Names are checked (:func:`clean_name`), one per student token per room (a
+rename replaces it), unique after NFKC and case folding (:func:`name_slot`), and the page
+renders them as text; rooms, submissions per room and design sizes are capped; a room expires
 :data:`ROOM_TTL_S` after its last change.  Every refusal is a :class:`RoomError` whose
-message is one sentence for the screen.
+message is one sentence for the screen; a refusal that may pass on retry (a rate limit, the
+store unreachable) is a :class:`RoomBusy`.
+
+The store sits behind a :class:`.breaker.Breaker`: a store that fails or stalls (Redis
+socket timeouts of :data:`REDIS_TIMEOUT_S`, no retries) opens it, and every room call then
+fails at once with :class:`RoomUnavailable` for :data:`STORE_RETRY_S`.
 """
 from __future__ import annotations
 
+import functools
 import hashlib
 import hmac
 import json
@@ -35,6 +46,7 @@ from contextlib import contextmanager
 from dataclasses import dataclass
 
 from ..params import clean_controller, clean_params
+from .breaker import Breaker
 
 CODE_ALPHABET = "ABCDEFGHJKLMNPQRSTUVWXYZ23456789"[:31]   # no 0/O, 1/I
 CODE_LENGTH = 8
@@ -44,8 +56,18 @@ MAX_SUBMISSIONS = 80
 MAX_NAME_CHARS = 24
 #: Largest design (its JSON) a room stores, bytes.
 MAX_DESIGN_BYTES = 8_000
-#: Rate limits: (events, window s) per client and action.
-RATE_LIMITS = {"join": (20, 60.0), "create": (5, 600.0), "submit": (20, 60.0)}
+#: Rate limits: (events, window s).  ``join``, ``submit`` and ``poll`` count per room code
+#: and student token (the page polls at most once a second); ``create`` per address;
+#: ``flood`` every join, submit and room creation of one address (a coarse guard: a class
+#: behind one router joins within it); ``miss`` the wrong codes of one address (joins and
+#: polls of a room that does not exist): the guessing rate.
+RATE_LIMITS = {"join": (10, 60.0), "submit": (10, 60.0), "poll": (150, 60.0),
+               "create": (5, 600.0), "flood": (300, 60.0), "miss": (60, 60.0)}
+#: Redis socket timeouts (connect, each read or write), s: a stalled store fails this fast.
+REDIS_TIMEOUT_S = 0.2
+#: After a store failure, room calls fail at once this long, s, before the store is tried.
+STORE_RETRY_S = 3.0
+UNAVAILABLE = "The class room's server cannot be reached just now; try again in a moment."
 #: The challenge of a new room: at least this attenuation (%) with the whole run's peak
 #: phase current at most this (A).
 DEFAULT_CHALLENGE = {"min_attenuation_pct": 35.0, "max_peak_a": 4.0}
@@ -53,6 +75,37 @@ DEFAULT_CHALLENGE = {"min_attenuation_pct": 35.0, "max_peak_a": 4.0}
 
 class RoomError(ValueError):
     """A refused room action; ``str(exc)`` is one sentence for the screen."""
+
+
+class RoomBusy(RoomError):
+    """A refusal that may pass on retry (a rate limit, the store unreachable): the room and
+    the membership still stand."""
+
+
+class RoomUnavailable(RoomBusy):
+    """The room store failed, stalled or is skipped by its breaker."""
+
+
+def _guarded(fn):
+    """A room action through the store's breaker: skipped at once while it is open; a store
+    failure opens it and becomes :class:`RoomUnavailable`."""
+    @functools.wraps(fn)
+    def run(self, *args, **kwargs):
+        if not self.breaker.usable():
+            raise RoomUnavailable(UNAVAILABLE)
+        try:
+            out = fn(self, *args, **kwargs)
+        except RoomError:
+            self.breaker.recovered()
+            raise
+        except self.STORE_DOWN as exc:
+            self.breaker.failed(exc)
+            raise RoomUnavailable(UNAVAILABLE) from None
+        except self.STORE_ERRORS:
+            raise RoomUnavailable(UNAVAILABLE) from None
+        self.breaker.recovered()
+        return out
+    return run
 
 
 def new_code() -> str:
@@ -88,6 +141,12 @@ def clean_name(text) -> str:
     if any(unicodedata.category(c)[0] == "C" for c in name):
         raise RoomError("A name cannot contain control characters.")
     return name
+
+
+def name_slot(name: str) -> str:
+    """The board's key of a cleaned name: NFKC and case folded (``Ａｄａ``, ``ADA`` and
+    ``ada`` are one name)."""
+    return unicodedata.normalize("NFKC", unicodedata.normalize("NFKC", name).casefold())
 
 
 def _hash(key: str) -> str:
@@ -160,9 +219,18 @@ class Room:
 
 
 class Rooms:
-    """The room actions over a backend's ``_load``/``_save``/``_locked``/``_hit``."""
+    """The room actions over a backend's ``_load``/``_save``/``_delete``/``_count``/
+    ``_locked``/``_peek``/``_take``; every public action goes through the breaker."""
 
     now = staticmethod(time.time)
+    #: Exceptions that mean the store is down or stalled (open the breaker).
+    STORE_DOWN: tuple = (OSError,)
+    #: Other store exceptions (the call fails with RoomUnavailable; the breaker stays).
+    STORE_ERRORS: tuple = ()
+
+    def __init__(self, retry_after_s: float = STORE_RETRY_S):
+        self.breaker = Breaker("room store", retry_after_s=retry_after_s,
+                               action="room actions refused")
 
     # -- backends implement -------------------------------------------------------------
     def _load(self, code: str) -> Room | None:
@@ -180,26 +248,54 @@ class Rooms:
     def _locked(self, code: str):
         raise NotImplementedError
 
-    def _hit(self, bucket: str, window_s: float) -> int:
-        """Count one event in ``bucket`` for ``window_s``; returns the count in the window."""
+    def _peek(self, bucket: str) -> int:
+        """The events counted in ``bucket`` (a fixed window's key)."""
+        raise NotImplementedError
+
+    def _take(self, bucket: str, limit: int, window_s: float) -> bool:
+        """Count one event in ``bucket`` unless it holds ``limit`` already (then False: a
+        refused event is not counted)."""
         raise NotImplementedError
 
     # -- helpers -------------------------------------------------------------------------
-    def _limit(self, action: str, client: str) -> None:
+    def _bucket(self, action: str, key: str) -> tuple[str, int, float]:
         n, window = RATE_LIMITS[action]
-        client = str(client)[:64] or "?"
-        if self._hit(f"{action}:{client}", window) > n:
-            raise RoomError("Too many attempts; wait a minute and try again.")
+        key = _hash(str(key)[:200])[:24]               # no token or address kept in clear
+        return f"{action}:{key}:{int(self.now() // window)}", n, window
+
+    def _limit(self, action: str, key: str) -> None:
+        bucket, n, window = self._bucket(action, key)
+        if not self._take(bucket, n, window):
+            raise RoomBusy("Too many attempts; wait a minute and try again.")
+
+    def _guess_guard(self, client: str) -> None:
+        """Refuse while ``client`` has had too many wrong codes in this window."""
+        bucket, n, _ = self._bucket("miss", client)
+        if self._peek(bucket) >= n:
+            raise RoomBusy("Too many attempts with wrong room codes from this network; "
+                           "wait a minute and try again.")
+
+    def _open_room(self, code: str, client: str) -> Room:
+        """Room ``code`` for a member's request; a missing room counts against ``client``."""
+        self._guess_guard(client)
+        room = self._load(code)
+        if room is None or room.expires < self.now():
+            bucket, n, window = self._bucket("miss", client)
+            self._take(bucket, n, window)
+            raise RoomError("There is no open room with that code (it may have expired "
+                            "or been closed).")
+        return room
 
     def _room(self, code: str) -> Room:
         room = self._load(code)
         if room is None or room.expires < self.now():
-            raise RoomError("There is no open room with that code (it may have expired).")
+            raise RoomError("There is no open room with that code (it may have expired "
+                            "or been closed).")
         return room
 
-    def _teacher(self, code, key) -> Room:
+    def _teacher(self, code, key, client: str = "?") -> Room:
         code = clean_code(code)
-        room = self._room(code)
+        room = self._open_room(code, client)
         if not isinstance(key, str) or not hmac.compare_digest(_hash(key), room.key_hash):
             raise RoomError("Only the room's teacher can do that.")
         return room
@@ -209,8 +305,10 @@ class Rooms:
         self._save(room)
 
     # -- actions -------------------------------------------------------------------------
+    @_guarded
     def create(self, client: str = "?", challenge: dict | None = None) -> tuple[str, str]:
         """A new room: ``(code, teacher key)``."""
+        self._limit("flood", client)
         self._limit("create", client)
         if self._count() >= MAX_ROOMS:
             raise RoomError("The server has as many open rooms as it allows; try again later.")
@@ -226,56 +324,95 @@ class Rooms:
                         dict(challenge or DEFAULT_CHALLENGE), None, {}, 0))
         return code, key
 
-    def join(self, code, client: str = "?") -> str:
-        """Check that a student may join room ``code``: its canonical code."""
-        self._limit("join", client)
+    @_guarded
+    def join(self, code, client: str = "?", student: str | None = None) -> str:
+        """Check that a student may join room ``code``: its canonical code.  ``client``: the
+        address (flood and wrong-code guards); ``student``: the student's token (the
+        join limit is per code and token; None: per code and address)."""
+        self._limit("flood", client)
         code = clean_code(code)
-        self._room(code)
+        self._open_room(code, client)
+        self._limit("join", f"{code}:{student if isinstance(student, str) else client}")
         return code
 
+    @_guarded
+    def recover(self, code, key, client: str = "?") -> str:
+        """The teacher's way back into room ``code`` (the recovery link): its canonical code,
+        if ``key`` is its teacher's key."""
+        self._limit("flood", client)
+        code = clean_code(code)
+        self._teacher(code, key, client)
+        return code
+
+    @_guarded
     def info(self, code) -> dict:
-        """What any member may see: ``{"code", "challenge", "push_version"}``."""
+        """What any member may see: ``{"code", "challenge", "push_version",
+        "board_version"}``."""
         room = self._room(clean_code(code))
+        return self._info(room)
+
+    @staticmethod
+    def _info(room: Room) -> dict:
         return {"code": room.code, "challenge": room.challenge,
                 "push_version": room.push["version"] if room.push else 0,
                 "board_version": room.board_version}
 
-    def push(self, code, key, controller, params) -> int:
-        """The teacher sends a design to the room; returns its version."""
+    @_guarded
+    def watch(self, code, member: str, client: str = "?") -> dict:
+        """:meth:`info` for a member's poll: limited per code and ``member`` token, and a
+        missing room counts as a wrong code of ``client`` (polls cannot guess codes faster
+        than joins)."""
+        code = clean_code(code)
+        room = self._open_room(code, client)
+        self._limit("poll", f"{code}:{member}")
+        return self._info(room)
+
+    @_guarded
+    def push(self, code, key, controller, params, client: str = "?") -> int:
+        """The teacher sends a design to the room; returns its version.  (``client``, here
+        and in every teacher action: the address, whose wrong codes are counted.)"""
         controller, params = clean_design(controller, params)
         with self._locked(clean_code(code)):
-            room = self._teacher(code, key)
+            room = self._teacher(code, key, client)
             version = (room.push["version"] if room.push else 0) + 1
             room.push = {"version": version, "controller": controller, "params": params}
             self._touch(room)
         return version
 
+    @_guarded
     def pushed(self, code) -> dict | None:
         """The last pushed design ``{"version", "controller", "params"}`` or None."""
         return self._room(clean_code(code)).push
 
+    @_guarded
     def submit(self, code, student: str, name, controller, params,
                client: str = "?") -> dict:
         """A student's design under ``name`` (``student``: the student's own token, so a
-        name is theirs: another student cannot replace it).  Returns the board entry."""
-        self._limit("submit", client)
+        name is theirs: another student cannot replace it, and a student has one name per
+        room: a new name replaces the old one).  Returns the board entry."""
+        self._limit("flood", client)
         name = clean_name(name)
         if not isinstance(student, str) or not 8 <= len(student) <= 64:
             raise RoomError("Join the room again before submitting.")
         controller, params = clean_design(controller, params)
         code = clean_code(code)
-        room = self._room(code)
+        self._limit("submit", f"{code}:{student}")
+        room = self._open_room(code, client)
         figures = score(controller, params, room.challenge)
+        who = _hash(student)
         with self._locked(code):
             room = self._room(code)
             subs = room.subs or {}
-            slot = name.casefold()
+            slot = name_slot(name)
             old = subs.get(slot)
-            if old is not None and old["student"] != _hash(student):
+            if old is not None and old["student"] != who:
                 raise RoomError("That name is taken in this room; choose another.")
-            if old is None and len(subs) >= MAX_SUBMISSIONS:
+            mine = [k for k, e in subs.items() if e["student"] == who and k != slot]
+            if old is None and not mine and len(subs) >= MAX_SUBMISSIONS:
                 raise RoomError("This room has as many submissions as it allows.")
-            entry = {"name": name, "student": _hash(student), "controller": controller,
+            for k in mine:                      # a rename replaces the student's old name
+                del subs[k]
+            entry = {"name": name, "student": who, "controller": controller,
                      "params": params, "t": self.now(), **figures}
             subs[slot] = entry
             room.subs = subs
@@ -283,26 +420,49 @@ class Rooms:
             self._touch(room)
         return entry
 
-    def board(self, code, key) -> tuple[int, list[dict]]:
+    @_guarded
+    def board(self, code, key, client: str = "?") -> tuple[int, list[dict]]:
         """The teacher's board: ``(version, entries newest first)`` (no student tokens)."""
-        room = self._teacher(code, key)
+        room = self._teacher(code, key, client)
         rows = sorted((room.subs or {}).values(), key=lambda e: -e["t"])
         return room.board_version, [{k: v for k, v in e.items() if k != "student"}
                                     for e in rows]
 
-    def submission(self, code, key, name) -> dict:
+    @_guarded
+    def submission(self, code, key, name, client: str = "?") -> dict:
         """One submission (teacher only), by name."""
-        room = self._teacher(code, key)
-        if not isinstance(name, str):
-            raise RoomError("No such submission.")
-        entry = (room.subs or {}).get(name.casefold())
+        room = self._teacher(code, key, client)
+        entry = (room.subs or {}).get(self._slot_of(name))
         if entry is None:
             raise RoomError("No such submission.")
         return entry
 
-    def close(self, code, key) -> None:
+    @staticmethod
+    def _slot_of(name) -> str:
+        if not isinstance(name, str):
+            raise RoomError("No such submission.")
+        try:
+            return name_slot(clean_name(name))
+        except RoomError:
+            raise RoomError("No such submission.") from None
+
+    @_guarded
+    def remove(self, code, key, name, client: str = "?") -> str:
+        """The teacher removes a submission (by name); returns the name removed."""
+        slot = self._slot_of(name)
         with self._locked(clean_code(code)):
-            self._teacher(code, key)
+            room = self._teacher(code, key, client)
+            entry = (room.subs or {}).pop(slot, None)
+            if entry is None:
+                raise RoomError("No such submission.")
+            room.board_version += 1
+            self._touch(room)
+        return entry["name"]
+
+    @_guarded
+    def close(self, code, key, client: str = "?") -> None:
+        with self._locked(clean_code(code)):
+            self._teacher(code, key, client)
             self._delete(clean_code(code))
 
 
@@ -310,6 +470,8 @@ class SqliteRooms(Rooms):
     """Rooms in one SQLite file shared by every process of the host (WAL).  A change is one
     ``BEGIN IMMEDIATE`` transaction around its read and write, so the writers of every
     process queue and none loses another's change."""
+
+    STORE_DOWN = (sqlite3.Error, OSError)
 
     def __init__(self, path: str):
         os.makedirs(os.path.dirname(os.path.abspath(path)), exist_ok=True)
@@ -319,24 +481,24 @@ class SqliteRooms(Rooms):
             db.execute("PRAGMA journal_mode=WAL")
             db.execute("CREATE TABLE IF NOT EXISTS rooms (code TEXT PRIMARY KEY, "
                        "doc TEXT NOT NULL, expires REAL NOT NULL)")
-            db.execute("CREATE TABLE IF NOT EXISTS hits (bucket TEXT NOT NULL, t REAL NOT NULL)")
-            db.execute("CREATE INDEX IF NOT EXISTS hits_bucket ON hits (bucket, t)")
+            db.execute("DROP TABLE IF EXISTS hits")      # the sliding windows of before
+            db.execute("CREATE TABLE IF NOT EXISTS counters (bucket TEXT PRIMARY KEY, "
+                       "n INTEGER NOT NULL, expires REAL NOT NULL)")
+            db.execute("CREATE INDEX IF NOT EXISTS counters_expires ON counters (expires)")
+        self.close_connection()
+        super().__init__()
 
     @contextmanager
     def _conn(self):
         tx = getattr(self._local, "tx", None)
-        if tx is not None:
-            yield tx
-            return
-        db = sqlite3.connect(self.path, timeout=10.0, isolation_level=None)
-        try:
-            yield db
-        finally:
-            db.close()
+        yield tx if tx is not None else self._connect()
 
     @contextmanager
     def _locked(self, code):
-        db = sqlite3.connect(self.path, timeout=10.0, isolation_level=None)
+        if getattr(self._local, "tx", None) is not None:
+            yield                               # inside a change already: part of it
+            return
+        db = self._connect()
         db.execute("BEGIN IMMEDIATE")
         self._local.tx = db
         try:
@@ -347,7 +509,24 @@ class SqliteRooms(Rooms):
             raise
         finally:
             self._local.tx = None
-            db.close()
+
+    def _connect(self) -> sqlite3.Connection:
+        """This thread's connection, kept open (closing the last one of a file checkpoints
+        the WAL: ~10 ms per room call); a new one in a forked process, never the parent's."""
+        local = self._local
+        if getattr(local, "pid", None) != os.getpid():
+            local.db = sqlite3.connect(self.path, timeout=10.0, isolation_level=None)
+            # WAL: NORMAL never corrupts the file; a power cut may lose the last changes
+            local.db.execute("PRAGMA synchronous=NORMAL")
+            local.pid, local.tx = os.getpid(), None
+        return local.db
+
+    def close_connection(self) -> None:
+        """Close this thread's connection (the master's, before gunicorn forks)."""
+        local = self._local
+        if getattr(local, "pid", None) == os.getpid():
+            local.db.close()
+            local.pid = None
 
     def _load(self, code):
         with self._conn() as db:
@@ -368,13 +547,23 @@ class SqliteRooms(Rooms):
             db.execute("DELETE FROM rooms WHERE expires < ?", (self.now(),))
             return db.execute("SELECT COUNT(*) FROM rooms").fetchone()[0]
 
-    def _hit(self, bucket, window_s):
+    def _peek(self, bucket):
+        with self._conn() as db:
+            row = db.execute("SELECT n FROM counters WHERE bucket = ? AND expires >= ?",
+                             (bucket, self.now())).fetchone()
+        return row[0] if row else 0
+
+    def _take(self, bucket, limit, window_s):
         t = self.now()
         with self._locked(bucket), self._conn() as db:
-            db.execute("DELETE FROM hits WHERE t < ?", (t - 3600.0,))
-            db.execute("INSERT INTO hits (bucket, t) VALUES (?, ?)", (bucket, t))
-            return db.execute("SELECT COUNT(*) FROM hits WHERE bucket = ? AND t >= ?",
-                              (bucket, t - window_s)).fetchone()[0]
+            db.execute("DELETE FROM counters WHERE expires < ?", (t,))
+            row = db.execute("SELECT n FROM counters WHERE bucket = ?", (bucket,)).fetchone()
+            if row and row[0] >= limit:
+                return False
+            db.execute("INSERT INTO counters (bucket, n, expires) VALUES (?, 1, ?) "
+                       "ON CONFLICT (bucket) DO UPDATE SET n = n + 1",
+                       (bucket, t + window_s + 1.0))
+            return True
 
 
 class RedisRooms(Rooms):
@@ -382,11 +571,27 @@ class RedisRooms(Rooms):
     a Redis lock around each change, fixed-window counters for the rate limits."""
 
     PREFIX = "qcar:room:"
+    #: Count one event unless the window holds ``limit`` already (atomic in Redis).
+    TAKE_SCRIPT = """
+local n = tonumber(redis.call('GET', KEYS[1]) or '0')
+if n >= tonumber(ARGV[1]) then return 0 end
+if redis.call('INCR', KEYS[1]) == 1 then redis.call('EXPIRE', KEYS[1], ARGV[2]) end
+return 1
+"""
 
-    def __init__(self, url: str):
+    def __init__(self, url: str, timeout_s: float = REDIS_TIMEOUT_S):
         import redis
+        from redis.backoff import NoBackoff
+        from redis.retry import Retry
 
-        self.r = redis.Redis.from_url(url, socket_connect_timeout=2.0, socket_timeout=2.0)
+        # no retries: a stalled store costs one timeout, then the breaker answers
+        self.r = redis.Redis.from_url(url, socket_connect_timeout=timeout_s,
+                                      socket_timeout=timeout_s, retry=Retry(NoBackoff(), 0))
+        self._take_script = self.r.register_script(self.TAKE_SCRIPT)
+        self.STORE_DOWN = (redis.exceptions.ConnectionError, redis.exceptions.TimeoutError,
+                           OSError)
+        self.STORE_ERRORS = (redis.exceptions.RedisError,)
+        super().__init__()
 
     def _load(self, code):
         raw = self.r.get(self.PREFIX + code)
@@ -410,12 +615,12 @@ class RedisRooms(Rooms):
     def _locked(self, code):
         return self.r.lock(self.PREFIX + "lock:" + code, timeout=10, blocking_timeout=10)
 
-    def _hit(self, bucket, window_s):
-        key = f"{self.PREFIX}hits:{bucket}:{int(self.now() // window_s)}"
-        pipe = self.r.pipeline()
-        pipe.incr(key)
-        pipe.expire(key, int(window_s) + 1)
-        return int(pipe.execute()[0])
+    def _peek(self, bucket):
+        return int(self.r.get(f"{self.PREFIX}hits:{bucket}") or 0)
+
+    def _take(self, bucket, limit, window_s):
+        return bool(self._take_script(keys=[f"{self.PREFIX}hits:{bucket}"],
+                                      args=[int(limit), int(window_s) + 1]))
 
 
 def rooms_dir(environ=None) -> str:
@@ -427,8 +632,10 @@ def rooms_dir(environ=None) -> str:
 
 
 def make_rooms(environ=None) -> Rooms:
-    """The host's rooms: Redis when ``REDIS_URL`` is set, else the SQLite file."""
+    """The host's rooms: Redis when ``QCAR_ROOMS_REDIS_URL`` (a Redis that keeps its data:
+    ``noeviction``, append-only) or else ``REDIS_URL`` is set, else the SQLite file."""
     environ = os.environ if environ is None else environ
-    if environ.get("REDIS_URL"):
-        return RedisRooms(environ["REDIS_URL"])
+    url = environ.get("QCAR_ROOMS_REDIS_URL") or environ.get("REDIS_URL")
+    if url:
+        return RedisRooms(url)
     return SqliteRooms(os.path.join(rooms_dir(environ), "rooms.sqlite3"))

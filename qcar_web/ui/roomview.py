@@ -1,12 +1,20 @@
 """The class room in the page: the layout blocks and the callbacks over :mod:`.rooms`.
 
-The teacher opens a room (``room-create``) and gets its code, a join link (``/?room=CODE``)
-and a QR code of it; students open the link or type the code.  The teacher's key stays in
-the teacher's browser session (``room-store``); students follow the teacher's pushes by
-polling (``room-poll``: every second, backing off to every 2 s while nothing changes) and
-submit under a name; the teacher's board lists the submissions with their attenuation,
-whole-run peak current and pass/fail against the room's challenge, and loads any of them.
-A refused action says why in ``room-status``; nothing here raises into Dash.
+The teacher opens a room (``room-create``) and gets its code, a join link (``/?room=CODE``
+on the public address of :mod:`.address`) and a QR code of it, plus a recovery link shown
+once (``/#teach=CODE.KEY``: the key in the fragment, which no request carries) that brings
+the room back into a new tab; students open the link or type the code.  The teacher's key
+stays in the teacher's browser session (``room-store``); students follow the teacher's
+pushes by polling (``room-poll``: every second, backing off to every 2 s while nothing
+changes) and submit under a name; the teacher's board lists the submissions with their
+attenuation, whole-run peak current and pass/fail against the room's challenge, and loads
+or removes any of them.
+
+Every refusal is a sentence where the person looks: a join's beside the join box (the entry
+opens to show it, also when a room closes or expires under a student), a submit's beside the
+submit button (one that did not reach the store says "Not submitted, try again"), the
+teacher's in the room's bar.  A store that cannot be reached keeps the membership and says
+so.  Nothing here raises into Dash.
 """
 from __future__ import annotations
 
@@ -14,11 +22,17 @@ import secrets
 
 from dash import Input, Output, State, ctx, dcc, html, no_update
 
-from . import ids, qr, state, views
+from . import address, ids, qr, state, views
 from . import rooms as R
 from .tables import scroll_region
 
 POLL_MS, POLL_MAX_MS, BACKOFF = 1000, 2000, 1.25
+#: The recovery link's fragment: ``#teach=CODE.KEY``.
+RECOVERY_PREFIX = "#teach="
+
+
+def _status(cid) -> html.P:
+    return html.P(id=cid, className="room-status", role="status", **{"aria-live": "polite"})
 
 
 def entry_block() -> html.Details:
@@ -34,7 +48,8 @@ def entry_block() -> html.Details:
                             autoComplete="off", placeholder="ABCD-EFGH", className="room-code"),
                   html.Button("Join", id=ids.ROOM_JOIN, n_clicks=0, type="button")],
                  className="room-join"),
-    ], id=ids.ROOM_ENTRY, className="panel room-entry")
+        _status(ids.ROOM_JOIN_STATUS),
+    ], id=ids.ROOM_ENTRY, className="panel room-entry", open=False)
 
 
 def bar_block() -> html.Section:
@@ -43,14 +58,16 @@ def bar_block() -> html.Section:
         html.H2(id=ids.ROOM_TITLE, className="room-title"),
         html.Div(id=ids.ROOM_INFO, className="room-info"),
         html.Div([
+            html.Div(id=ids.ROOM_RECOVERY, className="room-recovery"),
             html.Button("Push my design to the class", id=ids.ROOM_PUSH, n_clicks=0,
                         type="button", className="room-push"),
             html.Div(id=ids.ROOM_BOARD, className="room-board", **{"aria-live": "polite"}),
-            html.Div([html.Label("Load a submission", htmlFor=ids.ROOM_PICK,
+            html.Div([html.Label("Load or remove a submission", htmlFor=ids.ROOM_PICK,
                                  className="param-label"),
                       dcc.RadioItems(id=ids.ROOM_PICK, options=[], value=None,
                                      className="choice room-pick"),
-                      html.Button("Load", id=ids.ROOM_LOAD, n_clicks=0, type="button")],
+                      html.Button("Load", id=ids.ROOM_LOAD, n_clicks=0, type="button"),
+                      html.Button("Remove", id=ids.ROOM_REMOVE, n_clicks=0, type="button")],
                      className="room-load"),
         ], id=ids.ROOM_TEACHER, hidden=True),
         html.Div([
@@ -58,8 +75,9 @@ def bar_block() -> html.Section:
             dcc.Input(id=ids.ROOM_NAME, type="text", maxLength=R.MAX_NAME_CHARS,
                       autoComplete="off", className="room-name"),
             html.Button("Submit my design", id=ids.ROOM_SUBMIT, n_clicks=0, type="button"),
+            _status(ids.ROOM_SUBMIT_STATUS),
         ], id=ids.ROOM_STUDENT, hidden=True, className="room-student"),
-        html.P(id=ids.ROOM_STATUS, className="room-status", **{"aria-live": "polite"}),
+        _status(ids.ROOM_STATUS),
         html.Button("Leave the room (the teacher's leaving closes it)", id=ids.ROOM_LEAVE,
                     n_clicks=0, type="button", className="room-leave"),
     ], id=ids.ROOM_BAR, className="room-bar cell", hidden=True)
@@ -89,6 +107,28 @@ def member(data) -> dict | None:
             "board": board if isinstance(board, int) else -1}
 
 
+def student_token(data) -> str:
+    """The token of a student: the one this tab had (a rejoin keeps its name on the board),
+    else a new one."""
+    old = data.get("student") if isinstance(data, dict) else None
+    if isinstance(old, str) and 16 <= len(old) <= 64:
+        return old
+    return secrets.token_urlsafe(16)
+
+
+def recovery_fragment(code: str, key: str) -> str:
+    return f"{RECOVERY_PREFIX}{code}.{key}"
+
+
+def parse_recovery(fragment) -> tuple[str, str] | None:
+    """``(code, key)`` of a recovery link's fragment, else None."""
+    if not isinstance(fragment, str) or not fragment.startswith(RECOVERY_PREFIX) \
+            or len(fragment) > 120:
+        return None
+    code, _, key = fragment[len(RECOVERY_PREFIX):].partition(".")
+    return (code, key) if code and key else None
+
+
 def pick_options(entries: list[dict]) -> list[dict]:
     """The submissions as options of the teacher's pick (labels and values are the names,
     as text)."""
@@ -115,6 +155,39 @@ def board_table(entries: list[dict], challenge: dict) -> list:
         html.Tbody(rows)], className="compare-table room-table"), "Submissions")]
 
 
+def room_info(code: str, role: str, href, environ=None, addresses=None) -> list:
+    """The bar's join link (absolute, on :func:`.address.base_of`), and for the teacher its
+    QR code, or the sentence of :func:`.address.unreachable_note` with no QR code."""
+    base = address.base_of(href, environ) or ""
+    link = address.absolute(base, f"/?room={code}") if base else f"/?room={code}"
+    info = [html.Span("Join link: "), html.A(link, href=link, id=ids.ROOM_LINK,
+                                             className="room-link")]
+    if role != "teacher":
+        info.append(html.Span(" Your page follows the designs the teacher pushes."))
+        return info
+    note = address.unreachable_note(base, environ, addresses)
+    if note:
+        info.append(html.P(note, id=ids.ROOM_ADDRESS_NOTE, className="room-address-note"))
+        return info
+    try:
+        info.append(html.Img(src=qr.link_qr_src(base + "/", f"/?room={code}"), id=ids.ROOM_QR,
+                             className="room-qr",
+                             alt=f"QR code of the join link of room {R.show_code(code)}"))
+    except ValueError:
+        pass
+    return info
+
+
+def recovery_block(code: str, key: str, href, environ=None) -> list:
+    base = address.base_of(href, environ) or ""
+    link = address.absolute(base, "/" + recovery_fragment(code, key)) if base else \
+        "/" + recovery_fragment(code, key)
+    return [html.P("Your teacher link (shown only now): bookmark it to manage this room "
+                   "from another tab or after closing this one. Keep it to yourself: it "
+                   "holds the room's key.", className="room-help"),
+            html.A(link, href=link, className="room-link", rel="nofollow")]
+
+
 def _client() -> str:
     from flask import request
 
@@ -125,44 +198,68 @@ def _design_query(controller, params, search) -> str:
     return state.to_query(controller, params, keep=state.classroom_query(search))
 
 
+def submit_failure(exc: R.RoomError) -> str:
+    """The sentence beside the submit button for a refused submit."""
+    if isinstance(exc, R.RoomBusy):
+        return f"Not submitted, try again: {exc}"
+    return f"Not submitted: {exc}"
+
+
 def register(app, rooms: R.Rooms | None = None) -> R.Rooms:
     """Attach the room's callbacks; ``rooms``: the store (default :func:`rooms.make_rooms`)."""
     rooms = rooms if rooms is not None else R.make_rooms()
 
     @app.callback(Output(ids.ROOM_STORE, "data"),
-                  Output(ids.ROOM_STATUS, "children", allow_duplicate=True),
+                  Output(ids.ROOM_JOIN_STATUS, "children", allow_duplicate=True),
+                  Output(ids.ROOM_ENTRY, "open", allow_duplicate=True),
+                  Output(ids.ROOM_RECOVERY, "children"),
+                  Output(ids.URL, "hash", allow_duplicate=True),
                   Input(ids.ROOM_CREATE, "n_clicks"), Input(ids.ROOM_JOIN, "n_clicks"),
                   Input(ids.ROOM_LEAVE, "n_clicks"), Input(ids.PAGE_SEARCH, "data"),
                   State(ids.ROOM_CODE, "value"), State(ids.ROOM_STORE, "data"),
+                  State(ids.URL, "hash"), State(ids.URL, "href"),
                   prevent_initial_call="initial_duplicate")
-    def _enter(_c, _j, _l, search, typed, data):
+    def _enter(_c, _j, _l, search, typed, data, fragment, href):
         trig = ctx.triggered_id
         me = member(data)
+        skip = (no_update,) * 5
         try:
             if trig == ids.ROOM_CREATE:
                 code, key = rooms.create(_client())
                 return ({"code": code, "role": "teacher", "key": key, "seen": 0, "board": -1},
-                        f"Room {R.show_code(code)} is open: show the class its link or QR code.")
+                        f"Room {R.show_code(code)} is open: show the class its link or QR "
+                        f"code.", no_update, recovery_block(code, key, href), no_update)
             if trig == ids.ROOM_JOIN:
-                code = rooms.join(typed, _client())
-                return ({"code": code, "role": "student", "student": secrets.token_urlsafe(16),
-                         "seen": 0}, f"You joined room {R.show_code(code)}.")
+                token = student_token(data)
+                code = rooms.join(typed, _client(), token)
+                return ({"code": code, "role": "student", "student": token, "seen": 0},
+                        f"You joined room {R.show_code(code)}.", no_update, None, no_update)
             if trig == ids.ROOM_LEAVE:
                 if me is not None and me["role"] == "teacher":
-                    rooms.close(me["code"], me["key"])   # the teacher's leaving closes it
-                    return None, f"Room {R.show_code(me['code'])} is closed."
-                return None, "You left the room."
+                    rooms.close(me["code"], me["key"], _client())  # the teacher's leaving closes it
+                    return (None, f"Room {R.show_code(me['code'])} is closed.", no_update,
+                            None, no_update)
+                return None, "You left the room.", no_update, None, no_update
+            back = parse_recovery(fragment)
+            if back is not None:                # the teacher's recovery link
+                code = rooms.recover(back[0], back[1], _client())
+                return ({"code": code, "role": "teacher", "key": back[1], "seen": 0,
+                         "board": -1}, f"You manage room {R.show_code(code)} again.",
+                        no_update, None, "")
             wanted = dict(state.classroom_query(search)).get("room")
             if not wanted:
-                return no_update, no_update
+                return skip
             code = R.clean_code(wanted)
             if me is not None and me["code"] == code:
-                return no_update, no_update
-            code = rooms.join(code, _client())
-            return ({"code": code, "role": "student", "student": secrets.token_urlsafe(16),
-                     "seen": 0}, f"You joined room {R.show_code(code)}.")
+                return skip
+            token = student_token(data)
+            code = rooms.join(code, _client(), token)
+            return ({"code": code, "role": "student", "student": token, "seen": 0},
+                    f"You joined room {R.show_code(code)}.", no_update, None, no_update)
         except R.RoomError as exc:
-            return no_update, str(exc)
+            # beside the join box, and the entry opened so that it shows
+            return (no_update, str(exc), True, no_update,
+                    "" if parse_recovery(fragment) else no_update)
 
     @app.callback(Output(ids.ROOM_BAR, "hidden"), Output(ids.ROOM_TITLE, "children"),
                   Output(ids.ROOM_INFO, "children"), Output(ids.ROOM_TEACHER, "hidden"),
@@ -173,53 +270,51 @@ def register(app, rooms: R.Rooms | None = None) -> R.Rooms:
         if me is None:
             return True, "", None, True, True, True
         code = me["code"]
-        link = f"/?room={code}"
-        info = [html.Span("Join link: "), html.A(link, href=link, id=ids.ROOM_LINK,
-                                                 className="room-link")]
-        if me["role"] == "teacher":
-            try:
-                src = qr.link_qr_src(href, link)
-                info.append(html.Img(src=src, id=ids.ROOM_QR, className="room-qr",
-                                     alt=f"QR code of the join link of room {R.show_code(code)}"))
-            except ValueError:
-                pass
-        else:
-            info.append(html.Span(" Your page follows the designs the teacher pushes."))
         return (False, f"Class room {R.show_code(code)}"
                        + (" (you teach)" if me["role"] == "teacher" else ""),
-                info, me["role"] != "teacher", me["role"] != "student", False)
+                room_info(code, me["role"], href), me["role"] != "teacher",
+                me["role"] != "student", False)
 
     @app.callback(Output(ids.URL, "search", allow_duplicate=True),
                   Output(ids.ROOM_STORE, "data", allow_duplicate=True),
                   Output(ids.ROOM_BOARD, "children"), Output(ids.ROOM_PICK, "options"),
                   Output(ids.ROOM_POLL, "interval"),
                   Output(ids.ROOM_STATUS, "children", allow_duplicate=True),
+                  Output(ids.ROOM_JOIN_STATUS, "children", allow_duplicate=True),
+                  Output(ids.ROOM_ENTRY, "open", allow_duplicate=True),
                   Input(ids.ROOM_POLL, "n_intervals"), State(ids.ROOM_STORE, "data"),
                   State(ids.URL, "search"), State(ids.ROOM_POLL, "interval"),
                   prevent_initial_call=True)
     def _poll(_n, data, search, interval):
         me = member(data)
         if me is None:
-            return no_update, no_update, no_update, no_update, no_update, no_update
+            return (no_update,) * 8
         slower = int(min(POLL_MAX_MS, max(POLL_MS, (interval if isinstance(
             interval, (int, float)) else POLL_MS) * BACKOFF)))
+        quiet = (no_update, no_update, no_update, no_update, slower, no_update, no_update,
+                 no_update)
         try:
-            info = rooms.info(me["code"])
+            info = rooms.watch(me["code"], me.get("student") or me.get("key"), _client())
             if me["role"] == "student":
                 if info["push_version"] <= me["seen"]:
-                    return no_update, no_update, no_update, no_update, slower, no_update
+                    return quiet
                 pushed = rooms.pushed(me["code"])
                 me["seen"] = pushed["version"]
                 return (_design_query(pushed["controller"], pushed["params"], search), me,
-                        no_update, no_update, POLL_MS, "The teacher's design arrived.")
+                        no_update, no_update, POLL_MS, "The teacher's design arrived.",
+                        no_update, no_update)
             if info["board_version"] == me["board"]:
-                return no_update, no_update, no_update, no_update, slower, no_update
-            version, entries = rooms.board(me["code"], me["key"])
+                return quiet
+            version, entries = rooms.board(me["code"], me["key"], _client())
             me["board"] = version
             return (no_update, me, board_table(entries, info["challenge"]),
-                    pick_options(entries), POLL_MS, no_update)
-        except R.RoomError as exc:
-            return no_update, None, no_update, no_update, no_update, str(exc)
+                    pick_options(entries), POLL_MS, no_update, no_update, no_update)
+        except R.RoomBusy as exc:          # still a member: say so in the bar, poll slower
+            return (no_update, no_update, no_update, no_update, POLL_MAX_MS, str(exc),
+                    no_update, no_update)
+        except R.RoomError as exc:         # the room is gone: out, and said beside the box
+            return (no_update, None, no_update, no_update, no_update, no_update, str(exc),
+                    True)
 
     @app.callback(Output(ids.ROOM_STATUS, "children", allow_duplicate=True),
                   Input(ids.ROOM_PUSH, "n_clicks"), State(ids.ROOM_STORE, "data"),
@@ -230,46 +325,52 @@ def register(app, rooms: R.Rooms | None = None) -> R.Rooms:
             return no_update if not n else "Only the room's teacher can push a design."
         controller, params, _ = views.design_from_store(design)
         try:
-            version = rooms.push(me["code"], me["key"], controller, params)
+            version = rooms.push(me["code"], me["key"], controller, params, _client())
         except R.RoomError as exc:
-            return str(exc)
+            return f"Not pushed: {exc}"
         return f"Pushed to the class (push {version})."
 
-    @app.callback(Output(ids.ROOM_STATUS, "children", allow_duplicate=True),
+    @app.callback(Output(ids.ROOM_SUBMIT_STATUS, "children"),
                   Input(ids.ROOM_SUBMIT, "n_clicks"), State(ids.ROOM_NAME, "value"),
                   State(ids.ROOM_STORE, "data"), State(ids.DESIGN_STORE, "data"),
+                  running=[(Output(ids.ROOM_SUBMIT, "disabled"), True, False)],
                   prevent_initial_call=True)
     def _submit(n, name, data, design):
         me = member(data)
         if not n:
             return no_update
         if me is None or me["role"] != "student":
-            return "Join a room as a student to submit."
+            return "Not submitted: join a room as a student to submit."
         controller, params, _ = views.design_from_store(design)
         try:
             entry = rooms.submit(me["code"], me["student"], name, controller, params,
                                  _client())
         except R.RoomError as exc:
-            return str(exc)
+            return submit_failure(exc)
         att = "—" if entry["attenuation_pct"] is None else f"{entry['attenuation_pct']:.1f} %"
         return (f"Submitted as {entry['name']}: attenuation {att}, "
                 f"{'passes' if entry['passed'] else 'does not pass'} the challenge.")
 
     @app.callback(Output(ids.URL, "search", allow_duplicate=True),
                   Output(ids.ROOM_STATUS, "children", allow_duplicate=True),
-                  Input(ids.ROOM_LOAD, "n_clicks"), State(ids.ROOM_PICK, "value"),
-                  State(ids.ROOM_STORE, "data"), State(ids.URL, "search"),
-                  prevent_initial_call=True)
-    def _load(n, name, data, search):
+                  Input(ids.ROOM_LOAD, "n_clicks"), Input(ids.ROOM_REMOVE, "n_clicks"),
+                  State(ids.ROOM_PICK, "value"), State(ids.ROOM_STORE, "data"),
+                  State(ids.URL, "search"), prevent_initial_call=True)
+    def _load(n, n_remove, name, data, search):
         me = member(data)
-        if not n:
+        removing = ctx.triggered_id == ids.ROOM_REMOVE
+        if not (n_remove if removing else n):
             return no_update, no_update
+        verb = "remove" if removing else "load"
         if me is None or me["role"] != "teacher":
-            return no_update, "Only the room's teacher can load a submission."
+            return no_update, f"Only the room's teacher can {verb} a submission."
         if not isinstance(name, str):
-            return no_update, "Pick a submission to load."
+            return no_update, f"Pick a submission to {verb}."
         try:
-            entry = rooms.submission(me["code"], me["key"], name)
+            if removing:
+                gone = rooms.remove(me["code"], me["key"], name, _client())
+                return no_update, f"Removed {gone}'s submission."
+            entry = rooms.submission(me["code"], me["key"], name, _client())
         except R.RoomError as exc:
             return no_update, str(exc)
         return (_design_query(entry["controller"], entry["params"], search),

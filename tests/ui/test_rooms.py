@@ -156,3 +156,233 @@ def test_redis_rooms(redis_server):
     with pytest.raises(R.RoomError, match="teacher"):
         rooms.board(code, "nope")
     assert rooms._count() == 1
+
+
+# -- a class behind one address (issue 25) ------------------------------------------------
+
+def _tokens(n):
+    return [f"student-token-{k:04d}-{'x' * 8}" for k in range(n)]
+
+
+def _class_behind_one_router(rooms):
+    """40 students, one address, each with its own token: join, follow a push, submit."""
+    code, key = rooms.create("10.1.1.1")
+    rooms.push(code, key, "smc", DEFAULTS)
+    for token in _tokens(40):
+        assert rooms.join(R.show_code(code).lower(), "10.1.1.1", token) == code
+        assert rooms.watch(code, token, "10.1.1.1")["push_version"] == 1
+        assert rooms.pushed(code)["controller"] == "smc"
+    for k, token in enumerate(_tokens(40)):
+        rooms.submit(code, token, f"student {k}", "leadlag", _gain(3.0 + k % 5), "10.1.1.1")
+    _, board = rooms.board(code, key)
+    assert len(board) == 40
+
+
+def test_forty_students_behind_one_address_all_join(rooms):
+    _class_behind_one_router(rooms)
+
+
+def test_the_address_is_only_a_coarse_flood_guard(rooms):
+    code, _ = rooms.create("t")
+    n, window = R.RATE_LIMITS["flood"]
+    assert n >= 200 and window <= 60.0        # at least 200 joins a minute from one address
+    t = rooms.now()
+    rooms.now = lambda: t - t % window + 1.0  # the start of a window
+    for k in range(n):
+        rooms.join(code, "one-router", f"token-{k:05d}")
+    with pytest.raises(R.RoomBusy, match="Too many"):
+        rooms.join(code, "one-router", "token-late")
+    rooms.join(code, "another-router", "token-late")
+
+
+def test_a_flood_of_wrong_codes_from_one_address_is_refused(rooms):
+    code, _ = rooms.create("t")
+    t = rooms.now()
+    window = R.RATE_LIMITS["miss"][1]
+    rooms.now = lambda: t - t % window + 1.0
+    said = {"no room": 0, "too many": 0}
+    for k in range(1000):
+        wrong = R.new_code()
+        with pytest.raises(R.RoomError) as err:
+            rooms.join(wrong, "attacker", f"tok-{k:05d}")
+        said["too many" if isinstance(err.value, R.RoomBusy) else "no room"] += 1
+    assert said["no room"] <= R.RATE_LIMITS["miss"][0]
+    assert said["too many"] >= 1000 - R.RATE_LIMITS["miss"][0]
+    # locked out: the right code is refused too (no hint of which codes exist) ...
+    with pytest.raises(R.RoomBusy):
+        rooms.join(code, "attacker", "tok-right")
+    # ... and the refused attempts were not counted: the next window opens the address
+    bucket, n, _ = rooms._bucket("miss", "attacker")
+    assert rooms._peek(bucket) == n
+    rooms.now = lambda: t - t % window + window + 1.0
+    assert rooms.join(code, "attacker", "tok-right") == code
+
+
+def test_polls_and_teacher_actions_cannot_guess_codes(rooms):
+    code, key = rooms.create("t")
+    n = R.RATE_LIMITS["miss"][0]
+    for _ in range(n):
+        with pytest.raises(R.RoomError, match="no open room"):
+            rooms.watch(R.new_code(), "poller-token", "guesser")
+    with pytest.raises(R.RoomBusy):
+        rooms.watch(code, "poller-token", "guesser")
+    with pytest.raises(R.RoomBusy):
+        rooms.board(code, key, "guesser")
+    assert rooms.board(code, key, "teacher-address")[0] == 0
+
+
+def test_a_student_retrying_does_not_extend_the_lockout(rooms):
+    code, _ = rooms.create("t")
+    n, window = R.RATE_LIMITS["join"]
+    t = rooms.now()
+    rooms.now = lambda: t - t % window + 1.0
+    for _ in range(n):
+        rooms.join(code, "router", "one-token-aaaa")
+    for _ in range(30):                        # a client retrying every 2 s
+        with pytest.raises(R.RoomBusy):
+            rooms.join(code, "router", "one-token-aaaa")
+    rooms.now = lambda: t - t % window + window + 1.0
+    assert rooms.join(code, "router", "one-token-aaaa") == code
+
+
+# -- moderation ---------------------------------------------------------------------------
+
+def test_one_name_per_student_a_rename_replaces_it(rooms):
+    code, key = rooms.create("t")
+    rooms.submit(code, "student-aaaa", "Ada", "leadlag", _gain(3.0), "a")
+    rooms.submit(code, "student-aaaa", "Ada L", "leadlag", _gain(4.0), "a")
+    names = [e["name"] for e in rooms.board(code, key)[1]]
+    assert names == ["Ada L"]
+    # the old name is free again
+    rooms.submit(code, "student-bbbb", "ada", "leadlag", _gain(3.0), "b")
+    assert sorted(e["name"] for e in rooms.board(code, key)[1]) == ["Ada L", "ada"]
+
+
+def test_one_token_cannot_fill_the_room(rooms, monkeypatch):
+    monkeypatch.setattr(R, "MAX_SUBMISSIONS", 3)
+    code, key = rooms.create("t")
+    for k in range(10):
+        rooms.submit(code, "student-aaaa", f"name {k}", "leadlag", DEFAULTS, "a")
+    assert len(rooms.board(code, key)[1]) == 1
+    for k in range(2):
+        rooms.submit(code, f"student-{k:04d}-b", f"other {k}", "leadlag", DEFAULTS, "a")
+
+
+@pytest.mark.parametrize("twin", ["ＡＤＡ", "ADA", "Ada", "ａｄａ", "ada"])
+def test_look_alike_names_are_one_name(rooms, twin):
+    code, _ = rooms.create("t")
+    rooms.submit(code, "student-aaaa", "ada", "leadlag", DEFAULTS, "a")
+    with pytest.raises(R.RoomError, match="taken"):
+        rooms.submit(code, "student-bbbb", twin, "leadlag", DEFAULTS, "b")
+
+
+def test_the_teacher_removes_a_submission(rooms):
+    code, key = rooms.create("t")
+    rooms.submit(code, "student-aaaa", "Ada", "leadlag", DEFAULTS, "a")
+    rooms.submit(code, "student-bbbb", "Bo", "leadlag", DEFAULTS, "b")
+    v0 = rooms.board(code, key)[0]
+    with pytest.raises(R.RoomError, match="teacher"):
+        rooms.remove(code, "not-the-key", "Ada")
+    assert rooms.remove(code, key, "ＡＤＡ") == "Ada"
+    version, board = rooms.board(code, key)
+    assert version == v0 + 1 and [e["name"] for e in board] == ["Bo"]
+    with pytest.raises(R.RoomError, match="No such"):
+        rooms.remove(code, key, "Ada")
+
+
+def test_the_teacher_recovers_the_room_with_the_key(rooms):
+    code, key = rooms.create("t")
+    assert rooms.recover(R.show_code(code), key, "t") == code
+    with pytest.raises(R.RoomError, match="teacher"):
+        rooms.recover(code, key[:-2] + "xx", "t")
+
+
+# -- the store's breaker ------------------------------------------------------------------
+
+class StalledServer:
+    """A TCP server that accepts connections and never answers (a stalled Redis)."""
+
+    def __init__(self):
+        import socket
+        import threading
+
+        self.sock = socket.socket()
+        self.sock.bind(("127.0.0.1", 0))
+        self.sock.listen(64)
+        self.url = f"redis://127.0.0.1:{self.sock.getsockname()[1]}/0"
+        self.accepted = []
+        self._t = threading.Thread(target=self._run, daemon=True)
+        self._t.start()
+
+    def _run(self):
+        while True:
+            try:
+                conn, _ = self.sock.accept()
+            except OSError:
+                return
+            self.accepted.append(conn)
+
+    def close(self):
+        self.sock.close()
+        for c in self.accepted:
+            c.close()
+
+
+@pytest.fixture
+def stalled():
+    s = StalledServer()
+    yield s
+    s.close()
+
+
+def test_a_stalled_store_fails_fast_through_the_breaker(stalled):
+    rooms = R.RedisRooms(stalled.url)
+    assert R.REDIS_TIMEOUT_S < 0.3             # one socket timeout, and no retries
+    with pytest.raises(R.RoomUnavailable) as err:
+        rooms.join(R.new_code(), "a", "token-aaaa")
+    assert "cannot be reached" in str(err.value)
+    tried = len(stalled.accepted)
+    assert tried == 1
+    # while the breaker is open no call touches the store
+    for action in (lambda: rooms.create("t"), lambda: rooms.info(R.new_code()),
+                   lambda: rooms.submit(R.new_code(), "student-aaaa", "Ada", "leadlag",
+                                        DEFAULTS, "a")):
+        with pytest.raises(R.RoomUnavailable):
+            action()
+    assert len(stalled.accepted) == tried
+    rooms.breaker.retry_after_s = 0.0
+    rooms.breaker._down_until = 0.0
+    with pytest.raises(R.RoomUnavailable):
+        rooms.info(R.new_code())
+    assert rooms.breaker.failures == 2
+
+
+@pytest.mark.redis
+def test_a_refused_store_is_unavailable(redis_server):
+    rooms = R.RedisRooms(redis_server.url)
+    code, _ = rooms.create("t")
+    redis_server.stop()
+    with pytest.raises(R.RoomUnavailable):
+        rooms.info(code)
+    assert rooms.breaker.down
+
+
+
+@pytest.mark.redis
+def test_forty_students_behind_one_address_on_redis(redis_server):
+    _class_behind_one_router(R.RedisRooms(redis_server.url))
+
+
+@pytest.mark.redis
+def test_a_wrong_code_flood_on_redis(redis_server):
+    rooms = R.RedisRooms(redis_server.url)
+    rooms.create("t")
+    refused = 0
+    for k in range(1000):
+        try:
+            rooms.join(R.new_code(), "attacker", f"tok-{k:05d}")
+        except R.RoomBusy:
+            refused += 1
+        except R.RoomError:
+            pass
+    assert refused >= 1000 - 2 * R.RATE_LIMITS["miss"][0]   # a window may turn over

@@ -17,6 +17,7 @@ from ..kinds import CONTROLLERS
 from ..params import ALL_PARAMS, clean_controller
 from ..record import RecordError
 from . import (
+    address,
     dataview,
     design_panel,
     designtools,
@@ -359,7 +360,7 @@ def register(app, memo=None) -> None:
             # hidden: a permalink change sends nothing back (an empty answer)
             return no_update, (True if ctx.triggered_id == ids.QR_TOGGLE else no_update)
         try:
-            return qr.link_qr_src(page, link), False
+            return qr.link_qr_src(address.base_of(page) or page, link), False
         except ValueError:
             return "", False
 

@@ -19,9 +19,14 @@ READOUT = "#attenuation-value"
 @pytest.fixture
 def server(tmp_path, monkeypatch):
     from tests.security.test_gunicorn import Gunicorn
+    from tests.servers import free_port
 
     monkeypatch.setenv("QCAR_ROOMS_DIR", str(tmp_path / "rooms"))
-    g = Gunicorn(tmp_path)
+    port = free_port()
+    # the class's address differs from the teacher's page (127.0.0.1): links and the QR
+    # code must carry the public one
+    g = Gunicorn(tmp_path, port=port, env={"QCAR_PUBLIC_URL": f"http://localhost:{port}"})
+    g.public_url = f"http://localhost:{port}"
     try:
         g.wait_ready()
         yield g
@@ -38,6 +43,26 @@ def second_browser():
         drv.quit()
 
 
+def decode_qr(png: bytes) -> list[str]:
+    """The texts of the QR codes in a PNG (zbar, through pyzbar)."""
+    import io
+
+    from PIL import Image
+    from pyzbar.pyzbar import decode
+
+    return [d.data.decode() for d in decode(Image.open(io.BytesIO(png)).convert("L"))]
+
+
+def _qr_texts(drv) -> list[str] | None:
+    """The room QR code's texts from a screenshot of it (None while it is being redrawn)."""
+    from selenium.common.exceptions import NoSuchElementException, StaleElementReferenceException
+
+    try:
+        return decode_qr(drv.find_element("id", "room-qr").screenshot_as_png) or None
+    except (NoSuchElementException, StaleElementReferenceException):
+        return None
+
+
 def _shown(drv, sel) -> bool:
     found = drv.find_elements("css selector", sel)
     return bool(found) and found[0].is_displayed()
@@ -51,11 +76,15 @@ def test_teacher_and_student(dash_duo, server, second_browser):
     teacher.find_element("id", "room-create").click()
     until(lambda: _shown(teacher, "#room-link"), timeout=20)
     href = teacher.find_element("id", "room-link").get_attribute("href")
-    assert "room=" in href and href.startswith(server.url)
+    assert "room=" in href and href.startswith(server.public_url + "/")
     code = href.split("room=")[1]
     assert len(code) == 8
     assert teacher.find_element("id", "room-qr").get_attribute("src").startswith(
         "data:image/svg+xml")
+    # the QR code as a phone reads it: decoded from the pixels on screen
+    decoded = until(lambda: _qr_texts(teacher), timeout=20)
+    assert decoded == [href] and decoded[0].startswith(server.public_url)
+    assert "teach=" in _text(teacher, "#room-recovery")    # the teacher link, shown once
     assert _shown(teacher, "#room-push") and not _shown(teacher, "#room-submit")
 
     student.get(href)
@@ -80,7 +109,8 @@ def test_teacher_and_student(dash_duo, server, second_browser):
     box = student.find_element("id", "room-name")
     box.send_keys("Ada <b>L</b>")
     student.find_element("id", "room-submit").click()
-    until(lambda: "Submitted as Ada <b>L</b>" in _text(student, "#room-status"), timeout=20)
+    until(lambda: "Submitted as Ada <b>L</b>" in _text(student, "#room-submit-status"),
+          timeout=20)
     until(lambda: "Ada <b>L</b>" in _text(teacher, "#room-board"), timeout=10)
     row = _text(teacher, "#room-board tbody tr")
     assert "smc" in row and "%" in row and " A" in row

@@ -41,13 +41,15 @@ SOAK_CLIENTS = 10
 class Gunicorn:
     """``gunicorn -c gunicorn.conf.py -b 127.0.0.1:<free port> app:server`` in its own session."""
 
-    def __init__(self, tmp: Path):
-        self.port = free_port()
+    def __init__(self, tmp: Path, port: int | None = None, env: dict | None = None):
+        self.port = port or free_port()
         self.url = f"http://127.0.0.1:{self.port}"
+        extra = env or {}
         env = dict(os.environ, QCAR_CACHE_DIR=str(tmp / "cache"), QCAR_JOBS_DIR=str(tmp / "jobs"),
                    WEB_CONCURRENCY=str(WORKERS), GUNICORN_THREADS=str(THREADS),
                    PORT=str(self.port), QCAR_SECRET_KEY="test-" + "s" * 40)
         env.pop("REDIS_URL", None)
+        env.update(extra)
         self.log_path = tmp / "gunicorn.log"
         self._log = open(self.log_path, "wb")
         self.proc = subprocess.Popen(

@@ -10,13 +10,16 @@ def create_app(**dash_kwargs):
     """Build the dashboard's ``dash.Dash`` app (layout + callbacks); kwargs go to ``Dash``.
 
     Caching (:mod:`.cache`) and the studies' background manager (:mod:`.background`) follow
-    the environment: ``REDIS_URL``, ``QCAR_CACHE_DIR``, ``QCAR_JOBS_DIR``.  A
+    the environment: ``REDIS_URL``, ``QCAR_CACHE_DIR``, ``QCAR_JOBS_DIR``; the rooms
+    ``QCAR_ROOMS_REDIS_URL`` (:mod:`.rooms`), links ``QCAR_PUBLIC_URL``, a proxy in front
+    ``QCAR_BEHIND_PROXY`` (:mod:`.address`), compression ``QCAR_COMPRESS`` (:mod:`.transfer`).  A
     ``background_callback_manager`` keyword (None: studies run inline) replaces the
     environment's; :func:`.background.manager_of` gives the one the app uses.
     """
     import dash
 
     from . import (
+        address,
         background,
         cache,
         callbacks,
@@ -28,6 +31,7 @@ def create_app(**dash_kwargs):
         state_sync,
         studies_tab,
         throttle,
+        transfer,
     )
 
     if "background_callback_manager" in dash_kwargs:
@@ -48,7 +52,9 @@ def create_app(**dash_kwargs):
     classroom.register(app, memo)
     fuzzy_panel.register(app, memo)
     studies_tab.register(app, memo, manager)
+    transfer.install(app.server)
     security.install(app.server)
+    address.install(app.server)     # ProxyFix outermost: only with QCAR_BEHIND_PROXY=1
     return app
 
 

@@ -1,0 +1,11 @@
+# The compose `proxy`: Debian's nginx (the same package as the docs' topology without Docker)
+# with deploy/nginx.conf. Build context: the repository root.
+FROM debian:bookworm-slim
+RUN apt-get update \
+ && DEBIAN_FRONTEND=noninteractive apt-get install -y --no-install-recommends nginx-light \
+ && rm -rf /var/lib/apt/lists/*
+COPY deploy/nginx.conf /etc/nginx/nginx.conf
+COPY deploy/qcar-upstream.compose.conf /etc/nginx/qcar-upstream.conf
+RUN nginx -t
+EXPOSE 8080
+CMD ["nginx", "-g", "daemon off;"]

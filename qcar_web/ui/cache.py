@@ -15,7 +15,7 @@ hash of the arguments.  When the backend fails (Redis down, refused, timing out,
 disk), the wrapper computes the value instead, logs one warning line (then at most one every
 :data:`WARN_EVERY_S`) and leaves the backend alone for :data:`RETRY_AFTER_S` before trying
 again.  The state of that breaker lives on the :class:`Memo` instance (one per app), never
-at module level.
+at module level (the breaker is :class:`.breaker.Breaker`, the room store's too).
 """
 from __future__ import annotations
 
@@ -26,11 +26,12 @@ import os
 import pickle
 import tempfile
 import threading
-import time
 from pathlib import Path
 
 from flask_caching import Cache
 from flask_caching.backends.filesystemcache import FileSystemCache
+
+from .breaker import RETRY_AFTER_S, WARN_EVERY_S, Breaker
 
 log = logging.getLogger("qcar_web.cache")
 
@@ -41,10 +42,6 @@ REDIS_READ_TIMEOUT_S = 0.5
 DEFAULT_TIMEOUT_S = 24 * 3600
 #: Files kept by the FileSystemCache before it prunes (each entry is ~100-250 KB).
 FILE_THRESHOLD = 500
-#: After a backend failure, skip the backend this long, s, before trying it again.
-RETRY_AFTER_S = 10.0
-#: At most one outage warning per this many seconds (per process).
-WARN_EVERY_S = 60.0
 KEY_PREFIX = "qcar:"
 _SCALARS = (str, int, float, bool, type(None))
 
@@ -199,14 +196,27 @@ class Memo:
                  logger: logging.Logger | None = None):
         self.cache = cache
         self.namespace = namespace or ("nocache" if cache is None else code_fingerprint())
-        self.retry_after_s = retry_after_s
-        self.warn_every_s = warn_every_s
         self.log = logger or log
         self.stats = {"hits": 0, "misses": 0, "errors": 0}
         self._lock = threading.Lock()
-        self._down_until = 0.0
-        self._warned_at = -math.inf
-        self._down = False
+        self.breaker = Breaker("cache", retry_after_s, warn_every_s, self.log,
+                               "computing without it")
+
+    @property
+    def retry_after_s(self) -> float:
+        return self.breaker.retry_after_s
+
+    @retry_after_s.setter
+    def retry_after_s(self, value: float) -> None:
+        self.breaker.retry_after_s = value
+
+    @property
+    def warn_every_s(self) -> float:
+        return self.breaker.warn_every_s
+
+    @warn_every_s.setter
+    def warn_every_s(self, value: float) -> None:
+        self.breaker.warn_every_s = value
 
     def key(self, name: str, args: tuple) -> str:
         check_scalars(args)
@@ -239,7 +249,7 @@ class Memo:
 
     # --- backend access with a breaker ----------------------------------------------------
     def _usable(self) -> bool:
-        return self.cache is not None and time.monotonic() >= self._down_until
+        return self.cache is not None and self.breaker.usable()
 
     def _get(self, key):
         if self.cache is None:
@@ -274,24 +284,8 @@ class Memo:
             self.stats[what] += 1
 
     def _failed(self, exc: Exception) -> None:
-        now = time.monotonic()
-        with self._lock:
-            self.stats["errors"] += 1
-            self._down_until = now + self.retry_after_s
-            first = not self._down
-            self._down = True
-            warn = first or now - self._warned_at >= self.warn_every_s
-            if warn:
-                self._warned_at = now
-        if warn:
-            detail = (str(exc).splitlines() or [""])[0][:200]
-            self.log.warning("qcar-web cache unavailable (%s: %s); computing without it, "
-                             "retrying every %g s", type(exc).__name__, detail,
-                             self.retry_after_s)
+        self._count("errors")
+        self.breaker.failed(exc)
 
     def _recovered(self) -> None:
-        if self._down:
-            with self._lock:
-                was, self._down = self._down, False
-            if was:
-                self.log.warning("qcar-web cache reachable again")
+        self.breaker.recovered()

@@ -5,12 +5,13 @@
 - compression (flask-compress: brotli or gzip, as the browser accepts) of HTML, JS, CSS, JSON
   and SVG answers, the callbacks' included; on unless ``QCAR_BEHIND_PROXY=1`` (the proxy
   compresses: ``deploy/nginx.conf``), ``QCAR_COMPRESS=0/1`` decides otherwise.  The
-  fingerprinted assets are compressed once per process (:class:`AssetCache`: plotly.js alone
-  is 4.8 MB), everything else on each answer;
+  component suites and fingerprinted assets are compressed once per process
+  (:class:`AssetCache`: plotly.js alone is 4.8 MB), everything else on each answer;
 - ``Cache-Control: public, max-age=31536000, immutable`` on fingerprinted assets: Dash's
   component suites (a version and a modification time in the file name) and the assets
   folder's files requested with their ``?m=<modification time>``; a reload then fetches only
-  the page, its layout and the first callbacks' answers.
+  the page, its layout and the first callbacks' answers (and revalidates the two async
+  chunks Dash names without a fingerprint: 304s); the favicon is kept a day.
 
 The compressed copies live on the app instance (one per process), never at module level.
 """
@@ -29,6 +30,8 @@ COMPRESS_MIMETYPES = ["text/html", "text/css", "text/plain", "text/javascript",
 #: Compressed fingerprinted assets kept per process, bytes.
 ASSET_CACHE_BYTES = 48 * 1024 * 1024
 SUITES_PREFIX = "/_dash-component-suites/"
+FAVICON = "/_favicon.ico"
+FAVICON_MAX_AGE_S = 86400
 ASSETS_PREFIX = "/assets/"
 
 
@@ -50,10 +53,17 @@ def fingerprinted(path: str, args) -> bool:
     return path.startswith(ASSETS_PREFIX) and "m" in args
 
 
+def fixed_for_the_process(path: str, args) -> bool:
+    """Whether the answer to ``path`` cannot change while the process runs: the component
+    suites (files of the installed packages, the async chunks such as plotly.min.js without
+    a fingerprint included) and the fingerprinted assets."""
+    return path.startswith(SUITES_PREFIX) or fingerprinted(path, args)
+
+
 class AssetCache:
-    """flask-compress's cache backend, keeping only the fingerprinted assets' compressed
-    bytes (keys of :func:`cache_key` starting ``!`` are never stored), at most
-    :data:`ASSET_CACHE_BYTES`."""
+    """flask-compress's cache backend, keeping only the compressed bytes of answers
+    :func:`fixed_for_the_process` (keys of :func:`cache_key` starting ``!`` are never
+    stored), at most :data:`ASSET_CACHE_BYTES`."""
 
     def __init__(self, limit: int = ASSET_CACHE_BYTES):
         self.limit = limit
@@ -75,9 +85,9 @@ class AssetCache:
 
 
 def cache_key(request) -> str:
-    """The compressed-copy key of a request: its path and query when fingerprinted, else a
-    key that is never stored."""
-    if fingerprinted(request.path, request.args):
+    """The compressed-copy key of a request: its path and query when its answer is
+    :func:`fixed_for_the_process`, else a key that is never stored."""
+    if fixed_for_the_process(request.path, request.args):
         return request.full_path
     return "!"
 
@@ -101,6 +111,8 @@ def install(server, environ=None) -> bool:
     def _cache_headers(response):
         if response.status_code == 200 and fingerprinted(request.path, request.args):
             response.headers["Cache-Control"] = IMMUTABLE
+        elif response.status_code == 200 and request.path == FAVICON:
+            response.headers["Cache-Control"] = f"public, max-age={FAVICON_MAX_AGE_S}"
         return response
 
     return compress

@@ -44,6 +44,7 @@ def test_fingerprinted_assets_are_cached_for_a_year(client):
         r = client.get(path)
         assert r.status_code == 200
         assert r.headers["Cache-Control"] == transfer.IMMUTABLE, path
+    assert client.get("/_favicon.ico").headers["Cache-Control"] == "public, max-age=86400"
     # the page, its layout and an asset without its fingerprint are revalidated
     for path in ["/", "/_dash-layout", assets[0].split("?")[0]]:
         assert "immutable" not in client.get(path).headers.get("Cache-Control", "")
@@ -57,6 +58,12 @@ def test_the_compressed_assets_are_kept_once_per_process(client):
     cache = client.application.extensions["qcar_compress"].cache
     assert any(path in k for k in cache.data) and cache.size <= transfer.ASSET_CACHE_BYTES
     assert not any("_dash-layout" in k for k in cache.data)   # answers are never kept
+    # nor an asset without its fingerprint (it may change on disk)
+    assert not transfer.fixed_for_the_process("/assets/style.css", {})
+    # the async chunks have no fingerprint but come from the installed packages
+    chunk = "/_dash-component-suites/plotly/package_data/plotly.min.js"
+    client.get(chunk, headers={"Accept-Encoding": "gzip"})
+    assert f"gzip;{chunk}?" in cache.data
 
 
 @pytest.mark.parametrize("env, want", [({}, True), ({"QCAR_BEHIND_PROXY": "1"}, False),

@@ -65,9 +65,17 @@ def main(argv=None) -> int:
                      help="passed to qcar_web.tools.montecarlo_bench.main")
     mcb.set_defaults(func=lambda a: int(importlib.import_module(
         "qcar_web.tools.montecarlo_bench").main(a.args) or 0))
+    for name, module, text in (
+            ("pageweight", "pageweight", "bytes of a first page load and a reload (Chromium)"),
+            ("classdrill", "classdrill", "a class of 40 on nginx + two app instances")):
+        cmd = sub.add_parser(name, help=text)
+        cmd.add_argument("args", nargs=argparse.REMAINDER,
+                         help=f"passed to qcar_web.tools.{module}.main")
+        cmd.set_defaults(func=lambda a, m=module: int(importlib.import_module(
+            f"qcar_web.tools.{m}").main(a.args) or 0))
     argv = sys.argv[1:] if argv is None else list(argv)
     # their options belong to their own parsers
-    if argv and argv[0] in ("bench", "perf", "montecarlo"):
+    if argv and argv[0] in ("bench", "perf", "montecarlo", "pageweight", "classdrill"):
         args = parser.parse_args(argv[:1])
         args.args = argv[1:]
     else:

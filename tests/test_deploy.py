@@ -50,3 +50,20 @@ def test_compose_has_the_school_topology():
     assert 'QCAR_BEHIND_PROXY: "1"' in text and "QCAR_ROOMS_REDIS_URL" in text
     assert "deploy/qcar-upstream.compose.conf" in (ROOT / "deploy" /
                                                    "proxy.Dockerfile").read_text()
+
+
+@pytest.mark.skipif(NGINX is None, reason="nginx is not installed (Debian package nginx-light)")
+def test_the_class_drill_runs_the_shipped_configuration(tmp_path):
+    """The drill's nginx is deploy/nginx.conf with only its port, upstreams and folders moved."""
+    from qcar_web.tools.classdrill import nginx_conf
+
+    conf = nginx_conf(tmp_path, 18080, [18081, 18082])
+    text, shipped = conf.read_text(), (ROOT / "deploy" / "nginx.conf").read_text()
+    assert "listen 127.0.0.1:18080;" in text and "server 127.0.0.1:18082" in \
+        (tmp_path / "qcar-upstream.conf").read_text()
+    for line in ("proxy_request_buffering on;", "client_body_timeout 10s;", "gzip on;"):
+        assert line in text and line in shipped
+    out = subprocess.run([NGINX, "-t", "-c", str(conf), "-p", str(tmp_path), "-g",
+                          f"pid {tmp_path / 'nginx.pid'};"],
+                         capture_output=True, text=True, timeout=60)
+    assert out.returncode == 0, out.stderr

@@ -67,6 +67,8 @@ RATE_LIMITS = {"join": (10, 60.0), "submit": (10, 60.0), "poll": (150, 60.0),
 REDIS_TIMEOUT_S = 0.2
 #: After a store failure, room calls fail at once this long, s, before the store is tried.
 STORE_RETRY_S = 3.0
+#: A room's Redis lock expires after LOCK_TIMEOUT_S and is waited for LOCK_WAIT_S at most, s.
+LOCK_TIMEOUT_S, LOCK_WAIT_S = 2.0, 1.0
 UNAVAILABLE = "The class room's server cannot be reached just now; try again in a moment."
 #: The challenge of a new room: at least this attenuation (%) with the whole run's peak
 #: phase current at most this (A).
@@ -613,7 +615,11 @@ return 1
         return int(self.r.zcard(self.PREFIX + "live"))
 
     def _locked(self, code):
-        return self.r.lock(self.PREFIX + "lock:" + code, timeout=10, blocking_timeout=10)
+        # a change holds it for milliseconds; one left behind by a crash or a restart (the
+        # append-only file keeps it) expires in LOCK_TIMEOUT_S, and nobody waits longer than
+        # LOCK_WAIT_S for it: a sync worker blocked on a room lock would hold up the pages
+        return self.r.lock(self.PREFIX + "lock:" + code, timeout=LOCK_TIMEOUT_S,
+                           blocking_timeout=LOCK_WAIT_S, sleep=0.01)
 
     def _peek(self, bucket):
         return int(self.r.get(f"{self.PREFIX}hits:{bucket}") or 0)

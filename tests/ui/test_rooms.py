@@ -386,3 +386,19 @@ def test_a_wrong_code_flood_on_redis(redis_server):
         except R.RoomError:
             pass
     assert refused >= 1000 - 2 * R.RATE_LIMITS["miss"][0]   # a window may turn over
+
+
+@pytest.mark.redis
+def test_a_lock_left_behind_expires_and_is_not_waited_for_long(redis_server):
+    """A Redis restart keeps a lock of a change in flight (the append-only file): it
+    expires in LOCK_TIMEOUT_S, and a change waits LOCK_WAIT_S for it at most, then says so."""
+    rooms = R.RedisRooms(redis_server.url)
+    code, key = rooms.create("t")
+    lock = rooms.PREFIX + "lock:" + code
+    assert redis_server.client.set(lock, "left-behind", px=int(R.LOCK_TIMEOUT_S * 1000))
+    with pytest.raises(R.RoomBusy):
+        rooms.push(code, key, "leadlag", DEFAULTS)
+    assert 0 < redis_server.client.pttl(lock) <= R.LOCK_TIMEOUT_S * 1000
+    assert not rooms.breaker.down              # a busy lock is no outage
+    redis_server.client.delete(lock)           # (as its expiry does)
+    assert rooms.push(code, key, "leadlag", DEFAULTS) == 1

@@ -1,7 +1,9 @@
 """A teacher and a student in two browsers against gunicorn with 2 workers (the rooms live in
 the host's shared store, so it does not matter which worker answers): the teacher opens a
 room, the student joins by the link, the teacher's push reaches the student within 3 s, the
-student's submission appears on the teacher's board, and the teacher loads it."""
+student's submission appears on the teacher's board, and the teacher loads it.  The join
+link and the room QR code (decoded from the screen with zbar) carry QCAR_PUBLIC_URL.  The
+same flow runs through Debian's nginx with deploy/nginx.conf (QCAR_BEHIND_PROXY=1)."""
 import time
 
 import pytest
@@ -68,7 +70,47 @@ def _shown(drv, sel) -> bool:
     return bool(found) and found[0].is_displayed()
 
 
+@pytest.fixture
+def proxied(tmp_path, monkeypatch):
+    """Debian's nginx with deploy/nginx.conf in front of gunicorn (QCAR_BEHIND_PROXY=1)."""
+    import shutil
+    import subprocess
+
+    from qcar_web.tools.classdrill import nginx_conf
+    from tests.security.test_gunicorn import Gunicorn
+    from tests.servers import free_port
+
+    nginx = shutil.which("nginx") or shutil.which("/usr/sbin/nginx")
+    if nginx is None:
+        pytest.skip("nginx is not installed (Debian package nginx-light)")
+    monkeypatch.setenv("QCAR_ROOMS_DIR", str(tmp_path / "rooms"))
+    port = free_port()
+    g = Gunicorn(tmp_path, env={"QCAR_PUBLIC_URL": f"http://localhost:{port}",
+                                "QCAR_BEHIND_PROXY": "1"})
+    conf = nginx_conf(tmp_path, port, [g.port])
+    proc = subprocess.Popen([nginx, "-c", str(conf), "-p", str(tmp_path), "-g",
+                             f"daemon off; pid {tmp_path / 'nginx.pid'};"],
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                            start_new_session=True)
+    try:
+        g.wait_ready()
+        g.url, g.public_url = f"http://127.0.0.1:{port}", f"http://localhost:{port}"
+        yield g
+    finally:
+        proc.terminate()
+        proc.wait(timeout=20)
+        g.stop()
+
+
 def test_teacher_and_student(dash_duo, server, second_browser):
+    _teacher_and_student(dash_duo, server, second_browser)
+
+
+def test_teacher_and_student_through_the_proxy(dash_duo, proxied, second_browser):
+    _teacher_and_student(dash_duo, proxied, second_browser)
+
+
+def _teacher_and_student(dash_duo, server, second_browser):
     teacher, student = dash_duo.driver, second_browser
     teacher.get(server.url + "/")
     until(lambda: "%" in text_of(dash_duo, READOUT), timeout=60)

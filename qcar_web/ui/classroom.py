@@ -12,6 +12,7 @@ from __future__ import annotations
 
 from dash import ClientsideFunction, Input, Output, State, ctx, dcc, html, no_update
 
+from ..goals import goal_values
 from . import ids, lessons, roomview, state, views
 
 #: The URL value of ``view`` that turns presentation mode on.
@@ -79,24 +80,83 @@ def lesson_bar() -> html.Section:
                                                               className="lesson-step")],
                  className="lesson-head"),
         html.P(id=ids.LESSON_TEXT, className="lesson-text", **{"aria-live": "polite"}),
+        goal_block(),
         html.Div([html.Button("◀ Back", id=ids.LESSON_PREV, n_clicks=0, type="button"),
                   html.Button("Next ▶", id=ids.LESSON_NEXT, n_clicks=0, type="button")],
                  className="lesson-nav"),
     ], id=ids.LESSON_BAR, className="lesson-bar", hidden=True)
 
 
+def goal_block() -> html.Div:
+    """A step's goal: what to reach, a live mark when it holds, hints one at a time (hidden
+    for a step without a goal)."""
+    return html.Div([
+        html.Div([html.Strong("Goal: "), html.Span(id=ids.LESSON_GOAL),
+                  html.Span(id=ids.LESSON_GOAL_STATUS, className="goal-status",
+                            role="status", **{"data-met": "false"})],
+                 className="goal-head"),
+        html.P(id=ids.LESSON_GOAL_PARTS, className="goal-parts"),
+        html.Div([html.Button("Hint", id=ids.LESSON_HINT_BUTTON, n_clicks=0, type="button",
+                              className="goal-hint-button"),
+                  html.Ol(id=ids.LESSON_HINT, className="goal-hints")], className="goal-hint-row"),
+        dcc.Store(id=ids.LESSON_GOAL_TRIGGER),
+    ], id=ids.LESSON_GOAL_BOX, className="lesson-goal", hidden=True)
+
+
+def goal_state(applied, controller: str, params: dict, measures, hints_asked: int,
+               lock=None) -> dict:
+    """What the goal box shows for the step ``applied`` (``[lesson, step]``) and the design
+    on screen (its cleaned ``params`` and the evaluation's ``measures``): ``{"hidden",
+    "text", "met", "status", "parts", "hints" (those revealed), "hint_label",
+    "hint_disabled", "next_disabled"}``.  ``hints_asked``: clicks of the hint button since
+    the step began; ``lock``: as :func:`lesson_state`'s."""
+    hide = {"hidden": True, "text": "", "met": False, "status": "", "parts": "",
+            "hints": [], "hint_label": "Hint", "hint_disabled": True, "next_disabled": None}
+    step, last = lessons.applied_step(applied)
+    if step is None or step.goal is None:
+        return hide
+    goal = step.goal
+    check = goal.check.check(goal_values(measures, controller, params))
+    shown = min(max(int(hints_asked or 0), 0), len(goal.hints))
+    more = len(goal.hints) - shown
+    return {"hidden": False, "text": goal.text, "met": check.met,
+            "status": "✓ met" if check.met else "not yet",
+            "parts": "; ".join(check.parts) + ".",
+            "hints": list(goal.hints[:shown]),
+            "hint_label": f"Hint ({more} left)" if more else "No more hints",
+            "hint_disabled": more == 0,
+            "next_disabled": last or (goal.required and not check.met)
+            or held(lock, applied[1])}
+
+
+def narrow_bar() -> html.Div:
+    """The narrowed view's bar (``show=`` in the link, :func:`.state.shown_controls`): what
+    the page keeps, and the way out (hidden on a full page)."""
+    return html.Div([html.Span(id=ids.NARROW_TEXT),
+                     html.A("Show every control", id=ids.NARROW_ALL, href="/",
+                            className="permalink")],
+                    id=ids.NARROW_BAR, className="narrow-bar", hidden=True)
+
+
 def main_blocks() -> list:
-    """The classroom's blocks above the tabs: the guided lesson."""
-    return [lesson_bar()]
+    """The classroom's blocks above the tabs: the narrowed view's bar, the guided lesson."""
+    return [narrow_bar(), lesson_bar()]
 
 
-def lesson_state(search, applied, move: int = 0) -> dict:
+def held(lock, k: int) -> bool:
+    """Whether a page at lesson step ``k`` is held there by the room's ``lock`` (the step
+    the teacher holds the class at: Next is shut from it on)."""
+    return isinstance(lock, int) and not isinstance(lock, bool) and k >= lock
+
+
+def lesson_state(search, applied, move: int = 0, lock=None) -> dict:
     """What the lesson bar shows for the link ``search``: ``{"hidden", "title", "step",
     "text", "search" (the link to go to, or None), "applied", "first", "last"}``.
 
     ``applied``: the ``(lesson, step)`` whose state was last put into the page; a step's
     state is applied once (when the link names a new step, or on back/next), so changing a
-    slider during a step keeps the change.  ``move``: -1 back, +1 next.
+    slider during a step keeps the change.  ``move``: -1 back, +1 next.  ``lock``: the step
+    a room's teacher holds the class at (a later step in the link is brought back to it).
     """
     keys = dict(state.classroom_query(search))
     hide = {"hidden": True, "title": "", "step": "", "text": "", "search": None,
@@ -108,6 +168,8 @@ def lesson_state(search, applied, move: int = 0) -> dict:
     except lessons.LessonError as exc:
         return {**hide, "hidden": False, "title": "Lesson", "text": str(exc)}
     k = min(max(lessons.step_of(les, keys.get("step")) + move, 1), len(les.steps))
+    if held(lock, k):
+        k = min(k, lock)
     step = les.steps[k - 1]
     now = [les.number, k]
     go = None
@@ -115,9 +177,11 @@ def lesson_state(search, applied, move: int = 0) -> dict:
         keep = [(a, b) for a, b in state.classroom_query(search) if a not in ("lesson", "step")]
         go = state.to_query(step.controller, step.params,
                             keep=[*keep, ("lesson", str(les.number)), ("step", str(k))])
+    goal_shut = step.goal is not None and step.goal.required    # until the goal callback says
+    hold = " (the teacher holds the class here)" if held(lock, k) else ""
     return {"hidden": False, "title": les.title, "step": f"step {k} of {len(les.steps)}: "
-            f"{step.title}", "text": step.text, "search": go, "applied": now,
-            "first": k == 1, "last": k == len(les.steps)}
+            f"{step.title}{hold}", "text": step.text, "search": go, "applied": now,
+            "first": k == 1, "last": k == len(les.steps) or goal_shut or bool(hold)}
 
 
 def sidebar_blocks() -> list:
@@ -143,25 +207,62 @@ def register(app, memo=None) -> None:
     from .cache import Memo
 
     memo = memo if memo is not None else Memo(None)
-    roomview.register(app)
+    roomview.register(app, memo=memo)
 
     @app.callback(Output(ids.LESSON_BAR, "hidden"), Output(ids.LESSON_TITLE, "children"),
                   Output(ids.LESSON_STEP, "children"), Output(ids.LESSON_TEXT, "children"),
                   Output(ids.PAGE_SEARCH, "data", allow_duplicate=True),
                   Output(ids.LESSON_STORE, "data"), Output(ids.LESSON_PREV, "disabled"),
                   Output(ids.LESSON_NEXT, "disabled"),
+                  Output(ids.LESSON_HINT_BUTTON, "n_clicks"),
                   Input(ids.PAGE_SEARCH, "data"), Input(ids.LESSON_PREV, "n_clicks"),
-                  Input(ids.LESSON_NEXT, "n_clicks"), State(ids.LESSON_STORE, "data"),
-                  prevent_initial_call="initial_duplicate")
-    def _lesson(search, _p, _n, applied):
+                  Input(ids.LESSON_NEXT, "n_clicks"), Input(ids.ROOM_LOCK_STORE, "data"),
+                  State(ids.LESSON_STORE, "data"), prevent_initial_call="initial_duplicate")
+    def _lesson(search, _p, _n, lock, applied):
         trig = ctx.triggered_id if isinstance(ctx.triggered_id, str) else None
         move = {ids.LESSON_PREV: -1, ids.LESSON_NEXT: 1}.get(trig, 0)
         applied = applied if isinstance(applied, list) else None
-        r = lesson_state(search if isinstance(search, str) else "", applied, move)
+        r = lesson_state(search if isinstance(search, str) else "", applied, move, lock)
         return (r["hidden"], r["title"], r["step"], r["text"],
                 no_update if r["search"] is None or r["search"] == search else r["search"],
-                r["applied"], r["first"], r["last"])
+                r["applied"], r["first"], r["last"],
+                0 if r["applied"] != applied else no_update)
     evaluate_cached = memo.wrap("evaluate", views.evaluate_view)
+
+    # the goal's check reads the evaluation the figures callback just made (a cache hit); the
+    # page asks for it only while a lesson step is applied (no request otherwise)
+    app.clientside_callback(
+        ClientsideFunction("classroom", "goalTrigger"),
+        Output(ids.LESSON_GOAL_TRIGGER, "data"),
+        Input(ids.FIGURE_SIGNATURES, "data"), Input(ids.LESSON_STORE, "data"))
+
+    @app.callback(Output(ids.LESSON_GOAL_BOX, "hidden"), Output(ids.LESSON_GOAL, "children"),
+                  Output(ids.LESSON_GOAL_STATUS, "children"),
+                  Output(ids.LESSON_GOAL_STATUS, "data-met"),
+                  Output(ids.LESSON_GOAL_PARTS, "children"), Output(ids.LESSON_HINT, "children"),
+                  Output(ids.LESSON_HINT_BUTTON, "children"),
+                  Output(ids.LESSON_HINT_BUTTON, "disabled"),
+                  Output(ids.LESSON_NEXT, "disabled", allow_duplicate=True),
+                  Input(ids.LESSON_GOAL_TRIGGER, "data"),
+                  Input(ids.LESSON_HINT_BUTTON, "n_clicks"),
+                  State(ids.LESSON_STORE, "data"), State(ids.DESIGN_STORE, "data"),
+                  State(ids.EXTRA_TRACES, "value"), State(ids.ROOM_LOCK_STORE, "data"),
+                  prevent_initial_call=True)
+    def _goal(_trigger, hints_asked, applied, data, extras, lock):
+        step, _last = lessons.applied_step(applied)
+        measures = None
+        controller, params, _ = views.design_from_store(data)
+        if step is not None and step.goal is not None:
+            extras = extras if isinstance(extras, list) else []
+            out = evaluate_cached(views.design_key(controller, params),
+                                  views.extras_key(extras))
+            measures = out.get("measures")
+        g = goal_state(applied, controller, params, measures,
+                       hints_asked if isinstance(hints_asked, int) else 0, lock)
+        return (g["hidden"], g["text"], g["status"], "true" if g["met"] else "false",
+                g["parts"], [html.Li(h) for h in g["hints"]], g["hint_label"],
+                g["hint_disabled"],
+                no_update if g["next_disabled"] is None else g["next_disabled"])
 
     # the figures' answer carries the run's animation while the Tune tab is shown; this one
     # brings it when the tab comes back (a design changed elsewhere sent none)
@@ -182,6 +283,12 @@ def register(app, memo=None) -> None:
         Output(ids.APP, "className"),
         Input(ids.PRESENT_TOGGLE, "value"), Input(ids.URL, "search"),
         prevent_initial_call="initial_duplicate")
+    # the narrowed view runs in the page: it hides the controls the link does not name
+    app.clientside_callback(
+        ClientsideFunction("classroom", "narrow"),
+        Output(ids.NARROW_BAR, "hidden"), Output(ids.NARROW_TEXT, "children"),
+        Output(ids.NARROW_ALL, "href"),
+        Input(ids.URL, "search"), Input(ids.CONTROLLER, "value"))
     app.clientside_callback(
         ClientsideFunction("classroom", "animation"),
         Output(ids.ANIM_TIME, "max"),

@@ -175,6 +175,38 @@ LESSON_TEXT = "lesson-text"
 LESSON_PREV = "lesson-prev"
 LESSON_NEXT = "lesson-next"
 LESSON_STORE = "lesson-store"
+#: A step's goal (:mod:`qcar_web.goals`): its box, its text, its live status (``data-met``
+#: ``"true"``/``"false"``), the comparisons in words, the hints shown so far and their button,
+#: and the store the page writes after each figures answer while a lesson is open.
+LESSON_GOAL_BOX = "lesson-goal-box"
+LESSON_GOAL = "lesson-goal"
+LESSON_GOAL_STATUS = "lesson-goal-status"
+LESSON_GOAL_PARTS = "lesson-goal-parts"
+LESSON_HINT = "lesson-hint"
+LESSON_HINT_BUTTON = "lesson-hint-button"
+LESSON_GOAL_TRIGGER = "lesson-goal-trigger"
+#: The narrowed ("basics") view (``show=ll-gain.road-freq`` in the link): its bar and the link
+#: out of it.
+NARROW_BAR = "narrow-bar"
+NARROW_TEXT = "narrow-text"
+NARROW_ALL = "narrow-all"
+#: The teacher's live view (:mod:`.classlive`): its poll, what the page last reported or saw,
+#: the class grid and its sort, pacing (hold the class at a step; the step a student's page
+#: is held at), the snapshot and its scatter, and the grid's load buttons (pattern-matching).
+ROOM_LIVE_POLL = "room-live-poll"
+ROOM_LIVE_STORE = "room-live-store"
+ROOM_CLASS_GRID = "room-class-grid"
+ROOM_GRID_SORT = "room-grid-sort"
+ROOM_LOCK = "room-lock"
+ROOM_LOCK_STORE = "room-lock-store"
+ROOM_SNAPSHOT = "room-snapshot"
+ROOM_SCATTER = "room-scatter"
+ROOM_SCATTER_NAMES = "room-scatter-names"
+ROOM_LOAD_STUDENT = "room-load-student"
+#: The room's challenge: the goal the teacher types, the board's ranking, the button.
+ROOM_CHALLENGE = "room-challenge"
+ROOM_RANK = "room-rank"
+ROOM_CHALLENGE_SET = "room-challenge-set"
 #: The teacher's pick of a submission and the button that loads it.
 ROOM_PICK = "room-pick"
 ROOM_LOAD = "room-load"

@@ -18,15 +18,23 @@ so.  Nothing here raises into Dash.
 """
 from __future__ import annotations
 
+import hashlib
 import secrets
+import time
 
-from dash import Input, Output, State, ctx, dcc, html, no_update
+from dash import ALL, ClientsideFunction, Input, Output, State, ctx, dcc, html, no_update
 
-from . import address, ids, qr, state, views
+from ..goals import goal_values
+from . import address, classlive, ids, lessons, qr, state, views
+from . import figures as fg
 from . import rooms as R
 from .tables import scroll_region
 
 POLL_MS, POLL_MAX_MS, BACKOFF = 1000, 2000, 1.25
+#: The live view's poll (ms): a student's page reports at most this often (and the server
+#: keeps at most one report per :data:`classlive.REPORT_MIN_S`); an unchanged page reports
+#: again after ``HEARTBEAT_S``.
+LIVE_MS, HEARTBEAT_S = 3000, 15.0
 #: The recovery link's fragment: ``#teach=CODE.KEY``.
 RECOVERY_PREFIX = "#teach="
 
@@ -69,6 +77,7 @@ def bar_block() -> html.Section:
                       html.Button("Load", id=ids.ROOM_LOAD, n_clicks=0, type="button"),
                       html.Button("Remove", id=ids.ROOM_REMOVE, n_clicks=0, type="button")],
                      className="room-load"),
+            live_block(),
         ], id=ids.ROOM_TEACHER, hidden=True),
         html.Div([
             html.Label("Your name", htmlFor=ids.ROOM_NAME, className="param-label"),
@@ -83,9 +92,102 @@ def bar_block() -> html.Section:
     ], id=ids.ROOM_BAR, className="room-bar cell", hidden=True)
 
 
+def live_block() -> html.Div:
+    """The teacher's live view: the class grid, pacing, the snapshot and its scatter."""
+    return html.Div([
+        html.Div([
+            html.Label("Challenge goal", htmlFor=ids.ROOM_CHALLENGE, className="param-label"),
+            dcc.Input(id=ids.ROOM_CHALLENGE, type="text", maxLength=300, debounce=False,
+                      autoComplete="off", className="room-challenge-goal",
+                      placeholder="attenuation_pct >= 35 and peak_current_a <= 4"),
+            html.Label("Rank by", htmlFor=ids.ROOM_RANK, className="param-label"),
+            dcc.RadioItems(id=ids.ROOM_RANK, value="attenuation", className="choice",
+                           options=[{"label": v, "value": k} for k, v in R.RANKINGS.items()]),
+            html.Button("Set the challenge", id=ids.ROOM_CHALLENGE_SET, n_clicks=0,
+                        type="button"),
+        ], className="room-challenge-set"),
+        html.H3("The class, live"),
+        html.Div([html.Label("Sort by", htmlFor=ids.ROOM_GRID_SORT, className="param-label"),
+                  dcc.RadioItems(id=ids.ROOM_GRID_SORT, value="state", inline=True,
+                                 className="choice",
+                                 options=[{"label": "stuck first", "value": "state"},
+                                          {"label": "name", "value": "name"},
+                                          {"label": "attenuation", "value": "attenuation"}])],
+                 className="room-grid-sort"),
+        html.Div(id=ids.ROOM_CLASS_GRID, className="room-class-grid",
+                 **{"aria-live": "polite"}),
+        html.Div([html.Button("Hold the class at my lesson step", id=ids.ROOM_LOCK,
+                              n_clicks=0, type="button"),
+                  html.Button("Take a snapshot of the class", id=ids.ROOM_SNAPSHOT,
+                              n_clicks=0, type="button"),
+                  dcc.Checklist(id=ids.ROOM_SCATTER_NAMES, value=[], inline=True,
+                                options=[{"label": "show names", "value": "names"}])],
+                 className="toolbar room-pacing"),
+        dcc.Graph(id=ids.ROOM_SCATTER, config=fg.GRAPH_CONFIG, style={"height": "320px"},
+                  figure=fg.class_scatter_figure([], title="No snapshot yet")),
+    ], className="room-live")
+
+
 def stores() -> list:
     return [dcc.Store(id=ids.ROOM_STORE, storage_type="session"),
-            dcc.Interval(id=ids.ROOM_POLL, interval=POLL_MS, disabled=True)]
+            dcc.Interval(id=ids.ROOM_POLL, interval=POLL_MS, disabled=True),
+            dcc.Interval(id=ids.ROOM_LIVE_POLL, interval=LIVE_MS, disabled=True),
+            dcc.Store(id=ids.ROOM_LIVE_STORE), dcc.Store(id=ids.ROOM_LOCK_STORE)]
+
+
+_STATE_WORDS = {"done": "done", "working": "working", "stuck": "stuck"}
+
+
+def class_grid_table(rows: list[dict]) -> list:
+    """The class grid as components: one row per student (``data-state`` done / working /
+    stuck), names as text, and a button that loads the student's current design."""
+    if not rows:
+        return [html.P("No student's page has reported yet.", className="room-help")]
+
+    def fmt(x, f, unit):
+        return "—" if x is None else f"{x:{f}}{unit}"
+
+    def step(r):
+        return "—" if not r["lesson"] else f"lesson {r['lesson']}, step {r['step']}"
+
+    def goal(r):
+        return {True: "met", False: "not yet", None: "—"}[r["goal_met"]]
+    body = [html.Tr([html.Td(r["name"]), html.Td(_STATE_WORDS[r["state"]],
+                                                  className=f"class-{r['state']}"),
+                     html.Td(step(r)), html.Td(goal(r)), html.Td(r["controller"]),
+                     html.Td(fmt(r["attenuation_pct"], ".1f", " %")),
+                     html.Td(fmt(r["peak_a"], ".2f", " A")),
+                     html.Td(f"{r['idle_s']:.0f} s"),
+                     html.Td(html.Button("Load", id={"type": ids.ROOM_LOAD_STUDENT,
+                                                     "index": r["id"]},
+                                         n_clicks=0, type="button",
+                                         **{"aria-label": f"Load {r['name']}'s design"}))],
+                    **{"data-state": r["state"]})
+            for r in rows]
+    counts = {k: sum(r["state"] == k for r in rows) for k in _STATE_WORDS}
+    head = html.P(f"{len(rows)} student{'s' if len(rows) != 1 else ''}: {counts['done']} "
+                  f"done, {counts['working']} working, {counts['stuck']} stuck (no change for "
+                  f"{classlive.STUCK_AFTER_S / 60:.0f} min, or the goal still failing after "
+                  f"{classlive.STUCK_TRIES} tries).", className="room-help")
+    return [head, scroll_region(html.Table([html.Thead(html.Tr([html.Th(h) for h in (
+        "name", "state", "lesson step", "goal", "controller", "attenuation", "peak current",
+        "since last change", "design")])), html.Tbody(body)],
+        className="compare-table room-table"), "The class")]
+
+
+def page_report(controller, params, applied, measures) -> dict:
+    """What a student's page reports (:func:`classlive.clean_report`'s fields) for the design
+    on screen, its evaluation's ``measures`` and the applied lesson step."""
+    step, _last = lessons.applied_step(applied)
+    met = None
+    if step is not None and step.goal is not None:
+        met = step.goal.check.check(goal_values(measures, controller, params)).met
+    measures = measures if isinstance(measures, dict) else {}
+    sig = hashlib.sha256(repr(views.design_key(controller, params)).encode()).hexdigest()[:16]
+    return {"lesson": applied[0] if step is not None else 0,
+            "step": applied[1] if step is not None else 0, "goal_met": met,
+            "attenuation_pct": measures.get("att_pct"),
+            "peak_a": measures.get("current_peak_a"), "sig": sig}
 
 
 def member(data) -> dict | None:
@@ -135,8 +237,13 @@ def pick_options(entries: list[dict]) -> list[dict]:
     return [{"label": e["name"], "value": e["name"]} for e in entries]
 
 
+def _iso(v) -> str:
+    return "—" if not isinstance(v, (int, float)) else f"{v:.3f} m/s²"
+
+
 def board_table(entries: list[dict], challenge: dict) -> list:
-    """The teacher's board as components (names as text, never markup)."""
+    """The teacher's board as components, in rank order (names as text, never markup)."""
+    iso = challenge.get("rank") == "iso-rms"
     head = html.P(f"Challenge: {R.challenge_text(challenge)}. {len(entries)} submission"
                   f"{'s' if len(entries) != 1 else ''}.", className="room-challenge")
     if not entries:
@@ -144,14 +251,21 @@ def board_table(entries: list[dict], challenge: dict) -> list:
 
     def pct(x):
         return "—" if x is None else f"{x:.1f} %"
-    rows = [html.Tr([html.Td(e["name"]), html.Td(e["controller"]),
+    version = challenge.get("version", 0)
+
+    def mark(e):
+        if e.get("challenge_version", 0) != version:
+            return "scored against an earlier challenge"
+        return "pass" if e["passed"] else e["status"]
+    rows = [html.Tr([html.Td(str(k)), html.Td(e["name"]), html.Td(e["controller"]),
                      html.Td(pct(e["attenuation_pct"])),
                      html.Td("—" if e["peak_a"] is None else f"{e['peak_a']:.2f} A"),
-                     html.Td("pass" if e["passed"] else e["status"],
-                             className="pass" if e["passed"] else "fail")])
-            for e in entries]
+                     *([html.Td(_iso(e.get("rank_value")))] if iso else []),
+                     html.Td(mark(e), className="pass" if e["passed"] else "fail")])
+            for k, e in enumerate(entries, 1)]
     return [head, scroll_region(html.Table([html.Thead(html.Tr([html.Th(h) for h in (
-        "name", "controller", "attenuation", "peak current (whole run)", "challenge")])),
+        "rank", "name", "controller", "attenuation", "peak current (whole run)",
+        *(["ISO RMS acceleration"] if iso else []), "challenge")])),
         html.Tbody(rows)], className="compare-table room-table"), "Submissions")]
 
 
@@ -205,9 +319,12 @@ def submit_failure(exc: R.RoomError) -> str:
     return f"Not submitted: {exc}"
 
 
-def register(app, rooms: R.Rooms | None = None) -> R.Rooms:
-    """Attach the room's callbacks; ``rooms``: the store (default :func:`rooms.make_rooms`)."""
+def register(app, rooms: R.Rooms | None = None, memo=None) -> R.Rooms:
+    """Attach the room's callbacks; ``rooms``: the store (default :func:`rooms.make_rooms`);
+    ``memo``: the evaluation's :class:`.cache.Memo` (a student's report reads the figures
+    the page's own evaluation made, a cache hit)."""
     rooms = rooms if rooms is not None else R.make_rooms()
+    _register_live(app, rooms, memo)
 
     @app.callback(Output(ids.ROOM_STORE, "data"),
                   Output(ids.ROOM_JOIN_STATUS, "children", allow_duplicate=True),
@@ -377,3 +494,132 @@ def register(app, rooms: R.Rooms | None = None) -> R.Rooms:
                 f"Loaded {entry['name']}'s design.")
 
     return rooms
+
+
+def _register_live(app, rooms: R.Rooms, memo) -> None:
+    """The live view's callbacks: reports and the grid on their own slow poll (on only in a
+    room), pacing, snapshots, and loading a student's current design."""
+    from .cache import Memo
+
+    memo = memo if memo is not None else Memo(None)
+    evaluate_cached = memo.wrap("evaluate", views.evaluate_view)
+
+    app.clientside_callback(
+        ClientsideFunction("classroom", "livePoll"),
+        Output(ids.ROOM_LIVE_POLL, "disabled"), Input(ids.ROOM_STORE, "data"))
+
+    @app.callback(Output(ids.ROOM_LIVE_STORE, "data"), Output(ids.ROOM_CLASS_GRID, "children"),
+                  Output(ids.ROOM_LOCK_STORE, "data"), Output(ids.ROOM_LOCK, "children"),
+                  Input(ids.ROOM_LIVE_POLL, "n_intervals"), Input(ids.ROOM_GRID_SORT, "value"),
+                  State(ids.ROOM_STORE, "data"), State(ids.ROOM_LIVE_STORE, "data"),
+                  State(ids.DESIGN_STORE, "data"), State(ids.LESSON_STORE, "data"),
+                  State(ids.ROOM_NAME, "value"), State(ids.EXTRA_TRACES, "value"),
+                  State(ids.ROOM_LOCK_STORE, "data"), prevent_initial_call=True)
+    def _live(_n, sort, data, seen, design, applied, name, extras, lock):
+        me = member(data)
+        if me is None:
+            return no_update, no_update, None if lock is not None else no_update, no_update
+        seen = seen if isinstance(seen, dict) else {}
+        try:
+            # a member's poll, limited like the push poll (a code it guesses is a miss)
+            info = rooms.watch(me["code"], me.get("student") or me.get("key"), _client())
+            lock_out = no_update if info["lock_step"] == lock else info["lock_step"]
+            if me["role"] == "teacher":
+                label = ("Release the class (held at step " f"{info['lock_step']})"
+                         if info["lock_step"] else "Hold the class at my lesson step")
+                if seen.get("class") == info["class_version"] and ctx.triggered_id == \
+                        ids.ROOM_LIVE_POLL:
+                    return no_update, no_update, lock_out, label
+                version, rows = classlive.class_grid(rooms, me["code"], me["key"],
+                                                     sort if isinstance(sort, str) else "state")
+                return {"class": version}, class_grid_table(rows), lock_out, label
+            controller, params, _ = views.design_from_store(design)
+            out = evaluate_cached(views.design_key(controller, params),
+                                  views.extras_key(extras if isinstance(extras, list) else []))
+            rep = page_report(controller, params, applied, out.get("measures"))
+            now = time.time()
+            fresh = (rep, name) != (seen.get("rep"), seen.get("name"))
+            if not fresh and now - float(seen.get("t", 0.0)) < HEARTBEAT_S:
+                return no_update, no_update, lock_out, no_update
+            classlive.report(rooms, me["code"], me["student"], name, controller, params, rep)
+            return {"rep": rep, "name": name, "t": now}, no_update, lock_out, no_update
+        except R.RoomError:
+            return no_update, no_update, no_update, no_update   # the push poll says why
+
+    @app.callback(Output(ids.ROOM_STATUS, "children", allow_duplicate=True),
+                  Input(ids.ROOM_CHALLENGE_SET, "n_clicks"), State(ids.ROOM_CHALLENGE, "value"),
+                  State(ids.ROOM_RANK, "value"), State(ids.ROOM_STORE, "data"),
+                  prevent_initial_call=True)
+    def _challenge(n, goal, rank, data):
+        me = member(data)
+        if not n or me is None or me["role"] != "teacher":
+            return no_update
+        try:
+            ch = rooms.set_challenge(me["code"], me["key"], R.clean_challenge(goal, rank),
+                                     _client())
+        except R.RoomError as exc:
+            return str(exc)
+        return f"The challenge is now {R.challenge_text(ch)}."
+
+    @app.callback(Output(ids.ROOM_STATUS, "children", allow_duplicate=True),
+                  Output(ids.ROOM_LOCK_STORE, "data", allow_duplicate=True),
+                  Input(ids.ROOM_LOCK, "n_clicks"), State(ids.ROOM_STORE, "data"),
+                  State(ids.LESSON_STORE, "data"), State(ids.ROOM_LOCK_STORE, "data"),
+                  prevent_initial_call=True)
+    def _lock(n, data, applied, lock):
+        me = member(data)
+        if not n or me is None or me["role"] != "teacher":
+            return no_update, no_update
+        try:
+            if lock:
+                classlive.lock(rooms, me["code"], me["key"], None)
+                return "The class may move on through the lesson.", None
+            step, _last = lessons.applied_step(applied)
+            if step is None:
+                return ("Open a lesson (its link, lesson=N) and go to the step to hold the "
+                        "class at.", no_update)
+            held = classlive.lock(rooms, me["code"], me["key"], applied[1])
+            return f"The class is held at step {held}: no one goes past it.", held
+        except R.RoomError as exc:
+            return str(exc), no_update
+
+    @app.callback(Output(ids.ROOM_SCATTER, "figure"),
+                  Output(ids.ROOM_STATUS, "children", allow_duplicate=True),
+                  Input(ids.ROOM_SNAPSHOT, "n_clicks"), Input(ids.ROOM_SCATTER_NAMES, "value"),
+                  State(ids.ROOM_STORE, "data"), prevent_initial_call=True)
+    def _snapshot(n, names, data):
+        me = member(data)
+        if me is None or me["role"] != "teacher":
+            return no_update, no_update
+        show = isinstance(names, list) and "names" in names
+        try:
+            if ctx.triggered_id == ids.ROOM_SNAPSHOT:
+                points = classlive.snapshot(rooms, me["code"], me["key"])
+                said = f"Snapshot of {len(points)} student{'s' if len(points) != 1 else ''}."
+            else:
+                snap = rooms.teacher_room(me["code"], me["key"], _client()).snapshot
+                if not snap:
+                    return no_update, no_update
+                points, said = snap["points"], no_update
+        except R.RoomError as exc:
+            return no_update, str(exc)
+        return fg.class_scatter_figure(points, names=show), said
+
+    @app.callback(Output(ids.URL, "search", allow_duplicate=True),
+                  Output(ids.ROOM_STATUS, "children", allow_duplicate=True),
+                  Input({"type": ids.ROOM_LOAD_STUDENT, "index": ALL}, "n_clicks"),
+                  State(ids.ROOM_STORE, "data"), State(ids.URL, "search"),
+                  prevent_initial_call=True)
+    def _load_student(clicks, data, search):
+        me = member(data)
+        trig = ctx.triggered_id
+        if (me is None or me["role"] != "teacher" or not isinstance(trig, dict)
+                or not any(isinstance(c, int) and c > 0 for c in (clicks or []))):
+            return no_update, no_update
+        try:
+            controller, params, name = classlive.student_design(rooms, me["code"], me["key"],
+                                                                trig.get("index"))
+        except R.RoomError as exc:
+            return no_update, str(exc)
+        return (_design_query(controller, params, search),
+                f"Loaded {name or 'the student'}'s current design.")

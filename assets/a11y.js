@@ -75,12 +75,17 @@
     const lists = ".dash-options-list.dash-radioitems, .dash-options-list.dash-checklist";
     document.querySelectorAll(".dash-options-list[role=listbox]").forEach(function (list) {
       if (!list.matches(lists)) { return; }
-      list.setAttribute("role", list.classList.contains("dash-radioitems") ? "radiogroup" : "group");
+      const radio = list.classList.contains("dash-radioitems");
+      list.setAttribute("role", radio ? "radiogroup" : "group");
       const box = list.closest(".param, .selector");
       const lab = box ? box.querySelector(".param-label") : null;
-      if (lab && !list.getAttribute("aria-label")) { list.setAttribute("aria-label", lab.textContent.trim()); }
+      if (lab && !list.getAttribute("aria-label")) {
+        list.setAttribute("aria-label", lab.textContent.trim());
+      }
     });
-    document.querySelectorAll(".dash-options-list-option[role=option], .dash-options-list-option[aria-selected]").forEach(function (o) {
+    const options = ".dash-options-list-option[role=option], " +
+      ".dash-options-list-option[aria-selected]";
+    document.querySelectorAll(options).forEach(function (o) {
       if (o.parentElement && o.parentElement.matches(lists)) {
         o.removeAttribute("role"); o.removeAttribute("aria-selected");
       }
@@ -90,8 +95,12 @@
   /* inputs Dash renders without a name: a slider's entry box, the upload's file input,
      the dropdown's keyboard focus target (which Dash also hides from assistive technology) */
   function fixInputs() {
-    document.querySelectorAll(":is(.param, .anim-row) input:not([aria-label]):not([type=radio]):not([type=checkbox])").forEach(function (inp) {
-      if (inp.id && document.querySelector("label[for='" + CSS.escape(inp.id) + "']")) { return; }
+    const unnamed = ":is(.param, .anim-row) input:not([aria-label])" +
+      ":not([type=radio]):not([type=checkbox])";
+    document.querySelectorAll(unnamed).forEach(function (inp) {
+      if (inp.id && document.querySelector("label[for='" + CSS.escape(inp.id) + "']")) {
+        return;
+      }
       const name = label(inp);
       if (name) { inp.setAttribute("aria-label", name); }
     });
@@ -121,7 +130,8 @@
     const tabs = Array.prototype.slice.call(tab.parentElement.querySelectorAll(":scope > .tab"));
     const k = tabs.indexOf(tab);
     const n = tabs.length;
-    const next = step === "first" ? tabs[0] : step === "last" ? tabs[n - 1] : tabs[(k + step + n) % n];
+    const next = step === "first" ? tabs[0]
+      : step === "last" ? tabs[n - 1] : tabs[(k + step + n) % n];
     next.click();
     next.focus();
   }
@@ -146,13 +156,15 @@
       if (b !== tip) { b.setAttribute("aria-expanded", "false"); }
     });
     if (tip) {
-      tip.setAttribute("aria-expanded", tip.getAttribute("aria-expanded") === "true" ? "false" : "true");
+      const open = tip.getAttribute("aria-expanded") === "true";
+      tip.setAttribute("aria-expanded", open ? "false" : "true");
     }
   });
 
   function start() {
-    new MutationObserver(queue).observe(document.body, {childList: true, subtree: true,
-      attributes: true, attributeFilter: ["class", "aria-valuenow", "aria-selected", "role", "aria-hidden"]});
+    new MutationObserver(queue).observe(document.body, {
+      childList: true, subtree: true, attributes: true,
+      attributeFilter: ["class", "aria-valuenow", "aria-selected", "role", "aria-hidden"]});
     queue();
   }
   if (document.readyState === "loading") {

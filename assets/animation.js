@@ -86,7 +86,8 @@
     P.motorLabel.textContent = "linear motor";
     P.body = el("rect", {x: 55, width: 110, height: 50, rx: 4, fill: "#0072B2",
                          "fill-opacity": 0.8, stroke: "#000"}, svg);
-    P.bodyLabel = el("text", {x: 110, "text-anchor": "middle", class: "car-label car-on-dark"}, svg);
+    P.bodyLabel = el("text", {x: 110, "text-anchor": "middle",
+                              class: "car-label car-on-dark"}, svg);
     P.bodyLabel.textContent = "body ms";
     P.arrow = el("line", {x1: 240, x2: 240, stroke: "#D55E00", "stroke-width": 5,
                           "marker-end": "url(#car-head)"}, svg);

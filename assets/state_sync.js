@@ -295,7 +295,7 @@
        more when it is left (so the designer hides): other controllers' slider changes send
        the fuzzy designer no request. */
     onFuzzy: function (data, last) {
-      const fz = (d) => !!d && typeof d === "object" && d.controller === "fuzzy";
+      const fz = d => !!d && typeof d === "object" && d.controller === "fuzzy";
       return (fz(data) || fz(last)) ? data : root.dash_clientside.no_update;
     },
     /* The permalink -> qr-link, only while the QR code is shown (an odd number of clicks). */

@@ -1,10 +1,10 @@
 /* Slider drags throttled to what the server keeps up with (qcar_web/ui/throttle.py).
    Sliders report their position while dragged as drag_value and their value on release.
    `forward` turns a drag position into the slider's value (what state_sync.js writes into
-   the design store) only when no answer is outstanding; otherwise it notes which slider moved.  `release`
-   runs when the figures' answer arrives (the readout is redrawn): it sends that slider's
-   newest position if it still differs from its value.  So one change at a time is on its way
-   and every position in between is dropped, never queued. */
+   the design store) only when no answer is outstanding; otherwise it notes which slider
+   moved.  `release` runs when the figures' answer arrives (the readout is redrawn): it sends
+   that slider's newest position if it still differs from its value.  So one change at a time
+   is on its way and every position in between is dropped, never queued. */
 (function () {
   "use strict";
   const ns = (window.dash_clientside = window.dash_clientside || {});

@@ -7,7 +7,7 @@ import time
 import pytest
 from dash.testing.wait import until
 
-from tests.helpers import param_selector
+from tests.helpers import param_selector, record_updates, settle
 
 pytestmark = pytest.mark.browser
 READOUT = "#attenuation-value"
@@ -49,14 +49,14 @@ def _record_updates(app):
 @pytest.mark.parametrize("pid", ["ll-gain", "road-freq"])
 def test_a_drag_redraws_before_release_one_figures_request_at_a_time(dash_duo, dash_app, pid):
     """``ll-gain`` is a log-scale slider, ``road-freq`` a linear one."""
-    log = _record_updates(dash_app)
+    log, quiet = _record_updates(dash_app), record_updates(dash_app)
     dash_duo.driver.set_window_size(1400, 1000)
     dash_duo.start_server(dash_app)
     until(lambda: "%" in _text(dash_duo, READOUT), timeout=30)
+    settle(quiet)                            # the page's first answers have all arrived
     before = _text(dash_duo, READOUT)
     log.clear()
     sel = param_selector(pid, log=(pid == "ll-gain"))
-    time.sleep(1.0)                          # the page's first answers have settled
     x, y = dash_duo.driver.execute_script(
         "const t = document.querySelector(arguments[0] + ' [role=slider]');"
         "t.scrollIntoView({block: 'center'}); const b = t.getBoundingClientRect();"

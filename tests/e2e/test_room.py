@@ -1,7 +1,8 @@
 """A teacher and a student in two browsers against gunicorn with 2 workers (the rooms live in
 the host's shared store, so it does not matter which worker answers): the teacher opens a
-room, the student joins by the link, the teacher's push reaches the student within 3 s, the
-student's submission appears on the teacher's board, and the teacher loads it."""
+room, the student joins by the link, the teacher's push reaches the student with its next
+poll (its page records its polls: no wall-clock bound), the student's submission appears on
+the teacher's board, and the teacher loads it."""
 import time
 
 import pytest
@@ -14,6 +15,22 @@ from tests.helpers import text_of
 
 pytestmark = [pytest.mark.browser, pytest.mark.gunicorn]
 READOUT = "#attenuation-value"
+#: The page records its room polls (``window.qcarPolls``): when each was sent
+#: (``performance.now()``) and its answer's text once it arrived.
+WATCH_POLLS = """
+window.qcarPolls = [];
+const sent = window.fetch;
+window.fetch = function (url, opts) {
+  const body = opts && typeof opts.body === "string" ? opts.body : "";
+  const answer = sent.apply(this, arguments);
+  if (body.indexOf('"room-poll"') >= 0) {
+    const poll = {at: performance.now(), text: null};
+    window.qcarPolls.push(poll);
+    answer.then(r => r.clone().text()).then(t => { poll.text = t; }, () => { poll.text = ""; });
+  }
+  return answer;
+};
+"""
 
 
 @pytest.fixture
@@ -60,6 +77,7 @@ def test_teacher_and_student(dash_duo, server, second_browser):
 
     student.get(href)
     until(lambda: "%" in _text(student, READOUT), timeout=60)
+    student.execute_script(WATCH_POLLS)
     until(lambda: _shown(student, "#room-submit"), timeout=20)
     assert not _shown(student, "#room-push")        # a student cannot push
     assert code.upper()[:4] in _text(student, "#room-title")
@@ -68,11 +86,17 @@ def test_teacher_and_student(dash_duo, server, second_browser):
     teacher.find_element("css selector", "#controller input[value=smc]").click()
     until(lambda: "controller=smc" in teacher.current_url, timeout=20)
     teacher.find_element("id", "room-push").click()
-    until(lambda: "Pushed" in _text(teacher, "#room-status"), timeout=10)
-    t_pushed = time.monotonic()
-    until(lambda: "controller=smc" in student.current_url, timeout=3, poll=0.05,
-          msg="the push did not reach the student within 3 s")
+    until(lambda: "Pushed" in _text(teacher, "#room-status"), timeout=30)
+    t_pushed, pushed_at = time.monotonic(), student.execute_script("return performance.now();")
+    until(lambda: "controller=smc" in student.current_url, timeout=60)
     print(f"push reached the student after {time.monotonic() - t_pushed:.2f} s")
+    # it came with a poll no later than the first one the student sent after the push
+    until(lambda: student.execute_script(
+        "return window.qcarPolls.some(p => p.at > arguments[0] && p.text !== null);",
+        pushed_at), timeout=60)
+    polls = student.execute_script("return window.qcarPolls;")
+    first_after = next(k for k, p in enumerate(polls) if p["at"] > pushed_at)
+    assert any("controller=smc" in (p["text"] or "") for p in polls[:first_after + 1])
     until(lambda: student.find_element(
         "css selector", "#controller input[value=smc]").is_selected(), timeout=20)
 
@@ -81,7 +105,7 @@ def test_teacher_and_student(dash_duo, server, second_browser):
     box.send_keys("Ada <b>L</b>")
     student.find_element("id", "room-submit").click()
     until(lambda: "Submitted as Ada <b>L</b>" in _text(student, "#room-status"), timeout=20)
-    until(lambda: "Ada <b>L</b>" in _text(teacher, "#room-board"), timeout=10)
+    until(lambda: "Ada <b>L</b>" in _text(teacher, "#room-board"), timeout=30)
     row = _text(teacher, "#room-board tbody tr")
     assert "smc" in row and "%" in row and " A" in row
     assert ("pass" in row) or ("not yet" in row)

@@ -1,6 +1,6 @@
 # qcar-web scaled out: gunicorn web workers, Redis (shared cache + background-job broker),
 # and a celery worker for the background sweeps.  `docker compose up --build`, then
-# http://localhost:8050/.  Every variable is described in the README's configuration table.
+# http://localhost:8050/.  Every variable is described in docs/deployment.md.
 x-app-env: &app-env
   REDIS_URL: redis://redis:6379/0          # shared cache + celery broker/backend
   QCAR_SECRET_KEY: ${QCAR_SECRET_KEY:?set QCAR_SECRET_KEY (e.g. openssl rand -hex 32)}

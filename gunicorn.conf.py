@@ -1,4 +1,4 @@
-"""gunicorn settings, all from the environment (documented in the README)."""
+"""gunicorn settings, all from the environment (documented in docs/deployment.md)."""
 import os
 
 # every matrix the app factors is tiny (a 5x5 Riccati equation at most): in a process that

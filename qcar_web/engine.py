@@ -17,7 +17,7 @@ converters, force, next state), so the stages pass small tuples (registers, not 
 force enters the plant's and the accelerometers' sums as their last product, and in bed mode
 the commutation of the measured position is read from a table of every LVDT code
 (:func:`commutation_table`) instead of two trigonometric calls per sample (what that
-changed, measured: the README's performance section).
+changed, measured: docs/performance.md).
 
 The plant state is eq. (4)'s four states plus the sprung position ``xs`` (an integrator of
 ``xs'``), which the sliding-mode controller regulates:

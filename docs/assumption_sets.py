@@ -1,4 +1,4 @@
-"""Print docs/REPRODUCTION.md §8: every controller under each reading of the thesis, 3.5 Hz cam.
+"""Print docs/REPRODUCTION.md §8: each controller the thesis ran, under each reading, 3.5 Hz cam.
 
 Run: ``.venv/bin/python docs/assumption_sets.py`` (a table per reading, its bounds, then its
 eps sweep).  The six readings are the two choices of :mod:`qcar_web.assumptions` combined.
@@ -7,12 +7,14 @@ import numpy as np
 
 from qcar_web import CONTROLLERS, CamRoad, QuarterCar, analysis, simulate
 from qcar_web import assumptions as A
+from qcar_web.kinds import KINDS
 from qcar_web.report import eps_sweep
 
 ROAD = CamRoad(3.5, 0.03)
-#: Section IV, measured on the bed: on / off peak-to-peak velocity (m/s), attenuation (%).
-THESIS = {"leadlag": (0.24, 1.0, 76), "lq": (0.28, 0.89, 70), "fuzzy": (0.22, 1.0, 78),
-          "smc": (0.40, 0.88, 55)}
+#: Section IV, measured on the bed: on / off peak-to-peak velocity (m/s), attenuation (%),
+#: for every registered kind the thesis ran (a kind it did not run, skyhook, has no row).
+THESIS = {key: (k.thesis_p2p_m_s["on"], k.thesis_p2p_m_s["off"], round(k.thesis_attenuation_pct))
+          for key, k in KINDS.items() if k.thesis_p2p_m_s is not None}
 MODES = (("bed", dict(ideal=False)), ("ideal+limit", dict(ideal=True, limit_in_ideal=True)))
 
 
@@ -44,7 +46,7 @@ for name, reading in A.ALL_READINGS.items():
     print("|---|---|---|---|---|---|---|---|---|---|")
     errs = {}
     for mode, kw in MODES:
-        for key in CONTROLLERS:
+        for key in THESIS:
             text, err = row(key, act, kw)
             print(f"| {key} | {mode} " + text)
             errs.setdefault(mode, []).append(err)

@@ -93,8 +93,12 @@ def _select_controller(duo, key) -> str:
     until(lambda: duo.find_element(f"#panel-{key}").is_displayed(), timeout=20)
     if key == "lq":  # the loop view changes from lead-lag to the LQ loops
         until(lambda: _graph_title(duo, "loop-graph") != before, timeout=20)
-    until(lambda: "thesis" in _text(duo, "#attenuation")
-          and f"{_thesis(key)} %" in _text(duo, "#attenuation"), timeout=20)
+    from qcar_web.kinds import THESIS_ATTENUATION_PCT
+    if key in THESIS_ATTENUATION_PCT:        # a kind the thesis ran: its line, its figure
+        until(lambda: "thesis" in _text(duo, "#attenuation")
+              and f"{_thesis(key)} %" in _text(duo, "#attenuation"), timeout=20)
+    else:                                    # a kind of this project's own (skyhook)
+        until(lambda: "%" in _text(duo, READOUT), timeout=20)
     for gid in ("loop-graph", "response-graph", "current-graph"):
         assert duo.find_element(f"#{gid} .main-svg")
     return _text(duo, READOUT)

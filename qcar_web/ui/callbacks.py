@@ -11,6 +11,8 @@ malformed request cannot make the answer's shape wrong.
 """
 from __future__ import annotations
 
+import logging
+
 from dash import ALL, ClientsideFunction, Input, Output, State, ctx, html, no_update
 
 from ..kinds import CONTROLLERS
@@ -34,6 +36,8 @@ from . import figures as fg
 from .htmljson import el
 from .layout import ROAD_ROWS
 from .tables import scroll_region
+
+log = logging.getLogger("qcar_web.callbacks")
 
 
 def readout_children(out: dict) -> list:
@@ -310,7 +314,11 @@ def register(app, memo=None) -> None:
     @app.callback(Output(ids.note_id(ALL), "children"), Input(ids.NOTES_TRIGGER, "data"))
     def _notes(data):
         controller, params, _ = views.design_from_store(data)
-        found = notes_cached(views.design_key(controller, params))
+        try:
+            found = notes_cached(views.design_key(controller, params))
+        except Exception:                  # never the notes of the design before
+            log.exception("parameter notes failed for %s", controller)
+            found = notes.unavailable_notes(controller)
         specs = ctx.outputs_list          # the one ALL output: its list of components
         specs = specs if isinstance(specs, list) else []
         return [found.get(_name(s), "") for s in specs]

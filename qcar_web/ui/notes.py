@@ -8,7 +8,11 @@ or the span the thesis itself studies, :data:`PROBE_SPANS`)
 and the runs compared with the design's own.  A parameter whose probes move the attenuation by
 less than :data:`EFFECT_MIN_PCT` points and the controller-on velocity by less than
 :data:`RESPONSE_MIN_FRACTION` of its RMS gets a note naming the cause and the lever that would
-make it matter.  Pure (no Dash); memoized by the callbacks on :func:`views.design_key`.
+make it matter.  A parameter's probes stop at the first with a visible effect
+(:func:`probe_spread`: the verdict of running them all, at a run for a live control).  Pure
+(no Dash); memoized by the callbacks on :func:`views.design_key`, asked for in a request of
+its own once the design has settled (:mod:`.throttle`), never in the figures' request; a
+failure there says :data:`UNAVAILABLE` beside each control.
 """
 from __future__ import annotations
 
@@ -83,6 +87,32 @@ def _cause(key, spec, params, met, scen) -> str:
     return "this scenario's response hardly depends on it."
 
 
+def probe_spread(key, params, pid, probes, base) -> float | None:
+    """How far the probes of parameter ``pid`` move the design's run ``base`` (a
+    :func:`_run`): the attenuation's spread (points) when no probe has a visible effect,
+    else None (a visible effect: a probe moves the attenuation by :data:`EFFECT_MIN_PCT`, the
+    velocity by :data:`RESPONSE_MIN_FRACTION` of its RMS, or breaks the design).
+
+    The probes run in turn and stop at the first one with a visible effect: both measures
+    only grow with each probe, so the verdict is that of every probe run (a live control,
+    the common case, costs one run, not all of them)."""
+    if not probes:
+        return None
+    att0, v0, _ = base
+    rms0 = float(np.sqrt(np.mean(v0 * v0))) or 1.0
+    lo = hi = att0
+    for value in probes:
+        out = _run(key, {**params, pid: value})
+        if out is None:              # the design breaks or diverges: a visible effect
+            return None
+        lo, hi = min(lo, out[0]), max(hi, out[0])
+        n = min(out[1].size, v0.size)
+        moved = float(np.sqrt(np.mean((out[1][:n] - v0[:n]) ** 2))) / rms0
+        if hi - lo >= EFFECT_MIN_PCT or moved >= RESPONSE_MIN_FRACTION:
+            return None
+    return hi - lo
+
+
 def control_notes(controller, params) -> dict:
     """``{param id: note}`` for every parameter of the design's controller ("" when the
     control has a visible effect, or when the design itself cannot be run)."""
@@ -94,28 +124,17 @@ def control_notes(controller, params) -> dict:
     if base is None:
         return notes
     notes["current-limit"] = current_limit_note(key, params, base)
-    att0, v0, res0 = base
-    met0 = res0.metrics()
-    rms0 = float(np.sqrt(np.mean(v0 * v0))) or 1.0
-    scen = scenario_from_params(params)
+    met0 = scen = None               # found only for a control that gets a note
     for spec in specs:
         probes = probe_values(spec, params[spec.id])
-        atts, moved = [att0], 0.0
-        live = not probes
-        for value in probes:
-            out = _run(key, {**params, spec.id: value})
-            if out is None:          # the design breaks or diverges: a visible effect
-                live = True
-                break
-            atts.append(out[0])
-            n = min(out[1].size, v0.size)
-            moved = max(moved, float(np.sqrt(np.mean((out[1][:n] - v0[:n]) ** 2))) / rms0)
-        spread = max(atts) - min(atts)
-        if live or spread >= EFFECT_MIN_PCT or moved >= RESPONSE_MIN_FRACTION:
+        spread = probe_spread(key, params, spec.id, probes, base)
+        if spread is None:
             continue
         shown = (", ".join(str(v) for v in probes) if spec.kind == "choice"
                  else f"{min([*probes, params[spec.id]]):.3g} to "
                       f"{max([*probes, params[spec.id]]):.3g}")
+        if met0 is None:
+            met0, scen = base[2].metrics(), scenario_from_params(params)
         notes[spec.id] = (f"No visible effect here: {shown} moves the attenuation by "
                           f"{spread:.2f} points; {_cause(key, spec, params, met0, scen)}")
     return notes
@@ -144,22 +163,25 @@ def current_limit_note(key, params, base=None) -> str:
     base = _run(key, params) if base is None else base
     if base is None:
         return ""
-    att0, v0, _ = base
-    rms0 = float(np.sqrt(np.mean(v0 * v0))) or 1.0
-    atts, moved = [att0], 0.0
-    for v in probes:
-        out = _run(key, {**params, "current-limit": v})
-        if out is None:
-            return ""
-        atts.append(out[0])
-        n = min(out[1].size, v0.size)
-        moved = max(moved, float(np.sqrt(np.mean((out[1][:n] - v0[:n]) ** 2))) / rms0)
-    if None in atts or max(atts) - min(atts) >= EFFECT_MIN_PCT or moved >= RESPONSE_MIN_FRACTION:
+    spread = probe_spread(key, params, "current-limit", probes, base)
+    if spread is None:
         return ""
     return (f"No visible effect here: {min(CURRENT_LIMIT_PROBES):g} to "
             f"{max(CURRENT_LIMIT_PROBES):g} A moves the attenuation by "
-            f"{max(atts) - min(atts):.2f} points; this design's currents stay within the "
+            f"{spread:.2f} points; this design's currents stay within the "
             f"limit, or {story.words} hold them first.")
+
+
+#: What the notes of a design say when they could not be measured (the deferred notes
+#: request failed): never the notes of the design before.
+UNAVAILABLE = "notes unavailable"
+
+
+def unavailable_notes(controller) -> dict:
+    """``{param id: UNAVAILABLE}`` for every control :func:`control_notes` speaks of."""
+    key, _ = clean_controller(controller)
+    return {**{s.id: UNAVAILABLE for s in CONTROLLER_PARAMS[key]},
+            "current-limit": UNAVAILABLE}
 
 
 def notes_view(dkey: tuple) -> dict:

@@ -258,9 +258,134 @@
     return out;
   }
 
+  /* --- the design tools' bookkeeping (qcar_web/ui/designtools.py), with no request ------ */
+
+  function plain(o) { return !!o && typeof o === "object" && !Array.isArray(o); }
+
+  /* Python's len() of a string: code points, not UTF-16 units. */
+  function pyLen(s) { return Array.from(s).length; }
+
+  /* designtools._clean_history. */
+  function cleanHistory(spec, h) {
+    h = plain(h) ? h : {};
+    const lim = spec.history_limit, max = spec.max_query_len;
+    const qs = function (v) {
+      return Array.isArray(v) ? v.filter(function (q) {
+        return typeof q === "string" && pyLen(q) <= max;
+      }) : [];
+    };
+    const past = qs(h.past), future = qs(h.future);
+    const out = {past: past.slice(Math.max(0, past.length - lim)), future: future.slice(0, lim),
+                 now: typeof h.now === "string" && pyLen(h.now) <= max ? h.now : null};
+    if (typeof h.key === "string" && pyLen(h.key) <= 64 && typeof h.t === "number" &&
+        Number.isFinite(h.t)) {
+      out.key = h.key;
+      out.t = h.t;
+    }
+    return out;
+  }
+
+  /* designtools._changed_key: the one link key `after` changes against `before`, or null. */
+  function changedKey(before, after) {
+    if (before === null) { return null; }
+    const a = new Map(parseQsl(before)), b = new Map(parseQsl(after));
+    const keys = new Set(Array.from(a.keys()).concat(Array.from(b.keys())));
+    const diff = Array.from(keys).filter(function (k) { return a.get(k) !== b.get(k); });
+    return diff.length === 1 ? diff[0] : null;
+  }
+
+  /* designtools.history_record(history, query, at_s). */
+  function historyRecord(spec, history, query, at) {
+    const h = cleanHistory(spec, history);
+    if (h.now === query) { return h; }
+    const key = changedKey(h.now, query);
+    const stamp = key !== null && typeof at === "number" ? {key: key, t: at} : null;
+    const t0 = typeof h.t === "number" ? h.t : -Infinity;
+    if (stamp && h.key === key && at - t0 >= 0 && at - t0 <= spec.coalesce_s) {
+      return Object.assign({past: h.past, future: [], now: query}, stamp);
+    }
+    const past = h.past.concat(h.now !== null ? [h.now] : []);
+    return Object.assign({past: past.slice(Math.max(0, past.length - spec.history_limit)),
+                          future: [], now: query}, stamp || {});
+  }
+
+  /* designtools.history_step(history, "undo" | "redo") -> [history, query or null]. */
+  function historyStep(spec, history, direction) {
+    const h = cleanHistory(spec, history), lim = spec.history_limit;
+    if (direction === "undo" && h.past.length && h.now !== null) {
+      return [{past: h.past.slice(0, -1), future: [h.now].concat(h.future).slice(0, lim),
+               now: h.past[h.past.length - 1]}, h.past[h.past.length - 1]];
+    }
+    if (direction === "redo" && h.future.length && h.now !== null) {
+      const past = h.past.concat([h.now]);
+      return [{past: past.slice(Math.max(0, past.length - lim)), future: h.future.slice(1),
+               now: h.future[0]}, h.future[0]];
+    }
+    return [h, null];
+  }
+
+  /* design_panel._tabbed: a query with the tab and the classroom keys of `search` kept. */
+  function tabbed(spec, query, tab, search) {
+    const extra = spec.tabs.indexOf(tab) >= 0 && tab !== spec.default_tab ?
+      [[spec.tab_param, tab]] : [];
+    const all = extra.concat(classroomQuery(spec, search));
+    return query + (all.length ? "&" + all.map(function (kv) {
+      return quotePlus(kv[0]) + "=" + quotePlus(kv[1]);
+    }).join("&") : "");
+  }
+
+  /* Python's str.strip() (its whitespace, not JavaScript's). */
+  const PY_SPACE = "[\\t\\n\\v\\f\\r\\x1c-\\x20\\x85\\xa0\\u1680\\u2000-\\u200a" +
+    "\\u2028\\u2029\\u202f\\u205f\\u3000]";
+  const STRIP = new RegExp("^" + PY_SPACE + "+|" + PY_SPACE + "+$", "g");
+  function pyStrip(s) { return s.replace(STRIP, ""); }
+
+  /* designtools.clean_pins. */
+  function cleanPins(spec, pins) {
+    const out = [];
+    for (const p of Array.isArray(pins) ? pins : []) {
+      if (!plain(p)) { continue; }
+      const q = p.query, name = p.name;
+      if (typeof q !== "string" || pyLen(q) > spec.max_query_len || q[0] !== "?") { continue; }
+      const kept = typeof name === "string" && pyStrip(name) ?
+        Array.from(pyStrip(name)).slice(0, spec.max_pin_name).join("") :
+        "pin " + (out.length + 1);
+      out.push({name: kept, query: q});
+      if (out.length === spec.max_pins) { break; }
+    }
+    return out;
+  }
+
+  /* json.dumps(x, separators=(",", ":")) (ensure_ascii: every character outside space..~
+     as \uXXXX, as Python writes it). */
+  function pyJson(x) {
+    return JSON.stringify(x).replace(/[\u007f-\uffff]/g, function (c) {
+      return "\\u" + c.charCodeAt(0).toString(16).padStart(4, "0");
+    });
+  }
+
+  /* designtools.pins_link: the design and every pin in one link, or the design alone when
+     they do not fit the longest link. */
+  function pinsLink(spec, controller, params, pins, tab) {
+    const base = toQuery(spec, controller, params, tab, []);
+    const kept = cleanPins(spec, pins);
+    if (!kept.length) { return base; }
+    const blob = pyJson(kept.map(function (p) { return [p.name, p.query]; }));
+    const link = base + "&" + quotePlus(spec.pins_param) + "=" + quotePlus(blob);
+    return pyLen(link) <= spec.max_query_len ? link : base;
+  }
+
+  /* A design store the server could have written: {controller, params} of the table. */
+  function validStore(spec, store) {
+    return plain(store) && plain(store.params) && typeof store.controller === "string" &&
+      spec.controllers.indexOf(store.controller) >= 0;
+  }
+
   const lib = {pyFloat: pyFloat, quotePlus: quotePlus, parseQsl: parseQsl,
                classroomQuery: classroomQuery, toQuery: toQuery, round4g: round4g,
-               fromSlider: fromSlider, toSlider: toSlider, decide: decide};
+               fromSlider: fromSlider, toSlider: toSlider, decide: decide,
+               historyRecord: historyRecord, historyStep: historyStep, tabbed: tabbed,
+               cleanPins: cleanPins, pinsLink: pinsLink};
   const ns = (root.dash_clientside = root.dash_clientside || {});
   ns.state_sync = Object.assign(ns.state_sync || {}, {
     lib: lib,
@@ -315,6 +440,44 @@
     onFuzzy: function (data, last) {
       const fz = (d) => !!d && typeof d === "object" && d.controller === "fuzzy";
       return (fz(data) || fz(last)) ? data : root.dash_clientside.no_update;
+    },
+    /* The undo history (design_panel): a new design is a step (or replaces the step of
+       the same parameter moved within spec.coalesce_s); Undo and Redo set the URL's search
+       (a link: the state callback loads it).  Outputs: the history, the search, the two
+       buttons' disabled. */
+    history: function (store, _undo, _redo, history, tab, search, spec) {
+      const dc = root.dash_clientside, nu = dc.no_update, ctx = dc.callback_context;
+      const trig = ctx && ctx.triggered_id;
+      if (!spec) { return [nu, nu, nu, nu]; }
+      let h, url = nu;
+      if (trig === "undo" || trig === "redo") {
+        const step = historyStep(spec, history, trig);
+        h = step[0];
+        if (step[1] !== null) { url = tabbed(spec, step[1], tab, search); }
+      } else if (validStore(spec, store)) {
+        h = historyRecord(spec, history, toQuery(spec, store.controller, store.params, null, []),
+                          Date.now() / 1000);
+      } else {
+        h = cleanHistory(spec, history);
+      }
+      return [h, url, !h.past.length, !h.future.length];
+    },
+    /* The link holding the design and its pins (design_panel, designtools.pins_link). */
+    pinsLink: function (pins, store, tab, spec) {
+      const nu = root.dash_clientside.no_update;
+      if (!spec || !validStore(spec, store)) { return nu; }
+      return "/" + pinsLink(spec, store.controller, store.params, pins, tab);
+    },
+    /* The why box: shown on the roads it speaks of (views.why_applies); its design copy
+       (the server's input, views.breakdown: four more runs) written only while it is open
+       (an odd number of clicks on its summary), its lines cleared while closed.  Outputs:
+       the copy, the lines, the box's hidden. */
+    why: function (clicks, store, spec) {
+      const nu = root.dash_clientside.no_update;
+      const applies = !!spec && validStore(spec, store) &&
+        spec.why_roads.indexOf(store.params.road) >= 0;
+      const open = typeof clicks === "number" && Number.isInteger(clicks) && clicks % 2 === 1;
+      return applies && open ? [store, nu, false] : [nu, [], !applies];
     },
     /* The permalink -> qr-link, only while the QR code is shown (an odd number of clicks). */
     qrLink: function (link, clicks) {

@@ -296,18 +296,24 @@ def register(app, memo=None) -> None:
                 not out["detail_shown"], box, readout_children(out), t["scorecard"], t["pins"],
                 t["tools"], sigs, anim)
 
-    @app.callback(Output(ids.WHY_LIST, "children"), Output(ids.WHY, "hidden"),
-                  Input(ids.WHY_SUMMARY, "n_clicks"), Input(ids.DESIGN_STORE, "data"))
-    def _why(n_clicks, data):
-        # the box's lines (the ceiling's, then the breakdown's four more runs) only while it
-        # is open: an odd number of clicks on its summary (click, Enter or Space toggles it)
+    # the box's lines (the ceiling's, then the breakdown's four more runs) only while it is
+    # open: the page copies the store to why-design only then, shows the box on the roads it
+    # speaks of and clears its lines while closed (assets/state_sync.js ``why``, no request)
+    app.clientside_callback(ClientsideFunction("state_sync", "why"),
+                            Output(ids.WHY_DESIGN, "data"),
+                            Output(ids.WHY_LIST, "children", allow_duplicate=True),
+                            Output(ids.WHY, "hidden"),
+                            Input(ids.WHY_SUMMARY, "n_clicks"), Input(ids.DESIGN_STORE, "data"),
+                            State(ids.SYNC_SPEC, "data"),
+                            prevent_initial_call="initial_duplicate")
+
+    @app.callback(Output(ids.WHY_LIST, "children"), Input(ids.WHY_DESIGN, "data"),
+                  prevent_initial_call=True)
+    def _why(data):
         controller, params, _ = views.design_from_store(data)
-        dkey = views.design_key(controller, params)
-        shown = views.why_applies(params)
-        if not shown or not isinstance(n_clicks, int) or isinstance(n_clicks, bool) \
-                or n_clicks % 2 == 0:
-            return [], not shown
-        return [html.Li(x) for x in why_cached(dkey)], False
+        if not views.why_applies(params):
+            return []
+        return [html.Li(x) for x in why_cached(views.design_key(controller, params))]
 
     # the notes (up to a dozen runs) follow the design once it has settled: the drag gate
     # (:mod:`.throttle`) copies the store here when an answer arrives with no drag waiting

@@ -11,7 +11,6 @@ frequency cursor from one frequency view's hover on the others.
 """
 from __future__ import annotations
 
-import time
 from urllib.parse import urlencode
 
 from dash import ALL, ClientsideFunction, Input, Output, State, ctx, dcc, html, no_update
@@ -214,22 +213,17 @@ def register(app, loop_view_cached=None) -> None:
         q = dt.changed_query(controller, params, changes)
         return no_update if q is None else _tabbed(q, tab, search)
 
-    @app.callback(Output(ids.HISTORY_STORE, "data"),
-                  Output(ids.URL, "search", allow_duplicate=True),
-                  Output(ids.UNDO, "disabled"), Output(ids.REDO, "disabled"),
-                  Input(ids.DESIGN_STORE, "data"), Input(ids.UNDO, "n_clicks"),
-                  Input(ids.REDO, "n_clicks"), State(ids.HISTORY_STORE, "data"),
-                  State(ids.TABS, "value"), State(ids.URL, "search"), prevent_initial_call=True)
-    def _history(data, _u, _r, history, tab, search):
-        trig = ctx.triggered_id
-        if trig in (ids.UNDO, ids.REDO):
-            h, q = dt.history_step(history, "undo" if trig == ids.UNDO else "redo")
-            url = no_update if q is None else _tabbed(q, tab, search)
-        else:
-            controller, params = _design(data)
-            h = dt.history_record(history, dt.query_for(controller, params), time.time())
-            url = no_update
-        return h, url, not h["past"], not h["future"]
+    # the undo history and the pins' link are written in the page (assets/state_sync.js:
+    # designtools.history_record / history_step and pins_link, tests/ui/test_state_sync.py
+    # holds them to the Python): a design change costs them no request
+    app.clientside_callback(
+        ClientsideFunction("state_sync", "history"),
+        Output(ids.HISTORY_STORE, "data"), Output(ids.URL, "search", allow_duplicate=True),
+        Output(ids.UNDO, "disabled"), Output(ids.REDO, "disabled"),
+        Input(ids.DESIGN_STORE, "data"), Input(ids.UNDO, "n_clicks"),
+        Input(ids.REDO, "n_clicks"), State(ids.HISTORY_STORE, "data"),
+        State(ids.TABS, "value"), State(ids.URL, "search"), State(ids.SYNC_SPEC, "data"),
+        prevent_initial_call=True)
 
     @app.callback(Output(ids.PINS_STORE, "data"), Output(ids.PIN_NOTICE, "children"),
                   Input(ids.PIN_DESIGN, "n_clicks"), Input(ids.PAGE_SEARCH, "data"),
@@ -293,11 +287,10 @@ def register(app, loop_view_cached=None) -> None:
                                filename=state.download_name(key, params, "json"),
                                type="application/json")
 
-    @app.callback(Output(ids.PINS_LINK, "href"), Input(ids.PINS_STORE, "data"),
-                  Input(ids.DESIGN_STORE, "data"), State(ids.TABS, "value"))
-    def _pins_link(pins, data, tab):
-        controller, params = _design(data)
-        return "/" + dt.pins_link(controller, params, pins, tab)
+    app.clientside_callback(
+        ClientsideFunction("state_sync", "pinsLink"), Output(ids.PINS_LINK, "href"),
+        Input(ids.PINS_STORE, "data"), Input(ids.DESIGN_STORE, "data"),
+        State(ids.TABS, "value"), State(ids.SYNC_SPEC, "data"))
 
 
 def _clicked() -> bool:

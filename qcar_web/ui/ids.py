@@ -54,6 +54,9 @@ WHY = "why"
 #: while it is open.
 WHY_SUMMARY = "why-summary"
 WHY_LIST = "why-list"
+#: The design the *why* box's lines follow: the store, copied only while the box is open
+#: (assets/state_sync.js ``why``).
+WHY_DESIGN = "why-design"
 LOOP_GRAPH = "loop-graph"
 RESPONSE_GRAPH = "response-graph"
 CURRENT_GRAPH = "current-graph"

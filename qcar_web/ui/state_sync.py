@@ -26,10 +26,11 @@ from .views import client_spec
 
 def stores() -> list:
     """The table, the hand-off, the search written, the page's search, and the copies the
-    Compare tab, the QR code and the fuzzy designer follow (stores)."""
+    Compare tab, the QR code, the *why* box and the fuzzy designer follow (stores)."""
     return [dcc.Store(id=ids.SYNC_SPEC, data=client_spec()), dcc.Store(id=ids.SYNC_HANDOFF),
             dcc.Store(id=ids.SYNC_WRITTEN), dcc.Store(id=ids.PAGE_SEARCH),
             dcc.Store(id=ids.COMPARE_DESIGN), dcc.Store(id=ids.QR_LINK),
+            dcc.Store(id=ids.WHY_DESIGN),
             dcc.Store(id=ids.FUZZY_DESIGN)]
 
 

@@ -48,7 +48,7 @@ from ..params import (
 from ..plant import QuarterCar
 from ..road import CamRoad
 from ..simulation import simulate
-from . import animation, ids, state
+from . import animation, designtools, ids, state
 from . import figures as fg
 from .kinds import UI_KINDS
 from .kinds.base import BODE_POINTS  # noqa: F401  (the Bode grid, for tests)
@@ -177,6 +177,9 @@ def client_spec() -> dict:
             "classroom_value": state.CLASSROOM_VALUE_PATTERN,
             "max_query_len": state.MAX_QUERY_LEN,
             "param_type": ids.PARAM, "log_type": ids.PARAM_LOG,
+            "history_limit": designtools.HISTORY_LIMIT, "coalesce_s": designtools.COALESCE_S,
+            "max_pins": designtools.MAX_PINS, "max_pin_name": designtools.MAX_PIN_NAME,
+            "pins_param": designtools.PINS_PARAM, "why_roads": list(WHY_ROADS),
             "view_tabs": {ids.COMPARE_DESIGN: ids.TAB_COMPARE, ids.DATA_DESIGN: ids.TAB_DATA},
             "reading": {"key": READING_KEY, "params": list(READING_PARAMS),
                         "default": assumptions.DEFAULT,
@@ -603,10 +606,14 @@ def extras_key(extras) -> tuple:
     return tuple(sorted({e for e in (extras or ()) if isinstance(e, str) and e in EXTRA_CHOICES}))
 
 
+#: The roads the readout's *why* box speaks of (the cam's attenuation and its ceiling).
+WHY_ROADS = ("cam",)
+
+
 def why_applies(params) -> bool:
-    """Whether the readout's *why* box has anything to say: on the cam road only."""
+    """Whether the readout's *why* box has anything to say: on :data:`WHY_ROADS` only."""
     params, _ = clean_params(params)
-    return params["road"] == "cam"
+    return params["road"] in WHY_ROADS
 
 
 def breakdown(controller, params) -> list[str]:

@@ -71,12 +71,12 @@ def test_a_slider_change_costs_the_figures_request_only(dash_duo, dash_app, pid)
     # the notes may follow once, when the design has settled (the drag gate hands them over)
     assert sum(NOTES in o for o in log) <= 1
     # views off screen (the Compare and Data tabs, the QR code, the fuzzy designer of another
-    # controller) are asked nothing: the figures, the undo history, the pins link, the why
-    # box and the notes are all a change costs
+    # controller, the closed why box) are asked nothing, and the undo history and the pins
+    # link are written in the page: the figures and the deferred notes are all a change costs
     assert not [o for o in log if any(v in o for v in (
         "compare-table", "data-design", "qr-image", "fuzzy-designer", "fuzzy-rule-view",
-        "anim-store.data@"))], log
-    assert len(log) <= 5, log
+        "anim-store.data@", "history-store", "pins-link", "why-list"))], log
+    assert len(log) <= 2, log
     value = _box(dash_duo, pid) if log_slider else float(
         dash_duo.find_element(param_selector(pid) + " [role=slider]").get_attribute(
             "aria-valuenow"))

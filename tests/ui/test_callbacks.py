@@ -100,21 +100,18 @@ def test_outputs_follow_the_request_not_the_registry(client):
 
 
 def test_the_breakdown_is_computed_only_while_its_box_is_open(client):
-    """The *why* box's lines (four extra runs) are computed only while it is open (odd
-    summary clicks); closed, the answer is an empty list; off the cam the box is hidden."""
-    why = next(cb for cb in discover(client) if cb.output.startswith(f"..{ids.WHY_LIST}."))
+    """The *why* box's lines (four extra runs) come from the design the page copies to
+    why-design only while the box is open (assets/state_sync.js ``why``,
+    tests/ui/test_state_sync.py); off the cam the server answers no lines."""
+    why = next(cb for cb in discover(client) if cb.output == f"{ids.WHY_LIST}.children")
+    assert why.inputs == [(ids.WHY_DESIGN, "data")]
     store = {"controller": "leadlag", "params": dict(P.DEFAULTS)}
-    for clicks, shown in ((0, False), (1, True), (2, False), (None, False), (True, False)):
-        out = post_update(client, why.body({f"{ids.WHY_SUMMARY}.n_clicks": clicks,
-                                      f"{ids.DESIGN_STORE}.data": store}))
-        items = out[ids.WHY_LIST]["children"]
-        text = json.dumps(items)
-        assert ("current limit removed" in text) is shown and (len(items) > 0) is shown
-        assert ("Upper bound" in text) is shown and out[ids.WHY]["hidden"] is False
+    out = post_update(client, why.body({f"{ids.WHY_DESIGN}.data": store}))
+    text = json.dumps(out[ids.WHY_LIST]["children"])
+    assert "current limit removed" in text and "Upper bound" in text
     bump = {"controller": "leadlag", "params": dict(P.DEFAULTS, road="bump")}
-    out = post_update(client, why.body({f"{ids.WHY_SUMMARY}.n_clicks": 1,
-                                  f"{ids.DESIGN_STORE}.data": bump}))
-    assert out[ids.WHY_LIST]["children"] == [] and out[ids.WHY]["hidden"] is True
+    out = post_update(client, why.body({f"{ids.WHY_DESIGN}.data": bump}))
+    assert out[ids.WHY_LIST]["children"] == []
 
 
 def test_a_handed_over_value_is_cleaned_with_a_notice(client):

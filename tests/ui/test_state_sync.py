@@ -17,7 +17,8 @@ import pytest
 
 from qcar_web.controllers import Fuzzy, fuzzytext
 from qcar_web.params import ALL_PARAMS, CONTROLLER_KEYS, DEFAULTS, clean_params
-from qcar_web.ui import ids, state, views
+from qcar_web.ui import design_panel, ids, state, views
+from qcar_web.ui import designtools as dt
 from qcar_web.ui.layout import ASSETS_FOLDER
 
 ASSET = f"{ASSETS_FOLDER}/state_sync.js"
@@ -34,6 +35,15 @@ const out = cases.map(function (c) {
     case "keep": return lib.classroomQuery(spec, c[1]);
     case "slider": return lib.fromSlider(spec, c[1], c[2]);
     case "decide": return lib.decide(spec, c[1], c[2], c[3], c[4], c[5], c[6], c[7]);
+    case "hrecord": return lib.historyRecord(spec, c[1], c[2], c[3]);
+    case "hstep": return lib.historyStep(spec, c[1], c[2]);
+    case "tabbed": return lib.tabbed(spec, c[1], c[2], c[3]);
+    case "pins": return lib.pinsLink(spec, c[1], c[2], c[3], c[4]);
+    case "cleanpins": return lib.cleanPins(spec, c[1]);
+    case "why": {
+      globalThis.dash_clientside.no_update = "NO_UPDATE";
+      return globalThis.dash_clientside.state_sync.why(c[1], c[2], spec);
+    }
     case "fuzzy": {
       globalThis.dash_clientside.no_update = "NO_UPDATE";
       return globalThis.dash_clientside.state_sync.onFuzzy(c[1], c[2]);
@@ -274,3 +284,103 @@ def test_the_fuzzy_designer_follows_only_while_the_fuzzy_controller_is_selected(
     cases = [["fuzzy", fz, None], ["fuzzy", fz, fz], ["fuzzy", ll, fz], ["fuzzy", ll, ll],
              ["fuzzy", ll, None], ["fuzzy", None, fz], ["fuzzy", "junk", None]]
     assert node(cases) == [fz, fz, ll, "NO_UPDATE", "NO_UPDATE", None, "NO_UPDATE"]
+
+
+def _history_walk(rng, n):
+    """A random walk of designs (one parameter at a time, now and then several), with the
+    times of the changes: some within the coalescing span, some not."""
+    controller, params = _random_design(rng)
+    t, out = rng.uniform(0, 1e9), []
+    for _ in range(n):
+        pids = rng.sample([p for p, s in ALL_PARAMS.items() if s.kind != "text"],
+                          rng.choice([1, 1, 1, 2]))
+        for pid in pids:
+            params[pid] = _random_value(rng, ALL_PARAMS[pid])
+        if rng.random() < 0.05:
+            controller = rng.choice(CONTROLLER_KEYS)
+        t += rng.choice([0.0, 0.3, dt.COALESCE_S, dt.COALESCE_S + 1e-6, 5.0, -1.0])
+        out.append((dt.query_for(controller, params), t))
+    return out
+
+
+JUNK_HISTORIES = [None, 5, "x", [], {"past": "?a"}, {"past": [1, "?a", None], "now": 3},
+                  {"now": "?a", "key": "k" * 65, "t": 1.0}, {"now": "?a", "key": "a", "t": True},
+                  {"past": ["?" + "a" * 4001, "?b"], "future": ["?c"] * 60, "now": "?d",
+                   "key": "a", "t": 1e308}]
+
+
+def test_the_undo_history_is_kept_as_the_server_keeps_it(node):
+    """Every record and every undo/redo step of random walks (and of junk histories) is what
+    designtools.history_record / history_step give; Undo's link keeps the tab and the
+    classroom keys as design_panel._tabbed does."""
+    rng = random.Random(17)
+    cases, expected = [], []
+    for _ in range(40):
+        h = rng.choice(JUNK_HISTORIES)
+        for query, t in _history_walk(rng, 60):
+            cases.append(["hrecord", h, query, t])
+            h = dt.history_record(h, query, t)
+            expected.append(h)
+            if rng.random() < 0.3:
+                way = rng.choice(["undo", "redo", "junk"])
+                cases.append(["hstep", h, way])
+                h, q = dt.history_step(h, way)
+                expected.append([h, q])
+                if q is not None:
+                    tab = rng.choice([*state.TABS, None, "nope"])
+                    search = _random_search(rng, *_random_design(rng), tab)
+                    cases.append(["tabbed", q, tab, search])
+                    expected.append(design_panel._tabbed(q, tab, search))
+    for junk in JUNK_HISTORIES:
+        for way in ("undo", "redo"):
+            cases.append(["hstep", junk, way])
+            expected.append(list(dt.history_step(junk, way)))
+    got = node(cases)
+    assert len(got) == len(expected) > 2000
+    for c, js, py in zip(cases, got, expected, strict=True):
+        assert js == (list(py) if isinstance(py, tuple) else py), c
+
+
+NAMES = ["", " ", "\u3000x\u3000", "\x1cy\x1f", "\ufeffz", "Müller's ∆", "a\tb\n", "😀" * 45,
+         "x" * 50, "\x7f", "\u2028", "<&>\"\\", " pin 1 ", None, 3]
+
+
+def _random_pins(rng):
+    pins = []
+    for _ in range(rng.randint(0, 8)):
+        q = dt.query_for(*_random_design(rng))
+        pins.append(rng.choice([{"name": rng.choice(NAMES), "query": q}, {"query": q},
+                                {"name": "n", "query": q.lstrip("?")}, "junk", None,
+                                {"name": "big", "query": "?" + "a" * 4000}]))
+    return rng.choice([pins, pins, None, "x", {"a": 1}])
+
+
+def test_the_pins_link_is_written_as_the_server_writes_it(node):
+    rng = random.Random(23)
+    cases, expected = [], []
+    for _ in range(400):
+        controller, params = _random_design(rng)
+        pins = _random_pins(rng)
+        tab = rng.choice([*state.TABS, None, "nope"])
+        cases.append(["pins", controller, params, pins, tab])
+        expected.append(dt.pins_link(controller, params, pins, tab))
+        cases.append(["cleanpins", pins])
+        expected.append(dt.clean_pins(pins))
+    assert node(cases) == expected
+    assert sum("&pins=" in e for e in expected if isinstance(e, str)) > 50
+
+
+def test_the_why_box_follows_the_design_only_while_open(node):
+    """Open (odd clicks) on a road it speaks of: the design goes to the server (its four
+    runs); closed or elsewhere: no request, the lines cleared, hidden off those roads."""
+    cam = {"controller": "leadlag", "params": dict(DEFAULTS)}
+    bump = {"controller": "leadlag", "params": dict(DEFAULTS, road="bump")}
+    cases = [["why", 1, cam], ["why", 3, cam], ["why", 0, cam], ["why", 2, cam],
+             ["why", None, cam], ["why", True, cam], ["why", 1, bump], ["why", 0, bump],
+             ["why", 1, None], ["why", 1, {"controller": "nope", "params": {}}]]
+    assert views.why_applies(cam["params"]) and not views.why_applies(bump["params"])
+    assert node(cases) == [[cam, "NO_UPDATE", False], [cam, "NO_UPDATE", False],
+                           ["NO_UPDATE", [], False], ["NO_UPDATE", [], False],
+                           ["NO_UPDATE", [], False], ["NO_UPDATE", [], False],
+                           ["NO_UPDATE", [], True], ["NO_UPDATE", [], True],
+                           ["NO_UPDATE", [], True], ["NO_UPDATE", [], True]]

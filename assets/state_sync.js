@@ -479,6 +479,72 @@
       const open = typeof clicks === "number" && Number.isInteger(clicks) && clicks % 2 === 1;
       return applies && open ? [store, nu, false] : [nu, [], !applies];
     },
+    /* The selected controller's panel and the chosen road's rows shown (outputs: each
+       controller's panel, then each road row, as callbacks.py lists them). */
+    panels: function (controller, road, spec) {
+      const outs = root.dash_clientside.callback_context.outputs_list || [];
+      const keyOf = {};
+      Object.keys(spec ? spec.panels : {}).forEach(function (k) { keyOf[spec.panels[k]] = k; });
+      const key = spec && spec.controllers.indexOf(controller) >= 0 ? controller :
+        (spec ? spec.default_controller : null);
+      const shown = spec && spec.params.road.choices.indexOf(road) >= 0 ? road :
+        (spec ? spec.params.road.default : null);
+      return outs.map(function (o) {
+        if (own(keyOf, o.id)) { return keyOf[o.id] !== key; }
+        const roads = spec && own(spec.road_rows, o.id) ? spec.road_rows[o.id] : [];
+        return roads.indexOf(shown) < 0;
+      });
+    },
+    /* The pins' rows: the first len(pins) shown, each name box holding its pin's name. */
+    pinRows: function (pins, spec) {
+      const outs = root.dash_clientside.callback_context.outputs_list || [[], []];
+      const kept = spec ? cleanPins(spec, pins) : [];
+      return [outs[0].map(function (_o, i) { return i >= kept.length; }),
+              outs[1].map(function (_o, i) { return i < kept.length ? kept[i].name : ""; })];
+    },
+    /* The page's search -> a view's copy (spec.search_views: the pins, the lesson, the
+       room), only when it or the copy before it carries one of that view's keys (so the
+       view also sees the link that leaves it). */
+    searchFor: function (search, last) {
+      const dc = root.dash_clientside, ctx = dc.callback_context;
+      const spec = arguments[2];
+      const out = ctx && ctx.outputs_list;
+      const id = out && (Array.isArray(out) ? out[0] : out).id;
+      const keys = spec && spec.search_views && own(spec.search_views, id) ?
+        spec.search_views[id] : [];
+      const has = function (s) {
+        return typeof s === "string" && parseQsl(s).some(function (kv) {
+          return keys.indexOf(kv[0]) >= 0;
+        });
+      };
+      return has(search) || has(last) ? search : dc.no_update;
+    },
+    /* A store -> its copy while it holds something, and once when it is emptied. */
+    follow: function (data, last) {
+      const none = function (d) { return d === null || d === undefined; };
+      return none(data) && none(last) ? root.dash_clientside.no_update : data;
+    },
+    /* The pins -> the figures' copy, once the page holds a design (the state callback has
+       written it): the local store's first write on load alone asks for no figures. */
+    pinsShown: function (pins, store, last) {
+      const dc = root.dash_clientside, ctx = dc.callback_context;
+      const trig = ((ctx && ctx.triggered) || []).map(function (t) { return t.prop_id; });
+      if (!plain(store)) { return dc.no_update; }
+      const fromPins = trig.some(function (p) { return p.indexOf("pins-store.") === 0; });
+      if (!fromPins && JSON.stringify(pins === undefined ? null : pins) ===
+          JSON.stringify(last === undefined ? null : last)) {
+        return dc.no_update;     // a design change: the figures follow the store already
+      }
+      return pins === undefined ? null : pins;
+    },
+    /* A graph's relayout -> its copy only when it moved a shape (the sets' handles): the
+       autosize, zoom and pan relayouts cost no request. */
+    shapeMoves: function (relayout) {
+      const hit = plain(relayout) && Object.keys(relayout).some(function (k) {
+        return k === "shapes" || k.indexOf("shapes[") === 0;
+      });
+      return hit ? relayout : root.dash_clientside.no_update;
+    },
     /* The permalink -> qr-link, only while the QR code is shown (an odd number of clicks). */
     qrLink: function (link, clicks) {
       const shown = typeof clicks === "number" && clicks % 2 === 1;

@@ -16,7 +16,6 @@ import logging
 from dash import ALL, ClientsideFunction, Input, Output, State, ctx, html, no_update
 
 from ..kinds import CONTROLLERS
-from ..params import ALL_PARAMS, clean_controller
 from ..record import RecordError
 from . import (
     dataview,
@@ -34,8 +33,8 @@ from . import (
 )
 from . import figures as fg
 from .htmljson import el
-from .layout import ROAD_ROWS
 from .tables import scroll_region
+from .views import ROAD_ROWS
 
 log = logging.getLogger("qcar_web.callbacks")
 
@@ -211,15 +210,13 @@ def register(app, memo=None) -> None:
                 "/" + state.to_query(r["controller"], r["store"]["params"], tab=r["tab"]),
                 r["tab"] if r["tab"] != tab else no_update)
 
-    @app.callback(
+    # the controller's panel and the road's rows shown, in the page (no request)
+    app.clientside_callback(
+        ClientsideFunction("state_sync", "panels"),
         *[Output(ids.panel_id(k), "hidden") for k in CONTROLLERS],
         *[Output(row, "hidden") for row in ROAD_ROWS],
-        Input(ids.CONTROLLER, "value"), Input(ids.param_id("road"), "value"))
-    def _panels(controller, road):
-        key, _ = clean_controller(controller)
-        road, _ = ALL_PARAMS["road"].clean(road)
-        return (*[k != key for k in CONTROLLERS],
-                *[road not in roads for roads, _ in ROAD_ROWS.values()])
+        Input(ids.CONTROLLER, "value"), Input(ids.param_id("road"), "value"),
+        State(ids.SYNC_SPEC, "data"))
 
     @app.callback(
         Output(ids.LOOP_GRAPH, "figure"), Output(ids.RESPONSE_GRAPH, "figure"),
@@ -230,10 +227,10 @@ def register(app, memo=None) -> None:
         Output(ids.LOOP_TOOLS, "data"), Output(ids.FIGURE_SIGNATURES, "data"),
         Output(ids.ANIM_STORE, "data"),
         Input(ids.DESIGN_STORE, "data"), Input(ids.EXTRA_TRACES, "value"),
-        Input(ids.LOOP_VIEW, "value"), Input(ids.PINS_STORE, "data"),
+        Input(ids.LOOP_VIEW, "value"), Input(ids.PINS_SHOWN, "data"),
         Input(ids.DETAIL_SHOWN, "data"),
         State(ids.FIGURE_SIGNATURES, "data"), State(ids.TABS, "value"),
-        State(ids.DETAIL_ON_SCREEN, "data"))
+        State(ids.DETAIL_ON_SCREEN, "data"), prevent_initial_call=True)
     def _evaluate(data, extras, view, pins, _shown, sent, tab, detail_on):
         controller, params, _ = views.design_from_store(data)
         extras = extras if isinstance(extras, list) else []
@@ -317,7 +314,8 @@ def register(app, memo=None) -> None:
 
     # the notes (up to a dozen runs) follow the design once it has settled: the drag gate
     # (:mod:`.throttle`) copies the store here when an answer arrives with no drag waiting
-    @app.callback(Output(ids.note_id(ALL), "children"), Input(ids.NOTES_TRIGGER, "data"))
+    @app.callback(Output(ids.note_id(ALL), "children"), Input(ids.NOTES_TRIGGER, "data"),
+                  prevent_initial_call=True)
     def _notes(data):
         controller, params, _ = views.design_from_store(data)
         try:
@@ -366,7 +364,8 @@ def register(app, memo=None) -> None:
     # (qr-link) only then (assets/state_sync.js), so a slider change costs it no request
     @app.callback(Output(ids.QR_IMAGE, "src"), Output(ids.QR_BOX, "hidden"),
                   Input(ids.QR_TOGGLE, "n_clicks"), Input(ids.QR_LINK, "data"),
-                  State(ids.PERMALINK, "href"), State(ids.URL, "href"))
+                  State(ids.PERMALINK, "href"), State(ids.URL, "href"),
+                  prevent_initial_call=True)
     def _qr(clicks, _shown, link, page):
         # drawn only while shown: a slider change costs nothing while the QR code is hidden
         if not (isinstance(clicks, int) and not isinstance(clicks, bool) and clicks % 2 == 1):

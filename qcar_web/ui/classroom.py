@@ -150,9 +150,9 @@ def register(app, memo=None) -> None:
                   Output(ids.PAGE_SEARCH, "data", allow_duplicate=True),
                   Output(ids.LESSON_STORE, "data"), Output(ids.LESSON_PREV, "disabled"),
                   Output(ids.LESSON_NEXT, "disabled"),
-                  Input(ids.PAGE_SEARCH, "data"), Input(ids.LESSON_PREV, "n_clicks"),
+                  Input(ids.LESSON_SEARCH, "data"), Input(ids.LESSON_PREV, "n_clicks"),
                   Input(ids.LESSON_NEXT, "n_clicks"), State(ids.LESSON_STORE, "data"),
-                  prevent_initial_call="initial_duplicate")
+                  prevent_initial_call=True)
     def _lesson(search, _p, _n, applied):
         trig = ctx.triggered_id if isinstance(ctx.triggered_id, str) else None
         move = {ids.LESSON_PREV: -1, ids.LESSON_NEXT: 1}.get(trig, 0)

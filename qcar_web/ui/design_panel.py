@@ -226,16 +226,17 @@ def register(app, loop_view_cached=None) -> None:
         prevent_initial_call=True)
 
     @app.callback(Output(ids.PINS_STORE, "data"), Output(ids.PIN_NOTICE, "children"),
-                  Input(ids.PIN_DESIGN, "n_clicks"), Input(ids.PAGE_SEARCH, "data"),
+                  Input(ids.PIN_DESIGN, "n_clicks"), Input(ids.PINS_SEARCH, "data"),
                   Input(ids.pin_id(ids.PIN_REMOVE, ALL), "n_clicks"),
                   Input(ids.pin_id(ids.PIN_NAME, ALL), "n_submit"),
                   Input(ids.pin_id(ids.PIN_NAME, ALL), "n_blur"),
                   State(ids.pin_id(ids.PIN_NAME, ALL), "value"),
-                  State(ids.PINS_STORE, "data"), State(ids.DESIGN_STORE, "data"))
+                  State(ids.PINS_STORE, "data"), State(ids.DESIGN_STORE, "data"),
+                  prevent_initial_call=True)
     def _pins(_pin, search, _removes, _submits, _blurs, names, pins, data):
         trig = ctx.triggered_id
         pins = dt.clean_pins(pins)
-        if trig in (None, ids.PAGE_SEARCH):  # page load or a link: the pins it carries
+        if trig in (None, ids.PINS_SEARCH):  # a link carrying pins (on load too)
             shared = dt.pins_from_query(search)
             return (shared, f"{len(shared)} pinned design(s) loaded from the link.") \
                 if shared else (no_update, no_update)
@@ -260,15 +261,12 @@ def register(app, loop_view_cached=None) -> None:
             return pins, f"Renamed to '{pins[index]['name']}'."
         return no_update, no_update
 
-    @app.callback(Output(ids.pin_id(ids.PIN_ROW, ALL), "hidden"),
-                  Output(ids.pin_id(ids.PIN_NAME, ALL), "value"),
-                  Input(ids.PINS_STORE, "data"))
-    def _pin_rows(pins):
-        pins = dt.clean_pins(pins)
-        n = len(ctx.outputs_list[0]) if ctx.outputs_list and isinstance(
-            ctx.outputs_list[0], list) else 0
-        return ([i >= len(pins) for i in range(n)],
-                [pins[i]["name"] if i < len(pins) else "" for i in range(n)])
+    # the pins' rows follow the store in the page (designtools.clean_pins in JS, no request)
+    app.clientside_callback(
+        ClientsideFunction("state_sync", "pinRows"),
+        Output(ids.pin_id(ids.PIN_ROW, ALL), "hidden"),
+        Output(ids.pin_id(ids.PIN_NAME, ALL), "value"),
+        Input(ids.PINS_STORE, "data"), State(ids.SYNC_SPEC, "data"))
 
     @app.callback(Output(ids.URL, "search", allow_duplicate=True),
                   Output(ids.DOWNLOAD_PIN, "data"),

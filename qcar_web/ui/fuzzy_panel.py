@@ -125,7 +125,8 @@ def register(app, memo=None) -> None:
                 float(params["duration"]))
 
     @app.callback(Output(ids.FUZZY_RULE_VIEW, "figure"), Output(ids.FUZZY_FIRED, "children"),
-                  Input(ids.TIME_CURSOR, "value"), Input(ids.FUZZY_DESIGN, "data"))
+                  Input(ids.TIME_CURSOR, "value"), Input(ids.FUZZY_DESIGN, "data"),
+                  prevent_initial_call=True)
     def _rule_viewer(time_s, data):
         controller, params, view = _view(data)
         if controller != "fuzzy":
@@ -147,7 +148,7 @@ def register(app, memo=None) -> None:
         return no_update if t is None else t
 
     @app.callback(Output(ids.FUZZY_EDIT, "data"), Output(ids.FUZZY_MESSAGE, "children"),
-                  Input(ids.FUZZY_SETS_GRAPH, "relayoutData"),
+                  Input(ids.FUZZY_SETS_MOVE, "data"),
                   Input(ids.FUZZY_SETS_GRID, "cellValueChanged"),
                   Input(ids.FUZZY_RULES_GRID, "cellValueChanged"),
                   Input(ids.FUZZY_ADD_RULE, "n_clicks"), Input(ids.FUZZY_REMOVE_RULE, "n_clicks"),
@@ -161,7 +162,7 @@ def register(app, memo=None) -> None:
               fig, set_rows, rule_rows, selected, data):
         _, params, _ = views.design_from_store(data)
         trig = ctx.triggered_id
-        if trig == ids.FUZZY_SETS_GRAPH:
+        if trig == ids.FUZZY_SETS_MOVE:
             layout = fig.get("layout", {}) if isinstance(fig, dict) else {}
             kind, payload = "drag", (relayout, layout.get("shapes", []))
         elif trig == ids.FUZZY_SETS_GRID:

@@ -57,6 +57,19 @@ WHY_LIST = "why-list"
 #: The design the *why* box's lines follow: the store, copied only while the box is open
 #: (assets/state_sync.js ``why``).
 WHY_DESIGN = "why-design"
+#: The page's search as the pins, the lesson and the room follow it: passed on only when it
+#: (or the one before it) carries their keys (assets/state_sync.js ``searchFor``), so a
+#: plain link or a page load costs them no request.
+PINS_SEARCH = "pins-search"
+LESSON_SEARCH = "lesson-search"
+ROOM_SEARCH = "room-search"
+#: The room's store as its bar follows it (passed on while there is a room, and once after).
+ROOM_SHOWN = "room-shown"
+#: The pins as the figures follow them: passed on once the page holds a design (the local
+#: store's first write on load draws nothing by itself).
+PINS_SHOWN = "pins-shown"
+#: The fuzzy sets graph's relayouts that moved a shape (its autosize on load is none).
+FUZZY_SETS_MOVE = "fuzzy-sets-move"
 LOOP_GRAPH = "loop-graph"
 RESPONSE_GRAPH = "response-graph"
 CURRENT_GRAPH = "current-graph"

@@ -33,13 +33,10 @@ from . import (
     studies_tab,
 )
 from . import figures as fg
+from .views import ROAD_ROWS  # scenario rows shown only for some roads (re-exported)
 
 ASSETS_FOLDER = os.path.join(os.path.dirname(os.path.dirname(os.path.dirname(
     os.path.abspath(__file__)))), "assets")
-#: Scenario rows shown only for some roads: row id -> (the roads it shows for, its parameters).
-ROAD_ROWS = {ids.ROW_CAM: (("cam",), ("road-freq", "road-amplitude")),
-             ids.ROW_BUMP: (("bump", "step"), ("bump-height", "bump-length")),
-             ids.ROW_ISO: (("iso",), ("iso-class", "iso-speed"))}
 
 
 def _label(spec: ParamSpec, html_for: str, play: bool = False) -> html.Div:

@@ -132,9 +132,9 @@ def register(app, rooms: R.Rooms | None = None) -> R.Rooms:
     @app.callback(Output(ids.ROOM_STORE, "data"),
                   Output(ids.ROOM_STATUS, "children", allow_duplicate=True),
                   Input(ids.ROOM_CREATE, "n_clicks"), Input(ids.ROOM_JOIN, "n_clicks"),
-                  Input(ids.ROOM_LEAVE, "n_clicks"), Input(ids.PAGE_SEARCH, "data"),
+                  Input(ids.ROOM_LEAVE, "n_clicks"), Input(ids.ROOM_SEARCH, "data"),
                   State(ids.ROOM_CODE, "value"), State(ids.ROOM_STORE, "data"),
-                  prevent_initial_call="initial_duplicate")
+                  prevent_initial_call=True)
     def _enter(_c, _j, _l, search, typed, data):
         trig = ctx.triggered_id
         me = member(data)
@@ -167,7 +167,8 @@ def register(app, rooms: R.Rooms | None = None) -> R.Rooms:
     @app.callback(Output(ids.ROOM_BAR, "hidden"), Output(ids.ROOM_TITLE, "children"),
                   Output(ids.ROOM_INFO, "children"), Output(ids.ROOM_TEACHER, "hidden"),
                   Output(ids.ROOM_STUDENT, "hidden"), Output(ids.ROOM_POLL, "disabled"),
-                  Input(ids.ROOM_STORE, "data"), State(ids.URL, "href"))
+                  Input(ids.ROOM_SHOWN, "data"), State(ids.URL, "href"),
+                  prevent_initial_call=True)
     def _view(data, href):
         me = member(data)
         if me is None:

@@ -20,7 +20,7 @@ from __future__ import annotations
 
 from dash import ALL, ClientsideFunction, Input, Output, State, dcc
 
-from . import ids
+from . import ids, state
 from .views import client_spec
 
 
@@ -30,8 +30,16 @@ def stores() -> list:
     return [dcc.Store(id=ids.SYNC_SPEC, data=client_spec()), dcc.Store(id=ids.SYNC_HANDOFF),
             dcc.Store(id=ids.SYNC_WRITTEN), dcc.Store(id=ids.PAGE_SEARCH),
             dcc.Store(id=ids.COMPARE_DESIGN), dcc.Store(id=ids.QR_LINK),
-            dcc.Store(id=ids.WHY_DESIGN),
+            dcc.Store(id=ids.WHY_DESIGN), dcc.Store(id=ids.PINS_SEARCH),
+            dcc.Store(id=ids.LESSON_SEARCH), dcc.Store(id=ids.ROOM_SEARCH),
+            dcc.Store(id=ids.ROOM_SHOWN), dcc.Store(id=ids.PINS_SHOWN),
+            dcc.Store(id=ids.FUZZY_SETS_MOVE),
             dcc.Store(id=ids.FUZZY_DESIGN)]
+
+
+#: The views that follow the page's search, with the keys of it they read.
+SEARCH_VIEWS = {ids.PINS_SEARCH: (state.PINS_PARAM,), ids.LESSON_SEARCH: ("lesson", "step"),
+                ids.ROOM_SEARCH: ("room",)}
 
 
 def handed_trigger(data):
@@ -65,3 +73,19 @@ def register(app) -> None:
         ClientsideFunction("state_sync", "page"),
         Output(ids.PAGE_SEARCH, "data"), Output(ids.SYNC_WRITTEN, "data"),
         Input(ids.URL, "search"), State(ids.SYNC_WRITTEN, "data"))
+    # the page's search as the pins, the lesson and the room follow it (their keys only)
+    for view in SEARCH_VIEWS:
+        app.clientside_callback(
+            ClientsideFunction("state_sync", "searchFor"), Output(view, "data"),
+            Input(ids.PAGE_SEARCH, "data"), State(view, "data"), State(ids.SYNC_SPEC, "data"),
+            prevent_initial_call=True)
+    app.clientside_callback(ClientsideFunction("state_sync", "follow"),
+                            Output(ids.ROOM_SHOWN, "data"), Input(ids.ROOM_STORE, "data"),
+                            State(ids.ROOM_SHOWN, "data"))
+    app.clientside_callback(ClientsideFunction("state_sync", "pinsShown"),
+                            Output(ids.PINS_SHOWN, "data"), Input(ids.PINS_STORE, "data"),
+                            Input(ids.DESIGN_STORE, "data"), State(ids.PINS_SHOWN, "data"))
+    app.clientside_callback(ClientsideFunction("state_sync", "shapeMoves"),
+                            Output(ids.FUZZY_SETS_MOVE, "data"),
+                            Input(ids.FUZZY_SETS_GRAPH, "relayoutData"),
+                            prevent_initial_call=True)

@@ -180,6 +180,11 @@ def client_spec() -> dict:
             "history_limit": designtools.HISTORY_LIMIT, "coalesce_s": designtools.COALESCE_S,
             "max_pins": designtools.MAX_PINS, "max_pin_name": designtools.MAX_PIN_NAME,
             "pins_param": designtools.PINS_PARAM, "why_roads": list(WHY_ROADS),
+            "panels": {k: ids.panel_id(k) for k in CONTROLLERS},
+            "default_controller": DEFAULT_CONTROLLER,
+            "search_views": {ids.PINS_SEARCH: [state.PINS_PARAM],
+                             ids.LESSON_SEARCH: ["lesson", "step"], ids.ROOM_SEARCH: ["room"]},
+            "road_rows": {row: list(roads) for row, (roads, _) in ROAD_ROWS.items()},
             "view_tabs": {ids.COMPARE_DESIGN: ids.TAB_COMPARE, ids.DATA_DESIGN: ids.TAB_DATA},
             "reading": {"key": READING_KEY, "params": list(READING_PARAMS),
                         "default": assumptions.DEFAULT,
@@ -606,6 +611,10 @@ def extras_key(extras) -> tuple:
     return tuple(sorted({e for e in (extras or ()) if isinstance(e, str) and e in EXTRA_CHOICES}))
 
 
+#: Scenario rows shown only for some roads: row id -> (the roads it shows for, its parameters).
+ROAD_ROWS = {ids.ROW_CAM: (("cam",), ("road-freq", "road-amplitude")),
+             ids.ROW_BUMP: (("bump", "step"), ("bump-height", "bump-length")),
+             ids.ROW_ISO: (("iso",), ("iso-class", "iso-speed"))}
 #: The roads the readout's *why* box speaks of (the cam's attenuation and its ceiling).
 WHY_ROADS = ("cam",)
 

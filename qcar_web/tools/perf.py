@@ -669,6 +669,10 @@ def format_perf(res: dict) -> str:
 
 def main(argv=None) -> int:
     import argparse
+    argv = sys.argv[1:] if argv is None else list(argv)
+    if "--chain" in argv:             # the browser's own chain (qcar_web.tools.chain)
+        from . import chain
+        return chain.main([a for a in argv if a != "--chain"])
     ap = argparse.ArgumentParser(prog="python -m qcar_web perf", description=__doc__,
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--json", default="bench-results/perf.json")
@@ -677,6 +681,10 @@ def main(argv=None) -> int:
     ap.add_argument("--answers-only", action="store_true",
                     help="only the figures answer per controller, in process "
                          "(written to bench-results/answers.json unless --json says where)")
+    ap.add_argument("--chain", action="store_true",
+                    help="the browser's own chain of a slider change, recorded in Chromium and "
+                         "replayed in process (qcar_web.tools.chain; --before ROOT, --changes, "
+                         "--rounds)")
     ap.add_argument("--whole", action="store_true",
                     help="with --answers-only: a page holding no figure signatures (no Patch)")
     args = ap.parse_args(argv)

@@ -24,11 +24,11 @@ Rows measured (printed beside their targets and written as JSON; nothing here as
 
 The clients speak Dash's own protocol: they read ``/_dash-layout`` and ``/_dash-dependencies``
 and post ``/_dash-update-component`` bodies as the renderer does (:mod:`qcar_web.ui.dashreq`,
-which imports no Dash).  Only the figures' callback is driven, the chain the issue's targets
-name; the browser also asks for the parameter notes (:mod:`.ui.notes`, up to ~12 more runs,
-once a drag has settled) and for the small views that follow the store (undo history, pins
-link, the *why* box and, with the fuzzy controller, its designer), which these figures leave
-out.
+which imports no Dash).  Only the figures' callback is driven here; the browser also asks,
+once the design has settled, for the parameter notes (:mod:`.ui.notes`, a run per live
+control).  ``perf --chain`` (:mod:`.chain`) records the whole chain the browser sends in
+Chromium (the figures and the deferred notes; the undo history, the pins link and the
+closed *why* box are written in the page) and replays it in process, before and after.
 """
 from __future__ import annotations
 

@@ -8,6 +8,8 @@ JSON written by :mod:`qcar_web.tools.perf` with :mod:`qcar_web.ui.dashreq` (the 
 
 - ``figures``: the figures' callback body, with the design store the page holds for the
   lead-lag controller (``figures_slot``: its place in ``inputs``);
+- ``notes``: the notes callback's body (its one input, the notes trigger, holds the same
+  store), which the page sends once the figures' answer has arrived (the deferred request);
 - ``param``: the parameter each change moves (the lead-lag gain, typed into its box);
 - ``values``: ``[low, high]`` of the new values (uniform, rounded to 5 digits);
 - ``phase``: ``"random"``: each user changes the slider once a second at its own random
@@ -21,11 +23,11 @@ JSON written by :mod:`qcar_web.tools.perf` with :mod:`qcar_web.ui.dashreq` (the 
 Each change is what the browser sends for it since the state bookkeeping runs in the page
 (``assets/state_sync.js``): the page writes the new value into the design store (a value in
 range goes in as it is; :func:`qcar_web.tools.perf.load_plan` checks that against the server's
-logic), the URL and the permalink, with no request; then one request, ``figures``.  Locust
-records it as ``figures`` and, as ``slider change``, the whole chain (the store update and
-the figures' round trip, from the first byte sent to the last byte received); a non-200
-answer fails the change.  Before, a change was two requests: a state callback, then the
-figures with the store it answered.
+logic), the URL and the permalink, with no request; then ``figures`` and, once it has
+answered, ``notes`` (the undo history, the pins link and the closed *why* box cost no
+request).  Locust records each by name and, as ``slider change``, the whole chain (from the
+first byte sent to the last byte of the notes received); a non-200 answer fails the change.
+Before issue 16, a change was a state callback, then the figures with the store it answered.
 """
 from __future__ import annotations
 
@@ -40,6 +42,7 @@ from locust import FastHttpUser, events, task
 with open(os.environ["QCAR_LOAD_PLAN"], encoding="utf-8") as fh:
     PLAN = json.load(fh)
 FIGURES = json.dumps(PLAN["figures"])
+NOTES = json.dumps(PLAN.get("notes"))
 HEADERS = {"Content-Type": "application/json"}
 
 
@@ -82,7 +85,18 @@ class Student(FastHttpUser):
         store = figures["inputs"][PLAN["figures_slot"]]["value"]
         store["params"][PLAN["param"]] = round(self.rng.uniform(*PLAN["values"]), 5)
         r, n = self._post(figures, "figures")
-        self._chain(t0, n, None if r is not None else "the figures' callback failed")
+        if r is None:
+            self._chain(t0, n, "the figures' callback failed")
+            return
+        if "notes" in PLAN:                      # the deferred request, after the answer
+            notes = json.loads(NOTES)
+            notes["inputs"][0]["value"] = store
+            r, m = self._post(notes, "notes")
+            n += m
+            if r is None:
+                self._chain(t0, n, "the notes' callback failed")
+                return
+        self._chain(t0, n, None)
 
     def _chain(self, t0: float, size: int, error: str | None):
         events.request.fire(request_type="CHAIN", name="slider change",

@@ -438,7 +438,8 @@ LOCUSTFILE = ROOT / "bench" / "locustfile.py"
 def load_plan(port: int) -> dict:
     """The request body ``bench/locustfile.py`` replays (see its docstring), from the served
     app's own layout and dependencies, the lead-lag controller selected: the figures'
-    callback with the design store the page writes for a new lead-lag gain.  Within
+    callback with the design store the page writes for a new lead-lag gain, then the notes
+    callback the page sends once the figures have answered.  Within
     ``values`` the page writes the value into the store as it is (checked here against
     :meth:`DashClient.write_store` at both ends and the middle)."""
     client = DashClient("127.0.0.1", port)
@@ -454,8 +455,13 @@ def load_plan(port: int) -> dict:
                    and "attenuation" in cb.output)
     fbody = figures.body(changed=f"{ids.DESIGN_STORE}.data", values=client.values)
     fslot = next(i for i, e in enumerate(fbody["inputs"]) if e["id"] == ids.DESIGN_STORE)
+    # the deferred request of the chain: the notes of the settled design (the page copies
+    # the store to their trigger when the figures' answer arrives, qcar_web/ui/throttle.py)
+    notes = next(cb for cb in client.callbacks if cb.listens_to(ids.NOTES_TRIGGER, "data"))
+    nbody = notes.body({f"{ids.NOTES_TRIGGER}.data": client.values[ids.DESIGN_STORE]["data"]},
+                       changed=f"{ids.NOTES_TRIGGER}.data", values=client.values)
     return {"update_path": dashreq.UPDATE, "figures": fbody, "figures_slot": fslot,
-            "param": SLIDER, "values": list(SLIDER_RANGE)}
+            "notes": nbody, "param": SLIDER, "values": list(SLIDER_RANGE)}
 
 
 def _locust_row(prefix: str, name: str) -> dict:
@@ -550,7 +556,8 @@ def measure_load(port: int, users: int = 100, load_s: float = 60.0, spawn_rate: 
             "p50_ms": float(chain["50%"]), "p95_ms": float(chain["95%"]),
             "p99_ms": float(chain["99%"]), "max_ms": float(chain["Max Response Time"]),
             "errors": int(chain["Failure Count"]) + int(figs["Failure Count"]),
-            "requests_per_change": 1, "figures_p95_ms": float(figs["95%"]),
+            "requests_per_change": 2,
+            "figures_p95_ms": float(figs["95%"]),
             "error_samples": failures[:5], "locust_exit_code": done.returncode,
             "cores_used": cores}
 

@@ -99,6 +99,10 @@ def test_the_load_plan_names_the_slider_and_the_store(monkeypatch, isolated_env)
     # the page as it opens: its observer has found the detail box below the first screen
     flags = [e["value"] for e in plan["figures"]["state"] if e["id"] == ids.DETAIL_ON_SCREEN]
     assert flags == [False]
+    # then the deferred request: the notes of the same store (its one input)
+    notes = plan["notes"]
+    assert [e["id"] for e in notes["inputs"]] == [ids.NOTES_TRIGGER]
+    assert notes["inputs"][0]["value"] == entry["value"]
 
 
 def test_a_change_posts_the_figures_only_and_the_page_writes_the_link(monkeypatch,

@@ -20,8 +20,8 @@ from __future__ import annotations
 
 from dash import ALL, ClientsideFunction, Input, Output, State, dcc
 
-from . import ids, state
-from .views import client_spec
+from . import ids
+from .views import SEARCH_VIEWS, client_spec
 
 
 def stores() -> list:
@@ -35,11 +35,6 @@ def stores() -> list:
             dcc.Store(id=ids.ROOM_SHOWN), dcc.Store(id=ids.PINS_SHOWN),
             dcc.Store(id=ids.FUZZY_SETS_MOVE),
             dcc.Store(id=ids.FUZZY_DESIGN)]
-
-
-#: The views that follow the page's search, with the keys of it they read.
-SEARCH_VIEWS = {ids.PINS_SEARCH: (state.PINS_PARAM,), ids.LESSON_SEARCH: ("lesson", "step"),
-                ids.ROOM_SEARCH: ("room",)}
 
 
 def handed_trigger(data):

@@ -182,8 +182,7 @@ def client_spec() -> dict:
             "pins_param": designtools.PINS_PARAM, "why_roads": list(WHY_ROADS),
             "panels": {k: ids.panel_id(k) for k in CONTROLLERS},
             "default_controller": DEFAULT_CONTROLLER,
-            "search_views": {ids.PINS_SEARCH: [state.PINS_PARAM],
-                             ids.LESSON_SEARCH: ["lesson", "step"], ids.ROOM_SEARCH: ["room"]},
+            "search_views": {v: list(keys) for v, keys in SEARCH_VIEWS.items()},
             "road_rows": {row: list(roads) for row, (roads, _) in ROAD_ROWS.items()},
             "view_tabs": {ids.COMPARE_DESIGN: ids.TAB_COMPARE, ids.DATA_DESIGN: ids.TAB_DATA},
             "reading": {"key": READING_KEY, "params": list(READING_PARAMS),
@@ -615,6 +614,10 @@ def extras_key(extras) -> tuple:
 ROAD_ROWS = {ids.ROW_CAM: (("cam",), ("road-freq", "road-amplitude")),
              ids.ROW_BUMP: (("bump", "step"), ("bump-height", "bump-length")),
              ids.ROW_ISO: (("iso",), ("iso-class", "iso-speed"))}
+#: The views that follow the page's search (:mod:`.state_sync`), with the keys of it they
+#: read: the pins, the lesson, the room.
+SEARCH_VIEWS = {ids.PINS_SEARCH: (state.PINS_PARAM,), ids.LESSON_SEARCH: ("lesson", "step"),
+                ids.ROOM_SEARCH: ("room",)}
 #: The roads the readout's *why* box speaks of (the cam's attenuation and its ceiling).
 WHY_ROADS = ("cam",)
 

@@ -20,6 +20,7 @@ from qcar_web.params import ALL_PARAMS, CONTROLLER_KEYS, DEFAULTS, clean_params
 from qcar_web.ui import design_panel, ids, state, views
 from qcar_web.ui import designtools as dt
 from qcar_web.ui.layout import ASSETS_FOLDER
+from qcar_web.ui.state_sync import SEARCH_VIEWS
 
 ASSET = f"{ASSETS_FOLDER}/state_sync.js"
 SPEC = views.client_spec()
@@ -43,6 +44,14 @@ const out = cases.map(function (c) {
     case "why": {
       globalThis.dash_clientside.no_update = "NO_UPDATE";
       return globalThis.dash_clientside.state_sync.why(c[1], c[2], spec);
+    }
+    case "call": {
+      const dc = globalThis.dash_clientside;
+      dc.no_update = "NO_UPDATE";
+      dc.callback_context = {outputs_list: c[2], triggered: c[4] || []};
+      const got = dc.state_sync[c[1]].apply(null, c[3].concat([spec]));
+      delete dc.callback_context;
+      return got;
     }
     case "fuzzy": {
       globalThis.dash_clientside.no_update = "NO_UPDATE";
@@ -384,3 +393,83 @@ def test_the_why_box_follows_the_design_only_while_open(node):
                            ["NO_UPDATE", [], False], ["NO_UPDATE", [], False],
                            ["NO_UPDATE", [], True], ["NO_UPDATE", [], True],
                            ["NO_UPDATE", [], True], ["NO_UPDATE", [], True]]
+
+
+def _outs(ids_):
+    return [{"id": i, "property": "hidden"} for i in ids_]
+
+
+def test_the_panels_and_the_road_rows_shown_in_the_page(node):
+    """The selected controller's panel and the road's rows, as the server showed them
+    (anything else: the default controller, the default road)."""
+    from qcar_web.kinds import CONTROLLERS
+    from qcar_web.params import DEFAULT_CONTROLLER
+
+    panels = [ids.panel_id(k) for k in CONTROLLERS]
+    rows = list(views.ROAD_ROWS)
+    cases, expected = [], []
+    for controller in [*CONTROLLERS, "nope", None]:
+        for road in [*ALL_PARAMS["road"].choices, "x", None]:
+            cases.append(["call", "panels", _outs(panels + rows), [controller, road]])
+            key = controller if controller in CONTROLLERS else DEFAULT_CONTROLLER
+            shown = road if road in ALL_PARAMS["road"].choices else ALL_PARAMS["road"].default
+            expected.append([k != key for k in CONTROLLERS]
+                            + [shown not in roads for roads, _ in views.ROAD_ROWS.values()])
+    assert node(cases) == expected
+
+
+def test_the_pin_rows_follow_the_store_in_the_page(node):
+    rng = random.Random(29)
+    outs = [[{"id": ids.pin_id(ids.PIN_ROW, i), "property": "hidden"}
+             for i in range(dt.MAX_PINS)],
+            [{"id": ids.pin_id(ids.PIN_NAME, i), "property": "value"}
+             for i in range(dt.MAX_PINS)]]
+    cases, expected = [], []
+    for _ in range(200):
+        pins = _random_pins(rng)
+        kept = dt.clean_pins(pins)
+        cases.append(["call", "pinRows", outs, [pins]])
+        expected.append([[i >= len(kept) for i in range(dt.MAX_PINS)],
+                         [kept[i]["name"] if i < len(kept) else ""
+                          for i in range(dt.MAX_PINS)]])
+    assert node(cases) == expected
+
+
+def test_the_pins_lesson_and_room_see_only_the_searches_that_name_them(node):
+    """A link without their keys costs them no request; the first one after a link with
+    them still reaches them (a lesson or a room can be left)."""
+    cases, expected = [], []
+    for view, keys in {ids.PINS_SEARCH: ["pins"], ids.LESSON_SEARCH: ["lesson", "step"],
+                       ids.ROOM_SEARCH: ["room"]}.items():
+        out = {"id": view, "property": "data"}
+        for key in keys:
+            named = f"?controller=lq&{key}=2"
+            for search, last, passed in (("?controller=lq", None, False),
+                                         ("", "?controller=smc", False),
+                                         (named, None, True), ("?controller=lq", named, True),
+                                         (None, None, False), ("?x=%zz&" + key + "=", None,
+                                                               False)):
+                cases.append(["call", "searchFor", out, [search, last]])
+                expected.append(search if passed else "NO_UPDATE")
+    assert SPEC["search_views"] == {k: list(v) for k, v in SEARCH_VIEWS.items()}
+    assert node(cases) == expected
+
+
+def test_the_room_bar_the_sets_drag_and_the_figures_pins_gates(node):
+    store = {"controller": "leadlag", "params": {}}
+    pins = [{"name": "a", "query": "?controller=lq"}]
+    shape = {"shapes[2].x0": 1.0}
+    cases = [["call", "follow", None, [None, None]], ["call", "follow", None, [{"a": 1}, None]],
+             ["call", "follow", None, [None, {"a": 1}]],
+             ["call", "shapeMoves", None, [{"autosize": True}]],
+             ["call", "shapeMoves", None, [shape]], ["call", "shapeMoves", None, [None]],
+             # the local store's first write before the page holds a design: nothing
+             ["call", "pinsShown", None, [pins, None, None], [{"prop_id": "pins-store.data"}]],
+             # the design arrives: the pins go along once, then not again for a design change
+             ["call", "pinsShown", None, [pins, store, None],
+              [{"prop_id": "design-store.data"}]],
+             ["call", "pinsShown", None, [pins, store, pins],
+              [{"prop_id": "design-store.data"}]],
+             ["call", "pinsShown", None, [[], store, pins], [{"prop_id": "pins-store.data"}]]]
+    assert node(cases) == ["NO_UPDATE", {"a": 1}, None, "NO_UPDATE", shape, "NO_UPDATE",
+                           "NO_UPDATE", pins, "NO_UPDATE", []]

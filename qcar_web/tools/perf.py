@@ -24,11 +24,11 @@ Rows measured (printed beside their targets and written as JSON; nothing here as
 
 The clients speak Dash's own protocol: they read ``/_dash-layout`` and ``/_dash-dependencies``
 and post ``/_dash-update-component`` bodies as the renderer does (:mod:`qcar_web.ui.dashreq`,
-which imports no Dash).  Only the figures' callback is driven, the chain the issue's targets
-name; the browser also asks for the parameter notes (:mod:`.ui.notes`, up to ~12 more runs,
-once a drag has settled) and for the small views that follow the store (undo history, pins
-link, the *why* box and, with the fuzzy controller, its designer), which these figures leave
-out.
+which imports no Dash).  Only the figures' callback is driven here; the browser also asks,
+once the design has settled, for the parameter notes (:mod:`.ui.notes`, a run per live
+control).  ``perf --chain`` (:mod:`.chain`) records the whole chain the browser sends in
+Chromium (the figures and the deferred notes; the undo history, the pins link and the
+closed *why* box are written in the page) and replays it in process, before and after.
 """
 from __future__ import annotations
 
@@ -438,7 +438,8 @@ LOCUSTFILE = ROOT / "bench" / "locustfile.py"
 def load_plan(port: int) -> dict:
     """The request body ``bench/locustfile.py`` replays (see its docstring), from the served
     app's own layout and dependencies, the lead-lag controller selected: the figures'
-    callback with the design store the page writes for a new lead-lag gain.  Within
+    callback with the design store the page writes for a new lead-lag gain, then the notes
+    callback the page sends once the figures have answered.  Within
     ``values`` the page writes the value into the store as it is (checked here against
     :meth:`DashClient.write_store` at both ends and the middle)."""
     client = DashClient("127.0.0.1", port)
@@ -454,8 +455,13 @@ def load_plan(port: int) -> dict:
                    and "attenuation" in cb.output)
     fbody = figures.body(changed=f"{ids.DESIGN_STORE}.data", values=client.values)
     fslot = next(i for i, e in enumerate(fbody["inputs"]) if e["id"] == ids.DESIGN_STORE)
+    # the deferred request of the chain: the notes of the settled design (the page copies
+    # the store to their trigger when the figures' answer arrives, qcar_web/ui/throttle.py)
+    notes = next(cb for cb in client.callbacks if cb.listens_to(ids.NOTES_TRIGGER, "data"))
+    nbody = notes.body({f"{ids.NOTES_TRIGGER}.data": client.values[ids.DESIGN_STORE]["data"]},
+                       changed=f"{ids.NOTES_TRIGGER}.data", values=client.values)
     return {"update_path": dashreq.UPDATE, "figures": fbody, "figures_slot": fslot,
-            "param": SLIDER, "values": list(SLIDER_RANGE)}
+            "notes": nbody, "param": SLIDER, "values": list(SLIDER_RANGE)}
 
 
 def _locust_row(prefix: str, name: str) -> dict:
@@ -550,7 +556,8 @@ def measure_load(port: int, users: int = 100, load_s: float = 60.0, spawn_rate: 
             "p50_ms": float(chain["50%"]), "p95_ms": float(chain["95%"]),
             "p99_ms": float(chain["99%"]), "max_ms": float(chain["Max Response Time"]),
             "errors": int(chain["Failure Count"]) + int(figs["Failure Count"]),
-            "requests_per_change": 1, "figures_p95_ms": float(figs["95%"]),
+            "requests_per_change": 2,
+            "figures_p95_ms": float(figs["95%"]),
             "error_samples": failures[:5], "locust_exit_code": done.returncode,
             "cores_used": cores}
 
@@ -669,6 +676,10 @@ def format_perf(res: dict) -> str:
 
 def main(argv=None) -> int:
     import argparse
+    argv = sys.argv[1:] if argv is None else list(argv)
+    if "--chain" in argv:             # the browser's own chain (qcar_web.tools.chain)
+        from . import chain
+        return chain.main([a for a in argv if a != "--chain"])
     ap = argparse.ArgumentParser(prog="python -m qcar_web perf", description=__doc__,
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--json", default="bench-results/perf.json")
@@ -677,6 +688,10 @@ def main(argv=None) -> int:
     ap.add_argument("--answers-only", action="store_true",
                     help="only the figures answer per controller, in process "
                          "(written to bench-results/answers.json unless --json says where)")
+    ap.add_argument("--chain", action="store_true",
+                    help="the browser's own chain of a slider change, recorded in Chromium and "
+                         "replayed in process (qcar_web.tools.chain; --before ROOT, --changes, "
+                         "--rounds)")
     ap.add_argument("--whole", action="store_true",
                     help="with --answers-only: a page holding no figure signatures (no Patch)")
     args = ap.parse_args(argv)

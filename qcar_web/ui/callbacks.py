@@ -11,10 +11,11 @@ malformed request cannot make the answer's shape wrong.
 """
 from __future__ import annotations
 
+import logging
+
 from dash import ALL, ClientsideFunction, Input, Output, State, ctx, html, no_update
 
 from ..kinds import CONTROLLERS
-from ..params import ALL_PARAMS, clean_controller
 from ..record import RecordError
 from . import (
     address,
@@ -33,8 +34,10 @@ from . import (
 )
 from . import figures as fg
 from .htmljson import el
-from .layout import ROAD_ROWS
 from .tables import scroll_region
+from .views import ROAD_ROWS
+
+log = logging.getLogger("qcar_web.callbacks")
 
 
 def readout_children(out: dict) -> list:
@@ -208,15 +211,13 @@ def register(app, memo=None) -> None:
                 "/" + state.to_query(r["controller"], r["store"]["params"], tab=r["tab"]),
                 r["tab"] if r["tab"] != tab else no_update)
 
-    @app.callback(
+    # the controller's panel and the road's rows shown, in the page (no request)
+    app.clientside_callback(
+        ClientsideFunction("state_sync", "panels"),
         *[Output(ids.panel_id(k), "hidden") for k in CONTROLLERS],
         *[Output(row, "hidden") for row in ROAD_ROWS],
-        Input(ids.CONTROLLER, "value"), Input(ids.param_id("road"), "value"))
-    def _panels(controller, road):
-        key, _ = clean_controller(controller)
-        road, _ = ALL_PARAMS["road"].clean(road)
-        return (*[k != key for k in CONTROLLERS],
-                *[road not in roads for roads, _ in ROAD_ROWS.values()])
+        Input(ids.CONTROLLER, "value"), Input(ids.param_id("road"), "value"),
+        State(ids.SYNC_SPEC, "data"))
 
     @app.callback(
         Output(ids.LOOP_GRAPH, "figure"), Output(ids.RESPONSE_GRAPH, "figure"),
@@ -227,10 +228,10 @@ def register(app, memo=None) -> None:
         Output(ids.LOOP_TOOLS, "data"), Output(ids.FIGURE_SIGNATURES, "data"),
         Output(ids.ANIM_STORE, "data"),
         Input(ids.DESIGN_STORE, "data"), Input(ids.EXTRA_TRACES, "value"),
-        Input(ids.LOOP_VIEW, "value"), Input(ids.PINS_STORE, "data"),
+        Input(ids.LOOP_VIEW, "value"), Input(ids.PINS_SHOWN, "data"),
         Input(ids.DETAIL_SHOWN, "data"),
         State(ids.FIGURE_SIGNATURES, "data"), State(ids.TABS, "value"),
-        State(ids.DETAIL_ON_SCREEN, "data"))
+        State(ids.DETAIL_ON_SCREEN, "data"), prevent_initial_call=True)
     def _evaluate(data, extras, view, pins, _shown, sent, tab, detail_on):
         controller, params, _ = views.design_from_store(data)
         extras = extras if isinstance(extras, list) else []
@@ -293,25 +294,36 @@ def register(app, memo=None) -> None:
                 not out["detail_shown"], box, readout_children(out), t["scorecard"], t["pins"],
                 t["tools"], sigs, anim)
 
-    @app.callback(Output(ids.WHY_LIST, "children"), Output(ids.WHY, "hidden"),
-                  Input(ids.WHY_SUMMARY, "n_clicks"), Input(ids.DESIGN_STORE, "data"))
-    def _why(n_clicks, data):
-        # the box's lines (the ceiling's, then the breakdown's four more runs) only while it
-        # is open: an odd number of clicks on its summary (click, Enter or Space toggles it)
+    # the box's lines (the ceiling's, then the breakdown's four more runs) only while it is
+    # open: the page copies the store to why-design only then, shows the box on the roads it
+    # speaks of and clears its lines while closed (assets/state_sync.js ``why``, no request)
+    app.clientside_callback(ClientsideFunction("state_sync", "why"),
+                            Output(ids.WHY_DESIGN, "data"),
+                            Output(ids.WHY_LIST, "children", allow_duplicate=True),
+                            Output(ids.WHY, "hidden"),
+                            Input(ids.WHY_SUMMARY, "n_clicks"), Input(ids.DESIGN_STORE, "data"),
+                            State(ids.SYNC_SPEC, "data"),
+                            prevent_initial_call="initial_duplicate")
+
+    @app.callback(Output(ids.WHY_LIST, "children"), Input(ids.WHY_DESIGN, "data"),
+                  prevent_initial_call=True)
+    def _why(data):
         controller, params, _ = views.design_from_store(data)
-        dkey = views.design_key(controller, params)
-        shown = views.why_applies(params)
-        if not shown or not isinstance(n_clicks, int) or isinstance(n_clicks, bool) \
-                or n_clicks % 2 == 0:
-            return [], not shown
-        return [html.Li(x) for x in why_cached(dkey)], False
+        if not views.why_applies(params):
+            return []
+        return [html.Li(x) for x in why_cached(views.design_key(controller, params))]
 
     # the notes (up to a dozen runs) follow the design once it has settled: the drag gate
     # (:mod:`.throttle`) copies the store here when an answer arrives with no drag waiting
-    @app.callback(Output(ids.note_id(ALL), "children"), Input(ids.NOTES_TRIGGER, "data"))
+    @app.callback(Output(ids.note_id(ALL), "children"), Input(ids.NOTES_TRIGGER, "data"),
+                  prevent_initial_call=True)
     def _notes(data):
         controller, params, _ = views.design_from_store(data)
-        found = notes_cached(views.design_key(controller, params))
+        try:
+            found = notes_cached(views.design_key(controller, params))
+        except Exception:                  # never the notes of the design before
+            log.exception("parameter notes failed for %s", controller)
+            found = notes.unavailable_notes(controller)
         specs = ctx.outputs_list          # the one ALL output: its list of components
         specs = specs if isinstance(specs, list) else []
         return [found.get(_name(s), "") for s in specs]
@@ -353,7 +365,8 @@ def register(app, memo=None) -> None:
     # (qr-link) only then (assets/state_sync.js), so a slider change costs it no request
     @app.callback(Output(ids.QR_IMAGE, "src"), Output(ids.QR_BOX, "hidden"),
                   Input(ids.QR_TOGGLE, "n_clicks"), Input(ids.QR_LINK, "data"),
-                  State(ids.PERMALINK, "href"), State(ids.URL, "href"))
+                  State(ids.PERMALINK, "href"), State(ids.URL, "href"),
+                  prevent_initial_call=True)
     def _qr(clicks, _shown, link, page):
         # drawn only while shown: a slider change costs nothing while the QR code is hidden
         if not (isinstance(clicks, int) and not isinstance(clicks, bool) and clicks % 2 == 1):

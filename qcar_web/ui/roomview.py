@@ -332,10 +332,10 @@ def register(app, rooms: R.Rooms | None = None, memo=None) -> R.Rooms:
                   Output(ids.ROOM_RECOVERY, "children"),
                   Output(ids.URL, "hash", allow_duplicate=True),
                   Input(ids.ROOM_CREATE, "n_clicks"), Input(ids.ROOM_JOIN, "n_clicks"),
-                  Input(ids.ROOM_LEAVE, "n_clicks"), Input(ids.PAGE_SEARCH, "data"),
+                  Input(ids.ROOM_LEAVE, "n_clicks"), Input(ids.ROOM_SEARCH, "data"),
                   State(ids.ROOM_CODE, "value"), State(ids.ROOM_STORE, "data"),
                   State(ids.URL, "hash"), State(ids.URL, "href"),
-                  prevent_initial_call="initial_duplicate")
+                  prevent_initial_call=True)
     def _enter(_c, _j, _l, search, typed, data, fragment, href):
         trig = ctx.triggered_id
         me = member(data)
@@ -381,7 +381,8 @@ def register(app, rooms: R.Rooms | None = None, memo=None) -> R.Rooms:
     @app.callback(Output(ids.ROOM_BAR, "hidden"), Output(ids.ROOM_TITLE, "children"),
                   Output(ids.ROOM_INFO, "children"), Output(ids.ROOM_TEACHER, "hidden"),
                   Output(ids.ROOM_STUDENT, "hidden"), Output(ids.ROOM_POLL, "disabled"),
-                  Input(ids.ROOM_STORE, "data"), State(ids.URL, "href"))
+                  Input(ids.ROOM_SHOWN, "data"), State(ids.URL, "href"),
+                  prevent_initial_call=True)
     def _view(data, href):
         me = member(data)
         if me is None:

@@ -339,6 +339,8 @@
     "\\u2028\\u2029\\u202f\\u205f\\u3000]";
   const STRIP = new RegExp("^" + PY_SPACE + "+|" + PY_SPACE + "+$", "g");
   function pyStrip(s) { return s.replace(STRIP, ""); }
+  const SPACES = new RegExp(PY_SPACE + "+", "g");
+  const OTHER = /^\p{C}$/u;             // unicodedata.category(c)[0] == "C"
 
   /* designtools.clean_pins. */
   function cleanPins(spec, pins) {
@@ -347,8 +349,13 @@
       if (!plain(p)) { continue; }
       const q = p.query, name = p.name;
       if (typeof q !== "string" || pyLen(q) > spec.max_query_len || q[0] !== "?") { continue; }
-      const kept = typeof name === "string" && pyStrip(name) ?
-        Array.from(pyStrip(name)).slice(0, spec.max_pin_name).join("") :
+      // no control characters (Unicode category C), whitespace runs as one space
+      const shown = typeof name === "string" ? Array.from(name)
+        .slice(0, 4 * spec.max_pin_name).filter(function (c) { return !OTHER.test(c); })
+        .join("") : null;
+      const kept = shown !== null && pyStrip(shown) ?
+        Array.from(pyStrip(shown).split(SPACES).join(" ")).slice(0, spec.max_pin_name)
+          .join("") :
         "pin " + (out.length + 1);
       out.push({name: kept, query: q});
       if (out.length === spec.max_pins) { break; }

@@ -290,9 +290,9 @@ def test_designer_is_computed_only_for_the_fuzzy_controller(isolated_env, monkey
         body = {"output": ".." + "...".join(outs) + "..",
                 "outputs": [dict(zip(("id", "property"), o.split("."), strict=True))
                             for o in outs],
-                "inputs": [{"id": "design-store", "property": "data",
+                "inputs": [{"id": "fuzzy-design", "property": "data",
                             "value": {"controller": controller, "params": dict(P.DEFAULTS)}}],
-                "changedPropIds": ["design-store.data"], "state": []}
+                "changedPropIds": ["fuzzy-design.data"], "state": []}
         r = client.post("/_dash-update-component", json=body)
         assert r.status_code in (200, 204), r.get_data(as_text=True)[:300]
         return r.get_json()["response"] if r.status_code == 200 else {}

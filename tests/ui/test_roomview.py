@@ -123,13 +123,13 @@ def test_the_teachers_recovery_link_brings_the_room_back(app_client):
     assert fragment in shown                   # shown once, as the room opens
     # a new tab (no store) opening the link manages the room again; the key leaves the URL
     out = _call(client, cbs, "room-store.data",
-                {"page-search.data": "", "url.hash": fragment}, "page-search.data")
+                {"room-search.data": "", "url.hash": fragment}, "room-search.data")
     assert out["room-store"]["data"]["role"] == "teacher"
     assert out["room-store"]["data"]["key"] == teacher["key"]
     assert out["url"]["hash"] == ""
     out = _call(client, cbs, "room-store.data",
-                {"page-search.data": "", "url.hash": f"#teach={teacher['code']}.wrong"},
-                "page-search.data")
+                {"room-search.data": "", "url.hash": f"#teach={teacher['code']}.wrong"},
+                "room-search.data")
     assert "teacher" in out["room-join-status"]["children"] and out["url"]["hash"] == ""
 
 

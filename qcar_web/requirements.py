@@ -5,10 +5,12 @@ defaults, units); the measures come from the design's evaluation (:func:`loop_me
 from its loop analysis, :func:`run_measures` from its run); :func:`scorecard` compares them.
 Pure: no Dash, plain dicts of floats.
 
-A measure that cannot be had fails its requirement with the reason (a nonlinear controller
-has no phase margin; the attenuation is defined on the cam only): a scorecard never passes
-what it did not check.  An infinite margin (no crossover) passes; an unstable loop fails
-both margins whatever their numbers.
+A measure the controller cannot have is not applicable (``passed`` None, "n/a" with the
+reason: a nonlinear controller has no phase margin, gain margin or sensitivity, the
+design's ``measures`` say so with ``linear: False``); a measure that could be had but was
+not (the attenuation off the cam, a loop analysis that failed) fails its requirement with
+the reason: a scorecard never passes what it did not check.  An infinite margin (no
+crossover) passes; an unstable loop fails both margins whatever their numbers.
 """
 from __future__ import annotations
 
@@ -41,6 +43,8 @@ REQUIREMENTS: tuple[Requirement, ...] = (
 assert {r.pid for r in REQUIREMENTS} == {p.id for p in REQUIREMENT_PARAMS}
 #: Why a loop measure is missing for a controller without a loop transfer function.
 NO_LOOP = "no linear loop (nonlinear controller)"
+#: The measures of the linear loop (not applicable to a nonlinear controller).
+LOOP_MEASURES = ("pm_deg", "gm_db", "s_peak_db")
 
 
 def loop_measures(margins, s_db) -> dict:
@@ -71,8 +75,14 @@ def _finite_or_inf(x) -> bool:
     return isinstance(x, (int, float)) and not isinstance(x, bool) and not math.isnan(x)
 
 
+def applicable(req: Requirement, measures: dict) -> bool:
+    """Whether the design can have ``req``'s measure at all (a nonlinear controller has no
+    loop measures: ``measures["linear"] is False``)."""
+    return not (req.measure in LOOP_MEASURES and measures.get("linear") is False)
+
+
 def _why_missing(req: Requirement, measures: dict) -> str:
-    if req.measure in ("pm_deg", "gm_db", "s_peak_db"):
+    if req.measure in LOOP_MEASURES:
         return NO_LOOP if "loop_stable" not in measures else "not computed"
     if req.measure == "att_pct":
         return "not measured (defined on the cam, with a controller-on and an off phase)"
@@ -83,9 +93,11 @@ def scorecard(measures, params) -> list[dict]:
     """One row per requirement: ``{"pid", "name", "bound", "value", "passed", "text"}``.
 
     ``measures``: the design's ``measures`` (:func:`loop_measures` and
-    :func:`run_measures` merged; anything else is treated as empty); ``params``: a cleaned
-    flat dict holding the ``req-*`` bounds.  ``value`` is the measure (float, ``inf``) or
-    None; ``passed`` is a bool; ``text`` says the value in words.
+    :func:`run_measures` merged, and ``linear``: whether the controller has a linear loop;
+    anything else is treated as empty); ``params``: a cleaned flat dict holding the
+    ``req-*`` bounds.  ``value`` is the measure (float, ``inf``) or None; ``passed`` is a
+    bool, or None when the measure does not apply (:func:`applicable`: ``text`` then says
+    "n/a" and why); ``text`` says the value in words.
     """
     measures = measures if isinstance(measures, dict) else {}
     rows = []
@@ -95,7 +107,9 @@ def scorecard(measures, params) -> list[dict]:
         value = measures.get(req.measure)
         value = float(value) if _finite_or_inf(value) else None
         unit = f" {spec.unit}" if spec.unit != "%" else " %"
-        if value is None:
+        if not applicable(req, measures):
+            passed, value, text = None, None, f"n/a: {NO_LOOP}"
+        elif value is None:
             passed, text = False, _why_missing(req, measures)
         else:
             passed = value >= bound if req.sense == "min" else value <= bound
@@ -103,6 +117,6 @@ def scorecard(measures, params) -> list[dict]:
             if req.measure in ("pm_deg", "gm_db") and measures.get("loop_stable") is False:
                 passed, text = False, f"{text} (the closed loop is unstable)"
         rows.append({"pid": req.pid, "name": req.name, "bound": bound, "value": value,
-                     "passed": bool(passed), "text": text,
+                     "passed": None if passed is None else bool(passed), "text": text,
                      "bound_text": f"{'≥' if req.sense == 'min' else '≤'} {bound:g}{unit}"})
     return rows

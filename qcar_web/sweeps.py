@@ -187,6 +187,18 @@ class Constraint:
         """True when ``p`` is valid (stable) and within both limits."""
         return self.violation(p) == 0.0
 
+    def breaks(self, p: Point) -> str:
+        """How ``p`` breaks the constraint, in words ("" when it meets it)."""
+        if not p.valid:
+            return p.reason or "the run is not valid"
+        out = []
+        if p.peak_current_a > self.current_limit_a + CURRENT_TOL_A:
+            out.append(f"it draws {p.peak_current_a:.2f} A, over {self.current_limit_a:g} A")
+        if p.fraction_at_limit > self.max_fraction_at_limit:
+            out.append(f"it sits at the limit {100 * p.fraction_at_limit:.0f} % of the time, "
+                       f"over {100 * self.max_fraction_at_limit:g} %")
+        return "; ".join(out)
+
     def describe(self) -> str:
         """The constraint as one sentence (what the screen says)."""
         return (f"stable linear loop, phase currents drawn at most {self.current_limit_a:g} A "
@@ -200,7 +212,9 @@ class TuneResult:
 
     ``feasible``: whether any evaluated design met the constraint (if none did, ``controller``
     is the starting design, unchanged); ``seed_best``: ``(parameters, point)`` of the best
-    feasible seed (the sweep points the search started from), or None.
+    feasible seed (the sweep points the search started from), or None; ``start_point``: the
+    starting design's own run (None only for results made by hand), which a feasible start
+    bounds the result by: the result is never worse than a start that meets the constraint.
     """
 
     controller: object
@@ -210,6 +224,12 @@ class TuneResult:
     constraint: Constraint = Constraint()
     feasible: bool = True
     seed_best: tuple | None = None
+    start_point: Point | None = None
+
+    @property
+    def start_feasible(self) -> bool:
+        """Whether the starting design itself meets the constraint."""
+        return self.start_point is not None and self.constraint.admits(self.start_point)
 
 
 def _param_value(controller, name: str) -> float:
@@ -235,8 +255,10 @@ def autotune(controller, bounds: dict, constraint: Constraint | None = None,
 
     The search starts from the best design that meets the constraint among the start and
     the seeds, and the result is the best feasible design of every evaluation, so it is
-    never worse than a feasible seed.  Infeasible runs are penalized by how far they are
-    off (:meth:`Constraint.violation`), invalid ones (unstable, diverged) heavily.
+    never worse than the start or a seed that meets the constraint (the start is run as
+    given, and a parameter the search did not move keeps the start's value exactly).
+    Infeasible runs are penalized by how far they are off (:meth:`Constraint.violation`),
+    invalid ones (unstable, diverged) heavily.
     """
     if constraint is None:
         constraint = Constraint(4.0 if current_limit_a is None else float(current_limit_a))
@@ -249,32 +271,36 @@ def autotune(controller, bounds: dict, constraint: Constraint | None = None,
     if np.any(~np.isfinite(lo)) or np.any(~np.isfinite(hi)) or np.any(hi <= lo):
         raise ValueError("autotune bounds must be positive (low, high) pairs with low < high")
 
-    def build(x):
-        ctrl = controller
-        for n, v in zip(names, np.exp(np.clip(x, lo, hi)), strict=True):
-            ctrl = with_param(ctrl, n, float(v))
-        return ctrl
-
     def x_of(ctrl):
         return np.clip(np.log([_param_value(ctrl, n) for n in names]), lo, hi)
+
+    start_x = x_of(controller)
+
+    def build(x):
+        ctrl = controller
+        for i, n in enumerate(names):
+            if x[i] != start_x[i]:       # where the search left it: the start's own value
+                ctrl = with_param(ctrl, n, float(np.exp(np.clip(x[i], lo[i], hi[i]))))
+        return ctrl
 
     evals = [0]
     best = {"ctrl": None, "point": None}
 
-    def run(x, count=True):
-        ctrl = build(x)
-        p = evaluate(ctrl, **sim_kwargs)
+    def consider(ctrl, p):
         if constraint.admits(p) and (best["point"] is None
                                      or p.attenuation_pct > best["point"].attenuation_pct):
             best.update(ctrl=ctrl, point=p)
         return ctrl, p
 
+    def run(x):
+        ctrl = build(x)
+        return consider(ctrl, evaluate(ctrl, **sim_kwargs))
+
     def score(p):
         v = constraint.violation(p)
         return p.attenuation_pct - (200.0 if math.isinf(v) else 100.0 * v)
 
-    start_x = x_of(controller)
-    start_ctrl, start_point = run(start_x)
+    start_ctrl, start_point = consider(controller, evaluate(controller, **sim_kwargs))
     candidates = [(score(start_point), start_x)]
     seed_best = None
     for s in seeds:
@@ -310,4 +336,4 @@ def autotune(controller, bounds: dict, constraint: Constraint | None = None,
     ctrl, point = (best["ctrl"], best["point"]) if feasible else (start_ctrl, start_point)
     params = {n: _param_value(ctrl, n) for n in names}
     return TuneResult(ctrl, params, point, evals[0] + 1 + len(seeds), constraint, feasible,
-                      seed_best)
+                      seed_best, start_point)

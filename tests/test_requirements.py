@@ -47,6 +47,30 @@ def test_missing_measures_fail_with_the_reason():
     assert all(not r["passed"] for r in R.scorecard("junk", DEFAULTS))
 
 
+def test_a_nonlinear_controller_has_no_loop_rows_to_fail():
+    """Issue 27: no phase margin, gain margin or |S| for a nonlinear controller: n/a with
+    the reason, neither passed nor failed; its run's measures are still checked."""
+    rows = _rows({"linear": False, "att_pct": 60.0, "current_peak_a": 1.0, "travel_mm": 5.0})
+    for pid in ("req-pm-min", "req-gm-min", "req-s-peak-max"):
+        assert rows[pid]["passed"] is None and rows[pid]["text"] == f"n/a: {R.NO_LOOP}"
+    assert rows["req-att-min"]["passed"] is True and rows["req-current-max"]["passed"] is True
+    # a linear design whose loop was not analysed still fails: nothing unchecked passes
+    rows = _rows({"linear": True, "att_pct": 60.0, "current_peak_a": 1.0, "travel_mm": 5.0})
+    assert rows["req-pm-min"]["passed"] is False
+
+
+@pytest.mark.parametrize("key", list(views.UI_KINDS))
+def test_every_kind_fails_only_what_it_can_have(key):
+    from qcar_web.kinds import KINDS
+    rows = R.scorecard(views.evaluate(key, DEFAULTS)["measures"], DEFAULTS)
+    loop = {r["pid"]: r for r in rows if r["pid"] in ("req-pm-min", "req-gm-min",
+                                                       "req-s-peak-max")}
+    if KINDS[key].is_linear():
+        assert all(r["passed"] is not None for r in loop.values())
+    else:
+        assert all(r["passed"] is None and "n/a" in r["text"] for r in loop.values())
+
+
 def test_the_evaluation_carries_the_measures_the_scorecard_reads():
     out = views.evaluate("leadlag", DEFAULTS)
     m = out["measures"]

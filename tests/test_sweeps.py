@@ -107,3 +107,30 @@ def test_autotune_is_never_worse_than_its_seeds_and_bounds_the_time_at_the_limit
     assert "40 %" in Constraint(4.0, 0.4).describe()
     assert math.isinf(con.violation(Point(False, 0.0, 0.0, 0.0)))
 
+
+
+def test_autotune_is_never_worse_than_a_start_that_meets_its_constraint():
+    """Issue 27: a feasible start bounds the result; an infeasible one is said; a parameter
+    the search leaves alone keeps the start's value exactly (no "1.005 -> 1.005")."""
+    kw = dict(duration_s=4.0, switch_off_s=2.0)
+    base = qw.LeadLag(gain=3.0)
+    loose = Constraint(10.0, 1.0)
+    start = evaluate(base, **kw)
+    assert loose.admits(start) and loose.breaks(start) == ""
+    # a search that can only go the wrong way (gains below the start) keeps the start
+    res = autotune(base, {"gain": (0.05, 3.0)}, loose, max_evals=6, **kw)
+    assert res.start_feasible and res.start_point == start
+    assert res.point.attenuation_pct >= start.attenuation_pct
+    assert res.parameters["gain"] == 3.0 or res.point.attenuation_pct > start.attenuation_pct
+    # every tuned value is the start's, bit for bit, or a real move (never exp(log(x)) noise)
+    two = autotune(base, {"gain": (1.0, 10.0), "poles_rad_s[2]": (0.5, 2.0)}, loose,
+                   max_evals=4, **kw)
+    assert two.point.attenuation_pct >= start.attenuation_pct
+    for name, v0 in (("gain", 3.0), ("poles_rad_s[2]", base.poles_rad_s[2])):
+        v = two.parameters[name]
+        assert v == v0 or abs(v - v0) > 1e-9 * v0, (name, v, v0)
+    # a start over the current the constraint holds: said, and the result meets it
+    tight = Constraint(0.5, 1.0)
+    hard = autotune(qw.LeadLag(), {"gain": (0.01, 20.0)}, tight, max_evals=6, **kw)
+    assert not hard.start_feasible and "over 0.5 A" in tight.breaks(hard.start_point)
+    assert not hard.feasible or tight.admits(hard.point)

@@ -77,15 +77,23 @@ def stores() -> list:
             dcc.Download(id=ids.DOWNLOAD_PIN)]
 
 
+#: A scorecard row's verdict by its ``passed``: ``(word shown, class, data-pass)``.
+VERDICTS = {True: ("pass", "pass", "true"), False: ("FAIL", "fail", "false"),
+            None: ("n/a", "na", "na")}
+
+
 def scorecard_table(rows) -> dict:
-    """The scorecard: one row per requirement, ``data-pass="true"``/``"false"`` (the JSON of
-    its html components, :func:`htmljson.el`: redrawn on every slider change)."""
-    head = el("Tr", [el("Th", h) for h in ("requirement", "bound", "this design", "")])
-    body = [el("Tr", [el("Td", r["name"]), el("Td", r["bound_text"]), el("Td", r["text"]),
-                      el("Td", "pass" if r["passed"] else "FAIL", className="verdict")],
-               id=f"score-{r['pid']}", className="pass" if r["passed"] else "fail",
-               **{"data-pass": "true" if r["passed"] else "false"})
-            for r in rows]
+    """The scorecard: one row per requirement, ``data-pass="true"``/``"false"``/``"na"``
+    (a measure the controller cannot have, :func:`requirements.applicable`: neutral, never
+    FAIL), as the JSON of its html components (:func:`htmljson.el`: redrawn on every slider
+    change)."""
+    head = el("Tr", [el("Th", h) for h in ("requirement", "bound", "this design", "verdict")])
+    body = []
+    for r in rows:
+        word, cls, flag = VERDICTS[None if r["passed"] is None else bool(r["passed"])]
+        body.append(el("Tr", [el("Td", r["name"]), el("Td", r["bound_text"]),
+                              el("Td", r["text"]), el("Td", word, className="verdict")],
+                       id=f"score-{r['pid']}", className=cls, **{"data-pass": flag}))
     return el("Table", [el("Thead", head), el("Tbody", body)], className="scorecard-table")
 
 

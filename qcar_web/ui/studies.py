@@ -421,9 +421,9 @@ def _run_autotune(st, points, controller, params, scen, max_at_limit_pct, report
         bounds[spec.field] = (lo, hi)
     constraint = sweeps.Constraint(current_limit(scen), max_at_limit_pct / 100.0)
     kw = scen.kwargs()
-    before = sweeps.evaluate(ctrl, **kw)
     res = sweeps.autotune(ctrl, bounds, constraint, max_evals=points, seeds=seeds,
                           progress=report, **kw)
+    before = res.start_point
     field_to_pid = {ALL_PARAMS[pid].field: pid for pid in tuned}
     after_params = dict(params)
     for pid in tuned:
@@ -440,7 +440,9 @@ def _run_autotune(st, points, controller, params, scen, max_at_limit_pct, report
                     f"guideline; the clamp is {scen.actuator.design_limit_a:g} A)"
                     if getattr(scen, "guideline_a", None) else ""), feasible=res.feasible,
                 seeded_by=[s.label for s in seeded_by], n_seeds=len(seeds), seed_best=seed_best,
-                changed={pid: (float(params[pid]), after_params[pid]) for pid in tuned},
+                start_breaks=constraint.breaks(before),
+                changed={pid: (float(params[pid]), after_params[pid]) for pid in tuned
+                         if after_params[pid] != float(params[pid])},
                 query=state.to_query(controller, after_params, tab="tune"))
 
 
@@ -510,15 +512,34 @@ def _autotune_view(result: dict, limit) -> dict:
         summary.append(f"Best point of that sweep within the constraint: {where}: "
                        f"{att(sb['point'])}; the tuned design is at least as good.")
     feasible = result.get("feasible", True)
+    breaks = result.get("start_breaks", "")
+    if breaks:
+        summary.append(f"The starting design breaks this constraint ({breaks})"
+                       + (": the tuned design meets it, so its attenuation may be below the "
+                          "start's." if feasible else "."))
+    elif feasible:
+        summary.append("The starting design meets the constraint: the tuned design is at "
+                       "least as good.")
     if not feasible:
         summary.append("No evaluated design met the constraint: the current design is kept. "
                        "Loosen the time at the limit or start from another design.")
+    changes = [f"{ALL_PARAMS[pid].label}: {_two_values(old, new)}"
+               for pid, (old, new) in result["changed"].items()] if feasible else []
+    if feasible and not changes:
+        changes = ["No parameter changed: the starting design is the best found."]
     return _view(fg.autotune_figure(b, a, limit_a=limit,
                                     sweep_best=None if sb is None else sb["point"]),
-                 summary=summary,
-                 changes=[f"{ALL_PARAMS[pid].label}: {old:.4g} -> {new:.4g}"
-                          for pid, (old, new) in result["changed"].items()] if feasible else [],
+                 summary=summary, changes=changes,
                  link="/" + result["query"] if feasible else None)
+
+
+def _two_values(old: float, new: float) -> str:
+    """``"old -> new"`` with the fewest significant digits (4 or more) that tell them apart."""
+    for digits in range(4, 17):
+        a, b = f"{old:.{digits}g}", f"{new:.{digits}g}"
+        if a != b:
+            return f"{a} -> {b}"
+    return f"{old!r} -> {new!r}"
 
 
 def _view(figure, error=None, notices=(), summary=(), changes=(), link=None,

@@ -574,7 +574,8 @@ def evaluate(controller, params, extras=(), detail: bool = True) -> dict:
         drawn = _run_detail(key, ctrl, params, res)
     if ui.readout_lines is not None:
         lines += ui.readout_lines(ctrl, res)
-    measures.update(requirements.run_measures(att, peak_a, _travel_on_m(res), windows))
+    measures.update(requirements.run_measures(att, peak_a, _travel_on_m(res), windows),
+                    linear=ui.kind.is_linear())
     return {"loop": loop_fig, "response": response, "current": current, "detail": drawn,
             "detail_shown": detail_shown, "detail_from_run": from_run,
             "measures": measures, "attenuation_pct": att,

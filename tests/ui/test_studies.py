@@ -131,10 +131,26 @@ def test_autotune_is_never_worse_than_the_gain_sweep(aset):
             assert r["after"]["attenuation_pct"] >= k6.attenuation_pct
 
 
+def test_autotune_says_when_the_start_breaks_the_constraint_and_lists_only_changes():
+    """Issue 27: the default lead-lag sits at the 4 A limit longer than the constraint
+    allows; the view says so rather than reading as a worse design, and a result dict whose
+    tuned values equal the start lists no change."""
+    r = S.run_study("autotune", 0.0, 0.0, 6, "leadlag", FULL)
+    view = S.study_view(r)
+    text = " ".join(view["summary"])
+    assert r["start_breaks"] and "The starting design breaks this constraint" in text
+    assert r["start_breaks"] in text
+    same = dict(r, start_breaks="", changed={})
+    view = S.study_view(same)
+    assert view["changes"] == ["No parameter changed: the starting design is the best found."]
+    assert "at least as good" in " ".join(view["summary"])
+    assert S._two_values(1.005, 1.0049) == "1.005 -> 1.0049"
+
+
 def test_autotune_full_moves_the_zeros_and_poles():
     r = S.run_study("autotune-full", 0.0, 0.0, 40, "leadlag", FULL)
-    assert set(r["changed"]) == set(S.AUTOTUNE_FULL_PARAMS["leadlag"])
-    assert any(old != new for pid, (old, new) in r["changed"].items() if pid != "ll-gain")
+    assert "ll-gain" in r["changed"] and set(r["changed"]) <= set(S.AUTOTUNE_FULL_PARAMS["leadlag"])
+    assert len(r["changed"]) > 1 and all(old != new for old, new in r["changed"].values())
     assert r["after"]["attenuation_pct"] >= r["seed_best"]["point"]["attenuation_pct"]
 
 

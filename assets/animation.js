@@ -2,16 +2,19 @@
    Everything here runs in the browser: requestAnimationFrame, no server request per frame.
    - #car-animation: the quarter car as the bed is (cam and follower, tire spring, wheel mass,
      suspension spring, the linear motor between wheel and body, body mass), the motor force
-     as an arrow, whether the controller is on;
+     as an arrow, whether the controller is on, and "tire in tension" (the contact red) where
+     the linear tire pulls the wheel down; one scale for the whole run (carFrame), so no spring
+     is ever drawn shorter than its coils and the cam's shaft stays inside its disk;
    - #anim-play (play / pause), #anim-speed (0.05x-1x), #anim-time (scrub);
    - a time cursor on the velocity and current graphs (an overlay placed from the graph's
      own axes: no relayout, so no relayoutData event and no server round trip);
    - .param-play buttons step a parameter through its range, one step after the figures of
-     the last one arrived. */
+     the last one arrived, and put it back where it was at the end (or on a second press). */
 (function () {
   "use strict";
   const SVG = "http://www.w3.org/2000/svg";
-  const PX_PER_M = 1500;                // drawn to scale: 1.5 px per mm
+  const PX_PER_M = 1500;                // drawn to scale: at most 1.5 px per mm (see carFrame)
+  const ROOM_PX = 156;                  // the drawing's height the motion may take, px
   const FORCE_PX_PER_N = 1.6, FORCE_MAX_PX = 70;
   const POS_STEP = 1e-5, FORCE_STEP = 0.1;
   const A = {data: null, t: 0, speed: 0.25, playing: false, last: null, pushed: null,
@@ -42,6 +45,49 @@
     return A.data.on.some(s => t >= s[0] && t < s[1]);
   }
 
+  function inTension(t) {
+    return (A.data.tension || []).some(s => t >= s[0] && t <= s[1]);
+  }
+
+  /* The drawing of run d, one scale for everything (px per m): the largest (at most
+     PX_PER_M) at which the run's extremes fit the 360 px drawing, every spring keeping a
+     length at its most compressed (the tire 14 px, the suspension 28 px) and the cam a
+     disk of radius e + 10 px around an eccentric e = the road amplitude at that scale, so
+     its shaft is always inside it.  Rest positions (px, y down): the shaft, the plate's top,
+     the wheel's top, the body's top. */
+  function carFrame(d) {
+    let amp = 0, comp = 0, susp = 0, up = 0;
+    for (let i = 0; i < d.xr.length; i++) {
+      amp = Math.max(amp, Math.abs(d.xr[i]));
+      comp = Math.max(comp, d.xr[i] - d.xus[i]);     // the tire compressed
+      susp = Math.max(susp, d.xus[i] - d.xs[i]);     // the suspension compressed
+      up = Math.max(up, d.xs[i]);
+    }
+    const need = 3 * amp + comp + susp + up;
+    const s = need > 0 ? Math.min(PX_PER_M, ROOM_PX / (1.04 * need)) : PX_PER_M;
+    const e = amp * s, r = Math.max(16, e + 10);
+    const shaft = 344 - e - r, plate0 = shaft - r - 6;
+    const tire0 = comp * s + 14, spring0 = susp * s + 28;
+    const wheel0 = plate0 - tire0 - 26, body0 = wheel0 - spring0 - 50;
+    return {s: s, e: e, r: r, shaft: shaft, plate0: plate0, wheel0: wheel0, body0: body0};
+  }
+
+  /* Where everything is drawn at time t (px), from the run's frame: what draw() sets and
+     the tests check (the tire's and the spring's lengths, the cam's disk about its shaft). */
+  function geometry(t) {
+    const d = A.data, F = A.frame || (A.frame = carFrame(d));
+    const xr = sample(d.xr, t), xus = sample(d.xus, t), xs = sample(d.xs, t);
+    const yPlate = F.plate0 - xr * F.s, yWheel = F.wheel0 - xus * F.s;
+    const yBody = F.body0 - xs * F.s;
+    const ang = d.cam_hz ? d.cam_hz * 2 * Math.PI * t : 0;
+    return {s: F.s, e: F.e, r: F.r, shaftX: 110, shaftY: F.shaft,
+            camX: 110 + F.e * Math.cos(ang), camY: F.shaft - xr * F.s,
+            yPlate: yPlate, yWheel: yWheel, yBody: yBody,
+            tireLen: yPlate - (yWheel + 26), springLen: yWheel - 24 - (yBody + 50),
+            tension: inTension(t)};
+  }
+  A.geometry = geometry;
+
   function el(name, attrs, parent) {
     const e = document.createElementNS(SVG, name);
     for (const k in attrs) { e.setAttribute(k, attrs[k]); }
@@ -69,18 +115,20 @@
                           stroke: "#000", "stroke-width": 1.5}, svg);
     P.shaft = el("circle", {cx: 110, cy: 318, r: 3, fill: "#000"}, svg);
     P.crank = el("line", {x1: 110, y1: 318, stroke: "#000", "stroke-width": 2}, svg);
-    P.camLabel = el("text", {x: 150, y: 336, class: "car-label"}, svg);
+    P.camLabel = el("text", {x: 200, y: 336, class: "car-label"}, svg);
     P.camLabel.textContent = "cam (road)";
     P.plate = el("rect", {x: 70, width: 80, height: 6, fill: "#555"}, svg);
     P.tire = el("polyline", {fill: "none", stroke: "#000", "stroke-width": 1.5}, svg);
-    el("text", {x: 10, y: 262, class: "car-label"}, svg).textContent = "tire kt";
+    P.tireLabel = el("text", {x: 4, y: 262, class: "car-label"}, svg);
+    P.tireLabel.textContent = "tire kt";
     P.wheel = el("rect", {x: 70, width: 80, height: 26, rx: 3, fill: "#56B4E9",
                           stroke: "#000"}, svg);
     P.wheelLabel = el("text", {x: 110, "text-anchor": "middle", class: "car-label"}, svg);
     P.wheelLabel.textContent = "wheel mus";
     P.spring = el("polyline", {fill: "none", stroke: "#000", "stroke-width": 1.5}, svg);
-    el("text", {x: 10, y: 160, class: "car-label"}, svg).textContent = "spring k";
-    P.stator = el("rect", {x: 128, width: 20, height: 40, fill: "#999", stroke: "#000"}, svg);
+    P.springLabel = el("text", {x: 4, y: 160, class: "car-label"}, svg);
+    P.springLabel.textContent = "spring k";
+    P.stator = el("rect", {x: 128, width: 20, height: 24, fill: "#999", stroke: "#000"}, svg);
     P.rod = el("rect", {x: 135, width: 6, fill: "#333"}, svg);
     P.motorLabel = el("text", {x: 154, class: "car-label"}, svg);
     P.motorLabel.textContent = "linear motor";
@@ -115,37 +163,47 @@
     host.dataset.state = "ready";
     host.dataset.t = A.t.toFixed(3);
     const d = A.data, P = A.parts, t = A.t;
-    const xr = sample(d.xr, t), xus = sample(d.xus, t), xs = sample(d.xs, t);
+    const g = geometry(t);
     const f = sample(d.force, t), on = isOn(t);
-    // cam: an eccentric turning at the road frequency; elsewhere a plate moving with xr
-    if (d.cam_hz) {                  // xr = a sin(2 pi f t): the eccentric's centre turns
-      const a = d.cam_hz * 2 * Math.PI * t, e = d.amp * PX_PER_M;
-      const cx = 110 + e * Math.cos(a), cy = 318 - xr * PX_PER_M;
-      P.cam.setAttribute("cx", cx.toFixed(1));
-      P.cam.setAttribute("cy", cy.toFixed(1));
-      P.crank.setAttribute("x2", cx.toFixed(1));
-      P.crank.setAttribute("y2", cy.toFixed(1));
+    // cam: an eccentric disk turning at the road frequency, its centre g.e from the shaft
+    // (the road amplitude at the drawing's scale); elsewhere a plate moving with xr
+    if (d.cam_hz) {
+      P.cam.setAttribute("r", g.r.toFixed(1));
+      P.cam.setAttribute("cx", g.camX.toFixed(1));
+      P.cam.setAttribute("cy", g.camY.toFixed(1));
+      P.shaft.setAttribute("cy", g.shaftY.toFixed(1));
+      P.crank.setAttribute("y1", g.shaftY.toFixed(1));
+      P.crank.setAttribute("x2", g.camX.toFixed(1));
+      P.crank.setAttribute("y2", g.camY.toFixed(1));
       P.cam.style.display = ""; P.shaft.style.display = ""; P.crank.style.display = "";
       P.camLabel.textContent = "cam " + d.cam_hz.toFixed(2) + " Hz";
     } else {
       P.cam.style.display = "none"; P.shaft.style.display = "none"; P.crank.style.display = "none";
       P.camLabel.textContent = "road";
     }
-    const yPlate = 286 - xr * PX_PER_M;
+    P.camLabel.setAttribute("y", Math.min(340, g.shaftY + 4).toFixed(1));
+    const yPlate = g.yPlate, yWheel = g.yWheel, yBody = g.yBody;
     P.plate.setAttribute("y", yPlate.toFixed(1));
-    const yWheel = 226 - xus * PX_PER_M;          // wheel rect top
     P.wheel.setAttribute("y", yWheel.toFixed(1));
     P.wheelLabel.setAttribute("y", (yWheel + 17).toFixed(1));
     P.tire.setAttribute("points", zigzag(110, yPlate, yWheel + 26, 3, 12));
-    const yBody = 96 - xs * PX_PER_M;             // body rect top
+    // the linear tire in tension: a real wheel would leave the road here
+    P.tire.setAttribute("stroke", g.tension ? "#D55E00" : "#000");
+    P.tire.setAttribute("stroke-width", g.tension ? "2.5" : "1.5");
+    P.plate.setAttribute("fill", g.tension ? "#D55E00" : "#555");
+    P.tireLabel.textContent = g.tension ? "tire in tension" : "tire kt";
+    P.tireLabel.setAttribute("class", "car-label" + (g.tension ? " car-tension" : ""));
+    P.tireLabel.setAttribute("y", (0.5 * (yPlate + yWheel + 26) + 4).toFixed(1));
+    host.dataset.tension = g.tension ? "1" : "0";
     P.body.setAttribute("y", yBody.toFixed(1));
     P.bodyLabel.setAttribute("y", (yBody + 30).toFixed(1));
     P.spring.setAttribute("points", zigzag(85, yWheel, yBody + 50, 4, 12));
-    P.stator.setAttribute("y", (yWheel - 40).toFixed(1));
+    P.springLabel.setAttribute("y", (0.5 * (yWheel + yBody + 50) + 4).toFixed(1));
+    P.stator.setAttribute("y", (yWheel - 24).toFixed(1));
     P.rod.setAttribute("y", (yBody + 50).toFixed(1));
-    P.rod.setAttribute("height", Math.max(0, yWheel - 40 - yBody - 50 + 12).toFixed(1));
+    P.rod.setAttribute("height", Math.max(0, yWheel - 24 - yBody - 50 + 8).toFixed(1));
     P.stator.setAttribute("fill", on ? "#009E73" : "#bbb");
-    P.motorLabel.setAttribute("y", (yWheel - 16).toFixed(1));
+    P.motorLabel.setAttribute("y", (yWheel - 8).toFixed(1));
     const len = Math.max(-FORCE_MAX_PX, Math.min(FORCE_MAX_PX, f * FORCE_PX_PER_N));
     const yMid = yBody + 25;
     P.arrow.setAttribute("y1", yMid.toFixed(1));
@@ -234,10 +292,11 @@
       if (trig.indexOf("anim-store") === 0 || A.data === null) {
         if (data && data.xs) {
           A.data = {fps: data.fps, duration_s: data.duration_s, on: data.on || [],
+                    tension: data.tension || [],
                     cam_hz: data.cam_hz, xr: unpack(data.xr, POS_STEP),
                     xus: unpack(data.xus, POS_STEP), xs: unpack(data.xs, POS_STEP),
                     force: unpack(data.force, FORCE_STEP)};
-          A.data.amp = A.data.xr.reduce((m, v) => Math.max(m, Math.abs(v)), 0);
+          A.frame = carFrame(A.data);
           A.t = Math.min(A.t, A.data.duration_s);
           max = A.data.duration_s;
         } else {
@@ -256,19 +315,34 @@
   });
 
   /* step a parameter through its range: the next step only once the figures arrived */
-  const sweep = {pid: null, k: 0, n: 9, btn: null, timer: null};
+  const sweep = {pid: null, k: 0, n: 9, btn: null, timer: null, start: null};
 
   function busy() {                    // a callback's answer is still awaited somewhere
     return !!document.querySelector("[data-dash-is-loading=true]");
   }
 
+  /* a parameter's value as its control shows it (the number box of a log-scale one, the
+     slider's thumb otherwise), or null */
+  function controlValue(pid) {
+    const el = document.getElementById(JSON.stringify({name: pid, type: "param"}));
+    if (!el) { return null; }
+    const thumb = el.tagName === "INPUT" ? null : el.querySelector("[role=slider]");
+    const v = parseFloat(thumb ? thumb.getAttribute("aria-valuenow") : el.value);
+    return Number.isFinite(v) ? v : null;
+  }
+
+  /* the sweep ends (its last step, or a second press): the parameter returns to the value
+     it had when the sweep started */
   function stopSweep() {
     if (sweep.btn) {
       sweep.btn.setAttribute("aria-pressed", "false");
       sweep.btn.textContent = "▶";
     }
     clearTimeout(sweep.timer);
-    sweep.pid = null; sweep.btn = null;
+    if (sweep.pid && sweep.start !== null && sweep.k > 0) {
+      window.dash_clientside.set_props({name: sweep.pid, type: "param"}, {value: sweep.start});
+    }
+    sweep.pid = null; sweep.btn = null; sweep.start = null;
   }
 
   function stepSweep() {
@@ -303,6 +377,7 @@
     stopSweep();
     if (again) { return; }
     sweep.pid = pid; sweep.k = 0; sweep.btn = b; sweep.idle = false;
+    sweep.start = controlValue(pid);
     b.setAttribute("aria-pressed", "true");
     b.textContent = "■";
     stepSweep();

@@ -94,10 +94,12 @@ def text_of(duo, sel) -> str:
 
 
 def graph_title(duo, gid) -> str:
-    """Title of the plotly graph inside the element with id ``gid`` ("" if none yet)."""
+    """Title of the plotly graph inside the element with id ``gid`` ("" if none yet), its
+    lines (a long title wraps, ``<br>``) joined by spaces."""
     return duo.driver.execute_script(
         "const g = document.getElementById(arguments[0]).querySelector('.js-plotly-plot');"
-        "return g && g.layout && g.layout.title ? g.layout.title.text : '';", gid)
+        "return g && g.layout && g.layout.title ? g.layout.title.text : '';", gid
+    ).replace("<br>", " ")
 
 
 def _react_input(duo, box, value) -> None:

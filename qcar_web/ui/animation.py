@@ -15,6 +15,9 @@ from itertools import pairwise
 
 import numpy as np
 
+from ..metrics import dynamic_tire_load_n
+from ..sensors import G_M_S2
+
 #: Samples per second of simulated time sent to the browser.
 FPS = 60
 #: Quantization steps: positions in units of 10 um (0.01 mm), force in 0.1 N.
@@ -44,13 +47,28 @@ def on_spans(t_s: np.ndarray, on: np.ndarray) -> list[list[float]]:
             for a, b in pairwise(bounds) if on[a]]
 
 
+def tire_in_tension(res) -> np.ndarray | None:
+    """Where the linear tire pulls the wheel down (bool per sample): its dynamic load
+    (:func:`qcar_web.metrics.dynamic_tire_load_n`) below minus the static load
+    ``(ms + mus) g``, so the contact force is negative and a real wheel would leave the road.
+    None when the run has no plant or tire signals."""
+    plant = getattr(res, "plant", None)
+    try:
+        load = dynamic_tire_load_n(res.tire_deflection, res.tire_deflection_rate, plant.kw,
+                                   plant.cw if plant.road_input == "eq3" else 0.0)
+    except (AttributeError, ValueError):
+        return None
+    return load < -(plant.ms + plant.mus) * G_M_S2
+
+
 def animation_data(res, cam_hz: float | None = None, fps: int = FPS) -> dict | None:
     """The run ``res`` for the browser's animation, or None if it has nothing finite to show.
 
     Returns ``{"fps", "n", "duration_s", "xr", "xus", "xs", "force"}`` (the four signals packed
     as base64 little-endian int16: positions in :data:`POSITION_STEP_M`, force in
-    :data:`FORCE_STEP_N`), ``"on"`` (:func:`on_spans`), ``"cam_hz"`` (the cam's frequency,
-    None on other roads: the drawing turns the cam only then), ``"ideal"``.
+    :data:`FORCE_STEP_N`), ``"on"`` (:func:`on_spans`), ``"tension"`` (the spans where the
+    tire is in tension, :func:`tire_in_tension`: the drawing says so), ``"cam_hz"`` (the
+    cam's frequency, None on other roads: the drawing turns the cam only then), ``"ideal"``.
     """
     t = np.asarray(res.t, float)
     if t.size < 2:
@@ -64,6 +82,8 @@ def animation_data(res, cam_hz: float | None = None, fps: int = FPS) -> dict | N
     grid = np.arange(0.0, float(t[-1]) + 1e-12, 1.0 / fps)
     out = {"fps": int(fps), "n": int(grid.size), "duration_s": float(t[-1]),
            "on": on_spans(t, res.controller_on), "ideal": bool(res.ideal),
+           "tension": [] if (tension := tire_in_tension(res)) is None
+           else on_spans(t, tension),
            "cam_hz": None if cam_hz is None else float(cam_hz)}
     for name, sig, step in (("xr", xr, POSITION_STEP_M), ("xus", xus, POSITION_STEP_M),
                             ("xs", xs, POSITION_STEP_M), ("force", force, FORCE_STEP_N)):

@@ -387,17 +387,22 @@ def register(app, memo=None) -> None:
                             Output(ids.QR_LINK, "data"), Input(ids.PERMALINK, "href"),
                             State(ids.QR_TOGGLE, "n_clicks"), prevent_initial_call=True)
 
+    # the upload, size-checked in the browser: a file over the cap is never sent
+    app.clientside_callback(ClientsideFunction("datatab", "gate"),
+                            Output(ids.DATA_RECORD, "data"), Input(ids.DATA_UPLOAD, "contents"),
+                            State(ids.DATA_UPLOAD, "filename"), State(ids.DATA_LIMITS, "data"),
+                            prevent_initial_call=True)
+
     @app.callback(Output(ids.DATA_GRAPH, "figure"), Output(ids.DATA_TABLE, "children"),
                   Output(ids.DATA_CAPTION, "children"),
-                  Input(ids.DATA_DESIGN, "data"), Input(ids.DATA_UPLOAD, "contents"),
-                  Input(ids.DATA_ALIGN, "value"), State(ids.DATA_UPLOAD, "filename"),
-                  prevent_initial_call=True)
-    def _data(data, contents, align, filename):
-        if not contents:
+                  Input(ids.DATA_DESIGN, "data"), Input(ids.DATA_RECORD, "data"),
+                  Input(ids.DATA_ALIGN, "value"), prevent_initial_call=True)
+    def _data(data, upload, align):
+        if not upload:
             return (fg.empty_figure("No record loaded yet."), None,
                     "Load a CSV record to compare it with the simulated run.")
         try:
-            record = dataview.decode_upload(contents, filename)
+            record = dataview.read_upload(upload)
         except RecordError as exc:
             return fg.empty_figure("The record was not loaded."), None, str(exc)
         controller, params, _ = views.design_from_store(data)

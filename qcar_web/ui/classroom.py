@@ -31,10 +31,12 @@ def header_controls() -> list:
 def param_play(spec) -> html.Button:
     """The button beside a parameter's slider that steps it through its range (9 steps,
     evenly on the slider's scale), the next step only once the figures of the last one have
-    arrived (``assets/animation.js``); a second press stops it."""
+    arrived (``assets/animation.js``); at the end, or on a second press, the parameter
+    returns to the value it had."""
+    what = f"Step {spec.label} through its range and back"
     return html.Button("▶", id=ids.param_play_id(spec.id), type="button", className="param-play",
-                       n_clicks=0, title=f"Step {spec.label} through its range",
-                       **{"aria-label": f"Step {spec.label} through its range",
+                       n_clicks=0, title=what,
+                       **{"aria-label": what,
                           "aria-pressed": "false", "data-param": spec.id,
                           "data-min": repr(float(spec.min)), "data-max": repr(float(spec.max)),
                           "data-step": repr(float(spec.step or 0.0)),

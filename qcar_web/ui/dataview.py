@@ -17,6 +17,7 @@ import numpy as np
 from ..params import clean_controller, clean_params, controller_from_params, scenario_from_params
 from ..record import (
     CHANNELS,
+    MAX_BYTES,
     Record,
     RecordError,
     compare,
@@ -28,14 +29,38 @@ from ..record import (
 from ..simulation import simulate
 from . import figures as fg
 
-#: Largest file the dashboard accepts, bytes: base64 grows it by a third and the request body
-#: limit (``security.MAX_BODY_BYTES``, 2 MiB) must hold it (the library reads up to 20 MB).
-MAX_UPLOAD_BYTES = 1_400_000
+#: Largest file the dashboard accepts, bytes: the dashboard's own traces CSV of the longest run
+#: (30 s, about 5 MB; 10 s, the default, is about 1.7 MB) with room to spare.  Base64 grows
+#: it by a third and the callbacks' request body limit (``security.UPDATE_BODY_BYTES``) holds
+#: that; the browser checks the size first (``assets/datatab.js``: a larger file is never
+#: sent) and :func:`too_large` says why.  The library reads up to 20 MB.
+MAX_UPLOAD_BYTES = 6_000_000
 #: The lag search range, s.
 MAX_LAG_S = 1.0
 #: Channel labels on the figure.
 LABELS = {"sprung_velocity": "xs'", "sprung_acceleration": "xs''", "deflection": "xs - xus",
           "force": "force", "ia": "ia", "ib": "ib", "ic": "ic", "road_position": "xr"}
+
+
+def too_large(size_bytes: float) -> str:
+    """The sentence for a file over :data:`MAX_UPLOAD_BYTES`: the limit, and the library
+    call that reads a bigger one."""
+    return (f"The file ({size_bytes / 1e6:.2f} MB) is over the dashboard's "
+            f"{MAX_UPLOAD_BYTES / 1e6:.0f} MB limit for an upload: trim it, or read it in Python "
+            f"with qcar_web.Record.from_csv(path) (up to {MAX_BYTES / 1e6:.0f} MB) and "
+            f"compare it with qcar_web.record.compare(record, qcar_web.simulate(...)).")
+
+
+def read_upload(data) -> Record:
+    """The record of the Data tab's upload store (:data:`ids.DATA_RECORD`: ``{"contents",
+    "filename"}``, or ``{"too_large_bytes"}`` when the browser kept a file over the cap).
+
+    Raises :class:`~qcar_web.record.RecordError` with one sentence on any problem."""
+    data = data if isinstance(data, dict) else {}
+    big = data.get("too_large_bytes")
+    if isinstance(big, (int, float)) and not isinstance(big, bool):
+        raise RecordError(too_large(float(big)))
+    return decode_upload(data.get("contents"), data.get("filename"))
 
 
 def decode_upload(contents, filename=None) -> Record:
@@ -50,8 +75,7 @@ def decode_upload(contents, filename=None) -> Record:
     if ";base64" not in head:
         raise RecordError("The upload is not base64-encoded.")
     if len(body) > (MAX_UPLOAD_BYTES * 4) // 3 + 8:
-        raise RecordError(f"The file is over the dashboard's {MAX_UPLOAD_BYTES / 1e6:.1f} MB "
-                          f"limit; trim it or read it with qw.Record.from_csv (up to 20 MB).")
+        raise RecordError(too_large(len(body) * 3 / 4))
     try:
         data = base64.b64decode(body, validate=True)
     except (binascii.Error, ValueError):

@@ -36,7 +36,7 @@ def _req_control(spec) -> html.Div:
     return html.Div([
         html.Label(f"{spec.label} ({spec.unit})", htmlFor=ids.dom_id(cid),
                    className="param-label", title=spec.tooltip),
-        dcc.Input(id=cid, type="number", value=spec.default, min=spec.min, max=spec.max,
+        dcc.Input(id=cid, type="number", value=spec.default,
                   step="any", debounce=True, className="num", inputMode="decimal"),
     ], id=ids.param_box_id(spec.id), className="param req", title=spec.tooltip)
 

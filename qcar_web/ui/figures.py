@@ -351,7 +351,32 @@ def decode(fig: dict) -> dict:
     return fig
 
 
+#: Longest line of a figure title, characters: a half-width graph at 1280 px (~430 px) and a
+#: phone's (~360 px, titles at 17 px there) hold it at the title's size; longer titles wrap.
+TITLE_CHARS = 34
+#: Height one more line of title takes, px (the top margin grows by it).
+TITLE_LINE_PX = 28
+
+
+def wrap_title(text: str, width: int = TITLE_CHARS) -> str:
+    """``text`` broken at spaces into lines of at most ``width`` characters, joined by
+    ``<br>`` (a word longer than ``width`` keeps its own line); existing ``<br>`` kept."""
+    lines = []
+    for part in str(text).split("<br>"):
+        line = ""
+        for word in part.split(" "):
+            if line and len(line) + 1 + len(word) > width:
+                lines.append(line)
+                line = word
+            else:
+                line = f"{line} {word}" if line else word
+        lines.append(line)
+    return "<br>".join(lines)
+
+
 def _figure(traces, title="", **layout) -> dict:
+    title = wrap_title(title) if title else title
+    lines = title.count("<br>") + 1 if title else 1
     lay = dict(_BASE_LAYOUT,
                title=dict(text=title, x=0.01, xref="container", y=1, yref="container",
                           yanchor="top", pad=dict(t=8), font=dict(size=TITLE_PX))
@@ -359,6 +384,10 @@ def _figure(traces, title="", **layout) -> dict:
     lay.setdefault("xaxis", dict(_AXIS))
     lay.setdefault("yaxis", dict(_AXIS))
     lay.update(layout)
+    if lines > 1:
+        margin = dict(lay.get("margin") or {})
+        margin["t"] = margin.get("t", 88) + TITLE_LINE_PX * (lines - 1)
+        lay["margin"] = margin
     return {"data": _encode(list(traces)), "layout": _encode(lay)}
 
 
@@ -973,19 +1002,29 @@ def autotune_figure(before: dict, after: dict, limit_a: float = 4.0,
                    xaxis2=ax([0.55, 1.0], "y2"), yaxis2=ax([0.0, 1.0], "x2", "peak current (A)"))
 
 
+#: The Data tab's figure: height of one channel's panel and of the rest (title, legend,
+#: time axis), px; the figure's height grows with the channels so every panel stays readable.
+RECORD_PANEL_PX, RECORD_FRAME_PX = 150, 190
+
+
 def record_figure(panels, title: str = "Measured record beside the simulated run") -> dict:
     """One row per channel: the simulated run (``simulated``) and the record (``measured``).
 
     ``panels``: dicts ``{"label", "unit", "t_sim", "y_sim", "t_rec", "y_rec", "rms"}`` (the
-    record's time already aligned); the RMS error goes into each row's axis title.
+    record's time already aligned).  Each row has its own y-axis; its name, unit and RMS
+    error are one horizontal line above the row (a rotated axis title does not fit a short
+    panel), and the figure is :data:`RECORD_PANEL_PX` per row tall (``layout.height``).
     """
     panels = [p for p in panels if _finite(p["t_sim"], p["y_sim"], p["t_rec"], p["y_rec"])]
     if not panels:
         return empty_figure("No channel of the record could be drawn.", title)
     n = len(panels)
-    gap = 0.06
+    height = RECORD_FRAME_PX + RECORD_PANEL_PX * n
+    top_px = 110                             # the title, the legend, then the first label
+    plot_px = height - top_px - 50
+    gap = min(0.3, 34.0 / plot_px)          # room for one line of label between rows
     h = (1.0 - gap * (n - 1)) / n
-    traces, layout = [], {}
+    traces, layout, notes = [], {}, []
     for i, p in enumerate(panels):
         ax = "" if i == 0 else str(i + 1)
         top = 1.0 - i * (h + gap)
@@ -1000,10 +1039,13 @@ def record_figure(panels, title: str = "Measured record beside the simulated run
         layout[f"xaxis{ax}"] = dict(_AXIS, anchor=f"y{ax}", showticklabels=i == n - 1,
                                     title=dict(text="time (s)" if i == n - 1 else ""),
                                     **({} if first else {"matches": "x"}))
-        layout[f"yaxis{ax}"] = dict(_AXIS, domain=[max(0.0, top - h), top],
-                                    title=dict(text=f"{p['label']} ({p['unit']})<br>"
-                                                    f"RMS err {p['rms']:.3g}"))
-    return _figure(traces, title, **layout)
+        layout[f"yaxis{ax}"] = dict(_AXIS, domain=[max(0.0, top - h), top], nticks=4)
+        notes.append(dict(text=f"{p['label']} ({p['unit']}), RMS error {p['rms']:.3g}",
+                          x=0, xref="paper", xanchor="left", y=top, yref="paper",
+                          yanchor="bottom", showarrow=False, font=dict(size=AXIS_TITLE_PX)))
+    legend = dict(_BASE_LAYOUT["legend"], y=1.0 + gap, yanchor="bottom")
+    return _figure(traces, title, height=height, annotations=notes, legend=legend,
+                   margin=dict(_BASE_LAYOUT["margin"], t=top_px), **layout)
 
 
 def _histogram_bars(values, bins: int = 40) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

@@ -76,13 +76,16 @@ def layout() -> html.Div:
                                            id=ids.FUZZY_UPLOAD_FIS, accept=".fis,text/plain",
                                            max_size=20_000, multiple=False)],
                                className="toolbar")]),
-        ], className="grid"),
+        ], className="grid fuzzy-tables"),
         html.H3("Rule viewer"),
         html.Label("Time cursor (s): the instant of the run the viewer shows (or click the "
                    "velocity graph)",
                    htmlFor=ids.TIME_CURSOR, className="param-label"),
+        # no direct-input box: it had no label of its own (axe: critical); the handle is
+        # named by the label above (assets/a11y.js) and moved by the arrow keys
         html.Div(dcc.Slider(id=ids.TIME_CURSOR, min=0.0, max=10.0, step=0.001,
-                            value=DEFAULT_CURSOR_S, marks=None, updatemode="mouseup"),
+                            value=DEFAULT_CURSOR_S, marks=None, updatemode="mouseup",
+                            allow_direct_input=False),
                  id=ids.TIME_CURSOR_BOX),
         html.Div([dcc.Graph(id=ids.FUZZY_RULE_VIEW, config=GRAPH_CONFIG,
                             style={"height": "380px"}),

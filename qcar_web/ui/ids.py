@@ -100,6 +100,11 @@ DATA_GRAPH = "data-graph"
 DATA_TABLE = "data-table"
 #: The design the Data tab last showed (set only while the tab is on screen).
 DATA_DESIGN = "data-design"
+#: The upload as the Data tab reads it: ``{"contents", "filename"}``, or ``{"too_large_bytes",
+#: "filename"}`` for a file over the cap (kept in the browser, ``assets/datatab.js``).
+DATA_RECORD = "data-record"
+#: The cap the browser checks an upload against (``{"max_bytes"}``).
+DATA_LIMITS = "data-limits"
 COMPARE_RUN = "compare-run"
 COMPARE_TABLE = "compare-table"
 COMPARE_GRAPH = "compare-graph"
@@ -116,6 +121,8 @@ STUDY_PROGRESS = "study-progress"
 STUDY_PROGRESS_TEXT = "study-progress-text"
 STUDY_NOTE = "study-note"
 STUDY_GRAPH = "study-graph"
+#: Around the study's graph: class ``study-stale`` while it is not the study asked for.
+STUDY_GRAPH_BOX = "study-graph-box"
 STUDY_SUMMARY = "study-summary"
 STUDY_INVALID = "study-invalid"
 STUDY_APPLY = "study-apply"
@@ -135,6 +142,10 @@ COMPARE_CAPTION = "compare-caption"
 #: presentation mode) and its toggle, the presentation-mode switch (``view=present``).
 APP = "app"
 SIDEBAR = "sidebar"
+#: The page's main region (the results): the first skip link's target.
+MAIN = "results"
+#: The skip links at the top of the page (to the results, to the controls).
+SKIP_LINKS = "skip-links"
 DRAWER_TOGGLE = "drawer-toggle"
 PRESENT_TOGGLE = "present-toggle"
 #: The car in motion (:mod:`.animation`, ``assets/animation.js``): the drawing, play/pause,

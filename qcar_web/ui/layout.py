@@ -90,9 +90,10 @@ def control(spec: ParamSpec) -> html.Div:
                             max=math.log10(spec.max), step=0.01,
                             value=math.log10(spec.default), marks=_log_marks(spec),
                             allow_direct_input=False, className="slider")
-        box = dcc.Input(id=cid, type="number", value=spec.default, min=spec.min,
-                        max=spec.max, step="any", debounce=True, className="num",
-                        inputMode="decimal")
+        # no min/max on the box: the browser would turn a value out of range into NaN,
+        # which reads as "unset" (the default, silently); the server clamps it with a notice
+        box = dcc.Input(id=cid, type="number", value=spec.default, step="any", debounce=True,
+                        className="num", inputMode="decimal")
         kids = [_label(spec, ids.dom_id(cid), play=True),
                 html.Div([slider, box], className="log-row")]
     else:
@@ -175,7 +176,7 @@ def build_layout() -> html.Div:
     ], className="selector")
     sidebar = html.Aside([*classroom.sidebar_blocks(), selector, *controller_panels(),
                           scenario_panel(), design_panel.requirements_panel()],
-                         className="sidebar",
+                         className="sidebar", tabIndex="-1",
                          id=ids.SIDEBAR, **{"aria-label": "Controls"})
     tune = html.Div([
         html.Div(id=ids.ATTENUATION, className="readout", **{"aria-live": "polite"}),
@@ -222,12 +223,16 @@ def build_layout() -> html.Div:
                "road_position; units by suffix such as _m_s, _mm, _g, or a '# units:' line; "
                "the dashboard's own traces CSV loads too). It is drawn over the current "
                "design's simulated run of the same scenario, with the RMS error per channel."),
+        # no max_size: the browser would drop a larger file without a word; the page checks
+        # the size itself (assets/datatab.js) and says why it keeps a file back
         dcc.Upload(html.Div(["Drop a CSV record here or ", html.A("choose a file")]),
                    id=ids.DATA_UPLOAD, accept=".csv,text/csv,text/plain",
-                   max_size=dataview.MAX_UPLOAD_BYTES, multiple=False, className="data-upload"),
-        html.P(f"At most {dataview.MAX_UPLOAD_BYTES / 1e6:.1f} MB: the browser refuses a larger "
-               f"file and sends nothing (qw.Record.from_csv reads up to 20 MB in a notebook).",
-               className="data-hint"),
+                   multiple=False, className="data-upload"),
+        html.P(f"At most {dataview.MAX_UPLOAD_BYTES / 1e6:.0f} MB (the dashboard's own traces CSV "
+               f"of a 30 s run fits); qcar_web.Record.from_csv reads up to "
+               f"{dataview.MAX_BYTES / 1e6:.0f} MB in Python.", className="data-hint"),
+        dcc.Store(id=ids.DATA_RECORD),
+        dcc.Store(id=ids.DATA_LIMITS, data={"max_bytes": dataview.MAX_UPLOAD_BYTES}),
         dcc.Checklist(id=ids.DATA_ALIGN, value=["align"], inline=True,
                       options=[{"label": "align time (lag estimate by cross-correlation)",
                                 "value": "align"}]),
@@ -242,7 +247,11 @@ def build_layout() -> html.Div:
         dcc.Tab(compare, label="Compare", value=ids.TAB_COMPARE),
         dcc.Tab(studies_tab.layout(), label="Studies", value=ids.TAB_STUDIES),
         dcc.Tab(data, label="Data", value=ids.TAB_DATA)])],
-        className="main")
+        className="main", id=ids.MAIN, tabIndex="-1", **{"aria-label": "Results"})
+    # the first thing Tab reaches: past the header's toolbar straight to what matters
+    skip = html.Nav([html.A("Skip to the results", href=f"#{ids.MAIN}"),
+                     html.A("Skip to the controls", href=f"#{ids.SIDEBAR}")],
+                    id=ids.SKIP_LINKS, className="skip-links", **{"aria-label": "Skip links"})
     return html.Div([
         dcc.Location(id=ids.URL, refresh=False),
         dcc.Store(id=ids.DESIGN_STORE), dcc.Store(id=ids.FUZZY_EDIT),
@@ -252,5 +261,5 @@ def build_layout() -> html.Div:
         *classroom.stores(),
         dcc.Download(id=ids.DOWNLOAD_EXPORT),
         *design_panel.stores(),
-        header, html.Div([sidebar, main], className="body"),
+        skip, header, html.Div([sidebar, main], className="body"),
     ], className="app", id=ids.APP)

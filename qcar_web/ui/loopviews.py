@@ -497,8 +497,8 @@ def _with(fig: dict, shapes=(), traces=(), notes=()) -> dict:
     return {"data": list(fig.get("data", [])) + fg._encode(list(traces)), "layout": lay}
 
 
-def _note(text, x, xref, y, yref, anchor="bottom") -> dict:
-    return dict(text=text, x=x, xref=xref, y=y, yref=yref, showarrow=False, xanchor="left",
+def _note(text, x, xref, y, yref, anchor="bottom", xanchor="left") -> dict:
+    return dict(text=text, x=x, xref=xref, y=y, yref=yref, showarrow=False, xanchor=xanchor,
                 yanchor=anchor, font=dict(color=fg.OKABE_ITO["vermillion"], size=11))
 
 
@@ -511,12 +511,14 @@ def sensitivity_requirement(fig: dict, s_max_db: float, s_peak_db) -> dict:
 
 
 def current_requirement(fig: dict, i_max_a: float, peak_a) -> dict:
-    """Phase currents beyond the allowed peak shaded above and below."""
+    """Phase currents beyond the allowed peak shaded above and below; the note under the
+    bound's line at the left (the limits' labels sit over their lines at the right)."""
     i_max = float(i_max_a)
     top = max(i_max, float(peak_a or i_max)) * 1.15 + 0.2
     return _with(fig, [_rect(0, 1, i_max, top, xref="x domain", name="req-current"),
                        _rect(0, 1, -top, -i_max, xref="x domain", name="req-current")],
-                 notes=[_note(f"|i| above {i_max:g} A fails", 0.01, "x domain", i_max, "y")])
+                 notes=[_note(f"|i| above {i_max:g} A fails", 0.01, "x domain", i_max, "y",
+                              "top")])
 
 
 def attenuation_requirement(fig: dict, att_min_pct: float, windows) -> dict:
@@ -531,10 +533,12 @@ def attenuation_requirement(fig: dict, att_min_pct: float, windows) -> dict:
     half = 0.5 * (1.0 - float(att_min_pct) / 100.0) * (off_hi - off_lo)
     mid = 0.5 * (lo + hi)
     span = max(off_hi - off_lo, hi - lo) * 0.6
+    # the note just over the band's edge, ending where the window ends: clear of the
+    # phases' labels along the top of the plot
     return _with(fig, [_rect(t0, t1, mid + half, mid + half + span, name="req-att"),
                        _rect(t0, t1, mid - half - span, mid - half, name="req-att")],
-                 notes=[_note(f"attenuation ≥ {att_min_pct:g} % keeps xs' inside", t0, "x",
-                              mid + half + span, "y", "top")])
+                 notes=[_note(f"attenuation ≥ {att_min_pct:g} % keeps xs' inside", t1, "x",
+                              mid + half, "y", "bottom", "right")])
 
 
 # --- pinned designs as ghost traces --------------------------------------------------------------

@@ -8,7 +8,8 @@
   ``'unsafe-inline'`` because plotly.js and the Dash components inject ``<style>`` elements),
   ``frame-ancestors 'none'`` with ``X-Frame-Options: DENY``, ``X-Content-Type-Options:
   nosniff``, ``Referrer-Policy``, ``Cross-Origin-Opener-Policy`` and a ``Permissions-Policy``;
-- a request-body limit (:data:`MAX_BODY_BYTES`, answered with a short 413);
+- a request-body limit (:data:`MAX_BODY_BYTES`; :data:`UPDATE_BODY_BYTES` on the callbacks'
+  route, which carries the Data tab's record upload; answered with a short 413);
 - a structural check of ``/_dash-update-component`` bodies (valid JSON, an object with the
   renderer's fields, bounded nesting, pattern-matching trigger ids that are JSON objects)
   answered with a 400 before Dash sees them;
@@ -32,6 +33,10 @@ from werkzeug.exceptions import BadRequest, HTTPException
 
 #: Largest accepted request body, bytes (a design upload is at most 64 kB, base64 ~86 kB).
 MAX_BODY_BYTES = 2 * 1024 * 1024
+#: ... on the callbacks' route, which carries the Data tab's record upload (at most
+#: ``dataview.MAX_UPLOAD_BYTES``, 6 MB: base64 8 MB, plus the design): the JSON checks
+#: below still apply to every body.
+UPDATE_BODY_BYTES = 9 * 1024 * 1024
 #: Deepest JSON nesting accepted in a callback request (the renderer sends depth <= ~6).
 MAX_JSON_DEPTH = 64
 #: Largest integer accepted in a callback request (beyond it ``float(x)`` overflows).
@@ -253,6 +258,7 @@ def install(server) -> None:
     def _check_update_body():
         if request.method != "POST" or not request.path.endswith(UPDATE_PATH_SUFFIX):
             return None
+        request.max_content_length = UPDATE_BODY_BYTES   # before the body is read (Flask 3.1)
         try:
             body = request.get_json(force=True, silent=False)  # cached for Dash's dispatch
         except RecursionError:
@@ -274,7 +280,8 @@ def install(server) -> None:
                 extra["Allow"] = allow
             message = exc.name
             if exc.code == 413:
-                message = f"Request body larger than {MAX_BODY_BYTES // (1024 * 1024)} MB."
+                cap = request.max_content_length or MAX_BODY_BYTES
+                message = f"Request body larger than {cap // (1024 * 1024)} MB."
             elif isinstance(exc, BadRequest) and exc.code == 400:
                 message = "Bad request: the body is not valid JSON or not well-formed."
             return _error(exc.code, message, extra)

@@ -9,13 +9,16 @@ from __future__ import annotations
 
 import logging
 
-from dash import Input, Output, State, ctx, dcc, html, no_update
+from dash import ClientsideFunction, Input, Output, State, ctx, dcc, html, no_update
 
 from . import figures as fg
 from . import ids, studies
 
 log = logging.getLogger("qcar_web.studies")
 
+#: The note after a cancel: the graph (dimmed, ``study-stale``) is not this study's.
+CANCELLED = ("Study cancelled. The graph below (dimmed) is not this study's: it is the "
+             "previous result, or none.")
 #: How often the page asks for a running study's progress, ms.
 POLL_INTERVAL_MS = 500
 
@@ -96,8 +99,10 @@ def layout() -> html.Div:
                  id=ids.STUDY_PROGRESS_BOX, hidden=True),
         html.Div(id=ids.STUDY_NOTE, className="study-note", **{"aria-live": "polite"}),
         html.Div(id=ids.STUDY_SUMMARY, className="study-summary"),
-        dcc.Graph(id=ids.STUDY_GRAPH, config=fg.GRAPH_CONFIG, style={"height": "560px"},
-                  figure=fg.empty_figure("Choose a study and press Run.")),
+        html.Div(dcc.Graph(id=ids.STUDY_GRAPH, config=fg.GRAPH_CONFIG,
+                           style={"height": "560px"},
+                           figure=fg.empty_figure("Choose a study and press Run.")),
+                 id=ids.STUDY_GRAPH_BOX, className="study-graph"),
         html.Div(id=ids.STUDY_INVALID, className="study-invalid"),
         dcc.Store(id=ids.STUDY_TARGETS),
     ])
@@ -145,7 +150,13 @@ def register(app, memo=None, manager=None) -> None:
     @app.callback(Output(ids.STUDY_NOTE, "children"), Input(ids.STUDY_RUN, "n_clicks"),
                   Input(ids.STUDY_CANCEL, "n_clicks"), prevent_initial_call=True)
     def _note(_run, _cancel):
-        return "Study cancelled." if ctx.triggered_id == ids.STUDY_CANCEL else ""
+        return (CANCELLED if ctx.triggered_id == ids.STUDY_CANCEL else "")
+
+    # the graph is stale from Run until its answer, and stays so after a cancel
+    app.clientside_callback(ClientsideFunction("studies", "stale"),
+                            Output(ids.STUDY_GRAPH_BOX, "className"),
+                            Input(ids.STUDY_RUN, "n_clicks"), Input(ids.STUDY_CANCEL, "n_clicks"),
+                            Input(ids.STUDY_GRAPH, "figure"), prevent_initial_call=True)
 
     @app.callback(Output(ids.STUDY_LOW, "value"), Output(ids.STUDY_HIGH, "value"),
                   Output(ids.STUDY_POINTS, "value"), Output(ids.STUDY_RANGE_ROW, "hidden"),

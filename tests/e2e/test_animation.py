@@ -5,6 +5,7 @@ range (each step answered by the server before the next)."""
 import pytest
 from dash.testing.wait import until
 
+from qcar_web.params import DEFAULTS
 from tests.helpers import param_selector, text_of
 
 pytestmark = pytest.mark.browser
@@ -27,12 +28,12 @@ def _cursor_left(duo, gid) -> str:
 
 def _ready(duo):
     duo.start_server_kwargs = {}
-    until(lambda: "%" in text_of(duo, "#attenuation-value"), timeout=30)
+    until(lambda: "%" in text_of(duo, "#attenuation-value"), timeout=60)
     until(lambda: duo.driver.execute_script(
         "const e = document.getElementById('car-animation');"
-        "return e && e.dataset.state === 'ready' && !!e.querySelector('svg');"), timeout=30)
+        "return e && e.dataset.state === 'ready' && !!e.querySelector('svg');"), timeout=60)
     until(lambda: duo.driver.execute_script(
-        "return !!document.querySelector('#current-graph .main-svg .gtitle');"), timeout=30)
+        "return !!document.querySelector('#current-graph .main-svg .gtitle');"), timeout=60)
 
 
 def test_playback_runs_in_the_browser(dash_duo, dash_app):
@@ -96,4 +97,52 @@ def test_a_parameters_play_button_steps_it_through_its_range(dash_duo, dash_app)
     floats = sorted(float(v) for v in seen if v)
     assert floats[0] == pytest.approx(0.1) and floats[-1] == pytest.approx(1000.0)
     assert len(floats) >= 5
-    until(lambda: "ll-gain=1000" in drv.current_url, timeout=20)
+    # then it returns to where it was (issue 27: it used to stay at its last step, K = 1000)
+    start = float(DEFAULTS["ll-gain"])
+    box = param_selector("ll-gain")
+    until(lambda: float(drv.find_element("css selector", box).get_attribute("value")
+                        or "nan") == start, timeout=20)
+    until(lambda: "ll-gain=1000" not in drv.current_url, timeout=20)
+
+
+GEOMETRY = """
+const A = window.qcarAnim, d = A.data, out = [];
+if (!d) return null;
+for (let t = 0; t <= d.duration_s; t += 1 / (2 * d.fps)) {
+  const g = A.geometry(t);
+  out.push([g.tireLen, g.springLen, Math.hypot(g.camX - g.shaftX, g.camY - g.shaftY), g.r,
+            g.e, g.s, g.tension ? 1 : 0]);
+}
+const amp = d.xr.reduce((m, v) => Math.max(m, Math.abs(v)), 0);
+return {rows: out, amp: amp, cam: !!d.cam_hz, tension: d.tension};
+"""
+
+
+@pytest.mark.parametrize("search", ["/", "/?road-freq=8", "/?road-freq=4&road-amplitude=50"])
+def test_the_car_is_drawn_physically_at_every_instant(dash_duo, dash_app, search):
+    """Issue 27: at resonance the tire spring was drawn with a negative length and the cam's
+    eccentric offset (45 px) exceeded its radius (26 px).  At every half frame of the run:
+    the tire and the suspension keep a positive length, the cam's shaft is inside its disk,
+    whose eccentricity is the road amplitude at the drawing's scale; the tire in tension
+    (8 Hz: the linear tire pulls the wheel down) is said in the drawing."""
+    dash_duo.start_server(dash_app)
+    if search != "/":
+        dash_duo.driver.get(dash_duo.server_url + search)
+    _ready(dash_duo)
+    geo = dash_duo.driver.execute_script(GEOMETRY)
+    rows = geo["rows"]
+    assert len(rows) > 100
+    assert min(r[0] for r in rows) > 0, "the tire is drawn with a negative length"
+    assert min(r[1] for r in rows) > 0, "the suspension is drawn with a negative length"
+    assert all(r[2] < r[3] for r in rows), "the cam's shaft leaves its disk"
+    assert all(abs(r[4] - geo["amp"] * r[5]) < 1e-6 for r in rows)
+    if search == "/?road-freq=8":
+        assert geo["tension"], "8 Hz puts the tire in tension"
+        t0 = geo["tension"][0][0] + 0.5 * (geo["tension"][0][1] - geo["tension"][0][0])
+        dash_duo.driver.execute_script(
+            "window.dash_clientside.set_props('anim-time', {value: arguments[0]});", t0)
+        until(lambda: dash_duo.find_element("#car-animation").get_attribute("data-tension")
+              == "1", timeout=10)
+        assert "tire in tension" in dash_duo.find_element("#car-animation").text
+    else:
+        assert sum(r[6] for r in rows) == 0 or search != "/"

@@ -121,6 +121,21 @@ def test_root_locus_click_sets_the_gain_and_every_view_draws(dash_duo, dash_app)
     assert logs == [], logs
 
 
+def test_a_requirement_out_of_range_is_clamped_with_a_notice(dash_duo, dash_app):
+    """Issue 27: a phase margin of 200 used to revert silently to 30 (the browser turned the
+    out-of-range number into NaN, read as unset); the server clamps it and says so."""
+    _start(dash_duo, dash_app)
+    box = "#req-pm-min input"
+    commit_number(dash_duo, box, "200")
+    until(lambda: "clamped" in _text(dash_duo, "#notice"), timeout=20)
+    until(lambda: dash_duo.find_element(box).get_attribute("value") == "90", timeout=20)
+    until(lambda: "req-pm-min=90" in dash_duo.driver.current_url, timeout=20)
+    # a log-scale parameter's number box likewise (K at most 1000)
+    commit_number(dash_duo, param_selector("ll-gain"), "5000")
+    until(lambda: "ll-gain=1000" in dash_duo.driver.current_url, timeout=20)
+    until(lambda: "clamped" in _text(dash_duo, "#notice"), timeout=20)
+
+
 def test_scorecard_flips_and_a_pin_survives_a_reload(dash_duo, dash_app):
     _start(dash_duo, dash_app)
     row = "#score-req-att-min"

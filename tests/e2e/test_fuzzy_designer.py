@@ -146,3 +146,27 @@ def test_add_and_remove_a_set_on_screen(dash_duo, dash_app):
     until(lambda: "Removed input set E1" in _text(dash_duo, "#fuzzy-message"), timeout=20)
     until(lambda: dash_duo.driver.execute_script(MAP_F) == old_map, timeout=30)
     until(lambda: dash_duo.driver.execute_script(RULE_COUNT) == 7, timeout=20)
+
+
+def test_the_sets_table_shows_every_column_at_1280(dash_duo, dash_app):
+    """Issue 27: at 1280 px the sets table hid its columns c and d behind a scroll."""
+    from tests.e2e.test_classroom_views import viewport
+
+    dash_duo.start_server(dash_app)
+    viewport(dash_duo, 1280, 720)
+    _open_fuzzy(dash_duo)
+    cols = ("variable", "name", "shape", "a", "b", "c", "d")
+    rects = "#fuzzy-sets-grid"
+
+    def shown():
+        return dash_duo.driver.execute_script(
+            "const g = document.querySelector(arguments[0]);"
+            "const v = g && g.querySelector('.ag-header-viewport, .ag-header');"
+            "if (!v) return null; const box = v.getBoundingClientRect();"
+            "return arguments[1].map(c => { const h = g.querySelector("
+            "  '.ag-header-cell[col-id=\"' + c + '\"]'); if (!h) return false;"
+            "  const r = h.getBoundingClientRect();"
+            "  return r.width > 20 && r.left >= box.left - 1 && r.right <= box.right + 1; });",
+            rects, list(cols))
+    until(lambda: shown() == [True] * len(cols), timeout=20,
+          msg="a column of the sets table is not on screen")

@@ -122,6 +122,8 @@ def test_eps_sweep_in_the_background_and_cancel(dash_duo, studies_app, gated_stu
     until(lambda: "150 runs" in text_of(dash_duo, "#study-summary"), timeout=120)
     # attenuation, peak current, the current design's diamond, the best point's star
     until(lambda: _traces(dash_duo, "study-graph") == 4, timeout=10)
+    until(lambda: "study-stale" not in dash_duo.find_element("#study-graph-box")
+          .get_attribute("class"), timeout=10)
     assert "eps" in _graph_title(dash_duo, "study-graph")
     until(lambda: not dash_duo.find_element("#study-run").get_attribute("disabled"), timeout=10)
     assert dash_duo.find_element("#study-progress-box").get_attribute("hidden")
@@ -138,6 +140,8 @@ def test_eps_sweep_in_the_background_and_cancel(dash_duo, studies_app, gated_stu
     until(lambda: "cancelled" in text_of(dash_duo, "#study-note"), timeout=10)
     until(lambda: not dash_duo.find_element("#study-run").get_attribute("disabled"), timeout=20)
     until(lambda: not _job_processes(), timeout=20)  # the job process was killed
-    assert "eps" in _graph_title(dash_duo, "study-graph")  # the eps plot stayed
+    assert "eps" in _graph_title(dash_duo, "study-graph")  # the eps plot stayed, marked stale
+    assert "study-stale" in dash_duo.find_element("#study-graph-box").get_attribute("class")
+    assert "not this study's" in text_of(dash_duo, "#study-note")
     logs = [e for e in dash_duo.get_logs() if e.get("level") == "SEVERE"]
     assert logs == [], logs

@@ -110,7 +110,7 @@ def test_headers_on_callback_answers_and_errors(client):
                 "id": "nope", "property": "children"}, "inputs": [], "changedPropIds": []}}, 404),
             ("post", UPDATE, {"data": "[" * 50_000 + "]" * 50_000,
                               "content_type": "application/json"}, 400),
-            ("post", UPDATE, {"data": "x" * (security.MAX_BODY_BYTES + 1),
+            ("post", UPDATE, {"data": "x" * (security.UPDATE_BODY_BYTES + 1),
                               "content_type": "application/json"}, 413)):
         resp = getattr(client, method)(url, **kw)
         assert resp.status_code == code, (method, url, resp.status_code, resp.data[:200])
@@ -122,10 +122,10 @@ def test_headers_on_callback_answers_and_errors(client):
 
 def test_oversized_body_is_a_clean_413(client):
     cb = next(c for c in discover(client) if c.output.startswith("..controller.value"))
-    body = cb.body({"url.search": "?" + "x" * (3 * 1024 * 1024)})
+    body = cb.body({"url.search": "?" + "x" * (10 * 1024 * 1024)})
     resp = client.post(UPDATE, json=body)
     assert resp.status_code == 413
-    assert resp.get_json() == {"error": "Request body larger than 2 MB.", "status": 413}
+    assert resp.get_json() == {"error": "Request body larger than 9 MB.", "status": 413}
 
 
 def test_unexpected_exception_is_short_json_without_traceback(tmp_path, monkeypatch, caplog):

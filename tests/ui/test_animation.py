@@ -52,3 +52,22 @@ def test_on_spans():
     t = np.arange(6) * 1.0
     assert animation.on_spans(t, [1, 1, 0, 0, 1, 1]) == [[0.0, 2.0], [4.0, 5.0]]
     assert animation.on_spans(t, [0] * 6) == []
+
+
+def test_the_tire_in_tension_is_where_its_contact_force_is_negative():
+    """Issue 27: the drawing says when the linear tire pulls the wheel down (8 Hz)."""
+    from qcar_web.metrics import dynamic_tire_load_n
+    from qcar_web.sensors import G_M_S2
+
+    calm = qw.simulate(qw.LeadLag(), road=qw.CamRoad(freq_hz=3.5, amplitude_m=0.03),
+                       duration_s=4.0)
+    assert animation.animation_data(calm, cam_hz=3.5)["tension"] == []
+    fast = qw.simulate(qw.LeadLag(), road=qw.CamRoad(freq_hz=8.0, amplitude_m=0.03),
+                       duration_s=4.0)
+    p = fast.plant
+    contact = (p.ms + p.mus) * G_M_S2 + dynamic_tire_load_n(
+        fast.tire_deflection, fast.tire_deflection_rate, p.kw, p.cw)
+    mask = animation.tire_in_tension(fast)
+    assert mask.any() and np.array_equal(mask, contact < 0)
+    spans = animation.animation_data(fast, cam_hz=8.0)["tension"]
+    assert spans == animation.on_spans(fast.t, mask)

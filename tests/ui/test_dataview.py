@@ -56,6 +56,36 @@ def test_bad_uploads_get_one_sentence(contents, msg):
         dataview.decode_upload(contents)
 
 
+def test_the_default_export_fits_and_a_kept_back_file_is_said():
+    """Issue 27: the app's own default export (10 s, ~1.7 MB) and the longest (30 s) load."""
+    from qcar_web.params import MAX_DASHBOARD_DURATION_S
+    from qcar_web.ui import security
+
+    longest = views.traces_csv("lq", {"duration": MAX_DASHBOARD_DURATION_S,
+                                      "switch-off": MAX_DASHBOARD_DURATION_S / 2})
+    assert len(longest.encode()) < dataview.MAX_UPLOAD_BYTES
+    assert (dataview.MAX_UPLOAD_BYTES * 4) // 3 + 100_000 < security.UPDATE_BODY_BYTES
+    rec = dataview.read_upload({"contents": _upload(views.traces_csv("leadlag", PARAMS)),
+                                "filename": "x.csv"})
+    assert rec.source == "x.csv"
+    with pytest.raises(RecordError, match=r"over the dashboard's 6 MB limit.*Record.from_csv"):
+        dataview.read_upload({"too_large_bytes": 7_000_000, "filename": "big.csv"})
+    with pytest.raises(RecordError, match="not a file's contents"):
+        dataview.read_upload("junk")
+
+
+def test_the_record_figure_has_one_axis_and_one_label_per_channel():
+    from qcar_web.ui import figures as fg
+    rec = parse_csv(views.traces_csv("leadlag", PARAMS))
+    view = dataview.overlay_view(rec, "leadlag", PARAMS)
+    lay = view["figure"]["layout"]
+    n = len(view["rows"])
+    assert len([k for k in lay if re.fullmatch(r"yaxis\d*", k)]) == n
+    assert len(lay["annotations"]) == n and lay["height"] == (fg.RECORD_FRAME_PX
+                                                              + n * fg.RECORD_PANEL_PX)
+    assert all("RMS error" in a["text"] for a in lay["annotations"])
+
+
 def test_data_callbacks_do_not_follow_the_design_off_screen():
     """Off the Data tab, a design change does not reach the overlay (nor send the record):
     the page copies the store to the Data tab's only while it is shown (a clientside

@@ -354,23 +354,31 @@ def decode(fig: dict) -> dict:
 #: Longest line of a figure title, characters: a half-width graph at 1280 px (~430 px) and a
 #: phone's (~360 px, titles at 17 px there) hold it at the title's size; longer titles wrap.
 TITLE_CHARS = 34
-#: Height one more line of title takes, px (the top margin grows by it).
-TITLE_LINE_PX = 28
+#: ... of a ``<sup>`` line (a subtitle, at about 70 % of the size).
+SUBTITLE_CHARS = 40
+#: Height one more line of title takes, px (the top margin grows by it; plotly.js centres a
+#: title's lines on its anchor, so half of it also goes into the title's top pad).
+TITLE_LINE_PX = 29
 
 
 def wrap_title(text: str, width: int = TITLE_CHARS) -> str:
     """``text`` broken at spaces into lines of at most ``width`` characters, joined by
-    ``<br>`` (a word longer than ``width`` keeps its own line); existing ``<br>`` kept."""
+    ``<br>`` (a word longer than ``width`` keeps its own line); existing ``<br>`` kept, and a
+    ``<sup>...</sup>`` line (a subtitle) wrapped at :data:`SUBTITLE_CHARS`, each of its
+    lines in its own ``<sup>``."""
     lines = []
     for part in str(text).split("<br>"):
-        line = ""
-        for word in part.split(" "):
-            if line and len(line) + 1 + len(word) > width:
-                lines.append(line)
+        sup = part.startswith("<sup>") and part.endswith("</sup>")
+        inner = part[5:-6] if sup else part
+        out, line = [], ""
+        for word in inner.split(" "):
+            if line and len(line) + 1 + len(word) > (SUBTITLE_CHARS if sup else width):
+                out.append(line)
                 line = word
             else:
                 line = f"{line} {word}" if line else word
-        lines.append(line)
+        out.append(line)
+        lines += [f"<sup>{x}</sup>" for x in out] if sup else out
     return "<br>".join(lines)
 
 
@@ -379,7 +387,8 @@ def _figure(traces, title="", **layout) -> dict:
     lines = title.count("<br>") + 1 if title else 1
     lay = dict(_BASE_LAYOUT,
                title=dict(text=title, x=0.01, xref="container", y=1, yref="container",
-                          yanchor="top", pad=dict(t=8), font=dict(size=TITLE_PX))
+                          yanchor="top", pad=dict(t=8 + (TITLE_LINE_PX * (lines - 1) + 1) // 2),
+                          font=dict(size=TITLE_PX))
                if title else None)
     lay.setdefault("xaxis", dict(_AXIS))
     lay.setdefault("yaxis", dict(_AXIS))
@@ -434,9 +443,10 @@ def bode_figure(curves, margins=(), band_rad_s=DESIGN_BAND_RAD_S, road_rad_s=Non
         shapes += [_vrect(*band_rad_s, _C["yellow"], 0.25, xref=x) for x in ("x", "x2")]
     if road_rad_s:
         shapes += [_vline(road_rad_s, xref=x) for x in ("x", "x2")]
-        notes.append(dict(x=float(np.log10(road_rad_s)), y=1.0, xref="x", yref="paper",
-                          text="road", showarrow=False, yanchor="bottom",
-                          font=dict(color=ROAD_COLOR)))
+        # inside the magnitude plot, right of its line: the legend lives above the plot
+        notes.append(dict(x=float(np.log10(road_rad_s)), y=1.0, xref="x", yref="y domain",
+                          text="road", showarrow=False, yanchor="top", xanchor="left",
+                          font=dict(color=ROAD_COLOR, size=13)))
     names = [c[0] for c in curves]
     for name, mg in margins:
         k = names.index(name) if name in names else 0
@@ -506,8 +516,10 @@ def response_figure(t_s, v_m_s, controller_on, attenuation_pct=None, windows=Non
     for a, b in pairwise(bounds):
         state = bool(on[a])
         shapes.append(_vrect(float(t[a]), float(t[b]), "#b3e2d4" if state else "#e0e0e0", 0.35))
-        notes.append(dict(x=float(t[a]), y=1.0, xref="x", yref="paper", xanchor="left",
-                          yanchor="top", showarrow=False,
+        # centred on its phase, small enough for a phone's half-width phase
+        notes.append(dict(x=0.5 * float(t[a] + t[b]), y=1.0, xref="x", yref="paper",
+                          xanchor="center", yanchor="top", showarrow=False,
+                          font=dict(size=13),
                           text="controller on" if state else "controller off"))
     for name, color in (("on", _C["green"]), ("off", _C["black"])):
         if windows and windows.get(name):
@@ -518,8 +530,11 @@ def response_figure(t_s, v_m_s, controller_on, attenuation_pct=None, windows=Non
                                hoverinfo="skip"))
     if attenuation_pct is not None and np.isfinite(attenuation_pct):
         title = f"{title}: {attenuation_pct:.1f} % attenuation"
+    # the run's span, fixed: an annotation's text must not stretch the time axis (plotly's
+    # autorange makes room for annotations in data coordinates)
     return _figure(traces, title, shapes=shapes, annotations=notes,
-                   xaxis=dict(_AXIS, title=_axis_title(text="time (s)")),
+                   xaxis=dict(_AXIS, title=_axis_title(text="time (s)"),
+                              range=[float(t[0]), float(t[-1])]),
                    yaxis=dict(_AXIS, title=_axis_title(text="xs' (m/s)")))
 
 
@@ -619,9 +634,10 @@ def estimates_figure(t_s, estimates, truth, observer_poles, controller_on=None,
         ref = float(np.sqrt(np.mean(tru[on, k] ** 2))) if on.any() else 0.0
         share = (f"RMS error {100 * float(np.sqrt(np.mean(err ** 2))) / ref:.0f} % of the "
                  "truth's" if ref > 0 else "truth is zero")
+        # inside its panel (the legend is above the first one)
         ann.append(dict(text=f"{name}: {share}", xref=f"{xa} domain", yref=f"{ya} domain",
-                        x=0.0, y=1.0, xanchor="left", yanchor="bottom", showarrow=False,
-                        font=dict(size=12)))
+                        x=0.0, y=1.0, xanchor="left", yanchor="top", showarrow=False,
+                        font=dict(size=12), bgcolor="rgba(255,255,255,0.8)"))
         top = 1.0 - k * 0.25
         axes[f"xaxis{k + 1 if k else ''}"] = dict(
             _AXIS, anchor=ya, matches="x" if k else None,
@@ -680,17 +696,23 @@ def fuzzy_figure(fuzzy, error_m_s: float,
 
     def ax(dom, anchor, text=""):
         return dict(_AXIS, domain=dom, anchor=anchor, title=_axis_title(text=text))
-    sub = [("input sets", 0.0, 1.0), ("output sets", 0.55, 1.0),
-           ("F(e), eq. (20)", 0.0, 0.40), (f"firing at e = {inf.error_m_s:g} m/s", 0.55, 0.40)]
-    notes = [dict(text=s, x=x0 + 0.225, y=y0 + 0.02 if y0 < 1 else 1.02, xref="paper",
-                  yref="paper", showarrow=False, yanchor="bottom", font=dict(size=13))
-             for s, x0, y0 in sub]
+    # each panel's name inside its top-left corner (clear of the axis titles between the
+    # rows and of the legend, which sits at the bottom of the figure)
+    sub = [("input sets", ""), ("output sets", "2"), ("F(e), eq. (20)", "3"),
+           (f"firing at e = {inf.error_m_s:g}", "4")]
+    notes = [dict(text=s, x=0.01, y=1.0, xref=f"x{k} domain", yref=f"y{k} domain",
+                  xanchor="left", yanchor="top", showarrow=False, font=dict(size=13),
+                  bgcolor="rgba(255,255,255,0.8)") for s, k in sub]
+    top, bottom = [0.64, 1.0], [0.0, 0.34]
     return _figure(tr, f"{title}: F({inf.error_m_s:g}) = {inf.force_n:.2f} N",
                    shapes=shapes, annotations=notes, hovermode="closest", showlegend=True,
-                   xaxis=ax([0.0, 0.45], "y", "e (m/s)"), yaxis=ax([0.6, 1.0], "x"),
-                   xaxis2=ax([0.55, 1.0], "y2", "F (N)"), yaxis2=ax([0.6, 1.0], "x2"),
-                   xaxis3=ax([0.0, 0.45], "y3", "e (m/s)"), yaxis3=ax([0.0, 0.4], "x3", "F (N)"),
-                   xaxis4=ax([0.55, 1.0], "y4"), yaxis4=dict(ax([0.0, 0.4], "x4"), range=[0, 1.05]))
+                   legend=dict(orientation="h", yref="container", y=0.0, yanchor="bottom",
+                               x=0, font=dict(size=TICK_PX)),
+                   margin=dict(_BASE_LAYOUT["margin"], t=70, b=110),
+                   xaxis=ax([0.0, 0.45], "y", "e (m/s)"), yaxis=ax(top, "x"),
+                   xaxis2=ax([0.55, 1.0], "y2", "F (N)"), yaxis2=ax(top, "x2"),
+                   xaxis3=ax([0.0, 0.45], "y3", "e (m/s)"), yaxis3=ax(bottom, "x3", "F (N)"),
+                   xaxis4=ax([0.55, 1.0], "y4"), yaxis4=dict(ax(bottom, "x4"), range=[0, 1.05]))
 
 
 def stride_points(idx, max_points: int, *values) -> np.ndarray:
@@ -782,9 +804,9 @@ def phase_plane_figure(position_m, velocity_m_s, line_x, line_y, eps: float, w1:
     for sgn in (1.0, -1.0):
         traces.append(_line(lx * 1e3, (sgn * eps - w1 * lx) / w2, "s = ±eps", _C["vermillion"], 1.0,
                             "dot", showlegend=sgn > 0, legendgroup="eps"))
-    extra = {} if phases is None else dict(
-        legend=dict(orientation="h", yanchor="top", y=-0.22, x=0),
-        margin=dict(l=60, r=20, t=60, b=140))
+    extra = {} if phases is None else dict(    # the legend at the figure's foot, below "xs"
+        legend=dict(orientation="h", yref="container", yanchor="bottom", y=0.0, x=0),
+        margin=dict(l=60, r=20, t=60, b=150))
     return _figure(traces, title, hovermode="closest",
                    xaxis=dict(_AXIS, title=_axis_title(text="xs (mm)"), range=[-span, span]),
                    yaxis=dict(_AXIS, title=_axis_title(text="xs' (m/s)"), range=[-vspan, vspan]),

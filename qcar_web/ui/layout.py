@@ -208,7 +208,7 @@ def build_layout() -> html.Div:
                      className=onscreen.BOX_CLASS),
         ], className="grid"),
         fuzzy_panel.layout(),
-    ])
+    ], className="tune")
     compare = html.Div([
         html.P("Every controller with their current settings on the same scenario; the "
                "comparison follows every change of the design or the scenario."),
@@ -249,7 +249,9 @@ def build_layout() -> html.Div:
         dcc.Tab(data, label="Data", value=ids.TAB_DATA)])],
         className="main", id=ids.MAIN, tabIndex="-1", **{"aria-label": "Results"})
     # the first thing Tab reaches: past the header's toolbar straight to what matters
-    skip = html.Nav([html.A("Skip to the results", href=f"#{ids.MAIN}"),
+    # (to the tabs: where the results begin at every width; on a phone the main region
+    # has no box of its own, see style.css)
+    skip = html.Nav([html.A("Skip to the results", href=f"#{ids.TABS}"),
                      html.A("Skip to the controls", href=f"#{ids.SIDEBAR}")],
                     id=ids.SKIP_LINKS, className="skip-links", **{"aria-label": "Skip links"})
     return html.Div([

@@ -537,7 +537,7 @@ def attenuation_requirement(fig: dict, att_min_pct: float, windows) -> dict:
     # phases' labels along the top of the plot
     return _with(fig, [_rect(t0, t1, mid + half, mid + half + span, name="req-att"),
                        _rect(t0, t1, mid - half - span, mid - half, name="req-att")],
-                 notes=[_note(f"attenuation ≥ {att_min_pct:g} % keeps xs' inside", t1, "x",
+                 notes=[_note(f"attenuation ≥ {att_min_pct:g} %<br>keeps xs' inside", t1, "x",
                               mid + half, "y", "bottom", "right")])
 
 

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import logging
 
-from dash import ClientsideFunction, Input, Output, State, ctx, dcc, html, no_update
+from dash import Input, Output, State, ctx, dcc, html, no_update
 
 from . import figures as fg
 from . import ids, studies
@@ -19,6 +19,9 @@ log = logging.getLogger("qcar_web.studies")
 #: The note after a cancel: the graph (dimmed, ``study-stale``) is not this study's.
 CANCELLED = ("Study cancelled. The graph below (dimmed) is not this study's: it is the "
              "previous result, or none.")
+#: The study graph's box while it shows the study asked for, and while it does not (from
+#: Run until the answer, and after a cancel: dimmed).
+CURRENT, STALE = "study-graph", "study-graph study-stale"
 #: How often the page asks for a running study's progress, ms.
 POLL_INTERVAL_MS = 500
 
@@ -45,8 +48,8 @@ def job_failed(exc) -> list:
     ``on_error``): one log line, and a plain sentence in the page."""
     first = (str(exc).splitlines() or [""])[0][:300]
     log.error("background study failed: %s", first)
-    return list(outputs(studies.error_view("The study failed in the background worker (see "
-                                           "the server log); nothing was computed.")))
+    return [*outputs(studies.error_view("The study failed in the background worker (see "
+                                        "the server log); nothing was computed.")), CURRENT]
 
 
 def _robust(kind) -> bool:
@@ -116,7 +119,8 @@ def register(app, memo=None, manager=None) -> None:
     it inline in the request.
     """
     outs = (Output(ids.STUDY_GRAPH, "figure"), Output(ids.STUDY_SUMMARY, "children"),
-            Output(ids.STUDY_INVALID, "children"), Output(ids.STUDY_TARGETS, "data"))
+            Output(ids.STUDY_INVALID, "children"), Output(ids.STUDY_TARGETS, "data"),
+            Output(ids.STUDY_GRAPH_BOX, "className", allow_duplicate=True))
     ins = (Input(ids.STUDY_RUN, "n_clicks"), State(ids.STUDY_KIND, "value"),
            State(ids.STUDY_LOW, "value"), State(ids.STUDY_HIGH, "value"),
            State(ids.STUDY_POINTS, "value"), State(ids.DESIGN_STORE, "data"),
@@ -137,26 +141,23 @@ def register(app, memo=None, manager=None) -> None:
         def _study(set_progress, _n, kind, low, high, points, data, at_limit, req_i, req_att):
             def progress(done, total):
                 set_progress((done, total, f"{done} / {total} runs"))
-            return outputs(studies.execute(kind, low, high, points, data, memo, progress,
-                                           max_at_limit=at_limit,
-                                           requirements=(req_i, req_att)))
+            return (*outputs(studies.execute(kind, low, high, points, data, memo, progress,
+                                             max_at_limit=at_limit,
+                                             requirements=(req_i, req_att))), CURRENT)
     else:
         @app.callback(*outs, *ins, prevent_initial_call=True)
         def _study(_n, kind, low, high, points, data, at_limit, req_i, req_att):
-            return outputs(studies.execute(kind, low, high, points, data, memo,
-                                           max_at_limit=at_limit,
-                                           requirements=(req_i, req_att)))
+            return (*outputs(studies.execute(kind, low, high, points, data, memo,
+                                             max_at_limit=at_limit,
+                                             requirements=(req_i, req_att))), CURRENT)
 
-    @app.callback(Output(ids.STUDY_NOTE, "children"), Input(ids.STUDY_RUN, "n_clicks"),
-                  Input(ids.STUDY_CANCEL, "n_clicks"), prevent_initial_call=True)
+    # the graph is stale from Run until its answer (the study's own output), and stays so
+    # after a cancel
+    @app.callback(Output(ids.STUDY_NOTE, "children"), Output(ids.STUDY_GRAPH_BOX, "className"),
+                  Input(ids.STUDY_RUN, "n_clicks"), Input(ids.STUDY_CANCEL, "n_clicks"),
+                  prevent_initial_call=True)
     def _note(_run, _cancel):
-        return (CANCELLED if ctx.triggered_id == ids.STUDY_CANCEL else "")
-
-    # the graph is stale from Run until its answer, and stays so after a cancel
-    app.clientside_callback(ClientsideFunction("studies", "stale"),
-                            Output(ids.STUDY_GRAPH_BOX, "className"),
-                            Input(ids.STUDY_RUN, "n_clicks"), Input(ids.STUDY_CANCEL, "n_clicks"),
-                            Input(ids.STUDY_GRAPH, "figure"), prevent_initial_call=True)
+        return (CANCELLED if ctx.triggered_id == ids.STUDY_CANCEL else ""), STALE
 
     @app.callback(Output(ids.STUDY_LOW, "value"), Output(ids.STUDY_HIGH, "value"),
                   Output(ids.STUDY_POINTS, "value"), Output(ids.STUDY_RANGE_ROW, "hidden"),

@@ -237,3 +237,80 @@ def test_axe_every_tab_normal_and_presentation(dash_duo, dash_app):
                         " r.getAttribute('role')];") == [True, 0, "region"]
     bad = {k: v for k, v in found.items() if v}
     assert len(found) == 16 and not bad, bad
+
+
+def _tab_to(duo, n: int):
+    """Press Tab ``n`` times from the top of a freshly loaded page; the focused element."""
+    from selenium.webdriver.common.action_chains import ActionChains
+
+    drv = duo.driver
+    drv.execute_script("document.activeElement && document.activeElement.blur();"
+                       "window.scrollTo(0, 0);")
+    chain = ActionChains(drv)
+    for _ in range(n):
+        chain.send_keys(Keys.TAB)
+    chain.perform()
+    return drv.switch_to.active_element
+
+
+def test_skip_links_reach_the_results_and_the_controls(dash_duo, dash_app):
+    """Issue 27: it took 69 Tab presses to reach the tabs.  The first Tab stop skips to the
+    results (the tabs), the second to the controls."""
+    viewport(dash_duo, 1280, 720)
+    _start(dash_duo, dash_app)
+    drv = dash_duo.driver
+    first = _tab_to(dash_duo, 1)
+    assert first.text == "Skip to the results" and first.is_displayed()
+    first.send_keys(Keys.ENTER)
+    until(lambda: drv.execute_script("return location.hash") == "#tabs", timeout=5)
+    _ = drv.switch_to.active_element
+    from selenium.webdriver.common.action_chains import ActionChains
+    ActionChains(drv).send_keys(Keys.TAB).perform()
+    until(lambda: drv.execute_script(
+        "return !!document.activeElement.closest('#tabs')"), timeout=5)
+    drv.get(dash_duo.server_url + "/")
+    until(lambda: "%" in text_of(dash_duo, READOUT), timeout=60)
+    second = _tab_to(dash_duo, 2)
+    assert second.text == "Skip to the controls"
+    second.send_keys(Keys.ENTER)
+    ActionChains(drv).send_keys(Keys.TAB).perform()
+    until(lambda: drv.execute_script(
+        "return !!document.activeElement.closest('#sidebar')"), timeout=5)
+
+
+def test_phone_order_puts_the_controller_and_its_gain_within_two_screens(dash_duo, dash_app):
+    """Issue 27: on a phone the controller choice sat 3700 px below the readout.  Now: the
+    readout and the run's graphs, then the controls, then the secondary panels."""
+    viewport(dash_duo, 390, 844)
+    _start(dash_duo, dash_app)
+    page = ("const b = document.querySelector(arguments[0]).getBoundingClientRect();"
+            "return [b.top + scrollY, b.bottom + scrollY];")
+    drv = dash_duo.driver
+    readout = drv.execute_script(page, READOUT)
+    choice = drv.execute_script(page, "#controller")
+    gain = drv.execute_script(page, "#ll-gain")
+    scorecard = drv.execute_script(page, "#scorecard")
+    assert readout[1] < choice[0], (readout, choice)
+    assert choice[1] <= 2 * 844 and gain[1] <= 2 * 844, (choice, gain)
+    assert scorecard[0] > gain[1], (scorecard, gain)
+    _no_overflow(dash_duo)
+
+
+@pytest.mark.parametrize("size", [(1280, 720), (390, 844)])
+def test_axe_the_tune_tab_of_every_controller(dash_duo, dash_app, size):
+    """axe-core on the Tune tab of every controller kind (each draws its own panel, views
+    and designer), normal and presentation mode: no serious or critical violation."""
+    from qcar_web.ui.kinds import UI_KINDS
+
+    viewport(dash_duo, *size)
+    _start(dash_duo, dash_app)
+    found = {}
+    for key in UI_KINDS:
+        for present in (False, True):
+            dash_duo.driver.get(dash_duo.server_url + f"/?controller={key}"
+                                + ("&view=present" if present else ""))
+            until(lambda: "%" in text_of(dash_duo, READOUT), timeout=60)
+            until(lambda: _drawn(dash_duo), timeout=60)
+            found[(key, present)] = _axe(dash_duo)
+    bad = {k: v for k, v in found.items() if v}
+    assert not bad, bad

@@ -24,7 +24,9 @@ def test_four_panels_with_their_rms_error_share():
     assert texts == ["xs': RMS error 10 % of the truth's", "xus': RMS error 0 % of the truth's",
                      "xs - xus: RMS error 50 % of the truth's",
                      "xus - xr: RMS error 200 % of the truth's"]
-    assert "-1±2j, -3, -4 rad/s" in fig["layout"]["title"]["text"]
+    title = fig["layout"]["title"]["text"]          # wrapped: lines, a subtitle in <sup>
+    flat = title.replace("</sup><br><sup>", " ").replace("<br>", " ")
+    assert "-1±2j, -3, -4 rad/s" in flat
     assert len(fig["data"]) == 8
     bad = fg.estimates_figure(t, est[:, :3], truth[:, :3], [])
     assert "No finite estimate" in str(bad["layout"])

@@ -257,3 +257,22 @@ def test_compare_follows_the_road_and_shows_the_thesis_only_on_its_cam():
     assert [r["thesis_pct"] for r in cam["rows"]] == [76, 70, 78, 55, None]   # + skyhook
     rows, _ = V.compare(dict(P.DEFAULTS, **{"road-freq": 5.0}))
     assert all(r["thesis_pct"] is None for r in rows)
+
+
+def test_long_titles_wrap_and_make_room():
+    """Issue 27: a half-width graph cut its long title; it wraps at TITLE_CHARS (a
+    subtitle at SUBTITLE_CHARS) and the top margin grows a line's height per line."""
+    from qcar_web.ui import figures as fg
+
+    text = "Plant G(s); the fuzzy controller is nonlinear: no loop transfer function"
+    wrapped = fg.wrap_title(text + "<br><sup>" + "a b c d e f g h i j k l m n o p q r s t u v"
+                            + "</sup>")
+    lines = wrapped.split("<br>")
+    assert all(len(x) <= fg.TITLE_CHARS for x in lines if not x.startswith("<sup>"))
+    assert all(x.startswith("<sup>") and x.endswith("</sup>") for x in lines[-2:])
+    assert " ".join(x.removeprefix("<sup>").removesuffix("</sup>") for x in lines) \
+        .startswith(text)
+    short = fg._figure([], "Short title")["layout"]
+    long = fg._figure([], text)["layout"]
+    n = long["title"]["text"].count("<br>")
+    assert n >= 1 and long["margin"]["t"] == short["margin"]["t"] + n * fg.TITLE_LINE_PX

@@ -288,8 +288,8 @@ def test_a_job_that_raised_in_the_worker_shows_a_sentence(caplog):
     from dash.exceptions import BackgroundCallbackError
 
     out = T.job_failed(BackgroundCallbackError("An error occurred: boom\nTraceback ..."))
-    fig, summary, invalid, targets = out
-    assert targets is None and as_go(fig).data == ()
+    fig, summary, invalid, targets, box = out
+    assert targets is None and as_go(fig).data == () and box == T.CURRENT
     assert "failed in the background worker" in summary[0].children
     assert invalid == [] and "boom" in caplog.text and "Traceback" not in caplog.text
 

@@ -699,7 +699,7 @@ def fuzzy_figure(fuzzy, error_m_s: float,
     # each panel's name inside its top-left corner (clear of the axis titles between the
     # rows and of the legend, which sits at the bottom of the figure)
     sub = [("input sets", ""), ("output sets", "2"), ("F(e), eq. (20)", "3"),
-           (f"firing at e = {inf.error_m_s:g}", "4")]
+           (f"firing at e = {inf.error_m_s:g} m/s", "4")]
     notes = [dict(text=s, x=0.01, y=1.0, xref=f"x{k} domain", yref=f"y{k} domain",
                   xanchor="left", yanchor="top", showarrow=False, font=dict(size=13),
                   bgcolor="rgba(255,255,255,0.8)") for s, k in sub]

@@ -73,6 +73,7 @@ def _tune_problems(duo, key) -> list:
 @pytest.mark.parametrize("size", [(1280, 720), (390, 844)])
 def test_no_text_collides_or_is_cut_on_the_tune_tab(dash_duo, dash_app, size):
     dash_duo.start_server(dash_app)
+    dash_duo.driver.set_script_timeout(120)      # a loaded machine: a guard, not a measure
     viewport(dash_duo, *size)
     found = []
     for key in UI_KINDS:
@@ -85,6 +86,7 @@ def test_no_text_collides_or_is_cut_on_the_loop_views(dash_duo, dash_app, size):
     """The lead-lag's loop views (pole-zero, root locus, Nyquist, Nichols: the titles the
     issue found cut) and the LQ's."""
     dash_duo.start_server(dash_app)
+    dash_duo.driver.set_script_timeout(120)      # a loaded machine: a guard, not a measure
     viewport(dash_duo, *size)
     found = []
     for key in ("leadlag", "lq"):

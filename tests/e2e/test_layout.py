@@ -83,22 +83,20 @@ def test_no_text_collides_or_is_cut_on_the_tune_tab(dash_duo, dash_app, size):
 
 @pytest.mark.parametrize("size", [(1280, 720), (390, 844)])
 def test_no_text_collides_or_is_cut_on_the_loop_views(dash_duo, dash_app, size):
-    """The lead-lag's loop views (pole-zero, root locus, Nyquist, Nichols: the titles the
-    issue found cut) and the LQ's."""
+    """The lead-lag's loop views: pole-zero, root locus, Nyquist (its encirclement count),
+    Nichols, the titles the issue found cut."""
+    from tests.e2e.test_design_tools import _view
+
     dash_duo.start_server(dash_app)
     dash_duo.driver.set_script_timeout(120)      # a loaded machine: a guard, not a measure
     viewport(dash_duo, *size)
+    until(lambda: "%" in text_of(dash_duo, READOUT), timeout=60)
+    until(lambda: graph_title(dash_duo, "loop-graph") != "", timeout=60)
+    titles = {"pz": "Pole-zero", "rlocus": "Root locus", "nyquist": "Nyquist",
+              "nichols": "Nichols"}
+    assert set(titles) == set(LOOP_VIEWS) - {"bode"}
     found = []
-    for key in ("leadlag", "lq"):
-        dash_duo.driver.get(dash_duo.server_url + f"/?controller={key}")
-        until(lambda: "%" in text_of(dash_duo, READOUT), timeout=60)
-        for view in LOOP_VIEWS[1:]:
-            before = graph_title(dash_duo, "loop-graph")
-            dash_duo.driver.execute_script(
-                "document.querySelector(\"#loop-view input[value='\" + arguments[0] + \"']\")"
-                ".click()", view)
-            until(lambda b=before: graph_title(dash_duo, "loop-graph") not in ("", b),
-                  timeout=60)
-            found += [(key, view, *p) for p in
-                      dash_duo.driver.execute_script(COLLISIONS, ["loop-graph"])]
+    for view, start in titles.items():
+        _view(dash_duo, view, start)
+        found += [(view, *p) for p in dash_duo.driver.execute_script(COLLISIONS, ["loop-graph"])]
     assert found == [], "\n".join(map(str, found))

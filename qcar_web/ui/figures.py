@@ -361,6 +361,19 @@ SUBTITLE_CHARS = 40
 TITLE_LINE_PX = 29
 
 
+#: A legend at the figure's foot (container coordinates), for figures whose many entries
+#: would wrap into rows over a long title; with :data:`FOOT_MARGIN_PX` of bottom margin.
+FOOT_LEGEND = dict(orientation="h", yref="container", yanchor="bottom", y=0.0, x=0,
+                   font=dict(size=TICK_PX))
+FOOT_MARGIN_PX = 150
+
+
+def foot_legend(**margin) -> dict:
+    """The layout keywords of a :data:`FOOT_LEGEND` (``legend``, ``margin``)."""
+    return {"legend": FOOT_LEGEND,
+            "margin": dict(_BASE_LAYOUT["margin"], b=FOOT_MARGIN_PX, **margin)}
+
+
 def wrap_title(text: str, width: int = TITLE_CHARS) -> str:
     """``text`` broken at spaces into lines of at most ``width`` characters, joined by
     ``<br>`` (a word longer than ``width`` keeps its own line); existing ``<br>`` kept, and a

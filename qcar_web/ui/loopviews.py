@@ -97,7 +97,9 @@ def closed_loop_view(loop, plant: QuarterCar | None = None, title: str = "Pole-z
         _markers(_lhp(g.zeros()), "G zeros (one more at s = 0)", "circle-open", "#555", 11),
         _markers(_lhp(cl), "closed-loop poles", "diamond", CL_COLOR, 10),
     ]
-    fig = fg._figure(traces, title + _rhp_note(cl), uirevision="pz", **_s_plane_layout())
+    fig = fg._figure(
+        traces, **fg.foot_legend(),
+        title=title + _rhp_note(cl), uirevision="pz", **_s_plane_layout())
     return {"figure": fig, "handles": [], "clicks": {}}
 
 
@@ -116,7 +118,9 @@ def pz_view(ctrl: LeadLag, plant: QuarterCar | None = None) -> dict:
         _markers(-np.asarray(ctrl.poles_rad_s), "C poles (drag)", "x-thin", C_COLOR, 1),
     ]
     handles = leadlag_handles(ctrl)
-    fig = fg._figure(traces, "Pole-zero map: drag C's zeros (○) and poles (×) along the real "
+    fig = fg._figure(
+        traces, **fg.foot_legend(),
+        title="Pole-zero map: drag C's zeros (○) and poles (×) along the real "
                              "axis" + _rhp_note(cl),
                      shapes=handles, uirevision="pz", **_s_plane_layout())
     return {"figure": fig, "handles": handles, "clicks": {}}
@@ -169,7 +173,9 @@ def gain_locus_view(loop1, gain: float, closed_poles, click: str, unit: str = "N
     clicks[len(traces)] = click
     traces.append(_markers(_lhp(cl), f"closed-loop poles at K = {gain:.4g}", "diamond",
                            CL_COLOR, 11))
-    fig = fg._figure(traces, f"Root locus in K (now {gain:.4g} {unit}): click the locus "
+    fig = fg._figure(
+        traces, **fg.foot_legend(),
+        title=f"Root locus in K (now {gain:.4g} {unit}): click the locus "
                              f"to move a closed-loop pole there" + _rhp_note(cl),
                      uirevision="rlocus", **_s_plane_layout())
     return {"figure": fig, "handles": [], "clicks": clicks}
@@ -324,7 +330,9 @@ def lq_pole_map(servo, plant: QuarterCar | None = None) -> dict:
                _markers(_lhp(paths.estimator_now), "estimator poles now", "square",
                         LQ_WEIGHTS["lq-xi"][3], 10)]
     handles = lq_handles(paths)
-    fig = fg._figure(traces, "LQ poles: state feedback vs R (= all of Q scaled), estimator vs "
+    fig = fg._figure(
+        traces, **fg.foot_legend(),
+        title="LQ poles: state feedback vs R (= all of Q scaled), estimator vs "
                              "Xi (= Theta inversely); drag the slowest pole (R, Xi) or click "
                              "a path",
                      shapes=handles, uirevision="lqmap", **_s_plane_layout())
@@ -382,7 +390,9 @@ def nyquist_view(loop, loop_d, title_name: str = "L") -> dict:
     words = (f"N = {ny.encirclements} clockwise encirclement(s) of −1, P = {ny.open_unstable} "
              f"open-loop unstable pole(s): Z = {ny.closed_unstable} unstable closed-loop "
              f"pole(s); sampled loop Z = {ny.closed_unstable_d}")
-    fig = fg._figure(traces, f"Nyquist: {words}", hovermode="closest", uirevision="nyquist",
+    fig = fg._figure(
+        traces, **fg.foot_legend(),
+        title=f"Nyquist: {words}", hovermode="closest", uirevision="nyquist",
                      xaxis=_axis(range=[-3.0, 1.5], title=dict(text="Re L"), zeroline=True,
                                  zerolinecolor="#bbb"),
                      yaxis=_axis(range=[-2.5, 2.5], title=dict(text="Im L"), zeroline=True,
@@ -414,7 +424,9 @@ def nichols_view(loop, loop_d, pm_min_deg: float, gm_min_db: float) -> dict:
                           name=f"forbidden: PM < {pm:g}°, GM < {gm:g} dB", hoverinfo="skip"))
     traces.append(dict(type="scatter", mode="markers", x=[-180.0], y=[0.0], name="(−180°, 0 dB)",
                        marker=dict(symbol="x", size=12, color=CL_COLOR)))
-    fig = fg._figure(traces, "Nichols chart: the loop must pass outside the shaded region",
+    fig = fg._figure(
+        traces, **fg.foot_legend(),
+        title="Nichols chart: the loop must pass outside the shaded region",
                      hovermode="closest", uirevision="nichols",
                      xaxis=_axis(title=dict(text="phase (deg)")),
                      yaxis=_axis(title=dict(text="magnitude (dB)")))

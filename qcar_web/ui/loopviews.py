@@ -64,7 +64,7 @@ def _rhp_note(points) -> str:
 def _s_plane_layout() -> dict:
     lo, hi = S_AXIS_RANGE
     return dict(xaxis=_axis(type="log", range=[math.log10(lo), math.log10(hi)],
-                            title=dict(text="−Re s (rad/s, log): the left half-plane")),
+                            title=dict(text="−Re s (rad/s, log):<br>the left half-plane")),
                 yaxis=_axis(title=dict(text="Im s (rad/s)"), zeroline=True,
                             zerolinecolor="#bbb"),
                 hovermode="closest")

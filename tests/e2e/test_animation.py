@@ -129,6 +129,11 @@ def test_the_car_is_drawn_physically_at_every_instant(dash_duo, dash_app, search
     if search != "/":
         dash_duo.driver.get(dash_duo.server_url + search)
     _ready(dash_duo)
+    # the link's design reaches the drawing after the page's first run: wait for its run
+    want = {"/": "true", "/?road-freq=8": "d.tension.length > 0",
+            "/?road-freq=4&road-amplitude=50": "Math.max(...d.xr) > 0.045"}[search]
+    until(lambda: dash_duo.driver.execute_script(
+        f"const d = window.qcarAnim.data; return !!d && ({want});"), timeout=60)
     geo = dash_duo.driver.execute_script(GEOMETRY)
     rows = geo["rows"]
     assert len(rows) > 100

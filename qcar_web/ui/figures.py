@@ -352,14 +352,65 @@ def decode(fig: dict) -> dict:
     return fig
 
 
+#: Longest line of a figure title, characters: a half-width graph at 1280 px (~430 px) and a
+#: phone's (~360 px, titles at 17 px there) hold it at the title's size; longer titles wrap.
+TITLE_CHARS = 34
+#: ... of a ``<sup>`` line (a subtitle, at about 70 % of the size).
+SUBTITLE_CHARS = 40
+#: Height one more line of title takes, px (the top margin grows by it; plotly.js centres a
+#: title's lines on its anchor, so half of it also goes into the title's top pad).
+TITLE_LINE_PX = 29
+
+
+#: A legend at the figure's foot (container coordinates), for figures whose many entries
+#: would wrap into rows over a long title; with :data:`FOOT_MARGIN_PX` of bottom margin.
+FOOT_LEGEND = dict(orientation="h", yref="container", yanchor="bottom", y=0.0, x=0,
+                   font=dict(size=TICK_PX))
+FOOT_MARGIN_PX = 150
+
+
+def foot_legend(**margin) -> dict:
+    """The layout keywords of a :data:`FOOT_LEGEND` (``legend``, ``margin``)."""
+    return {"legend": FOOT_LEGEND,
+            "margin": dict(_BASE_LAYOUT["margin"], b=FOOT_MARGIN_PX, **margin)}
+
+
+def wrap_title(text: str, width: int = TITLE_CHARS) -> str:
+    """``text`` broken at spaces into lines of at most ``width`` characters, joined by
+    ``<br>`` (a word longer than ``width`` keeps its own line); existing ``<br>`` kept, and a
+    ``<sup>...</sup>`` line (a subtitle) wrapped at :data:`SUBTITLE_CHARS`, each of its
+    lines in its own ``<sup>``."""
+    lines = []
+    for part in str(text).split("<br>"):
+        sup = part.startswith("<sup>") and part.endswith("</sup>")
+        inner = part[5:-6] if sup else part
+        out, line = [], ""
+        for word in inner.split(" "):
+            if line and len(line) + 1 + len(word) > (SUBTITLE_CHARS if sup else width):
+                out.append(line)
+                line = word
+            else:
+                line = f"{line} {word}" if line else word
+        out.append(line)
+        lines += [f"<sup>{x}</sup>" for x in out] if sup else out
+    return "<br>".join(lines)
+
+
 def _figure(traces, title="", **layout) -> dict:
+    title = wrap_title(title) if title else title
+    lines = title.count("<br>") + 1 if title else 1
     lay = dict(_BASE_LAYOUT,
                title=dict(text=title, x=0.01, xref="container", y=1, yref="container",
-                          yanchor="top", pad=dict(t=8), font=dict(size=TITLE_PX))
+                          yanchor="top", pad=dict(t=8 + (TITLE_LINE_PX * (lines - 1) + 1) // 2),
+                          font=dict(size=TITLE_PX))
                if title else None)
     lay.setdefault("xaxis", dict(_AXIS))
     lay.setdefault("yaxis", dict(_AXIS))
     lay.update(layout)
+    if lines > 1:
+        margin = dict(lay.get("margin") or {})
+        margin["t"] = margin.get("t", 88) + TITLE_LINE_PX * (lines - 1)
+        lay["margin"] = margin
     return {"data": _encode(list(traces)), "layout": _encode(lay)}
 
 
@@ -416,9 +467,10 @@ def bode_figure(curves, margins=(), band_rad_s=DESIGN_BAND_RAD_S, road_rad_s=Non
         shapes += [_vrect(*band_rad_s, _C["yellow"], 0.25, xref=x) for x in ("x", "x2")]
     if road_rad_s:
         shapes += [_vline(road_rad_s, xref=x) for x in ("x", "x2")]
-        notes.append(dict(x=float(np.log10(road_rad_s)), y=1.0, xref="x", yref="paper",
-                          text="road", showarrow=False, yanchor="bottom",
-                          font=dict(color=ROAD_COLOR)))
+        # inside the magnitude plot, right of its line: the legend lives above the plot
+        notes.append(dict(x=float(np.log10(road_rad_s)), y=1.0, xref="x", yref="y domain",
+                          text="road", showarrow=False, yanchor="top", xanchor="left",
+                          font=dict(color=ROAD_COLOR, size=13)))
     names = [c[0] for c in curves]
     for name, mg in margins:
         k = names.index(name) if name in names else 0
@@ -488,8 +540,10 @@ def response_figure(t_s, v_m_s, controller_on, attenuation_pct=None, windows=Non
     for a, b in pairwise(bounds):
         state = bool(on[a])
         shapes.append(_vrect(float(t[a]), float(t[b]), "#b3e2d4" if state else "#e0e0e0", 0.35))
-        notes.append(dict(x=float(t[a]), y=1.0, xref="x", yref="paper", xanchor="left",
-                          yanchor="top", showarrow=False,
+        # centred on its phase, small enough for a phone's half-width phase
+        notes.append(dict(x=0.5 * float(t[a] + t[b]), y=1.0, xref="x", yref="paper",
+                          xanchor="center", yanchor="top", showarrow=False,
+                          font=dict(size=13),
                           text="controller on" if state else "controller off"))
     for name, color in (("on", _C["green"]), ("off", _C["black"])):
         if windows and windows.get(name):
@@ -500,8 +554,11 @@ def response_figure(t_s, v_m_s, controller_on, attenuation_pct=None, windows=Non
                                hoverinfo="skip"))
     if attenuation_pct is not None and np.isfinite(attenuation_pct):
         title = f"{title}: {attenuation_pct:.1f} % attenuation"
+    # the run's span, fixed: an annotation's text must not stretch the time axis (plotly's
+    # autorange makes room for annotations in data coordinates)
     return _figure(traces, title, shapes=shapes, annotations=notes,
-                   xaxis=dict(_AXIS, title=_axis_title(text="time (s)")),
+                   xaxis=dict(_AXIS, title=_axis_title(text="time (s)"),
+                              range=[float(t[0]), float(t[-1])]),
                    yaxis=dict(_AXIS, title=_axis_title(text="xs' (m/s)")))
 
 
@@ -601,9 +658,10 @@ def estimates_figure(t_s, estimates, truth, observer_poles, controller_on=None,
         ref = float(np.sqrt(np.mean(tru[on, k] ** 2))) if on.any() else 0.0
         share = (f"RMS error {100 * float(np.sqrt(np.mean(err ** 2))) / ref:.0f} % of the "
                  "truth's" if ref > 0 else "truth is zero")
+        # inside its panel (the legend is above the first one)
         ann.append(dict(text=f"{name}: {share}", xref=f"{xa} domain", yref=f"{ya} domain",
-                        x=0.0, y=1.0, xanchor="left", yanchor="bottom", showarrow=False,
-                        font=dict(size=12)))
+                        x=0.0, y=1.0, xanchor="left", yanchor="top", showarrow=False,
+                        font=dict(size=12), bgcolor="rgba(255,255,255,0.8)"))
         top = 1.0 - k * 0.25
         axes[f"xaxis{k + 1 if k else ''}"] = dict(
             _AXIS, anchor=ya, matches="x" if k else None,
@@ -662,17 +720,23 @@ def fuzzy_figure(fuzzy, error_m_s: float,
 
     def ax(dom, anchor, text=""):
         return dict(_AXIS, domain=dom, anchor=anchor, title=_axis_title(text=text))
-    sub = [("input sets", 0.0, 1.0), ("output sets", 0.55, 1.0),
-           ("F(e), eq. (20)", 0.0, 0.40), (f"firing at e = {inf.error_m_s:g} m/s", 0.55, 0.40)]
-    notes = [dict(text=s, x=x0 + 0.225, y=y0 + 0.02 if y0 < 1 else 1.02, xref="paper",
-                  yref="paper", showarrow=False, yanchor="bottom", font=dict(size=13))
-             for s, x0, y0 in sub]
+    # each panel's name inside its top-left corner (clear of the axis titles between the
+    # rows and of the legend, which sits at the bottom of the figure)
+    sub = [("input sets", ""), ("output sets", "2"), ("F(e), eq. (20)", "3"),
+           (f"firing at e = {inf.error_m_s:g} m/s", "4")]
+    notes = [dict(text=s, x=0.01, y=1.0, xref=f"x{k} domain", yref=f"y{k} domain",
+                  xanchor="left", yanchor="top", showarrow=False, font=dict(size=13),
+                  bgcolor="rgba(255,255,255,0.8)") for s, k in sub]
+    top, bottom = [0.64, 1.0], [0.0, 0.34]
     return _figure(tr, f"{title}: F({inf.error_m_s:g}) = {inf.force_n:.2f} N",
                    shapes=shapes, annotations=notes, hovermode="closest", showlegend=True,
-                   xaxis=ax([0.0, 0.45], "y", "e (m/s)"), yaxis=ax([0.6, 1.0], "x"),
-                   xaxis2=ax([0.55, 1.0], "y2", "F (N)"), yaxis2=ax([0.6, 1.0], "x2"),
-                   xaxis3=ax([0.0, 0.45], "y3", "e (m/s)"), yaxis3=ax([0.0, 0.4], "x3", "F (N)"),
-                   xaxis4=ax([0.55, 1.0], "y4"), yaxis4=dict(ax([0.0, 0.4], "x4"), range=[0, 1.05]))
+                   legend=dict(orientation="h", yref="container", y=0.0, yanchor="bottom",
+                               x=0, font=dict(size=TICK_PX)),
+                   margin=dict(_BASE_LAYOUT["margin"], t=70, b=110),
+                   xaxis=ax([0.0, 0.45], "y", "e (m/s)"), yaxis=ax(top, "x"),
+                   xaxis2=ax([0.55, 1.0], "y2", "F (N)"), yaxis2=ax(top, "x2"),
+                   xaxis3=ax([0.0, 0.45], "y3", "e (m/s)"), yaxis3=ax(bottom, "x3", "F (N)"),
+                   xaxis4=ax([0.55, 1.0], "y4"), yaxis4=dict(ax(bottom, "x4"), range=[0, 1.05]))
 
 
 def stride_points(idx, max_points: int, *values) -> np.ndarray:
@@ -764,9 +828,9 @@ def phase_plane_figure(position_m, velocity_m_s, line_x, line_y, eps: float, w1:
     for sgn in (1.0, -1.0):
         traces.append(_line(lx * 1e3, (sgn * eps - w1 * lx) / w2, "s = ±eps", _C["vermillion"], 1.0,
                             "dot", showlegend=sgn > 0, legendgroup="eps"))
-    extra = {} if phases is None else dict(
-        legend=dict(orientation="h", yanchor="top", y=-0.22, x=0),
-        margin=dict(l=60, r=20, t=60, b=140))
+    extra = {} if phases is None else dict(    # the legend at the figure's foot, below "xs"
+        legend=dict(orientation="h", yref="container", yanchor="bottom", y=0.0, x=0),
+        margin=dict(l=60, r=20, t=60, b=150))
     return _figure(traces, title, hovermode="closest",
                    xaxis=dict(_AXIS, title=_axis_title(text="xs (mm)"), range=[-span, span]),
                    yaxis=dict(_AXIS, title=_axis_title(text="xs' (m/s)"), range=[-vspan, vspan]),
@@ -984,19 +1048,29 @@ def autotune_figure(before: dict, after: dict, limit_a: float = 4.0,
                    xaxis2=ax([0.55, 1.0], "y2"), yaxis2=ax([0.0, 1.0], "x2", "peak current (A)"))
 
 
+#: The Data tab's figure: height of one channel's panel and of the rest (title, legend,
+#: time axis), px; the figure's height grows with the channels so every panel stays readable.
+RECORD_PANEL_PX, RECORD_FRAME_PX = 150, 190
+
+
 def record_figure(panels, title: str = "Measured record beside the simulated run") -> dict:
     """One row per channel: the simulated run (``simulated``) and the record (``measured``).
 
     ``panels``: dicts ``{"label", "unit", "t_sim", "y_sim", "t_rec", "y_rec", "rms"}`` (the
-    record's time already aligned); the RMS error goes into each row's axis title.
+    record's time already aligned).  Each row has its own y-axis; its name, unit and RMS
+    error are one horizontal line above the row (a rotated axis title does not fit a short
+    panel), and the figure is :data:`RECORD_PANEL_PX` per row tall (``layout.height``).
     """
     panels = [p for p in panels if _finite(p["t_sim"], p["y_sim"], p["t_rec"], p["y_rec"])]
     if not panels:
         return empty_figure("No channel of the record could be drawn.", title)
     n = len(panels)
-    gap = 0.06
+    height = RECORD_FRAME_PX + RECORD_PANEL_PX * n
+    top_px = 110                             # the title, the legend, then the first label
+    plot_px = height - top_px - 50
+    gap = min(0.3, 34.0 / plot_px)          # room for one line of label between rows
     h = (1.0 - gap * (n - 1)) / n
-    traces, layout = [], {}
+    traces, layout, notes = [], {}, []
     for i, p in enumerate(panels):
         ax = "" if i == 0 else str(i + 1)
         top = 1.0 - i * (h + gap)
@@ -1011,10 +1085,13 @@ def record_figure(panels, title: str = "Measured record beside the simulated run
         layout[f"xaxis{ax}"] = dict(_AXIS, anchor=f"y{ax}", showticklabels=i == n - 1,
                                     title=dict(text="time (s)" if i == n - 1 else ""),
                                     **({} if first else {"matches": "x"}))
-        layout[f"yaxis{ax}"] = dict(_AXIS, domain=[max(0.0, top - h), top],
-                                    title=dict(text=f"{p['label']} ({p['unit']})<br>"
-                                                    f"RMS err {p['rms']:.3g}"))
-    return _figure(traces, title, **layout)
+        layout[f"yaxis{ax}"] = dict(_AXIS, domain=[max(0.0, top - h), top], nticks=4)
+        notes.append(dict(text=f"{p['label']} ({p['unit']}), RMS error {p['rms']:.3g}",
+                          x=0, xref="paper", xanchor="left", y=top, yref="paper",
+                          yanchor="bottom", showarrow=False, font=dict(size=AXIS_TITLE_PX)))
+    legend = dict(_BASE_LAYOUT["legend"], y=1.0 + gap, yanchor="bottom")
+    return _figure(traces, title, height=height, annotations=notes, legend=legend,
+                   margin=dict(_BASE_LAYOUT["margin"], t=top_px), **layout)
 
 
 def _histogram_bars(values, bins: int = 40) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

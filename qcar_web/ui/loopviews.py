@@ -64,7 +64,7 @@ def _rhp_note(points) -> str:
 def _s_plane_layout() -> dict:
     lo, hi = S_AXIS_RANGE
     return dict(xaxis=_axis(type="log", range=[math.log10(lo), math.log10(hi)],
-                            title=dict(text="−Re s (rad/s, log): the left half-plane")),
+                            title=dict(text="−Re s (rad/s, log):<br>the left half-plane")),
                 yaxis=_axis(title=dict(text="Im s (rad/s)"), zeroline=True,
                             zerolinecolor="#bbb"),
                 hovermode="closest")
@@ -97,7 +97,9 @@ def closed_loop_view(loop, plant: QuarterCar | None = None, title: str = "Pole-z
         _markers(_lhp(g.zeros()), "G zeros (one more at s = 0)", "circle-open", "#555", 11),
         _markers(_lhp(cl), "closed-loop poles", "diamond", CL_COLOR, 10),
     ]
-    fig = fg._figure(traces, title + _rhp_note(cl), uirevision="pz", **_s_plane_layout())
+    fig = fg._figure(
+        traces, **fg.foot_legend(),
+        title=title + _rhp_note(cl), uirevision="pz", **_s_plane_layout())
     return {"figure": fig, "handles": [], "clicks": {}}
 
 
@@ -116,7 +118,9 @@ def pz_view(ctrl: LeadLag, plant: QuarterCar | None = None) -> dict:
         _markers(-np.asarray(ctrl.poles_rad_s), "C poles (drag)", "x-thin", C_COLOR, 1),
     ]
     handles = leadlag_handles(ctrl)
-    fig = fg._figure(traces, "Pole-zero map: drag C's zeros (○) and poles (×) along the real "
+    fig = fg._figure(
+        traces, **fg.foot_legend(),
+        title="Pole-zero map: drag C's zeros (○) and poles (×) along the real "
                              "axis" + _rhp_note(cl),
                      shapes=handles, uirevision="pz", **_s_plane_layout())
     return {"figure": fig, "handles": handles, "clicks": {}}
@@ -169,7 +173,9 @@ def gain_locus_view(loop1, gain: float, closed_poles, click: str, unit: str = "N
     clicks[len(traces)] = click
     traces.append(_markers(_lhp(cl), f"closed-loop poles at K = {gain:.4g}", "diamond",
                            CL_COLOR, 11))
-    fig = fg._figure(traces, f"Root locus in K (now {gain:.4g} {unit}): click the locus "
+    fig = fg._figure(
+        traces, **fg.foot_legend(),
+        title=f"Root locus in K (now {gain:.4g} {unit}): click the locus "
                              f"to move a closed-loop pole there" + _rhp_note(cl),
                      uirevision="rlocus", **_s_plane_layout())
     return {"figure": fig, "handles": [], "clicks": clicks}
@@ -324,7 +330,9 @@ def lq_pole_map(servo, plant: QuarterCar | None = None) -> dict:
                _markers(_lhp(paths.estimator_now), "estimator poles now", "square",
                         LQ_WEIGHTS["lq-xi"][3], 10)]
     handles = lq_handles(paths)
-    fig = fg._figure(traces, "LQ poles: state feedback vs R (= all of Q scaled), estimator vs "
+    fig = fg._figure(
+        traces, **fg.foot_legend(),
+        title="LQ poles: state feedback vs R (= all of Q scaled), estimator vs "
                              "Xi (= Theta inversely); drag the slowest pole (R, Xi) or click "
                              "a path",
                      shapes=handles, uirevision="lqmap", **_s_plane_layout())
@@ -382,7 +390,9 @@ def nyquist_view(loop, loop_d, title_name: str = "L") -> dict:
     words = (f"N = {ny.encirclements} clockwise encirclement(s) of −1, P = {ny.open_unstable} "
              f"open-loop unstable pole(s): Z = {ny.closed_unstable} unstable closed-loop "
              f"pole(s); sampled loop Z = {ny.closed_unstable_d}")
-    fig = fg._figure(traces, f"Nyquist: {words}", hovermode="closest", uirevision="nyquist",
+    fig = fg._figure(
+        traces, **fg.foot_legend(),
+        title=f"Nyquist: {words}", hovermode="closest", uirevision="nyquist",
                      xaxis=_axis(range=[-3.0, 1.5], title=dict(text="Re L"), zeroline=True,
                                  zerolinecolor="#bbb"),
                      yaxis=_axis(range=[-2.5, 2.5], title=dict(text="Im L"), zeroline=True,
@@ -414,7 +424,9 @@ def nichols_view(loop, loop_d, pm_min_deg: float, gm_min_db: float) -> dict:
                           name=f"forbidden: PM < {pm:g}°, GM < {gm:g} dB", hoverinfo="skip"))
     traces.append(dict(type="scatter", mode="markers", x=[-180.0], y=[0.0], name="(−180°, 0 dB)",
                        marker=dict(symbol="x", size=12, color=CL_COLOR)))
-    fig = fg._figure(traces, "Nichols chart: the loop must pass outside the shaded region",
+    fig = fg._figure(
+        traces, **fg.foot_legend(),
+        title="Nichols chart: the loop must pass outside the shaded region",
                      hovermode="closest", uirevision="nichols",
                      xaxis=_axis(title=dict(text="phase (deg)")),
                      yaxis=_axis(title=dict(text="magnitude (dB)")))
@@ -497,8 +509,8 @@ def _with(fig: dict, shapes=(), traces=(), notes=()) -> dict:
     return {"data": list(fig.get("data", [])) + fg._encode(list(traces)), "layout": lay}
 
 
-def _note(text, x, xref, y, yref, anchor="bottom") -> dict:
-    return dict(text=text, x=x, xref=xref, y=y, yref=yref, showarrow=False, xanchor="left",
+def _note(text, x, xref, y, yref, anchor="bottom", xanchor="left") -> dict:
+    return dict(text=text, x=x, xref=xref, y=y, yref=yref, showarrow=False, xanchor=xanchor,
                 yanchor=anchor, font=dict(color=fg.OKABE_ITO["vermillion"], size=11))
 
 
@@ -511,12 +523,14 @@ def sensitivity_requirement(fig: dict, s_max_db: float, s_peak_db) -> dict:
 
 
 def current_requirement(fig: dict, i_max_a: float, peak_a) -> dict:
-    """Phase currents beyond the allowed peak shaded above and below."""
+    """Phase currents beyond the allowed peak shaded above and below; the note under the
+    bound's line at the left (the limits' labels sit over their lines at the right)."""
     i_max = float(i_max_a)
     top = max(i_max, float(peak_a or i_max)) * 1.15 + 0.2
     return _with(fig, [_rect(0, 1, i_max, top, xref="x domain", name="req-current"),
                        _rect(0, 1, -top, -i_max, xref="x domain", name="req-current")],
-                 notes=[_note(f"|i| above {i_max:g} A fails", 0.01, "x domain", i_max, "y")])
+                 notes=[_note(f"|i| above {i_max:g} A fails", 0.01, "x domain", i_max, "y",
+                              "top")])
 
 
 def attenuation_requirement(fig: dict, att_min_pct: float, windows) -> dict:
@@ -531,10 +545,12 @@ def attenuation_requirement(fig: dict, att_min_pct: float, windows) -> dict:
     half = 0.5 * (1.0 - float(att_min_pct) / 100.0) * (off_hi - off_lo)
     mid = 0.5 * (lo + hi)
     span = max(off_hi - off_lo, hi - lo) * 0.6
+    # the note just over the band's edge, ending where the window ends: clear of the
+    # phases' labels along the top of the plot
     return _with(fig, [_rect(t0, t1, mid + half, mid + half + span, name="req-att"),
                        _rect(t0, t1, mid - half - span, mid - half, name="req-att")],
-                 notes=[_note(f"attenuation ≥ {att_min_pct:g} % keeps xs' inside", t0, "x",
-                              mid + half + span, "y", "top")])
+                 notes=[_note(f"attenuation ≥ {att_min_pct:g} %<br>keeps xs' inside", t1, "x",
+                              mid + half, "y", "bottom", "right")])
 
 
 # --- pinned designs as ghost traces --------------------------------------------------------------

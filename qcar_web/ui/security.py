@@ -8,7 +8,8 @@
   ``'unsafe-inline'`` because plotly.js and the Dash components inject ``<style>`` elements),
   ``frame-ancestors 'none'`` with ``X-Frame-Options: DENY``, ``X-Content-Type-Options:
   nosniff``, ``Referrer-Policy``, ``Cross-Origin-Opener-Policy`` and a ``Permissions-Policy``;
-- a request-body limit (:data:`MAX_BODY_BYTES`, answered with a short 413);
+- a request-body limit (:data:`MAX_BODY_BYTES`; :data:`UPDATE_BODY_BYTES` on the callbacks'
+  route, which carries the Data tab's record upload; answered with a short 413);
 - a cross-site request guard on every POST (the callbacks and the uploads they carry): the
   body must be ``application/json`` (415 otherwise: a page on another site can send
   ``text/plain``, form and multipart bodies without asking the browser first, never JSON),
@@ -42,6 +43,10 @@ from . import callshape
 
 #: Largest accepted request body, bytes (a design upload is at most 64 kB, base64 ~86 kB).
 MAX_BODY_BYTES = 2 * 1024 * 1024
+#: ... on the callbacks' route, which carries the Data tab's record upload (at most
+#: ``dataview.MAX_UPLOAD_BYTES``, 6 MB: base64 8 MB, plus the design): the JSON checks
+#: below still apply to every body.
+UPDATE_BODY_BYTES = 9 * 1024 * 1024
 #: Deepest JSON nesting accepted in a callback request (the renderer sends depth <= ~6).
 MAX_JSON_DEPTH = 64
 #: Largest integer accepted in a callback request (beyond it ``float(x)`` overflows).
@@ -347,9 +352,11 @@ def install(server) -> None:
             return _error(*refused)
         if not request.path.endswith(UPDATE_PATH_SUFFIX):
             return None
+        request.max_content_length = UPDATE_BODY_BYTES   # before the body is read (Flask 3.1)
         raw = request.get_data(cache=True)
-        if len(raw) > MAX_BODY_BYTES:
-            return _error(413, f"Request body larger than {MAX_BODY_BYTES // (1024 * 1024)} MB.")
+        if len(raw) > UPDATE_BODY_BYTES:
+            return _error(413, f"Request body larger than {UPDATE_BODY_BYTES // (1024 * 1024)} "
+                               f"MB.")
         if json_depth(raw) > MAX_JSON_DEPTH:          # the bytes, not a decoded copy
             return _error(400, f"Bad request: the body nests deeper than {MAX_JSON_DEPTH} "
                                "levels.")
@@ -380,7 +387,8 @@ def install(server) -> None:
                 extra["Allow"] = allow
             message = exc.name
             if exc.code == 413:
-                message = f"Request body larger than {MAX_BODY_BYTES // (1024 * 1024)} MB."
+                cap = request.max_content_length or MAX_BODY_BYTES
+                message = f"Request body larger than {cap // (1024 * 1024)} MB."
             elif isinstance(exc, BadRequest) and exc.code == 400:
                 message = "Bad request: the body is not valid JSON or not well-formed."
             return _error(exc.code, message, extra)

@@ -16,6 +16,12 @@ from . import ids, studies
 
 log = logging.getLogger("qcar_web.studies")
 
+#: The note after a cancel: the graph (dimmed, ``study-stale``) is not this study's.
+CANCELLED = ("Study cancelled. The graph below (dimmed) is not this study's: it is the "
+             "previous result, or none.")
+#: The study graph's box while it shows the study asked for, and while it does not (from
+#: Run until the answer, and after a cancel: dimmed).
+CURRENT, STALE = "study-graph", "study-graph study-stale"
 #: How often the page asks for a running study's progress, ms.
 POLL_INTERVAL_MS = 500
 
@@ -42,8 +48,8 @@ def job_failed(exc) -> list:
     ``on_error``): one log line, and a plain sentence in the page."""
     first = (str(exc).splitlines() or [""])[0][:300]
     log.error("background study failed: %s", first)
-    return list(outputs(studies.error_view("The study failed in the background worker (see "
-                                           "the server log); nothing was computed.")))
+    return [*outputs(studies.error_view("The study failed in the background worker (see "
+                                        "the server log); nothing was computed.")), CURRENT]
 
 
 def _robust(kind) -> bool:
@@ -96,8 +102,10 @@ def layout() -> html.Div:
                  id=ids.STUDY_PROGRESS_BOX, hidden=True),
         html.Div(id=ids.STUDY_NOTE, className="study-note", **{"aria-live": "polite"}),
         html.Div(id=ids.STUDY_SUMMARY, className="study-summary"),
-        dcc.Graph(id=ids.STUDY_GRAPH, config=fg.GRAPH_CONFIG, style={"height": "560px"},
-                  figure=fg.empty_figure("Choose a study and press Run.")),
+        html.Div(dcc.Graph(id=ids.STUDY_GRAPH, config=fg.GRAPH_CONFIG,
+                           style={"height": "560px"},
+                           figure=fg.empty_figure("Choose a study and press Run.")),
+                 id=ids.STUDY_GRAPH_BOX, className="study-graph"),
         html.Div(id=ids.STUDY_INVALID, className="study-invalid"),
         dcc.Store(id=ids.STUDY_TARGETS),
     ])
@@ -111,7 +119,8 @@ def register(app, memo=None, manager=None) -> None:
     it inline in the request.
     """
     outs = (Output(ids.STUDY_GRAPH, "figure"), Output(ids.STUDY_SUMMARY, "children"),
-            Output(ids.STUDY_INVALID, "children"), Output(ids.STUDY_TARGETS, "data"))
+            Output(ids.STUDY_INVALID, "children"), Output(ids.STUDY_TARGETS, "data"),
+            Output(ids.STUDY_GRAPH_BOX, "className", allow_duplicate=True))
     ins = (Input(ids.STUDY_RUN, "n_clicks"), State(ids.STUDY_KIND, "value"),
            State(ids.STUDY_LOW, "value"), State(ids.STUDY_HIGH, "value"),
            State(ids.STUDY_POINTS, "value"), State(ids.DESIGN_STORE, "data"),
@@ -132,20 +141,23 @@ def register(app, memo=None, manager=None) -> None:
         def _study(set_progress, _n, kind, low, high, points, data, at_limit, req_i, req_att):
             def progress(done, total):
                 set_progress((done, total, f"{done} / {total} runs"))
-            return outputs(studies.execute(kind, low, high, points, data, memo, progress,
-                                           max_at_limit=at_limit,
-                                           requirements=(req_i, req_att)))
+            return (*outputs(studies.execute(kind, low, high, points, data, memo, progress,
+                                             max_at_limit=at_limit,
+                                             requirements=(req_i, req_att))), CURRENT)
     else:
         @app.callback(*outs, *ins, prevent_initial_call=True)
         def _study(_n, kind, low, high, points, data, at_limit, req_i, req_att):
-            return outputs(studies.execute(kind, low, high, points, data, memo,
-                                           max_at_limit=at_limit,
-                                           requirements=(req_i, req_att)))
+            return (*outputs(studies.execute(kind, low, high, points, data, memo,
+                                             max_at_limit=at_limit,
+                                             requirements=(req_i, req_att))), CURRENT)
 
-    @app.callback(Output(ids.STUDY_NOTE, "children"), Input(ids.STUDY_RUN, "n_clicks"),
-                  Input(ids.STUDY_CANCEL, "n_clicks"), prevent_initial_call=True)
+    # the graph is stale from Run until its answer (the study's own output), and stays so
+    # after a cancel
+    @app.callback(Output(ids.STUDY_NOTE, "children"), Output(ids.STUDY_GRAPH_BOX, "className"),
+                  Input(ids.STUDY_RUN, "n_clicks"), Input(ids.STUDY_CANCEL, "n_clicks"),
+                  prevent_initial_call=True)
     def _note(_run, _cancel):
-        return "Study cancelled." if ctx.triggered_id == ids.STUDY_CANCEL else ""
+        return (CANCELLED if ctx.triggered_id == ids.STUDY_CANCEL else ""), STALE
 
     @app.callback(Output(ids.STUDY_LOW, "value"), Output(ids.STUDY_HIGH, "value"),
                   Output(ids.STUDY_POINTS, "value"), Output(ids.STUDY_RANGE_ROW, "hidden"),

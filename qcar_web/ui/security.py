@@ -40,6 +40,7 @@ from werkzeug.exceptions import BadRequest, HTTPException
 
 from ..validation import json_depth
 from . import callshape
+from .address import is_loopback_host
 
 #: Largest accepted request body, bytes (a design upload is at most 64 kB, base64 ~86 kB).
 MAX_BODY_BYTES = 2 * 1024 * 1024
@@ -87,26 +88,11 @@ def debug_requested(env=None) -> bool:
                            "(QCAR_CONTAINER=1).")
     if wanted:
         host = (os.environ if env is None else env).get("HOST", DEFAULT_HOST)
-        if not is_loopback(host):
+        if not is_loopback_host(host):
             raise RuntimeError(f"QCAR_DEBUG=1 is refused with HOST={str(host)[:60]}: the "
                                "Werkzeug debugger runs any code sent to it, so debug serves "
                                "only on a loopback address (HOST=127.0.0.1, ::1 or localhost).")
     return wanted
-
-
-def is_loopback(host) -> bool:
-    """Whether ``host`` (``HOST`` of ``python app.py``) is a loopback address: ``localhost``
-    or an IPv4/IPv6 literal in 127.0.0.0/8 or ``::1``.  ``0.0.0.0``, ``::``, names and
-    anything else are not."""
-    import ipaddress
-
-    text = str(host).strip().strip("[]")
-    if text.lower() == "localhost":
-        return True
-    try:
-        return ipaddress.ip_address(text).is_loopback
-    except ValueError:
-        return False
 
 
 def run_options(env=None) -> dict:

@@ -330,18 +330,18 @@ def test_a_pin_name_reaches_the_figures_as_text(isolated_env):
     cbs = discover(client)
     search = "?" + urlencode({"pins": json.dumps([[LINK + "<b>x</b><br>y",
                                                      "?controller=leadlag&ll-gain=50"]])})
-    pins_cb = next(c for c in cbs if c.listens_to("page-search", "data")
+    pins_cb = next(c for c in cbs if c.listens_to("pins-search", "data")
                    and c.output.startswith("..pins-store.data"))
-    resp = client.post(UPDATE, json=pins_cb.body({"page-search.data": search},
-                                                 changed="page-search.data"))
+    resp = client.post(UPDATE, json=pins_cb.body({"pins-search.data": search},
+                                                 changed="pins-search.data"))
     pins = resp.get_json()["response"]["pins-store"]["data"]
     assert pins and pins[0]["name"].startswith(LINK)      # kept as the user typed it
-    ev = next(c for c in cbs if c.listens_to("pins-store", "data")
+    ev = next(c for c in cbs if c.listens_to("pins-shown", "data")     # the figures' copy
               and "loop-graph.figure" in c.output)
     store = {"controller": "leadlag", "params": {"duration": 2.0, "switch-off": 1.0}}
     resp = client.post(UPDATE, json=ev.body({"design-store.data": store,
-                                             "pins-store.data": pins},
-                                            changed="pins-store.data"))
+                                             "pins-shown.data": pins},
+                                            changed="pins-shown.data"))
     assert resp.status_code == 200
     figures = resp.get_json()["response"]
     names = [t.get("name", "") for g in ("response-graph", "current-graph", "loop-graph")

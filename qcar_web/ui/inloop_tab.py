@@ -108,6 +108,10 @@ def register(app, manager=None) -> None:
         def _run(_n, data):
             return outputs(inloop.execute(data))
 
+        # without a job manager a board run would hold the request (and its worker) for
+        # the whole real-time run and its handshake: refused with a sentence instead
         @app.callback(*hil_outs, *hil_ins, prevent_initial_call=True)
-        def _hil(_n, port, data):
-            return outputs(inloop.execute_hil(data, port))
+        def _hil(_n, _port, _data):
+            return outputs(inloop.error_view(
+                "Hardware in the loop runs only as a background job: this server was started "
+                "without a job manager."))

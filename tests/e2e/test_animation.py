@@ -116,7 +116,9 @@ def test_a_parameters_play_button_steps_it_through_its_range(dash_duo, dash_app)
     # in order, and each step's figures were answered (the next step waits for them)
     steps = [g for k, g in enumerate(answered) if k == 0 or g != answered[k - 1]]
     want = [10 ** (-1 + 4 * k / 8) for k in range(9)]
-    assert steps == pytest.approx(want, rel=1e-3)
+    assert steps[:9] == pytest.approx(want, rel=1e-3)
+    # and the sweep's last request is the parameter back at its start
+    assert steps[9:] in ([], [pytest.approx(float(DEFAULTS["ll-gain"]))])
     # then it returns to where it was (issue 27: it used to stay at its last step, K = 1000)
     start = float(DEFAULTS["ll-gain"])
     box = param_selector("ll-gain")

@@ -128,7 +128,7 @@ def test_phone_390x844(dash_duo, dash_app):
     assert main_top < side_top
     tops = drv.execute_script("return [...document.querySelectorAll('#tabs [role=tab]')]"
                               ".map(t => Math.round(t.getBoundingClientRect().top));")
-    assert len(tops) == 4 and len(set(tops)) == 1, tops
+    assert len(tops) == 5 and len(set(tops)) == 1, tops       # Tune ... In the loop
     # a "?" tip opens by tap (click) and shows its text; Escape closes it
     tip = dash_duo.find_element("#ll-gain .tip")
     drv.execute_script("arguments[0].scrollIntoView({block: 'center'})", tip)
@@ -147,8 +147,7 @@ def test_keyboard_tabs_tips_sliders_and_toolbars(dash_duo, dash_app):
     _start(dash_duo, dash_app)
     drv = dash_duo.driver
     tabs = drv.find_elements("css selector", "#tabs [role=tab]")
-    assert [t.get_attribute("aria-selected") for t in tabs] == ["true", "false", "false",
-                                                                 "false"]
+    assert [t.get_attribute("aria-selected") for t in tabs] == ["true"] + ["false"] * 4
     assert drv.find_element("id", "tabs").get_attribute("role") == "tablist"
     tabs[0].send_keys(Keys.ARROW_RIGHT)      # roving focus: arrows move and select
     until(lambda: tabs[1].get_attribute("aria-selected") == "true", timeout=10)

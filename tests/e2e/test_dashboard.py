@@ -67,7 +67,9 @@ def test_switch_controllers_and_tune(dash_duo, dash_app, tmp_path):
     _screenshot(dash_duo, tmp_path)
     seen = {key: _select_controller(dash_duo, key) for key in CONTROLLER_KEYS}
     assert len(set(seen.values())) > 1, seen
-    # sliding mode is selected: type a new eps into the slider's entry box (found through
+    if CONTROLLER_KEYS[-1] != "smc":           # the registry ends with a kind of our own
+        _select_controller(dash_duo, "smc")
+    # the sliding mode is selected: type a new eps into the slider's entry box (found through
     # the public id #smc-epsilon, the element around the parameter's control)
     old_value = _text(dash_duo, READOUT)
     old_title = _graph_title(dash_duo, "response-graph")
@@ -171,7 +173,7 @@ def test_compare_view(dash_duo, dash_app):
     dash_duo.start_server(dash_app)
     until(lambda: "%" in _text(dash_duo, READOUT), timeout=30)
     dash_duo.find_element("#tabs").find_elements("css selector", "[role=tab], .tab")[1].click()
-    until(lambda: len(dash_duo.find_elements("#compare-table tbody tr")) == 4,
+    until(lambda: len(dash_duo.find_elements("#compare-table tbody tr")) == 5,
                       timeout=30)
     text = _text(dash_duo, "#compare-table")
     assert "Sliding mode" in text and "LQ servo" in text

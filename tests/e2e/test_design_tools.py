@@ -1,7 +1,6 @@
 """Real-browser tests of designing on the plots: handle drags, root-locus clicks, the loop
 views, the scorecard, pins and undo (issue 13).  Every wait is a bounded poll for a state
 or for a request the server recorded."""
-import json
 import time
 
 import pytest
@@ -10,7 +9,7 @@ from selenium.common.exceptions import StaleElementReferenceException
 
 from qcar_web.ui.designtools import COALESCE_S
 from qcar_web.ui.loopviews import LOOP_VIEWS
-from tests.helpers import commit_number, param_selector, record_updates
+from tests.helpers import commit_number, param_selector
 from tests.helpers import graph_title as _graph_title
 from tests.helpers import text_of as _text
 
@@ -19,22 +18,12 @@ READOUT = "#attenuation-value"
 GD = "document.getElementById('loop-graph').querySelector('.js-plotly-plot')"
 
 
-def _history_stamps(body, resp):
-    """The undo history's ``(now, t)`` in each answer that wrote it (``t``: the server's time
-    of the change, what the history's coalescing compares); None for the other requests."""
-    if "history-store.data" not in str(body.get("output", "")) or resp.status_code != 200:
-        return None
-    h = json.loads(resp.get_data()).get("response", {}).get("history-store", {}).get("data")
-    return (h.get("now") or "", h.get("t")) if isinstance(h, dict) else None
-
-
-def _past_coalescing(log, change: str) -> None:
-    """Wait until the history recorded the step whose link has ``change``, then until the
-    history's coalescing window after that step's time has passed (the server's clock, the
-    same as this process's): a change after this is an undo step of its own."""
-    until(lambda: any(change in now and t is not None for now, t in log), timeout=30)
-    stamp = next(t for now, t in log if change in now and t is not None)
-    time.sleep(max(0.0, stamp + COALESCE_S - time.time()) + 0.05)
+def _past_coalescing(duo, change: str) -> None:
+    """Wait until the page's link has ``change`` (the page writes the undo history with it,
+    assets/state_sync.js), then for the history's coalescing window: a change after this is
+    an undo step of its own."""
+    until(lambda: change in duo.driver.current_url, timeout=30)
+    time.sleep(COALESCE_S + 0.1)
 
 
 def _start(duo, app):
@@ -74,7 +63,6 @@ def _trace_names(duo, gid):
 
 
 def test_drag_a_pole_zero_handle_clamp_and_undo(dash_duo, dash_app):
-    history = record_updates(dash_app, _history_stamps)
     _start(dash_duo, dash_app)
     att_before = _text(dash_duo, READOUT)
     _view(dash_duo, "pz", "Pole-zero")
@@ -92,7 +80,7 @@ def test_drag_a_pole_zero_handle_clamp_and_undo(dash_duo, dash_app):
         "return s && Math.abs(s.xanchor - 30.0) < 1e-6;"), timeout=20)
     # beyond the parameter's range: clamped, with the state path's notice (a second drag, later
     # than the history's coalescing window, so it is an undo step of its own)
-    _past_coalescing(history, "ll-z2=30.0")
+    _past_coalescing(dash_duo, "ll-z2=30.0")
     i = _shape_index(dash_duo, "ll-z2")
     dash_duo.driver.execute_script(
         f"Plotly.relayout({GD}, {{['shapes[' + arguments[0] + '].xanchor']: 5e5}});", i)

@@ -5,7 +5,6 @@ from pathlib import Path
 import pytest
 from dash.testing.wait import until
 
-from tests.helpers import commit_number
 from tests.helpers import text_of as _text
 
 pytestmark = pytest.mark.browser
@@ -67,7 +66,9 @@ def test_time_cursor_moves_the_rule_viewer(dash_duo, dash_app):
     _open_fuzzy(dash_duo)
     before = _text(dash_duo, "#fuzzy-fired")
     assert before.startswith("t = 2.000 s")
-    commit_number(dash_duo, "#time-cursor-box input", "2.1")
+    # the cursor is a slider (its number box went with issue 27): set it as a drag does
+    dash_duo.driver.execute_script(
+        "window.dash_clientside.set_props('time-cursor', {value: 2.1});")
     until(lambda: _text(dash_duo, "#fuzzy-fired").startswith("t = 2.100 s"), timeout=20)
     after = _text(dash_duo, "#fuzzy-fired")
     fired = [line.split(":")[0] for line in after.splitlines()[1:]]

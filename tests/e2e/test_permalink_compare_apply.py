@@ -63,7 +63,7 @@ def test_tab_is_part_of_the_permalink(dash_duo, inline_app):
     dash_duo.start_server(inline_app)
     dash_duo.driver.get(dash_duo.server_url + "/?controller=smc&tab=compare")
     until(lambda: _selected_tab(dash_duo) == "Compare", timeout=30)
-    until(lambda: len(dash_duo.find_elements("#compare-table tbody tr")) == 4, timeout=30)
+    until(lambda: len(dash_duo.find_elements("#compare-table tbody tr")) == 5, timeout=30)
     assert "tab=compare" in dash_duo.find_element("#permalink").get_attribute("href")
     _tab(dash_duo, 2)
     until(lambda: "tab=studies" in _search(dash_duo), timeout=10)

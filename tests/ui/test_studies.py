@@ -321,21 +321,15 @@ def test_without_a_manager_studies_run_inline(tmp_path, monkeypatch):
     assert B.manager_of(app) is None and B.celery_app_of(app) is None
     client = app.server.test_client()
     client.get("/")
-    outs = ("study-graph.figure", "study-summary.children", "study-invalid.children",
-            "study-targets.data")
-    body = {"output": ".." + "...".join(outs) + "..",
-            "outputs": [dict(zip(("id", "property"), o.split("."), strict=True))
-                        for o in outs],
-            "inputs": [{"id": "study-run", "property": "n_clicks", "value": 1}],
-            "state": [{"id": "study-kind", "property": "value", "value": "ll-gain"},
-                      {"id": "study-low", "property": "value", "value": 5},
-                      {"id": "study-high", "property": "value", "value": 20},
-                      {"id": "study-points", "property": "value", "value": 3},
-                      {"id": "design-store", "property": "data", "value": None},
-                      {"id": "study-max-at-limit", "property": "value", "value": 60},
-                      {"id": "study-req-current", "property": "value", "value": 4},
-                      {"id": "study-req-attenuation", "property": "value", "value": 30}],
-            "changedPropIds": ["study-run.n_clicks"]}
+    from qcar_web.ui.dashreq import discover
+
+    cb = next(c for c in discover(client)
+              if "study-graph.figure" in c.output and c.listens_to("study-run", "n_clicks"))
+    body = cb.body({"study-run.n_clicks": 1, "study-kind.value": "ll-gain",
+                    "study-low.value": 5, "study-high.value": 20, "study-points.value": 3,
+                    "design-store.data": None, "study-max-at-limit.value": 60,
+                    "study-req-current.value": 4, "study-req-attenuation.value": 30},
+                   changed="study-run.n_clicks")
     r = client.post("/_dash-update-component", json=body)
     assert r.status_code == 200
     resp = r.get_json()["response"]

@@ -117,10 +117,12 @@ def class_bench(students: int = 60, seconds: float = 30.0, use_redis: bool = Fal
         for k in range(students):
             data = {"code": code, "role": "student", "student": secrets.token_urlsafe(16),
                     "seen": 0}
+            # the page's two polls on two connections (a browser keeps several open)
             c = _member(port, data, name=f"S{k:02d}", gain=round(3.0 + 0.2 * k, 3))
-            live = _callback(c, "room-live-store.data")
-            c.fire(live, ["room-live-poll.n_intervals"])      # its evaluation, made once
-            pupils.append((c, _callback(c, "room-board.children"), live))
+            lc = _member(port, data, name=f"S{k:02d}", gain=round(3.0 + 0.2 * k, 3))
+            live = _callback(lc, "room-live-store.data")
+            lc.fire(live, ["room-live-poll.n_intervals"])     # its evaluation, made once
+            pupils.append((c, lc, _callback(c, "room-board.children"), live))
         teacher = _member(port, {"code": code, "role": "teacher", "key": key, "seen": 0,
                                  "board": -1})
         grid = _callback(teacher, "room-live-store.data")
@@ -128,18 +130,18 @@ def class_bench(students: int = 60, seconds: float = 30.0, use_redis: bool = Fal
         def phase(with_live: bool) -> dict:
             stop = threading.Event()
             threads = []
-            for k, (c, push, live) in enumerate(pupils):
+            for k, (c, lc, push, live) in enumerate(pupils):
                 def fire_push(c=c, push=push):
                     c.fire(push, ["room-poll.n_intervals"])
                 threads.append(threading.Thread(target=_loop, daemon=True, args=(
                     fire_push, PUSH_S, stop, recorder("push"), (k % 10) / 10)))
                 if with_live:
-                    def fire_live(c=c, live=live, k=k):
+                    def fire_live(lc=lc, live=live, k=k):
                         if int(time.monotonic() / RENAME_S) % 2:       # renamed: a save
-                            c.values["room-name"]["value"] = f"S{k:02d}b"
+                            lc.values["room-name"]["value"] = f"S{k:02d}b"
                         else:
-                            c.values["room-name"]["value"] = f"S{k:02d}"
-                        c.fire(live, ["room-live-poll.n_intervals"])
+                            lc.values["room-name"]["value"] = f"S{k:02d}"
+                        lc.fire(live, ["room-live-poll.n_intervals"])
                     threads.append(threading.Thread(target=_loop, daemon=True, args=(
                         fire_live, LIVE_S, stop, recorder("live"), (k % 30) / 10)))
             if with_live:

@@ -52,7 +52,7 @@ from ..params import ALL_PARAMS
 from ..ui import dashreq, ids, state, views
 from .bench import bench, write_figures
 
-ROOT = Path(__file__).resolve().parent.parent
+ROOT = Path(__file__).resolve().parents[2]     # the repository (app.py, bench-results)
 
 
 # --- a minimal Dash client --------------------------------------------------------------------

@@ -154,8 +154,8 @@ def test_keyboard_tabs_tips_sliders_and_toolbars(dash_duo, dash_app):
     assert drv.switch_to.active_element == tabs[1]
     assert tabs[1].get_attribute("tabindex") == "0" and tabs[0].get_attribute("tabindex") == "-1"
     tabs[1].send_keys(Keys.END)
-    until(lambda: tabs[3].get_attribute("aria-selected") == "true", timeout=10)
-    tabs[3].send_keys(Keys.HOME)
+    until(lambda: tabs[-1].get_attribute("aria-selected") == "true", timeout=10)
+    tabs[-1].send_keys(Keys.HOME)
     until(lambda: tabs[0].get_attribute("aria-selected") == "true", timeout=10)
     # a tip is a focusable button described by its text, shown on keyboard focus
     tip = dash_duo.find_element("#ll-gain .tip")

@@ -211,6 +211,19 @@ def _lines(text: str) -> list[str]:
     return lines
 
 
+def _skipped(s: str, no: int, stated: dict) -> bool:
+    """Whether the stripped line ``s`` (number ``no``) is blank or a comment; a ``# units:``
+    comment's units go into ``stated``."""
+    if not s:
+        return True
+    if s.startswith("#"):
+        m = _UNITS_LINE.match(s)
+        if m:
+            stated.update(_units_line(m.group(1), no))
+        return True
+    return False
+
+
 def parse_csv(text: str, source: str = "") -> Record:
     """The :class:`Record` in CSV ``text`` (see :meth:`Record.from_csv`)."""
     if not isinstance(text, str):
@@ -223,12 +236,7 @@ def parse_csv(text: str, source: str = "") -> Record:
     start = len(lines)
     for no, raw in enumerate(lines, start=1):      # comments and blank lines, then the header
         s = raw.strip()
-        if not s:
-            continue
-        if s.startswith("#"):
-            m = _UNITS_LINE.match(s)
-            if m:
-                stated.update(_units_line(m.group(1), no))
+        if _skipped(s, no, stated):
             continue
         if s.count(",") >= MAX_COLUMNS:           # counted before the line is split
             raise RecordError(f"line {no}: the header names more than {MAX_COLUMNS} "
@@ -250,12 +258,7 @@ def parse_csv(text: str, source: str = "") -> Record:
         data_lines, data_no = [], []
         for no, raw in enumerate(body, start=start + 1):
             s = raw.strip()
-            if not s:
-                continue
-            if s.startswith("#"):
-                m = _UNITS_LINE.match(s)
-                if m:
-                    stated.update(_units_line(m.group(1), no))
+            if _skipped(s, no, stated):
                 continue
             data_lines.append(s)
             data_no.append(no)

@@ -93,9 +93,11 @@ def test_sweep_runs_in_the_celery_worker(dash_duo, celery_worker, celery_env, re
     assert redis_server.client.keys("qcar:study:*")
 
     # a job that raises inside the worker: its error is stored, the worker stays free
+    # one task per background callback (the study, the SIL run, the HIL run)
     names = [n for n in manager.handle.tasks
              if n.startswith("background_callback_")]
-    assert len(names) == 1, names
+    background_callbacks = [c for c in app.callback_map.values() if c.get("background")]
+    assert names and len(names) == len(set(names)) == len(background_callbacks), names
     result_key = "qcar-test-broken-job"
     client.send_task(names[0],
                      args=[result_key, result_key + "-progress", ["too", "few"], {}])

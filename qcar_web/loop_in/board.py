@@ -40,7 +40,8 @@ def build_board(controller, folder, numeric: str = "float") -> Path:
 
 def start_on_pty(args: list[str], timeout_s: float = 30.0) -> tuple[subprocess.Popen, str]:
     """Start a board emulator that makes a pseudo-terminal and prints ``ready <path>``:
-    ``(process, path)``.  The process ends when its standard input is closed."""
+    ``(process, path)``.  The process ends when its standard input is closed
+    (:func:`~.link.end_process`)."""
     import select
 
     proc = subprocess.Popen(args, stdin=subprocess.PIPE, stdout=subprocess.PIPE,
@@ -54,16 +55,3 @@ def start_on_pty(args: list[str], timeout_s: float = 30.0) -> tuple[subprocess.P
         raise LinkError(f"the board emulator did not start: {line.strip()} {err.strip()}")
     return proc, line.split(" ", 1)[1].strip()
 
-
-def stop(proc: subprocess.Popen, timeout_s: float = 10.0) -> None:
-    """Close the emulator's standard input and wait for it (killed if it does not end)."""
-    if proc.stdin is not None:
-        proc.stdin.close()
-    try:
-        proc.wait(timeout=timeout_s)
-    except subprocess.TimeoutExpired:
-        proc.kill()
-        proc.wait()
-    for f in (proc.stdout, proc.stderr):
-        if f is not None:
-            f.close()

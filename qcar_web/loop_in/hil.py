@@ -21,7 +21,7 @@ import numpy as np
 from ..simulation import Results, prepare_simulation
 from . import protocol as P
 from .bed import SteppedBed
-from .link import LinkError, LinkStats, goodbye, handshake
+from .link import CommandBook, LinkError, LinkStats, goodbye, handshake
 
 #: Edges of the timing histograms, s: 0, 50 us, ... 1 ms, then beyond.
 HIST_EDGES_S = (*np.round(np.arange(0, 21) * 50e-6, 9).tolist(), float("inf"))
@@ -99,13 +99,11 @@ def realtime(bed: SteppedBed, link, stats: LinkStats, deadline_s: float | None =
     reader = P.FrameReader(accept={P.HELLO_ACK, P.CMD, P.BYE_ACK})
     handshake(link, reader, period, bed.n, stats)
     n = bed.n
-    commands = np.full(n, np.nan)
-    applied = np.zeros(n)
+    book = CommandBook(n, inp.on)
     tick_late = np.zeros(n)
     rtt = np.full(n, np.nan)
     timing = Timing(period, deadline_s, tick_late, rtt)
-    on = inp.on
-    last_cmd, applied_prev, held = 0.0, 0.0, False
+    applied_prev = 0.0
     n_done, diverged = n, False
     t0 = time.perf_counter() + 0.01
     for k in range(n):
@@ -120,10 +118,8 @@ def realtime(bed: SteppedBed, link, stats: LinkStats, deadline_s: float | None =
             timing.missed_ticks += skipped
             t0 += skipped * period
         m = bed.sense(k)
-        flags = ((P.FLAG_ON if on[k] else 0) | (P.FLAG_FIRST if k == 0 else 0)
-                 | (P.FLAG_HELD if held else 0))
         sent = time.perf_counter()
-        link.write(P.meas(k, flags, m, applied_prev))
+        link.write(P.meas(k, book.flags(k), m, applied_prev))
         stats.sent += 1
         due = sent + deadline_s
         got = None
@@ -143,21 +139,9 @@ def realtime(bed: SteppedBed, link, stats: LinkStats, deadline_s: float | None =
                     waiting = False
             if time.perf_counter() >= due:
                 waiting = False
-        if got is None:
-            stats.lost += 1
-            stats.held_samples.append(k)
-            held = True
-        else:
+        if got is not None:
             rtt[k] = got.t_s - sent
-            stats.received += 1
-            stats.applied += 1
-            if got.fields[1] & P.STATUS_SATURATED:
-                stats.saturated += 1
-            last_cmd = got.fields[3]
-            commands[k] = last_cmd
-            held = False
-        applied[k] = last_cmd if on[k] else 0.0
-        applied_prev, ok = bed.actuate(k, applied[k])
+        applied_prev, ok = bed.actuate(k, book.settle(k, got, stats))
         if progress is not None and (k + 1) % progress_every == 0:
             stats.take_reader(reader)
             progress(k + 1, stats, timing)
@@ -173,7 +157,7 @@ def realtime(bed: SteppedBed, link, stats: LinkStats, deadline_s: float | None =
                 stats.late += 1
     goodbye(link, reader, n, stats)
     stats.take_reader(reader)
-    return n_done, diverged, commands, applied, timing
+    return n_done, diverged, book.commands, book.applied, timing
 
 
 def run_hil(controller, link, *, deadline_s: float | None = None, progress=None,

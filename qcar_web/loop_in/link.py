@@ -6,8 +6,11 @@ the bed (:class:`~qcar_web.loop_in.bed.SteppedBed`) against the controller's ans
 """
 from __future__ import annotations
 
+import subprocess
 import time
 from dataclasses import dataclass, field
+
+import numpy as np
 
 from . import protocol as P
 
@@ -62,6 +65,61 @@ class LinkStats:
                 "bad_header": self.bad_header, "junk_bytes": self.junk_bytes,
                 "saturated": self.saturated, "board_frames": self.board_frames,
                 "board_bad_frames": self.board_bad, "board_commands": self.board_cmds}
+
+
+class CommandBook:
+    """The commands of a run, sample by sample, as both runners keep them: the one received
+    for each sample (NaN where none came in time) and the one applied (N, before the bed's
+    current limit: the sample's own, the last one held, or 0 while switched off).
+
+    One place for the rule "no answer in time: hold the last command and count it lost",
+    so the lockstep and the real-time runner cannot drift apart.
+    """
+
+    def __init__(self, n: int, on: np.ndarray):
+        self.commands = np.full(n, np.nan)
+        self.applied = np.zeros(n)
+        self.on = on
+        self.last_cmd = 0.0
+        self.held = False
+
+    def flags(self, k: int) -> int:
+        """The flags of sample ``k``'s ``MEAS`` frame: on, first, held."""
+        return ((P.FLAG_ON if self.on[k] else 0) | (P.FLAG_FIRST if k == 0 else 0)
+                | (P.FLAG_HELD if self.held else 0))
+
+    def settle(self, k: int, got, stats: LinkStats) -> float:
+        """Account for sample ``k``'s answer (a ``CMD`` frame, or None when none came in
+        time) in ``stats``: the command to apply, N."""
+        if got is None:
+            stats.lost += 1
+            stats.held_samples.append(k)
+            self.held = True
+        else:
+            stats.received += 1
+            stats.applied += 1
+            if got.fields[1] & P.STATUS_SATURATED:
+                stats.saturated += 1
+            self.last_cmd = got.fields[3]
+            self.commands[k] = self.last_cmd
+            self.held = False
+        self.applied[k] = self.last_cmd if self.on[k] else 0.0
+        return float(self.applied[k])
+
+
+def end_process(proc: subprocess.Popen, timeout_s: float = 5.0) -> None:
+    """Close a controller program's standard input and wait for it (killed when it does not
+    end within ``timeout_s``); its pipes are closed."""
+    if proc.stdin is not None:
+        proc.stdin.close()
+    try:
+        proc.wait(timeout=timeout_s)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+        proc.wait()
+    for f in (proc.stdout, proc.stderr):
+        if f is not None:
+            f.close()
 
 
 def wait_frame(link, reader: P.FrameReader, ftype: int, timeout_s: float, pending: list):

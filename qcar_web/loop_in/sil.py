@@ -27,7 +27,15 @@ from ..export.hostmain import host_main
 from ..simulation import Results, prepare_simulation
 from . import protocol as P
 from .bed import SteppedBed
-from .link import LinkError, LinkStats, goodbye, handshake, wait_frame
+from .link import (
+    CommandBook,
+    LinkError,
+    LinkStats,
+    end_process,
+    goodbye,
+    handshake,
+    wait_frame,
+)
 from .transport import FdTransport, TcpTransport, tcp_listener
 
 CFLAGS = ("-std=c99", "-Wall", "-Wextra", "-Werror", "-pedantic", "-O2")
@@ -92,22 +100,15 @@ def lockstep(bed: SteppedBed, link, stats: LinkStats, timeout_s: float = ANSWER_
     (0 N while off; the last command held when none came within ``timeout_s``), actuate.
     ``progress(done, total)`` is called every ``progress_every`` samples.
     """
-    inp = bed.inp
     reader = P.FrameReader(accept={P.HELLO_ACK, P.CMD, P.BYE_ACK})
-    handshake(link, reader, inp.loop.dt_s, bed.n, stats)
-    commands = np.full(bed.n, np.nan)
-    applied = np.zeros(bed.n)
-    on = inp.on
+    handshake(link, reader, bed.inp.loop.dt_s, bed.n, stats)
+    book = CommandBook(bed.n, bed.inp.on)
     pending: list = []
-    last_cmd = 0.0
     applied_prev = 0.0
-    held = False
     n_done, diverged = bed.n, False
     for k in range(bed.n):
         m = bed.sense(k)
-        flags = ((P.FLAG_ON if on[k] else 0) | (P.FLAG_FIRST if k == 0 else 0)
-                 | (P.FLAG_HELD if held else 0))
-        link.write(P.meas(k, flags, m, applied_prev))
+        link.write(P.meas(k, book.flags(k), m, applied_prev))
         stats.sent += 1
         got = None
         while got is None:
@@ -118,20 +119,7 @@ def lockstep(bed: SteppedBed, link, stats: LinkStats, timeout_s: float = ANSWER_
                 got = f
             else:
                 stats.late += 1
-        if got is None:
-            stats.lost += 1
-            stats.held_samples.append(k)
-            held = True
-        else:
-            stats.received += 1
-            stats.applied += 1
-            if got.fields[1] & P.STATUS_SATURATED:
-                stats.saturated += 1
-            last_cmd = got.fields[3]
-            commands[k] = last_cmd
-            held = False
-        applied[k] = last_cmd if on[k] else 0.0
-        applied_prev, ok = bed.actuate(k, applied[k])
+        applied_prev, ok = bed.actuate(k, book.settle(k, got, stats))
         if progress is not None and (k + 1) % progress_every == 0:
             progress(k + 1, bed.n)
         if not ok:
@@ -139,7 +127,7 @@ def lockstep(bed: SteppedBed, link, stats: LinkStats, timeout_s: float = ANSWER_
             break
     goodbye(link, reader, bed.n, stats)
     stats.take_reader(reader)
-    return n_done, diverged, commands, applied
+    return n_done, diverged, book.commands, book.applied
 
 
 def run_sil(controller, *, transport: str = "pipe", numeric: str = "float",
@@ -185,16 +173,7 @@ def run_sil(controller, *, transport: str = "pipe", numeric: str = "float",
                 link.close()
             if srv is not None:
                 srv.close()
-            if proc.stdin is not None:
-                proc.stdin.close()
-            try:
-                proc.wait(timeout=5.0)
-            except subprocess.TimeoutExpired:
-                proc.kill()
-                proc.wait()
-            for f in (proc.stdout, proc.stderr):
-                if f is not None:
-                    f.close()
+            end_process(proc)
     res = bed.results(n_done, diverged)
     return LoopRun(res, stats, transport, numeric, commands[:n_done], applied[:n_done])
 

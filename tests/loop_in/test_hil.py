@@ -14,8 +14,9 @@ import numpy as np
 import pytest
 
 import qcar_web as qw
-from qcar_web.loop_in.board import build_board, start_on_pty, stop
+from qcar_web.loop_in.board import build_board, start_on_pty
 from qcar_web.loop_in.hil import HIST_EDGES_S, run_hil
+from qcar_web.loop_in.link import end_process
 from qcar_web.loop_in.sil import dac_codes
 from qcar_web.loop_in.transport import SerialTransport
 
@@ -37,7 +38,7 @@ def test_the_sketch_compiles_against_the_stub_and_closes_the_loop(tmp_path, nume
         run = run_hil(ctrl, link, duration_s=0.5, deadline_s=5.0)
     finally:
         link.close()
-        stop(proc)
+        end_process(proc, timeout_s=10.0)
     s = run.stats
     assert s.controller == "leadlag"
     assert s.numeric == ("float64" if numeric == "float" else "fixed-point")
@@ -65,7 +66,7 @@ def test_the_emulator_faults_are_the_statistics(tmp_path):
         run = run_hil(qw.LeadLag(), link, duration_s=1.0)
     finally:
         link.close()
-        stop(proc, timeout_s=30.0)
+        end_process(proc, timeout_s=30.0)
     log = json.loads(log_path.read_text())
     s, tm = run.stats, run.timing
     n = len(run.results.t)

@@ -351,6 +351,18 @@ NO_COMMUTATION_TABLE.setflags(write=False)
 # enters each of them as one product (:func:`_free_step`, :func:`_force_step`).
 
 @numba.njit(cache=True, fastmath=_FASTMATH, error_model='numpy', inline='always')
+def _measured_commutation(code, z_m, ap, comm_table):
+    """The commutation (cos, sin, u_max) at the LVDT's measured position: the row of
+    :func:`commutation_table` for its A/D ``code``, or computed from ``z_m`` (m) when the run
+    has no table.  The closed loop and the stepped bed both take it from here."""
+    n_codes = comm_table.shape[0]
+    if n_codes > 0:
+        i = min(max(int(code) + (n_codes - 1) // 2, 0), n_codes - 1)
+        return comm_table[i, CT_COS], comm_table[i, CT_SIN], comm_table[i, CT_U_MAX]
+    return _commutation(z_m, ap)
+
+
+@numba.njit(cache=True, fastmath=_FASTMATH, error_model='numpy', inline='always')
 def _row5(mat, r, x):
     """``mat[r] . x`` for the plant's 5-tuple ``x``, as a balanced sum."""
     return (((mat[r, 0] * x[0] + mat[r, 1] * x[1]) + (mat[r, 2] * x[2] + mat[r, 3] * x[3]))
@@ -605,8 +617,6 @@ def _compile_loop(ideal: bool, design_limit: bool, stage_kind: int):
         for j in range(N_PLANT):
             cf[0] += a_c[0, j] * gam[G_FORCE, j]
             cf[1] += a_c[1, j] * gam[G_FORCE, j]
-        n_codes = comm_table.shape[0]
-        half = (n_codes - 1) // 2
         x = (x0[0], x0[1], x0[2], x0[3], x0[4])
         q = x
         xc = np.zeros(nc)
@@ -625,12 +635,7 @@ def _compile_loop(ideal: bool, design_limit: bool, stage_kind: int):
             else:
                 m, code, ss = _sense(k, q, x[2], f_prev, fs_prev, r_k, a_c, b_c, cf, sp, kc,
                                      dt, ss, noise)
-                if n_codes > 0:
-                    i = min(max(int(code) + half, 0), n_codes - 1)
-                    comm = (comm_table[i, CT_COS], comm_table[i, CT_SIN],
-                            comm_table[i, CT_U_MAX])
-                else:
-                    comm = _commutation(m[2], ap)
+                comm = _measured_commutation(code, m[2], ap, comm_table)
             _store5(out_x, k, x)
             _store4(out_m, k, m)
             for j in range(nc):

@@ -18,9 +18,6 @@ import numpy as np
 from ..engine import (
     _FASTMATH,
     B_FORCE,
-    CT_COS,
-    CT_SIN,
-    CT_U_MAX,
     G_FORCE,
     N_PLANT,
     STATUS_DIVERGED,
@@ -31,6 +28,7 @@ from ..engine import (
     _force_step,
     _free_step,
     _ideal_measure,
+    _measured_commutation,
     _sense,
     new_outputs,
 )
@@ -86,13 +84,7 @@ def bed_sense(k, plant, ap, sp, run, ideal, st, kc, cf, out):
                              dt, ss, noise)
         for i in range(8):
             st[_SS + i] = ss[i]
-        n_codes = comm_table.shape[0]
-        if n_codes > 0:
-            half = (n_codes - 1) // 2
-            i = min(max(int(code) + half, 0), n_codes - 1)
-            comm = (comm_table[i, CT_COS], comm_table[i, CT_SIN], comm_table[i, CT_U_MAX])
-        else:
-            comm = _commutation(m[2], ap)
+        comm = _measured_commutation(code, m[2], ap, comm_table)
     for i in range(N_PLANT):
         out_x[k, i] = x[i]
         st[_P + i] = p[i]

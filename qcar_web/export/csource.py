@@ -86,6 +86,56 @@ def _sum(terms: list[str]) -> str:
     return " + ".join(terms) if terms else "0.0"
 
 
+def header_declarations(nc: int, period_literal: str, c_name: str, uses_state: bool, *,
+                        fixed: bool = False) -> str:
+    """The declarations of ``qcar_controller.h`` (from its include guard to the end), shared
+    by the float export and the fixed-point one (:mod:`.fixedpoint`): the loop's interface
+    is the same in both, so the host program and the sketch build against either.
+
+    ``period_literal``: the sample period as a C literal, s; ``fixed``: 32-bit words for the
+    state and ``qcar_saturated()``, else doubles."""
+    word, units = ("int32_t", "formats") if fixed else ("double", "units")
+    state = (f"{word} xc[QCAR_N_STATES];  /* controller state, {units} above */" if uses_state
+             else f"{word} unused;  /* a static controller has no state */")
+    numeric = "1  /* the numeric type: 0 double (binary64), 1 fixed-point */" if fixed else (
+        "0  /* the numeric type: 0 double (binary64), 1 fixed-point */")
+    include = "\n#include <stdint.h>\n" if fixed else ""
+    saturated = ("/* Whether a value saturated since the last call (then clears it). */\n"
+                 "int qcar_saturated(void);\n") if fixed else ""
+    return f"""#ifndef QCAR_CONTROLLER_H
+#define QCAR_CONTROLLER_H
+{include}
+#define QCAR_SAMPLE_PERIOD_S {period_literal}  /* the period the coefficients were made for, s */
+#define QCAR_N_STATES {nc}
+#define QCAR_N_MEAS {N_MEAS}
+#define QCAR_CONTROLLER_NAME "{c_name}"  /* the name the loop protocol's handshake sends */
+#define QCAR_NUMERIC {numeric}
+
+#ifdef __cplusplus
+extern "C" {{
+#endif
+
+typedef struct {{
+    {state}
+}} qcar_state;
+
+/* Put the controller at rest (every state 0), as at the start of a simulated run. */
+void qcar_init(qcar_state *s);
+/* One sample: the force command (N) for meas, then the state update with that command. */
+double qcar_step(qcar_state *s, const double meas[QCAR_N_MEAS]);
+/* The force command (N) for meas in the current state; the state is left as it is. */
+double qcar_output(const qcar_state *s, const double meas[QCAR_N_MEAS]);
+/* The state update with the force actually applied (N), e.g. after a current limit. */
+void qcar_update(qcar_state *s, const double meas[QCAR_N_MEAS], double applied_n);
+{saturated}
+#ifdef __cplusplus
+}}
+#endif
+
+#endif
+"""
+
+
 def c_source(controller, plant: QuarterCar = QuarterCar(), dt_s: float = 1e-3) -> dict:
     """C99 of the sampled ``controller``: ``{"qcar_controller.h": ..., "qcar_controller.c": ...}``.
 
@@ -211,39 +261,7 @@ def c_source(controller, plant: QuarterCar = QuarterCar(), dt_s: float = 1e-3) -
  * Output stage: {stage_doc}.
  * The result is the force command in N before any current limit.
  */
-#ifndef QCAR_CONTROLLER_H
-#define QCAR_CONTROLLER_H
-
-#define QCAR_SAMPLE_PERIOD_S {_num(dt_s)}  /* the period the coefficients were made for, s */
-#define QCAR_N_STATES {nc}
-#define QCAR_N_MEAS {N_MEAS}
-#define QCAR_CONTROLLER_NAME "{c_name}"  /* the name the loop protocol's handshake sends */
-#define QCAR_NUMERIC 0  /* the numeric type: 0 double (binary64), 1 fixed-point */
-
-#ifdef __cplusplus
-extern "C" {{
-#endif
-
-typedef struct {{
-    {"double xc[QCAR_N_STATES];  /* controller state, units above */" if uses_state
-     else "double unused;  /* a static controller has no state */"}
-}} qcar_state;
-
-/* Put the controller at rest (every state 0), as at the start of a simulated run. */
-void qcar_init(qcar_state *s);
-/* One sample: the force command (N) for meas, then the state update with that command. */
-double qcar_step(qcar_state *s, const double meas[QCAR_N_MEAS]);
-/* The force command (N) for meas in the current state; the state is left as it is. */
-double qcar_output(const qcar_state *s, const double meas[QCAR_N_MEAS]);
-/* The state update with the force actually applied (N), e.g. after a current limit. */
-void qcar_update(qcar_state *s, const double meas[QCAR_N_MEAS], double applied_n);
-
-#ifdef __cplusplus
-}}
-#endif
-
-#endif
-"""
+{header_declarations(nc, _num(dt_s), c_name, uses_state)}"""
     unused_out = "" if uses_state else "    (void)s;\n"
     if uses_state:
         unused_u = "" if np.any(loop.bu != 0.0) else "    (void)applied_n;\n"

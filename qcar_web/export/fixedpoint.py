@@ -36,7 +36,7 @@ from ..loopform import (
 from ..plant import QuarterCar
 from ..simulation import simulate
 from ..validation import check_range
-from .csource import HEADER, MEAS_DOC, SOURCE
+from .csource import HEADER, MEAS_DOC, SOURCE, header_declarations
 
 #: A signal's word holds this many times the largest value seen in the bed run.
 HEADROOM = 4.0
@@ -235,39 +235,7 @@ def c_source_fixed(controller, plant: QuarterCar = QuarterCar(), dt_s: float = 1
  * Coefficients: each its own Q format, listed in qcar_controller.c.
  * Output stage: {stage_doc}.
  */
-#ifndef QCAR_CONTROLLER_H
-#define QCAR_CONTROLLER_H
-
-#include <stdint.h>
-
-#define QCAR_SAMPLE_PERIOD_S ({float(dt_s)!r})
-#define QCAR_N_STATES {nc}
-#define QCAR_N_MEAS {N_MEAS}
-#define QCAR_CONTROLLER_NAME "{c_name}"
-#define QCAR_NUMERIC 1  /* fixed point */
-
-#ifdef __cplusplus
-extern "C" {{
-#endif
-
-typedef struct {{
-    {"int32_t xc[QCAR_N_STATES];  /* controller state, formats above */" if uses_state
-     else "int32_t unused;  /* a static controller has no state */"}
-}} qcar_state;
-
-void qcar_init(qcar_state *s);
-double qcar_step(qcar_state *s, const double meas[QCAR_N_MEAS]);
-double qcar_output(const qcar_state *s, const double meas[QCAR_N_MEAS]);
-void qcar_update(qcar_state *s, const double meas[QCAR_N_MEAS], double applied_n);
-/* Whether a value saturated since the last call (then clears it). */
-int qcar_saturated(void);
-
-#ifdef __cplusplus
-}}
-#endif
-
-#endif
-"""
+{header_declarations(nc, f"({float(dt_s)!r})", c_name, uses_state, fixed=True)}"""
     fm_list = ", ".join(_pow2(f) for f in fm)
     conv = ("    int32_t mq[QCAR_N_MEAS];\n    int i;\n"
             "    for (i = 0; i < QCAR_N_MEAS; ++i) mq[i] = qfromd(meas[i], MEAS_SCALE[i]);\n")

@@ -136,6 +136,31 @@ void qcar_update(qcar_state *s, const double meas[QCAR_N_MEAS], double applied_n
 """
 
 
+def interface_definitions(init_body: str, output_body: str, update_body: str) -> str:
+    """The definitions of ``qcar_init``, ``qcar_output``, ``qcar_update`` and ``qcar_step``
+    around their bodies (C lines, each ending in a newline), shared by the float and the
+    fixed-point export: ``qcar_step`` is always the output, then the update with it."""
+    return f"""void qcar_init(qcar_state *s)
+{{
+{init_body}}}
+
+double qcar_output(const qcar_state *s, const double meas[QCAR_N_MEAS])
+{{
+{output_body}}}
+
+void qcar_update(qcar_state *s, const double meas[QCAR_N_MEAS], double applied_n)
+{{
+{update_body}}}
+
+double qcar_step(qcar_state *s, const double meas[QCAR_N_MEAS])
+{{
+    const double u = qcar_output(s, meas);
+    qcar_update(s, meas, u);
+    return u;
+}}
+"""
+
+
 def c_source(controller, plant: QuarterCar = QuarterCar(), dt_s: float = 1e-3) -> dict:
     """C99 of the sampled ``controller``: ``{"qcar_controller.h": ..., "qcar_controller.c": ...}``.
 
@@ -274,6 +299,8 @@ def c_source(controller, plant: QuarterCar = QuarterCar(), dt_s: float = 1e-3) -
         init_body = "    s->unused = 0.0;\n"
     meas_used = any(meas_terms.values())
     unused_meas = "" if meas_used else "    (void)meas;\n"
+    definitions = interface_definitions(
+        init_body, unused_out + unused_meas + "\n".join(body) + "\n", update_body)
     source = f"""/* qcar_controller.c: {label} ({key}); see qcar_controller.h. */
 #include <math.h>
 #include "qcar_controller.h"
@@ -281,25 +308,6 @@ def c_source(controller, plant: QuarterCar = QuarterCar(), dt_s: float = 1e-3) -
 /* Coefficients (discrete, for QCAR_SAMPLE_PERIOD_S). */
 {chr(10).join(k.lines)}
 
-{table}void qcar_init(qcar_state *s)
-{{
-{init_body}}}
-
-double qcar_output(const qcar_state *s, const double meas[QCAR_N_MEAS])
-{{
-{unused_out}{unused_meas}{chr(10).join(body)}
-}}
-
-void qcar_update(qcar_state *s, const double meas[QCAR_N_MEAS], double applied_n)
-{{
-{update_body}}}
-
-double qcar_step(qcar_state *s, const double meas[QCAR_N_MEAS])
-{{
-    const double u = qcar_output(s, meas);
-    qcar_update(s, meas, u);
-    return u;
-}}
-"""
+{table}{definitions}"""
     return {HEADER: header, SOURCE: source}
 

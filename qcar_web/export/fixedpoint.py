@@ -36,7 +36,7 @@ from ..loopform import (
 from ..plant import QuarterCar
 from ..simulation import simulate
 from ..validation import check_range
-from .csource import HEADER, MEAS_DOC, SOURCE, header_declarations
+from .csource import HEADER, MEAS_DOC, SOURCE, header_declarations, interface_definitions
 
 #: A signal's word holds this many times the largest value seen in the bed run.
 HEADROOM = 4.0
@@ -250,6 +250,9 @@ def c_source_fixed(controller, plant: QuarterCar = QuarterCar(), dt_s: float = 1
     else:
         upd = "    (void)s;\n    (void)meas;\n    (void)applied_n;\n"
         init = "    s->unused = 0;\n"
+    definitions = interface_definitions(
+        "    qcar_sat_flag = 0;\n" + init,
+        out_unused + conv + "    (void)mq;\n" + "\n".join(body) + "\n", upd)
     source = f"""/* qcar_controller.c: {label} ({key}) in fixed point; see qcar_controller.h. */
 #include "qcar_controller.h"
 
@@ -308,26 +311,5 @@ int qcar_saturated(void)
     return s;
 }}
 
-void qcar_init(qcar_state *s)
-{{
-    qcar_sat_flag = 0;
-{init}}}
-
-double qcar_output(const qcar_state *s, const double meas[QCAR_N_MEAS])
-{{
-{out_unused}{conv}    (void)mq;
-{chr(10).join(body)}
-}}
-
-void qcar_update(qcar_state *s, const double meas[QCAR_N_MEAS], double applied_n)
-{{
-{upd}}}
-
-double qcar_step(qcar_state *s, const double meas[QCAR_N_MEAS])
-{{
-    const double u = qcar_output(s, meas);
-    qcar_update(s, meas, u);
-    return u;
-}}
-"""
+{definitions}"""
     return {HEADER: header, SOURCE: source}

@@ -186,9 +186,8 @@ def _variable(sections: dict, section: str, unit: str) -> tuple[float, tuple]:
     return hi, tuple(sets[k] for k in range(1, n + 1))
 
 
-def read_fis(text) -> FisRead:
-    """Parse ``.fis`` text into a :class:`FisRead`; ``ValueError`` names what is wrong
-    (the file's line, or the set or rule, through :class:`Fuzzy`'s own checks)."""
+def _text(text) -> str:
+    """The file's text, refused when empty or over the bounds (before any parsing)."""
     if isinstance(text, bytes):
         text = text.decode("utf-8", errors="replace")
     if not isinstance(text, str) or not text.strip():
@@ -197,11 +196,12 @@ def read_fis(text) -> FisRead:
         raise ValueError(f"the .fis file is longer than {MAX_FIS_CHARS} characters")
     if text.count("\n") >= MAX_FIS_LINES:
         raise ValueError(f"the .fis file has more than {MAX_FIS_LINES} lines")
-    secs = _sections(text)
-    if "System" not in secs:
-        raise ValueError("the file has no [System] section: not a .fis file")
-    kv = _keys("System", secs["System"])
-    notes = []
+    return text
+
+
+def _system_notes(kv: dict) -> list[str]:
+    """Check the [System] keys against eq. (20)'s Mamdani system with one input and one
+    output: the notes to show (what the file says that qcar-web computes otherwise)."""
     kind = _string(kv, "Type", "System").lower()
     if kind != "mamdani":
         raise ValueError(f"Type='{kind[:20]}': only Mamdani systems are read")
@@ -218,20 +218,23 @@ def read_fis(text) -> FisRead:
         raise ValueError(f"DefuzzMethod='{dfz[:20]}': eq. (20) is a centroid")
     agg = _string(kv, "AggMethod", "System", "max")
     if agg == "max":
-        notes.append("The file aggregates with max (AggMethod='max'); qcar-web computes the "
-                     "thesis's eq. (20), the centroid of the sum of the clipped sets "
-                     "(AggMethod='sum'): where two clipped output sets overlap the forces "
-                     "differ.")
-    elif agg != "sum":
+        return ["The file aggregates with max (AggMethod='max'); qcar-web computes the "
+                "thesis's eq. (20), the centroid of the sum of the clipped sets "
+                "(AggMethod='sum'): where two clipped output sets overlap the forces "
+                "differ."]
+    if agg != "sum":
         raise ValueError(f"AggMethod='{agg[:20]}': only 'sum' (eq. (20)) or 'max' are read")
-    di, inputs = _variable(secs, "Input1", "m/s")
-    d, outputs = _variable(secs, "Output1", "N")
+    return []
+
+
+def _rules(secs: dict, inputs: tuple, outputs: tuple) -> list[FuzzyRule]:
+    """The [Rules] section, each rule checked against the sets it names."""
     if "Rules" not in secs:
         raise ValueError("the file has no [Rules] section")
-    rules = []
     if len(secs["Rules"]) > MAX_RULES:
         raise ValueError(f"the [Rules] section has more than {MAX_RULES} rules, the most a "
                          "system may hold")
+    rules = []
     for no, line in secs["Rules"]:
         m = _RULE_LINE.match(line)
         if not m:
@@ -247,6 +250,20 @@ def read_fis(text) -> FisRead:
         if len(w) != 1:
             raise ValueError(f"line {no}: rule weight {m.group(3)[:20]!r} is not one number")
         rules.append(FuzzyRule(inputs[i - 1].name, outputs[o - 1].name, w[0]))
+    return rules
+
+
+def read_fis(text) -> FisRead:
+    """Parse ``.fis`` text into a :class:`FisRead`; ``ValueError`` names what is wrong
+    (the file's line, or the set or rule, through :class:`Fuzzy`'s own checks)."""
+    secs = _sections(_text(text))
+    if "System" not in secs:
+        raise ValueError("the file has no [System] section: not a .fis file")
+    kv = _keys("System", secs["System"])
+    notes = _system_notes(kv)
+    di, inputs = _variable(secs, "Input1", "m/s")
+    d, outputs = _variable(secs, "Output1", "N")
+    rules = _rules(secs, inputs, outputs)
     n = _int(kv, "NumRules", "System", MAX_RULES) if "NumRules" in kv else len(rules)
     if n != len(rules):
         raise ValueError(f"NumRules={n} but the [Rules] section has {len(rules)}")

@@ -161,6 +161,62 @@ double qcar_step(qcar_state *s, const double meas[QCAR_N_MEAS])
 """
 
 
+def _output_stage(loop: LoopForm, k: _Coefs, v0: str, v1: str, v0_unit: str
+                  ) -> tuple[list[str], str, str]:
+    """The C of the loop's output stage: ``(body lines of qcar_output, the force table's
+    definition or "", the stage's one-line description)``.  ``v0``, ``v1``: the C
+    expressions of the pre-outputs; the stage's constants are added to ``k``."""
+    table = ""
+    body = [f"    const double v0 = {v0};  /* linear part, {v0_unit} */"]
+    if loop.stage == STAGE_LINEAR:
+        stage_doc = "linear: the force command is v0"
+        body.append("    return v0;")
+    elif loop.stage == STAGE_TABLE:
+        y = loop.table_y_n
+        stage_doc = (f"lookup table: the force is the table of v0 (the fuzzy map), linear "
+                     f"between its {y.size} points, end values held outside")
+        k.add("QCAR_TABLE_X0_M_S", loop.table_x0, "table's first abscissa (v0), m/s")
+        k.add("QCAR_TABLE_DX_M_S", loop.table_dx, "table step, m/s")
+        k.lines.append("#define QCAR_TABLE_INV_DX_S_PER_M (1.0 / QCAR_TABLE_DX_M_S)"
+                       "  /* 1 / step, s/m */")
+        k.lines.append(f"#define QCAR_TABLE_POINTS {y.size}  /* table length */")
+        rows = [", ".join(_num(v)[1:-1] for v in y[i:i + 4]) for i in range(0, y.size, 4)]
+        table = ("/* Force table, N, at QCAR_TABLE_X0_M_S + i QCAR_TABLE_DX_M_S. */\n"
+                 "static const double QCAR_TABLE_FORCE_N[QCAR_TABLE_POINTS] = {\n    "
+                 + ",\n    ".join(rows) + "\n};\n\n")
+        body += ["    const double pos = (v0 - QCAR_TABLE_X0_M_S) * QCAR_TABLE_INV_DX_S_PER_M;",
+                 "    int i0;",
+                 "    double fr;",
+                 "    if (pos <= 0.0) return QCAR_TABLE_FORCE_N[0];",
+                 "    if (pos >= QCAR_TABLE_POINTS - 1) "
+                 "return QCAR_TABLE_FORCE_N[QCAR_TABLE_POINTS - 1];",
+                 "    i0 = (int)pos;",
+                 "    fr = pos - i0;",
+                 "    return QCAR_TABLE_FORCE_N[i0] + fr * (QCAR_TABLE_FORCE_N[i0 + 1] - "
+                 "QCAR_TABLE_FORCE_N[i0]);"]
+    else:
+        k.add("QCAR_SWITCH_GAIN_N", loop.switch_gain_n, "switching force amplitude, N")
+        k.add("QCAR_GUARD_EPS_M_S", loop.eps, "chattering guard width on s, m/s")
+        body.append(f"    const double sw = {v1};  /* switching function s, m/s */")
+        if loop.guard == GUARD_DEADBAND:
+            stage_doc = ("sliding mode, dead-band guard: v0 -/+ the switching force outside "
+                         "|s| <= eps, no control at all inside")
+            body += ["    if (sw > QCAR_GUARD_EPS_M_S) return v0 - QCAR_SWITCH_GAIN_N;",
+                     "    if (sw < -QCAR_GUARD_EPS_M_S) return v0 + QCAR_SWITCH_GAIN_N;",
+                     "    return 0.0;"]
+        elif loop.guard == GUARD_BOUNDARY and loop.eps > 0.0:
+            stage_doc = "sliding mode, boundary layer: v0 - switching force * sat(s / eps)"
+            body += ["    double sat = sw / QCAR_GUARD_EPS_M_S;",
+                     "    if (sat > 1.0) sat = 1.0;",
+                     "    if (sat < -1.0) sat = -1.0;",
+                     "    return v0 - QCAR_SWITCH_GAIN_N * sat;"]
+        else:
+            stage_doc = "sliding mode, sign: v0 - switching force * sgn(s)"
+            body += ["    const double sgn = sw > 0.0 ? 1.0 : (sw < 0.0 ? -1.0 : 0.0);",
+                     "    return v0 - QCAR_SWITCH_GAIN_N * sgn;"]
+    return body, table, stage_doc
+
+
 def c_source(controller, plant: QuarterCar = QuarterCar(), dt_s: float = 1e-3) -> dict:
     """C99 of the sampled ``controller``: ``{"qcar_controller.h": ..., "qcar_controller.c": ...}``.
 
@@ -216,56 +272,9 @@ def c_source(controller, plant: QuarterCar = QuarterCar(), dt_s: float = 1e-3) -
                                    f"{_ratio(units[r], unit)}") + f" * meas[{j}]")
         update.append(f"    next[{r}] = {_sum(terms)};")
     # the output stage
-    table = ""
     v0 = _sum(state_terms[0] + meas_terms[0])
-    body = [f"    const double v0 = {v0};  /* linear part, {out_units[0]} */"]
-    if loop.stage == STAGE_LINEAR:
-        stage_doc = "linear: the force command is v0"
-        body.append("    return v0;")
-    elif loop.stage == STAGE_TABLE:
-        y = loop.table_y_n
-        stage_doc = (f"lookup table: the force is the table of v0 (the fuzzy map), linear "
-                     f"between its {y.size} points, end values held outside")
-        k.add("QCAR_TABLE_X0_M_S", loop.table_x0, "table's first abscissa (v0), m/s")
-        k.add("QCAR_TABLE_DX_M_S", loop.table_dx, "table step, m/s")
-        k.lines.append("#define QCAR_TABLE_INV_DX_S_PER_M (1.0 / QCAR_TABLE_DX_M_S)"
-                       "  /* 1 / step, s/m */")
-        k.lines.append(f"#define QCAR_TABLE_POINTS {y.size}  /* table length */")
-        rows = [", ".join(_num(v)[1:-1] for v in y[i:i + 4]) for i in range(0, y.size, 4)]
-        table = ("/* Force table, N, at QCAR_TABLE_X0_M_S + i QCAR_TABLE_DX_M_S. */\n"
-                 "static const double QCAR_TABLE_FORCE_N[QCAR_TABLE_POINTS] = {\n    "
-                 + ",\n    ".join(rows) + "\n};\n\n")
-        body += ["    const double pos = (v0 - QCAR_TABLE_X0_M_S) * QCAR_TABLE_INV_DX_S_PER_M;",
-                 "    int i0;",
-                 "    double fr;",
-                 "    if (pos <= 0.0) return QCAR_TABLE_FORCE_N[0];",
-                 "    if (pos >= QCAR_TABLE_POINTS - 1) "
-                 "return QCAR_TABLE_FORCE_N[QCAR_TABLE_POINTS - 1];",
-                 "    i0 = (int)pos;",
-                 "    fr = pos - i0;",
-                 "    return QCAR_TABLE_FORCE_N[i0] + fr * (QCAR_TABLE_FORCE_N[i0 + 1] - "
-                 "QCAR_TABLE_FORCE_N[i0]);"]
-    else:
-        k.add("QCAR_SWITCH_GAIN_N", loop.switch_gain_n, "switching force amplitude, N")
-        k.add("QCAR_GUARD_EPS_M_S", loop.eps, "chattering guard width on s, m/s")
-        v1 = _sum(state_terms[1] + meas_terms[1])
-        body.append(f"    const double sw = {v1};  /* switching function s, m/s */")
-        if loop.guard == GUARD_DEADBAND:
-            stage_doc = ("sliding mode, dead-band guard: v0 -/+ the switching force outside "
-                         "|s| <= eps, no control at all inside")
-            body += ["    if (sw > QCAR_GUARD_EPS_M_S) return v0 - QCAR_SWITCH_GAIN_N;",
-                     "    if (sw < -QCAR_GUARD_EPS_M_S) return v0 + QCAR_SWITCH_GAIN_N;",
-                     "    return 0.0;"]
-        elif loop.guard == GUARD_BOUNDARY and loop.eps > 0.0:
-            stage_doc = "sliding mode, boundary layer: v0 - switching force * sat(s / eps)"
-            body += ["    double sat = sw / QCAR_GUARD_EPS_M_S;",
-                     "    if (sat > 1.0) sat = 1.0;",
-                     "    if (sat < -1.0) sat = -1.0;",
-                     "    return v0 - QCAR_SWITCH_GAIN_N * sat;"]
-        else:
-            stage_doc = "sliding mode, sign: v0 - switching force * sgn(s)"
-            body += ["    const double sgn = sw > 0.0 ? 1.0 : (sw < 0.0 ? -1.0 : 0.0);",
-                     "    return v0 - QCAR_SWITCH_GAIN_N * sgn;"]
+    v1 = _sum(state_terms[1] + meas_terms[1])
+    body, table, stage_doc = _output_stage(loop, k, v0, v1, out_units[0])
     uses_state = nc > 0
     meas_doc = "\n".join(f" *   meas[{j}] = {sym:8s} {doc}, {unit}"
                          for j, (sym, unit, doc) in enumerate(MEAS_DOC))

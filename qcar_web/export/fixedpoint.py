@@ -110,6 +110,37 @@ def _term(coef: str, fc: int, sig: str, fs: int, fout: int) -> str:
     return f"qshift((int64_t){coef} * (int64_t)({sig}), {sh})"
 
 
+def _accumulate(var: str, terms: list[str]) -> list[str]:
+    """C lines summing ``terms`` into the 64-bit ``var``, saturating at each step."""
+    return [f"    int64_t {var} = 0;", *(f"    {var} = qadd({var}, {t});" for t in terms)]
+
+
+def _state_update(loop: LoopForm, g: _Gen, names: tuple, fm: list, fx: list, fu: int
+                  ) -> list[str]:
+    """C lines of the state update ``next = bu u + ac xc + bc m`` in each state's format
+    (``fm``, ``fx``, ``fu``: the measurements', states' and force's fractional bits); the
+    coefficients are added to ``g``."""
+    nc = loop.n_states
+    update = []
+    for r in range(nc):
+        terms = []
+        if loop.bu[r] != 0.0:
+            c, fc = g.coef(f"QCAR_BU_{r}", loop.bu[r], f"state {r} per applied force")
+            terms.append(_term(c, fc, "uq", fu, fx[r]))
+        for j in range(nc):
+            if loop.ac[r, j] != 0.0:
+                c, fc = g.coef(f"QCAR_AC_{r}_{j}", loop.ac[r, j], f"state {r} per state {j}")
+                terms.append(_term(c, fc, f"s->xc[{j}]", fx[j], fx[r]))
+        for j in range(N_MEAS):
+            if loop.bc[r, j] != 0.0:
+                c, fc = g.coef(f"QCAR_BC_{r}_{j}", loop.bc[r, j], f"state {r} per meas[{j}]")
+                terms.append(_term(c, fc, f"mq[{j}]", fm[j], fx[r]))
+        update += [f"    {{  /* state {r}: {names[r]}, Q.{fx[r]} */"]
+        update += ["    " + line for line in _accumulate("a", terms)]
+        update += [f"        next[{r}] = qsat32(a);", "    }"]
+    return update
+
+
 def c_source_fixed(controller, plant: QuarterCar = QuarterCar(), dt_s: float = 1e-3,
                    ranges: dict | None = None) -> dict:
     """C99 of the sampled ``controller`` in Q-format integers (module docstring):
@@ -140,12 +171,7 @@ def c_source_fixed(controller, plant: QuarterCar = QuarterCar(), dt_s: float = 1
                 terms.append(_term(c, fc, f"mq[{j}]", fm[j], fout))
         return terms
 
-    def acc(var: str, terms: list[str]) -> list[str]:
-        out = [f"    int64_t {var} = 0;"]
-        out += [f"    {var} = qadd({var}, {t});" for t in terms]
-        return out
-
-    body = [*acc("a0", linear(0, fv0)), "    const int32_t v0 = qsat32(a0);"]
+    body = [*_accumulate("a0", linear(0, fv0)), "    const int32_t v0 = qsat32(a0);"]
     if loop.stage == STAGE_LINEAR:
         stage_doc = "linear: the force command is v0"
         body += [f"    return qtod(qsat32(qshift((int64_t)v0, {fv0 - fu})), {_pow2(-fu)});"]
@@ -171,7 +197,7 @@ def c_source_fixed(controller, plant: QuarterCar = QuarterCar(), dt_s: float = 1
                  "((int64_t)QCAR_TABLE_FORCE[i0 + 1] - QCAR_TABLE_FORCE[i0]), "
                  f"{POS_FRAC})), {_pow2(-fu)});"]
     else:
-        body += [*acc("a1", linear(1, fv1)), "    const int32_t sw = qsat32(a1);"]
+        body += [*_accumulate("a1", linear(1, fv1)), "    const int32_t sw = qsat32(a1);"]
         gain = _q(loop.switch_gain_n, fu)
         eps = _q(loop.eps, fv1)
         g.defs.append(f"#define QCAR_SWITCH_GAIN ((int64_t){gain})  /* N, Q.{fu} */")
@@ -198,24 +224,7 @@ def c_source_fixed(controller, plant: QuarterCar = QuarterCar(), dt_s: float = 1
             body += [f"    if (sw > 0) return qtod(qsat32(u0 - QCAR_SWITCH_GAIN), {_pow2(-fu)});",
                      f"    if (sw < 0) return qtod(qsat32(u0 + QCAR_SWITCH_GAIN), {_pow2(-fu)});",
                      f"    return qtod(qsat32(u0), {_pow2(-fu)});"]
-    # the state update
-    update = []
-    for r in range(nc):
-        terms = []
-        if loop.bu[r] != 0.0:
-            c, fc = g.coef(f"QCAR_BU_{r}", loop.bu[r], f"state {r} per applied force")
-            terms.append(_term(c, fc, "uq", fu, fx[r]))
-        for j in range(nc):
-            if loop.ac[r, j] != 0.0:
-                c, fc = g.coef(f"QCAR_AC_{r}_{j}", loop.ac[r, j], f"state {r} per state {j}")
-                terms.append(_term(c, fc, f"s->xc[{j}]", fx[j], fx[r]))
-        for j in range(N_MEAS):
-            if loop.bc[r, j] != 0.0:
-                c, fc = g.coef(f"QCAR_BC_{r}_{j}", loop.bc[r, j], f"state {r} per meas[{j}]")
-                terms.append(_term(c, fc, f"mq[{j}]", fm[j], fx[r]))
-        update += [f"    {{  /* state {r}: {names[r]}, Q.{fx[r]} */"]
-        update += ["    " + line for line in acc("a", terms)]
-        update += [f"        next[{r}] = qsat32(a);", "    }"]
+    update = _state_update(loop, g, names, fm, fx, fu)
     meas_doc = "\n".join(f" *   meas[{j}] = {sym:8s} {unit:4s} Q.{fm[j]}  "
                          f"(|max| {rng['meas'][j]:.3g} in the bed run)"
                          for j, (sym, unit, _) in enumerate(MEAS_DOC))

@@ -238,6 +238,38 @@ def _param_value(controller, name: str) -> float:
                  else getattr(controller, name))
 
 
+def _log_bounds(bounds: dict, names: list) -> tuple[np.ndarray, np.ndarray]:
+    """The search box in log: ``(log low, log high)`` per name; ``ValueError`` unless every
+    pair is positive with low < high."""
+    with np.errstate(divide="ignore", invalid="ignore"):
+        lo = np.log([bounds[n][0] for n in names])
+        hi = np.log([bounds[n][1] for n in names])
+    if np.any(~np.isfinite(lo)) or np.any(~np.isfinite(hi)) or np.any(hi <= lo):
+        raise ValueError("autotune bounds must be positive (low, high) pairs with low < high")
+    return lo, hi
+
+
+def _penalized(constraint: Constraint, p) -> float:
+    """The search's objective: the attenuation, %, less 100 per unit of the constraint's
+    violation (200 for a run that is invalid: unstable or diverged)."""
+    v = constraint.violation(p)
+    return p.attenuation_pct - (200.0 if math.isinf(v) else 100.0 * v)
+
+
+def _seed_point(seed: dict, names: list, start_x: np.ndarray, lo: np.ndarray,
+                hi: np.ndarray) -> np.ndarray:
+    """A seed design as a point of the log search box: the start where the seed says
+    nothing, its values clipped into the box."""
+    unknown = set(seed) - set(names)
+    if unknown:
+        raise ValueError(f"seed parameter(s) {sorted(unknown)} are not tuned")
+    x = start_x.copy()
+    for i, n in enumerate(names):
+        if n in seed:
+            x[i] = np.clip(np.log(float(seed[n])), lo[i], hi[i])
+    return x
+
+
 def autotune(controller, bounds: dict, constraint: Constraint | None = None,
              max_evals: int = 60, seeds=(), progress=None, current_limit_a=None,
              **sim_kwargs) -> TuneResult:
@@ -266,10 +298,7 @@ def autotune(controller, bounds: dict, constraint: Constraint | None = None,
     _check_size(max_evals)
     _check_size(len(seeds) + 1)
     names = list(bounds)
-    lo = np.log([bounds[n][0] for n in names])
-    hi = np.log([bounds[n][1] for n in names])
-    if np.any(~np.isfinite(lo)) or np.any(~np.isfinite(hi)) or np.any(hi <= lo):
-        raise ValueError("autotune bounds must be positive (low, high) pairs with low < high")
+    lo, hi = _log_bounds(bounds, names)
 
     def x_of(ctrl):
         return np.clip(np.log([_param_value(ctrl, n) for n in names]), lo, hi)
@@ -296,23 +325,13 @@ def autotune(controller, bounds: dict, constraint: Constraint | None = None,
         ctrl = build(x)
         return consider(ctrl, evaluate(ctrl, **sim_kwargs))
 
-    def score(p):
-        v = constraint.violation(p)
-        return p.attenuation_pct - (200.0 if math.isinf(v) else 100.0 * v)
-
     start_ctrl, start_point = consider(controller, evaluate(controller, **sim_kwargs))
-    candidates = [(score(start_point), start_x)]
+    candidates = [(_penalized(constraint, start_point), start_x)]
     seed_best = None
     for s in seeds:
-        unknown = set(s) - set(names)
-        if unknown:
-            raise ValueError(f"seed parameter(s) {sorted(unknown)} are not tuned")
-        x = start_x.copy()
-        for i, n in enumerate(names):
-            if n in s:
-                x[i] = np.clip(np.log(float(s[n])), lo[i], hi[i])
+        x = _seed_point(s, names, start_x, lo, hi)
         ctrl, p = run(x)
-        candidates.append((score(p), x))
+        candidates.append((_penalized(constraint, p), x))
         if constraint.admits(p) and (seed_best is None
                                      or p.attenuation_pct > seed_best[1].attenuation_pct):
             seed_best = ({n: _param_value(ctrl, n) for n in names}, p)
@@ -325,7 +344,7 @@ def autotune(controller, bounds: dict, constraint: Constraint | None = None,
         _, p = run(x)
         if progress is not None:
             progress(evals[0], total)
-        return -score(p)
+        return -_penalized(constraint, p)
 
     x0 = max(candidates, key=lambda c: c[0])[1]
     minimize(cost, x0, method="Nelder-Mead",

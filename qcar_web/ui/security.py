@@ -307,9 +307,68 @@ def _error(status: int, message: str, headers=None):
     return Response(body, status=status, mimetype="application/json", headers=headers)
 
 
+def _update_body_problem(request, shape_of, known_callbacks: bool):
+    """The answer refusing a callback request's body (size, depth, JSON, shape), or None when
+    it may go on to Dash.  ``shape_of(output)``: the callback's expected shape (None when
+    unknown); ``known_callbacks``: whether the app's callbacks are known (an unknown output
+    is then refused)."""
+    request.max_content_length = UPDATE_BODY_BYTES   # before the body is read (Flask 3.1)
+    raw = request.get_data(cache=True)
+    if len(raw) > UPDATE_BODY_BYTES:
+        return _error(413, f"Request body larger than {UPDATE_BODY_BYTES // (1024 * 1024)} "
+                           f"MB.")
+    if json_depth(raw) > MAX_JSON_DEPTH:          # the bytes, not a decoded copy
+        return _error(400, f"Bad request: the body nests deeper than {MAX_JSON_DEPTH} "
+                           "levels.")
+    try:
+        body = request.get_json(silent=False)  # cached for Dash's dispatch
+    except RecursionError:
+        return _error(400, "Bad request: the JSON nests too deeply.")
+    reason = _bad_update_body(body)
+    if reason:
+        return _error(400, f"Bad request: {reason}.")
+    shape = shape_of(body["output"])
+    if shape is None and known_callbacks:
+        return _error(404, "No such callback.")
+    reason = callshape.body_problem(body, shape) if shape is not None else None
+    if reason:
+        return _error(400, f"Bad request: {reason}.")
+    return None
+
+
+def _error_answer(exc, request, logger):
+    """The JSON answer for ``exc`` raised while serving ``request``: the HTTP error's own
+    status with a sentence, 404 for a bad resource or an unknown callback, 400 for input
+    nested too deeply, else a logged 500 that says nothing of the inside."""
+    from dash.exceptions import DependencyException, InvalidResourceError
+
+    if isinstance(exc, HTTPException):
+        if exc.code is None or exc.code < 400:
+            return exc
+        extra = {}
+        allow = exc.get_response().headers.get("Allow") if exc.code == 405 else None
+        if allow:
+            extra["Allow"] = allow
+        message = exc.name
+        if exc.code == 413:
+            cap = request.max_content_length or MAX_BODY_BYTES
+            message = f"Request body larger than {cap // (1024 * 1024)} MB."
+        elif isinstance(exc, BadRequest) and exc.code == 400:
+            message = "Bad request: the body is not valid JSON or not well-formed."
+        return _error(exc.code, message, extra)
+    if isinstance(exc, (DependencyException, InvalidResourceError)):
+        return _error(404, "Not found.")  # a bad component-suite path: no log noise
+    if isinstance(exc, RecursionError):
+        return _error(400, "Bad request: the input nests too deeply.")
+    if isinstance(exc, KeyError) and "Callback function not found" in str(exc):
+        return _error(404, "No such callback.")
+    logger.exception("unhandled exception on %s %s", request.method, request.path)
+    return _error(500, "Internal error: the request could not be processed.")
+
+
 def install(server) -> None:
     """Harden the Flask ``server`` (see the module docstring); call once, after the callbacks."""
-    from dash.exceptions import DependencyException, InvalidResourceError
+    from dash.exceptions import InvalidResourceError
     from flask import request
 
     server.config["MAX_CONTENT_LENGTH"] = MAX_BODY_BYTES
@@ -338,54 +397,12 @@ def install(server) -> None:
             return _error(*refused)
         if not request.path.endswith(UPDATE_PATH_SUFFIX):
             return None
-        request.max_content_length = UPDATE_BODY_BYTES   # before the body is read (Flask 3.1)
-        raw = request.get_data(cache=True)
-        if len(raw) > UPDATE_BODY_BYTES:
-            return _error(413, f"Request body larger than {UPDATE_BODY_BYTES // (1024 * 1024)} "
-                               f"MB.")
-        if json_depth(raw) > MAX_JSON_DEPTH:          # the bytes, not a decoded copy
-            return _error(400, f"Bad request: the body nests deeper than {MAX_JSON_DEPTH} "
-                               "levels.")
-        try:
-            body = request.get_json(silent=False)  # cached for Dash's dispatch
-        except RecursionError:
-            return _error(400, "Bad request: the JSON nests too deeply.")
-        reason = _bad_update_body(body)
-        if reason:
-            return _error(400, f"Bad request: {reason}.")
-        shape = shape_of(body["output"])
-        if shape is None and dash_app is not None:
-            return _error(404, "No such callback.")
-        reason = callshape.body_problem(body, shape) if shape is not None else None
-        if reason:
-            return _error(400, f"Bad request: {reason}.")
-        return None
+        return _update_body_problem(request, shape_of, dash_app is not None)
 
     @server.errorhandler(InvalidResourceError)  # replaces Dash's, which echoes the path as HTML
     @server.errorhandler(Exception)
     def _handle_any(exc):
-        if isinstance(exc, HTTPException):
-            if exc.code is None or exc.code < 400:
-                return exc
-            extra = {}
-            allow = exc.get_response().headers.get("Allow") if exc.code == 405 else None
-            if allow:
-                extra["Allow"] = allow
-            message = exc.name
-            if exc.code == 413:
-                cap = request.max_content_length or MAX_BODY_BYTES
-                message = f"Request body larger than {cap // (1024 * 1024)} MB."
-            elif isinstance(exc, BadRequest) and exc.code == 400:
-                message = "Bad request: the body is not valid JSON or not well-formed."
-            return _error(exc.code, message, extra)
-        if isinstance(exc, (DependencyException, InvalidResourceError)):
-            return _error(404, "Not found.")  # a bad component-suite path: no log noise
-        if isinstance(exc, RecursionError):
-            return _error(400, "Bad request: the input nests too deeply.")
-        if isinstance(exc, KeyError) and "Callback function not found" in str(exc):
-            return _error(404, "No such callback.")
-        server.logger.exception("unhandled exception on %s %s", request.method, request.path)
-        return _error(500, "Internal error: the request could not be processed.")
+        return _error_answer(exc, request, server.logger)
 
     @server.after_request
     def _add_headers(response):

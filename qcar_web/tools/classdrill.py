@@ -18,11 +18,15 @@ and meanwhile: one gunicorn worker of instance A is killed (SIGKILL) during the 
 rooms Redis is restarted once (SIGTERM, then the same port and folder: its append-only file
 brings the room back) between the push and the submissions, and ``slow`` connections send a
 request body to nginx at one byte a second for the whole drill while a probe loads the page
-every 0.5 s.
+every 0.5 s.  A celery worker (prefork, as compose's ``worker``) serves the studies; after
+the class, each instance asked by its own port (:mod:`.crosshost`): a study started on A is
+polled to its end and a second one cancelled through B, a permalink made on A opens with the
+same design on B, and two pages, one on each instance, run the same study at once.
 
 Writes ``bench-results/classdrill.json``: joined, pushes received, acknowledged submissions
 and those on the board, every 5xx with its time against the kill, the probe's page loads
-(max, p95) while the slow bodies were held, and the phases' durations.  Asserts nothing.
+(max, p95) while the slow bodies were held, the phases' durations and ``several_hosts``
+(:func:`.crosshost.run`'s outcome).  Asserts nothing.
 """
 from __future__ import annotations
 
@@ -42,7 +46,7 @@ import time
 from pathlib import Path
 
 from ..ui import dashreq
-from . import perf
+from . import crosshost, perf
 
 #: The repository (app.py, deploy/, bench-results/).
 ROOT = Path(__file__).resolve().parents[2]
@@ -128,6 +132,29 @@ def gunicorn(folder: Path, name: str, env: dict) -> tuple[Proc, int]:
     p = Proc(name, [sys.executable, "-m", "gunicorn", "-c", "gunicorn.conf.py", "-b",
                     f"127.0.0.1:{port}", "app:server"], env=env, cwd=ROOT, folder=folder)
     return p, port
+
+
+def celery_worker(folder: Path, env: dict) -> Proc:
+    """``celery -A app:celery_app worker`` (prefork, one child: a cancel stops the running
+    study) on ``env``'s ``REDIS_URL``, as docker-compose.yml's ``worker``."""
+    celery = str(Path(sys.executable).with_name("celery"))
+    return Proc("celery-worker", [celery, "-A", "app:celery_app", "worker", "--pool=prefork",
+                                  "--concurrency=1", "--without-gossip", "--without-mingle",
+                                  "--loglevel=INFO", "-n", f"classdrill-{os.getpid()}@127.0.0.1"],
+                env=dict(env, QCAR_WARMUP="0"), cwd=ROOT, folder=folder)
+
+
+def wait_worker(redis_url: str, proc: Proc, timeout_s: float):
+    """Until the worker answers a ping."""
+    from ..ui.background import make_celery
+
+    client = make_celery(redis_url)
+    deadline = time.monotonic() + timeout_s
+    while not client.control.ping(timeout=0.5):
+        if proc.proc.poll() is not None or time.monotonic() > deadline:
+            client.close()
+            raise RuntimeError(f"the celery worker did not start:\n{proc.log_tail()}")
+    return client
 
 
 def nginx_conf(folder: Path, port: int, upstreams: list[int]) -> Path:
@@ -273,7 +300,8 @@ def drill(students: int = 40, slow: int = 10) -> dict:
         env.pop("QCAR_COMPRESS", None)
         a, a_port = gunicorn(folder, "gunicorn-a", env)
         b, b_port = gunicorn(folder, "gunicorn-b", env)
-        procs += [a, b]
+        worker = celery_worker(folder, env)
+        procs += [a, b, worker]
         nginx_port = _free_port()
         conf = nginx_conf(folder, nginx_port, [a_port, b_port])
         nginx_bin = shutil.which("nginx") or "/usr/sbin/nginx"
@@ -284,6 +312,7 @@ def drill(students: int = 40, slow: int = 10) -> dict:
         for port in (a_port, b_port):
             perf.wait_http(port, timeout_s=READY_TIMEOUT_S)
         _wait_port(nginx_port, ng, 30)
+        celery_client = wait_worker(env["REDIS_URL"], worker, READY_TIMEOUT_S)
         out["startup_s"] = time.monotonic() - t_start
         base = f"http://127.0.0.1:{nginx_port}"
         cbs = dashreq.from_json(requests.get(base + "/_dash-dependencies", timeout=30).json(),
@@ -435,6 +464,15 @@ def drill(students: int = 40, slow: int = 10) -> dict:
         out["latency_s"] = {k: {"n": len(v), "p50": _pct(v, 50), "p95": _pct(v, 95),
                                 "max": max(v)} for k, v in by_kind.items()}
         out["drill_s"] = t_end
+
+        # 4. several hosts, each instance by its own port: a study started on A is polled and
+        # cancelled on B, a permalink made on A opens on B (after the class: its figures
+        # above are the class's alone)
+        out["several_hosts"] = crosshost.run(
+            crosshost.HttpHost(f"http://127.0.0.1:{a_port}", REQUEST_TIMEOUT_S),
+            crosshost.HttpHost(f"http://127.0.0.1:{b_port}", REQUEST_TIMEOUT_S),
+            timeout_s=PHASE_TIMEOUT_S, celery_client=celery_client)
+        celery_client.close()
         return out
     finally:
         for p in reversed(procs):
@@ -471,6 +509,10 @@ def main(argv=None) -> int:
           f"5xx {len(res['errors_5xx'])} ({len(res['errors_5xx_outside_kill'])} outside the "
           f"kill); page probe under {res['slow_body_connections']} slow bodies: max "
           f"{sb['probe_max_s']:.2f} s, {sb['probe_over_2s']} over 2 s")
+    sh = res["several_hosts"]
+    print("several hosts: " + ", ".join(f"{k} {sh.get(k)}" for k in (
+        "study_polled_on_b", "study_cancelled_on_b", "permalink_on_b",
+        "twin_studies_answered", "error") if k in sh))
     return 0
 
 

@@ -9,11 +9,19 @@
   ``celery -A app:celery_app worker`` (``app.celery_app`` is :func:`celery_app_of` the app);
   the same workers run the chunks of a large Monte Carlo study
   (:func:`qcar_web.batch.monte_carlo_celery`, task ``qcar_web.monte_carlo_chunk``).
+
+Either way every Run gets a result key of its own (:class:`OneKeyPerRun`): Dash derives the
+key from the callback's arguments, so two pages pressing Run on the same study at once (a
+class on the default study) shared one key, and the first page to read the result deleted it:
+the other page's study ended with nothing shown.
 """
 from __future__ import annotations
 
 import logging
 import os
+import secrets
+
+import dash
 
 from .cache import per_user_dir
 
@@ -50,6 +58,21 @@ def make_celery(redis_url: str):
     return app
 
 
+class OneKeyPerRun:
+    """A background manager whose result keys are random, one per Run (the module doc)."""
+
+    def build_cache_key(self, fn, args, cache_args_to_ignore, triggered):
+        return secrets.token_hex(32)
+
+
+class CeleryManager(OneKeyPerRun, dash.CeleryManager):
+    """``dash.CeleryManager`` with one result key per Run."""
+
+
+class DiskcacheManager(OneKeyPerRun, dash.DiskcacheManager):
+    """``dash.DiskcacheManager`` with one result key per Run."""
+
+
 def make_manager(environ=None):
     """The background-callback manager the environment asks for (see the module doc).
 
@@ -57,11 +80,9 @@ def make_manager(environ=None):
     ``multiprocess``, ``psutil``) are missing: the studies then run inline.
     """
     environ = os.environ if environ is None else environ
-    import dash
-
     url = environ.get("REDIS_URL", "").strip()
     if url:
-        return dash.CeleryManager(make_celery(url), expire=RESULT_EXPIRES_S)
+        return CeleryManager(make_celery(url), expire=RESULT_EXPIRES_S)
     try:
         import diskcache
 
@@ -69,7 +90,7 @@ def make_manager(environ=None):
 
         directory = private_dir(environ.get("QCAR_JOBS_DIR") or default_jobs_dir(),
                                 "QCAR_JOBS_DIR")
-        return dash.DiskcacheManager(diskcache.Cache(directory), expire=RESULT_EXPIRES_S)
+        return DiskcacheManager(diskcache.Cache(directory), expire=RESULT_EXPIRES_S)
     except ImportError as exc:
         log.warning("background studies run inline (no background manager: %s)", exc)
         return None
@@ -91,7 +112,5 @@ def manager_of(app):
 
 def celery_app_of(app):
     """The Celery app behind ``app``'s background manager, or None (no ``REDIS_URL``)."""
-    import dash
-
     manager = manager_of(app)
     return manager.handle if isinstance(manager, dash.CeleryManager) else None

@@ -1,5 +1,6 @@
 """End to end through Celery: Debian's redis-server, a real ``celery -A app:celery_app worker``
 subprocess, and the dashboard (created under ``REDIS_URL``) running a sweep from the browser."""
+import contextlib
 import json
 import os
 import signal
@@ -28,20 +29,21 @@ def celery_env(redis_server, tmp_path, monkeypatch):
     return env
 
 
-@pytest.fixture
-def celery_worker(celery_env, tmp_path):
-    """``celery -A app:celery_app worker --pool=solo`` on the test's Redis; stopped at the end."""
-    log_path = tmp_path / "worker.log"
+@contextlib.contextmanager
+def running_worker(env: dict, log_path: Path, pool: str = "solo"):
+    """``celery -A app:celery_app worker --pool=POOL --concurrency=1`` on ``env``'s Redis
+    until the block ends; yields ``(process, celery client, log path)``.  ``prefork``: the
+    task runs in a child process, so a cancel (revoke with terminate) stops it mid-run."""
     log = open(log_path, "w")
     proc = subprocess.Popen(
-        [CELERY, "-A", "app:celery_app", "worker", "--pool=solo", "--concurrency=1",
+        [CELERY, "-A", "app:celery_app", "worker", f"--pool={pool}", "--concurrency=1",
          "--without-gossip", "--without-mingle", "--without-heartbeat", "--loglevel=INFO",
-         "-n", f"qcar-test-{os.getpid()}@127.0.0.1"],
-        cwd=ROOT, env={**os.environ, **celery_env}, stdout=log, stderr=subprocess.STDOUT,
+         "-n", f"qcar-test-{os.getpid()}-{pool}@127.0.0.1"],
+        cwd=ROOT, env={**os.environ, **env}, stdout=log, stderr=subprocess.STDOUT,
         start_new_session=True)
     from qcar_web.ui.background import make_celery
 
-    client = make_celery(celery_env["REDIS_URL"])
+    client = make_celery(env["REDIS_URL"])
     deadline = time.monotonic() + 90.0
     try:
         while not client.control.ping(timeout=0.5):
@@ -59,6 +61,13 @@ def celery_worker(celery_env, tmp_path):
                 proc.wait(timeout=10)
         log.close()
         client.close()
+
+
+@pytest.fixture
+def celery_worker(celery_env, tmp_path):
+    """``celery -A app:celery_app worker --pool=solo`` on the test's Redis; stopped at the end."""
+    with running_worker(celery_env, tmp_path / "worker.log") as w:
+        yield w
 
 
 def _traces(duo):

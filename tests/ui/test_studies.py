@@ -310,6 +310,23 @@ def test_background_manager_follows_the_environment(tmp_path, monkeypatch):
     assert B.make_manager({"QCAR_JOBS_DIR": str(tmp_path / "j2")}) is None
 
 
+def test_every_run_gets_a_result_key_of_its_own(tmp_path):
+    """Two pages running the same study at once (the same arguments) must not share a
+    result key: the first to read it deletes it (tests/integration/test_several_hosts.py
+    runs both through a celery worker)."""
+    import dash
+
+    from qcar_web.ui import background as B
+
+    for m in (B.make_manager({"QCAR_JOBS_DIR": str(tmp_path / "jobs")}),
+              B.make_manager({"REDIS_URL": "redis://127.0.0.1:1/0"})):
+        args = ["smc-eps", 0.002, 0.009, 8, {"controller": "smc"}]
+        keys = {m.build_cache_key(B.make_manager, args, [], None) for _ in range(3)}
+        assert len(keys) == 3 and all(len(k) == 64 for k in keys)
+        assert isinstance(m, (dash.CeleryManager, dash.DiskcacheManager))
+        assert m.cache_by is None          # a result read is a result deleted
+
+
 def test_without_a_manager_studies_run_inline(tmp_path, monkeypatch):
     from qcar_web.ui import background as B
     from qcar_web.ui import create_app

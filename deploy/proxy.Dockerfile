@@ -6,6 +6,9 @@ RUN apt-get update \
  && rm -rf /var/lib/apt/lists/*
 COPY deploy/nginx.conf /etc/nginx/nginx.conf
 COPY deploy/qcar-upstream.compose.conf /etc/nginx/qcar-upstream.conf
-RUN nginx -t
+# `web` resolves only in the running stack (then to every replica of `--scale web=N`): the
+# build checks the configuration with the upstream names pointed at loopback
+COPY deploy/check-nginx.sh /usr/local/bin/qcar-check-nginx
+RUN sh /usr/local/bin/qcar-check-nginx /etc/nginx/nginx.conf /etc/nginx/qcar-upstream.conf
 EXPOSE 8080
 CMD ["nginx", "-g", "daemon off;"]

@@ -21,6 +21,23 @@ def test_nginx_accepts_the_shipped_configuration():
     assert "test is successful" in out.stderr
 
 
+@pytest.mark.skipif(NGINX is None, reason="nginx is not installed (Debian package nginx-light)")
+def test_the_proxy_image_checks_its_configuration_without_the_stack():
+    """The compose upstream names the `web` service (every replica of `--scale web=N`), which
+    resolves only in the running stack: the image build checks the configuration through
+    deploy/check-nginx.sh (upstream names pointed at loopback), never a bare `nginx -t`."""
+    upstream = (ROOT / "deploy" / "qcar-upstream.compose.conf").read_text()
+    assert re.search(r"^\s*server web:8050\b", upstream, re.M)
+    docker = (ROOT / "deploy" / "proxy.Dockerfile").read_text()
+    assert "qcar-check-nginx /etc/nginx/nginx.conf /etc/nginx/qcar-upstream.conf" in docker
+    assert not re.search(r"^RUN nginx -t", docker, re.M)
+    out = subprocess.run(["sh", str(ROOT / "deploy" / "check-nginx.sh"),
+                          str(ROOT / "deploy" / "nginx.conf"),
+                          str(ROOT / "deploy" / "qcar-upstream.compose.conf")],
+                         capture_output=True, text=True, timeout=60)
+    assert out.returncode == 0 and "test is successful" in out.stderr, out.stderr
+
+
 def test_the_nginx_configuration_buffers_compresses_and_forwards():
     conf = (ROOT / "deploy" / "nginx.conf").read_text()
     for directive in ("proxy_request_buffering on", "proxy_buffering on",

@@ -99,25 +99,25 @@ class StudyPage:
         self.run_cb = _find(cbs, ids.STUDY_RUN, "n_clicks", background=True)
         self.cancel_cb = _find(cbs, ids.STUDY_CANCEL, "n_clicks", output=f"{ids.STUDY_CANCEL}.id")
 
-    def start(self, host, points: int, clicks: int = 1) -> tuple[str, str]:
-        """Run pressed: ``(cacheKey, job)``, the signed handles the instance answered."""
+    def start(self, host, points: int, clicks: int = 1) -> tuple[str, str, dict]:
+        """Run pressed: ``(cacheKey, job, body)``, the signed handles the instance answered
+        and the request that started it (its polls are the same, values nulled)."""
         body = self.run_cb.body({f"{ids.STUDY_RUN}.n_clicks": clicks,
                                  f"{ids.STUDY_POINTS}.value": points,
                                  f"{ids.DESIGN_STORE}.data": self.design},
                                 changed=f"{ids.STUDY_RUN}.n_clicks")
-        self._started = body
         status, out = host.post(dashreq.UPDATE + _query(endId=self.end_id), body)
         if status != 200 or not (out or {}).get("job"):
             raise RuntimeError(f"the study did not start: HTTP {status} {str(out)[:300]}")
-        return out["cacheKey"], out["job"]
+        return out["cacheKey"], out["job"], body
 
     def poll(self, host, handles) -> tuple[int, dict | None]:
         """One poll of a running study, as the renderer sends it (values nulled)."""
-        body = json.loads(json.dumps(self._started))
+        key, job, started = handles
+        body = json.loads(json.dumps(started))
         for group in body["inputs"] + body.get("state", []):
             for e in (group if isinstance(group, list) else [group]):
                 e["value"] = None
-        key, job = handles
         return host.post(dashreq.UPDATE + _query(endId=self.end_id, cacheKey=key, job=job), body)
 
     def cancel(self, host, handles, clicks: int = 1) -> int:
@@ -229,10 +229,9 @@ def run(a, b, timeout_s: float = 120.0, celery_client=None) -> dict:
         time.sleep(2 * POLL_EVERY_S)
         later, _ = page.poll(b, handles)
         out["cancel_job_state"] = job_state(celery_client, handles)
-        out["study_cancelled_on_b"] = bool(out["cancel_status"] == 204 or
-                                           out["cancel_status"] == 200) and \
-            status == 204 and later == 204 and \
-            out["cancel_job_state"] in (None, "REVOKED")
+        out["study_cancelled_on_b"] = (out["cancel_status"] in (200, 204) and status == 204
+                                       and later == 204
+                                       and out["cancel_job_state"] in (None, "REVOKED"))
         out["cancel_s"] = time.monotonic() - t
 
         # two pages, one loaded from each instance, run the same study at once (a class on

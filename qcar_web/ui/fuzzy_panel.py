@@ -95,6 +95,31 @@ def layout() -> html.Div:
     ], id=ids.FUZZY_BOX, className="fuzzy-designer", hidden=True)
 
 
+#: The designer's buttons: trigger -> the edit kind :func:`fd.apply_edit` takes.
+_BUTTON_EDITS = {ids.FUZZY_ADD_RULE: "add-rule", ids.FUZZY_REMOVE_RULE: "remove-rule",
+                 ids.FUZZY_ADD_SET: "add-set", ids.FUZZY_REMOVE_SET: "remove-set"}
+
+
+def edit_request(trig, relayout, fig, set_rows, set_change, rule_rows, rule_change, selected,
+                 upload):
+    """The edit the designer's trigger ``trig`` asks for, as ``(kind, payload)`` for
+    :func:`fd.apply_edit`, or None for none; ``ValueError`` when an uploaded file cannot be
+    decoded."""
+    if trig == ids.FUZZY_SETS_MOVE:
+        layout = fig.get("layout", {}) if isinstance(fig, dict) else {}
+        return "drag", (relayout, layout.get("shapes", []))
+    if trig == ids.FUZZY_SETS_GRID:
+        return "sets", fd.edited_rows(set_rows, set_change)
+    if trig == ids.FUZZY_RULES_GRID:
+        return "rules", fd.edited_rows(rule_rows, rule_change)
+    if trig == ids.FUZZY_UPLOAD_FIS:
+        return "fis", state.decode_upload(upload)
+    if trig in _BUTTON_EDITS:
+        kind = _BUTTON_EDITS[trig]
+        return kind, (selected if kind.endswith("-set") else None)
+    return None
+
+
 def register(app, memo=None) -> None:
     """Attach the designer's callbacks; ``memo`` (:class:`.cache.Memo`) caches its view."""
     from .cache import Memo
@@ -164,27 +189,14 @@ def register(app, memo=None) -> None:
     def _edit(relayout, set_change, rule_change, _add, _remove, _add_set, _remove_set, upload,
               fig, set_rows, rule_rows, selected, data):
         _, params, _ = views.design_from_store(data)
-        trig = ctx.triggered_id
-        if trig == ids.FUZZY_SETS_MOVE:
-            layout = fig.get("layout", {}) if isinstance(fig, dict) else {}
-            kind, payload = "drag", (relayout, layout.get("shapes", []))
-        elif trig == ids.FUZZY_SETS_GRID:
-            kind, payload = "sets", fd.edited_rows(set_rows, set_change)
-        elif trig == ids.FUZZY_RULES_GRID:
-            kind, payload = "rules", fd.edited_rows(rule_rows, rule_change)
-        elif trig == ids.FUZZY_ADD_RULE:
-            kind, payload = "add-rule", None
-        elif trig == ids.FUZZY_REMOVE_RULE:
-            kind, payload = "remove-rule", None
-        elif trig in (ids.FUZZY_ADD_SET, ids.FUZZY_REMOVE_SET):
-            kind, payload = ("add-set" if trig == ids.FUZZY_ADD_SET else "remove-set"), selected
-        elif trig == ids.FUZZY_UPLOAD_FIS:
-            try:
-                kind, payload = "fis", state.decode_upload(upload)
-            except ValueError as exc:
-                return no_update, f"The .fis file was not loaded: {exc}."
-        else:
+        try:
+            request = edit_request(ctx.triggered_id, relayout, fig, set_rows, set_change,
+                                   rule_rows, rule_change, selected, upload)
+        except ValueError as exc:
+            return no_update, f"The .fis file was not loaded: {exc}."
+        if request is None:
             return no_update, no_update
+        kind, payload = request
         edit, message = fd.apply_edit(params, kind, payload)
         return (edit if edit is not None else no_update), message
 

@@ -310,3 +310,18 @@ def test_a_click_on_the_velocity_graph_picks_the_cursor_time():
     assert D.cursor_from_click({"points": [{"x": -1}]}, 10.0) == 0.0
     for junk in (None, {}, {"points": []}, {"points": ["x"]}, {"points": [{"x": "abc"}]}, 3):
         assert D.cursor_from_click(junk, 10.0) is None
+
+
+def test_each_designer_trigger_asks_for_its_edit():
+    from qcar_web.ui import ids
+    from qcar_web.ui.fuzzy_panel import edit_request
+
+    args = dict(relayout={"shapes[0].x0": 1}, fig={"layout": {"shapes": ["s"]}}, set_rows=[],
+                set_change=None, rule_rows=[], rule_change=None, selected=[{"set": "Z"}],
+                upload=None)
+    assert edit_request(ids.FUZZY_SETS_MOVE, **args) == ("drag", ({"shapes[0].x0": 1}, ["s"]))
+    assert edit_request(ids.FUZZY_ADD_RULE, **args) == ("add-rule", None)
+    assert edit_request(ids.FUZZY_REMOVE_SET, **args) == ("remove-set", [{"set": "Z"}])
+    assert edit_request("something-else", **args) is None
+    with pytest.raises(ValueError):
+        edit_request(ids.FUZZY_UPLOAD_FIS, **{**args, "upload": "not a data url"})

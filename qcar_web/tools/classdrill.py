@@ -43,6 +43,7 @@ import sys
 import tempfile
 import threading
 import time
+from dataclasses import dataclass
 from pathlib import Path
 
 from ..ui import dashreq
@@ -282,6 +283,175 @@ def _pct(xs, q):
     return xs[min(len(xs) - 1, int(q / 100 * len(xs)))] if xs else None
 
 
+@dataclass
+class _Stack:
+    """The drill's servers on loopback, started by :func:`_start_stack`."""
+
+    rooms: Proc
+    rooms_port: int
+    a: Proc
+    a_port: int
+    b_port: int
+    nginx_port: int
+    celery_client: object
+
+
+def _start_stack(folder: Path, procs: list, out: dict) -> _Stack:
+    """Both Redis, two gunicorn masters, a celery worker and nginx, all in ``folder``;
+    each started process is appended to ``procs`` (stopped by the caller)."""
+    rooms_p, rooms_port, _ = redis(folder, "rooms-redis", True)
+    cache_p, cache_port, _ = redis(folder, "cache-redis", False)
+    procs += [rooms_p, cache_p]
+    env = dict(os.environ, QCAR_SECRET_KEY=secrets.token_hex(32), QCAR_BEHIND_PROXY="1",
+               REDIS_URL=f"redis://127.0.0.1:{cache_port}/0",
+               QCAR_ROOMS_REDIS_URL=f"redis://127.0.0.1:{rooms_port}/0",
+               QCAR_CACHE_DIR=str(folder / "cache"), QCAR_JOBS_DIR=str(folder / "jobs"),
+               WEB_CONCURRENCY="2", GUNICORN_THREADS="1")
+    env.pop("QCAR_COMPRESS", None)
+    a, a_port = gunicorn(folder, "gunicorn-a", env)
+    b, b_port = gunicorn(folder, "gunicorn-b", env)
+    worker = celery_worker(folder, env)
+    procs += [a, b, worker]
+    nginx_port = _free_port()
+    conf = nginx_conf(folder, nginx_port, [a_port, b_port])
+    nginx_bin = shutil.which("nginx") or "/usr/sbin/nginx"
+    ng = Proc("nginx", [nginx_bin, "-c", str(conf), "-p", str(folder), "-g",
+                        f"daemon off; pid {folder / 'nginx.pid'};"], folder=folder)
+    procs.append(ng)
+    t_start = time.monotonic()
+    for port in (a_port, b_port):
+        perf.wait_http(port, timeout_s=READY_TIMEOUT_S)
+    _wait_port(nginx_port, ng, 30)
+    celery_client = wait_worker(env["REDIS_URL"], worker, READY_TIMEOUT_S)
+    out["startup_s"] = time.monotonic() - t_start
+    return _Stack(rooms_p, rooms_port, a, a_port, b_port, nginx_port, celery_client)
+
+
+def _join_all(pages: list, code: str, victim: list, t0: float, out: dict) -> list:
+    """Every student joins room ``code`` at once, retrying as the page would; the worker
+    ``victim`` (a pid, or none) is killed halfway: the kill's time, s after ``t0``, as a
+    list of zero or one."""
+    kill_at: list = []
+
+    def join(p: Page):
+        deadline = time.monotonic() + PHASE_TIMEOUT_S
+
+        def once():
+            return p.post("join", "room-store.data", "room-join.n_clicks",
+                          {"room-join.n_clicks": 1, "room-code.value": code,
+                           "room-store.data": p.store})
+        res = _retrying(once, lambda r: bool(r and r.get("room-store")), deadline)
+        if res and res.get("room-store"):
+            p.store = res["room-store"]["data"]
+
+    threads = [threading.Thread(target=join, args=(p,)) for p in pages]
+    t_join = time.monotonic()
+    for k, t in enumerate(threads):
+        t.start()
+        if k == len(pages) // 2 and victim:
+            os.kill(victim[0], signal.SIGKILL)
+            kill_at.append(time.monotonic() - t0)
+    for t in threads:
+        t.join()
+    out["join_s"] = time.monotonic() - t_join
+    out["joined"] = sum(1 for p in pages if p.store)
+    out["killed_worker"] = {"pid": victim[0] if victim else None,
+                            "t_s": kill_at[0] if kill_at else None}
+    return kill_at
+
+
+def _push_and_follow(teacher: Page, pages: list, design: dict, polled: threading.Event,
+                     out: dict) -> list:
+    """The teacher's push while every student polls once a second (until ``polled`` is
+    set): the pollers' threads."""
+    got: list = []
+
+    def follow(p: Page):
+        n = 0
+        while not polled.is_set() and p.store:
+            n += 1
+            res = p.post("poll", "room-board.children", "room-poll.n_intervals",
+                         {"room-poll.n_intervals": n, "room-store.data": p.store,
+                          "url.search": ""})
+            if res and "controller=smc" in res.get("url", {}).get("search", ""):
+                p.store = res["room-store"]["data"]
+                got.append(time.monotonic())
+            polled.wait(1.0)
+    pollers = [threading.Thread(target=follow, args=(p,), daemon=True) for p in pages]
+    for t in pollers:
+        t.start()
+    t_push = time.monotonic()
+    res = teacher.post("push", "room-status", "room-push.n_clicks",
+                       {"room-push.n_clicks": 1, "room-store.data": teacher.store,
+                        "design-store.data": design})
+    out["push_said"] = teacher.text(res, "room-status")
+    deadline = time.monotonic() + PHASE_TIMEOUT_S
+    while len(got) < out["joined"] and time.monotonic() < deadline:
+        time.sleep(0.2)
+    out["push_s"] = (max(got) - t_push) if got else None
+    out["received_push"] = len(got)
+    return pollers
+
+
+def _submit_all(pages: list, design: dict, stack: _Stack, t0: float, out: dict) -> list:
+    """Every joined student submits under a name while the rooms Redis restarts once,
+    halfway: the names the server acknowledged."""
+    acked = []
+
+    def submit(k: int, p: Page):
+        deadline = time.monotonic() + PHASE_TIMEOUT_S
+
+        def once():
+            return p.post("submit", "room-submit-status", "room-submit.n_clicks",
+                          {"room-submit.n_clicks": 1, "room-name.value": f"Student {k}",
+                           "room-store.data": p.store, "design-store.data": design})
+        res = _retrying(once, lambda r: p.text(r, "room-submit-status").startswith(
+            ("Submitted as", "Not submitted:")), deadline)
+        if p.text(res, "room-submit-status").startswith("Submitted as"):
+            acked.append(f"Student {k}")
+    threads = [threading.Thread(target=submit, args=(k, p))
+               for k, p in enumerate(pages) if p.store]
+    t_sub = time.monotonic()
+    for k, t in enumerate(threads):
+        t.start()
+        if k == len(threads) // 2:
+            # its append-only file brings the room back
+            t_r = time.monotonic()
+            stack.rooms.stop(signal.SIGTERM)
+            time.sleep(REDIS_DOWN_S)
+            stack.rooms.start()
+            _wait_port(stack.rooms_port, stack.rooms, 30)
+            out["rooms_redis_restart"] = {"t_s": t_r - t0, "down_s": time.monotonic() - t_r}
+    for t in threads:
+        t.join()
+    out["submit_s"] = time.monotonic() - t_sub
+    return acked
+
+
+def _summarize(out: dict, rec: Recorder, kill_at: list, held: list, probe_times: list
+               ) -> None:
+    """The requests' outcomes into ``out``: 5xx (inside and outside the kill's window),
+    the probe's page loads while the slow bodies were held, latency by kind."""
+    errors = [{"t_s": round(t, 3), "kind": k, "status": s}
+              for t, k, s, _ in rec.rows if s >= 500]
+    out["requests"] = len(rec.rows)
+    out["said_unreachable"] = rec.sentences.get("unreachable", 0)
+    out["errors_5xx"] = errors
+    out["errors_5xx_outside_kill"] = [
+        e for e in errors if not kill_at or not (kill_at[0] - 0.5 <= e["t_s"] <=
+                                                 kill_at[0] + 5.0)]
+    out["slow_body"] = {"connections_opened": len(held),
+                        "probe_page_loads": len(probe_times),
+                        "probe_max_s": max(probe_times) if probe_times else None,
+                        "probe_p95_s": _pct(probe_times, 95),
+                        "probe_over_2s": sum(1 for x in probe_times if x > 2.0)}
+    by_kind: dict = {}
+    for _, k, _s, dt in rec.rows:
+        by_kind.setdefault(k, []).append(dt)
+    out["latency_s"] = {k: {"n": len(v), "p50": _pct(v, 50), "p95": _pct(v, 95),
+                            "max": max(v)} for k, v in by_kind.items()}
+
+
 def drill(students: int = 40, slow: int = 10) -> dict:
     import requests
 
@@ -289,32 +459,8 @@ def drill(students: int = 40, slow: int = 10) -> dict:
     procs: list[Proc] = []
     out: dict = {"students": students, "slow_body_connections": slow, "folder": str(folder)}
     try:
-        rooms_p, rooms_port, _ = redis(folder, "rooms-redis", True)
-        cache_p, cache_port, _ = redis(folder, "cache-redis", False)
-        procs += [rooms_p, cache_p]
-        env = dict(os.environ, QCAR_SECRET_KEY=secrets.token_hex(32), QCAR_BEHIND_PROXY="1",
-                   REDIS_URL=f"redis://127.0.0.1:{cache_port}/0",
-                   QCAR_ROOMS_REDIS_URL=f"redis://127.0.0.1:{rooms_port}/0",
-                   QCAR_CACHE_DIR=str(folder / "cache"), QCAR_JOBS_DIR=str(folder / "jobs"),
-                   WEB_CONCURRENCY="2", GUNICORN_THREADS="1")
-        env.pop("QCAR_COMPRESS", None)
-        a, a_port = gunicorn(folder, "gunicorn-a", env)
-        b, b_port = gunicorn(folder, "gunicorn-b", env)
-        worker = celery_worker(folder, env)
-        procs += [a, b, worker]
-        nginx_port = _free_port()
-        conf = nginx_conf(folder, nginx_port, [a_port, b_port])
-        nginx_bin = shutil.which("nginx") or "/usr/sbin/nginx"
-        ng = Proc("nginx", [nginx_bin, "-c", str(conf), "-p", str(folder), "-g",
-                            f"daemon off; pid {folder / 'nginx.pid'};"], folder=folder)
-        procs.append(ng)
-        t_start = time.monotonic()
-        for port in (a_port, b_port):
-            perf.wait_http(port, timeout_s=READY_TIMEOUT_S)
-        _wait_port(nginx_port, ng, 30)
-        celery_client = wait_worker(env["REDIS_URL"], worker, READY_TIMEOUT_S)
-        out["startup_s"] = time.monotonic() - t_start
-        base = f"http://127.0.0.1:{nginx_port}"
+        stack = _start_stack(folder, procs, out)
+        base = f"http://127.0.0.1:{stack.nginx_port}"
         cbs = dashreq.from_json(requests.get(base + "/_dash-dependencies", timeout=30).json(),
                                 requests.get(base + "/_dash-layout", timeout=30).json())
         t0 = time.monotonic()
@@ -322,8 +468,8 @@ def drill(students: int = 40, slow: int = 10) -> dict:
         stop = threading.Event()
         held: list = []
         probe_times: list = []
-        side = [threading.Thread(target=slow_body, args=(nginx_port, stop, held), daemon=True)
-                for _ in range(slow)]
+        side = [threading.Thread(target=slow_body, args=(stack.nginx_port, stop, held),
+                                 daemon=True) for _ in range(slow)]
         side.append(threading.Thread(target=probe, args=(base, stop, rec, probe_times),
                                      daemon=True))
         for t in side:
@@ -336,99 +482,14 @@ def drill(students: int = 40, slow: int = 10) -> dict:
         teacher.store = (res or {}).get("room-store", {}).get("data")
         if not teacher.store:
             raise RuntimeError(f"the teacher could not open a room: {res}")
-        code = teacher.store["code"]
         pages = [Page(base, cbs, rec) for _ in range(students)]
-        victim = perf_children(a.proc.pid)[:1]
-        kill_at: list = []
-
-        def join(p: Page):
-            deadline = time.monotonic() + PHASE_TIMEOUT_S
-
-            def once():
-                return p.post("join", "room-store.data", "room-join.n_clicks",
-                              {"room-join.n_clicks": 1, "room-code.value": code,
-                               "room-store.data": p.store})
-            res = _retrying(once, lambda r: bool(r and r.get("room-store")), deadline)
-            if res and res.get("room-store"):
-                p.store = res["room-store"]["data"]
-
-        threads = [threading.Thread(target=join, args=(p,)) for p in pages]
-        t_join = time.monotonic()
-        for k, t in enumerate(threads):
-            t.start()
-            if k == students // 2 and victim:
-                os.kill(victim[0], signal.SIGKILL)
-                kill_at.append(time.monotonic() - t0)
-        for t in threads:
-            t.join()
-        out["join_s"] = time.monotonic() - t_join
-        out["joined"] = sum(1 for p in pages if p.store)
-        out["killed_worker"] = {"pid": victim[0] if victim else None,
-                                "t_s": kill_at[0] if kill_at else None}
-
-        # 2. the push, followed by every student's poll
+        kill_at = _join_all(pages, teacher.store["code"], perf_children(stack.a.proc.pid)[:1],
+                            t0, out)
+        # 2. the push, followed by every student's poll; 3. the submissions
         design = {"controller": "smc", "params": perf_defaults()}
-        got: list = []
         polled = threading.Event()
-
-        def follow(p: Page):
-            """The page's poll, once a second from the join to the end of the drill."""
-            n = 0
-            while not polled.is_set() and p.store:
-                n += 1
-                res = p.post("poll", "room-board.children", "room-poll.n_intervals",
-                             {"room-poll.n_intervals": n, "room-store.data": p.store,
-                              "url.search": ""})
-                if res and "controller=smc" in res.get("url", {}).get("search", ""):
-                    p.store = res["room-store"]["data"]
-                    got.append(time.monotonic())
-                polled.wait(1.0)
-        pollers = [threading.Thread(target=follow, args=(p,), daemon=True) for p in pages]
-        for t in pollers:
-            t.start()
-        t_push = time.monotonic()
-        res = teacher.post("push", "room-status", "room-push.n_clicks",
-                           {"room-push.n_clicks": 1, "room-store.data": teacher.store,
-                            "design-store.data": design})
-        out["push_said"] = teacher.text(res, "room-status")
-        deadline = time.monotonic() + PHASE_TIMEOUT_S
-        while len(got) < out["joined"] and time.monotonic() < deadline:
-            time.sleep(0.2)
-        out["push_s"] = (max(got) - t_push) if got else None
-        out["received_push"] = len(got)
-
-        # 3. the submissions
-        acked = []
-
-        def submit(k: int, p: Page):
-            deadline = time.monotonic() + PHASE_TIMEOUT_S
-
-            def once():
-                return p.post("submit", "room-submit-status", "room-submit.n_clicks",
-                              {"room-submit.n_clicks": 1, "room-name.value": f"Student {k}",
-                               "room-store.data": p.store, "design-store.data": design})
-            res = _retrying(once, lambda r: p.text(r, "room-submit-status").startswith(
-                ("Submitted as", "Not submitted:")), deadline)
-            if p.text(res, "room-submit-status").startswith("Submitted as"):
-                acked.append(f"Student {k}")
-        threads = [threading.Thread(target=submit, args=(k, p))
-                   for k, p in enumerate(pages) if p.store]
-        t_sub = time.monotonic()
-        for k, t in enumerate(threads):
-            t.start()
-            if k == len(threads) // 2:
-                # the rooms Redis restarted once, mid-submissions: its append-only file
-                # brings the room back
-                t_r = time.monotonic()
-                rooms_p.stop(signal.SIGTERM)
-                time.sleep(REDIS_DOWN_S)
-                rooms_p.start()
-                _wait_port(rooms_port, rooms_p, 30)
-                out["rooms_redis_restart"] = {"t_s": t_r - t0,
-                                              "down_s": time.monotonic() - t_r}
-        for t in threads:
-            t.join()
-        out["submit_s"] = time.monotonic() - t_sub
+        pollers = _push_and_follow(teacher, pages, design, polled, out)
+        acked = _submit_all(pages, design, stack, t0, out)
         teacher.store["board"] = -1
         res = teacher.post("board", "room-board.children", "room-poll.n_intervals",
                            {"room-poll.n_intervals": 1, "room-store.data": teacher.store,
@@ -444,35 +505,17 @@ def drill(students: int = 40, slow: int = 10) -> dict:
         stop.set()
         for t in side + pollers:
             t.join(timeout=REQUEST_TIMEOUT_S)
-        t_end = time.monotonic() - t0
-        errors = [{"t_s": round(t, 3), "kind": k, "status": s}
-                  for t, k, s, _ in rec.rows if s >= 500]
-        out["requests"] = len(rec.rows)
-        out["said_unreachable"] = rec.sentences.get("unreachable", 0)
-        out["errors_5xx"] = errors
-        out["errors_5xx_outside_kill"] = [
-            e for e in errors if not kill_at or not (kill_at[0] - 0.5 <= e["t_s"] <=
-                                                     kill_at[0] + 5.0)]
-        out["slow_body"] = {"connections_opened": len(held),
-                            "probe_page_loads": len(probe_times),
-                            "probe_max_s": max(probe_times) if probe_times else None,
-                            "probe_p95_s": _pct(probe_times, 95),
-                            "probe_over_2s": sum(1 for x in probe_times if x > 2.0)}
-        by_kind: dict = {}
-        for _, k, _s, dt in rec.rows:
-            by_kind.setdefault(k, []).append(dt)
-        out["latency_s"] = {k: {"n": len(v), "p50": _pct(v, 50), "p95": _pct(v, 95),
-                                "max": max(v)} for k, v in by_kind.items()}
-        out["drill_s"] = t_end
+        out["drill_s"] = time.monotonic() - t0
+        _summarize(out, rec, kill_at, held, probe_times)
 
         # 4. several hosts, each instance by its own port: a study started on A is polled and
         # cancelled on B, a permalink made on A opens on B (after the class: its figures
         # above are the class's alone)
         out["several_hosts"] = crosshost.run(
-            crosshost.HttpHost(f"http://127.0.0.1:{a_port}", REQUEST_TIMEOUT_S),
-            crosshost.HttpHost(f"http://127.0.0.1:{b_port}", REQUEST_TIMEOUT_S),
-            timeout_s=PHASE_TIMEOUT_S, celery_client=celery_client)
-        celery_client.close()
+            crosshost.HttpHost(f"http://127.0.0.1:{stack.a_port}", REQUEST_TIMEOUT_S),
+            crosshost.HttpHost(f"http://127.0.0.1:{stack.b_port}", REQUEST_TIMEOUT_S),
+            timeout_s=PHASE_TIMEOUT_S, celery_client=stack.celery_client)
+        stack.celery_client.close()
         return out
     finally:
         for p in reversed(procs):

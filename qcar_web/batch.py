@@ -40,7 +40,15 @@ from .metrics import steady_window
 from .params import PHYSICAL_PARAMS, physical_spec
 from .plant import QuarterCar
 from .road import CamRoad
-from .sensors import N_SENSOR_PARAMS, SP_ACCEL_NOISE_M_S2, SP_LVDT_NOISE_M, Sensors
+from .sensors import (
+    N_SENSOR_PARAMS,
+    SP_ACCEL_NOISE_M_S2,
+    SP_ADC_LIMIT_V,
+    SP_ADC_LSB_V,
+    SP_LVDT_NOISE_M,
+    SP_LVDT_V_PER_M,
+    Sensors,
+)
 from .simulation import MAX_DURATION_S, default_schedule, design_loop, road_samples, schedule_mask
 from .validation import check_range
 
@@ -252,7 +260,7 @@ def _compile_batch(ideal: bool, design_limit: bool, stage_kind: int):
 
     @numba.njit(parallel=True, cache=True)
     def batch(phi_b, gam_b, a_b, bc_b, ctrl, stage, ap_b, sp_b, dt, r_dot, enabled, seeds,
-              asym_b, lim_b, on_win, off_win, summary):
+              asym_b, lim_b, on_win, off_win, comm_table, summary):
         ns = phi_b.shape[0]
         n = enabled.shape[0]
         nc = ctrl[0].shape[0]
@@ -263,8 +271,8 @@ def _compile_batch(ideal: bool, design_limit: bool, stage_kind: int):
             noise = np.empty((0 if ideal else n, engine.N_NOISE))
             engine.fill_noise(seeds[s], sp_b[s][SP_ACCEL_NOISE_M_S2], sp_b[s][SP_LVDT_NOISE_M],
                               noise)
-            # each sample has its own actuator and sensors: the commutation per sample
-            run = (dt, r_dot, x0, enabled, noise, asym_b[s], engine.NO_COMMUTATION_TABLE)
+            # one commutation table for all when no sample's actuator or converter differs
+            run = (dt, r_dot, x0, enabled, noise, asym_b[s], comm_table)
             n_done, _ = loop((phi_b[s], gam_b[s], a_b[s], bc_b[s]), ctrl, stage, ap_b[s],
                              sp_b[s], run, out)
             peak = 0.0
@@ -358,6 +366,20 @@ def _nominal(study: Study) -> dict:
                      else getattr(owners[s.owner], s.field)) for s in PHYSICAL_PARAMS.values()}
 
 
+def _shared_commutation_table(ap_b: np.ndarray, sp_b: np.ndarray) -> np.ndarray:
+    """The commutation table every sample can use (:func:`engine.commutation_table`): the
+    one of the first when no sample's actuator or LVDT converter differs from it, else the
+    empty table (each sample computes its commutation).  The table's rows are what the
+    kernel computes without it, so the runs are the same either way; the table saves the
+    two trigonometric calls per sample of every run."""
+    if not len(ap_b):
+        return engine.NO_COMMUTATION_TABLE
+    cols = [SP_ADC_LSB_V, SP_ADC_LIMIT_V, SP_LVDT_V_PER_M]
+    if np.all(ap_b == ap_b[0]) and np.all(sp_b[:, cols] == sp_b[0, cols]):
+        return engine.commutation_table(ap_b[0], sp_b[0])
+    return engine.NO_COMMUTATION_TABLE
+
+
 def run_study(study: Study, start: int = 0, stop: int | None = None) -> MonteCarloResult:
     """Samples ``start..stop-1`` of ``study`` (all by default)."""
     stop = study.n if stop is None else int(stop)
@@ -412,12 +434,14 @@ def run_study(study: Study, start: int = 0, stop: int | None = None) -> MonteCar
         except ValueError:
             wins.append(np.array([0, 0], dtype=np.int64))
     summary = np.zeros((ns, _N_SUMMARY))
+    table = _shared_commutation_table(ap_b, sp_b) if not study.ideal else (
+        engine.NO_COMMUTATION_TABLE)
     if ns:
         batch = _batch_for(bool(study.ideal), bool((not study.ideal) or study.limit_in_ideal),
                            int(loop.kernel_stage()[0]))
         batch(phi_b, gam_b, a_b, bc_b, loop.kernel_arrays(), loop.kernel_stage(), ap_b, sp_b,
               dt, xr_dot, on.astype(np.uint8), seeds.astype(np.int64), asym_b, lim_b,
-              wins[0], wins[1], summary)
+              wins[0], wins[1], table, summary)
     diverged = summary[:, _S_DONE] < n
     with np.errstate(divide="ignore", invalid="ignore"):
         att = (1.0 - summary[:, _S_P2P_ON] / summary[:, _S_P2P_OFF]) * 100.0

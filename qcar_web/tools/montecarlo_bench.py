@@ -5,7 +5,9 @@ test-bed run on the 3.5 Hz cam for every controller, spread ``ms`` 30 %, ``k`` 1
 10 %: the median and best of a few calls after a warm one (compilation is not measured), on
 all of numba's threads and on one (the ratio is the parallel speed-up on this machine), with
 the CPU seconds each call took over all threads and the machine's load average at the start
-(a shared machine inflates the wall times, not the CPU seconds).
+(a shared machine inflates the wall times, not the CPU seconds), and beside them one single
+10 s test-bed run of the same controller (:func:`qcar_web.simulate`, median of 200): the
+ratio is the study's cost in single runs (issue 26's target: at most 400 on 2 threads).
 Figures go to stdout and to ``bench-results/montecarlo.json``; nothing here asserts a time.
 """
 from __future__ import annotations
@@ -20,6 +22,7 @@ import numba
 
 from ..batch import DEFAULT_SPREAD, monte_carlo
 from ..kinds import CONTROLLERS
+from ..simulation import simulate
 from .bench import _times_ms
 
 
@@ -42,6 +45,10 @@ def bench(n: int = 1000, repeat: int = 5) -> dict:
             # CPU seconds of all threads per call: the work, whatever else the machine runs
             row[f"{label}_cpu_s"] = round((time.process_time() - c0) / (repeat + 1), 4)
         numba.set_num_threads(full)
+        simulate(ctrl, duration_s=10.0)
+        one, _ = _times_ms(lambda c=ctrl: simulate(c, duration_s=10.0), 200)
+        row["single_run_median_ms"] = round(one, 4)
+        row["study_in_single_runs"] = round(row["parallel_median_s"] * 1e3 / one, 0)
         row["speedup"] = round(row["one_thread_median_s"] / row["parallel_median_s"], 2)
         out["controllers"][key] = row
     try:
@@ -62,7 +69,9 @@ def main(argv=None) -> int:
         print(f"{key:8s} {args.n} samples x 10 s bed: median {row['parallel_median_s']:.3f} s "
               f"(best {row['parallel_best_s']:.3f}) on {res['threads']} threads, "
               f"{row['one_thread_median_s']:.3f} s on one ({row['speedup']:.2f}x); "
-              f"{row['parallel_cpu_s']:.3f} CPU s per call")
+              f"{row['parallel_cpu_s']:.3f} CPU s per call; one run "
+              f"{row['single_run_median_ms']:.3f} ms, so the study costs "
+              f"{row['study_in_single_runs']:.0f} single runs")
     print(f"load average at start: {res['load_average_at_start']}")
     os.makedirs(os.path.dirname(args.json) or ".", exist_ok=True)
     with open(args.json, "w") as f:

@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import time
 from dataclasses import dataclass
 from functools import lru_cache
 
@@ -366,6 +367,20 @@ def _nominal(study: Study) -> dict:
                      else getattr(owners[s.owner], s.field)) for s in PHYSICAL_PARAMS.values()}
 
 
+class _PhaseClock:
+    """Adds the seconds since the last lap to ``timings[name]`` (nothing when None)."""
+
+    def __init__(self, timings: dict | None):
+        self.timings = timings
+        self.t = time.perf_counter()
+
+    def lap(self, name: str) -> None:
+        if self.timings is not None:
+            now = time.perf_counter()
+            self.timings[name] = self.timings.get(name, 0.0) + now - self.t
+            self.t = now
+
+
 def _shared_commutation_table(ap_b: np.ndarray, sp_b: np.ndarray) -> np.ndarray:
     """The commutation table every sample can use (:func:`engine.commutation_table`): the
     one of the first when no sample's actuator or LVDT converter differs from it, else the
@@ -380,8 +395,12 @@ def _shared_commutation_table(ap_b: np.ndarray, sp_b: np.ndarray) -> np.ndarray:
     return engine.NO_COMMUTATION_TABLE
 
 
-def run_study(study: Study, start: int = 0, stop: int | None = None) -> MonteCarloResult:
-    """Samples ``start..stop-1`` of ``study`` (all by default)."""
+def run_study(study: Study, start: int = 0, stop: int | None = None,
+              timings: dict | None = None) -> MonteCarloResult:
+    """Samples ``start..stop-1`` of ``study`` (all by default).  ``timings``, when given, gets
+    the seconds of each phase (``draw``, ``plants``, ``params``, ``runs``, ``poles``): where
+    a study's time goes (``python -m qcar_web montecarlo --celery``)."""
+    clock = _PhaseClock(timings)
     stop = study.n if stop is None else int(stop)
     if not 0 <= start <= stop <= study.n:
         raise ValueError(f"samples {start}..{stop} outside 0..{study.n}")
@@ -390,6 +409,7 @@ def run_study(study: Study, start: int = 0, stop: int | None = None) -> MonteCar
     drawn = {k: v[start:stop] for k, v in drawn.items()}
     seeds = seeds[start:stop]
     ns = stop - start
+    clock.lap("draw")
     ctrl = study.controller
     loop = (static_gain(np.zeros(N_MEAS), dt) if ctrl is None
             else design_loop(ctrl, study.plant, dt))
@@ -416,6 +436,7 @@ def run_study(study: Study, start: int = 0, stop: int | None = None) -> MonteCar
     sens = objs("sensors", study.sensors)
     ratio = 1.0 / drawn.get(FORCE_CONSTANT, np.ones(ns))
     phi_b, gam_b, a_b, bc_b = _sampled_plants(plants, ratio, dt)
+    clock.lap("plants")
     ap_b = np.empty((ns, N_ACTUATOR_PARAMS))
     lim_b = np.empty((ns, 3))
     sp_b = np.empty((ns, N_SENSOR_PARAMS))
@@ -434,6 +455,7 @@ def run_study(study: Study, start: int = 0, stop: int | None = None) -> MonteCar
         except ValueError:
             wins.append(np.array([0, 0], dtype=np.int64))
     summary = np.zeros((ns, _N_SUMMARY))
+    clock.lap("params")
     table = _shared_commutation_table(ap_b, sp_b) if not study.ideal else (
         engine.NO_COMMUTATION_TABLE)
     if ns:
@@ -442,6 +464,7 @@ def run_study(study: Study, start: int = 0, stop: int | None = None) -> MonteCar
         batch(phi_b, gam_b, a_b, bc_b, loop.kernel_arrays(), loop.kernel_stage(), ap_b, sp_b,
               dt, xr_dot, on.astype(np.uint8), seeds.astype(np.int64), asym_b, lim_b,
               wins[0], wins[1], table, summary)
+    clock.lap("runs")
     diverged = summary[:, _S_DONE] < n
     with np.errstate(divide="ignore", invalid="ignore"):
         att = (1.0 - summary[:, _S_P2P_ON] / summary[:, _S_P2P_OFF]) * 100.0
@@ -452,6 +475,7 @@ def run_study(study: Study, start: int = 0, stop: int | None = None) -> MonteCar
     else:
         poles = np.full(ns, np.nan)
         stable = ~diverged
+    clock.lap("poles")
     return MonteCarloResult(attenuation_pct=att, peak_current_a=summary[:, _S_PEAK_A].copy(),
                             fraction_at_limit=summary[:, _S_AT_LIMIT].copy(), stable=stable,
                             max_pole_abs=poles, samples=drawn, seed=study.seed,

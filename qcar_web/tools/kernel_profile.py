@@ -43,10 +43,9 @@ ABLATIONS = {
     "null": ("nothing: the engine's own source, compiled as a variant (the control)", [
         ("def _sign(s):\n", "def _sign(s):  # the control variant\n")]),
     "commutation": ("the commutation table's lookup (eq. 1; a fixed angle in its place)", [
-        ("                    i = min(max(int(code) + half, 0), n_codes - 1)\n"
-         "                    comm = (comm_table[i, CT_COS], comm_table[i, CT_SIN],\n"
-         "                            comm_table[i, CT_U_MAX])\n",
-         "                    comm = (1.0, 0.0, comm_table[0, CT_U_MAX])\n")]),
+        ("        i = min(max(int(code) + (n_codes - 1) // 2, 0), n_codes - 1)\n"
+         "        return comm_table[i, CT_COS], comm_table[i, CT_SIN], comm_table[i, CT_U_MAX]\n",
+         "        return 1.0, 0.0, comm_table[0, CT_U_MAX]\n")]),
     "quantizers": ("the A/D and D/A rounding (np.floor) of every converter", [
         ("    return np.floor(v * inv_lsb + 0.5)\n", "    return v * inv_lsb + 0.5\n")]),
     "sensor_chain": ("the bed's sensor chain (the ideal measurement in its place)", [

@@ -25,9 +25,11 @@ from urllib.parse import quote
 
 from ..ui import dashreq, ids
 
-#: Points of the study that runs to its end, and of the one that is cancelled (its
-#: maximum: it runs long enough to be stopped half way).
-POLLED_POINTS, CANCELLED_POINTS = 24, 200
+#: Points of the study that runs to its end, and the study that is cancelled: the robustness
+#: study at its maximum (20000 samples, many seconds of a worker), so it is still running
+#: when the cancel comes on any machine (a sweep of 200 points can end first).
+POLLED_POINTS = 24
+CANCELLED_KIND, CANCELLED_POINTS = "robustness", 20000
 #: Points of the same study two pages run at once.
 TWIN_POINTS = 12
 #: The page's poll interval (the Studies callback's ``interval``), s.
@@ -99,13 +101,16 @@ class StudyPage:
         self.run_cb = _find(cbs, ids.STUDY_RUN, "n_clicks", background=True)
         self.cancel_cb = _find(cbs, ids.STUDY_CANCEL, "n_clicks", output=f"{ids.STUDY_CANCEL}.id")
 
-    def start(self, host, points: int, clicks: int = 1) -> tuple[str, str, dict]:
+    def start(self, host, points: int, clicks: int = 1, kind: str | None = None
+              ) -> tuple[str, str, dict]:
         """Run pressed: ``(cacheKey, job, body)``, the signed handles the instance answered
-        and the request that started it (its polls are the same, values nulled)."""
-        body = self.run_cb.body({f"{ids.STUDY_RUN}.n_clicks": clicks,
-                                 f"{ids.STUDY_POINTS}.value": points,
-                                 f"{ids.DESIGN_STORE}.data": self.design},
-                                changed=f"{ids.STUDY_RUN}.n_clicks")
+        and the request that started it (its polls are the same, values nulled).  ``kind``:
+        the study chosen (default: the page's first)."""
+        values = {f"{ids.STUDY_RUN}.n_clicks": clicks, f"{ids.STUDY_POINTS}.value": points,
+                  f"{ids.DESIGN_STORE}.data": self.design}
+        if kind is not None:
+            values[f"{ids.STUDY_KIND}.value"] = kind
+        body = self.run_cb.body(values, changed=f"{ids.STUDY_RUN}.n_clicks")
         status, out = host.post(dashreq.UPDATE + _query(endId=self.end_id), body)
         if status != 200 or not (out or {}).get("job"):
             raise RuntimeError(f"the study did not start: HTTP {status} {str(out)[:300]}")
@@ -214,7 +219,7 @@ def run(a, b, timeout_s: float = 120.0, celery_client=None) -> dict:
 
         # a second study started on A, cancelled through B: B's polls stop answering it
         t = time.monotonic()
-        handles = page.start(a, CANCELLED_POINTS, clicks=2)
+        handles = page.start(a, CANCELLED_POINTS, clicks=2, kind=CANCELLED_KIND)
         polls, progressed, status, res = _poll_until(
             page, b, handles, lambda s, o: s == 200 and bool((o or {}).get("progress")),
             timeout_s)

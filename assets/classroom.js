@@ -62,6 +62,14 @@
     livePoll: function (data) {
       return !(data && typeof data === "object" && data.code);
     },
+    /* the teacher's lesson file -> what the server is sent (the Data tab's gate: a file over
+       the cap stays here, the server hears its size); the file input is emptied so that the
+       same file chosen again (edited) is a new upload */
+    lessonFile: function (contents, filename, limits) {
+      const input = document.querySelector("#room-lesson-upload input[type=file]");
+      if (input) { input.value = ""; }
+      return window.dash_clientside.datatab.gate(contents, filename, limits);
+    },
     /* figure signatures + the applied lesson step -> the goal check's trigger; nothing (no
        server request) while no lesson step is applied. */
     goalTrigger: function (signatures, applied) {

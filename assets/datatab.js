@@ -1,7 +1,8 @@
 /* The Data tab's upload gate (qcar_web/ui/layout.py, callbacks.py): a file over the cap
    (data-limits store, dataview.MAX_UPLOAD_BYTES) stays in the browser; the server is told
    only its size and answers with the sentence that names the limit and the library call
-   for bigger files (dataview.too_large). */
+   for bigger files (dataview.too_large).  The room's lesson upload passes through it too
+   (classroom.lessonFile, the room-lesson-limits store). */
 (function () {
   "use strict";
   const ns = (window.dash_clientside = window.dash_clientside || {});

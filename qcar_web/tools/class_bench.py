@@ -1,16 +1,21 @@
 """The teacher's live view under a class: the server CPU it adds per student.
 
-``python -m qcar_web.tools.class_bench [--students 60] [--seconds 30] [--redis] [--json PATH]``
-starts gunicorn with 2 workers (the project's gunicorn.conf.py, loopback; the rooms in a
-redis-server of its own with ``--redis``, else in a fresh SQLite file) and a room of
-``students`` students, each with a design of its own.  Phase 1: every student posts the push
+``python -m qcar_web.tools.class_bench [--students 60] [--seconds 30]
+[--store both|sqlite|redis] [--json PATH]`` starts gunicorn with 2 workers (the project's
+gunicorn.conf.py, loopback) with the room store in a fresh SQLite file or in a redis-server of
+its own (``QCAR_ROOMS_REDIS_URL``: only the rooms move to Redis, the cache stays on disk), and
+a room of ``students`` students, each with a design of its own; ``both`` (the default) runs
+SQLite, then Redis.  Phase 1: every student posts the push
 poll once a second (what a page in a room sends without the live view).  Phase 2: the same,
 plus each student's live poll every 3 s (its report: the room read, the evaluation's cache
 hit, the throttle; a new name every 30 s so reports are saved, not only checked) and the
 teacher's grid poll every 3 s.  The server's CPU (gunicorn's process tree, from ``/proc``) is
-read over each phase; the live view's cost per student is the difference over the span, as a
-share of one core.  Writes ``bench-results/class-live.json`` (or ``--json``); asserts nothing.
-The issue's budget: at most 5 % of the server's CPU per student.
+read over each phase, with the redis-server's own CPU counted as the server's too; the live
+view's cost per student is the difference over the span, as a share of one core and as a
+share of the server's CPU in phase 1.  Writes each store's figures side by side
+under ``stores`` in ``bench-results/class-live.json`` (or ``--json``; a store not run keeps
+its last figures there); asserts nothing.  The issue's budget: at most 5 % of the server's
+CPU per student.
 """
 from __future__ import annotations
 
@@ -80,19 +85,26 @@ def _redis(work: str) -> tuple[subprocess.Popen, str]:
     return proc, f"redis://127.0.0.1:{port}/0"
 
 
+def _store_cpu_s(redis_proc) -> float:
+    """CPU seconds of the bench's redis-server (0 with the SQLite store, which runs inside
+    the workers and is counted with them)."""
+    return 0.0 if redis_proc is None else perf.tree_cpu_s(redis_proc.pid) or 0.0
+
+
 def class_bench(students: int = 60, seconds: float = 30.0, use_redis: bool = False) -> dict:
     from ..ui.classlive import class_grid
     from ..ui.rooms import make_rooms
 
     work = tempfile.mkdtemp(prefix="qcar-class-bench-")
     env = {"QCAR_CACHE_DIR": os.path.join(work, "cache"), "QCAR_ROOMS_DIR": work}
-    saved = {k: os.environ.get(k) for k in ("REDIS_URL", "QCAR_ROOMS_DIR")}
+    store_keys = ("REDIS_URL", "QCAR_ROOMS_REDIS_URL", "QCAR_ROOMS_DIR")
+    saved = {k: os.environ.get(k) for k in store_keys}
     redis_proc = None
+    for k in ("REDIS_URL", "QCAR_ROOMS_REDIS_URL"):     # the cache stays on disk
+        os.environ.pop(k, None)
     if use_redis:
-        redis_proc, env["REDIS_URL"] = _redis(work)
-    else:
-        os.environ.pop("REDIS_URL", None)
-    os.environ.update({k: v for k, v in env.items() if k in ("REDIS_URL", "QCAR_ROOMS_DIR")})
+        redis_proc, env["QCAR_ROOMS_REDIS_URL"] = _redis(work)
+    os.environ.update({k: v for k, v in env.items() if k in store_keys})
     port = perf.free_port()
     proc = perf.start_gunicorn(port, 2, env)
     out = {"students": students, "workers": 2, "store": "redis" if use_redis else "sqlite",
@@ -153,13 +165,16 @@ def class_bench(students: int = 60, seconds: float = 30.0, use_redis: bool = Fal
                 t.start()
             time.sleep(2.0)
             cpu0, t0 = perf.tree_cpu_s(proc.pid), time.monotonic()
+            store0 = _store_cpu_s(redis_proc)
             time.sleep(seconds)
             cpu1, span = perf.tree_cpu_s(proc.pid), time.monotonic() - t0
+            store1 = _store_cpu_s(redis_proc)
             stop.set()
             for t in threads:
                 t.join(10)
-            return {"server_cpu_s": cpu1 - cpu0, "span_s": span,
-                    "server_cores_busy": (cpu1 - cpu0) / span}
+            return {"gunicorn_cpu_s": cpu1 - cpu0, "store_cpu_s": store1 - store0,
+                    "server_cpu_s": cpu1 - cpu0 + store1 - store0, "span_s": span,
+                    "server_cores_busy": (cpu1 - cpu0 + store1 - store0) / span}
 
         out["push_polls_only"] = phase(False)
         with lock:
@@ -170,6 +185,9 @@ def class_bench(students: int = 60, seconds: float = 30.0, use_redis: bool = Fal
             out["push_polls_only"]["server_cores_busy"]
         out["live_view_added_cores"] = added
         out["live_view_pct_of_a_core_per_student"] = 100.0 * added / students
+        base = out["push_polls_only"]["server_cores_busy"]
+        out["live_view_pct_of_push_poll_cpu_per_student"] = (
+            100.0 * added / base / students if base > 0 else None)
         for kind, v in lat.items():
             out[f"{kind}_requests"] = {
                 "n": len(v), "p50_ms": float(np.percentile(v, 50)) if v else None,
@@ -194,22 +212,44 @@ def class_bench(students: int = 60, seconds: float = 30.0, use_redis: bool = Fal
     return out
 
 
+def _merge(path: Path, runs: dict) -> dict:
+    """The results file with ``runs`` (``{store: figures}``) put under ``stores``, beside the
+    figures of a store not run now (kept from the file, also from its one-store layout)."""
+    try:
+        old = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        old = {}
+    stores = old.get("stores") if isinstance(old.get("stores"), dict) else (
+        {old["store"]: old} if isinstance(old.get("store"), str) else {})
+    return {"budget": "at most 5 % of the server's CPU per student (issue 29)",
+            "stores": {**stores, **runs}}
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="python -m qcar_web.tools.class_bench")
     ap.add_argument("--students", type=int, default=60)
     ap.add_argument("--seconds", type=float, default=30.0)
-    ap.add_argument("--redis", action="store_true", help="the rooms in a redis-server of its own")
+    ap.add_argument("--store", choices=("both", "sqlite", "redis"), default="both",
+                    help="the room store: SQLite, a redis-server of its own "
+                         "(QCAR_ROOMS_REDIS_URL), or both in turn")
+    ap.add_argument("--redis", action="store_const", const="redis", dest="store",
+                    help="the same as --store redis")
     ap.add_argument("--json", default=str(perf.ROOT / "bench-results" / "class-live.json"))
     args = ap.parse_args(argv)
-    res = class_bench(args.students, args.seconds, args.redis)
-    Path(args.json).parent.mkdir(parents=True, exist_ok=True)
-    Path(args.json).write_text(json.dumps(res, indent=2) + "\n", encoding="utf-8")
-    print(f"{res['students']} students, rooms in {res['store']}: the live view adds "
-          f"{res['live_view_added_cores']:.3f} cores "
-          f"({res['live_view_pct_of_a_core_per_student']:.2f} % of a core per student); "
-          f"live p95 {res['live_requests']['p95_ms']:.1f} ms, grid p95 "
-          f"{res['grid_requests']['p95_ms']:.1f} ms, errors {res['errors']}, "
-          f"{res['students_on_the_grid']} on the grid")
+    runs = {}
+    for store in ("sqlite", "redis") if args.store == "both" else (args.store,):
+        res = runs[store] = class_bench(args.students, args.seconds, store == "redis")
+        share = res["live_view_pct_of_push_poll_cpu_per_student"]
+        print(f"{res['students']} students, rooms in {res['store']}: the live view adds "
+              f"{res['live_view_added_cores']:.3f} cores "
+              f"({res['live_view_pct_of_a_core_per_student']:.2f} % of a core per student, "
+              f"{'-' if share is None else f'{share:.2f}'} % of the push polls' CPU per "
+              f"student); live p95 {res['live_requests']['p95_ms']:.1f} ms, grid p95 "
+              f"{res['grid_requests']['p95_ms']:.1f} ms, errors {res['errors']}, "
+              f"{res['students_on_the_grid']} on the grid")
+    path = Path(args.json)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(json.dumps(_merge(path, runs), indent=2) + "\n", encoding="utf-8")
     return 0
 
 

@@ -16,6 +16,7 @@ import math
 
 from ..params import DEFAULTS
 from . import rooms as R
+from .lessons import ROOM_LESSON
 
 #: Most students whose state a room keeps; the shortest gap between two saved reports of one
 #: student (s); no change for this long is "stuck" (s); a goal failing after this many design
@@ -34,7 +35,8 @@ def _number(v, lo: float, hi: float):
 
 
 def clean_report(report) -> dict:
-    """A page's report, bounded: ``{"lesson", "step"}`` (ints, 0 without a lesson),
+    """A page's report, bounded: ``{"lesson", "step"}`` (ints, 0 without a lesson; the
+    lesson :data:`.lessons.ROOM_LESSON` for the room's own),
     ``goal_met`` (True/False, None without a goal), ``attenuation_pct``, ``peak_a`` (floats
     or None), ``sig`` (the design's short signature); RoomError if it is not an object."""
     if not isinstance(report, dict):
@@ -42,7 +44,9 @@ def clean_report(report) -> dict:
     les, step = report.get("lesson"), report.get("step")
     met = report.get("goal_met")
     sig = report.get("sig")
-    return {"lesson": int(les) if _number(les, 0, 999) is not None else 0,
+    if les != ROOM_LESSON:
+        les = int(les) if _number(les, 0, 999) is not None else 0
+    return {"lesson": les,
             "step": int(step) if _number(step, 0, 99) is not None else 0,
             "goal_met": met if isinstance(met, bool) else None,
             "attenuation_pct": _number(report.get("attenuation_pct"), -1e4, 100.0),

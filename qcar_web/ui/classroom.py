@@ -106,15 +106,15 @@ def goal_block() -> html.Div:
 
 
 def goal_state(applied, controller: str, params: dict, measures, hints_asked: int,
-               lock=None) -> dict:
+               lock=None, load=lessons.load_lesson) -> dict:
     """What the goal box shows for the step ``applied`` (``[lesson, step]``) and the design
     on screen (its cleaned ``params`` and the evaluation's ``measures``): ``{"hidden",
     "text", "met", "status", "parts", "hints" (those revealed), "hint_label",
     "hint_disabled", "next_disabled"}``.  ``hints_asked``: clicks of the hint button since
-    the step began; ``lock``: as :func:`lesson_state`'s."""
+    the step began; ``lock`` and ``load``: as :func:`lesson_state`'s."""
     hide = {"hidden": True, "text": "", "met": False, "status": "", "parts": "",
             "hints": [], "hint_label": "Hint", "hint_disabled": True, "next_disabled": None}
-    step, last = lessons.applied_step(applied)
+    step, last = lessons.applied_step(applied, load)
     if step is None or step.goal is None:
         return hide
     goal = step.goal
@@ -151,7 +151,7 @@ def held(lock, k: int) -> bool:
     return isinstance(lock, int) and not isinstance(lock, bool) and k >= lock
 
 
-def lesson_state(search, applied, move: int = 0, lock=None) -> dict:
+def lesson_state(search, applied, move: int = 0, lock=None, load=lessons.load_lesson) -> dict:
     """What the lesson bar shows for the link ``search``: ``{"hidden", "title", "step",
     "text", "search" (the link to go to, or None), "applied", "first", "last"}``.
 
@@ -159,6 +159,8 @@ def lesson_state(search, applied, move: int = 0, lock=None) -> dict:
     state is applied once (when the link names a new step, or on back/next), so changing a
     slider during a step keeps the change.  ``move``: -1 back, +1 next.  ``lock``: the step
     a room's teacher holds the class at (a later step in the link is brought back to it).
+    ``load``: how the link's lesson is read (:func:`.roomview.lesson_loader`: a room's
+    members also open the room's own, ``lesson=room``).
     """
     keys = dict(state.classroom_query(search))
     hide = {"hidden": True, "title": "", "step": "", "text": "", "search": None,
@@ -166,7 +168,7 @@ def lesson_state(search, applied, move: int = 0, lock=None) -> dict:
     if "lesson" not in keys:
         return hide
     try:
-        les = lessons.load_lesson(keys["lesson"])
+        les = load(keys["lesson"])
     except lessons.LessonError as exc:
         return {**hide, "hidden": False, "title": "Lesson", "text": str(exc)}
     k = min(max(lessons.step_of(les, keys.get("step")) + move, 1), len(les.steps))
@@ -209,7 +211,7 @@ def register(app, memo=None) -> None:
     from .cache import Memo
 
     memo = memo if memo is not None else Memo(None)
-    roomview.register(app, memo=memo)
+    rooms = roomview.register(app, memo=memo)
 
     @app.callback(Output(ids.LESSON_BAR, "hidden"), Output(ids.LESSON_TITLE, "children"),
                   Output(ids.LESSON_STEP, "children"), Output(ids.LESSON_TEXT, "children"),
@@ -219,17 +221,38 @@ def register(app, memo=None) -> None:
                   Output(ids.LESSON_HINT_BUTTON, "n_clicks"),
                   Input(ids.LESSON_SEARCH, "data"), Input(ids.LESSON_PREV, "n_clicks"),
                   Input(ids.LESSON_NEXT, "n_clicks"), Input(ids.ROOM_LOCK_STORE, "data"),
-                  State(ids.LESSON_STORE, "data"), prevent_initial_call=True)
-    def _lesson(search, _p, _n, lock, applied):
+                  Input(ids.ROOM_LESSON_STORE, "data"),
+                  State(ids.LESSON_STORE, "data"), State(ids.ROOM_STORE, "data"),
+                  prevent_initial_call=True)
+    def _lesson(search, _p, _n, lock, _room_lesson, applied, room):
+        # (the room's lesson version: a lesson replaced or removed is read again)
         trig = ctx.triggered_id if isinstance(ctx.triggered_id, str) else None
         move = {ids.LESSON_PREV: -1, ids.LESSON_NEXT: 1}.get(trig, 0)
         applied = applied if isinstance(applied, list) else None
-        r = lesson_state(search if isinstance(search, str) else "", applied, move, lock)
+        r = lesson_state(search if isinstance(search, str) else "", applied, move, lock,
+                         roomview.lesson_loader(rooms, room))
         return (r["hidden"], r["title"], r["step"], r["text"],
                 no_update if r["search"] is None or r["search"] == search else r["search"],
                 r["applied"], r["first"], r["last"],
                 0 if r["applied"] != applied else no_update)
     evaluate_cached = memo.wrap("evaluate", views.evaluate_view)
+
+    # a member's lesson choice: the chosen lesson's first step, as its link would open it
+    @app.callback(Output(ids.URL, "search", allow_duplicate=True),
+                  Output(ids.ROOM_LESSON_STATUS, "children"),
+                  Input(ids.ROOM_LESSON_OPEN, "n_clicks"), State(ids.ROOM_LESSON_CHOICE, "value"),
+                  State(ids.URL, "search"), State(ids.ROOM_STORE, "data"),
+                  State(ids.ROOM_LOCK_STORE, "data"), prevent_initial_call=True)
+    def _open_lesson(n, choice, search, room, lock):
+        if not n:
+            return no_update, no_update
+        link = roomview.lesson_link(choice, search)
+        if link is None:
+            return no_update, "Choose a lesson to open."
+        r = lesson_state(link, None, 0, lock, roomview.lesson_loader(rooms, room))
+        if r["search"] is None:                 # it could not be read: the bar's sentence
+            return no_update, r["text"]
+        return r["search"], f"Opened {r['title']}."
 
     # the goal's check reads the evaluation the figures callback just made (a cache hit); the
     # page asks for it only while a lesson step is applied (no request otherwise)
@@ -249,9 +272,10 @@ def register(app, memo=None) -> None:
                   Input(ids.LESSON_HINT_BUTTON, "n_clicks"),
                   State(ids.LESSON_STORE, "data"), State(ids.DESIGN_STORE, "data"),
                   State(ids.EXTRA_TRACES, "value"), State(ids.ROOM_LOCK_STORE, "data"),
-                  prevent_initial_call=True)
-    def _goal(_trigger, hints_asked, applied, data, extras, lock):
-        step, _last = lessons.applied_step(applied)
+                  State(ids.ROOM_STORE, "data"), prevent_initial_call=True)
+    def _goal(_trigger, hints_asked, applied, data, extras, lock, room):
+        load = roomview.lesson_loader(rooms, room)
+        step, _last = lessons.applied_step(applied, load)
         measures = None
         controller, params, _ = views.design_from_store(data)
         if step is not None and step.goal is not None:
@@ -260,7 +284,7 @@ def register(app, memo=None) -> None:
                                   views.extras_key(extras))
             measures = out.get("measures")
         g = goal_state(applied, controller, params, measures,
-                       hints_asked if isinstance(hints_asked, int) else 0, lock)
+                       hints_asked if isinstance(hints_asked, int) else 0, lock, load)
         return (g["hidden"], g["text"], g["status"], "true" if g["met"] else "false",
                 g["parts"], [html.Li(h) for h in g["hints"]], g["hint_label"],
                 g["hint_disabled"],

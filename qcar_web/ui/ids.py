@@ -259,6 +259,20 @@ ROOM_SUBMIT_STATUS = "room-submit-status"
 ROOM_REMOVE = "room-remove"
 ROOM_RECOVERY = "room-recovery"
 ROOM_ADDRESS_NOTE = "room-address-note"
+#: The room's own lesson (:meth:`.rooms.Rooms.set_lesson`): the teacher's upload, the file as
+#: the page passes it on (the browser keeps back one far over the cap), the sentence beside the
+#: upload and the button that removes the lesson; every member's lesson choice (the shipped
+#: lessons and the room's), its button and sentence, and the room's lesson version last seen;
+#: the cap the browser checks the file against (``{"max_bytes"}``, as :data:`DATA_LIMITS`).
+ROOM_LESSON_UPLOAD = "room-lesson-upload"
+ROOM_LESSON_FILE = "room-lesson-file"
+ROOM_LESSON_LIMITS = "room-lesson-limits"
+ROOM_LESSON_UPLOAD_STATUS = "room-lesson-upload-status"
+ROOM_LESSON_REMOVE = "room-lesson-remove"
+ROOM_LESSON_CHOICE = "room-lesson-choice"
+ROOM_LESSON_OPEN = "room-lesson-open"
+ROOM_LESSON_STATUS = "room-lesson-status"
+ROOM_LESSON_STORE = "room-lesson-store"
 
 #: The fuzzy designer (Tune tab, fuzzy controller): its box, the sets graph with draggable
 #: breakpoints, the F(e) map, the sets and rules grids, the rule viewer and its time cursor,

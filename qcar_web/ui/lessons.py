@@ -15,6 +15,10 @@ grammar of :mod:`qcar_web.goals`; ``required`` keeps ``Next`` shut until it hold
 :func:`parse_lesson` validates a file and refuses, with one sentence naming the step and the
 parameter, an unknown parameter id, a value out of its range or of the wrong kind, an unknown
 controller, a missing title or text.  ``lesson=N`` (and ``step=K``) in the link opens it.
+
+A class room may carry a lesson of its own (its teacher uploads the file: :mod:`.rooms` keeps
+its text, checked by this same :func:`parse_lesson`); ``lesson=room`` (:data:`ROOM_LESSON`)
+opens it, for the room's members only (the page's loader, :func:`.roomview.lesson_loader`).
 """
 from __future__ import annotations
 
@@ -34,6 +38,8 @@ MAX_LESSON_BYTES = 64_000
 MAX_STEPS = 30
 MAX_TEXT_CHARS = 600
 MAX_HINTS = 3
+#: The link's ``lesson=`` of a class room's own lesson (its number in a :class:`Lesson`).
+ROOM_LESSON = "room"
 
 
 class LessonError(ValueError):
@@ -64,7 +70,7 @@ class Step:
 
 @dataclass(frozen=True)
 class Lesson:
-    number: int
+    number: int | str       # a shipped lesson's number, or ROOM_LESSON
     title: str
     steps: tuple
 
@@ -122,7 +128,7 @@ def _goal(where: str, g) -> StepGoal | None:
                     tuple(_text(where, "hint", h) for h in hints), required)
 
 
-def parse_lesson(text, number: int = 0) -> Lesson:
+def parse_lesson(text, number: int | str = 0) -> Lesson:
     """A lesson from its JSON text; :class:`LessonError` with a clear sentence if invalid."""
     try:
         doc = check_json_object("The lesson file", text, MAX_LESSON_BYTES)
@@ -172,6 +178,9 @@ def lesson_files() -> dict[int, str]:
 
 def load_lesson(number) -> Lesson:
     """Shipped lesson ``number`` (an int or its text); LessonError if none or invalid."""
+    if str(number) == ROOM_LESSON:
+        raise LessonError("lesson=room is a class room's own lesson: join the room (its link "
+                          "or code) to open it.")
     try:
         n = int(str(number))
     except ValueError:
@@ -196,14 +205,30 @@ def step_of(lesson: Lesson, step) -> int:
     return min(max(k, 1), len(lesson.steps))
 
 
-def applied_step(applied) -> tuple[Step | None, bool]:
+def catalogue() -> list[tuple[int, str]]:
+    """``[(number, title)]`` of the shipped lessons that load, in order."""
+    out = []
+    for n in sorted(lesson_files()):
+        try:
+            out.append((n, load_lesson(n).title))
+        except LessonError:
+            continue
+    return out
+
+
+def _whole(v) -> bool:
+    return isinstance(v, int) and not isinstance(v, bool)
+
+
+def applied_step(applied, load=load_lesson) -> tuple[Step | None, bool]:
     """``(step, whether it is the last)`` of an applied ``[lesson, step]`` (the lesson bar's
-    store), ``(None, True)`` when none can be read."""
-    if not (isinstance(applied, list) and len(applied) == 2
-            and all(isinstance(v, int) and not isinstance(v, bool) for v in applied)):
+    store; the lesson a number or :data:`ROOM_LESSON`, read by ``load``), ``(None, True)``
+    when none can be read."""
+    if not (isinstance(applied, list) and len(applied) == 2 and _whole(applied[1])
+            and (_whole(applied[0]) or applied[0] == ROOM_LESSON)):
         return None, True
     try:
-        les = load_lesson(applied[0])
+        les = load(applied[0])
     except LessonError:
         return None, True
     k = min(max(applied[1], 1), len(les.steps))

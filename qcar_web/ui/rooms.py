@@ -22,9 +22,12 @@ what bounds guessing.  A refused attempt is not counted, so retrying never exten
 (fixed windows).  Names are checked (:func:`clean_name`), one per student token per room (a
 rename replaces it), unique after NFKC and case folding (:func:`name_slot`), and the page
 renders them as text; rooms, submissions per room and design sizes are capped; a room expires
-:data:`ROOM_TTL_S` after its last change.  Every refusal is a :class:`RoomError` whose
-message is one sentence for the screen; a refusal that may pass on retry (a rate limit, the
-store unreachable) is a :class:`RoomBusy`.
+:data:`ROOM_TTL_S` after its last change.  A room may carry one lesson of its teacher's
+(:meth:`Rooms.set_lesson`: a lesson file's text, checked by :func:`.lessons.parse_lesson`, at
+most :data:`.lessons.MAX_LESSON_BYTES`), kept beside the room's state (its own row or key,
+expiring with the room) so that the members' polls do not read it.  Every refusal is a
+:class:`RoomError` whose message is one sentence for the screen; a refusal that may pass
+on retry (a rate limit, the store unreachable) is a :class:`RoomBusy`.
 
 The store sits behind a :class:`.breaker.Breaker`: a store that fails or stalls (Redis
 socket timeouts of :data:`REDIS_TIMEOUT_S`, no retries) opens it, and every room call then
@@ -57,6 +60,8 @@ MAX_SUBMISSIONS = 80
 MAX_NAME_CHARS = 24
 #: Largest design (its JSON) a room stores, bytes.
 MAX_DESIGN_BYTES = 8_000
+#: The most of a room's lesson's title its state keeps (the lesson choice's label).
+MAX_LESSON_TITLE_CHARS = 120
 #: Rate limits: (events, window s).  ``join``, ``submit`` and ``poll`` count per room code
 #: and student token (the page polls at most once a second); ``create`` per address;
 #: ``flood`` every join, submit and room creation of one address (a coarse guard: a class
@@ -307,6 +312,9 @@ class Room:
     lock_step: int | None = None      # pacing: the lesson step the class cannot pass
     snapshot: dict | None = None      # {"t", "points"}: the class's figures, frozen
     class_version: int = 0
+    lesson: dict | None = None        # the teacher's lesson: {"version", "title", "steps",
+    #                                   "bytes"}; its text is kept beside (_load_lesson)
+    lesson_version: int = 0
 
     def to_json(self) -> str:
         return json.dumps(self.__dict__)
@@ -341,6 +349,15 @@ class Rooms:
         raise NotImplementedError
 
     def _count(self) -> int:
+        raise NotImplementedError
+
+    def _load_lesson(self, code: str) -> str | None:
+        """The text of room ``code``'s lesson (None without one)."""
+        raise NotImplementedError
+
+    def _save_lesson(self, code: str, text: str | None, expires: float) -> None:
+        """Keep ``text`` as room ``code``'s lesson until ``expires`` (None: remove it); a
+        room's ``_save`` renews it with the room, its ``_delete`` removes it."""
         raise NotImplementedError
 
     def _locked(self, code: str):
@@ -469,7 +486,8 @@ class Rooms:
     @_guarded
     def info(self, code) -> dict:
         """What any member may see: ``{"code", "challenge", "push_version",
-        "board_version", "lock_step", "class_version"}``."""
+        "board_version", "lock_step", "class_version", "lesson" (the teacher's lesson's
+        ``{"version", "title", "steps", "bytes"}`` or None), "lesson_version"}``."""
         room = self._room(clean_code(code))
         return self._info(room)
 
@@ -478,7 +496,8 @@ class Rooms:
         return {"code": room.code, "challenge": room.challenge,
                 "push_version": room.push["version"] if room.push else 0,
                 "board_version": room.board_version, "lock_step": room.lock_step,
-                "class_version": room.class_version or 0}
+                "class_version": room.class_version or 0, "lesson": room.lesson,
+                "lesson_version": room.lesson_version or 0}
 
     @_guarded
     def watch(self, code, member: str, client: str = "?") -> dict:
@@ -597,6 +616,46 @@ class Rooms:
         return entry["name"]
 
     @_guarded
+    def set_lesson(self, code, key, text, client: str = "?") -> dict | None:
+        """The teacher gives the room a lesson of its own: ``text``, a lesson file (bytes or
+        str), checked by :func:`.lessons.parse_lesson` (the shipped lessons' validator, its
+        size cap first) and kept as sent; it replaces the room's lesson before.  ``text``
+        None removes it.  Returns the lesson's ``{"version", "title", "steps", "bytes"}``
+        (None when removed); RoomError with the validator's sentence if it is refused."""
+        from . import lessons
+
+        les = None
+        if text is not None:
+            try:
+                les = lessons.parse_lesson(text, lessons.ROOM_LESSON)
+            except lessons.LessonError as exc:
+                raise RoomError(f"The lesson was not accepted: {exc}") from None
+            if isinstance(text, (bytes, bytearray)):
+                text = bytes(text).decode("utf-8")     # parse_lesson read it as UTF-8
+        code = clean_code(code)
+        with self._locked(code):
+            room = self._teacher(code, key, client)
+            if les is None and room.lesson is None:
+                raise RoomError("This room has no lesson of its own to remove.")
+            version = (room.lesson_version or 0) + 1
+            room.lesson = None if les is None else {
+                "version": version, "title": les.title[:MAX_LESSON_TITLE_CHARS],
+                "steps": len(les.steps),
+                "bytes": len(text.encode("utf-8"))}
+            room.lesson_version = version
+            self._save_lesson(code, text, self.now() + ROOM_TTL_S)
+            self._touch(room)
+            return room.lesson
+
+    @_guarded
+    def lesson_text(self, code) -> str | None:
+        """The text of the open room ``code``'s own lesson (what any member may open), None
+        without one; RoomError if there is no such open room."""
+        code = clean_code(code)
+        room = self._room(code)
+        return self._load_lesson(code) if room.lesson else None
+
+    @_guarded
     def close(self, code, key, client: str = "?") -> None:
         with self._locked(clean_code(code)):
             self._teacher(code, key, client)
@@ -625,6 +684,8 @@ class SqliteRooms(Rooms):
             db.execute("CREATE TABLE IF NOT EXISTS counters (bucket TEXT PRIMARY KEY, "
                        "n INTEGER NOT NULL, expires REAL NOT NULL)")
             db.execute("CREATE INDEX IF NOT EXISTS counters_expires ON counters (expires)")
+            db.execute("CREATE TABLE IF NOT EXISTS lessons (code TEXT PRIMARY KEY, "
+                       "doc TEXT NOT NULL)")
         self.close_connection()
         super().__init__()
 
@@ -681,11 +742,29 @@ class SqliteRooms(Rooms):
     def _delete(self, code):
         with self._conn() as db:
             db.execute("DELETE FROM rooms WHERE code = ?", (code,))
+            db.execute("DELETE FROM lessons WHERE code = ?", (code,))
 
     def _count(self):
         with self._conn() as db:
             db.execute("DELETE FROM rooms WHERE expires < ?", (self.now(),))
+            db.execute("DELETE FROM lessons WHERE code NOT IN (SELECT code FROM rooms)")
             return db.execute("SELECT COUNT(*) FROM rooms").fetchone()[0]
+
+    def _load_lesson(self, code):
+        # a lesson lives while its room does: an expired room's row goes with the next count
+        with self._conn() as db:
+            row = db.execute("SELECT l.doc FROM lessons l JOIN rooms r ON r.code = l.code "
+                             "WHERE l.code = ? AND r.expires >= ?",
+                             (code, self.now())).fetchone()
+        return row[0] if row else None
+
+    def _save_lesson(self, code, text, expires):
+        with self._conn() as db:
+            if text is None:
+                db.execute("DELETE FROM lessons WHERE code = ?", (code,))
+            else:
+                db.execute("INSERT OR REPLACE INTO lessons (code, doc) VALUES (?, ?)",
+                           (code, text))
 
     def _peek(self, bucket):
         with self._conn() as db:
@@ -742,11 +821,27 @@ return 1
         pipe = self.r.pipeline()
         pipe.set(self.PREFIX + room.code, room.to_json(), ex=ttl)
         pipe.zadd(self.PREFIX + "live", {room.code: room.expires})
+        if room.lesson:                         # the lesson expires with its room
+            pipe.expire(self._lesson_key(room.code), ttl)
         pipe.execute()
 
     def _delete(self, code):
-        self.r.delete(self.PREFIX + code)
+        self.r.delete(self.PREFIX + code, self._lesson_key(code))
         self.r.zrem(self.PREFIX + "live", code)
+
+    def _lesson_key(self, code):
+        return f"{self.PREFIX}lesson:{code}"
+
+    def _load_lesson(self, code):
+        raw = self.r.get(self._lesson_key(code))
+        return raw.decode("utf-8") if raw is not None else None
+
+    def _save_lesson(self, code, text, expires):
+        if text is None:
+            self.r.delete(self._lesson_key(code))
+        else:
+            self.r.set(self._lesson_key(code), text.encode("utf-8"),
+                       ex=max(1, int(expires - self.now())))
 
     def _count(self):
         self.r.zremrangebyscore(self.PREFIX + "live", 0, self.now())

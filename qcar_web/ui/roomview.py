@@ -8,7 +8,11 @@ stays in the teacher's browser session (``room-store``); students follow the tea
 pushes by polling (``room-poll``: every second, backing off to every 2 s while nothing
 changes) and submit under a name; the teacher's board lists the submissions with their
 attenuation, whole-run peak current and pass/fail against the room's challenge, and loads
-or removes any of them.
+or removes any of them.  The teacher may upload a lesson file of the room's own
+(:meth:`.rooms.Rooms.set_lesson`, checked like the shipped lessons; a new file replaces it,
+a button removes it); every member's lesson choice in the room's bar offers the shipped
+lessons and, while they are in the room, the room's own (``lesson=room``,
+:func:`lesson_loader`).
 
 Every refusal is a sentence where the person looks: a join's beside the join box (the entry
 opens to show it, also when a room closes or expires under a student), a submit's beside the
@@ -21,6 +25,7 @@ from __future__ import annotations
 import hashlib
 import secrets
 import time
+from urllib.parse import urlencode
 
 from dash import ALL, ClientsideFunction, Input, Output, State, ctx, dcc, html, no_update
 
@@ -65,6 +70,7 @@ def bar_block() -> html.Section:
     return html.Section([
         html.H2(id=ids.ROOM_TITLE, className="room-title"),
         html.Div(id=ids.ROOM_INFO, className="room-info"),
+        lesson_choice_block(),
         html.Div([
             html.Div(id=ids.ROOM_RECOVERY, className="room-recovery"),
             html.Button("Push my design to the class", id=ids.ROOM_PUSH, n_clicks=0,
@@ -77,6 +83,7 @@ def bar_block() -> html.Section:
                       html.Button("Load", id=ids.ROOM_LOAD, n_clicks=0, type="button"),
                       html.Button("Remove", id=ids.ROOM_REMOVE, n_clicks=0, type="button")],
                      className="room-load"),
+            lesson_upload_block(),
             live_block(),
         ], id=ids.ROOM_TEACHER, hidden=True),
         html.Div([
@@ -90,6 +97,103 @@ def bar_block() -> html.Section:
         html.Button("Leave the room (the teacher's leaving closes it)", id=ids.ROOM_LEAVE,
                     n_clicks=0, type="button", className="room-leave"),
     ], id=ids.ROOM_BAR, className="room-bar cell", hidden=True)
+
+
+def lesson_choice_block() -> html.Div:
+    """Every member's lesson choice: the shipped lessons and the room's own (its options
+    come with the room's poll, :func:`lesson_options`)."""
+    return html.Div([
+        html.Label("Lessons", htmlFor=ids.ROOM_LESSON_CHOICE, className="param-label"),
+        dcc.RadioItems(id=ids.ROOM_LESSON_CHOICE, options=[], value=None,
+                       className="choice room-lesson-choice"),
+        html.Button("Open the lesson", id=ids.ROOM_LESSON_OPEN, n_clicks=0, type="button"),
+        _status(ids.ROOM_LESSON_STATUS),
+    ], className="room-lessons")
+
+
+def lesson_upload_block() -> html.Div:
+    """The teacher's upload of the room's own lesson, its sentence and its remove button."""
+    return html.Div([
+        html.H3("The room's own lesson"),
+        html.P(f"Upload a lesson file (JSON in the format of the shipped lessons, at most "
+               f"{lessons.MAX_LESSON_BYTES / 1000:g} KB): the room's students find it in "
+               "their lesson choice while they are in the room. A new file replaces it.",
+               className="room-help"),
+        dcc.Upload(html.Button("Upload a lesson (JSON)", tabIndex="-1"),
+                   id=ids.ROOM_LESSON_UPLOAD, accept="application/json,.json",
+                   multiple=False, className="room-lesson-upload-box"),
+        html.Button("Remove the room's lesson", id=ids.ROOM_LESSON_REMOVE, n_clicks=0,
+                    type="button"),
+        _status(ids.ROOM_LESSON_UPLOAD_STATUS),
+    ], className="room-lesson-upload")
+
+
+def lesson_options(meta) -> list[dict]:
+    """The lesson choice's options: the shipped lessons, then the room's own (``meta``: the
+    room's :meth:`.rooms.Rooms.info` ``lesson``, or None); labels are text."""
+    opts = [{"label": f"{n}. {title}", "value": str(n)} for n, title in lessons.catalogue()]
+    if isinstance(meta, dict) and isinstance(meta.get("title"), str):
+        opts.append({"label": f"This room's lesson: {meta['title']}",
+                     "value": lessons.ROOM_LESSON})
+    return opts
+
+
+def lesson_loader(rooms: R.Rooms, data):
+    """The lessons a page of the session's room store ``data`` may open: a shipped lesson by
+    its number (:func:`.lessons.load_lesson`) and, for a member of a room, the room's own
+    (:data:`.lessons.ROOM_LESSON`, read from the room and checked again); LessonError with a
+    sentence otherwise."""
+    me = member(data)
+
+    def load(ref):
+        if str(ref) != lessons.ROOM_LESSON or me is None:
+            return lessons.load_lesson(ref)
+        try:
+            text = rooms.lesson_text(me["code"])
+        except R.RoomError as exc:
+            raise lessons.LessonError(str(exc)) from None
+        if text is None:
+            raise lessons.LessonError("This room has no lesson of its own (its teacher has "
+                                      "not uploaded one, or removed it).")
+        return lessons.parse_lesson(text, lessons.ROOM_LESSON)
+    return load
+
+
+def lesson_link(choice, search) -> str | None:
+    """The link that opens lesson ``choice`` (a shipped lesson's number as text, or
+    :data:`.lessons.ROOM_LESSON`) at its first step, keeping the page's other classroom
+    keys; None if ``choice`` is neither."""
+    if not isinstance(choice, str) or not (
+            (choice.isascii() and choice.isdigit() and len(choice) <= 3)
+            or choice == lessons.ROOM_LESSON):
+        return None
+    keep = [(k, v) for k, v in state.classroom_query(search) if k not in ("lesson", "step")]
+    return "?" + urlencode([*keep, ("lesson", choice), ("step", "1")])
+
+
+def lesson_upload_outcome(rooms: R.Rooms, data, upload, client: str = "?") -> str:
+    """The sentence beside the teacher's upload for ``upload`` (what the browser's gate
+    passed on: ``{"contents", "filename"}`` or ``{"too_large_bytes"}``): the lesson is
+    checked (size first, then :func:`.lessons.parse_lesson`) and stored in the room."""
+    me = member(data)
+    if me is None or me["role"] != "teacher":
+        return "Only the room's teacher can give it a lesson."
+    cap = lessons.MAX_LESSON_BYTES
+    try:
+        if not isinstance(upload, dict):
+            raise ValueError("no file content received")
+        if "too_large_bytes" in upload:
+            raise ValueError(state.too_large(cap))
+        raw = state.decode_upload(upload.get("contents"), cap)
+    except ValueError as exc:
+        return f"The lesson was not accepted: {exc}."
+    try:
+        meta = rooms.set_lesson(me["code"], me["key"], raw, client)
+    except R.RoomError as exc:
+        return str(exc)
+    return (f"The room's lesson is now {meta['title']} ({meta['steps']} step"
+            f"{'s' if meta['steps'] != 1 else ''}): the room's students find it in their "
+            "lesson choice.")
 
 
 def live_block() -> html.Div:
@@ -132,7 +236,9 @@ def stores() -> list:
     return [dcc.Store(id=ids.ROOM_STORE, storage_type="session"),
             dcc.Interval(id=ids.ROOM_POLL, interval=POLL_MS, disabled=True),
             dcc.Interval(id=ids.ROOM_LIVE_POLL, interval=LIVE_MS, disabled=True),
-            dcc.Store(id=ids.ROOM_LIVE_STORE), dcc.Store(id=ids.ROOM_LOCK_STORE)]
+            dcc.Store(id=ids.ROOM_LIVE_STORE), dcc.Store(id=ids.ROOM_LOCK_STORE),
+            dcc.Store(id=ids.ROOM_LESSON_FILE), dcc.Store(id=ids.ROOM_LESSON_STORE),
+            dcc.Store(id=ids.ROOM_LESSON_LIMITS, data={"max_bytes": lessons.MAX_LESSON_BYTES})]
 
 
 _STATE_WORDS = {"done": "done", "working": "working", "stuck": "stuck"}
@@ -148,6 +254,8 @@ def class_grid_table(rows: list[dict]) -> list:
         return "—" if x is None else f"{x:{f}}{unit}"
 
     def step(r):
+        if r["lesson"] == lessons.ROOM_LESSON:
+            return f"the room's lesson, step {r['step']}"
         return "—" if not r["lesson"] else f"lesson {r['lesson']}, step {r['step']}"
 
     def goal(r):
@@ -175,10 +283,11 @@ def class_grid_table(rows: list[dict]) -> list:
         className="compare-table room-table"), "The class")]
 
 
-def page_report(controller, params, applied, measures) -> dict:
+def page_report(controller, params, applied, measures, load=lessons.load_lesson) -> dict:
     """What a student's page reports (:func:`classlive.clean_report`'s fields) for the design
-    on screen, its evaluation's ``measures`` and the applied lesson step."""
-    step, _last = lessons.applied_step(applied)
+    on screen, its evaluation's ``measures`` and the applied lesson step (its lesson read by
+    ``load``, :func:`lesson_loader`)."""
+    step, _last = lessons.applied_step(applied, load)
     met = None
     if step is not None and step.goal is not None:
         met = step.goal.check.check(goal_values(measures, controller, params)).met
@@ -192,7 +301,8 @@ def page_report(controller, params, applied, measures) -> dict:
 
 def member(data) -> dict | None:
     """The session's room store, checked: ``{"code", "role", "key" | "student", "seen",
-    "board"}`` or None."""
+    "board", "lesson" (the room's lesson version the page last saw; -1: none yet)}`` or
+    None."""
     if not isinstance(data, dict):
         return None
     try:
@@ -203,10 +313,11 @@ def member(data) -> dict | None:
     secret = data.get("key") if role == "teacher" else data.get("student")
     if role not in ("teacher", "student") or not isinstance(secret, str) or len(secret) > 64:
         return None
-    seen, board = data.get("seen"), data.get("board")
+    seen, board, les = data.get("seen"), data.get("board"), data.get("lesson")
     return {"code": code, "role": role, ("key" if role == "teacher" else "student"): secret,
             "seen": seen if isinstance(seen, int) else 0,
-            "board": board if isinstance(board, int) else -1}
+            "board": board if isinstance(board, int) else -1,
+            "lesson": les if isinstance(les, int) and not isinstance(les, bool) else -1}
 
 
 def student_token(data) -> str:
@@ -400,19 +511,28 @@ def register(app, rooms: R.Rooms | None = None, memo=None) -> R.Rooms:
                   Output(ids.ROOM_STATUS, "children", allow_duplicate=True),
                   Output(ids.ROOM_JOIN_STATUS, "children", allow_duplicate=True),
                   Output(ids.ROOM_ENTRY, "open", allow_duplicate=True),
+                  Output(ids.ROOM_LESSON_CHOICE, "options"),
+                  Output(ids.ROOM_LESSON_STORE, "data"),
                   Input(ids.ROOM_POLL, "n_intervals"), State(ids.ROOM_STORE, "data"),
                   State(ids.URL, "search"), State(ids.ROOM_POLL, "interval"),
                   prevent_initial_call=True)
     def _poll(_n, data, search, interval):
         me = member(data)
         if me is None:
-            return (no_update,) * 8
+            return (no_update,) * 10
         slower = int(min(POLL_MAX_MS, max(POLL_MS, (interval if isinstance(
             interval, (int, float)) else POLL_MS) * BACKOFF)))
-        quiet = (no_update, no_update, no_update, no_update, slower, no_update, no_update,
-                 no_update)
         try:
             info = rooms.watch(me["code"], me.get("student") or me.get("key"), _client())
+            # the room's lesson, new or changed (or the page's first poll): the choice's
+            # options and the lesson bar's cue to read it again
+            lesson_out = (no_update, no_update)
+            if info["lesson_version"] != me["lesson"]:
+                me["lesson"] = info["lesson_version"]
+                lesson_out = (lesson_options(info["lesson"]), info["lesson_version"])
+            store_out = me if lesson_out[1] is not no_update else no_update
+            quiet = (no_update, store_out, no_update, no_update, slower, no_update, no_update,
+                     no_update, *lesson_out)
             if me["role"] == "student":
                 if info["push_version"] <= me["seen"]:
                     return quiet
@@ -420,19 +540,20 @@ def register(app, rooms: R.Rooms | None = None, memo=None) -> R.Rooms:
                 me["seen"] = pushed["version"]
                 return (_design_query(pushed["controller"], pushed["params"], search), me,
                         no_update, no_update, POLL_MS, "The teacher's design arrived.",
-                        no_update, no_update)
+                        no_update, no_update, *lesson_out)
             if info["board_version"] == me["board"]:
                 return quiet
             version, entries = rooms.board(me["code"], me["key"], _client())
             me["board"] = version
             return (no_update, me, board_table(entries, info["challenge"]),
-                    pick_options(entries), POLL_MS, no_update, no_update, no_update)
+                    pick_options(entries), POLL_MS, no_update, no_update, no_update,
+                    *lesson_out)
         except R.RoomBusy as exc:          # still a member: say so in the bar, poll slower
             return (no_update, no_update, no_update, no_update, POLL_MAX_MS, str(exc),
-                    no_update, no_update)
+                    no_update, no_update, no_update, no_update)
         except R.RoomError as exc:         # the room is gone: out, and said beside the box
             return (no_update, None, no_update, no_update, no_update, no_update, str(exc),
-                    True)
+                    True, no_update, no_update)
 
     @app.callback(Output(ids.ROOM_STATUS, "children", allow_duplicate=True),
                   Input(ids.ROOM_PUSH, "n_clicks"), State(ids.ROOM_STORE, "data"),
@@ -494,6 +615,33 @@ def register(app, rooms: R.Rooms | None = None, memo=None) -> R.Rooms:
         return (_design_query(entry["controller"], entry["params"], search),
                 f"Loaded {entry['name']}'s design.")
 
+    # the teacher's lesson file, size-checked in the browser first (the Data tab's gate: a
+    # file over the cap is never sent), then here, then by the lessons' validator
+    app.clientside_callback(ClientsideFunction("classroom", "lessonFile"),
+                            Output(ids.ROOM_LESSON_FILE, "data"),
+                            Input(ids.ROOM_LESSON_UPLOAD, "contents"),
+                            State(ids.ROOM_LESSON_UPLOAD, "filename"),
+                            State(ids.ROOM_LESSON_LIMITS, "data"), prevent_initial_call=True)
+
+    @app.callback(Output(ids.ROOM_LESSON_UPLOAD_STATUS, "children"),
+                  Input(ids.ROOM_LESSON_FILE, "data"), Input(ids.ROOM_LESSON_REMOVE, "n_clicks"),
+                  State(ids.ROOM_STORE, "data"), prevent_initial_call=True)
+    def _lesson_upload(upload, n_remove, data):
+        if ctx.triggered_id == ids.ROOM_LESSON_REMOVE:
+            me = member(data)
+            if not n_remove:
+                return no_update
+            if me is None or me["role"] != "teacher":
+                return "Only the room's teacher can remove its lesson."
+            try:
+                rooms.set_lesson(me["code"], me["key"], None, _client())
+            except R.RoomError as exc:
+                return str(exc)
+            return "The room's lesson is removed: its students' lesson choice no longer offers it."
+        if upload is None:
+            return no_update
+        return lesson_upload_outcome(rooms, data, upload, _client())
+
     return rooms
 
 
@@ -537,7 +685,8 @@ def _register_live(app, rooms: R.Rooms, memo) -> None:
             controller, params, _ = views.design_from_store(design)
             out = evaluate_cached(views.design_key(controller, params),
                                   views.extras_key(extras if isinstance(extras, list) else []))
-            rep = page_report(controller, params, applied, out.get("measures"))
+            rep = page_report(controller, params, applied, out.get("measures"),
+                              lesson_loader(rooms, data))
             now = time.time()
             fresh = (rep, name) != (seen.get("rep"), seen.get("name"))
             if not fresh and now - float(seen.get("t", 0.0)) < HEARTBEAT_S:
@@ -575,10 +724,10 @@ def _register_live(app, rooms: R.Rooms, memo) -> None:
             if lock:
                 classlive.lock(rooms, me["code"], me["key"], None)
                 return "The class may move on through the lesson.", None
-            step, _last = lessons.applied_step(applied)
+            step, _last = lessons.applied_step(applied, lesson_loader(rooms, data))
             if step is None:
-                return ("Open a lesson (its link, lesson=N) and go to the step to hold the "
-                        "class at.", no_update)
+                return ("Open a lesson (the room's lesson choice, or its link, lesson=N) and "
+                        "go to the step to hold the class at.", no_update)
             held = classlive.lock(rooms, me["code"], me["key"], applied[1])
             return f"The class is held at step {held}: no one goes past it.", held
         except R.RoomError as exc:

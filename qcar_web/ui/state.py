@@ -202,13 +202,19 @@ def import_design(text, base: tuple | None = None) -> tuple[str, dict, list[str]
     return controller, params, [summary, *notes, *notices]
 
 
-def decode_upload(contents) -> bytes:
-    """The bytes of a ``dcc.Upload`` data URL (``data:<type>;base64,<data>``); ``ValueError``
-    if bad.  The reader decodes them (:func:`import_design` refuses what is not UTF-8)."""
+def too_large(max_bytes: int = MAX_UPLOAD_BYTES) -> str:
+    """The refusal of an upload over ``max_bytes`` (no final stop): it names the cap."""
+    return f"the file is larger than {max_bytes / 1000:g} KB"
+
+
+def decode_upload(contents, max_bytes: int = MAX_UPLOAD_BYTES) -> bytes:
+    """The bytes of a ``dcc.Upload`` data URL (``data:<type>;base64,<data>``) of at most
+    ``max_bytes``, refused by its length before it is decoded; ``ValueError`` if bad.  The
+    reader decodes them (:func:`import_design` refuses what is not UTF-8)."""
     if not isinstance(contents, str) or "," not in contents:
         raise ValueError("no file content received")
-    if len(contents) > MAX_UPLOAD_BYTES * 4 // 3 + 200:
-        raise ValueError(f"the file is larger than {MAX_UPLOAD_BYTES / 1000:g} KB")
+    if len(contents) > max_bytes * 4 // 3 + 200:
+        raise ValueError(too_large(max_bytes))
     _header, data = contents.split(",", 1)
     try:
         raw = base64.b64decode(data, validate=False)

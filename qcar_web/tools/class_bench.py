@@ -1,21 +1,23 @@
 """The teacher's live view under a class: the server CPU it adds per student.
 
-``python -m qcar_web.tools.class_bench [--students 60] [--seconds 30]
-[--store both|sqlite|redis] [--json PATH]`` starts gunicorn with 2 workers (the project's
-gunicorn.conf.py, loopback) with the room store in a fresh SQLite file or in a redis-server of
-its own (``QCAR_ROOMS_REDIS_URL``: only the rooms move to Redis, the cache stays on disk), and
-a room of ``students`` students, each with a design of its own; ``both`` (the default) runs
-SQLite, then Redis.  Phase 1: every student posts the push
-poll once a second (what a page in a room sends without the live view).  Phase 2: the same,
-plus each student's live poll every 3 s (its report: the room read, the evaluation's cache
-hit, the throttle; a new name every 30 s so reports are saved, not only checked) and the
-teacher's grid poll every 3 s.  The server's CPU (gunicorn's process tree, from ``/proc``) is
-read over each phase, with the redis-server's own CPU counted as the server's too; the live
-view's cost per student is the difference over the span, as a share of one core and as a
-share of the server's CPU in phase 1.  Writes each store's figures side by side
-under ``stores`` in ``bench-results/class-live.json`` (or ``--json``; a store not run keeps
-its last figures there); asserts nothing.  The issue's budget: at most 5 % of the server's
-CPU per student.
+``python -m qcar_web.tools.class_bench [--students 60] [--seconds 30] [--store
+both|sqlite|redis] [--room-lesson] [--json PATH]`` starts gunicorn with 2 workers (the
+project's gunicorn.conf.py, loopback) with the room store in a fresh SQLite file or in a
+redis-server of its own (``QCAR_ROOMS_REDIS_URL``: only the rooms move to Redis, the cache
+stays on disk), and a room of ``students`` students, each with a design of its own; ``both``
+(the default) runs SQLite, then Redis.  With ``--room-lesson`` the room has a lesson of its own
+near the size cap (:func:`bench_lesson`) and every student's page is on its first step, so each
+report reads and checks it (figures under ``<store>+room-lesson``).  Phase 1: every student
+posts the push poll once a second (what a page in a room sends without the live view).  Phase
+2: the same, plus each student's live poll every 3 s (its report: the room read, the
+evaluation's cache hit, the throttle; a new name every 30 s so reports are saved, not only
+checked) and the teacher's grid poll every 3 s.  The server's CPU (gunicorn's process tree,
+from ``/proc``) is read over each phase, with the redis-server's own CPU counted as the
+server's too; the live view's cost per student is the difference over the span, as a share of
+one core and as a share of the server's CPU in phase 1.  Writes each store's figures side by
+side under ``stores`` in ``bench-results/class-live.json`` (or ``--json``; a store not run
+keeps its last figures there); asserts nothing.  The issue's budget: at most 5 % of the
+server's CPU per student.
 """
 from __future__ import annotations
 
@@ -91,7 +93,24 @@ def _store_cpu_s(redis_proc) -> float:
     return 0.0 if redis_proc is None else perf.tree_cpu_s(redis_proc.pid) or 0.0
 
 
-def class_bench(students: int = 60, seconds: float = 30.0, use_redis: bool = False) -> dict:
+def bench_lesson() -> str:
+    """A lesson file near the size cap (:data:`.lessons.MAX_LESSON_BYTES`): as many steps of
+    long text, a goal and three hints each, as fit."""
+    from ..ui import lessons
+
+    step = {"title": "A step " + "t" * 90, "controller": "leadlag",
+            "params": {"ll-gain": 5.0}, "text": "x" * 590,
+            "goal": {"check": "attenuation_pct >= 30 and peak_current_a <= 4", "text": "y" * 590,
+                     "hints": ["h" * 590] * 3}}
+    doc = {"format": lessons.FORMAT, "version": lessons.VERSION, "title": "Bench",
+           "steps": [step] * lessons.MAX_STEPS}
+    while len(json.dumps(doc).encode("utf-8")) > lessons.MAX_LESSON_BYTES:
+        doc["steps"] = doc["steps"][:-1]
+    return json.dumps(doc)
+
+
+def class_bench(students: int = 60, seconds: float = 30.0, use_redis: bool = False,
+                room_lesson: bool = False) -> dict:
     from ..ui.classlive import class_grid
     from ..ui.rooms import make_rooms
 
@@ -108,12 +127,15 @@ def class_bench(students: int = 60, seconds: float = 30.0, use_redis: bool = Fal
     port = perf.free_port()
     proc = perf.start_gunicorn(port, 2, env)
     out = {"students": students, "workers": 2, "store": "redis" if use_redis else "sqlite",
+           "room_lesson": room_lesson,
            "seconds_per_phase": seconds, "live_period_s": LIVE_S, "push_period_s": PUSH_S,
            "cpus": os.cpu_count(), "load_average_1min_at_start": os.getloadavg()[0]}
     try:
         perf.wait_http(port)
         rooms = make_rooms(env)
         code, key = rooms.create("bench")
+        if room_lesson:                     # every student on step 1 of the room's own lesson
+            out["room_lesson_bytes"] = rooms.set_lesson(code, key, bench_lesson())["bytes"]
         lat = {"push": [], "live": [], "grid": []}
         errors, lock = [], threading.Lock()
 
@@ -132,6 +154,8 @@ def class_bench(students: int = 60, seconds: float = 30.0, use_redis: bool = Fal
             # the page's two polls on two connections (a browser keeps several open)
             c = _member(port, data, name=f"S{k:02d}", gain=round(3.0 + 0.2 * k, 3))
             lc = _member(port, data, name=f"S{k:02d}", gain=round(3.0 + 0.2 * k, 3))
+            if room_lesson:
+                lc.values.setdefault("lesson-store", {})["data"] = ["room", 1]
             live = _callback(lc, "room-live-store.data")
             lc.fire(live, ["room-live-poll.n_intervals"])     # its evaluation, made once
             pupils.append((c, lc, _callback(c, "room-board.children"), live))
@@ -196,6 +220,8 @@ def class_bench(students: int = 60, seconds: float = 30.0, use_redis: bool = Fal
         out["error_samples"] = errors[:5]
         _v, rows = class_grid(rooms, code, key)
         out["students_on_the_grid"] = len(rows)
+        if room_lesson:
+            out["students_on_the_room_lesson"] = sum(r["lesson"] == "room" for r in rows)
     finally:
         perf.stop(proc)
         if redis_proc is not None:
@@ -234,11 +260,14 @@ def main(argv=None) -> int:
                          "(QCAR_ROOMS_REDIS_URL), or both in turn")
     ap.add_argument("--redis", action="store_const", const="redis", dest="store",
                     help="the same as --store redis")
+    ap.add_argument("--room-lesson", action="store_true",
+                    help="every student on the room's own lesson (a file near the 64 KB cap)")
     ap.add_argument("--json", default=str(perf.ROOT / "bench-results" / "class-live.json"))
     args = ap.parse_args(argv)
     runs = {}
     for store in ("sqlite", "redis") if args.store == "both" else (args.store,):
-        res = runs[store] = class_bench(args.students, args.seconds, store == "redis")
+        res = runs[store + ("+room-lesson" if args.room_lesson else "")] = class_bench(
+            args.students, args.seconds, store == "redis", args.room_lesson)
         share = res["live_view_pct_of_push_poll_cpu_per_student"]
         print(f"{res['students']} students, rooms in {res['store']}: the live view adds "
               f"{res['live_view_added_cores']:.3f} cores "

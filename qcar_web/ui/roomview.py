@@ -436,6 +436,17 @@ def register(app, rooms: R.Rooms | None = None, memo=None) -> R.Rooms:
     the page's own evaluation made, a cache hit)."""
     rooms = rooms if rooms is not None else R.make_rooms()
     _register_live(app, rooms, memo)
+    _register_pacing(app, rooms)
+    _register_snapshots(app, rooms)
+    _register_entry(app, rooms)
+    _register_sharing(app, rooms)
+    _register_submissions(app, rooms)
+    _register_lesson(app, rooms)
+    return rooms
+
+
+def _register_entry(app, rooms: R.Rooms) -> None:
+    """Opening, joining and leaving a room, and the room bar that shows where one is."""
 
     @app.callback(Output(ids.ROOM_STORE, "data"),
                   Output(ids.ROOM_JOIN_STATUS, "children", allow_duplicate=True),
@@ -504,6 +515,9 @@ def register(app, rooms: R.Rooms | None = None, memo=None) -> R.Rooms:
                 room_info(code, me["role"], href), me["role"] != "teacher",
                 me["role"] != "student", False)
 
+
+def _register_sharing(app, rooms: R.Rooms) -> None:
+    """The room's traffic: the poll that brings pushes and the board, the teacher's push."""
     @app.callback(Output(ids.URL, "search", allow_duplicate=True),
                   Output(ids.ROOM_STORE, "data", allow_duplicate=True),
                   Output(ids.ROOM_BOARD, "children"), Output(ids.ROOM_PICK, "options"),
@@ -569,6 +583,9 @@ def register(app, rooms: R.Rooms | None = None, memo=None) -> R.Rooms:
             return f"Not pushed: {exc}"
         return f"Pushed to the class (push {version})."
 
+
+def _register_submissions(app, rooms: R.Rooms) -> None:
+    """A student's submit, and the teacher loading or removing a submission."""
     @app.callback(Output(ids.ROOM_SUBMIT_STATUS, "children"),
                   Input(ids.ROOM_SUBMIT, "n_clicks"), State(ids.ROOM_NAME, "value"),
                   State(ids.ROOM_STORE, "data"), State(ids.DESIGN_STORE, "data"),
@@ -617,6 +634,10 @@ def register(app, rooms: R.Rooms | None = None, memo=None) -> R.Rooms:
 
     # the teacher's lesson file, size-checked in the browser first (the Data tab's gate: a
     # file over the cap is never sent), then here, then by the lessons' validator
+
+
+def _register_lesson(app, rooms: R.Rooms) -> None:
+    """The teacher's upload of the room's own lesson, and its removal."""
     app.clientside_callback(ClientsideFunction("classroom", "lessonFile"),
                             Output(ids.ROOM_LESSON_FILE, "data"),
                             Input(ids.ROOM_LESSON_UPLOAD, "contents"),
@@ -642,12 +663,10 @@ def register(app, rooms: R.Rooms | None = None, memo=None) -> R.Rooms:
             return no_update
         return lesson_upload_outcome(rooms, data, upload, _client())
 
-    return rooms
-
 
 def _register_live(app, rooms: R.Rooms, memo) -> None:
-    """The live view's callbacks: reports and the grid on their own slow poll (on only in a
-    room), pacing, snapshots, and loading a student's current design."""
+    """The live view's callbacks: the students' reports and the class grid, on their own
+    slow poll (on only in a room)."""
     from .cache import Memo
 
     memo = memo if memo is not None else Memo(None)
@@ -696,6 +715,10 @@ def _register_live(app, rooms: R.Rooms, memo) -> None:
         except R.RoomError:
             return no_update, no_update, no_update, no_update   # the push poll says why
 
+
+
+def _register_pacing(app, rooms: R.Rooms) -> None:
+    """The teacher's controls over the class: the challenge and the step lock."""
     @app.callback(Output(ids.ROOM_STATUS, "children", allow_duplicate=True),
                   Input(ids.ROOM_CHALLENGE_SET, "n_clicks"), State(ids.ROOM_CHALLENGE, "value"),
                   State(ids.ROOM_RANK, "value"), State(ids.ROOM_STORE, "data"),
@@ -733,6 +756,9 @@ def _register_live(app, rooms: R.Rooms, memo) -> None:
         except R.RoomError as exc:
             return str(exc), no_update
 
+
+def _register_snapshots(app, rooms: R.Rooms) -> None:
+    """The class snapshot and its scatter, and loading a student's current design."""
     @app.callback(Output(ids.ROOM_SCATTER, "figure"),
                   Output(ids.ROOM_STATUS, "children", allow_duplicate=True),
                   Input(ids.ROOM_SNAPSHOT, "n_clicks"), Input(ids.ROOM_SCATTER_NAMES, "value"),

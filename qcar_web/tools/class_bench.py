@@ -109,6 +109,64 @@ def bench_lesson() -> str:
     return json.dumps(doc)
 
 
+def _phase(with_live: bool, pupils: list, teacher, grid, proc, redis_proc, seconds: float,
+           recorder) -> dict:
+    """One measured phase: every student's push poll (and, ``with_live``, the live report
+    and the teacher's grid) for ``seconds``; the server's CPU over it (gunicorn's process
+    tree and the redis-server when there is one)."""
+    stop = threading.Event()
+    threads = []
+    for k, (c, lc, push, live) in enumerate(pupils):
+        def fire_push(c=c, push=push):
+            c.fire(push, ["room-poll.n_intervals"])
+        threads.append(threading.Thread(target=_loop, daemon=True, args=(
+            fire_push, PUSH_S, stop, recorder("push"), (k % 10) / 10)))
+        if with_live:
+            def fire_live(lc=lc, live=live, k=k):
+                if int(time.monotonic() / RENAME_S) % 2:       # renamed: a save
+                    lc.values["room-name"]["value"] = f"S{k:02d}b"
+                else:
+                    lc.values["room-name"]["value"] = f"S{k:02d}"
+                lc.fire(live, ["room-live-poll.n_intervals"])
+            threads.append(threading.Thread(target=_loop, daemon=True, args=(
+                fire_live, LIVE_S, stop, recorder("live"), (k % 30) / 10)))
+    if with_live:
+        def fire_grid():
+            teacher.fire(grid, ["room-live-poll.n_intervals"])
+        threads.append(threading.Thread(target=_loop, daemon=True, args=(
+            fire_grid, LIVE_S, stop, recorder("grid"))))
+    for t in threads:
+        t.start()
+    time.sleep(2.0)
+    cpu0, t0 = perf.tree_cpu_s(proc.pid), time.monotonic()
+    store0 = _store_cpu_s(redis_proc)
+    time.sleep(seconds)
+    cpu1, span = perf.tree_cpu_s(proc.pid), time.monotonic() - t0
+    store1 = _store_cpu_s(redis_proc)
+    stop.set()
+    for t in threads:
+        t.join(10)
+    return {"gunicorn_cpu_s": cpu1 - cpu0, "store_cpu_s": store1 - store0,
+            "server_cpu_s": cpu1 - cpu0 + store1 - store0, "span_s": span,
+            "server_cores_busy": (cpu1 - cpu0 + store1 - store0) / span}
+
+
+def _live_view_figures(out: dict, lat: dict, students: int) -> None:
+    """What the live view adds, from the two phases in ``out``, and the latencies in ``lat``
+    (ms by request kind), into ``out``."""
+    added = out["with_live_view"]["server_cores_busy"] - \
+        out["push_polls_only"]["server_cores_busy"]
+    out["live_view_added_cores"] = added
+    out["live_view_pct_of_a_core_per_student"] = 100.0 * added / students
+    base = out["push_polls_only"]["server_cores_busy"]
+    out["live_view_pct_of_push_poll_cpu_per_student"] = (
+        100.0 * added / base / students if base > 0 else None)
+    for kind, v in lat.items():
+        out[f"{kind}_requests"] = {
+            "n": len(v), "p50_ms": float(np.percentile(v, 50)) if v else None,
+            "p95_ms": float(np.percentile(v, 95)) if v else None}
+
+
 def class_bench(students: int = 60, seconds: float = 30.0, use_redis: bool = False,
                 room_lesson: bool = False) -> dict:
     from ..ui.classlive import class_grid
@@ -163,59 +221,14 @@ def class_bench(students: int = 60, seconds: float = 30.0, use_redis: bool = Fal
                                  "board": -1})
         grid = _callback(teacher, "room-live-store.data")
 
-        def phase(with_live: bool) -> dict:
-            stop = threading.Event()
-            threads = []
-            for k, (c, lc, push, live) in enumerate(pupils):
-                def fire_push(c=c, push=push):
-                    c.fire(push, ["room-poll.n_intervals"])
-                threads.append(threading.Thread(target=_loop, daemon=True, args=(
-                    fire_push, PUSH_S, stop, recorder("push"), (k % 10) / 10)))
-                if with_live:
-                    def fire_live(lc=lc, live=live, k=k):
-                        if int(time.monotonic() / RENAME_S) % 2:       # renamed: a save
-                            lc.values["room-name"]["value"] = f"S{k:02d}b"
-                        else:
-                            lc.values["room-name"]["value"] = f"S{k:02d}"
-                        lc.fire(live, ["room-live-poll.n_intervals"])
-                    threads.append(threading.Thread(target=_loop, daemon=True, args=(
-                        fire_live, LIVE_S, stop, recorder("live"), (k % 30) / 10)))
-            if with_live:
-                def fire_grid():
-                    teacher.fire(grid, ["room-live-poll.n_intervals"])
-                threads.append(threading.Thread(target=_loop, daemon=True, args=(
-                    fire_grid, LIVE_S, stop, recorder("grid"))))
-            for t in threads:
-                t.start()
-            time.sleep(2.0)
-            cpu0, t0 = perf.tree_cpu_s(proc.pid), time.monotonic()
-            store0 = _store_cpu_s(redis_proc)
-            time.sleep(seconds)
-            cpu1, span = perf.tree_cpu_s(proc.pid), time.monotonic() - t0
-            store1 = _store_cpu_s(redis_proc)
-            stop.set()
-            for t in threads:
-                t.join(10)
-            return {"gunicorn_cpu_s": cpu1 - cpu0, "store_cpu_s": store1 - store0,
-                    "server_cpu_s": cpu1 - cpu0 + store1 - store0, "span_s": span,
-                    "server_cores_busy": (cpu1 - cpu0 + store1 - store0) / span}
-
-        out["push_polls_only"] = phase(False)
+        out["push_polls_only"] = _phase(False, pupils, teacher, grid, proc, redis_proc, seconds,
+                                        recorder)
         with lock:
             for v in lat.values():
                 v.clear()
-        out["with_live_view"] = phase(True)
-        added = out["with_live_view"]["server_cores_busy"] - \
-            out["push_polls_only"]["server_cores_busy"]
-        out["live_view_added_cores"] = added
-        out["live_view_pct_of_a_core_per_student"] = 100.0 * added / students
-        base = out["push_polls_only"]["server_cores_busy"]
-        out["live_view_pct_of_push_poll_cpu_per_student"] = (
-            100.0 * added / base / students if base > 0 else None)
-        for kind, v in lat.items():
-            out[f"{kind}_requests"] = {
-                "n": len(v), "p50_ms": float(np.percentile(v, 50)) if v else None,
-                "p95_ms": float(np.percentile(v, 95)) if v else None}
+        out["with_live_view"] = _phase(True, pupils, teacher, grid, proc, redis_proc, seconds,
+                                       recorder)
+        _live_view_figures(out, lat, students)
         out["errors"] = len(errors)
         out["error_samples"] = errors[:5]
         _v, rows = class_grid(rooms, code, key)

@@ -69,10 +69,22 @@ def tools_bar() -> html.Div:
     ])
 
 
+def handle_keys_layer() -> list:
+    """The loop graph's keyboard handles: a layer the page fills with one focusable slider
+    per handle shape, over the shape (``assets/handle_keys.js``: Tab to one, arrows move it,
+    Shift for fine steps, Home / End for the range's ends), and the live line announcing
+    the moved handle's value.  Both are the page's alone (no Dash children)."""
+    return [html.Div(id=ids.HANDLE_KEYS, className="handle-keys", role="group",
+                     **{"aria-label": "Handles of the loop view"}),
+            html.P(id=ids.HANDLE_ANNOUNCE, className="handle-announce",
+                   **{"aria-live": "polite"})]
+
+
 def stores() -> list:
     return [dcc.Store(id=ids.PINS_STORE, storage_type="local"),
             dcc.Store(id=ids.HISTORY_STORE), dcc.Store(id=ids.LOOP_TOOLS),
             dcc.Store(id=ids.HANDLE_MOVE), dcc.Store(id=ids.CURSOR_SINK),
+            dcc.Store(id=ids.HANDLE_KEYS_SINK),
             dcc.Download(id=ids.DOWNLOAD_PIN)]
 
 
@@ -173,7 +185,8 @@ def tune_outputs(out: dict, controller: str, params: dict, view, pins, evaluate_
             "scorecard": scorecard_table(requirements.scorecard(measures, params)),
             "pins": pin_deltas(pins, deltas),
             "tools": {"view": view, "handles": lv_out["handles"],
-                      "clicks": {str(k): v for k, v in lv_out["clicks"].items()}}}
+                      "clicks": {str(k): v for k, v in lv_out["clicks"].items()},
+                      "keys": dt.handle_keys(lv_out["handles"], params)}}
 
 
 # --- callbacks ----------------------------------------------------------------------------------
@@ -191,6 +204,9 @@ def register(app, loop_view_cached=None) -> None:
                             Output(ids.HANDLE_MOVE, "data"),
                             Input(ids.LOOP_GRAPH, "relayoutData"), State(ids.LOOP_TOOLS, "data"),
                             prevent_initial_call=True)
+    app.clientside_callback(ClientsideFunction("qcar", "handleKeys"),
+                            Output(ids.HANDLE_KEYS_SINK, "data"),
+                            Input(ids.LOOP_TOOLS, "data"))
     app.clientside_callback(ClientsideFunction("qcar", "linkCursor"),
                             Output(ids.CURSOR_SINK, "data"),
                             Input(ids.LOOP_GRAPH, "hoverData"), Input(ids.DETAIL_GRAPH,

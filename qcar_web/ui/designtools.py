@@ -177,6 +177,32 @@ def moves_to_params(relayout, handles, controller, params, view: str = "pz",
     return out
 
 
+#: How a key press moves each kind of handle (:func:`handle_keys`), as :func:`moves_to_params`
+#: reads the drop back: ``"x"`` (a root: the new x is the value), ``"gain"`` (the lead-lag
+#: gain on |L|: the y in dB, 20 log10 of the gain's ratio), ``"path"`` (an LQ weight: a point
+#: on the weight's drawn pole path).
+HANDLE_MOVES = ("x", "gain", "path")
+
+
+def handle_keys(handles, params) -> dict:
+    """``{param id: {"label", "unit", "value", "min", "max", "log", "move"}}`` of the handle
+    shapes ``handles``: what the page's keyboard handles (``assets/handle_keys.js``) need to
+    move each one by arrow keys as a drag would (it writes the shape's new position, and the
+    drop goes the drag's way, :func:`moves_to_params`) and to announce it.  ``params``: the
+    cleaned design (the values the handles show)."""
+    out = {}
+    for shape in handles if isinstance(handles, list) else []:
+        name = shape.get("name") if isinstance(shape, dict) else None
+        spec = ALL_PARAMS.get(name) if isinstance(name, str) else None
+        if spec is None or spec.kind != "float" or name not in params:
+            continue
+        move = "gain" if name == "ll-gain" else "path" if name in lv.LQ_WEIGHTS else "x"
+        out[name] = {"label": spec.label, "unit": spec.unit, "value": float(params[name]),
+                     "min": float(spec.min), "max": float(spec.max), "log": bool(spec.log),
+                     "move": move}
+    return out
+
+
 def click_to_params(click, clicks: dict, controller, params, view: str = "pz",
                     loop_view_fn=None) -> dict:
     """``{param id: value}`` a click on a locus sets (``clickData`` of the loop graph).

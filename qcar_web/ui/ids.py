@@ -293,6 +293,11 @@ LOOP_VIEW = "loop-view"
 LOOP_TOOLS = "loop-tools"
 HANDLE_MOVE = "handle-move"
 CURSOR_SINK = "cursor-sink"
+#: The loop graph's keyboard handles (one focusable slider per handle shape, drawn by
+#: assets/handle_keys.js), the line announcing a moved handle, the sink of their callback.
+HANDLE_KEYS = "handle-keys"
+HANDLE_ANNOUNCE = "handle-announce"
+HANDLE_KEYS_SINK = "handle-keys-sink"
 REQUIREMENTS_PANEL = "panel-requirements"
 SCORECARD = "scorecard"
 UNDO = "undo"

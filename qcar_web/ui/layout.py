@@ -200,8 +200,9 @@ def build_layout() -> html.Div:
         *classroom.tune_blocks(),
         html.Div([
             html.Div([design_panel.loop_view_selector(),
-                      _graph(ids.LOOP_GRAPH, "520px", design_panel.LOOP_GRAPH_CONFIG)],
-                     className="cell"),
+                      _graph(ids.LOOP_GRAPH, "520px", design_panel.LOOP_GRAPH_CONFIG),
+                      *design_panel.handle_keys_layer()],
+                     className="cell loop-cell"),
             html.Div(_graph(ids.DETAIL_GRAPH, "520px"), id=ids.DETAIL_BOX,
                      className=onscreen.BOX_CLASS),
         ], className="grid"),

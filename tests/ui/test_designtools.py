@@ -308,6 +308,11 @@ def test_tune_outputs_draw_requirements_pins_and_the_scorecard():
     assert "req-s-peak" in {s.get("name") for s in t["detail"]["layout"]["shapes"]}
     assert "req-pm" in {s.get("name") for s in t["loop"]["layout"]["shapes"]}
     assert t["tools"]["handles"][0]["name"] == "ll-gain"
+    # the keyboard's data of each handle: its parameter's label, range and value, and how a
+    # key moves it (as the drop is read back)
+    assert t["tools"]["keys"] == {"ll-gain": {
+        "label": "Gain K", "unit": "N s/m", "value": DEFAULTS["ll-gain"], "min": 0.1,
+        "max": 1000.0, "log": True, "move": "gain"}}
     rows = t["scorecard"]["props"]["children"][1]["props"]["children"]
     assert len(rows) == 6 and all(r["props"]["data-pass"] in ("true", "false") for r in rows)
     # another view: its own ghosts (below), not the Bode ones; the cached figure is left alone
@@ -443,3 +448,25 @@ def test_the_attenuation_band_is_what_the_bound_allows():
     allowed = upper["y0"] - lower["y1"]
     assert allowed == pytest.approx(0.5 * (w["off"][3] - w["off"][2]))
     assert np.isclose(upper["x0"], w["on"][0]) and np.isclose(upper["x1"], w["on"][1])
+
+
+def test_handle_keys_name_every_handle_of_every_view_and_kind():
+    """Every handle a loop view draws, for every kind, gets keyboard data whose move is the
+    one its drop is read back by (:func:`designtools.moves_to_params`)."""
+    from qcar_web.kinds import KINDS
+    from qcar_web.params import clean_params, params_key
+    seen = set()
+    for key in KINDS:
+        p, _ = clean_params({"controller": key})
+        for view in ("pz", "rlocus", "nyquist", "nichols"):
+            out = dt.loop_view(view, params_key(key, p), ())
+            keys = dt.handle_keys(out["handles"], p)
+            assert set(keys) == {h["name"] for h in out["handles"]}, (key, view)
+            for pid, k in keys.items():
+                assert k["min"] < k["max"] and k["min"] <= k["value"] <= k["max"]
+                assert k["move"] == ("path" if pid.startswith("lq-") else "x")
+                seen.add(pid)
+    assert {"ll-z1", "ll-p1", "ll-p2", "lq-r", "lq-xi"} <= seen
+    assert dt.handle_keys([{"name": "nope"}, 3, {"name": "ll-z1"}], {"ll-z1": 5.0}) == {
+        "ll-z1": {"label": "Zero z1", "unit": "rad/s", "value": 5.0, "min": 0.1,
+                  "max": 1e4, "log": True, "move": "x"}}

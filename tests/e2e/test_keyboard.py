@@ -1,0 +1,156 @@
+"""Real-browser tests of the keyboard and screen-reader access of issue 27: the loop views'
+handles moved by keys (assets/handle_keys.js) the way a drag moves them.  Every wait is a
+bounded poll for a state of the page."""
+import math
+
+import pytest
+from dash.testing.wait import until
+from selenium.common.exceptions import StaleElementReferenceException
+from selenium.webdriver.common.action_chains import ActionChains
+from selenium.webdriver.common.keys import Keys
+
+from qcar_web.params import ALL_PARAMS
+from tests.helpers import graph_title, param_selector
+from tests.helpers import text_of as _text
+
+pytestmark = pytest.mark.browser
+READOUT = "#attenuation-value"
+ANNOUNCE = "#handle-announce"
+
+
+def _start(duo, app):
+    duo.start_server(app)
+    until(lambda: "%" in _text(duo, READOUT), timeout=40)
+    until(lambda: graph_title(duo, "loop-graph") != "", timeout=20)
+
+
+def _view(duo, view, title_start):
+    def pick() -> bool:
+        try:
+            duo.find_element(f"#loop-view input[value='{view}']").click()
+        except StaleElementReferenceException:
+            return False
+        return True
+    until(pick, timeout=10)
+    until(lambda: graph_title(duo, "loop-graph").startswith(title_start), timeout=30)
+
+
+def _value(duo, pid) -> float:
+    try:
+        return float(duo.find_element(param_selector(pid)).get_attribute("value"))
+    except (StaleElementReferenceException, TypeError, ValueError):
+        return float("nan")
+
+
+def _handle(duo, pid) -> str:
+    return f"#handle-keys [data-pid='{pid}']"
+
+
+def _focus(duo, pid) -> None:
+    until(lambda: duo.driver.execute_script(
+        "const el = document.querySelector(arguments[0]); if (el) { el.focus(); }"
+        "return document.activeElement === el && el !== null;", _handle(duo, pid)), timeout=20)
+
+
+def _focused(duo) -> str | None:
+    return duo.driver.execute_script(
+        "const el = document.activeElement; return el && el.dataset ? el.dataset.pid : null;")
+
+
+def _press(duo, *keys) -> None:
+    """Press ``keys`` on the focused element, after clearing the announcing line (so the
+    next announcement is this press's)."""
+    duo.driver.execute_script(
+        "document.querySelector(arguments[0]).textContent = '';", ANNOUNCE)
+    chain = ActionChains(duo.driver)
+    if keys[0] == Keys.SHIFT:
+        chain.key_down(Keys.SHIFT).send_keys(*keys[1:]).key_up(Keys.SHIFT)
+    else:
+        chain.send_keys(*keys)
+    chain.perform()
+
+
+def _moved(duo, pid, before) -> float:
+    """Wait until ``pid``'s control leaves ``before`` and the line announces it; the new
+    value."""
+    until(lambda: _value(duo, pid) not in (before,) and math.isfinite(_value(duo, pid)),
+          timeout=30)
+    label = ALL_PARAMS[pid].label
+    until(lambda: _text(duo, ANNOUNCE).startswith(f"{label} at "), timeout=20)
+    return _value(duo, pid)
+
+
+def test_pole_zero_handles_by_keyboard(dash_duo, dash_app):
+    _start(dash_duo, dash_app)
+    _view(dash_duo, "pz", "Pole-zero")
+    # one focusable slider per handle, named and valued as its parameter
+    until(lambda: len(dash_duo.find_elements("#handle-keys [role=slider]")) == 6, timeout=20)
+    z1 = dash_duo.find_element(_handle(dash_duo, "ll-z1"))
+    assert z1.get_attribute("aria-label").startswith("Zero z1")
+    assert float(z1.get_attribute("aria-valuenow")) == 2147.0
+    _focus(dash_duo, "ll-z1")
+    v0 = _value(dash_duo, "ll-z1")
+    _press(dash_duo, Keys.ARROW_RIGHT)
+    v1 = _moved(dash_duo, "ll-z1", v0)
+    until(lambda: _text(dash_duo, ANNOUNCE) == f"Zero z1 at {v1:.4g} rad/s", timeout=20)
+    # the handle keeps its focus through the redraw; Shift is a finer step
+    assert _focused(dash_duo) == "ll-z1"
+    _press(dash_duo, Keys.SHIFT, Keys.ARROW_RIGHT)
+    v2 = _moved(dash_duo, "ll-z1", v1)
+    assert v1 / v0 > v2 / v1 > 1.0
+    assert v1 / v0 == pytest.approx(10 ** 0.05, rel=1e-3)
+    assert v2 / v1 == pytest.approx(10 ** 0.005, rel=1e-3)
+    # the drag's path: the link carries the value as a drag's would (5 significant digits)
+    until(lambda: f"ll-z1={v2:.5g}" in dash_duo.driver.current_url, timeout=20)
+    # End: the range's top, and pressing on says it is there
+    _press(dash_duo, Keys.END)
+    top = ALL_PARAMS["ll-z1"].max
+    until(lambda: _value(dash_duo, "ll-z1") == top, timeout=30)
+    until(lambda: _text(dash_duo, ANNOUNCE) == f"Zero z1 at {top:g} rad/s", timeout=20)
+    _press(dash_duo, Keys.ARROW_RIGHT)
+    until(lambda: "end of its range" in _text(dash_duo, ANNOUNCE), timeout=20)
+    # p1 and p2 sit on top of each other: Tab goes from one to the other, each moves alone
+    _focus(dash_duo, "ll-p1")
+    p1, p2 = _value(dash_duo, "ll-p1"), _value(dash_duo, "ll-p2")
+    _press(dash_duo, Keys.TAB)
+    assert _focused(dash_duo) == "ll-p2"
+    _press(dash_duo, Keys.ARROW_LEFT)
+    new_p2 = _moved(dash_duo, "ll-p2", p2)
+    assert new_p2 < p2
+    assert _value(dash_duo, "ll-p1") == p1
+    _focus(dash_duo, "ll-p1")
+    _press(dash_duo, Keys.HOME)
+    until(lambda: _value(dash_duo, "ll-p1") == ALL_PARAMS["ll-p1"].min, timeout=30)
+    assert _value(dash_duo, "ll-p2") == new_p2
+    logs = [e for e in dash_duo.get_logs() if e.get("level") == "SEVERE"]
+    assert logs == [], logs
+
+
+def test_bode_gain_handle_by_keyboard(dash_duo, dash_app):
+    """The lead-lag's gain handle on |L|: an arrow is 1 dB of gain (the drag's gain of the
+    new point, designtools.moves_to_params)."""
+    _start(dash_duo, dash_app)
+    until(lambda: dash_duo.find_elements(_handle(dash_duo, "ll-gain")), timeout=20)
+    _focus(dash_duo, "ll-gain")
+    k0 = _value(dash_duo, "ll-gain")
+    _press(dash_duo, Keys.ARROW_UP)
+    k1 = _moved(dash_duo, "ll-gain", k0)
+    assert k1 / k0 == pytest.approx(10 ** 0.05, rel=2e-3)
+
+
+def test_lq_pole_map_handle_by_keyboard(dash_duo, dash_app):
+    """The LQ servo's weight handles move along their drawn pole paths: an arrow sets the
+    weight one step (x 1.122) along it, read back by the drop's nearest-path rule."""
+    _start(dash_duo, dash_app)
+    dash_duo.driver.get(dash_duo.server_url + "/?controller=lq")
+    until(lambda: "%" in _text(dash_duo, READOUT), timeout=40)
+    _view(dash_duo, "pz", "LQ")
+    until(lambda: dash_duo.find_elements(_handle(dash_duo, "lq-r")), timeout=20)
+    _focus(dash_duo, "lq-r")
+    r0 = _value(dash_duo, "lq-r")
+    _press(dash_duo, Keys.ARROW_RIGHT)
+    r1 = _moved(dash_duo, "lq-r", r0)
+    assert r1 / r0 == pytest.approx(10 ** 0.05, rel=0.02)
+    _press(dash_duo, Keys.SHIFT, Keys.ARROW_LEFT)
+    r2 = _moved(dash_duo, "lq-r", r1)
+    assert r2 / r1 == pytest.approx(10 ** -0.005, rel=0.005)

@@ -257,8 +257,12 @@ def closed_loop_poles(loop) -> np.ndarray:
 def closed_loop_stable(loop) -> bool:
     """True when every closed-loop pole is in the open left half-plane (inside the unit circle)."""
     r = response(loop)
-    p = r.closed_loop_poles()
-    return bool(np.all(np.abs(p) < 1.0)) if r.dt else bool(np.all(p.real < 0.0))
+    return _poles_stable(r.closed_loop_poles(), r.dt)
+
+
+def _poles_stable(p, dt) -> bool:
+    p = np.asarray(p)
+    return bool(np.all(np.abs(p) < 1.0)) if dt else bool(np.all(p.real < 0.0))
 
 
 # --- loops -------------------------------------------------------------------------------------
@@ -333,6 +337,9 @@ class Margins:
         Closed-loop stability from the poles.
     omega_max_rad_s : float
         Upper end of the search (Nyquist for a discrete loop).
+    closed_loop_poles : tuple of complex
+        The poles of ``L/(1 + L)`` the stability is judged from (s-plane, or z-plane for a
+        discrete loop).
     """
 
     gain_crossovers_rad_s: tuple
@@ -346,6 +353,7 @@ class Margins:
     gain_margin_rad_s: float | None
     stable: bool
     omega_max_rad_s: float
+    closed_loop_poles: tuple = ()
 
 
 def _root_freqs(loop, dt: float) -> tuple[np.ndarray, np.ndarray]:
@@ -446,6 +454,7 @@ def margins(loop, omega_max_rad_s: float | None = None) -> Margins:
     gms = [float(-20.0 * np.log10(abs(loop(x)))) for x in pc]
     i_pm = int(np.argmin(pms)) if pms else None
     i_gm = int(np.argmin(np.abs(gms))) if gms else None
+    cl = np.asarray(loop.closed_loop_poles())
     return Margins(
         gain_crossovers_rad_s=tuple(float(x) for x in gc),
         phase_at_gain_crossovers_deg=tuple(phase),
@@ -456,8 +465,9 @@ def margins(loop, omega_max_rad_s: float | None = None) -> Margins:
         gain_margins_db=tuple(gms),
         gain_margin_db=None if i_gm is None else gms[i_gm],
         gain_margin_rad_s=None if i_gm is None else float(pc[i_gm]),
-        stable=closed_loop_stable(loop),
+        stable=_poles_stable(cl, dt),
         omega_max_rad_s=w_max,
+        closed_loop_poles=tuple(complex(p) for p in cl),
     )
 
 

@@ -47,16 +47,35 @@ NO_LOOP = "no linear loop (nonlinear controller)"
 LOOP_MEASURES = ("pm_deg", "gm_db", "s_peak_db")
 
 
+#: Closed-loop poles the loop's measures keep (the slowest, a conjugate pair counted once).
+DOMINANT_POLES = 3
+
+
+def dominant_poles(poles, n: int = DOMINANT_POLES) -> tuple:
+    """The ``n`` slowest s-plane poles of ``poles`` (largest real part first; of a
+    conjugate pair the one with ``Im >= 0``) as ``(re, im)`` pairs of floats."""
+    ps = [complex(p) for p in poles if math.isfinite(abs(complex(p))) and complex(p).imag >= 0]
+    ps.sort(key=lambda p: (-p.real, p.imag))
+    return tuple((float(p.real), float(p.imag)) for p in ps[:n])
+
+
 def loop_measures(margins, s_db) -> dict:
     """The loop's measures: ``pm_deg`` / ``gm_db`` (``math.inf`` without a crossover),
     ``s_peak_db`` (the peak of ``s_db``, the sensitivity in dB on the view's grid) and
-    ``loop_stable``."""
+    ``loop_stable``; for the loop's description (:mod:`qcar_web.ui.describe`) also where
+    the margins are measured (``pm_rad_s``, ``gm_rad_s``: None without), every gain
+    crossover (``crossovers_rad_s``) and the slowest closed-loop poles (``cl_poles``,
+    :func:`dominant_poles`), all from the one margins computation."""
     pm = margins.phase_margin_deg
     gm = margins.gain_margin_db
     return {"pm_deg": math.inf if pm is None else float(pm),
             "gm_db": math.inf if gm is None else float(gm),
             "s_peak_db": float(max(s_db)) if len(s_db) else None,
-            "loop_stable": bool(margins.stable)}
+            "loop_stable": bool(margins.stable),
+            "pm_rad_s": margins.phase_margin_rad_s,
+            "gm_rad_s": margins.gain_margin_rad_s,
+            "crossovers_rad_s": tuple(float(w) for w in margins.gain_crossovers_rad_s),
+            "cl_poles": dominant_poles(margins.closed_loop_poles)}
 
 
 def run_measures(att_pct, peak_current_a, travel_p2p_m, windows=None) -> dict:

@@ -20,6 +20,7 @@ from ..record import RecordError
 from . import (
     address,
     dataview,
+    describe,
     design_panel,
     designtools,
     downloads,
@@ -34,6 +35,7 @@ from . import (
 )
 from . import figures as fg
 from .htmljson import el
+from .kinds import UI_KINDS
 from .tables import scroll_region
 from .views import ROAD_ROWS
 
@@ -223,7 +225,7 @@ def register(app, memo=None) -> None:
         Output(ids.LOOP_GRAPH, "figure"), Output(ids.RESPONSE_GRAPH, "figure"),
         Output(ids.CURRENT_GRAPH, "figure"), Output(ids.DETAIL_GRAPH, "figure"),
         Output(ids.DETAIL_BOX, "hidden"), Output(ids.DETAIL_BOX, "className"),
-        Output(ids.ATTENUATION, "children"),
+        Output(ids.ATTENUATION, "children"), Output(ids.LOOP_DESCRIPTION, "children"),
         Output(ids.SCORECARD, "children"), Output(ids.PIN_DELTAS, "children"),
         Output(ids.LOOP_TOOLS, "data"), Output(ids.FIGURE_SIGNATURES, "data"),
         Output(ids.ANIM_STORE, "data"),
@@ -264,7 +266,7 @@ def register(app, memo=None) -> None:
         if ctx.triggered_id == ids.LOOP_VIEW:      # a new view: only the loop graph changes
             loop, sigs["loop"] = figure_answer(t["loop"], sent.get("loop"))
             sigs.pop(ANSWERED, None)               # the tools follow the view: sent here
-            return (loop, *[no_update] * 8, t["tools"], sigs, no_update)
+            return (loop, *[no_update] * 9, t["tools"], sigs, no_update)
         tune = tab in (None, ids.TAB_TUNE)
         answered = answer_inputs(dkey, views.extras_key(extras), view, pins, tune)
         # scrolled into view with the page showing this very answer: only the detail moves
@@ -285,14 +287,15 @@ def register(app, memo=None) -> None:
             sigs.pop(ANSWERED, None)
         box = onscreen.box_class("detail" in graphs)
         if as_shown:
-            return (*[figs[k] for k in PATCHED_GRAPHS], no_update, box, *[no_update] * 4,
+            return (*[figs[k] for k in PATCHED_GRAPHS], no_update, box, *[no_update] * 5,
                     sigs, no_update)
         # the car's animation of the run rides along (one request a change, not two) while
         # the Tune tab shows it
         anim = out.get("animation") if tune else no_update
         return (figs["loop"], figs["response"], figs["current"], figs["detail"],
-                not out["detail_shown"], box, readout_children(out), t["scorecard"], t["pins"],
-                t["tools"], sigs, anim)
+                not out["detail_shown"], box, readout_children(out),
+                describe.loop_description(out, UI_KINDS[controller].noun), t["scorecard"],
+                t["pins"], t["tools"], sigs, anim)
 
     # the box's lines (the ceiling's, then the breakdown's four more runs) only while it is
     # open: the page copies the store to why-design only then, shows the box on the roads it

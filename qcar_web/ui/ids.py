@@ -298,6 +298,8 @@ CURSOR_SINK = "cursor-sink"
 HANDLE_KEYS = "handle-keys"
 HANDLE_ANNOUNCE = "handle-announce"
 HANDLE_KEYS_SINK = "handle-keys-sink"
+#: The loop and the readout in words for a screen reader (ui/describe.py), a live region.
+LOOP_DESCRIPTION = "loop-description"
 REQUIREMENTS_PANEL = "panel-requirements"
 SCORECARD = "scorecard"
 UNDO = "undo"

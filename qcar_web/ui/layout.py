@@ -178,6 +178,7 @@ def build_layout() -> html.Div:
                          id=ids.SIDEBAR, **{"aria-label": "Controls"})
     tune = html.Div([
         html.Div(id=ids.ATTENUATION, className="readout", **{"aria-live": "polite"}),
+        html.P(id=ids.LOOP_DESCRIPTION, className="sr-only", **{"aria-live": "polite"}),
         html.Details([html.Summary("Why this figure? What each assumption costs",
                                    id=ids.WHY_SUMMARY, n_clicks=0),
                       html.Ul(id=ids.WHY_LIST, **{"aria-live": "polite"})],

@@ -154,3 +154,33 @@ def test_lq_pole_map_handle_by_keyboard(dash_duo, dash_app):
     _press(dash_duo, Keys.SHIFT, Keys.ARROW_LEFT)
     r2 = _moved(dash_duo, "lq-r", r1)
     assert r2 / r1 == pytest.approx(10 ** -0.005, rel=0.005)
+
+
+DESCRIPTION = "#loop-description"
+
+
+def _description(duo) -> str:
+    return duo.driver.execute_script(
+        "const el = document.querySelector(arguments[0]); return el ? el.textContent : '';",
+        DESCRIPTION)
+
+
+def test_the_loop_in_words_follows_a_slider(dash_duo, dash_app):
+    """The live description (ui/describe.py): the loop's crossovers, margins and poles and
+    the readout, a polite live region out of sight; a slider's change redraws it with the
+    readout; a nonlinear controller's says the margins do not apply."""
+    _start(dash_duo, dash_app)
+    el = dash_duo.find_element(DESCRIPTION)
+    assert el.get_attribute("aria-live") == "polite"
+    until(lambda: "phase margin" in _description(dash_duo), timeout=20)
+    before, att = _description(dash_duo), _text(dash_duo, READOUT)
+    assert att in before and "closed-loop poles" in before
+    slider = dash_duo.find_element("#ll-gain [role=slider]")
+    dash_duo.driver.execute_script("arguments[0].focus()", slider)
+    k0 = _value(dash_duo, "ll-gain")
+    ActionChains(dash_duo.driver).send_keys(Keys.ARROW_RIGHT).perform()
+    until(lambda: _value(dash_duo, "ll-gain") != k0, timeout=20)
+    until(lambda: _description(dash_duo) not in ("", before), timeout=30)
+    until(lambda: _text(dash_duo, READOUT) in _description(dash_duo), timeout=30)
+    dash_duo.driver.get(dash_duo.server_url + "/?controller=fuzzy")
+    until(lambda: "do not apply" in _description(dash_duo), timeout=60)

@@ -300,6 +300,12 @@ HANDLE_ANNOUNCE = "handle-announce"
 HANDLE_KEYS_SINK = "handle-keys-sink"
 #: The loop and the readout in words for a screen reader (ui/describe.py), a live region.
 LOOP_DESCRIPTION = "loop-description"
+#: The keyboard shortcuts dialog (ui/shortcuts.py, assets/shortcuts.js), its title, its
+#: close button and the header's button that opens it.
+SHORTCUTS_DIALOG = "shortcuts-dialog"
+SHORTCUTS_TITLE = "shortcuts-title"
+SHORTCUTS_CLOSE = "shortcuts-close"
+SHORTCUTS_OPEN = "shortcuts-open"
 REQUIREMENTS_PANEL = "panel-requirements"
 SCORECARD = "scorecard"
 UNDO = "undo"

@@ -30,6 +30,7 @@ from . import (
     ids,
     inloop_tab,
     onscreen,
+    shortcuts,
     state_sync,
     studies_tab,
 )
@@ -163,6 +164,7 @@ def build_layout() -> html.Div:
                                id=ids.QR_BOX, className="qr-pop", hidden=True)],
                      className="qr-anchor"),
             *classroom.header_controls(),
+            shortcuts.open_button(),
         ], className="toolbar"),
     ])
     selector = html.Div([
@@ -264,5 +266,5 @@ def build_layout() -> html.Div:
         *classroom.stores(),
         dcc.Download(id=ids.DOWNLOAD_EXPORT),
         *design_panel.stores(),
-        skip, header, html.Div([sidebar, main], className="body"),
+        skip, header, html.Div([sidebar, main], className="body"), shortcuts.dialog(),
     ], className="app", id=ids.APP)

@@ -88,6 +88,18 @@ def test_pole_zero_handles_by_keyboard(dash_duo, dash_app):
     z1 = dash_duo.find_element(_handle(dash_duo, "ll-z1"))
     assert z1.get_attribute("aria-label").startswith("Zero z1")
     assert float(z1.get_attribute("aria-valuenow")) == 2147.0
+    # each sits over its shape as drawn (its focus ring rings the handle)
+    until(lambda: dash_duo.driver.execute_script("""
+        const gd = document.querySelector('#loop-graph .js-plotly-plot');
+        const shapes = gd.layout.shapes;
+        return [...document.querySelectorAll('#handle-keys [data-pid]')].every(el => {
+          const i = shapes.findIndex(s => s.name === el.dataset.pid);
+          const p = gd.querySelector(`.shapelayer path[data-index="${i}"]`);
+          if (!p) { return false; }
+          const a = el.getBoundingClientRect(), b = p.getBoundingClientRect();
+          return Math.abs((a.left + a.right - b.left - b.right) / 2) < 3
+            && Math.abs((a.top + a.bottom - b.top - b.bottom) / 2) < 3;
+        });"""), timeout=20)
     _focus(dash_duo, "ll-z1")
     v0 = _value(dash_duo, "ll-z1")
     _press(dash_duo, Keys.ARROW_RIGHT)
@@ -184,3 +196,39 @@ def test_the_loop_in_words_follows_a_slider(dash_duo, dash_app):
     until(lambda: _text(dash_duo, READOUT) in _description(dash_duo), timeout=30)
     dash_duo.driver.get(dash_duo.server_url + "/?controller=fuzzy")
     until(lambda: "do not apply" in _description(dash_duo), timeout=60)
+
+
+def test_question_mark_opens_the_shortcuts_and_escape_gives_the_focus_back(dash_duo, dash_app):
+    from qcar_web.ui.shortcuts import SHORTCUTS
+
+    _start(dash_duo, dash_app)
+    drv = dash_duo.driver
+    tab = dash_duo.find_element("#tabs [role=tab]")
+    drv.execute_script("arguments[0].focus()", tab)
+    dialog = dash_duo.find_element("#shortcuts-dialog")
+    assert not dialog.is_displayed()
+    ActionChains(drv).send_keys("?").perform()
+    until(dialog.is_displayed, timeout=10)
+    rows = dash_duo.find_elements("#shortcuts-dialog tbody tr")
+    assert len(rows) == len(SHORTCUTS)
+    assert "loop-view handle" in dialog.text and "Home, End" in dialog.text
+    # modal, the focus inside it and kept there
+    assert drv.execute_script("return document.getElementById('shortcuts-dialog').open && "
+                              "document.activeElement.id") == "shortcuts-close"
+    ActionChains(drv).send_keys(Keys.TAB).perform()
+    assert drv.execute_script(
+        "return !!document.activeElement.closest('#shortcuts-dialog')")
+    ActionChains(drv).send_keys(Keys.ESCAPE).perform()
+    until(lambda: not dialog.is_displayed(), timeout=10)
+    until(lambda: drv.switch_to.active_element == tab, timeout=10)
+    # the header's button opens it too; its Close button closes it
+    dash_duo.find_element("#shortcuts-open").click()
+    until(dialog.is_displayed, timeout=10)
+    dash_duo.find_element("#shortcuts-close").click()
+    until(lambda: not dialog.is_displayed(), timeout=10)
+    assert drv.switch_to.active_element.get_attribute("id") == "shortcuts-open"
+    # typing "?" into a text box types it
+    box = dash_duo.find_element("#req-pm-min input")
+    drv.execute_script("arguments[0].focus()", box)
+    ActionChains(drv).send_keys("?").perform()
+    assert not dialog.is_displayed()

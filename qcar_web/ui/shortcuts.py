@@ -72,6 +72,5 @@ def dialog() -> html.Dialog:
 
 def open_button() -> html.Button:
     """The header's button opening the dialog (the ``?`` key's visible twin)."""
-    return html.Button("Keys (?)", id=ids.SHORTCUTS_OPEN, title="Keyboard shortcuts",
-                       **{"aria-haspopup": "dialog", "aria-keyshortcuts": "?",
-                          "aria-label": "Keyboard shortcuts"})
+    return html.Button("Shortcuts (?)", id=ids.SHORTCUTS_OPEN, title="Keyboard shortcuts",
+                       **{"aria-haspopup": "dialog", "aria-keyshortcuts": "?"})

@@ -10,6 +10,7 @@ from selenium.webdriver.common.action_chains import ActionChains
 from selenium.webdriver.common.keys import Keys
 
 from qcar_web.params import ALL_PARAMS
+from tests.e2e.test_classroom_views import _axe
 from tests.helpers import graph_title, param_selector
 from tests.helpers import text_of as _text
 
@@ -134,6 +135,7 @@ def test_pole_zero_handles_by_keyboard(dash_duo, dash_app):
     _press(dash_duo, Keys.HOME)
     until(lambda: _value(dash_duo, "ll-p1") == ALL_PARAMS["ll-p1"].min, timeout=30)
     assert _value(dash_duo, "ll-p2") == new_p2
+    assert _axe(dash_duo) == []              # the handles' sliders and their live line
     logs = [e for e in dash_duo.get_logs() if e.get("level") == "SEVERE"]
     assert logs == [], logs
 
@@ -166,6 +168,7 @@ def test_lq_pole_map_handle_by_keyboard(dash_duo, dash_app):
     _press(dash_duo, Keys.SHIFT, Keys.ARROW_LEFT)
     r2 = _moved(dash_duo, "lq-r", r1)
     assert r2 / r1 == pytest.approx(10 ** -0.005, rel=0.005)
+    assert _axe(dash_duo) == []
 
 
 DESCRIPTION = "#loop-description"
@@ -212,6 +215,7 @@ def test_question_mark_opens_the_shortcuts_and_escape_gives_the_focus_back(dash_
     rows = dash_duo.find_elements("#shortcuts-dialog tbody tr")
     assert len(rows) == len(SHORTCUTS)
     assert "loop-view handle" in dialog.text and "Home, End" in dialog.text
+    assert _axe(dash_duo) == []
     # modal, the focus inside it and kept there
     assert drv.execute_script("return document.getElementById('shortcuts-dialog').open && "
                               "document.activeElement.id") == "shortcuts-close"

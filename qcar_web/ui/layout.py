@@ -30,6 +30,7 @@ from . import (
     ids,
     inloop_tab,
     onscreen,
+    shortcuts,
     state_sync,
     studies_tab,
 )
@@ -163,6 +164,7 @@ def build_layout() -> html.Div:
                                id=ids.QR_BOX, className="qr-pop", hidden=True)],
                      className="qr-anchor"),
             *classroom.header_controls(),
+            shortcuts.open_button(),
         ], className="toolbar"),
     ])
     selector = html.Div([
@@ -178,6 +180,7 @@ def build_layout() -> html.Div:
                          id=ids.SIDEBAR, **{"aria-label": "Controls"})
     tune = html.Div([
         html.Div(id=ids.ATTENUATION, className="readout", **{"aria-live": "polite"}),
+        html.P(id=ids.LOOP_DESCRIPTION, className="sr-only", **{"aria-live": "polite"}),
         html.Details([html.Summary("Why this figure? What each assumption costs",
                                    id=ids.WHY_SUMMARY, n_clicks=0),
                       html.Ul(id=ids.WHY_LIST, **{"aria-live": "polite"})],
@@ -200,8 +203,9 @@ def build_layout() -> html.Div:
         *classroom.tune_blocks(),
         html.Div([
             html.Div([design_panel.loop_view_selector(),
-                      _graph(ids.LOOP_GRAPH, "520px", design_panel.LOOP_GRAPH_CONFIG)],
-                     className="cell"),
+                      _graph(ids.LOOP_GRAPH, "520px", design_panel.LOOP_GRAPH_CONFIG),
+                      *design_panel.handle_keys_layer()],
+                     className="cell loop-cell"),
             html.Div(_graph(ids.DETAIL_GRAPH, "520px"), id=ids.DETAIL_BOX,
                      className=onscreen.BOX_CLASS),
         ], className="grid"),
@@ -262,5 +266,5 @@ def build_layout() -> html.Div:
         *classroom.stores(),
         dcc.Download(id=ids.DOWNLOAD_EXPORT),
         *design_panel.stores(),
-        skip, header, html.Div([sidebar, main], className="body"),
+        skip, header, html.Div([sidebar, main], className="body"), shortcuts.dialog(),
     ], className="app", id=ids.APP)

@@ -169,14 +169,18 @@ def register(app, memo=None) -> None:
     from .cache import Memo
 
     memo = memo if memo is not None else Memo(None)
-    evaluate_cached = memo.wrap(EVALUATE, views.evaluate_view)
-    compare_cached = memo.wrap("compare", views.compare_view)
-    notes_cached = memo.wrap("notes", notes.notes_view)
-    why_cached = memo.wrap("why", views.breakdown_view)
     loop_view_cached = memo.wrap("loopview", designtools.loop_view)
-    detail_cached = memo.wrap(DETAIL, views.detail_view)
     design_panel.register(app, loop_view_cached)
+    _register_state(app)
+    _register_tune(app, memo)
+    _register_why_and_notes(app, memo)
+    _register_exports(app)
+    _register_compare_and_data(app, memo)
 
+
+def _register_state(app) -> None:
+    """The state callback: links, reset, import, the controller, the tab, the fuzzy
+    designer's edits and the parameter changes the browser hands over."""
     # the state callback: links, reset, import, the controller, the tab, the fuzzy designer's
     # edits, and the parameter changes the browser hands over (:mod:`.state_sync` does the
     # others with no request); the controls are read as they are
@@ -213,6 +217,13 @@ def register(app, memo=None) -> None:
                 "/" + state.to_query(r["controller"], r["store"]["params"], tab=r["tab"]),
                 r["tab"] if r["tab"] != tab else no_update)
 
+
+def _register_tune(app, memo) -> None:
+    """The Tune tab's answer: the panels shown in the page, then the figures, the
+    readout, the scorecard and the pins of a design (whole figures or Patches)."""
+    evaluate_cached = memo.wrap(EVALUATE, views.evaluate_view)
+    loop_view_cached = memo.wrap("loopview", designtools.loop_view)
+    detail_cached = memo.wrap(DETAIL, views.detail_view)
     # the controller's panel and the road's rows shown, in the page (no request)
     app.clientside_callback(
         ClientsideFunction("state_sync", "panels"),
@@ -297,6 +308,11 @@ def register(app, memo=None) -> None:
                 describe.loop_description(out, UI_KINDS[controller].noun), t["scorecard"],
                 t["pins"], t["tools"], sigs, anim)
 
+
+def _register_why_and_notes(app, memo) -> None:
+    """*Why this figure?* while open, and the notes of controls with no visible effect."""
+    notes_cached = memo.wrap("notes", notes.notes_view)
+    why_cached = memo.wrap("why", views.breakdown_view)
     # the box's lines (the ceiling's, then the breakdown's four more runs) only while it is
     # open: the page copies the store to why-design only then, shows the box on the roads it
     # speaks of and clears its lines while closed (assets/state_sync.js ``why``, no request)
@@ -331,6 +347,9 @@ def register(app, memo=None) -> None:
         specs = specs if isinstance(specs, list) else []
         return [found.get(_name(s), "") for s in specs]
 
+
+def _register_exports(app) -> None:
+    """The Export menu's files and the QR code of the permalink."""
     @app.callback(Output(ids.DOWNLOAD_JSON, "data"), Input(ids.EXPORT_JSON, "n_clicks"),
                   State(ids.DESIGN_STORE, "data"), prevent_initial_call=True)
     def _export_json(_n, data):
@@ -380,6 +399,10 @@ def register(app, memo=None) -> None:
         except ValueError:
             return "", False
 
+
+def _register_compare_and_data(app, memo) -> None:
+    """The Compare and Data tabs, each computed only while shown."""
+    compare_cached = memo.wrap("compare", views.compare_view)
     @app.callback(Output(ids.COMPARE_TABLE, "children"), Output(ids.COMPARE_GRAPH, "figure"),
                   Output(ids.COMPARE_CAPTION, "children"),
                   Input(ids.COMPARE_RUN, "n_clicks"), Input(ids.COMPARE_DESIGN, "data"),

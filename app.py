@@ -2,7 +2,8 @@
 
 Serves on ``HOST`` (default 127.0.0.1) and ``PORT`` (default 8050); Dash debug mode only
 when ``QCAR_DEBUG=1`` with a loopback ``HOST``, and never in the container
-(``QCAR_CONTAINER=1``: refused).  A state folder that is not private (:mod:`qcar_web.ui.statedirs`)
+(``QCAR_CONTAINER=1``: refused).  A state folder that is not private
+(:mod:`qcar_web.ui.server.statedirs`)
 stops the start with one sentence.
 """
 import os
@@ -12,8 +13,9 @@ import sys
 # an LQ weight change 72.6 -> 15.7 ms in this process)
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
-from qcar_web.ui import background, create_app, security, warm_up
-from qcar_web.ui.statedirs import StateDirError
+from qcar_web.ui import create_app, warm_up
+from qcar_web.ui.server import background, security
+from qcar_web.ui.server.statedirs import StateDirError
 
 try:
     app = create_app()

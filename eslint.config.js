@@ -25,7 +25,7 @@ module.exports = [
       sourceType: "script",
       globals: {
         ...globals.browser,
-        // state_sync.js is also loaded by node in tests/ui/test_state_sync.py
+        // state_sync.js is also loaded by node in tests/ui/panels/test_state_sync.py
         module: "readonly",
       },
     },

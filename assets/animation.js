@@ -1,4 +1,4 @@
-/* The car in motion (qcar_web/ui/animation.py sends the run; this file plays it).
+/* The car in motion (qcar_web/ui/viewmodels/animation.py sends the run; this file plays it).
    Everything here runs in the browser: requestAnimationFrame, no server request per frame.
    - #car-animation: the quarter car as the bed is (cam and follower, tire spring, wheel mass,
      suspension spring, the linear motor between wheel and body, body mass), the motor force

@@ -1,5 +1,5 @@
 /* The classroom in the browser: presentation mode and the controls' drawer
-   (qcar_web/ui/classroom.py).  No server request: the class on #app does it all. */
+   (qcar_web/ui/panels/classroom.py).  No server request: the class on #app does it all. */
 (function () {
   "use strict";
   const ns = (window.dash_clientside = window.dash_clientside || {});
@@ -23,7 +23,7 @@
        text, the link out].  show=ll-gain.road-freq keeps those parameters' controls (and the
        controller kinds and sections it names: requirements, tools); every other control,
        the other controllers' choices and the empty panels are hidden in the page (the
-       server's link keeps show= through every change, qcar_web/ui/state.py). */
+       server's link keeps show= through every change, qcar_web/ui/viewmodels/state.py). */
     narrow: function (search, controller) {
       const params = new URLSearchParams(search || "");
       const value = params.get("show");

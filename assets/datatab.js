@@ -1,4 +1,4 @@
-/* The Data tab's upload gate (qcar_web/ui/layout.py, callbacks.py): a file over the cap
+/* The Data tab's upload gate (qcar_web/ui/panels/layout.py, callbacks.py): a file over the cap
    (data-limits store, dataview.MAX_UPLOAD_BYTES) stays in the browser; the server is told
    only its size and answers with the sentence that names the limit and the library call
    for bigger files (dataview.too_large).  The room's lesson upload passes through it too

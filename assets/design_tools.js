@@ -1,4 +1,4 @@
-/* Clientside callbacks of the design tools (qcar_web/ui/design_panel.py).
+/* Clientside callbacks of the design tools (qcar_web/ui/panels/design_panel.py).
  *
  * handleMove: forward a loop-graph relayout to the server only when it moved one of the
  *   handle shapes (the first shapes of the figure, listed in the loop-tools store), with

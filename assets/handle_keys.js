@@ -1,4 +1,4 @@
-/* The loop graph's handles by keyboard (qcar_web/ui/design_panel.py handle_keys_layer).
+/* The loop graph's handles by keyboard (qcar_web/ui/panels/design_panel.py handle_keys_layer).
  *
  * One focusable slider per handle shape of the loop view, placed over the shape: Tab (and
  * Shift+Tab) goes from one to the next, so handles drawn on top of each other (the lead-lag's

@@ -1,4 +1,4 @@
-/* The detail box is drawn only while on screen (qcar_web/ui/onscreen.py).  An
+/* The detail box is drawn only while on screen (qcar_web/ui/panels/onscreen.py).  An
    IntersectionObserver watches #detail-box and writes whether any of it is in the viewport
    into the detail-on-screen store, only when that changes.  A MutationObserver follows the
    box when Dash replaces or removes it (a tab change): a removed box is off screen.  Without

@@ -1,4 +1,4 @@
-/* The keyboard shortcuts dialog (qcar_web/ui/shortcuts.py): "?" opens it (anywhere but a
+/* The keyboard shortcuts dialog (qcar_web/ui/viewmodels/shortcuts.py): "?" opens it (anywhere but a
    text box; so does the header's "Shortcuts (?)" button), modal: the rest of the page is inert
    and Tab stays inside it; Escape (the browser's own cancel of a modal dialog) or its Close
    button closes it and the focus goes back where it was. */

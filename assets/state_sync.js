@@ -1,17 +1,18 @@
-/* The state bookkeeping of a parameter change, in the browser (qcar_web/ui/state_sync.py).
+/* The state bookkeeping of a parameter change, in the browser
+   (qcar_web/ui/panels/state_sync.py).
 
    A parameter's control (a slider, its entry box, a log-scale parameter's number box or
    log10 slider, radio items) changed to a value the browser can validate: `change` writes
    the design store, the URL's search and the permalink exactly as the server's state
-   callback would (qcar_web/ui/views.py sync_state, state.to_query), with no request.  Any
-   other value (out of range, not a number, a non-integer for an integer parameter, a fuzzy
-   design text, a fuzzy knob that rebuilds edited sets, a switch-off time outside the run)
-   is handed to the server's state callback through the sync-handoff store: it cleans it and
-   says why, as before.  The table of ranges comes from the server (views.client_spec).
-   `page` passes on the URL searches this file did not write itself: the server's state
-   callback, the pins, the room and the lesson read links from it, so a slider change costs
-   them no request.  tests/ui/test_state_sync.py runs these functions in node against the
-   Python they copy. */
+   callback would (qcar_web/ui/viewmodels/views.py sync_state, state.to_query), with no
+   request.  Any other value (out of range, not a number, a non-integer for an integer
+   parameter, a fuzzy design text, a fuzzy knob that rebuilds edited sets, a switch-off time
+   outside the run) is handed to the server's state callback through the sync-handoff store:
+   it cleans it and says why, as before.  The table of ranges comes from the server
+   (views.client_spec).  `page` passes on the URL searches this file did not write itself:
+   the server's state callback, the pins, the room and the lesson read links from it, so a
+   slider change costs them no request.  tests/ui/panels/test_state_sync.py runs these
+   functions in node against the Python they copy. */
 (function (root) {
   "use strict";
 
@@ -258,7 +259,7 @@
     return out;
   }
 
-  /* --- the design tools' bookkeeping (qcar_web/ui/designtools.py), with no request ------ */
+  /* --- the design tools' bookkeeping (qcar_web/ui/viewmodels/designtools.py), no request --- */
 
   function plain(o) { return !!o && typeof o === "object" && !Array.isArray(o); }
 

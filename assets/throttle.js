@@ -1,4 +1,4 @@
-/* Slider drags throttled to what the server keeps up with (qcar_web/ui/throttle.py).
+/* Slider drags throttled to what the server keeps up with (qcar_web/ui/panels/throttle.py).
    Sliders report their position while dragged as drag_value and their value on release.
    `forward` turns a drag position into the slider's value (what state_sync.js writes into
    the design store) only when no answer is outstanding; otherwise it notes which slider

@@ -3,7 +3,7 @@
 Run by :func:`qcar_web.tools.perf.measure_load` from its own venv (``bin/setup --load`` makes
 ``.venv-load`` from ``requirements-load.lock``; locust needs urllib3 2, the dev venv pins 1.26
 for Selenium), so this file imports nothing of the project: the requests come from a *plan*,
-JSON written by :mod:`qcar_web.tools.perf` with :mod:`qcar_web.ui.dashreq` (the path in
+JSON written by :mod:`qcar_web.tools.perf` with :mod:`qcar_web.ui.server.dashreq` (the path in
 ``QCAR_LOAD_PLAN``):
 
 - ``figures``: the figures' callback body, with the design store the page holds for the

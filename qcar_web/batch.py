@@ -10,7 +10,7 @@ figures on the spot, so nothing of size ``n x samples`` is ever stored.  The per
 plant is sampled beforehand (batched matrix exponentials): no design in the kernel.
 
 The draws are made for all ``n`` samples from ``seed`` before any run, so a study split in
-chunks (:func:`monte_carlo_chunk`, the celery task of :mod:`qcar_web.ui.background`) gives
+chunks (:func:`monte_carlo_chunk`, the celery task of :mod:`qcar_web.ui.server.background`) gives
 the arrays of the unsplit study, bit for bit.
 
 Spread names: a physical parameter's name (``ms``, ``k``, ``cw``, ``kw``, ``mus``,
@@ -674,7 +674,7 @@ def monte_carlo_celery(celery_app, controller, n: int = 100_000, spread=None, se
                        road=None, *, chunk_size: int = 10_000, timeout_s: float = 600.0,
                        progress=None, **sim) -> MonteCarloResult:
     """:func:`monte_carlo` split in chunks over the celery workers of ``celery_app`` (the
-    task :data:`CELERY_TASK`, registered by :func:`qcar_web.ui.background.make_celery`).
+    task :data:`CELERY_TASK`, registered by :func:`qcar_web.ui.server.background.make_celery`).
     The same arrays as the local call with the same arguments."""
     study = make_study(controller, n, spread, seed, road, **sim)
     chunk_size = int(check_range("chunk_size", chunk_size, 1, MAX_SAMPLES))

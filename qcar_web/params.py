@@ -119,7 +119,8 @@ def clean_controller(value) -> tuple[str, str | None]:
 
 
 #: Where the controller's switch-off time may lie, as fractions of the run's duration
-#: (:func:`clean_params`; the browser's copy of the rule: :func:`qcar_web.ui.state.client_spec`).
+#: (:func:`clean_params`; the browser's copy of the rule:
+#: :func:`qcar_web.ui.viewmodels.state.client_spec`).
 SWITCH_OFF_SPAN = (0.1, 0.9)
 
 

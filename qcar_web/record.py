@@ -11,7 +11,8 @@ The CSV: a header line naming the columns, then one row per sample; lines starti
 are comments anywhere.  A column is ``<channel>`` or ``<channel>_<unit>`` (``t_s``,
 ``sprung_velocity_mm_s``, ``ia_a``); a comment line ``# units: t=s, deflection=mm`` states
 units too (and wins over a suffix).  A channel without a stated unit is taken in SI.  The
-project's own export (``qcar_web.ui.views.traces_csv``: ``xs_dot_m_s``, ``force_n``, ...) is
+project's own export (``qcar_web.ui.viewmodels.views.traces_csv``: ``xs_dot_m_s``, ``force_n``,
+...) is
 understood through :data:`ALIASES`.  Columns the reader does not know are kept out and listed
 in :attr:`Record.ignored`.  Every refusal is one :class:`RecordError` sentence naming the line
 and the column.  No Dash in here.

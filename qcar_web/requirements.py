@@ -62,7 +62,7 @@ def dominant_poles(poles, n: int = DOMINANT_POLES) -> tuple:
 def loop_measures(margins, s_db) -> dict:
     """The loop's measures: ``pm_deg`` / ``gm_db`` (``math.inf`` without a crossover),
     ``s_peak_db`` (the peak of ``s_db``, the sensitivity in dB on the view's grid) and
-    ``loop_stable``; for the loop's description (:mod:`qcar_web.ui.describe`) also where
+    ``loop_stable``; for the loop's description (:mod:`qcar_web.ui.viewmodels.describe`) also where
     the margins are measured (``pm_rad_s``, ``gm_rad_s``: None without), every gain
     crossover (``crossovers_rad_s``) and the slowest closed-loop poles (``cl_poles``,
     :func:`dominant_poles`), all from the one margins computation."""

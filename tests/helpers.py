@@ -10,9 +10,9 @@ import numpy as np
 import plotly.graph_objects as go
 from dash.testing.wait import until
 
-from qcar_web.ui import figures as fg
 from qcar_web.ui import ids
-from qcar_web.ui.dashreq import UPDATE
+from qcar_web.ui.plots import figures as fg
+from qcar_web.ui.server.dashreq import UPDATE
 
 ROOT = Path(__file__).resolve().parents[1]
 #: Set to 1 to have the fuzz and soak tests write their figures to ``bench-results/``.

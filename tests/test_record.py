@@ -50,7 +50,7 @@ def test_from_path_file_and_bytes(tmp_path):
 
 
 def test_the_projects_export_loads_as_a_record():
-    from qcar_web.ui.views import traces_csv
+    from qcar_web.ui.viewmodels.views import traces_csv
 
     text = traces_csv("leadlag", {"duration": 2.0, "switch-off": 1.0})
     rec = Record.from_csv(io.StringIO(text))

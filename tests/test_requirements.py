@@ -5,7 +5,7 @@ import pytest
 
 from qcar_web import requirements as R
 from qcar_web.params import DEFAULTS, REQUIREMENT_PARAMS, clean_params
-from qcar_web.ui import views
+from qcar_web.ui.viewmodels import views
 
 MEASURES = {"pm_deg": 45.0, "gm_db": 12.0, "s_peak_db": 3.0, "loop_stable": True,
             "att_pct": 60.0, "current_peak_a": 3.5, "travel_mm": 20.0}

@@ -96,7 +96,7 @@ def _store_cpu_s(redis_proc) -> float:
 def bench_lesson() -> str:
     """A lesson file near the size cap (:data:`.lessons.MAX_LESSON_BYTES`): as many steps of
     long text, a goal and three hints each, as fit."""
-    from ..ui import lessons
+    from ..ui.viewmodels import lessons
 
     step = {"title": "A step " + "t" * 90, "controller": "leadlag",
             "params": {"ll-gain": 5.0}, "text": "x" * 590,
@@ -169,8 +169,8 @@ def _live_view_figures(out: dict, lat: dict, students: int) -> None:
 
 def class_bench(students: int = 60, seconds: float = 30.0, use_redis: bool = False,
                 room_lesson: bool = False) -> dict:
-    from ..ui.classlive import class_grid
-    from ..ui.rooms import make_rooms
+    from ..ui.server.classlive import class_grid
+    from ..ui.server.rooms import make_rooms
 
     work = tempfile.mkdtemp(prefix="qcar-class-bench-")
     env = {"QCAR_CACHE_DIR": os.path.join(work, "cache"), "QCAR_ROOMS_DIR": work}

@@ -6,7 +6,7 @@ Starts on loopback, all in a temp folder: the two Redis servers of the deploymen
 gunicorn.conf.py, 2 sync workers each, one ``QCAR_SECRET_KEY``, ``QCAR_BEHIND_PROXY=1``) and
 Debian's nginx with ``deploy/nginx.conf`` (its ``listen``, upstream list and cache folder
 pointed at the drill's).  Then, through nginx only, as HTTP clients replaying the page's
-callbacks (:mod:`qcar_web.ui.dashreq`), all from 127.0.0.1:
+callbacks (:mod:`qcar_web.ui.server.dashreq`), all from 127.0.0.1:
 
 1. the teacher opens a room; ``students`` students join it by code (each gets its own token),
    retrying what the page would retry (a sentence that says "try again");
@@ -46,7 +46,7 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
-from ..ui import dashreq
+from ..ui.server import dashreq
 from . import crosshost, perf
 
 #: The repository (app.py, deploy/, bench-results/).
@@ -147,7 +147,7 @@ def celery_worker(folder: Path, env: dict) -> Proc:
 
 def wait_worker(redis_url: str, proc: Proc, timeout_s: float):
     """Until the worker answers a ping."""
-    from ..ui.background import make_celery
+    from ..ui.server.background import make_celery
 
     client = make_celery(redis_url)
     deadline = time.monotonic() + timeout_s

@@ -2,7 +2,7 @@
 permalink made on A opens with the same design on B (issue 25, item 7), and two pages
 running the same study at once, one on each instance, both get its result.
 
-HTTP clients replaying what the page sends (:mod:`qcar_web.ui.dashreq`), over two
+HTTP clients replaying what the page sends (:mod:`qcar_web.ui.server.dashreq`), over two
 *hosts*: anything with ``get(path) -> (status, text)`` and ``post(path, body) -> (status,
 json or None)``; :class:`HttpHost` speaks to a server's port, :class:`FlaskHost` to a Flask
 test client.  The background study follows the renderer's protocol: the page's signed
@@ -23,7 +23,8 @@ import re
 import time
 from urllib.parse import quote
 
-from ..ui import dashreq, ids
+from ..ui import ids
+from ..ui.server import dashreq
 
 #: Points of the study that runs to its end, and the study that is cancelled: the robustness
 #: study at its maximum (20000 samples, many seconds of a worker), so it is still running

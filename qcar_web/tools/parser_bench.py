@@ -25,8 +25,8 @@ import tracemalloc
 def _cases():
     from ..controllers.fis import to_fis
     from ..controllers.fuzzy import Fuzzy
-    from ..ui import dataview, designtools, lessons, state
-    from ..ui.dashreq import UPDATE
+    from ..ui.server.dashreq import UPDATE
+    from ..ui.viewmodels import dataview, designtools, lessons, state
     from ..validation import check_json_object
 
     fis = to_fis(Fuzzy())

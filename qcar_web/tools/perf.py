@@ -6,7 +6,7 @@ Rows measured (printed beside their targets and written as JSON; nothing here as
 2. a slider change: what the browser sends for it, with a new value each time, against
    gunicorn with 1 worker over loopback.  The page writes the design store, the URL and the
    permalink itself (``assets/state_sync.js``; emulated here with
-   :func:`qcar_web.ui.views.sync_state`, the logic it copies): one request, the figures'
+   :func:`qcar_web.ui.viewmodels.views.sync_state`, the logic it copies): one request, the figures'
    callback with the new store (design + run + loop analysis + figures).  Its server time
    (gunicorn's access log, ``%(D)s``) and the client's wall time (the emulated store update
    included), p50/p95 ms.  Until issue 16's clientside state a change cost two requests, a
@@ -23,7 +23,7 @@ Rows measured (printed beside their targets and written as JSON; nothing here as
    warm compiled caches, and the first-ever start (empty numba cache).
 
 The clients speak Dash's own protocol: they read ``/_dash-layout`` and ``/_dash-dependencies``
-and post ``/_dash-update-component`` bodies as the renderer does (:mod:`qcar_web.ui.dashreq`,
+and post ``/_dash-update-component`` bodies as the renderer does (:mod:`qcar_web.ui.server.dashreq`,
 which imports no Dash).  Only the figures' callback is driven here; the browser also asks,
 once the design has settled, for the parameter notes (:mod:`.ui.notes`, a run per live
 control).  ``perf --chain`` (:mod:`.chain`) records the whole chain the browser sends in
@@ -49,7 +49,9 @@ from pathlib import Path
 import numpy as np
 
 from ..params import ALL_PARAMS
-from ..ui import dashreq, ids, state, views
+from ..ui import ids
+from ..ui.server import dashreq
+from ..ui.viewmodels import state, views
 from .bench import bench, write_figures
 
 ROOT = Path(__file__).resolve().parents[2]     # the repository (app.py, bench-results)
@@ -58,7 +60,7 @@ ROOT = Path(__file__).resolve().parents[2]     # the repository (app.py, bench-r
 # --- a minimal Dash client --------------------------------------------------------------------
 class DashClient:
     """Holds the page's component values and replays callbacks like the renderer
-    (bodies from :mod:`qcar_web.ui.dashreq`), over one keep-alive connection."""
+    (bodies from :mod:`qcar_web.ui.server.dashreq`), over one keep-alive connection."""
 
     def __init__(self, host: str, port: int, timeout_s: float = 30.0):
         self.host, self.port, self.timeout_s = host, port, timeout_s
@@ -266,11 +268,12 @@ ANSWER_SLIDERS = {"leadlag": ("ll-gain", (1.0, 30.0)), "lq": ("lq-q1", (50.0, 50
                   "fuzzy": ("fz-in-width", (0.75, 1.9)), "smc": ("smc-epsilon", (0.002, 0.008))}
 #: The figures callback's parts timed by :func:`measure_answers` under cProfile
 #: (cumulative time per request): (label, module file suffix, function name).
-ANSWER_PARTS = (("design + run + figures (views.evaluate)", "ui/views.py", "evaluate"),
-                ("tune outputs (loop view, requirements, scorecard, pins)", "ui/design_panel.py",
-                 "tune_outputs"),
-                ("readout components", "ui/callbacks.py", "readout_children"),
-                ("the answer as JSON (dash to_json)", "dash/_utils.py", "to_json"))
+ANSWER_PARTS = (
+    ("design + run + figures (views.evaluate)", "ui/viewmodels/views.py", "evaluate"),
+    ("tune outputs (loop view, requirements, scorecard, pins)", "ui/panels/design_panel.py",
+     "tune_outputs"),
+    ("readout components", "ui/panels/callbacks.py", "readout_children"),
+    ("the answer as JSON (dash to_json)", "dash/_utils.py", "to_json"))
 
 
 def _figures_request(app):
@@ -456,7 +459,7 @@ def load_plan(port: int) -> dict:
     fbody = figures.body(changed=f"{ids.DESIGN_STORE}.data", values=client.values)
     fslot = next(i for i, e in enumerate(fbody["inputs"]) if e["id"] == ids.DESIGN_STORE)
     # the deferred request of the chain: the notes of the settled design (the page copies
-    # the store to their trigger when the figures' answer arrives, qcar_web/ui/throttle.py)
+    # the store to their trigger when the figures' answer arrives, qcar_web/ui/panels/throttle.py)
     notes = next(cb for cb in client.callbacks if cb.listens_to(ids.NOTES_TRIGGER, "data"))
     nbody = notes.body({f"{ids.NOTES_TRIGGER}.data": client.values[ids.DESIGN_STORE]["data"]},
                        changed=f"{ids.NOTES_TRIGGER}.data", values=client.values)

@@ -72,7 +72,7 @@ def _student(port, code, stop, record):
 
 
 def room_bench(students: int = 60, seconds: float = 40.0) -> dict:
-    from ..ui.rooms import SqliteRooms
+    from ..ui.server.rooms import SqliteRooms
 
     work = tempfile.mkdtemp(prefix="qcar-room-bench-")
     env = {"QCAR_CACHE_DIR": os.path.join(work, "cache"), "QCAR_ROOMS_DIR": work}

@@ -18,22 +18,18 @@ def create_app(**dash_kwargs):
     """
     import dash
 
-    from . import (
-        address,
-        background,
-        cache,
+    from .panels import (
         callbacks,
         classroom,
         fuzzy_panel,
         inloop_tab,
         layout,
         onscreen,
-        security,
         state_sync,
         studies_tab,
         throttle,
-        transfer,
     )
+    from .server import address, background, cache, security, transfer
 
     if "background_callback_manager" in dash_kwargs:
         manager = dash_kwargs.pop("background_callback_manager")
@@ -77,7 +73,7 @@ def warm_up() -> None:
 
     from ..params import CONTROLLER_KEYS, DEFAULTS
     from ..simulation import precompile
-    from . import views
+    from .viewmodels import views
 
     precompile()
     for key in CONTROLLER_KEYS:

@@ -107,9 +107,9 @@ QR_BOX = "qr-box"
 QR_IMAGE = "qr-image"
 TABS = "tabs"
 TAB_TUNE, TAB_COMPARE, TAB_STUDIES = "tune", "compare", "studies"
-#: The Data tab: a measured record beside the simulated run (``ui/dataview.py``).
+#: The Data tab: a measured record beside the simulated run (``ui/viewmodels/dataview.py``).
 TAB_DATA = "data"
-#: The "Controller in the loop" tab (software and hardware in the loop, ui/inloop_tab.py).
+#: The "Controller in the loop" tab (software and hardware in the loop, ui/panels/inloop_tab.py).
 TAB_INLOOP = "inloop"
 INLOOP_RUN = "inloop-run"
 INLOOP_CANCEL = "inloop-cancel"
@@ -312,9 +312,9 @@ CURSOR_SINK = "cursor-sink"
 HANDLE_KEYS = "handle-keys"
 HANDLE_ANNOUNCE = "handle-announce"
 HANDLE_KEYS_SINK = "handle-keys-sink"
-#: The loop and the readout in words for a screen reader (ui/describe.py), a live region.
+#: The loop and the readout in words for a screen reader (ui/viewmodels/describe.py), a live region.
 LOOP_DESCRIPTION = "loop-description"
-#: The keyboard shortcuts dialog (ui/shortcuts.py, assets/shortcuts.js), its title, its
+#: The keyboard shortcuts dialog (ui/viewmodels/shortcuts.py, assets/shortcuts.js), its title, its
 #: close button and the header's button that opens it.
 SHORTCUTS_DIALOG = "shortcuts-dialog"
 SHORTCUTS_TITLE = "shortcuts-title"

@@ -15,7 +15,8 @@ pytestmark = pytest.mark.browser
 
 @pytest.fixture
 def class_app(tmp_path, monkeypatch):
-    from qcar_web.ui import classlive, create_app
+    from qcar_web.ui import create_app
+    from qcar_web.ui.server import classlive
 
     monkeypatch.setenv("QCAR_ROOMS_DIR", str(tmp_path / "rooms"))
     monkeypatch.setattr(classlive, "STUCK_TRIES", 2)     # stuck after two failing tries

@@ -141,7 +141,7 @@ def test_export_and_reimport_design(dash_duo, dash_app):
     until(lambda: dash_duo.find_element("#export-json").is_displayed(), timeout=10)
     dash_duo.find_element("#export-json").click()
     from qcar_web.params import DEFAULTS
-    from qcar_web.ui.state import download_name
+    from qcar_web.ui.viewmodels.state import download_name
 
     design = dict(DEFAULTS, **{"fz-psf-widening": 0.2})
     target = Path(dash_duo.download_path) / download_name("fuzzy", design, "json")

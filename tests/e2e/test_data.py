@@ -4,7 +4,7 @@ import pytest
 from dash.testing.wait import until
 
 from qcar_web.record import Record, parse_csv, to_csv
-from qcar_web.ui import views
+from qcar_web.ui.viewmodels import views
 from tests.helpers import text_of
 
 pytestmark = pytest.mark.browser
@@ -54,7 +54,8 @@ def test_the_apps_own_export_loads_and_a_bigger_file_gets_its_sentence(dash_duo,
                                                                        tmp_path):
     """Issue 27: the default 10 s traces CSV (1.65 MB) was over the 1.4 MB cap, and the
     browser dropped it without a word."""
-    from qcar_web.ui import create_app, dataview
+    from qcar_web.ui import create_app
+    from qcar_web.ui.viewmodels import dataview
 
     own = tmp_path / "qcar-traces.csv"
     own.write_text(views.traces_csv("leadlag", {}))

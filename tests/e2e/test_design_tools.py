@@ -7,8 +7,8 @@ import pytest
 from dash.testing.wait import until
 from selenium.common.exceptions import StaleElementReferenceException
 
-from qcar_web.ui.designtools import COALESCE_S
-from qcar_web.ui.loopviews import LOOP_VIEWS
+from qcar_web.ui.plots.loopviews import LOOP_VIEWS
+from qcar_web.ui.viewmodels.designtools import COALESCE_S
 from tests.helpers import commit_number, param_selector
 from tests.helpers import graph_title as _graph_title
 from tests.helpers import text_of as _text
@@ -238,8 +238,8 @@ def test_drop_the_lq_pole_map_handles_sets_the_weights_clamped(dash_duo, dash_ap
     map sets R to the weight of the nearest path (as the pure mapping computes it); the
     estimator's (``lq-xi``) dropped past its path's end is clamped with the state's notice."""
     from qcar_web.params import DEFAULTS
-    from qcar_web.ui import designtools as dt
-    from qcar_web.ui import views
+    from qcar_web.ui.viewmodels import designtools as dt
+    from qcar_web.ui.viewmodels import views
 
     dash_duo.start_server(dash_app)
     dash_duo.driver.get(dash_duo.server_url + "/?controller=lq")

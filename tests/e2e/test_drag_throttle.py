@@ -1,5 +1,5 @@
 """A dragged slider redraws the plots before it is released, one request at a time
-(qcar_web/ui/throttle.py): the drag is real pointer input (Chrome DevTools' Input domain)."""
+(qcar_web/ui/panels/throttle.py): the drag is real pointer input (Chrome DevTools' Input domain)."""
 import itertools
 import threading
 import time

@@ -11,7 +11,7 @@ from dash.testing.wait import until
 
 from qcar_web import export
 from qcar_web.params import DEFAULTS, controller_from_params, scenario_from_params
-from qcar_web.ui import downloads
+from qcar_web.ui.viewmodels import downloads
 from tests.helpers import commit_number, param_selector
 from tests.helpers import text_of as _text
 

@@ -16,7 +16,8 @@ pytestmark = [pytest.mark.browser,
 def inloop_app(isolated_env):
     import dash
 
-    from qcar_web.ui import background, create_app
+    from qcar_web.ui import create_app
+    from qcar_web.ui.server import background
 
     app = create_app()
     assert isinstance(background.manager_of(app), dash.DiskcacheManager)
@@ -54,7 +55,7 @@ def test_the_loop_run_overlays_the_simulated_one(dash_duo, inloop_app):
     assert "Fixed point" in text
     until(lambda: not dash_duo.find_element("#inloop-run").get_attribute("disabled"), timeout=20)
     # the hardware section is offered exactly when the server has a serial port
-    from qcar_web.ui.inloop import serial_ports
+    from qcar_web.ui.viewmodels.inloop import serial_ports
 
     hidden = dash_duo.find_element("#inloop-hil-box").get_attribute("hidden")
     assert bool(hidden) == (not serial_ports())

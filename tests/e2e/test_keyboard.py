@@ -181,7 +181,8 @@ def _description(duo) -> str:
 
 
 def test_the_loop_in_words_follows_a_slider(dash_duo, dash_app):
-    """The live description (ui/describe.py): the loop's crossovers, margins and poles and
+    """The live description (ui/viewmodels/describe.py): the loop's crossovers, margins and poles
+    and
     the readout, a polite live region out of sight; a slider's change redraws it with the
     readout; a nonlinear controller's says the margins do not apply."""
     _start(dash_duo, dash_app)
@@ -202,7 +203,7 @@ def test_the_loop_in_words_follows_a_slider(dash_duo, dash_app):
 
 
 def test_question_mark_opens_the_shortcuts_and_escape_gives_the_focus_back(dash_duo, dash_app):
-    from qcar_web.ui.shortcuts import SHORTCUTS
+    from qcar_web.ui.viewmodels.shortcuts import SHORTCUTS
 
     _start(dash_duo, dash_app)
     drv = dash_duo.driver

@@ -7,7 +7,7 @@ import pytest
 from dash.testing.wait import until
 
 from qcar_web.ui.kinds import UI_KINDS
-from qcar_web.ui.loopviews import LOOP_VIEWS
+from qcar_web.ui.plots.loopviews import LOOP_VIEWS
 from tests.e2e.test_classroom_views import viewport
 from tests.helpers import graph_title, text_of
 

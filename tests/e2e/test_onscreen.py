@@ -1,4 +1,5 @@
-"""The detail box is drawn only while on screen (assets/onscreen.js, qcar_web/ui/onscreen.py):
+"""The detail box is drawn only while on screen (assets/onscreen.js,
+qcar_web/ui/panels/onscreen.py):
 at 1280x720 the LQ detail sits below the first screen, so a slider change's answer carries
 no detail figure; scrolled into view, one request draws it for the current design; scrolled
 away and back after more changes, it is drawn again for the design of the moment."""
@@ -8,7 +9,9 @@ import pytest
 from dash.testing.wait import until
 
 from qcar_web.params import DEFAULTS
-from qcar_web.ui import figpatch, ids, views
+from qcar_web.ui import ids
+from qcar_web.ui.plots import figpatch
+from qcar_web.ui.viewmodels import views
 from tests.e2e.test_classroom_views import viewport
 from tests.helpers import record_updates, settle, text_of
 

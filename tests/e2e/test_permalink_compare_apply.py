@@ -91,7 +91,7 @@ def test_compare_follows_the_design(dash_duo, inline_app):
     commit_number(dash_duo, param_selector("ll-gain"), "6")
     until(lambda: _compare_row(dash_duo, "Modified lead-lag") not in ("", before), timeout=30)
     from qcar_web.params import DEFAULTS
-    from qcar_web.ui import views
+    from qcar_web.ui.viewmodels import views
 
     rows, _ = views.compare(dict(DEFAULTS, **{"ll-gain": 6.0}))
     assert f"{rows[0]['attenuation_pct']:.1f} %" in _compare_row(dash_duo, "Modified lead-lag")

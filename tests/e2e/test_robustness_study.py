@@ -19,7 +19,8 @@ def _names(duo):
 def test_robustness_study_in_the_browser(dash_duo, isolated_env):
     import dash
 
-    from qcar_web.ui import background, create_app
+    from qcar_web.ui import create_app
+    from qcar_web.ui.server import background
 
     app = create_app()
     assert isinstance(background.manager_of(app), dash.DiskcacheManager)

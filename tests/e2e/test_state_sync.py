@@ -9,7 +9,7 @@ from dash.testing.wait import until
 from selenium.webdriver.common.keys import Keys
 
 from qcar_web.params import DEFAULTS
-from qcar_web.ui import state
+from qcar_web.ui.viewmodels import state
 from tests.helpers import commit_number, param_selector, record_updates, settle
 from tests.helpers import text_of as _text
 

@@ -27,7 +27,7 @@ GATE_WAIT_S = 300.0
 def gated_studies(tmp_path, monkeypatch):
     """Patch :func:`studies.run_study` so that a study, after its first progress report short
     of the total, waits until the file ``<gates>/<study key>`` exists.  Returns ``gates``."""
-    from qcar_web.ui import studies
+    from qcar_web.ui.viewmodels import studies
 
     gates = tmp_path / "gates"
     gates.mkdir()
@@ -52,7 +52,8 @@ def studies_app(isolated_env, gated_studies):
     """A dashboard with a fresh cache and job store (nothing memoized from earlier runs)."""
     import dash
 
-    from qcar_web.ui import background, create_app
+    from qcar_web.ui import create_app
+    from qcar_web.ui.server import background
 
     app = create_app()
     assert isinstance(background.manager_of(app), dash.DiskcacheManager)

@@ -41,7 +41,7 @@ def running_worker(env: dict, log_path: Path, pool: str = "solo"):
          "-n", f"qcar-test-{os.getpid()}-{pool}@127.0.0.1"],
         cwd=ROOT, env={**os.environ, **env}, stdout=log, stderr=subprocess.STDOUT,
         start_new_session=True)
-    from qcar_web.ui.background import make_celery
+    from qcar_web.ui.server.background import make_celery
 
     client = make_celery(env["REDIS_URL"])
     deadline = time.monotonic() + 90.0
@@ -80,7 +80,8 @@ def test_sweep_runs_in_the_celery_worker(dash_duo, celery_worker, celery_env, re
     proc, client, log_path = celery_worker
     import dash
 
-    from qcar_web.ui import background, create_app
+    from qcar_web.ui import create_app
+    from qcar_web.ui.server import background
 
     app = create_app()
     manager = background.manager_of(app)

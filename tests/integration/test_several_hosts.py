@@ -22,7 +22,8 @@ def test_two_instances_share_studies_and_permalinks(celery_env, prefork_worker, 
     import dash
 
     from qcar_web.tools import crosshost
-    from qcar_web.ui import background, create_app
+    from qcar_web.ui import create_app
+    from qcar_web.ui.server import background
 
     monkeypatch.setenv("QCAR_WARMUP", "0")
     app_a, app_b = create_app(), create_app()
@@ -49,7 +50,8 @@ def test_an_instance_with_another_key_reads_nothing_of_a_study(celery_env,  # no
     """Why the key must be shared: an instance with another ``QCAR_SECRET_KEY`` reads
     nothing through A's handles (no progress, no result), while A follows its queued study."""
     from qcar_web.tools import crosshost
-    from qcar_web.ui import create_app, dashreq
+    from qcar_web.ui import create_app
+    from qcar_web.ui.server import dashreq
 
     monkeypatch.setenv("QCAR_WARMUP", "0")
     app_a = create_app()

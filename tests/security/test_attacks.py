@@ -30,11 +30,13 @@ import requests
 from qcar_web.controllers.fis import read_fis, to_fis
 from qcar_web.controllers.fuzzy import MAX_SETS, Fuzzy
 from qcar_web.record import MAX_COLUMNS, RecordError, parse_csv
-from qcar_web.ui import cache as C
-from qcar_web.ui import create_app, dataview, security, statedirs
-from qcar_web.ui import rooms as R
-from qcar_web.ui import state as S
-from qcar_web.ui.dashreq import UPDATE, discover
+from qcar_web.ui import create_app
+from qcar_web.ui.server import cache as C
+from qcar_web.ui.server import rooms as R
+from qcar_web.ui.server import security, statedirs
+from qcar_web.ui.server.dashreq import UPDATE, discover
+from qcar_web.ui.viewmodels import dataview
+from qcar_web.ui.viewmodels import state as S
 from tests.servers import free_port
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -353,7 +355,7 @@ def test_a_pin_name_reaches_the_figures_as_text(isolated_env):
 
 
 def test_messages_echoing_values_reach_empty_figures_as_text():
-    from qcar_web.ui import figures as fg
+    from qcar_web.ui.plots import figures as fg
 
     fig = fg.empty_figure(f"No loop analysis: value {LINK}", title="<b>t</b>")
     assert "<a" not in json.dumps(fig) and "&lt;a href=" in fig["layout"]["annotations"][0][
@@ -430,7 +432,7 @@ def test_gunicorn_config_disables_the_control_socket():
 def test_a_students_name_reaches_the_class_scatter_as_text():
     """The teacher's snapshot labels each point with the student's name (what they typed to
     join): drawn as text, like a pin's name."""
-    from qcar_web.ui import figures as fg
+    from qcar_web.ui.plots import figures as fg
 
     fig = fg.class_scatter_figure([{"name": LINK, "attenuation_pct": 40.0, "peak_a": 3.0}],
                                   names=True)

@@ -21,7 +21,7 @@ import pytest
 from qcar_web.kinds import CONTROLLERS
 from qcar_web.params import ALL_PARAMS
 from qcar_web.ui import create_app
-from qcar_web.ui.dashreq import UPDATE, discover
+from qcar_web.ui.server.dashreq import UPDATE, discover
 from tests.helpers import bench_output, param_dom_id
 
 #: Hang guard, s: a request with no answer after this long is reported as hung and the test

@@ -26,7 +26,7 @@ import pytest
 
 from qcar_web.kinds import KINDS
 from qcar_web.ui import create_app
-from qcar_web.ui.dashreq import UPDATE, discover
+from qcar_web.ui.server.dashreq import UPDATE, discover
 from tests.helpers import bench_output
 
 #: Bodies per callback, at least.

@@ -23,7 +23,7 @@ import psutil
 import pytest
 import requests
 
-from qcar_web.ui.dashreq import UPDATE, from_json
+from qcar_web.ui.server.dashreq import UPDATE, from_json
 from tests.helpers import ROOT, bench_output, param_dom_id
 from tests.servers import free_port
 

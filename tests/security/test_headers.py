@@ -14,8 +14,9 @@ from pathlib import Path
 
 import pytest
 
-from qcar_web.ui import create_app, security
-from qcar_web.ui.dashreq import UPDATE, discover
+from qcar_web.ui import create_app
+from qcar_web.ui.server import security
+from qcar_web.ui.server.dashreq import UPDATE, discover
 
 ROOT = Path(__file__).resolve().parents[2]
 REQUIRED = {"X-Content-Type-Options": "nosniff", "X-Frame-Options": "DENY",
@@ -199,7 +200,7 @@ def test_secret_key_from_env_shared_or_generated(tmp_path, monkeypatch, caplog):
     monkeypatch.setenv("QCAR_SECRET_KEY_FILE", str(keyfile))
     assert create_app().server.secret_key == "f" * 48
     monkeypatch.delenv("QCAR_SECRET_KEY_FILE")
-    with caplog.at_level(logging.WARNING, logger="qcar_web.ui.security"):
+    with caplog.at_level(logging.WARNING, logger="qcar_web.ui.server.security"):
         c, d = create_app(), create_app()
     assert c.server.secret_key and d.server.secret_key
     assert c.server.secret_key != d.server.secret_key and len(c.server.secret_key) >= 32

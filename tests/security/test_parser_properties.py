@@ -24,8 +24,9 @@ from qcar_web.controllers.fuzzy import Fuzzy
 from qcar_web.goals import MEASURES, GoalError, goal_values, parse_goal
 from qcar_web.params import DEFAULTS
 from qcar_web.record import parse_csv
-from qcar_web.ui import callshape, dataview, designtools, lessons, security, state
-from qcar_web.ui import rooms as R
+from qcar_web.ui.server import callshape, security
+from qcar_web.ui.server import rooms as R
+from qcar_web.ui.viewmodels import dataview, designtools, lessons, state
 from qcar_web.validation import check_json_object, json_depth
 
 SETTINGS = settings(max_examples=150, deadline=None,

@@ -2,7 +2,7 @@
 replayed, and that a replay posts every request of the chain with the new value."""
 from qcar_web.tools import chain
 from qcar_web.ui import ids
-from qcar_web.ui.dashreq import discover
+from qcar_web.ui.server.dashreq import discover
 from tests.helpers import dash_test_client
 
 

@@ -1,7 +1,8 @@
 """The service benchmark's bookkeeping (no server, no timing): access-log parsing, the
 locust plan's slots and the targets table."""
 from qcar_web.tools import perf
-from qcar_web.ui import dashreq, ids
+from qcar_web.ui import ids
+from qcar_web.ui.server import dashreq
 
 
 def test_update_times_come_from_the_update_requests_only(tmp_path):
@@ -111,7 +112,7 @@ def test_a_change_posts_the_figures_only_and_the_page_writes_the_link(monkeypatc
     store, the URL and the permalink in the page; one request, the figures'.  The controller
     and a value the server must clean still post the state callback first."""
     from qcar_web.params import ALL_PARAMS, DEFAULTS
-    from qcar_web.ui import state
+    from qcar_web.ui.viewmodels import state
 
     c = _Local.make(monkeypatch)(None, 0)
     c.load()

@@ -1,7 +1,7 @@
 """The Tune tab's detail figures stay small enough to travel with a slider change (issue 16)
 and keep what they show: the LQ's estimates keep every trace's min and max at
-:data:`~qcar_web.ui.figures.DETAIL_COLUMNS` columns, the sliding-mode phase plane keeps one
-marker per occupied screen cell (:func:`~qcar_web.ui.figures.cell_points`) with its extent
+:data:`~qcar_web.ui.plots.figures.DETAIL_COLUMNS` columns, the sliding-mode phase plane keeps one
+marker per occupied screen cell (:func:`~qcar_web.ui.plots.figures.cell_points`) with its extent
 and each group's first and last sample.  (That a Patch of these figures still gives the
 whole figure is tested with the other figures in ``test_figpatch.py``.)"""
 import json
@@ -11,9 +11,14 @@ import pytest
 
 from qcar_web import sliding
 from qcar_web.params import DEFAULTS
-from qcar_web.ui import figures as fg
-from qcar_web.ui import views
-from qcar_web.ui.views import ESTIMATE_STATES, MEAS_SPRUNG_POS, MEAS_SPRUNG_VEL, clean_params
+from qcar_web.ui.plots import figures as fg
+from qcar_web.ui.viewmodels import views
+from qcar_web.ui.viewmodels.views import (
+    ESTIMATE_STATES,
+    MEAS_SPRUNG_POS,
+    MEAS_SPRUNG_VEL,
+    clean_params,
+)
 
 
 @pytest.fixture(scope="module")

@@ -2,9 +2,9 @@
 import numpy as np
 
 from qcar_web import params as P
-from qcar_web.ui import figures as fg
-from qcar_web.ui import studies as S
-from qcar_web.ui import views
+from qcar_web.ui.plots import figures as fg
+from qcar_web.ui.viewmodels import studies as S
+from qcar_web.ui.viewmodels import views
 
 
 def test_eps_view_overlays_responses_and_plots_the_figures():

@@ -6,8 +6,8 @@ import pytest
 from qcar_web import params as P
 from qcar_web.controllers import LQServo
 from qcar_web.controllers.lq import ESTIMATE_STATES, STATE_NAMES
-from qcar_web.ui import figures as fg
-from qcar_web.ui import views
+from qcar_web.ui.plots import figures as fg
+from qcar_web.ui.viewmodels import views
 
 
 def test_estimate_states_are_the_plant_states_in_order():

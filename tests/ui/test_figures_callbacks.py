@@ -5,9 +5,10 @@ import numpy as np
 import pytest
 
 from qcar_web import params as P
-from qcar_web.ui import figures as fg
-from qcar_web.ui import ids, state
-from qcar_web.ui import views as V
+from qcar_web.ui import ids
+from qcar_web.ui.plots import figures as fg
+from qcar_web.ui.viewmodels import state
+from qcar_web.ui.viewmodels import views as V
 from tests.helpers import as_go, assert_finite_figure
 
 
@@ -262,7 +263,7 @@ def test_compare_follows_the_road_and_shows_the_thesis_only_on_its_cam():
 def test_long_titles_wrap_and_make_room():
     """Issue 27: a half-width graph cut its long title; it wraps at TITLE_CHARS (a
     subtitle at SUBTITLE_CHARS) and the top margin grows a line's height per line."""
-    from qcar_web.ui import figures as fg
+    from qcar_web.ui.plots import figures as fg
 
     text = "Plant G(s); the fuzzy controller is nonlinear: no loop transfer function"
     wrapped = fg.wrap_title(text + "<br><sup>" + "a b c d e f g h i j k l m n o p q r s t u v"

@@ -9,10 +9,11 @@ import pytest
 
 from qcar_web.kinds import KINDS
 from qcar_web.params import CONTROLLER_PARAMS, DEFAULTS
-from qcar_web.ui import designtools as dt
-from qcar_web.ui import downloads, notes, rooms, studies, views
 from qcar_web.ui.kinds import UI_KINDS
-from qcar_web.ui.loopviews import LOOP_VIEWS
+from qcar_web.ui.plots.loopviews import LOOP_VIEWS
+from qcar_web.ui.server import rooms
+from qcar_web.ui.viewmodels import designtools as dt
+from qcar_web.ui.viewmodels import downloads, notes, studies, views
 from tests.helpers import assert_finite_figure
 
 KEYS = list(KINDS)
@@ -60,7 +61,7 @@ def test_the_skyhook_root_locus_click_sets_its_damping():
     out = dt.loop_view("rlocus", dkey)
     curve = next(i for i, w in out["clicks"].items() if w == "sky-c")
     tr = out["figure"]["data"][curve]
-    from qcar_web.ui import figures as fg
+    from qcar_web.ui.plots import figures as fg
     gains = fg.decode({"data": [tr], "layout": {}})["data"][0]["customdata"]
     g = float(gains[len(gains) // 2])
     click = {"points": [{"curveNumber": curve, "x": 1.0, "y": 0.0, "customdata": g}]}

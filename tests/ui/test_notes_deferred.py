@@ -1,5 +1,5 @@
 """The parameter notes are off the slider's path: the figures' request never computes them,
-their own request (fed by the settled design, :mod:`qcar_web.ui.throttle`) does, cached per
+their own request (fed by the settled design, :mod:`qcar_web.ui.panels.throttle`) does, cached per
 design; a failure says "notes unavailable", never the notes of the design before; the probes
 stop at the first visible effect with the same verdicts as running them all."""
 import json
@@ -9,8 +9,9 @@ import pytest
 
 from qcar_web import params as P
 from qcar_web.kinds import CONTROLLERS
-from qcar_web.ui import ids, notes
-from qcar_web.ui.dashreq import discover
+from qcar_web.ui import ids
+from qcar_web.ui.server.dashreq import discover
+from qcar_web.ui.viewmodels import notes
 from tests.helpers import dash_test_client, post_update
 
 

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from qcar_web import params as P
-from qcar_web.ui import state
+from qcar_web.ui.viewmodels import state
 
 
 def test_defaults_build_every_controller_and_the_scenario():
@@ -102,7 +102,7 @@ def test_log_slider_mapping():
 
 def test_lq_disturbance_model_reaches_the_design_and_the_link():
     from qcar_web import params as P
-    from qcar_web.ui import state
+    from qcar_web.ui.viewmodels import state
     p = dict(P.DEFAULTS, **{"lq-noise": "plant"})
     assert P.controller_from_params("lq", p).noise_input == "plant"
     controller, back, notices = state.from_query(state.to_query("lq", p))
@@ -211,7 +211,7 @@ def test_partial_import_merges_onto_the_current_design_and_says_what_it_set():
     import base64
 
     from qcar_web.ui import ids
-    from qcar_web.ui import views as V
+    from qcar_web.ui.viewmodels import views as V
     url = "data:application/json;base64," + base64.b64encode(
         json.dumps({"format": state.FORMAT, "params": {"lq-r": 0.02}}).encode()).decode()
     r = V.sync_state(ids.UPLOAD, "", url, "smc", current, {})
@@ -233,7 +233,7 @@ def test_tab_in_the_link():
     # the tab is no unknown parameter for the design
     assert state.from_query("?controller=smc&tab=compare")[2] == []
     from qcar_web.ui import ids
-    from qcar_web.ui import views as V
+    from qcar_web.ui.viewmodels import views as V
     r = V.sync_state(None, "?controller=lq&tab=compare", None, "leadlag", {}, {})
     assert r["tab"] == "compare" and r["search"] is None
     r = V.sync_state(ids.TABS, "?controller=lq", None, "lq", dict(P.DEFAULTS), {}, "studies")
@@ -252,7 +252,7 @@ def test_download_names_differ_per_design():
 
 
 def test_the_narrowed_view_is_kept_through_every_change_and_names_only_known_controls():
-    from qcar_web.ui import state
+    from qcar_web.ui.viewmodels import state
 
     search = "?controller=leadlag&ll-gain=6.0&show=ll-gain.road-freq.nonsense.requirements"
     assert state.shown_controls(search) == ("ll-gain", "road-freq", "requirements")

@@ -2,9 +2,9 @@
 meeting the requirements, the envelope for linear designs, progress and form refusals."""
 import numpy as np
 
-from qcar_web.ui import studies as S
-from qcar_web.ui import studies_tab as T
-from qcar_web.ui import views
+from qcar_web.ui.panels import studies_tab as T
+from qcar_web.ui.viewmodels import studies as S
+from qcar_web.ui.viewmodels import views
 from tests.helpers import assert_finite_figure
 
 

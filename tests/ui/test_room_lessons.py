@@ -9,9 +9,11 @@ import pytest
 
 from qcar_web import validation as V
 from qcar_web.params import DEFAULTS
-from qcar_web.ui import classlive, classroom, roomview, state
-from qcar_web.ui import lessons as L
-from qcar_web.ui import rooms as R
+from qcar_web.ui.panels import classroom, roomview
+from qcar_web.ui.server import classlive
+from qcar_web.ui.server import rooms as R
+from qcar_web.ui.viewmodels import lessons as L
+from qcar_web.ui.viewmodels import state
 
 
 def _lesson(title="A lesson of our own", gain=5.0, **step):

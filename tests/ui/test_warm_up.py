@@ -3,7 +3,8 @@ import gc
 
 from qcar_web import simulation
 from qcar_web.params import CONTROLLER_KEYS
-from qcar_web.ui import views, warm_up
+from qcar_web.ui import warm_up
+from qcar_web.ui.viewmodels import views
 
 
 def test_warm_up_compiles_evaluates_every_controller_then_freezes_what_it_holds(monkeypatch):

@@ -4,7 +4,7 @@ linear kinds share.
 A :class:`UIKind` is what the Tune tab, the loop views and the pins need of one kind beyond
 the library's :class:`~qcar_web.kinds.base.Kind`: its colour, its loop figure and margins, its
 detail figure, the s-plane views and their handles, its extra readout lines.  Pure (no Dash):
-figure dicts as in :mod:`qcar_web.ui.figures`.
+figure dicts as in :mod:`qcar_web.ui.plots.figures`.
 """
 from __future__ import annotations
 
@@ -15,7 +15,7 @@ from dataclasses import dataclass
 from ... import analysis, requirements
 from ...kinds import Kind
 from ...plant import QuarterCar
-from .. import figures as fg
+from ..plots import figures as fg
 
 #: Points of the Bode plots' frequency grid (:func:`qcar_web.analysis.default_omega`).
 BODE_POINTS = 500
@@ -45,7 +45,7 @@ class UIKind:
     design_warnings : callable ``(ctrl) -> list of str`` or None
         Warnings of the design itself (an LQ closed loop that is not asymptotically stable).
     s_plane_view : callable ``(view, ctrl, plant) -> view dict`` or None
-        The ``pz`` and ``rlocus`` loop views (:mod:`qcar_web.ui.loopviews`); None: a linear
+        The ``pz`` and ``rlocus`` loop views (:mod:`qcar_web.ui.plots.loopviews`); None: a linear
         kind's closed-loop poles without handles.
     discrete_loop : callable ``(ctrl, plant) -> loop`` or None
         The sampled loop drawn beside the continuous one on the Nyquist and Nichols views.
@@ -55,7 +55,7 @@ class UIKind:
         The handles drawn on the Bode view (the lead-lag's gain).
     note_cause : callable ``(spec, params, ctrl) -> str or None`` or None
         Why a parameter of this kind has no visible effect, when the kind knows better than
-        the run (:mod:`qcar_web.ui.notes`).
+        the run (:mod:`qcar_web.ui.viewmodels.notes`).
     detail_is_sensitivity : bool
         The detail box is the sensitivity |S| (shaded by the peak-|S| requirement).
     """

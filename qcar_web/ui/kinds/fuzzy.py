@@ -3,7 +3,7 @@ rule firing and input-output map as the detail."""
 from __future__ import annotations
 
 from ...kinds import fuzzy
-from .. import figures as fg
+from ..plots import figures as fg
 from .base import UIKind, nonlinear_analysis
 
 

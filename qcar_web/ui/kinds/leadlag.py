@@ -7,8 +7,8 @@ import numpy as np
 from ... import analysis, requirements
 from ...kinds import leadlag
 from ...plant import QuarterCar, g_coefficients
-from .. import figures as fg
-from .. import loopviews as lv
+from ..plots import figures as fg
+from ..plots import loopviews as lv
 from .base import BODE_POINTS, UIKind, fmt_margins, loop_curves, plant_bode
 
 #: Where the gain handle sits on |L| when the loop has no gain crossover, rad/s.

@@ -7,8 +7,8 @@ import numpy as np
 from ...controllers.lq import ESTIMATE_STATES
 from ...kinds import lq
 from ...plant import QuarterCar
-from .. import figures as fg
-from .. import loopviews as lv
+from ..plots import figures as fg
+from ..plots import loopviews as lv
 from .base import UIKind, linear_analysis
 
 

@@ -7,8 +7,8 @@ import numpy as np
 from ... import analysis
 from ...kinds import skyhook
 from ...plant import QuarterCar
-from .. import figures as fg
-from .. import loopviews as lv
+from ..plots import figures as fg
+from ..plots import loopviews as lv
 from .base import UIKind, linear_analysis
 
 #: The root locus's grid of c_sky, N s/m (the ``sky-c`` range, a decade wider each way).

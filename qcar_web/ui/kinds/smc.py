@@ -5,7 +5,7 @@ from __future__ import annotations
 from ... import sliding
 from ...kinds import smc
 from ...loopform import MEAS_SPRUNG_POS, MEAS_SPRUNG_VEL
-from .. import figures as fg
+from ..plots import figures as fg
 from .base import UIKind, nonlinear_analysis
 
 

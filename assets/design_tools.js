@@ -6,11 +6,24 @@
  * linkCursor: hovering a frequency in one frequency view (Bode, sensitivity: the x axis is
  *   the frequency; Nyquist, Nichols: the curve's customdata is) marks the same frequency in
  *   the other graph, by a relayout of a "cursor" shape in the page (no server round trip).
+ * loopHere: the toggle that puts the loop view where the run's graphs are (style.css
+ *   ".tune.loop-first"), for a screen too low for both; pressed again, the graphs come back.
  */
 (function () {
   "use strict";
   const ns = (window.dash_clientside = window.dash_clientside || {});
   ns.qcar = Object.assign(ns.qcar || {}, {
+    loopHere: function (clicks) {
+      const on = (clicks || 0) % 2 === 1;
+      // a readout taller than usual (warnings) must not push the view off the screen
+      window.requestAnimationFrame(function () {
+        const cell = document.querySelector(on ? ".loop-cell" : ".grid-run");
+        if (cell) { cell.scrollIntoView({block: "nearest"}); }
+      });
+      return [on ? "tune loop-first" : "tune", on ? "true" : "false",
+              on ? "Show the run's graphs here" : "Show the loop view here"];
+    },
+
     handleMove: function (relayout, tools) {
       const none = window.dash_clientside.no_update;
       if (!relayout || !tools || !tools.handles || !tools.handles.length) { return none; }

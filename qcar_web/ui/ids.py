@@ -304,6 +304,10 @@ FUZZY_FIRED = "fuzzy-fired"
 #: the click targets of the loop graph, a handle move filtered in the page, the linked
 #: cursor's sink, the requirements' panel and scorecard, undo/redo, pinned designs.
 LOOP_VIEW = "loop-view"
+#: The Tune tab's container, and the toggle that puts the loop view where the run's graphs
+#: are (one click on a screen too low for both; on a wide screen the loop view is beside them).
+TUNE = "tune"
+LOOP_HERE = "loop-here"
 LOOP_TOOLS = "loop-tools"
 HANDLE_MOVE = "handle-move"
 CURSOR_SINK = "cursor-sink"

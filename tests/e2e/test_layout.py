@@ -1,8 +1,9 @@
 """Layout that never collides (issue 27): the rendered text of every graph (title, axis
 titles, legend, annotations, band labels: the SVG text of Plotly's ``.infolayer``) is read
 back as bounding boxes; no two intersect and none lies outside its graph, for every
-controller kind, at the projector's 1280x720 and the phone's 390x844.  Every wait is a
-bounded poll for a state."""
+controller kind, at the projector's 1280x720, a wide 1920x1080 and the phone's 390x844; the
+loop view is on the first screen at 1920x1080 and one click away at 1280x720.  Every wait is
+a bounded poll for a state."""
 import pytest
 from dash.testing.wait import until
 
@@ -70,7 +71,7 @@ def _tune_problems(duo, key) -> list:
     return [(key, *p) for p in duo.driver.execute_script(COLLISIONS, list(TUNE_GRAPHS))]
 
 
-@pytest.mark.parametrize("size", [(1280, 720), (390, 844)])
+@pytest.mark.parametrize("size", [(1280, 720), (1920, 1080), (390, 844)])
 def test_no_text_collides_or_is_cut_on_the_tune_tab(dash_duo, dash_app, size):
     dash_duo.start_server(dash_app)
     dash_duo.driver.set_script_timeout(120)      # a loaded machine: a guard, not a measure
@@ -100,3 +101,70 @@ def test_no_text_collides_or_is_cut_on_the_loop_views(dash_duo, dash_app, size):
         _view(dash_duo, view, start)
         found += [(view, *p) for p in dash_duo.driver.execute_script(COLLISIONS, ["loop-graph"])]
     assert found == [], "\n".join(map(str, found))
+
+
+#: Each named element's box in the viewport, and the page's scroll: ``{id: [top, bottom,
+#: left, right], "scroll": y, "height": innerHeight}``.
+BOXES = """
+const out = {scroll: window.scrollY, height: window.innerHeight};
+for (const id of arguments[0]) {
+  const e = document.getElementById(id);
+  const r = e && e.getBoundingClientRect();
+  out[id] = r && r.height > 0 ? [r.top, r.bottom, r.left, r.right] : null;
+}
+return out;
+"""
+FIRST_SCREEN = ("attenuation", "response-graph", "current-graph", "loop-graph")
+
+
+def _on_screen(box, height) -> bool:
+    return box is not None and box[0] >= 0 and box[1] <= height + 1
+
+
+def _apart(a, b) -> bool:
+    return a[1] <= b[0] or b[1] <= a[0] or a[3] <= b[2] or b[3] <= a[2]
+
+
+def test_the_loop_view_joins_the_first_screen_at_1920(dash_duo, dash_app):
+    """At 1920x1080 the readout, the velocity, the current and the loop view (Bode) are all
+    on the first screen, unscrolled, none over another; the toggle is not shown."""
+    dash_duo.start_server(dash_app)
+    viewport(dash_duo, 1920, 1080)
+    until(lambda: "%" in text_of(dash_duo, READOUT), timeout=60)
+    until(lambda: _drawn(dash_duo, FIRST_SCREEN[1:]), timeout=60)
+    b = dash_duo.driver.execute_script(BOXES, list(FIRST_SCREEN))
+    assert b["scroll"] == 0
+    for gid in FIRST_SCREEN:
+        assert _on_screen(b[gid], b["height"]), (gid, b)
+    for i, g in enumerate(FIRST_SCREEN):
+        for h in FIRST_SCREEN[i + 1:]:
+            assert _apart(b[g], b[h]), (g, h, b)
+    assert not dash_duo.find_element("#loop-here").is_displayed()
+
+
+def test_the_loop_view_is_one_click_away_at_1280(dash_duo, dash_app):
+    """At 1280x720 the loop view is below the first screen; one press of the toggle puts it
+    under the readout, on screen with no scroll by the user, and a second brings the run's
+    graphs back."""
+    dash_duo.start_server(dash_app)
+    viewport(dash_duo, 1280, 720)
+    until(lambda: "%" in text_of(dash_duo, READOUT), timeout=60)
+    until(lambda: _drawn(dash_duo, FIRST_SCREEN[1:]), timeout=60)
+    boxes = lambda: dash_duo.driver.execute_script(BOXES, list(FIRST_SCREEN))  # noqa: E731
+    b = boxes()
+    assert _on_screen(b["response-graph"], b["height"])
+    assert not _on_screen(b["loop-graph"], b["height"])
+    toggle = dash_duo.find_element("#loop-here")
+    assert toggle.get_attribute("aria-pressed") == "false"
+    toggle.click()
+    until(lambda: toggle.get_attribute("aria-pressed") == "true", timeout=10)
+    until(lambda: _on_screen(boxes()["loop-graph"], boxes()["height"]), timeout=10)
+    b = boxes()
+    assert _apart(b["loop-graph"], b["attenuation"]), b
+    # redrawn at its new size (Plotly follows its box), with no text over another
+    until(lambda: _drawn(dash_duo, ["loop-graph"])
+          and dash_duo.driver.execute_script(COLLISIONS, ["loop-graph"]) == [], timeout=10)
+    toggle.click()
+    until(lambda: toggle.get_attribute("aria-pressed") == "false", timeout=10)
+    until(lambda: _on_screen(boxes()["response-graph"], boxes()["height"]), timeout=10)
+    assert not _on_screen(boxes()["loop-graph"], boxes()["height"])

@@ -201,6 +201,10 @@ def register(app, loop_view_cached=None) -> None:
     """Attach the design tools' callbacks (the drawing is in the evaluate callback);
     ``loop_view_cached``: the memoized :func:`designtools.loop_view`, where an LQ pole-map
     drop or click reads its paths back."""
+    app.clientside_callback(ClientsideFunction("qcar", "loopHere"),
+                            Output(ids.TUNE, "className"), Output(ids.LOOP_HERE, "aria-pressed"),
+                            Output(ids.LOOP_HERE, "children"), Input(ids.LOOP_HERE, "n_clicks"),
+                            prevent_initial_call=True)
     app.clientside_callback(ClientsideFunction("qcar", "handleMove"),
                             Output(ids.HANDLE_MOVE, "data"),
                             Input(ids.LOOP_GRAPH, "relayoutData"), State(ids.LOOP_TOOLS, "data"),

@@ -177,8 +177,11 @@ def build_layout() -> html.Div:
                       html.Ul(id=ids.WHY_LIST, **{"aria-live": "polite"})],
                      id=ids.WHY, className="readout-why", hidden=True),
         html.Ul(id=ids.NOTICE, className="notice"),
+        html.Button("Show the loop view here", id=ids.LOOP_HERE, n_clicks=0,
+                    className="loop-here", **{"aria-pressed": "false",
+                                              "aria-controls": ids.TUNE}),
         # the run's two graphs side by side (on screen with the readout at 1280x720),
-        # then the loop and the controller's own view
+        # then the loop and the controller's own view (beside them on a wide screen)
         html.Div([
             html.Div(_graph(ids.RESPONSE_GRAPH, "360px"), className="cell"),
             html.Div([_graph(ids.CURRENT_GRAPH, "360px"),
@@ -199,9 +202,9 @@ def build_layout() -> html.Div:
                      className="cell loop-cell"),
             html.Div(_graph(ids.DETAIL_GRAPH, "520px"), id=ids.DETAIL_BOX,
                      className=onscreen.BOX_CLASS),
-        ], className="grid"),
+        ], className="grid grid-loop"),
         fuzzy_panel.layout(),
-    ], className="tune")
+    ], id=ids.TUNE, className="tune")
     compare = html.Div([
         html.P("Every controller with their current settings on the same scenario; the "
                "comparison follows every change of the design or the scenario."),

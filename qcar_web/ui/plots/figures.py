@@ -497,7 +497,7 @@ def bode_figure(curves, margins=(), band_rad_s=DESIGN_BAND_RAD_S, road_rad_s=Non
     return _figure(traces, title, shapes=shapes, annotations=notes, hovermode="closest",
                    uirevision="bode",
                    **_two_rows(log_x=True, xtitle="frequency (rad/s)",
-                               ytitles=("magnitude (dB)", "phase (deg)")))
+                               ytitles=("gain (dB)", "phase (deg)")))
 
 
 def sensitivity_figure(omega_rad_s, s_db, band_rad_s=DESIGN_BAND_RAD_S, road_rad_s=None,

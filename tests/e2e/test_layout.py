@@ -1,7 +1,8 @@
 """Layout that never collides (issue 27): the rendered text of every graph (title, axis
 titles, legend, annotations, band labels: the SVG text of Plotly's ``.infolayer``) is read
 back as bounding boxes; no two intersect and none lies outside its graph, for every
-controller kind, at the projector's 1280x720, a wide 1920x1080 and the phone's 390x844; the
+controller kind, at the projector's 1280x720, a wide 1920x1080 and the phone's 390x844 (the
+first two in presentation mode too); the
 loop view is on the first screen at 1920x1080 and one click away at 1280x720.  Every wait is
 a bounded poll for a state."""
 import pytest
@@ -63,22 +64,23 @@ def _detail_current(duo) -> bool:
     return "detail-stale" not in duo.find_element("#detail-box").get_attribute("class")
 
 
-def _tune_problems(duo, key) -> list:
-    duo.driver.get(duo.server_url + f"/?controller={key}")
+def _tune_problems(duo, key, view: str = "") -> list:
+    duo.driver.get(duo.server_url + f"/?controller={key}" + (f"&view={view}" if view else ""))
     until(lambda: "%" in text_of(duo, READOUT), timeout=60)
     duo.driver.execute_script("document.getElementById('detail-box').scrollIntoView()")
     until(lambda: _drawn(duo, TUNE_GRAPHS) and _detail_current(duo), timeout=60)
     return [(key, *p) for p in duo.driver.execute_script(COLLISIONS, list(TUNE_GRAPHS))]
 
 
-@pytest.mark.parametrize("size", [(1280, 720), (1920, 1080), (390, 844)])
-def test_no_text_collides_or_is_cut_on_the_tune_tab(dash_duo, dash_app, size):
+@pytest.mark.parametrize("size, view", [((1280, 720), ""), ((1920, 1080), ""), ((390, 844), ""),
+                                        ((1280, 720), "present"), ((1920, 1080), "present")])
+def test_no_text_collides_or_is_cut_on_the_tune_tab(dash_duo, dash_app, size, view):
     dash_duo.start_server(dash_app)
     dash_duo.driver.set_script_timeout(120)      # a loaded machine: a guard, not a measure
     viewport(dash_duo, *size)
     found = []
     for key in UI_KINDS:
-        found += _tune_problems(dash_duo, key)
+        found += _tune_problems(dash_duo, key, view)
     assert found == [], "\n".join(map(str, found))
 
 

@@ -20,6 +20,9 @@ def class_app(tmp_path, monkeypatch):
 
     monkeypatch.setenv("QCAR_ROOMS_DIR", str(tmp_path / "rooms"))
     monkeypatch.setattr(classlive, "STUCK_TRIES", 2)     # stuck after two failing tries
+    # and never for the time alone: on a loaded machine the drill can outlast the 2 min a
+    # quiet student is given, which would make a working student look stuck
+    monkeypatch.setattr(classlive, "STUCK_AFTER_S", 3600.0)
     return create_app()
 
 

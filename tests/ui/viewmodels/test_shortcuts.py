@@ -3,7 +3,7 @@ from pathlib import Path
 
 from qcar_web.ui.viewmodels import shortcuts
 
-ASSETS = Path(__file__).resolve().parents[2] / "assets"
+ASSETS = Path(__file__).resolve().parents[3] / "assets"
 
 
 def test_every_listed_key_is_handled_by_the_script_it_names():

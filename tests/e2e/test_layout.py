@@ -1,8 +1,8 @@
 """Layout that never collides (issue 27): the rendered text of every graph (title, axis
 titles, legend, annotations, band labels: the SVG text of Plotly's ``.infolayer``) is read
 back as bounding boxes; no two intersect and none lies outside its graph, for every
-controller kind, at the projector's 1280x720, a wide 1920x1080 and the phone's 390x844 (the
-first two in presentation mode too); the
+controller kind, at the projector's 1280x720, a wide 1920x1080 and the phone's 390x844, in
+normal and presentation mode; the
 loop view is on the first screen at 1920x1080 and one click away at 1280x720.  Every wait is
 a bounded poll for a state."""
 import pytest
@@ -73,7 +73,8 @@ def _tune_problems(duo, key, view: str = "") -> list:
 
 
 @pytest.mark.parametrize("size, view", [((1280, 720), ""), ((1920, 1080), ""), ((390, 844), ""),
-                                        ((1280, 720), "present"), ((1920, 1080), "present")])
+                                        ((1280, 720), "present"), ((1920, 1080), "present"),
+                                        ((390, 844), "present")])
 def test_no_text_collides_or_is_cut_on_the_tune_tab(dash_duo, dash_app, size, view):
     dash_duo.start_server(dash_app)
     dash_duo.driver.set_script_timeout(120)      # a loaded machine: a guard, not a measure
@@ -84,8 +85,9 @@ def test_no_text_collides_or_is_cut_on_the_tune_tab(dash_duo, dash_app, size, vi
     assert found == [], "\n".join(map(str, found))
 
 
-@pytest.mark.parametrize("size", [(1280, 720), (390, 844)])
-def test_no_text_collides_or_is_cut_on_the_loop_views(dash_duo, dash_app, size):
+@pytest.mark.parametrize("size, view", [((1280, 720), ""), ((1920, 1080), ""), ((390, 844), ""),
+                                        ((1280, 720), "present")])
+def test_no_text_collides_or_is_cut_on_the_loop_views(dash_duo, dash_app, size, view):
     """The lead-lag's loop views: pole-zero, root locus, Nyquist (its encirclement count),
     Nichols, the titles the issue found cut."""
     from tests.e2e.test_design_tools import _view
@@ -93,6 +95,8 @@ def test_no_text_collides_or_is_cut_on_the_loop_views(dash_duo, dash_app, size):
     dash_duo.start_server(dash_app)
     dash_duo.driver.set_script_timeout(120)      # a loaded machine: a guard, not a measure
     viewport(dash_duo, *size)
+    if view:
+        dash_duo.driver.get(dash_duo.server_url + f"/?view={view}")
     until(lambda: "%" in text_of(dash_duo, READOUT), timeout=60)
     until(lambda: graph_title(dash_duo, "loop-graph") != "", timeout=60)
     titles = {"pz": "Pole-zero", "rlocus": "Root locus", "nyquist": "Nyquist",

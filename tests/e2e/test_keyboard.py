@@ -5,13 +5,13 @@ import math
 
 import pytest
 from dash.testing.wait import until
-from selenium.common.exceptions import StaleElementReferenceException
 from selenium.webdriver.common.action_chains import ActionChains
 from selenium.webdriver.common.keys import Keys
 
 from qcar_web.params import ALL_PARAMS
 from tests.e2e.test_classroom_views import _axe
-from tests.helpers import graph_title, param_selector
+from tests.e2e.test_design_tools import _value, _view
+from tests.helpers import graph_title
 from tests.helpers import text_of as _text
 
 pytestmark = pytest.mark.browser
@@ -23,24 +23,6 @@ def _start(duo, app):
     duo.start_server(app)
     until(lambda: "%" in _text(duo, READOUT), timeout=40)
     until(lambda: graph_title(duo, "loop-graph") != "", timeout=20)
-
-
-def _view(duo, view, title_start):
-    def pick() -> bool:
-        try:
-            duo.find_element(f"#loop-view input[value='{view}']").click()
-        except StaleElementReferenceException:
-            return False
-        return True
-    until(pick, timeout=10)
-    until(lambda: graph_title(duo, "loop-graph").startswith(title_start), timeout=30)
-
-
-def _value(duo, pid) -> float:
-    try:
-        return float(duo.find_element(param_selector(pid)).get_attribute("value"))
-    except (StaleElementReferenceException, TypeError, ValueError):
-        return float("nan")
 
 
 def _handle(duo, pid) -> str:
